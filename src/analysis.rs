@@ -1,0 +1,488 @@
+//! What engineers ask of the solvers: the force for a target `X_max` (the inverse problem),
+//! the whole response at that force (connected branch by continuation, isolated branches from
+//! the level set), the agreement of both methods, backbones, the Duffing and asymmetric
+//! comparisons (Eqs. 34-35), and the convergence study of Section 3.7.
+
+use crate::continuation::{
+    local_maxima, sweep, ContinuationError, ContinuationSettings, Maximum, NoObserver, Observer, Sweep, Tracer, TWO_PI,
+};
+use crate::hbm::HbmProblem;
+use crate::levelset::{branch_mount_maxima, BranchKind, LevelBranch, LevelGrid, LevelPoint};
+use crate::linear::{level_function, linspace};
+use crate::system::System;
+use serde::Serialize;
+
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum AnalysisError {
+    #[error(transparent)]
+    Continuation(#[from] ContinuationError),
+    #[error("no force gives X_max = {target_pp_mm} mm p-p: {why}")]
+    Unreachable { target_pp_mm: f64, why: String },
+    #[error("invalid target: {0}")]
+    Invalid(String),
+}
+
+/// The largest mount amplitude on a sweep (refined maxima and the end points), with its frequency.
+pub fn sweep_x_max(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings) -> (f64, f64) {
+    let mut best = (f64::NAN, 0.0);
+    for p in [s.points.first(), s.points.last()].into_iter().flatten() {
+        if p.x_pp_m > best.1 {
+            best = (p.freq_hz(), p.x_pp_m);
+        }
+    }
+    for m in local_maxima(problem, s, &problem.system.amplitude, settings) {
+        if m.x_pp_m > best.1 {
+            best = (m.freq_hz, m.x_pp_m);
+        }
+    }
+    best
+}
+
+/// The solution of the inverse problem.
+#[derive(Clone, Debug)]
+pub struct ForceForXMax {
+    pub force: f64,
+    pub x_max_pp_m: f64,
+    pub x_max_freq_hz: f64,
+    pub sweep: Sweep,
+    pub sweeps_run: usize,
+}
+
+/// Finds `F` such that the largest mount amplitude on the branch connected to the sweep's start
+/// equals `target_pp_m`. Safeguarded secant iteration on `ln F` (the response is nearly
+/// proportional to `F`), bracketed by bisection; a sweep that stops early counts as too large.
+pub fn force_for_x_max(
+    system: &System,
+    target_pp_m: f64,
+    settings: &ContinuationSettings,
+) -> Result<ForceForXMax, AnalysisError> {
+    if !(target_pp_m.is_finite() && target_pp_m > 0.0) {
+        return Err(AnalysisError::Invalid(format!("X_max must be positive, got {} mm p-p", target_pp_m * 1e3)));
+    }
+    if let Some((name, _)) = system.violated_constraint(target_pp_m) {
+        return Err(AnalysisError::Unreachable {
+            target_pp_mm: target_pp_m * 1e3,
+            why: format!("{name} <= 0 at that amplitude"),
+        });
+    }
+    // Linear first guess: the smallest force that reaches the target with X frozen there.
+    let freqs = linspace(settings.freq_from_hz, settings.freq_to_hz, 400);
+    let mut f = freqs.iter().map(|&fr| level_function(system, TWO_PI * fr, target_pp_m)).fold(f64::INFINITY, f64::min);
+    if !f.is_finite() {
+        return Err(AnalysisError::Unreachable { target_pp_mm: target_pp_m * 1e3, why: "singular system".into() });
+    }
+    let (mut lo, mut hi): (Option<(f64, f64)>, Option<f64>) = (None, None);
+    let mut runs = 0;
+    let mut last_err = None;
+    for _ in 0..200 {
+        runs += 1;
+        let problem = HbmProblem::new(system, f);
+        let outcome = sweep(&problem, settings, &mut NoObserver);
+        let x = match &outcome {
+            Ok(s) if s.stop.is_completed() => Some(sweep_x_max(&problem, s, settings)),
+            Ok(s) => {
+                last_err = Some(s.stop.describe());
+                None
+            }
+            Err(e) => {
+                last_err = Some(e.to_string());
+                None
+            }
+        };
+        match x {
+            Some((fx, xm)) => {
+                let ratio = xm / target_pp_m;
+                if (ratio - 1.0).abs() < 1e-11 {
+                    return Ok(ForceForXMax {
+                        force: f,
+                        x_max_pp_m: xm,
+                        x_max_freq_hz: fx,
+                        sweep: outcome.unwrap(),
+                        sweeps_run: runs,
+                    });
+                }
+                if ratio < 1.0 {
+                    lo = Some((f, xm));
+                } else {
+                    hi = Some(f);
+                }
+                let mut next = f / ratio;
+                if let Some((l, _)) = lo {
+                    if next <= l {
+                        next = hi.map_or(2.0 * l, |h| 0.5 * (l + h));
+                    }
+                }
+                if let Some(h) = hi {
+                    if next >= h {
+                        next = lo.map_or(0.5 * h, |(l, _)| 0.5 * (l + h));
+                    }
+                }
+                f = next;
+            }
+            None => {
+                hi = Some(f);
+                f = lo.map_or(0.5 * f, |(l, _)| 0.5 * (l + f));
+            }
+        }
+        if let (Some((l, xl)), Some(h)) = (lo, hi) {
+            if (h - l) < 1e-13 * h {
+                return Err(AnalysisError::Unreachable {
+                    target_pp_mm: target_pp_m * 1e3,
+                    why: format!(
+                        "X_max jumps at F = {l:.6} N from {:.4} mm p-p{}",
+                        xl * 1e3,
+                        last_err.map(|e| format!(" ({e})")).unwrap_or_default()
+                    ),
+                });
+            }
+        }
+    }
+    Err(AnalysisError::Unreachable { target_pp_mm: target_pp_m * 1e3, why: "the iteration did not converge".into() })
+}
+
+/// A local maximum of a response, for reports.
+#[derive(Clone, Debug, Serialize)]
+pub struct Peak {
+    pub response: String,
+    pub freq_hz: f64,
+    /// Response amplitude, mm p-p.
+    pub x_pp_mm: f64,
+    /// Mount amplitude there, mm p-p.
+    pub mount_x_pp_mm: f64,
+    /// Mode number (1, 2, 3 ...) by the nearest linear resonance, where known.
+    pub mode: Option<usize>,
+}
+
+/// Maxima of every response of a sweep.
+pub fn peaks_of(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings, modes_hz: &[f64]) -> Vec<Peak> {
+    let mut out = Vec::new();
+    for r in &problem.system.responses {
+        for m in local_maxima(problem, s, &r.selector, settings) {
+            out.push(peak_from(&r.name, &m, modes_hz));
+        }
+    }
+    out
+}
+
+fn peak_from(response: &str, m: &Maximum, modes_hz: &[f64]) -> Peak {
+    Peak {
+        response: response.to_string(),
+        freq_hz: m.freq_hz,
+        x_pp_mm: m.amplitude_pp_m * 1e3,
+        mount_x_pp_mm: m.x_pp_m * 1e3,
+        mode: nearest_mode(m.freq_hz, modes_hz),
+    }
+}
+
+pub fn nearest_mode(freq_hz: f64, modes_hz: &[f64]) -> Option<usize> {
+    modes_hz
+        .iter()
+        .enumerate()
+        .min_by(|a, b| (a.1.ln() - freq_hz.ln()).abs().total_cmp(&(b.1.ln() - freq_hz.ln()).abs()))
+        .map(|(i, _)| i + 1)
+}
+
+/// Damped natural frequencies of the system frozen at `x_pp_m`, for labelling modes.
+pub fn linear_modes_hz(system: &System, x_pp_m: f64) -> Vec<f64> {
+    crate::linear::modes(system, x_pp_m).iter().map(|m| m.freq_hz).collect()
+}
+
+/// An isolated branch at the analysed force, with its largest mount amplitude.
+#[derive(Clone, Debug, Serialize)]
+pub struct IsolatedBranch {
+    pub kind: BranchKind,
+    pub points: Vec<LevelPoint>,
+    pub max_freq_hz: f64,
+    pub max_x_pp_mm: f64,
+    /// Its maximum exceeds the connected branch's `X_max`: a steady state a sweep misses.
+    pub exceeds_x_max: bool,
+    pub reaches_amplitude_limit: bool,
+    /// Its maximum lies beyond the amplitudes of the mount data (an extrapolated fit).
+    pub beyond_data_range: bool,
+    /// Traced by continuation from a level-set point, where that worked (method check).
+    pub continuation_points: Option<usize>,
+}
+
+/// How far the two methods disagree on the connected branch.
+#[derive(Clone, Debug, Serialize)]
+pub struct Agreement {
+    /// max over continuation points of `|G(w, X) - F| / F`.
+    pub max_level_residual: f64,
+    /// max over level-set vertices of the relative amplitude difference to the continuation
+    /// branch at the same frequency (Newton from the nearest continuation point).
+    pub max_relative_x_difference: f64,
+    /// at which frequency that occurs
+    pub worst_freq_hz: f64,
+    /// `X_max` by the level set (refined peaks) relative to the continuation's.
+    pub x_max_relative_difference: f64,
+    pub vertices_compared: usize,
+}
+
+/// Compares a continuation sweep with the connected level-set branch at the same force.
+pub fn compare_methods(
+    problem: &HbmProblem,
+    s: &Sweep,
+    connected: &LevelBranch,
+    settings: &ContinuationSettings,
+) -> Agreement {
+    let system = problem.system;
+    let force = problem.force;
+    let mut max_level_residual: f64 = 0.0;
+    for p in &s.points {
+        let g = level_function(system, p.w, p.x_pp_m);
+        max_level_residual = max_level_residual.max((g - force).abs() / force);
+    }
+    let tracer = Tracer::new(problem, s.scales.clone(), settings.clone());
+    let scaled: Vec<_> = s.points.iter().map(|p| tracer.scaled_of(p)).collect();
+    let mut worst = (0.0, f64::NAN);
+    let mut compared = 0;
+    for v in &connected.points {
+        // The exact HBM state of the vertex: at a frozen amplitude the response is linear.
+        let w = TWO_PI * v.freq_hz;
+        let Some(z) = crate::linear::unit_response(system, w, v.x_pp_m) else { continue };
+        let zf: Vec<_> = z.iter().map(|c| c * force).collect();
+        let xi_v = problem.state_from_complex(&zf);
+        let u_v = tracer.scaled_of(&crate::continuation::BranchPoint {
+            w,
+            xi: xi_v,
+            x_pp_m: v.x_pp_m,
+            tangent: nalgebra::DVector::zeros(0),
+            step: 0.0,
+            newton_iters: 0,
+        });
+        // Project it on the continuation branch along the nearest point's tangent.
+        let Some(k) =
+            (0..scaled.len()).min_by(|&a, &b| (&scaled[a] - &u_v).norm().total_cmp(&(&scaled[b] - &u_v).norm()))
+        else {
+            continue;
+        };
+        let t = &s.points[k].tangent;
+        let h = t.dot(&(&u_v - &scaled[k]));
+        let Some(u) = tracer.correct_on_arc(&scaled[k], t, h) else { continue };
+        let p = tracer.point(&u, t.clone(), h, 0);
+        let d = (p.x_pp_m - v.x_pp_m).abs() / v.x_pp_m;
+        compared += 1;
+        if d > worst.0 {
+            worst = (d, v.freq_hz);
+        }
+    }
+    let (_, xm_cont) = sweep_x_max(problem, s, settings);
+    let xm_level = branch_mount_maxima(system, force, connected)
+        .into_iter()
+        .map(|p| p.x_pp_m)
+        .chain(connected.points.iter().map(|p| p.x_pp_m).filter(|_| false))
+        .fold(
+            connected.points.first().map_or(0.0, |p| p.x_pp_m).max(connected.points.last().map_or(0.0, |p| p.x_pp_m)),
+            f64::max,
+        );
+    Agreement {
+        max_level_residual,
+        max_relative_x_difference: worst.0,
+        worst_freq_hz: worst.1,
+        x_max_relative_difference: (xm_level - xm_cont).abs() / xm_cont,
+        vertices_compared: compared,
+    }
+}
+
+/// Isolated branches of the level set at `force`, each with its maximum.
+pub fn isolated_branches(
+    system: &System,
+    force: f64,
+    branches: &[LevelBranch],
+    x_max_pp_m: f64,
+) -> Vec<IsolatedBranch> {
+    branches
+        .iter()
+        .filter(|b| b.kind != BranchKind::Connected && b.points.len() >= 3)
+        .map(|b| {
+            let maxima = branch_mount_maxima(system, force, b);
+            let top =
+                maxima.into_iter().chain(b.max_x().cloned()).max_by(|a, c| a.x_pp_m.total_cmp(&c.x_pp_m)).unwrap();
+            IsolatedBranch {
+                kind: b.kind,
+                points: b.points.clone(),
+                max_freq_hz: top.freq_hz,
+                max_x_pp_mm: top.x_pp_m * 1e3,
+                exceeds_x_max: top.x_pp_m > x_max_pp_m * (1.0 + 1e-9),
+                reaches_amplitude_limit: b.reaches_amplitude_limit,
+                beyond_data_range: system.data_range_pp_m.is_some_and(|(_, hi)| top.x_pp_m > hi * (1.0 + 1e-9)),
+                continuation_points: None,
+            }
+        })
+        .collect()
+}
+
+/// One point of a backbone.
+#[derive(Clone, Debug, Serialize)]
+pub struct BackbonePoint {
+    pub freq_hz: f64,
+    pub x_pp_mm: f64,
+    pub force_n: f64,
+    pub mode: Option<usize>,
+}
+
+/// The backbone of the mount amplitude traced directly: the points where `dG/dw = 0` with
+/// `G` at a minimum in `w` (a peak of the response at force `G`), for amplitudes on a grid.
+pub fn backbone_direct(
+    system: &System,
+    x_from_pp_m: f64,
+    x_to_pp_m: f64,
+    count: usize,
+    from_hz: f64,
+    to_hz: f64,
+    modes_hz: &[f64],
+) -> Vec<BackbonePoint> {
+    let freqs = linspace(from_hz, to_hz, 800);
+    let mut out = Vec::new();
+    for k in 0..count {
+        let x = x_from_pp_m + (x_to_pp_m - x_from_pp_m) * k as f64 / (count.max(2) - 1) as f64;
+        if system.violated_constraint(x).is_some() {
+            continue;
+        }
+        let gw = |f: f64| crate::levelset::level_gradient(system, TWO_PI * f, x).0;
+        let mut prev = gw(freqs[0]);
+        for i in 1..freqs.len() {
+            let cur = gw(freqs[i]);
+            if prev < 0.0 && cur >= 0.0 {
+                let f = crate::levelset::bisect_root(&gw, freqs[i - 1], freqs[i]);
+                out.push(BackbonePoint {
+                    freq_hz: f,
+                    x_pp_mm: x * 1e3,
+                    force_n: level_function(system, TWO_PI * f, x),
+                    mode: nearest_mode(f, modes_hz),
+                });
+            }
+            prev = cur;
+        }
+    }
+    out
+}
+
+/// A classical backbone fitted to points: Duffing, Eq. (34), `X^2 = 4/(3 beta) (1 - w^2/wn^2)`,
+/// or the asymmetric oscillator, Eq. (35), `X = 3 pi/(8 beta) (1 - w^2/wn^2)`.
+#[derive(Clone, Debug, Serialize)]
+pub struct ClassicalBackbone {
+    pub model: &'static str,
+    pub beta: f64,
+    pub wn_hz: f64,
+    /// r of the linear fit in `w^2`.
+    pub r: f64,
+}
+
+impl ClassicalBackbone {
+    /// Amplitude (same unit as the fitted points) at `freq_hz`; `NaN` where it does not exist.
+    pub fn amplitude(&self, freq_hz: f64) -> f64 {
+        let q = 1.0 - (freq_hz / self.wn_hz).powi(2);
+        match self.model {
+            "duffing" => (4.0 / (3.0 * self.beta) * q).sqrt(),
+            _ => 3.0 * std::f64::consts::PI / (8.0 * self.beta) * q,
+        }
+    }
+}
+
+/// Fits both classical backbones to `(freq_hz, amplitude)` points (amplitude 0-p, any unit).
+pub fn fit_classical_backbones(points: &[(f64, f64)]) -> Vec<ClassicalBackbone> {
+    let mut out = Vec::new();
+    if points.len() < 2 {
+        return out;
+    }
+    for (model, square) in [("duffing", true), ("asymmetric", false)] {
+        let xs: Vec<f64> = points.iter().map(|p| (TWO_PI * p.0).powi(2)).collect();
+        let ys: Vec<f64> = points.iter().map(|p| if square { p.1 * p.1 } else { p.1 }).collect();
+        let Ok(fit) = crate::poly::polyfit(&xs, &ys, 1) else { continue };
+        let (a, b) = (fit.poly.coeffs[0], fit.poly.coeffs.get(1).copied().unwrap_or(0.0));
+        if a <= 0.0 || b >= 0.0 {
+            continue; // not a softening backbone
+        }
+        let wn = (-a / b).sqrt();
+        let beta = if square { 4.0 / (3.0 * a) } else { 3.0 * std::f64::consts::PI / (8.0 * a) };
+        out.push(ClassicalBackbone { model, beta, wn_hz: wn / TWO_PI, r: fit.r });
+    }
+    out
+}
+
+/// One row of the Section 3.7 convergence study.
+#[derive(Clone, Debug, Serialize)]
+pub struct ConvergenceRow {
+    pub order: usize,
+    /// Largest force (N) at which the sweep over the band still completes.
+    pub largest_force_n: f64,
+    /// `X_max` reached at that force, mm p-p.
+    pub x_max_pp_mm: f64,
+    /// Why a sweep at a slightly larger force stops (or `None` if none failed below the cap).
+    pub failure: Option<String>,
+}
+
+/// Bisects on the force for the largest that still completes a sweep (up to `force_cap`).
+pub fn largest_converging_force(
+    system: &System,
+    order: usize,
+    settings: &ContinuationSettings,
+    force_cap: f64,
+) -> ConvergenceRow {
+    let ok = |f: f64| -> Result<(f64, f64), String> {
+        let problem = HbmProblem::new(system, f);
+        match sweep(&problem, settings, &mut NoObserver) {
+            Ok(s) if s.stop.is_completed() => Ok(sweep_x_max(&problem, &s, settings)),
+            Ok(s) => Err(s.stop.describe()),
+            Err(e) => Err(e.to_string()),
+        }
+    };
+    let mut lo = 1.0;
+    let mut lo_x = match ok(lo) {
+        Ok((_, x)) => x,
+        Err(e) => return ConvergenceRow { order, largest_force_n: 0.0, x_max_pp_mm: 0.0, failure: Some(e) },
+    };
+    let mut hi = None;
+    let mut failure = None;
+    while hi.is_none() && lo < force_cap {
+        let f = (lo * 2.0).min(force_cap);
+        match ok(f) {
+            Ok((_, x)) => {
+                lo = f;
+                lo_x = x;
+            }
+            Err(e) => {
+                hi = Some(f);
+                failure = Some(e);
+            }
+        }
+    }
+    if let Some(mut h) = hi {
+        while (h - lo) > 1e-6 * h {
+            let m = 0.5 * (lo + h);
+            match ok(m) {
+                Ok((_, x)) => {
+                    lo = m;
+                    lo_x = x;
+                }
+                Err(e) => {
+                    h = m;
+                    failure = Some(e);
+                }
+            }
+        }
+    }
+    ConvergenceRow { order, largest_force_n: lo, x_max_pp_mm: lo_x * 1e3, failure }
+}
+
+/// Runs one sweep with an observer (for callers that watch progress).
+pub fn sweep_observed(
+    system: &System,
+    force: f64,
+    settings: &ContinuationSettings,
+    observer: &mut dyn Observer,
+) -> Result<Sweep, ContinuationError> {
+    let problem = HbmProblem::new(system, force);
+    sweep(&problem, settings, observer)
+}
+
+/// The level-set grid matching a sweep's band.
+pub fn level_grid_for(system: &System, settings: &ContinuationSettings) -> LevelGrid {
+    let gs = crate::levelset::GridSettings {
+        freq_from_hz: settings.freq_from_hz,
+        freq_to_hz: settings.freq_to_hz,
+        ..Default::default()
+    };
+    LevelGrid::new(system, &gs)
+}

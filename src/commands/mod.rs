@@ -1,0 +1,50 @@
+//! One module per subcommand; shared argument groups live here.
+
+pub mod fit;
+pub mod sweep;
+
+use crate::{bad_input, Failure};
+use clap::ValueEnum;
+use mountfrf::mount::QuasiLinearMount;
+use mountfrf::table::{paper_table, MountKind, MountTable};
+use std::path::Path;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum MountArg {
+    InertiaTrack,
+    FreeDecoupler,
+}
+
+impl From<MountArg> for MountKind {
+    fn from(m: MountArg) -> Self {
+        match m {
+            MountArg::InertiaTrack => MountKind::InertiaTrack,
+            MountArg::FreeDecoupler => MountKind::FreeDecoupler,
+        }
+    }
+}
+
+/// The shipped table of a mount kind, or a user's table file.
+pub fn load_table(kind: MountKind, path: Option<&Path>) -> Result<(MountTable, String), Failure> {
+    match path {
+        None => Ok((paper_table(kind), format!("data/{}.toml", kind.label().replace('-', "_")))),
+        Some(p) => {
+            let name = p.display().to_string();
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| bad_input(anyhow::anyhow!("cannot read the mount table {name}: {e}")))?;
+            let table = MountTable::from_toml_str(&text, &name).map_err(bad_input)?;
+            if table.mount != kind {
+                return Err(bad_input(anyhow::anyhow!(
+                    "{name}: the table is for the {} mount but --mount {} was given",
+                    table.mount.label(),
+                    kind.label()
+                )));
+            }
+            Ok((table, name))
+        }
+    }
+}
+
+pub fn build_mount(table: &MountTable, order: usize, name: &str) -> Result<QuasiLinearMount, Failure> {
+    QuasiLinearMount::from_table(table, order, name).map_err(bad_input)
+}

@@ -1,0 +1,161 @@
+//! `mountfrf sweep`: one nonlinear frequency response, on the terminal and as JSON.
+
+use super::{build_mount, load_table, MountArg};
+use crate::{bad_input, Failure};
+use clap::ValueEnum;
+use mountfrf::continuation::ContinuationSettings;
+use mountfrf::report::{analyse, Forcing};
+use mountfrf::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum SystemArg {
+    A,
+    B,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ForceOnArg {
+    Engine,
+    Chassis,
+}
+
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("level").required(true).args(["x_max", "force"])))]
+pub struct SweepArgs {
+    /// Quarter-vehicle model of Fig. 1: a (engine on a rigid base) or b (engine-mount-chassis).
+    #[arg(long, value_enum)]
+    system: SystemArg,
+    #[arg(long, value_enum, default_value = "inertia-track")]
+    mount: MountArg,
+    /// Polynomial order of k_u(X) (the free decoupler fits all its parameters with this order).
+    #[arg(long, default_value_t = 3)]
+    order: usize,
+    /// Where the force F cos wt acts (system A: always the engine).
+    #[arg(long, value_enum, default_value = "engine")]
+    force_on: ForceOnArg,
+    /// Target largest mount amplitude on the connected branch, mm p-p (the force is solved for).
+    #[arg(long)]
+    x_max: Option<f64>,
+    /// Force amplitude, N (0-p).
+    #[arg(long)]
+    force: Option<f64>,
+    /// Start of the sweep, Hz (a start above --to sweeps downward).
+    #[arg(long, default_value_t = 0.5)]
+    from: f64,
+    /// End of the sweep, Hz.
+    #[arg(long, default_value_t = 50.0)]
+    to: f64,
+    /// A mount table of your own (TOML, as written by `mountfrf estimate`).
+    #[arg(long)]
+    table: Option<PathBuf>,
+    /// Write the full result as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
+    let kind = args.mount.into();
+    let (table, name) = load_table(kind, args.table.as_deref())?;
+    let mount = build_mount(&table, args.order, &name)?;
+    let system_kind = match args.system {
+        SystemArg::A => SystemKind::A,
+        SystemArg::B => SystemKind::B,
+    };
+    let force_on = match args.force_on {
+        ForceOnArg::Engine => ForceOn::Engine,
+        ForceOnArg::Chassis => ForceOn::Chassis,
+    };
+    if matches!(system_kind, SystemKind::A) && matches!(force_on, ForceOn::Chassis) {
+        return Err(bad_input(anyhow::anyhow!("--force-on chassis: system A has no chassis; use --system b")));
+    }
+    for (flag, v) in [("--from", args.from), ("--to", args.to)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(bad_input(anyhow::anyhow!("{flag} {v}: frequencies must be positive, in Hz")));
+        }
+    }
+    if args.from == args.to {
+        return Err(bad_input(anyhow::anyhow!("--from and --to are both {} Hz: give a band", args.from)));
+    }
+    let forcing = match (args.x_max, args.force) {
+        (Some(x), None) if x.is_finite() && x > 0.0 => Forcing::XMaxPpMm(x),
+        (None, Some(f)) if f.is_finite() && f > 0.0 => Forcing::ForceN(f),
+        (Some(x), None) => return Err(bad_input(anyhow::anyhow!("--x-max {x}: give a positive amplitude in mm p-p"))),
+        (None, Some(f)) => return Err(bad_input(anyhow::anyhow!("--force {f}: give a positive force in N (0-p)"))),
+        _ => unreachable!("clap enforces exactly one of --x-max and --force"),
+    };
+    let system = quarter_vehicle(system_kind, &mount, &Bodies::default(), force_on);
+    let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
+    let inputs = serde_json::json!({
+        "system": format!("{:?}", args.system).to_lowercase(),
+        "mount": kind.label(),
+        "order": args.order,
+        "force_on": force_on.label(),
+        "x_max_pp_mm": args.x_max,
+        "force_n": args.force,
+        "from_hz": args.from,
+        "to_hz": args.to,
+        "table": name,
+    });
+    let started = std::time::Instant::now();
+    let case = analyse(&system, forcing, &settings, None, inputs)?;
+    let elapsed = started.elapsed();
+    let r = &case.report;
+    println!("{}", r.system);
+    println!("  F = {:.4} N (0-p)   X_max = {:.4} mm p-p at {:.3} Hz", r.force_n, r.x_max_pp_mm, r.x_max_freq_hz);
+    println!(
+        "  sweep: {} points, {} rejected steps, {} ({} sweeps, {:.1} ms)",
+        r.stats.points,
+        r.stats.rejected_steps,
+        r.stop_description,
+        r.sweeps_run,
+        elapsed.as_secs_f64() * 1e3
+    );
+    println!("  local maxima of X (mount amplitude):");
+    for m in &r.maxima {
+        println!(
+            "    {:8.3} Hz  {:8.4} mm p-p  mode {}",
+            m.freq_hz,
+            m.x_pp_mm,
+            m.mode.map_or("-".into(), |m| m.to_string())
+        );
+    }
+    println!("  local maxima of each response:");
+    for p in &r.response_maxima {
+        println!(
+            "    {:>3} {:8.3} Hz  {:9.4} mm p-p  (X = {:.4} mm)  mode {}",
+            p.response,
+            p.freq_hz,
+            p.x_pp_mm,
+            p.mount_x_pp_mm,
+            p.mode.map_or("-".into(), |m| m.to_string())
+        );
+    }
+    for t in &r.turning_points {
+        println!("  turning point at {:.4} Hz, X = {:.4} mm p-p", t.freq_hz, t.x_pp_mm);
+    }
+    for b in r.branches.iter().filter(|b| !b.connected) {
+        println!(
+            "  isolated branch ({:?}, {} points): max X = {:.4} mm p-p at {:.3} Hz{}{}{}",
+            b.kind,
+            b.points.len(),
+            b.max_x_pp_mm,
+            b.max_freq_hz,
+            if b.exceeds_x_max { " — exceeds X_max: a steady state the sweep misses" } else { "" },
+            if b.beyond_data_range { " (beyond the data's amplitudes)" } else { "" },
+            if b.reaches_amplitude_limit { " (runs into the non-physical amplitude limit)" } else { "" },
+        );
+    }
+    if let Some(a) = &r.agreement {
+        println!(
+            "  continuation vs level set: |G - F|/F <= {:.1e}, |dX|/X <= {:.1e} over {} vertices, X_max differs by {:.1e}",
+            a.max_level_residual, a.max_relative_x_difference, a.vertices_compared, a.x_max_relative_difference
+        );
+    }
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&r)?;
+        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        println!("  wrote {}", path.display());
+    }
+    Ok(if r.stop.is_completed() { 0 } else { 3 })
+}

@@ -1,0 +1,253 @@
+//! The one-term harmonic balance engine for every system of shape
+//! `rho(xi, w) = sum_k w^k (A_k(X) (x) I3)(I_n (x) D_k) xi - phi` (Eqs. 17, 18, 21, 29, 31),
+//! with `xi = [q1_0, q1_s, q1_c, q2_0, ...]` (each variable `q0 + qs sin wt + qc cos wt`) and its
+//! analytic Jacobians in `xi` and in `w`.
+
+use crate::system::System;
+use nalgebra::{DMatrix, DVector};
+
+/// `D_0 = I3` and the paper's `D_1, D_2, D_3`: the `k`th time derivative of
+/// `[q0, qs, qc]` is `w^k D_k [q0, qs, qc]`.
+pub fn d_matrix(k: usize) -> [[f64; 3]; 3] {
+    match k % 4 {
+        0 if k == 0 => [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        0 => [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        1 => [[0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
+        2 => [[0.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]],
+        _ => [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]],
+    }
+}
+
+/// One system at one force amplitude `F` (0-p, N): the HBM problem `rho(xi, w) = 0`.
+#[derive(Clone, Debug)]
+pub struct HbmProblem<'a> {
+    pub system: &'a System,
+    pub force: f64,
+    d: Vec<[[f64; 3]; 3]>,
+    phi: DVector<f64>,
+}
+
+/// Residual and Jacobians at one point.
+pub struct Linearisation {
+    pub residual: DVector<f64>,
+    pub d_xi: DMatrix<f64>,
+    pub d_w: DVector<f64>,
+}
+
+impl<'a> HbmProblem<'a> {
+    pub fn new(system: &'a System, force: f64) -> Self {
+        let n = system.dim();
+        let mut phi = DVector::zeros(3 * n);
+        for (i, &f) in system.forcing.iter().enumerate() {
+            phi[3 * i + 2] = f * force; // F cos wt: the cosine component
+        }
+        let d = (0..=system.order()).map(d_matrix).collect();
+        HbmProblem { system, force, d, phi }
+    }
+
+    pub fn dim(&self) -> usize {
+        3 * self.system.dim()
+    }
+
+    /// Sine and cosine components of `selector . q`.
+    pub fn harmonic(&self, xi: &DVector<f64>, selector: &[f64]) -> (f64, f64) {
+        selector.iter().enumerate().fold((0.0, 0.0), |(s, c), (i, &b)| (s + b * xi[3 * i + 1], c + b * xi[3 * i + 2]))
+    }
+
+    /// Peak-to-peak amplitude of `selector . q` (m).
+    pub fn amplitude_pp(&self, xi: &DVector<f64>, selector: &[f64]) -> f64 {
+        let (s, c) = self.harmonic(xi, selector);
+        2.0 * s.hypot(c)
+    }
+
+    /// The mount amplitude `X` (m p-p) on which the parameters depend.
+    pub fn mount_amplitude_pp(&self, xi: &DVector<f64>) -> f64 {
+        self.amplitude_pp(xi, &self.system.amplitude)
+    }
+
+    /// `y = sum_k w^k (A_k ⊗ D_k) xi` with the matrices `A_k` given.
+    fn apply(&self, a: &[DMatrix<f64>], xi: &DVector<f64>, w: f64, derivative_in_w: bool) -> DVector<f64> {
+        let n = self.system.dim();
+        let mut out = DVector::zeros(3 * n);
+        for (k, ak) in a.iter().enumerate() {
+            let wk = if derivative_in_w {
+                if k == 0 {
+                    continue;
+                }
+                k as f64 * w.powi(k as i32 - 1)
+            } else {
+                w.powi(k as i32)
+            };
+            let dk = &self.d[k];
+            for j in 0..n {
+                let q = [xi[3 * j], xi[3 * j + 1], xi[3 * j + 2]];
+                let dq = [
+                    dk[0][0] * q[0] + dk[0][1] * q[1] + dk[0][2] * q[2],
+                    dk[1][0] * q[0] + dk[1][1] * q[1] + dk[1][2] * q[2],
+                    dk[2][0] * q[0] + dk[2][1] * q[1] + dk[2][2] * q[2],
+                ];
+                for i in 0..n {
+                    let aij = ak[(i, j)] * wk;
+                    if aij != 0.0 {
+                        for c in 0..3 {
+                            out[3 * i + c] += aij * dq[c];
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// `A_k(X)` and `dA_k/dX` evaluated.
+    pub fn coefficient_matrices(&self, x_pp_m: f64) -> (Vec<DMatrix<f64>>, Vec<DMatrix<f64>>) {
+        let n = self.system.dim();
+        let mut a = Vec::with_capacity(self.system.coeffs.len());
+        let mut da = Vec::with_capacity(self.system.coeffs.len());
+        for ak in &self.system.coeffs {
+            let mut m = DMatrix::zeros(n, n);
+            let mut dm = DMatrix::zeros(n, n);
+            for i in 0..n {
+                for j in 0..n {
+                    let (v, d) = ak[i * n + j].eval_with_derivative(x_pp_m);
+                    m[(i, j)] = v;
+                    dm[(i, j)] = d;
+                }
+            }
+            a.push(m);
+            da.push(dm);
+        }
+        (a, da)
+    }
+
+    pub fn residual(&self, xi: &DVector<f64>, w: f64) -> DVector<f64> {
+        let x = self.mount_amplitude_pp(xi);
+        let (a, _) = self.coefficient_matrices(x);
+        self.apply(&a, xi, w, false) - &self.phi
+    }
+
+    /// Residual with its analytic Jacobians: `d rho/d xi = sum_k w^k A_k ⊗ D_k + v (dX/d xi)^T`
+    /// with `v = sum_k w^k (A_k' ⊗ D_k) xi`, and `d rho/d w = sum_k k w^(k-1) (A_k ⊗ D_k) xi`.
+    pub fn linearise(&self, xi: &DVector<f64>, w: f64) -> Linearisation {
+        let n = self.system.dim();
+        let m = 3 * n;
+        let x = self.mount_amplitude_pp(xi);
+        let (a, da) = self.coefficient_matrices(x);
+        let residual = self.apply(&a, xi, w, false) - &self.phi;
+        let d_w = self.apply(&a, xi, w, true);
+        let mut d_xi = DMatrix::zeros(m, m);
+        for (k, ak) in a.iter().enumerate() {
+            let wk = w.powi(k as i32);
+            let dk = &self.d[k];
+            for i in 0..n {
+                for j in 0..n {
+                    let aij = ak[(i, j)] * wk;
+                    if aij == 0.0 {
+                        continue;
+                    }
+                    for r in 0..3 {
+                        for c in 0..3 {
+                            d_xi[(3 * i + r, 3 * j + c)] += aij * dk[r][c];
+                        }
+                    }
+                }
+            }
+        }
+        // Amplitude dependence: X = 2 sqrt(s^2 + c^2), s = b . q_s, c = b . q_c.
+        let (s, c) = self.harmonic(xi, &self.system.amplitude);
+        let h = s.hypot(c);
+        if h > 0.0 {
+            let v = self.apply(&da, xi, w, false);
+            for (j, &b) in self.system.amplitude.iter().enumerate() {
+                if b == 0.0 {
+                    continue;
+                }
+                let dx_ds = 2.0 * s / h * b;
+                let dx_dc = 2.0 * c / h * b;
+                for r in 0..m {
+                    d_xi[(r, 3 * j + 1)] += v[r] * dx_ds;
+                    d_xi[(r, 3 * j + 2)] += v[r] * dx_dc;
+                }
+            }
+        }
+        Linearisation { residual, d_xi, d_w }
+    }
+
+    /// The one-term HBM state for the linear response at a frozen amplitude: `q = Re(Z e^{iwt})`
+    /// gives `q_s = -Im Z`, `q_c = Re Z`. Used for start guesses.
+    pub fn state_from_complex(&self, z: &[nalgebra::Complex<f64>]) -> DVector<f64> {
+        let mut xi = DVector::zeros(self.dim());
+        for (i, zi) in z.iter().enumerate() {
+            xi[3 * i + 1] = -zi.im;
+            xi[3 * i + 2] = zi.re;
+        }
+        xi
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mount::QuasiLinearMount;
+    use crate::system::{system_a, system_b, Bodies, ForceOn};
+    use crate::table::{paper_table, MountKind};
+
+    fn systems() -> Vec<System> {
+        let mut v = Vec::new();
+        for kind in [MountKind::InertiaTrack, MountKind::FreeDecoupler] {
+            let m = QuasiLinearMount::from_table(&paper_table(kind), 3, "t").unwrap();
+            v.push(system_a(&m.transfer(), m.constraints(), 120.0));
+            for f in [ForceOn::Engine, ForceOn::Chassis] {
+                v.push(system_b(&m.transfer(), m.constraints(), &Bodies::default(), f));
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn jacobians_match_finite_differences() {
+        for sys in systems() {
+            let p = HbmProblem::new(&sys, 150.0);
+            let m = p.dim();
+            let xi = DVector::from_fn(m, |i, _| {
+                let scale = if sys.variables[i / 3].kind == crate::system::VariableKind::Force { 300.0 } else { 6e-4 };
+                scale * (0.3 + ((i * 7919) % 13) as f64 / 13.0) * if i % 2 == 0 { 1.0 } else { -1.0 }
+            });
+            let w = 2.0 * std::f64::consts::PI * 12.0;
+            let lin = p.linearise(&xi, w);
+            for j in 0..m {
+                let h = 1e-6 * xi[j].abs().max(1e-9);
+                let mut xp = xi.clone();
+                let mut xm = xi.clone();
+                xp[j] += h;
+                xm[j] -= h;
+                let fd = (p.residual(&xp, w) - p.residual(&xm, w)) / (2.0 * h);
+                let col = lin.d_xi.column(j);
+                let err = (&fd - col).norm();
+                assert!(err <= 1e-6 * fd.norm().max(1e-3), "{}: column {j}: {err} vs {}", sys.name, fd.norm());
+            }
+            let hw = 1e-5 * w;
+            let fd = (p.residual(&xi, w + hw) - p.residual(&xi, w - hw)) / (2.0 * hw);
+            assert!((&fd - &lin.d_w).norm() <= 1e-7 * fd.norm(), "{}: d/dw", sys.name);
+            assert!((&lin.residual - p.residual(&xi, w)).norm() == 0.0);
+        }
+    }
+
+    #[test]
+    fn d_matrices_are_time_derivatives() {
+        // D_2 = D_1^2, D_3 = D_1^3 on the harmonic part.
+        let mul = |a: [[f64; 3]; 3], b: [[f64; 3]; 3]| {
+            let mut c = [[0.0; 3]; 3];
+            for i in 0..3 {
+                for j in 0..3 {
+                    for k in 0..3 {
+                        c[i][j] += a[i][k] * b[k][j];
+                    }
+                }
+            }
+            c
+        };
+        assert_eq!(mul(d_matrix(1), d_matrix(1)), d_matrix(2));
+        assert_eq!(mul(d_matrix(2), d_matrix(1)), d_matrix(3));
+    }
+}

@@ -1,0 +1,409 @@
+//! The independent check of the continuation: at a fixed amplitude every system is linear, so
+//! the response curve for force `F` is the level set `G(w, X) = F` of
+//! `G = (X_pp / 2) / |H_x(w, X)|`. The grid of `G` is computed once per system and contoured
+//! for any force (marching squares, every vertex placed exactly on its grid edge), which gives
+//! every branch on the band, including closed (isolated) ones no sweep from the band's start
+//! can reach.
+
+use crate::linear::{level_function, receptance};
+use crate::system::System;
+use serde::Serialize;
+use std::collections::HashMap;
+
+pub const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
+
+/// `G` sampled on a frequency x amplitude grid.
+#[derive(Clone, Debug)]
+pub struct LevelGrid {
+    pub freqs_hz: Vec<f64>,
+    /// m p-p, log-spaced.
+    pub xs_pp_m: Vec<f64>,
+    /// `g[i * xs.len() + j] = G(freqs[i], xs[j])`, N 0-p.
+    pub g: Vec<f64>,
+}
+
+/// How a level-set branch sits in the band.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BranchKind {
+    /// Contains the start of the band's lowest-amplitude solution: what a sweep follows.
+    Connected,
+    /// A closed curve inside the band.
+    IsolatedClosed,
+    /// An open curve that does not contain the start (ends at the band's edges or at the
+    /// amplitude limit).
+    IsolatedOpen,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelPoint {
+    pub freq_hz: f64,
+    pub x_pp_m: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelBranch {
+    pub kind: BranchKind,
+    pub points: Vec<LevelPoint>,
+    /// Whether an end lies on the amplitude limit of the grid (non-physical region or cap).
+    pub reaches_amplitude_limit: bool,
+    /// Frequency spacing of the grid it was contoured on, Hz.
+    pub grid_step_hz: f64,
+}
+
+impl LevelBranch {
+    pub fn max_x(&self) -> Option<&LevelPoint> {
+        self.points.iter().max_by(|a, b| a.x_pp_m.total_cmp(&b.x_pp_m))
+    }
+}
+
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct GridSettings {
+    pub freq_from_hz: f64,
+    pub freq_to_hz: f64,
+    pub freq_count: usize,
+    pub x_from_pp_m: f64,
+    /// Upper amplitude; lowered to the first amplitude where a constraint fails.
+    pub x_to_pp_m: f64,
+    pub x_count: usize,
+}
+
+impl Default for GridSettings {
+    fn default() -> Self {
+        GridSettings {
+            freq_from_hz: 0.5,
+            freq_to_hz: 50.0,
+            freq_count: 500,
+            x_from_pp_m: 1e-6,
+            x_to_pp_m: 8e-3,
+            x_count: 240,
+        }
+    }
+}
+
+impl LevelGrid {
+    pub fn new(system: &System, settings: &GridSettings) -> LevelGrid {
+        let (f_lo, f_hi) = if settings.freq_from_hz <= settings.freq_to_hz {
+            (settings.freq_from_hz, settings.freq_to_hz)
+        } else {
+            (settings.freq_to_hz, settings.freq_from_hz)
+        };
+        let mut x_hi = settings.x_to_pp_m;
+        if let Some((limit, _)) = system.amplitude_limit(x_hi) {
+            x_hi = limit * (1.0 - 1e-9);
+        }
+        let x_lo = settings.x_from_pp_m.min(0.5 * x_hi);
+        let nf = settings.freq_count.max(2);
+        let nx = settings.x_count.max(2);
+        let freqs_hz = crate::linear::linspace(f_lo, f_hi, nf);
+        let xs_pp_m: Vec<f64> = (0..nx).map(|j| x_lo * (x_hi / x_lo).powf(j as f64 / (nx - 1) as f64)).collect();
+        let mut g = Vec::with_capacity(nf * nx);
+        for &f in &freqs_hz {
+            for &x in &xs_pp_m {
+                g.push(level_function(system, TWO_PI * f, x));
+            }
+        }
+        LevelGrid { freqs_hz, xs_pp_m, g }
+    }
+
+    fn at(&self, i: usize, j: usize) -> f64 {
+        self.g[i * self.xs_pp_m.len() + j]
+    }
+
+    /// All branches of `G = force` on the grid.
+    pub fn branches(&self, system: &System, force: f64) -> Vec<LevelBranch> {
+        let nf = self.freqs_hz.len();
+        let nx = self.xs_pp_m.len();
+        let above = |i: usize, j: usize| self.at(i, j) > force;
+        // Edge ids: horizontal (i,j)-(i+1,j) -> 2*(i*nx+j); vertical (i,j)-(i,j+1) -> 2*(i*nx+j)+1.
+        let h_edge = |i: usize, j: usize| 2 * (i * nx + j);
+        let v_edge = |i: usize, j: usize| 2 * (i * nx + j) + 1;
+        let mut adjacency: HashMap<usize, Vec<usize>> = HashMap::new();
+        let mut segments: Vec<(usize, usize)> = Vec::new();
+        for i in 0..nf - 1 {
+            for j in 0..nx - 1 {
+                let c = [above(i, j), above(i + 1, j), above(i + 1, j + 1), above(i, j + 1)];
+                // edges: bottom (x = xs[j]), right (f = freqs[i+1]), top, left
+                let e = [h_edge(i, j), v_edge(i + 1, j), h_edge(i, j + 1), v_edge(i, j)];
+                let crossing: Vec<usize> = (0..4).filter(|&k| c[k] != c[(k + 1) % 4]).collect();
+                let mut add = |a: usize, b: usize| {
+                    let s = segments.len();
+                    segments.push((e[a], e[b]));
+                    adjacency.entry(e[a]).or_default().push(s);
+                    adjacency.entry(e[b]).or_default().push(s);
+                };
+                match crossing.len() {
+                    2 => add(crossing[0], crossing[1]),
+                    4 => {
+                        // Saddle: decide by the centre value.
+                        let centre =
+                            0.25 * (self.at(i, j) + self.at(i + 1, j) + self.at(i + 1, j + 1) + self.at(i, j + 1));
+                        if (centre > force) == c[0] {
+                            add(0, 1);
+                            add(2, 3);
+                        } else {
+                            add(0, 3);
+                            add(1, 2);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+        // Chain segments into polylines of edge ids.
+        let mut used = vec![false; segments.len()];
+        let mut chains: Vec<(Vec<usize>, bool)> = Vec::new();
+        let degree = |e: usize| adjacency.get(&e).map_or(0, |v| v.len());
+        let mut order: Vec<usize> = (0..segments.len()).collect();
+        // Start open chains at their ends first.
+        order.sort_by_key(|&s| (degree(segments[s].0).min(degree(segments[s].1)) != 1) as u8);
+        for &s0 in &order {
+            if used[s0] {
+                continue;
+            }
+            let (a, b) = segments[s0];
+            let (start, mut cur) = if degree(b) == 1 && degree(a) != 1 { (b, a) } else { (a, b) };
+            used[s0] = true;
+            let mut chain = vec![start, cur];
+            let mut closed = false;
+            loop {
+                let next = adjacency[&cur].iter().copied().find(|&s| !used[s]);
+                let Some(s) = next else { break };
+                used[s] = true;
+                let (p, q) = segments[s];
+                cur = if p == cur { q } else { p };
+                if cur == start {
+                    closed = true;
+                    chain.push(cur);
+                    break;
+                }
+                chain.push(cur);
+            }
+            chains.push((chain, closed));
+        }
+        // Place every vertex exactly on its edge.
+        let mut cache: HashMap<usize, LevelPoint> = HashMap::new();
+        let mut vertex = |e: usize| -> LevelPoint {
+            cache
+                .entry(e)
+                .or_insert_with(|| {
+                    let node = e / 2;
+                    let (i, j) = (node / nx, node % nx);
+                    let (f_a, x_a, f_b, x_b) = if e % 2 == 0 {
+                        (self.freqs_hz[i], self.xs_pp_m[j], self.freqs_hz[i + 1], self.xs_pp_m[j])
+                    } else {
+                        (self.freqs_hz[i], self.xs_pp_m[j], self.freqs_hz[i], self.xs_pp_m[j + 1])
+                    };
+                    let g = |t: f64| {
+                        let f = f_a + (f_b - f_a) * t;
+                        let x = x_a * (x_b / x_a).powf(t);
+                        level_function(system, TWO_PI * f, x) - force
+                    };
+                    let t = bisect_root(&g, 0.0, 1.0);
+                    LevelPoint { freq_hz: f_a + (f_b - f_a) * t, x_pp_m: x_a * (x_b / x_a).powf(t) }
+                })
+                .clone()
+        };
+        let on_x_top = |e: usize| e % 2 == 1 && (e / 2) % nx == nx - 2 || e % 2 == 0 && (e / 2) % nx == nx - 1;
+        let on_left = |e: usize| e % 2 == 1 && (e / 2) / nx == 0;
+        let mut out: Vec<LevelBranch> = chains
+            .into_iter()
+            .map(|(chain, closed)| {
+                let ends_top = !closed && (on_x_top(chain[0]) || on_x_top(*chain.last().unwrap()));
+                let points = chain.iter().map(|&e| vertex(e)).collect();
+                let kind = if closed { BranchKind::IsolatedClosed } else { BranchKind::IsolatedOpen };
+                let _ = on_left;
+                LevelBranch {
+                    kind,
+                    points,
+                    reaches_amplitude_limit: ends_top,
+                    grid_step_hz: self.freqs_hz[1] - self.freqs_hz[0],
+                }
+            })
+            .collect();
+        // The connected branch: the one through the lowest crossing of the band's start edge.
+        let f_start = self.freqs_hz[0];
+        let mut best: Option<(usize, usize, f64)> = None;
+        for (b, br) in out.iter().enumerate() {
+            if br.kind == BranchKind::IsolatedClosed {
+                continue;
+            }
+            for (k, p) in br.points.iter().enumerate() {
+                if (p.freq_hz - f_start).abs() <= 1e-12 * f_start.max(1.0) && best.is_none_or(|(_, _, x)| p.x_pp_m < x)
+                {
+                    best = Some((b, k, p.x_pp_m));
+                }
+            }
+        }
+        if let Some((b, k, _)) = best {
+            out[b].kind = BranchKind::Connected;
+            if k != 0 {
+                out[b].points.reverse();
+            }
+        }
+        out.sort_by_key(|b| b.kind != BranchKind::Connected);
+        out
+    }
+}
+
+/// Root of a continuous `g` with a sign change on `[a, b]`, by bisection with a secant finish.
+pub fn bisect_root(g: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let mut ga = g(a);
+    let gb = g(b);
+    if ga == 0.0 {
+        return a;
+    }
+    if gb == 0.0 {
+        return b;
+    }
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        let gm = g(m);
+        if gm == 0.0 || (b - a) < 1e-15 {
+            return m;
+        }
+        if gm.signum() == ga.signum() {
+            a = m;
+            ga = gm;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// Central-difference partial derivatives of `G` in `w` (rad/s) and `X` (m).
+pub fn level_gradient(system: &System, w: f64, x: f64) -> (f64, f64) {
+    let hw = 1e-6 * w;
+    let hx = 1e-6 * x;
+    let gw = (level_function(system, w + hw, x) - level_function(system, w - hw, x)) / (2.0 * hw);
+    let gx = (level_function(system, w, x + hx) - level_function(system, w, x - hx)) / (2.0 * hx);
+    (gw, gx)
+}
+
+/// The amplitude on `G = force` at frequency `freq_hz` nearest `x_guess` (Newton in `ln X`).
+pub fn amplitude_on_level(system: &System, force: f64, freq_hz: f64, x_guess: f64) -> Option<f64> {
+    let w = TWO_PI * freq_hz;
+    let mut lx = x_guess.ln();
+    for _ in 0..60 {
+        let x = lx.exp();
+        let g = level_function(system, w, x) / force - 1.0;
+        let h = 1e-6;
+        let gp = level_function(system, w, (lx + h).exp()) / force - 1.0;
+        let gm = level_function(system, w, (lx - h).exp()) / force - 1.0;
+        let d = (gp - gm) / (2.0 * h);
+        if d == 0.0 || !d.is_finite() {
+            return None;
+        }
+        if g.abs() < 1e-14 {
+            return Some(x);
+        }
+        let step = (g / d).clamp(-0.2, 0.2);
+        lx -= step;
+        if step.abs() < 1e-13 {
+            return Some(lx.exp());
+        }
+    }
+    let x = lx.exp();
+    ((level_function(system, w, x) / force - 1.0).abs() < 1e-11).then_some(x)
+}
+
+/// Refines a peak of the mount amplitude on `G = force` near the vertex `(freq_hz, x_pp_m)`:
+/// golden-section search of `ln X` along the curve itself (each trial point is a step along the
+/// level set's tangent, corrected back onto it along the gradient), which works at sharp tips
+/// next to folds where `X(w)` is not single-valued.
+pub fn refine_mount_peak(system: &System, force: f64, freq_hz: f64, x_pp_m: f64, reach: f64) -> Option<LevelPoint> {
+    // Coordinates q = (f in Hz, ln X); h(q) = ln G - ln F.
+    let h = |q: [f64; 2]| (level_function(system, TWO_PI * q[0], q[1].exp()) / force).ln();
+    let grad = |q: [f64; 2]| {
+        let (ef, el) = (1e-7 * q[0].abs().max(1e-3), 1e-7);
+        [
+            (h([q[0] + ef, q[1]]) - h([q[0] - ef, q[1]])) / (2.0 * ef),
+            (h([q[0], q[1] + el]) - h([q[0], q[1] - el])) / (2.0 * el),
+        ]
+    };
+    let correct = |mut q: [f64; 2]| -> Option<[f64; 2]> {
+        for _ in 0..50 {
+            let v = h(q);
+            if !v.is_finite() {
+                return None;
+            }
+            if v.abs() < 1e-14 {
+                return Some(q);
+            }
+            let g = grad(q);
+            let n2 = g[0] * g[0] + g[1] * g[1];
+            if n2 == 0.0 || !n2.is_finite() {
+                return None;
+            }
+            q = [q[0] - v * g[0] / n2, q[1] - v * g[1] / n2];
+        }
+        (h(q).abs() < 1e-11).then_some(q)
+    };
+    let q0 = correct([freq_hz, x_pp_m.ln()])?;
+    let g0 = grad(q0);
+    let n0 = g0[0].hypot(g0[1]);
+    let t = [-g0[1] / n0, g0[0] / n0];
+    let at = |s: f64| correct([q0[0] + s * t[0], q0[1] + s * t[1]]);
+    let objective = |s: f64| at(s).map_or(f64::NEG_INFINITY, |q| q[1]);
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (-reach, reach);
+    let mut c = b - phi * (b - a);
+    let mut d = a + phi * (b - a);
+    let (mut fc, mut fd) = (objective(c), objective(d));
+    for _ in 0..200 {
+        if (b - a) < 1e-13 * reach {
+            break;
+        }
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - phi * (b - a);
+            fc = objective(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + phi * (b - a);
+            fd = objective(d);
+        }
+    }
+    let q = at(0.5 * (a + b))?;
+    Some(LevelPoint { freq_hz: q[0], x_pp_m: q[1].exp() })
+}
+
+/// How far along the curve (in `(f Hz, ln X)`) a vertex peak's refinement may look: the
+/// distance to its neighbours, at least one grid step.
+fn peak_reach(branch: &LevelBranch, before: &LevelPoint, at: &LevelPoint, after: &LevelPoint) -> f64 {
+    let d = |p: &LevelPoint| (p.freq_hz - at.freq_hz).hypot((p.x_pp_m / at.x_pp_m).ln());
+    d(before).max(d(after)).max(branch.grid_step_hz)
+}
+
+/// Local maxima of the mount amplitude along a level-set branch, refined.
+pub fn branch_mount_maxima(system: &System, force: f64, branch: &LevelBranch) -> Vec<LevelPoint> {
+    let p = &branch.points;
+    let mut out = Vec::new();
+    for k in 1..p.len().saturating_sub(1) {
+        if p[k].x_pp_m >= p[k - 1].x_pp_m && p[k].x_pp_m > p[k + 1].x_pp_m {
+            let reach = peak_reach(branch, &p[k - 1], &p[k], &p[k + 1]);
+            let refined = refine_mount_peak(system, force, p[k].freq_hz, p[k].x_pp_m, reach);
+            out.push(refined.filter(|r| r.x_pp_m >= p[k].x_pp_m * (1.0 - 1e-12)).unwrap_or_else(|| p[k].clone()));
+        }
+    }
+    if branch.kind == BranchKind::IsolatedClosed && p.len() > 2 {
+        // The closing vertex repeats the first one: check the seam too.
+        let n = p.len() - 1;
+        if p[0].x_pp_m >= p[n - 1].x_pp_m && p[0].x_pp_m > p[1].x_pp_m {
+            let reach = peak_reach(branch, &p[n - 1], &p[0], &p[1]);
+            let refined = refine_mount_peak(system, force, p[0].freq_hz, p[0].x_pp_m, reach);
+            out.push(refined.filter(|r| r.x_pp_m >= p[0].x_pp_m * (1.0 - 1e-12)).unwrap_or_else(|| p[0].clone()));
+        }
+    }
+    out
+}
+
+/// Amplitude (m p-p) of a response at a level-set point with force `force`.
+pub fn response_amplitude_pp(system: &System, selector: &[f64], force: f64, p: &LevelPoint) -> f64 {
+    receptance(system, selector, TWO_PI * p.freq_hz, p.x_pp_m).map_or(f64::NAN, |h| 2.0 * force * h.norm())
+}

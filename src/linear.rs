@@ -1,0 +1,154 @@
+//! The system at a frozen amplitude is linear: complex receptances `H(w, X)` (m/N, with phase)
+//! and the level-set function `G(w, X) = (X_pp / 2) / |H_x(w, X)|`, the force (0-p) that makes
+//! the mount amplitude equal `X` at `w`.
+
+use crate::system::System;
+use nalgebra::{Complex, DMatrix, DVector};
+
+/// Complex response `Z` of every variable to a unit force `1 cos wt`, with the parameters frozen
+/// at `x_pp_m`: `sum_k (i w)^k A_k(X) Z = forcing`. `None` where the matrix is singular.
+pub fn unit_response(system: &System, w: f64, x_pp_m: f64) -> Option<DVector<Complex<f64>>> {
+    let n = system.dim();
+    let mut m = DMatrix::<Complex<f64>>::zeros(n, n);
+    let s = Complex::new(0.0, w);
+    let mut sk = Complex::new(1.0, 0.0);
+    for ak in &system.coeffs {
+        for i in 0..n {
+            for j in 0..n {
+                let p = &ak[i * n + j];
+                if !p.is_zero() {
+                    m[(i, j)] += sk * p.eval(x_pp_m);
+                }
+            }
+        }
+        sk *= s;
+    }
+    let rhs = DVector::from_iterator(n, system.forcing.iter().map(|&f| Complex::new(f, 0.0)));
+    m.lu().solve(&rhs)
+}
+
+/// `selector . Z`: receptance of one response (m/N), complex.
+pub fn receptance(system: &System, selector: &[f64], w: f64, x_pp_m: f64) -> Option<Complex<f64>> {
+    let z = unit_response(system, w, x_pp_m)?;
+    Some(selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum())
+}
+
+/// Force amplitude (N, 0-p) at which the mount amplitude is `x_pp_m` at `w`.
+pub fn level_function(system: &System, w: f64, x_pp_m: f64) -> f64 {
+    match receptance(system, &system.amplitude, w, x_pp_m) {
+        Some(h) if h.norm() > 0.0 => 0.5 * x_pp_m / h.norm(),
+        _ => f64::INFINITY,
+    }
+}
+
+/// One point of a linear FRF.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct FrfPoint {
+    pub freq_hz: f64,
+    /// |X_0p / F|, m/N.
+    pub magnitude_m_per_n: f64,
+    /// Phase of the response behind the force, degrees (negative: lagging).
+    pub phase_deg: f64,
+}
+
+/// Linear FRF of a response over frequencies (Hz) with the parameters frozen at `x_pp_m`.
+/// The phase is unwrapped along the frequency axis.
+pub fn linear_frf(system: &System, selector: &[f64], freqs_hz: &[f64], x_pp_m: f64) -> Vec<FrfPoint> {
+    let mut out: Vec<FrfPoint> = Vec::with_capacity(freqs_hz.len());
+    let mut prev: Option<f64> = None;
+    for &f in freqs_hz {
+        let w = 2.0 * std::f64::consts::PI * f;
+        let Some(h) = receptance(system, selector, w, x_pp_m) else { continue };
+        let mut phase = h.arg().to_degrees();
+        if let Some(p) = prev {
+            while phase - p > 180.0 {
+                phase -= 360.0;
+            }
+            while phase - p < -180.0 {
+                phase += 360.0;
+            }
+        }
+        prev = Some(phase);
+        out.push(FrfPoint { freq_hz: f, magnitude_m_per_n: h.norm(), phase_deg: phase });
+    }
+    out
+}
+
+/// Evenly spaced frequencies, both ends included.
+pub fn linspace(from: f64, to: f64, count: usize) -> Vec<f64> {
+    if count < 2 {
+        return vec![from];
+    }
+    (0..count).map(|i| from + (to - from) * i as f64 / (count - 1) as f64).collect()
+}
+
+/// A mode of the system frozen at one amplitude: a root pair `s = -zeta wn +- i wd` of
+/// `det(sum_k s^k A_k(X)) = 0`.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Mode {
+    /// Damped natural frequency `Im(s) / 2 pi`, Hz.
+    pub freq_hz: f64,
+    /// Undamped natural frequency `|s| / 2 pi`, Hz.
+    pub natural_freq_hz: f64,
+    pub damping_ratio: f64,
+}
+
+/// The characteristic polynomial `det(sum_k s^k A_k(X))` in `s`, by cofactor expansion.
+pub fn characteristic_polynomial(system: &System, x_pp_m: f64) -> crate::poly::Poly {
+    use crate::poly::Poly;
+    let n = system.dim();
+    let entries: Vec<Poly> =
+        (0..n * n).map(|ij| Poly::new(system.coeffs.iter().map(|ak| ak[ij].eval(x_pp_m)).collect())).collect();
+    fn det(m: &[Poly], n: usize) -> Poly {
+        if n == 1 {
+            return m[0].clone();
+        }
+        let mut total = Poly::zero();
+        for c in 0..n {
+            if m[c].is_zero() {
+                continue;
+            }
+            let minor: Vec<Poly> = (1..n)
+                .flat_map(|r| (0..n).filter(move |&k| k != c).map(move |k| (r, k)))
+                .map(|(r, k)| m[r * n + k].clone())
+                .collect();
+            let term = m[c].mul(&det(&minor, n - 1));
+            total = total.add(&if c % 2 == 0 { term } else { term.scale(-1.0) });
+        }
+        total
+    }
+    det(&entries, n)
+}
+
+/// Oscillatory modes (complex root pairs) of the system frozen at `x_pp_m`, by frequency.
+pub fn modes(system: &System, x_pp_m: f64) -> Vec<Mode> {
+    let w_ref = 100.0; // rad/s: keeps the companion matrix well scaled
+    let p = characteristic_polynomial(system, x_pp_m).rescaled(1.0, 1.0 / w_ref);
+    let d = p.degree();
+    if d == 0 {
+        return Vec::new();
+    }
+    let lead = p.coeffs[d];
+    let mut companion = DMatrix::<f64>::zeros(d, d);
+    for i in 1..d {
+        companion[(i, i - 1)] = 1.0;
+    }
+    for i in 0..d {
+        companion[(i, d - 1)] = -p.coeffs[i] / lead;
+    }
+    let mut out: Vec<Mode> = companion
+        .complex_eigenvalues()
+        .iter()
+        .filter(|z| z.im > 1e-9)
+        .map(|z| {
+            let s = z * w_ref;
+            Mode {
+                freq_hz: s.im / (2.0 * std::f64::consts::PI),
+                natural_freq_hz: s.norm() / (2.0 * std::f64::consts::PI),
+                damping_ratio: -s.re / s.norm(),
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| a.freq_hz.total_cmp(&b.freq_hz));
+    out
+}

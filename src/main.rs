@@ -1,0 +1,60 @@
+//! The `mountfrf` binary: parses arguments, turns them into the library's objects, prints and
+//! writes what they return. Exit codes: 0 done, 1 failed, 2 bad input, 3 finished with
+//! incomplete results (a sweep stopped early, a target not reachable), 130 interrupted.
+
+mod commands;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "mountfrf",
+    version,
+    about = "Nonlinear frequency responses of quarter-vehicle models with amplitude-sensitive hydraulic engine mounts (Lee & Singh): one-term HBM, arc-length continuation, level-set check"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the polynomial fits of the mount parameters (Tables 2 and 4) beside the paper's.
+    Fit(commands::fit::FitArgs),
+    /// One nonlinear frequency sweep: force for a target X_max (or a given force), maxima,
+    /// turning points, isolated branches, method agreement.
+    Sweep(commands::sweep::SweepArgs),
+}
+
+/// An error with the exit code it maps to.
+#[derive(Debug)]
+pub struct Failure {
+    pub code: u8,
+    pub error: anyhow::Error,
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure { code: 1, error: e.into() }
+    }
+}
+
+pub fn bad_input(error: impl Into<anyhow::Error>) -> Failure {
+    Failure { code: 2, error: error.into() }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Fit(args) => commands::fit::run(args),
+        Command::Sweep(args) => commands::sweep::run(args),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(f) => {
+            eprintln!("error: {:#}", f.error);
+            ExitCode::from(f.code)
+        }
+    }
+}

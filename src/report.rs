@@ -1,0 +1,210 @@
+//! One analysed case as data a script reads: the force and `X_max`, the maxima, every branch
+//! (the continuation's connected branch and the level set's isolated ones), turning points, how
+//! the sweep ended, and how well the two methods agree. Serialised as the `--json` output.
+
+use crate::analysis::{
+    compare_methods, force_for_x_max, isolated_branches, linear_modes_hz, nearest_mode, peaks_of, sweep_x_max,
+    Agreement, AnalysisError, IsolatedBranch, Peak,
+};
+use crate::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver, Sweep, SweepStats};
+use crate::hbm::HbmProblem;
+use crate::levelset::{BranchKind, GridSettings, LevelGrid};
+use crate::system::System;
+use serde::Serialize;
+use serde_json::{Map, Value};
+
+/// How the force of a case is set.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum Forcing {
+    /// Force amplitude, N 0-p.
+    ForceN(f64),
+    /// Target largest mount amplitude on the connected branch, mm p-p.
+    XMaxPpMm(f64),
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct MaximumEntry {
+    pub freq_hz: f64,
+    pub x_pp_mm: f64,
+    pub mode: Option<usize>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TurningEntry {
+    pub freq_hz: f64,
+    pub x_pp_mm: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BranchEntry {
+    pub connected: bool,
+    /// `continuation` or `level_set`.
+    pub method: &'static str,
+    pub kind: BranchKind,
+    /// Largest mount amplitude on the branch and where.
+    pub max_x_pp_mm: f64,
+    pub max_freq_hz: f64,
+    /// Isolated only: exceeds the connected branch's `X_max` (a steady state the sweep misses).
+    pub exceeds_x_max: bool,
+    /// Isolated only: its maximum lies beyond the data's amplitudes (extrapolated fit).
+    pub beyond_data_range: bool,
+    pub reaches_amplitude_limit: bool,
+    pub points: Vec<Map<String, Value>>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CaseReport {
+    pub system: String,
+    pub inputs: Value,
+    pub force_n: f64,
+    pub x_max_pp_mm: f64,
+    pub x_max_freq_hz: f64,
+    pub maxima: Vec<MaximumEntry>,
+    pub response_maxima: Vec<Peak>,
+    pub linear_modes_hz: Vec<f64>,
+    pub branches: Vec<BranchEntry>,
+    pub turning_points: Vec<TurningEntry>,
+    pub stop: crate::continuation::StopReason,
+    pub stop_description: String,
+    pub agreement: Option<Agreement>,
+    pub stats: SweepStats,
+    /// Sweeps the inverse problem ran.
+    pub sweeps_run: usize,
+}
+
+/// Everything computed for one case, kept for sinks that need more than the report.
+pub struct Case {
+    pub report: CaseReport,
+    pub sweep: Sweep,
+    pub isolated: Vec<IsolatedBranch>,
+}
+
+fn point_map(system: &System, freq_hz: f64, x_pp_m: f64, responses: &[(String, f64)]) -> Map<String, Value> {
+    let _ = system;
+    let mut m = Map::new();
+    m.insert("freq_hz".into(), Value::from(freq_hz));
+    m.insert("x_pp_mm".into(), Value::from(x_pp_m * 1e3));
+    for (name, v) in responses {
+        if name != "x" {
+            m.insert(format!("{name}_pp_mm"), Value::from(v * 1e3));
+        }
+    }
+    m
+}
+
+/// Analyses one case: the force (given, or found for `X_max`), the connected branch by
+/// continuation, all other branches from the level set, maxima, agreement.
+pub fn analyse(
+    system: &System,
+    forcing: Forcing,
+    settings: &ContinuationSettings,
+    grid: Option<&LevelGrid>,
+    inputs: Value,
+) -> Result<Case, AnalysisError> {
+    let (force, sweep_result, runs) = match forcing {
+        Forcing::ForceN(f) => {
+            let problem = HbmProblem::new(system, f);
+            (f, sweep(&problem, settings, &mut NoObserver)?, 1)
+        }
+        Forcing::XMaxPpMm(x) => {
+            let r = force_for_x_max(system, x * 1e-3, settings)?;
+            (r.force, r.sweep, r.sweeps_run)
+        }
+    };
+    let problem = HbmProblem::new(system, force);
+    let (x_max_freq_hz, x_max) = sweep_x_max(&problem, &sweep_result, settings);
+    let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
+    let maxima = local_maxima(&problem, &sweep_result, &system.amplitude, settings)
+        .iter()
+        .map(|m| MaximumEntry { freq_hz: m.freq_hz, x_pp_mm: m.x_pp_m * 1e3, mode: nearest_mode(m.freq_hz, &modes) })
+        .collect();
+    let response_maxima = peaks_of(&problem, &sweep_result, settings, &modes);
+    let owned_grid;
+    let grid = match grid {
+        Some(g) => g,
+        None => {
+            owned_grid = LevelGrid::new(
+                system,
+                &GridSettings {
+                    freq_from_hz: settings.freq_from_hz,
+                    freq_to_hz: settings.freq_to_hz,
+                    ..Default::default()
+                },
+            );
+            &owned_grid
+        }
+    };
+    let level = grid.branches(system, force);
+    let agreement = level
+        .iter()
+        .find(|b| b.kind == BranchKind::Connected)
+        .map(|c| compare_methods(&problem, &sweep_result, c, settings));
+    let isolated = isolated_branches(system, force, &level, x_max);
+    let responses_at = |xi: &nalgebra::DVector<f64>| -> Vec<(String, f64)> {
+        system.responses.iter().map(|r| (r.name.clone(), problem.amplitude_pp(xi, &r.selector))).collect()
+    };
+    let mut branches = vec![BranchEntry {
+        connected: true,
+        method: "continuation",
+        kind: BranchKind::Connected,
+        max_x_pp_mm: x_max * 1e3,
+        max_freq_hz: x_max_freq_hz,
+        exceeds_x_max: false,
+        beyond_data_range: false,
+        reaches_amplitude_limit: !sweep_result.stop.is_completed(),
+        points: sweep_result
+            .points
+            .iter()
+            .map(|p| point_map(system, p.freq_hz(), p.x_pp_m, &responses_at(&p.xi)))
+            .collect(),
+    }];
+    for b in &isolated {
+        branches.push(BranchEntry {
+            connected: false,
+            method: "level_set",
+            kind: b.kind,
+            max_x_pp_mm: b.max_x_pp_mm,
+            max_freq_hz: b.max_freq_hz,
+            exceeds_x_max: b.exceeds_x_max,
+            beyond_data_range: b.beyond_data_range,
+            reaches_amplitude_limit: b.reaches_amplitude_limit,
+            points: b
+                .points
+                .iter()
+                .map(|p| {
+                    let r: Vec<(String, f64)> = system
+                        .responses
+                        .iter()
+                        .map(|r| {
+                            (r.name.clone(), crate::levelset::response_amplitude_pp(system, &r.selector, force, p))
+                        })
+                        .collect();
+                    point_map(system, p.freq_hz, p.x_pp_m, &r)
+                })
+                .collect(),
+        });
+    }
+    let report = CaseReport {
+        system: system.name.clone(),
+        inputs,
+        force_n: force,
+        x_max_pp_mm: x_max * 1e3,
+        x_max_freq_hz,
+        maxima,
+        response_maxima,
+        linear_modes_hz: modes,
+        branches,
+        turning_points: sweep_result
+            .turning_points
+            .iter()
+            .map(|t| TurningEntry { freq_hz: t.freq_hz, x_pp_mm: t.x_pp_mm })
+            .collect(),
+        stop: sweep_result.stop.clone(),
+        stop_description: sweep_result.stop.describe(),
+        agreement,
+        stats: sweep_result.stats.clone(),
+        sweeps_run: runs,
+    };
+    Ok(Case { report, sweep: sweep_result, isolated })
+}

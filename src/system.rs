@@ -1,0 +1,256 @@
+//! A vibrating system as data for the one HBM engine: polynomial matrix coefficients `A_k(X)`
+//! of `sum_k (d/dt)^k (A_k(X) q) = f`, the amplitude `X` as a linear combination of the
+//! variables, the forcing, and the responses a user reads. Systems A and B (Fig. 1) with any
+//! mount are built here; a third body or another isolator is another builder, not new solver code.
+
+use crate::mount::{Constraint, Transfer};
+use crate::poly::Poly;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum VariableKind {
+    Displacement,
+    Force,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Variable {
+    pub name: String,
+    pub kind: VariableKind,
+}
+
+/// A displacement the user reads, as `selector . q` (for example `x_e - x_c`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Response {
+    /// Short name: `xe`, `xc`, `x`.
+    pub name: String,
+    pub label: String,
+    pub selector: Vec<f64>,
+}
+
+/// Where the external force `F cos wt` acts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Hash)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForceOn {
+    Engine,
+    Chassis,
+}
+
+impl ForceOn {
+    pub fn label(self) -> &'static str {
+        match self {
+            ForceOn::Engine => "engine",
+            ForceOn::Chassis => "chassis",
+        }
+    }
+}
+
+/// Which quarter-vehicle model of Fig. 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Hash)]
+#[serde(rename_all = "kebab-case")]
+pub enum SystemKind {
+    A,
+    B,
+}
+
+/// Engine and chassis parameters (SI).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Bodies {
+    pub m_e_kg: f64,
+    pub m_c_kg: f64,
+    pub k_c_n_per_m: f64,
+    pub c_c_n_s_per_m: f64,
+}
+
+impl Default for Bodies {
+    /// The paper's values (Sections 3.5 and 3.6).
+    fn default() -> Self {
+        Bodies { m_e_kg: 120.0, m_c_kg: 270.0, k_c_n_per_m: 20e3, c_c_n_s_per_m: 1400.0 }
+    }
+}
+
+/// `sum_k (d/dt)^k A_k(X) q = forcing * F cos wt`, `X = 2 |amplitude . q|` (peak-to-peak).
+#[derive(Clone, Debug, Serialize)]
+pub struct System {
+    pub name: String,
+    pub variables: Vec<Variable>,
+    /// `A_0 .. A_K`, each `n x n` row-major, entries polynomials in `X` (m p-p).
+    pub coeffs: Vec<Vec<Poly>>,
+    /// The mount's relative displacement, as a combination of the variables.
+    pub amplitude: Vec<f64>,
+    /// Row weights of the force `F cos wt`.
+    pub forcing: Vec<f64>,
+    pub responses: Vec<Response>,
+    /// Quantities that must stay positive over the reached amplitudes.
+    pub constraints: Vec<Constraint>,
+    /// Amplitudes (m p-p) covered by the mount data the fits came from, where known.
+    pub data_range_pp_m: Option<(f64, f64)>,
+}
+
+impl System {
+    pub fn dim(&self) -> usize {
+        self.variables.len()
+    }
+
+    pub fn order(&self) -> usize {
+        self.coeffs.len() - 1
+    }
+
+    pub fn response(&self, name: &str) -> Option<&Response> {
+        self.responses.iter().find(|r| r.name == name)
+    }
+
+    /// The first constraint violated at amplitude `x_pp_m`, with its value.
+    pub fn violated_constraint(&self, x_pp_m: f64) -> Option<(&str, f64)> {
+        self.constraints.iter().find_map(|c| {
+            let v = c.poly.eval(x_pp_m);
+            (v <= 0.0 || !v.is_finite()).then_some((c.name.as_str(), v))
+        })
+    }
+
+    /// Smallest amplitude in `(0, hi]` at which a constraint fails.
+    pub fn amplitude_limit(&self, hi_pp_m: f64) -> Option<(f64, String)> {
+        self.constraints
+            .iter()
+            .filter_map(|c| c.poly.first_nonpositive(0.0, hi_pp_m).map(|x| (x, c.name.clone())))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    /// The same system in other units: forces times `force_scale`, lengths times
+    /// `length_scale` (Section 3.7's N -> mN, m -> mm is `1e3, 1e3`). Every equation is a force
+    /// balance (the mount row `D f_H = N x` is scaled by the force unit too).
+    pub fn rescaled(&self, force_scale: f64, length_scale: f64) -> System {
+        let n = self.dim();
+        let var_scale: Vec<f64> = self
+            .variables
+            .iter()
+            .map(|v| match v.kind {
+                VariableKind::Displacement => length_scale,
+                VariableKind::Force => force_scale,
+            })
+            .collect();
+        let coeffs = self
+            .coeffs
+            .iter()
+            .map(|a| {
+                (0..n * n)
+                    .map(|ij| {
+                        let j = ij % n;
+                        // A'(X') = Fs A(X'/Ls) / s_j
+                        a[ij].rescaled(force_scale / var_scale[j], length_scale)
+                    })
+                    .collect()
+            })
+            .collect();
+        let constraints = self
+            .constraints
+            .iter()
+            .map(|c| Constraint { name: c.name.clone(), poly: c.poly.rescaled(1.0, length_scale) })
+            .collect();
+        System {
+            name: format!("{} [x{force_scale} N, x{length_scale} m]", self.name),
+            variables: self.variables.clone(),
+            coeffs,
+            amplitude: self.amplitude.clone(),
+            forcing: self.forcing.clone(),
+            responses: self.responses.clone(),
+            constraints,
+            data_range_pp_m: self.data_range_pp_m.map(|(a, b)| (a * length_scale, b * length_scale)),
+        }
+    }
+}
+
+fn matrices(n: usize, orders: usize) -> Vec<Vec<Poly>> {
+    vec![vec![Poly::zero(); n * n]; orders]
+}
+
+/// System A (Fig. 1a): `m_e x_e'' + f_H = f_e`, `D f_H = N x_e`. Variables `[x_e, f_H]`.
+pub fn system_a(mount: &Transfer, constraints: Vec<Constraint>, m_e_kg: f64) -> System {
+    let n = 2;
+    let orders = mount.num.len().max(mount.den.len()).max(3);
+    let mut a = matrices(n, orders);
+    a[2][0] = Poly::constant(m_e_kg);
+    a[0][1] = Poly::constant(1.0);
+    for (k, p) in mount.num.iter().enumerate() {
+        a[k][n] = p.scale(-1.0);
+    }
+    for (k, p) in mount.den.iter().enumerate() {
+        a[k][n + 1] = p.clone();
+    }
+    System {
+        name: "system A".into(),
+        variables: vec![
+            Variable { name: "x_e".into(), kind: VariableKind::Displacement },
+            Variable { name: "f_H".into(), kind: VariableKind::Force },
+        ],
+        coeffs: a,
+        amplitude: vec![1.0, 0.0],
+        forcing: vec![1.0, 0.0],
+        responses: vec![Response { name: "xe".into(), label: "Xe".into(), selector: vec![1.0, 0.0] }],
+        constraints,
+        data_range_pp_m: None,
+    }
+}
+
+/// System B (Fig. 1b): `m_c x_c'' + c_c x_c' + k_c x_c - f_H = f_c`, `m_e x_e'' + f_H = f_e`,
+/// `D f_H = N (x_e - x_c)`. Variables `[x_c, x_e, f_H]` (the paper's Eq. 21 order; its first
+/// block row prints `m_e, c_e, k_e` where the chassis values are meant).
+pub fn system_b(mount: &Transfer, constraints: Vec<Constraint>, bodies: &Bodies, force_on: ForceOn) -> System {
+    let n = 3;
+    let orders = mount.num.len().max(mount.den.len()).max(3);
+    let mut a = matrices(n, orders);
+    let at = |i: usize, j: usize| i * n + j;
+    a[2][at(0, 0)] = Poly::constant(bodies.m_c_kg);
+    a[1][at(0, 0)] = Poly::constant(bodies.c_c_n_s_per_m);
+    a[0][at(0, 0)] = Poly::constant(bodies.k_c_n_per_m);
+    a[0][at(0, 2)] = Poly::constant(-1.0);
+    a[2][at(1, 1)] = Poly::constant(bodies.m_e_kg);
+    a[0][at(1, 2)] = Poly::constant(1.0);
+    for (k, p) in mount.num.iter().enumerate() {
+        a[k][at(2, 0)] = p.clone();
+        a[k][at(2, 1)] = p.scale(-1.0);
+    }
+    for (k, p) in mount.den.iter().enumerate() {
+        a[k][at(2, 2)] = p.clone();
+    }
+    let forcing = match force_on {
+        ForceOn::Chassis => vec![1.0, 0.0, 0.0],
+        ForceOn::Engine => vec![0.0, 1.0, 0.0],
+    };
+    System {
+        name: format!("system B, force on the {}", force_on.label()),
+        variables: vec![
+            Variable { name: "x_c".into(), kind: VariableKind::Displacement },
+            Variable { name: "x_e".into(), kind: VariableKind::Displacement },
+            Variable { name: "f_H".into(), kind: VariableKind::Force },
+        ],
+        coeffs: a,
+        amplitude: vec![-1.0, 1.0, 0.0],
+        forcing,
+        responses: vec![
+            Response { name: "xc".into(), label: "Xc".into(), selector: vec![1.0, 0.0, 0.0] },
+            Response { name: "xe".into(), label: "Xe".into(), selector: vec![0.0, 1.0, 0.0] },
+            Response { name: "x".into(), label: "X".into(), selector: vec![-1.0, 1.0, 0.0] },
+        ],
+        constraints,
+        data_range_pp_m: None,
+    }
+}
+
+/// System A or B (Fig. 1) with a quasi-linear mount: its transfer, positivity constraints and
+/// data range come along.
+pub fn quarter_vehicle(
+    kind: SystemKind,
+    mount: &crate::mount::QuasiLinearMount,
+    bodies: &Bodies,
+    force_on: ForceOn,
+) -> System {
+    let transfer = mount.transfer();
+    let mut system = match kind {
+        SystemKind::A => system_a(&transfer, mount.constraints(), bodies.m_e_kg),
+        SystemKind::B => system_b(&transfer, mount.constraints(), bodies, force_on),
+    };
+    system.name = format!("{} with the {} mount (order {})", system.name, mount.kind.label(), mount.order);
+    system.data_range_pp_m = Some(mount.data_range_pp_m);
+    system
+}
