@@ -6,6 +6,8 @@
 
 pub mod analysis;
 pub mod continuation;
+pub mod estimate;
+pub mod figure;
 pub mod hbm;
 pub mod levelset;
 pub mod linear;

@@ -25,6 +25,9 @@ enum Command {
     /// One nonlinear frequency sweep: force for a target X_max (or a given force), maxima,
     /// turning points, isolated branches, method agreement.
     Sweep(commands::sweep::SweepArgs),
+    /// Estimate the quasi-linear mount parameters from measured spectra K(w, X) (CSV) and write
+    /// a parameter table any scenario or `sweep --table` can use.
+    Estimate(commands::estimate::EstimateArgs),
 }
 
 /// An error with the exit code it maps to.
@@ -49,6 +52,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Fit(args) => commands::fit::run(args),
         Command::Sweep(args) => commands::sweep::run(args),
+        Command::Estimate(args) => commands::estimate::run(args),
     };
     match result {
         Ok(code) => ExitCode::from(code),
