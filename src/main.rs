@@ -28,6 +28,11 @@ enum Command {
     /// Estimate the quasi-linear mount parameters from measured spectra K(w, X) (CSV) and write
     /// a parameter table any scenario or `sweep --table` can use.
     Estimate(commands::estimate::EstimateArgs),
+    /// Compute scenario files (TOML) into a Rerun recording and report figures.
+    Run(commands::run::RunArgs),
+    /// The whole paper: every figure and table, saved as one recording (out/paper.rrd) and as
+    /// SVG, PNG, CSV, JSON and markdown in out/.
+    Paper(commands::run::PaperArgs),
 }
 
 /// An error with the exit code it maps to.
@@ -53,6 +58,8 @@ fn main() -> ExitCode {
         Command::Fit(args) => commands::fit::run(args),
         Command::Sweep(args) => commands::sweep::run(args),
         Command::Estimate(args) => commands::estimate::run(args),
+        Command::Run(args) => commands::run::run(args),
+        Command::Paper(args) => commands::run::paper(args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

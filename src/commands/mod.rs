@@ -2,6 +2,7 @@
 
 pub mod estimate;
 pub mod fit;
+pub mod run;
 pub mod sweep;
 
 use crate::{bad_input, Failure};

@@ -1,0 +1,224 @@
+//! `mountfrf run FILE...` and `mountfrf paper`: scenarios computed into figures, streamed to a
+//! Rerun viewer or saved as a `.rrd`, and written as SVG, PNG, CSV, JSON and markdown.
+
+use crate::{bad_input, Failure};
+use mountfrf::figures::{compute_figure, RunObserver, Workspace};
+use mountfrf::scenario::Scenario;
+use mountfrf::sinks::recording::RecordingSink;
+use mountfrf::sinks::terminal::TerminalProgress;
+use std::path::{Path, PathBuf};
+
+pub const DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
+
+#[derive(clap::Args, Clone)]
+pub struct OutputArgs {
+    /// Folder for everything a run writes (recording, SVG, PNG, CSV, JSON, markdown).
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Save the recording to this .rrd file [default when no viewer is asked for: OUT/<name>.rrd].
+    #[arg(long, value_name = "FILE.rrd", conflicts_with_all = ["connect", "spawn"])]
+    pub save: Option<PathBuf>,
+    /// Stream to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy].
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = DEFAULT_URL, conflicts_with = "spawn")]
+    pub connect: Option<String>,
+    /// Start a Rerun viewer and stream to it.
+    #[arg(long)]
+    pub spawn: bool,
+    /// Skip the SVG/PNG/CSV/JSON/markdown files (recording only).
+    #[arg(long)]
+    pub no_files: bool,
+    /// No progress lines on the terminal.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(clap::Args)]
+pub struct RunArgs {
+    /// Scenario files (TOML), e.g. data/scenarios/fig8.toml.
+    #[arg(required = true)]
+    pub scenarios: Vec<PathBuf>,
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+#[derive(clap::Args)]
+pub struct PaperArgs {
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+/// The scenarios of the paper's figures and tables, in the paper's order, compiled in.
+pub fn paper_scenarios() -> Vec<(&'static str, &'static str)> {
+    mountfrf::paper::SCENARIOS.to_vec()
+}
+
+/// `host:port` of a gRPC URL such as `rerun+http://127.0.0.1:9876/proxy`.
+fn host_port(url: &str) -> Option<String> {
+    let rest = url.split("://").nth(1)?;
+    let hp = rest.split('/').next()?;
+    Some(if hp.contains(':') { hp.to_string() } else { format!("{hp}:9876") })
+}
+
+fn viewer_reachable(url: &str) -> bool {
+    use std::net::ToSocketAddrs;
+    let Some(hp) = host_port(url) else { return false };
+    let Ok(mut addrs) = hp.to_socket_addrs() else { return false };
+    addrs.any(|a| std::net::TcpStream::connect_timeout(&a, std::time::Duration::from_millis(500)).is_ok())
+}
+
+/// Opens the recording as asked; a viewer that is not there falls back to a saved file.
+fn open_recording(out: &OutputArgs, default_name: &str) -> Result<(rerun::RecordingStream, String), Failure> {
+    let builder = || rerun::RecordingStreamBuilder::new("mountfrf");
+    let save_to = |path: &Path| -> Result<(rerun::RecordingStream, String), Failure> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                bad_input(anyhow::anyhow!("cannot create the folder {} for the recording: {e}", dir.display()))
+            })?;
+        }
+        let rec = builder().save(path).map_err(|e| {
+            bad_input(anyhow::anyhow!(
+                "cannot write the recording {}: {e} (choose another --save or --out)",
+                path.display()
+            ))
+        })?;
+        Ok((rec, format!("saved to {}", path.display())))
+    };
+    let default_path = out.out.join(format!("{default_name}.rrd"));
+    if let Some(url) = &out.connect {
+        if viewer_reachable(url) {
+            let rec = builder()
+                .connect_grpc_opts(url.clone())
+                .map_err(|e| anyhow::anyhow!("cannot connect to {url}: {e}"))?;
+            return Ok((rec, format!("streamed to the viewer at {url}")));
+        }
+        eprintln!(
+            "no Rerun viewer answers at {url} (start one with `rerun`, or `pip install rerun-sdk==0.36.3`); saving the recording to {} instead",
+            default_path.display()
+        );
+        return save_to(&default_path);
+    }
+    if out.spawn {
+        match builder().spawn() {
+            Ok(rec) => return Ok((rec, "streamed to a spawned viewer".into())),
+            Err(e) => {
+                eprintln!(
+                    "could not start a Rerun viewer ({e}); install it with `pip install rerun-sdk==0.36.3`. Saving the recording to {} instead",
+                    default_path.display()
+                );
+                return save_to(&default_path);
+            }
+        }
+    }
+    save_to(out.save.as_deref().unwrap_or(&default_path))
+}
+
+/// Fans events out to the terminal and the recording.
+struct Sinks<'a> {
+    terminal: &'a mut TerminalProgress,
+    recording: &'a mut RecordingSink,
+}
+
+impl RunObserver for Sinks<'_> {
+    fn figure_started(&mut self, s: &Scenario) {
+        self.terminal.figure_started(s);
+        self.recording.figure_started(s);
+    }
+    fn step(&mut self, c: &str, r: &mountfrf::continuation::StepRecord) {
+        self.terminal.step(c, r);
+        self.recording.step(c, r);
+    }
+    fn series_done(
+        &mut self,
+        id: &str,
+        spec: &mountfrf::scenario::PanelSpec,
+        p: &mountfrf::figure::Panel,
+        s: &mountfrf::figure::Series,
+    ) {
+        self.terminal.series_done(id, spec, p, s);
+        self.recording.series_done(id, spec, p, s);
+    }
+    fn note(&mut self, id: &str, t: &str) {
+        self.terminal.note(id, t);
+        self.recording.note(id, t);
+    }
+    fn figure_done(&mut self, f: &mountfrf::figure::Figure) {
+        self.terminal.figure_done(f);
+        self.recording.figure_done(f);
+    }
+}
+
+/// Runs scenarios into one recording; a failing scenario is reported and the others go on.
+pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name: &str) -> Result<u8, Failure> {
+    if !out.no_files {
+        std::fs::create_dir_all(&out.out).map_err(|e| {
+            bad_input(anyhow::anyhow!(
+                "cannot create the output folder {}: {e} (choose another --out)",
+                out.out.display()
+            ))
+        })?;
+    }
+    let (rec, destination) = open_recording(out, recording_name)?;
+    let mut recording = RecordingSink::new(rec);
+    let mut terminal = TerminalProgress::new(out.quiet);
+    let mut workspace = Workspace::default();
+    let mut failures = Vec::new();
+    let mut written = 0usize;
+    for scenario in &scenarios {
+        let mut sinks = Sinks { terminal: &mut terminal, recording: &mut recording };
+        match compute_figure(scenario, &mut workspace, &mut sinks) {
+            Ok(figure) => {
+                if !out.no_files {
+                    match mountfrf::export::write_figure_files(&figure, &out.out) {
+                        Ok(files) => written += files.len(),
+                        Err(e) => failures.push(format!("{}: {e}", figure.id)),
+                    }
+                }
+            }
+            Err(e) => {
+                eprintln!("\rerror: {e}");
+                failures.push(e.to_string());
+            }
+        }
+        // What is computed so far is on disk (or in the viewer) whatever happens next.
+        recording.send_blueprint();
+        recording.flush();
+    }
+    recording.flush();
+    if !out.quiet {
+        eprint!("{}", terminal.summary());
+    }
+    println!("recording {destination}");
+    if !out.no_files {
+        println!("{written} files in {}", out.out.display());
+    }
+    for e in recording.errors() {
+        eprintln!("recording error: {e}");
+    }
+    if failures.is_empty() {
+        Ok(0)
+    } else {
+        for f in &failures {
+            eprintln!("failed: {f}");
+        }
+        Ok(1)
+    }
+}
+
+pub fn run(args: &RunArgs) -> Result<u8, Failure> {
+    let mut scenarios = Vec::new();
+    for p in &args.scenarios {
+        scenarios.push(Scenario::from_file(p).map_err(bad_input)?);
+    }
+    let name = if scenarios.len() == 1 { scenarios[0].id.clone() } else { "run".to_string() };
+    run_scenarios(scenarios, &args.output, &name)
+}
+
+pub fn paper(args: &PaperArgs) -> Result<u8, Failure> {
+    let mut scenarios = Vec::new();
+    for (path, text) in paper_scenarios() {
+        scenarios.push(
+            Scenario::from_toml_str(text, Path::new(path)).map_err(|e| anyhow::anyhow!("shipped scenario: {e}"))?,
+        );
+    }
+    run_scenarios(scenarios, &args.output, "paper")
+}

@@ -1,0 +1,350 @@
+//! Scenario files (TOML): which mount, system, forcing and band, and which panels to compute —
+//! every figure of the paper is one such file in `data/scenarios/`. Parsing is strict (unknown
+//! keys are errors) and every error names the file and the field, with what to do.
+
+use crate::system::{ForceOn, SystemKind};
+use crate::table::MountKind;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The model a panel uses; every field may be overridden per panel.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    pub system: Option<SystemKind>,
+    pub mount: Option<MountKind>,
+    /// Polynomial order of `k_u(X)` (free decoupler: of every parameter).
+    pub order: Option<usize>,
+    pub force_on: Option<ForceOn>,
+    /// A parameter table (path relative to the scenario file); default: the paper's.
+    pub table: Option<PathBuf>,
+    pub m_e_kg: Option<f64>,
+    pub m_c_kg: Option<f64>,
+    pub k_c_n_per_m: Option<f64>,
+    pub c_c_n_s_per_m: Option<f64>,
+}
+
+impl ModelSpec {
+    /// `self` with the unset fields taken from `base`.
+    pub fn over(&self, base: &ModelSpec) -> ModelSpec {
+        ModelSpec {
+            system: self.system.or(base.system),
+            mount: self.mount.or(base.mount),
+            order: self.order.or(base.order),
+            force_on: self.force_on.or(base.force_on),
+            table: self.table.clone().or_else(|| base.table.clone()),
+            m_e_kg: self.m_e_kg.or(base.m_e_kg),
+            m_c_kg: self.m_c_kg.or(base.m_c_kg),
+            k_c_n_per_m: self.k_c_n_per_m.or(base.k_c_n_per_m),
+            c_c_n_s_per_m: self.c_c_n_s_per_m.or(base.c_c_n_s_per_m),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Band {
+    #[serde(default = "default_from")]
+    pub from_hz: f64,
+    #[serde(default = "default_to")]
+    pub to_hz: f64,
+    /// Frequencies of linear curves over the band.
+    #[serde(default = "default_points")]
+    pub points: usize,
+}
+
+fn default_from() -> f64 {
+    0.5
+}
+fn default_to() -> f64 {
+    50.0
+}
+fn default_points() -> usize {
+    1000
+}
+
+impl Default for Band {
+    fn default() -> Self {
+        Band { from_hz: default_from(), to_hz: default_to(), points: default_points() }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum PanelKind {
+    /// Fig. 3(b), 11(b): `|K(w, X)|` or loss angle per table amplitude.
+    Stiffness,
+    /// Fig. 4: `k_u(X)` fits of several orders over the table points.
+    KuFit,
+    /// Figs. 5(a,b), 7, 12(a), 13: linear FRFs, parameters frozen at each amplitude.
+    LinearFrf,
+    /// Figs. 5(c,d), 8, 9, 10, 12(b), 14, 15: nonlinear responses for each X_max (or force).
+    Nonlinear,
+    /// Fig. 6: nonlinear against K(w) and Kelvin-Voigt at one X_max.
+    AdHoc,
+    /// Fig. 16: backbones against Duffing and asymmetric backbones.
+    Backbone,
+    /// Section 3.7: largest force at which a sweep converges, per polynomial order.
+    Convergence,
+    /// Tables 2 and 4 as markdown (no plot).
+    FitTable,
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum Quantity {
+    /// |response / F|, m/N (linear FRF) or normalized nonlinear response.
+    Magnitude,
+    /// Phase of the response behind the force, degrees.
+    Phase,
+    /// Response amplitude, mm p-p.
+    Amplitude,
+    /// Loss angle of K, degrees (stiffness panels).
+    LossAngle,
+}
+
+/// One backbone of a backbone panel.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BackboneSpec {
+    pub label: String,
+    #[serde(flatten)]
+    pub model: ModelSpec,
+    /// Response whose maxima form the backbone: `xe`, `xc` or `x`.
+    pub response: String,
+    /// Mode whose maxima are followed (1, 2, 3).
+    pub mode: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PanelSpec {
+    /// Letter as in the paper: `a`, `b` ...
+    pub id: String,
+    /// Short title after the figure number: `Xc/Fe`.
+    pub title: String,
+    pub kind: PanelKind,
+    #[serde(default, flatten)]
+    pub model: ModelSpec,
+    /// `xe`, `xc` or `x` (mount relative displacement).
+    pub response: Option<String>,
+    pub quantity: Option<Quantity>,
+    /// Amplitudes at which linear curves are frozen, mm p-p.
+    #[serde(default)]
+    pub frozen_x_pp_mm: Vec<f64>,
+    /// Targets of the nonlinear curves: largest mount amplitude on the connected branch.
+    #[serde(default)]
+    pub x_max_pp_mm: Vec<f64>,
+    /// Or force levels, N 0-p.
+    #[serde(default)]
+    pub force_n: Vec<f64>,
+    /// Mark local maxima with circles.
+    #[serde(default)]
+    pub maxima: bool,
+    /// Show isolated branches from the level set (default true).
+    #[serde(default = "yes")]
+    pub isolated: bool,
+    /// Fit orders (ku-fit, fit-table, convergence).
+    #[serde(default)]
+    pub orders: Vec<usize>,
+    /// Backbone panels.
+    #[serde(default)]
+    pub backbones: Vec<BackboneSpec>,
+    /// Fit Duffing and asymmetric backbones (backbone panels).
+    #[serde(default)]
+    pub classical: bool,
+    /// Convergence panels: largest force tried, N.
+    pub force_cap_n: Option<f64>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// `fig5`, `table2` ...
+    pub id: String,
+    /// `Fig. 5`
+    pub title: String,
+    #[serde(default)]
+    pub caption: String,
+    #[serde(default)]
+    pub model: ModelSpec,
+    #[serde(default)]
+    pub band: Band,
+    #[serde(rename = "panel")]
+    pub panels: Vec<PanelSpec>,
+    /// Show the (w, X) level-set picture of the nonlinear panels (default true).
+    #[serde(default = "yes")]
+    pub level_set: bool,
+    /// Where the file was read from (set by the loader).
+    #[serde(skip)]
+    pub source: PathBuf,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("{path}: cannot read the scenario: {error}")]
+    Read { path: String, error: std::io::Error },
+    #[error("{path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("{path}: {field}: {message}")]
+    Invalid { path: String, field: String, message: String },
+}
+
+impl Scenario {
+    pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|error| ScenarioError::Read { path: path.display().to_string(), error })?;
+        Scenario::from_toml_str(&text, path)
+    }
+
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+        let name = path.display().to_string();
+        let mut s: Scenario =
+            toml::from_str(text).map_err(|e| ScenarioError::Parse { path: name.clone(), message: e.to_string() })?;
+        s.source = path.to_path_buf();
+        s.validate()?;
+        Ok(s)
+    }
+
+    fn invalid(&self, field: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+        ScenarioError::Invalid { path: self.source.display().to_string(), field: field.into(), message: message.into() }
+    }
+
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        if self.id.is_empty() || !self.id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+            return Err(
+                self.invalid("id", format!("`{}`: use letters, digits, `_` or `-` (it names output files)", self.id))
+            );
+        }
+        let b = &self.band;
+        for (field, v) in [("band.from_hz", b.from_hz), ("band.to_hz", b.to_hz)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(self.invalid(field, format!("{v}: a frequency in Hz, finite and positive")));
+            }
+        }
+        if b.from_hz >= b.to_hz {
+            return Err(self.invalid(
+                "band",
+                format!("from_hz = {} is not below to_hz = {}: give the band low to high", b.from_hz, b.to_hz),
+            ));
+        }
+        if b.points < 2 || b.points > 200_000 {
+            return Err(self.invalid("band.points", format!("{}: give 2 ... 200000 frequencies", b.points)));
+        }
+        if self.panels.is_empty() {
+            return Err(self.invalid("panel", "no [[panel]]: a scenario computes at least one panel"));
+        }
+        self.validate_model("model", &self.model)?;
+        let mut seen = std::collections::HashSet::new();
+        for (i, p) in self.panels.iter().enumerate() {
+            let at = |f: &str| format!("panel[{i}] ({}).{f}", p.id);
+            if !seen.insert(p.id.clone()) {
+                return Err(self.invalid(at("id"), "two panels share this id"));
+            }
+            let m = p.model.over(&self.model);
+            self.validate_model(&at("model"), &p.model)?;
+            if let Some(r) = &p.response {
+                let known = match m.system {
+                    Some(SystemKind::A) => vec!["xe", "x"],
+                    _ => vec!["xe", "xc", "x"],
+                };
+                if !known.contains(&r.as_str()) {
+                    return Err(self.invalid(at("response"), format!("`{r}`: one of {}", known.join(", "))));
+                }
+            }
+            let positive = |field: &str, v: &[f64]| -> Result<(), ScenarioError> {
+                for &x in v {
+                    if !(x.is_finite() && x > 0.0) {
+                        return Err(self.invalid(at(field), format!("{x}: values must be finite and positive")));
+                    }
+                }
+                Ok(())
+            };
+            positive("frozen_x_pp_mm", &p.frozen_x_pp_mm)?;
+            positive("x_max_pp_mm", &p.x_max_pp_mm)?;
+            positive("force_n", &p.force_n)?;
+            let needs_system =
+                !matches!(p.kind, PanelKind::Stiffness | PanelKind::KuFit | PanelKind::FitTable | PanelKind::Backbone);
+            if needs_system && m.system.is_none() {
+                return Err(
+                    self.invalid(at("system"), "no system: set `system = \"a\"` or `\"b\"` in [model] or the panel")
+                );
+            }
+            if m.mount.is_none() && p.kind != PanelKind::Backbone {
+                return Err(
+                    self.invalid(at("mount"), "no mount: set `mount = \"inertia-track\"` or `\"free-decoupler\"`")
+                );
+            }
+            match p.kind {
+                PanelKind::LinearFrf if p.frozen_x_pp_mm.is_empty() => {
+                    return Err(
+                        self.invalid(at("frozen_x_pp_mm"), "a linear-frf panel needs the amplitudes to freeze at")
+                    )
+                }
+                PanelKind::Nonlinear if p.x_max_pp_mm.is_empty() == p.force_n.is_empty() => {
+                    return Err(self.invalid(at("x_max_pp_mm"), "give either x_max_pp_mm or force_n (one list)"))
+                }
+                PanelKind::AdHoc if p.x_max_pp_mm.len() != 1 => {
+                    return Err(self.invalid(at("x_max_pp_mm"), "an ad-hoc panel compares at one X_max: give one value"))
+                }
+                PanelKind::Backbone if p.backbones.is_empty() => {
+                    return Err(self.invalid(at("backbones"), "a backbone panel needs at least one [[panel.backbones]]"))
+                }
+                PanelKind::Backbone if p.x_max_pp_mm.len() < 3 => {
+                    return Err(
+                        self.invalid(at("x_max_pp_mm"), "a backbone needs at least 3 force levels (X_max values)")
+                    )
+                }
+                PanelKind::LinearFrf | PanelKind::Nonlinear | PanelKind::AdHoc if p.response.is_none() => {
+                    return Err(self.invalid(at("response"), "which response: `xe`, `xc` or `x`"))
+                }
+                _ => {}
+            }
+            for (k, bb) in p.backbones.iter().enumerate() {
+                let bm = bb.model.over(&m);
+                self.validate_model(&at(&format!("backbones[{k}]")), &bb.model)?;
+                if bm.system.is_none() || bm.mount.is_none() {
+                    return Err(self.invalid(at(&format!("backbones[{k}]")), "needs a system and a mount"));
+                }
+                if bb.mode == 0 {
+                    return Err(self.invalid(at(&format!("backbones[{k}].mode")), "modes count from 1"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_model(&self, field: &str, m: &ModelSpec) -> Result<(), ScenarioError> {
+        if let Some(o) = m.order {
+            if o == 0 || o > 8 {
+                return Err(self.invalid(format!("{field}.order"), format!("{o}: a polynomial order 1 ... 8")));
+            }
+        }
+        for (name, v) in [
+            ("m_e_kg", m.m_e_kg),
+            ("m_c_kg", m.m_c_kg),
+            ("k_c_n_per_m", m.k_c_n_per_m),
+            ("c_c_n_s_per_m", m.c_c_n_s_per_m),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(self.invalid(format!("{field}.{name}"), format!("{v}: must be finite and positive")));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A table path as given, resolved against the scenario's folder.
+    pub fn resolve(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.source.parent().unwrap_or(Path::new(".")).join(p)
+        }
+    }
+}

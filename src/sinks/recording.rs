@@ -1,0 +1,436 @@
+//! The Rerun sink: every finished curve is sent at once (pieces as separate entities of one
+//! series style, on the `frequency_hz` timeline where 1 s stands for 1 Hz), continuation steps
+//! go to a monitor on the `continuation_step` timeline, each figure gets a markdown document and
+//! a 2D level-set picture, and at the end a blueprint lays out one tab per figure.
+
+use super::blueprint::{self, Node, ViewSpec};
+use super::{colour, slug};
+use crate::continuation::StepRecord;
+use crate::figure::{Figure, LevelSetPicture, Panel, Series, SeriesRole};
+use crate::figures::RunObserver;
+use crate::scenario::{PanelSpec, Scenario};
+use rerun::{RecordingStream, TimeColumn};
+
+pub const FREQUENCY_TIMELINE: &str = "frequency_hz";
+pub const AMPLITUDE_TIMELINE: &str = "amplitude_mm_pp";
+pub const ORDER_TIMELINE: &str = "polynomial_order";
+pub const STEP_TIMELINE: &str = "continuation_step";
+
+/// Which timeline a panel's x axis is on, and its value in seconds for an x.
+pub fn timeline_of(panel: &Panel) -> &'static str {
+    if panel.x_is_frequency {
+        FREQUENCY_TIMELINE
+    } else if panel.x.unit == "mm p-p" {
+        AMPLITUDE_TIMELINE
+    } else {
+        ORDER_TIMELINE
+    }
+}
+
+/// The value logged for a `y` of the panel: magnitudes (log axes) in dB re 1 unit.
+pub fn logged_value(panel: &Panel, y: f64) -> f64 {
+    if panel.y.log {
+        20.0 * y.log10()
+    } else {
+        y
+    }
+}
+
+pub fn logged_unit(panel: &Panel) -> String {
+    if panel.y.log {
+        format!("dB re 1 {}", panel.y.unit)
+    } else {
+        panel.y.unit.clone()
+    }
+}
+
+/// Entity path of a panel and of a series piece.
+pub fn panel_path(figure_id: &str, panel_id: &str) -> String {
+    format!("{}/{}", slug(figure_id), slug(panel_id))
+}
+
+pub fn piece_path(figure_id: &str, panel_id: &str, series: &str, piece: usize) -> String {
+    format!("{}/{}/p{piece}", panel_path(figure_id, panel_id), slug(series))
+}
+
+pub fn view_name(panel: &Panel) -> String {
+    let unit = logged_unit(panel);
+    if unit.is_empty() {
+        panel.title.clone()
+    } else {
+        format!("{} [{}]", panel.title, unit)
+    }
+}
+
+pub struct RecordingSink {
+    pub rec: RecordingStream,
+    step: i64,
+    pending: Vec<(String, StepRecord)>,
+    last_context: String,
+    figures: Vec<(String, Node)>,
+    errors: Vec<String>,
+}
+
+const ABOUT: &str = "# mountfrf recording\n\nNonlinear frequency responses of quarter-vehicle models with \
+amplitude-sensitive hydraulic engine mounts (Lee & Singh), by one-term harmonic balance and pseudo-arclength \
+continuation, checked against the fixed-amplitude level set.\n\n\
+* **Frequency is on the timeline `frequency_hz`: 1 s on it stands for 1 Hz.** Select that timeline (it is \
+selected when the recording opens) to see the response curves.\n\
+* `amplitude_mm_pp` carries Fig. 4 (1 s stands for 1 mm p-p); `polynomial_order` the Section 3.7 study \
+(1 s stands for order 1); `continuation_step` the continuation monitor (step, frequency, X, step length, \
+Newton iterations).\n\
+* Magnitudes are logged in dB re 1 m/N (20 log10 of the receptance or normalized response in m/N); amplitudes \
+in mm peak-to-peak; phases in degrees. The figures' SVG/PNG files show magnitudes on a log axis in m/N.\n\
+* A branch that folds back in frequency is split at its turning points into pieces (`p0`, `p1` ...) that \
+each run one way; isolated branches (found by the level set, not reachable by the sweep) are separate, \
+thinner series labelled *isolated branch*.\n\
+* Each figure's tab holds its notes (forces for each X_max, peaks, ad hoc errors) and a 2D picture of \
+every branch of G(w, X) = F: x = frequency, y = X (up), isolated branches thinner.\n";
+
+impl RecordingSink {
+    pub fn new(rec: RecordingStream) -> Self {
+        let _ = rec.log_static("about", &rerun::TextDocument::from_markdown(ABOUT));
+        RecordingSink {
+            rec,
+            step: 0,
+            pending: Vec::new(),
+            last_context: String::new(),
+            figures: Vec::new(),
+            errors: Vec::new(),
+        }
+    }
+
+    fn check(&mut self, r: Result<(), rerun::RecordingStreamError>) {
+        if let Err(e) = r {
+            if self.errors.len() < 5 {
+                self.errors.push(e.to_string());
+            }
+        }
+    }
+
+    pub fn errors(&self) -> &[String] {
+        &self.errors
+    }
+
+    /// Sends the buffered continuation steps as columns.
+    fn flush_steps(&mut self) {
+        if self.pending.is_empty() {
+            return;
+        }
+        let steps: Vec<i64> = (0..self.pending.len() as i64).map(|i| self.step + i).collect();
+        self.step += self.pending.len() as i64;
+        let col = |f: &dyn Fn(&StepRecord) -> f64| self.pending.iter().map(|(_, r)| f(r)).collect::<Vec<f64>>();
+        let series: [(&str, Vec<f64>); 4] = [
+            ("freq_hz", col(&|r| r.freq_hz)),
+            ("x_pp_mm", col(&|r| r.x_pp_mm)),
+            ("step_length", col(&|r| r.step_length)),
+            ("newton_iters", col(&|r| r.newton_iters as f64)),
+        ];
+        let mut results = Vec::new();
+        for (name, values) in series {
+            let scalars = rerun::Scalars::new(values).columns_of_unit_batches();
+            results.push(match scalars {
+                Ok(cols) => self.rec.send_columns(
+                    format!("monitor/{name}"),
+                    [TimeColumn::new_sequence(STEP_TIMELINE, steps.clone())],
+                    cols,
+                ),
+                Err(e) => Err(e.into()),
+            });
+        }
+        // The curve each run of steps belongs to, as a log line at its first step.
+        let mut idx = Vec::new();
+        let mut texts = Vec::new();
+        let mut prev = self.last_context.clone();
+        for (i, (ctx, _)) in self.pending.iter().enumerate() {
+            if *ctx != prev {
+                idx.push(steps[i]);
+                texts.push(ctx.clone());
+                prev = ctx.clone();
+            }
+        }
+        self.last_context = prev;
+        if !texts.is_empty() {
+            let r = rerun::TextLog::update_fields().with_many_text(texts).columns_of_unit_batches();
+            results.push(match r {
+                Ok(cols) => self.rec.send_columns("monitor/log", [TimeColumn::new_sequence(STEP_TIMELINE, idx)], cols),
+                Err(e) => Err(e.into()),
+            });
+        }
+        self.pending.clear();
+        for r in results {
+            self.check(r);
+        }
+    }
+
+    fn log_series(
+        &mut self,
+        figure_id: &str,
+        panel: &Panel,
+        series: &Series,
+    ) -> Result<(), rerun::RecordingStreamError> {
+        let rgb = colour(series.colour);
+        let isolated = series.role == SeriesRole::Isolated;
+        let rgba = if isolated { [rgb[0], rgb[1], rgb[2], 150] } else { [rgb[0], rgb[1], rgb[2], 255] };
+        let color = rerun::Color::from_unmultiplied_rgba(rgba[0], rgba[1], rgba[2], rgba[3]);
+        let label = format!("{} ({})", series.label, series.style.glyph());
+        let timeline = timeline_of(panel);
+        for (k, piece) in series.pieces.iter().enumerate() {
+            if piece.is_empty() {
+                continue;
+            }
+            let path = piece_path(figure_id, &panel.id, &series.name, k);
+            if series.role.is_markers() {
+                self.rec.log_static(
+                    path.clone(),
+                    &rerun::SeriesPoints::new()
+                        .with_colors([color])
+                        .with_names([series.label.clone()])
+                        .with_markers([rerun::components::MarkerShape::Circle])
+                        .with_marker_sizes([4.0]),
+                )?;
+            } else {
+                let width = match series.role {
+                    SeriesRole::Isolated => 1.0,
+                    SeriesRole::Linear | SeriesRole::KOmega | SeriesRole::KelvinVoigt | SeriesRole::Classical => 1.5,
+                    _ => 2.0,
+                };
+                self.rec.log_static(
+                    path.clone(),
+                    &rerun::SeriesLines::new().with_colors([color]).with_names([label.clone()]).with_widths([width]),
+                )?;
+            }
+            let xs: Vec<f64> = piece.iter().map(|p| p[0]).collect();
+            let ys: Vec<f64> = piece.iter().map(|p| logged_value(panel, p[1])).collect();
+            // A timeline holds one value per time: points of a piece that share an x (a vertical
+            // run at a turning point) would overwrite each other, so they are nudged by 1 ns.
+            let mut ns: Vec<i64> = xs.iter().map(|x| (x * 1e9).round() as i64).collect();
+            let ascending = ns.last() >= ns.first();
+            for i in 1..ns.len() {
+                if ascending && ns[i] <= ns[i - 1] {
+                    ns[i] = ns[i - 1] + 1;
+                } else if !ascending && ns[i] >= ns[i - 1] {
+                    ns[i] = ns[i - 1] - 1;
+                }
+            }
+            let secs: Vec<f64> = ns.iter().map(|&n| n as f64 * 1e-9).collect();
+            self.rec.send_columns(
+                path,
+                [TimeColumn::new_duration_secs(timeline, secs)],
+                rerun::Scalars::new(ys).columns_of_unit_batches()?,
+            )?;
+        }
+        Ok(())
+    }
+
+    fn log_level_set(
+        &mut self,
+        figure_id: &str,
+        k: usize,
+        pic: &LevelSetPicture,
+    ) -> Result<String, rerun::RecordingStreamError> {
+        let base = format!("{}/levelset{k}", slug(figure_id));
+        // Canvas: x = frequency over 1000 units, y = X over 600 units, drawn upward.
+        let [f0, f1] = pic.freq_range_hz;
+        let [_, x1] = pic.x_range_pp_mm;
+        let x1 = if x1 > 0.0 { x1 } else { 1.0 };
+        let to = |p: [f64; 2]| [(1000.0 * (p[0] - f0) / (f1 - f0)) as f32, (-600.0 * p[1] / x1) as f32];
+        let frame = vec![[0.0f32, 0.0], [1000.0, 0.0], [1000.0, -600.0], [0.0, -600.0], [0.0, 0.0]];
+        let mut ticks = Vec::new();
+        let mut labels = Vec::new();
+        let mut label_pos = Vec::new();
+        for i in 0..=5 {
+            let f = f0 + (f1 - f0) * i as f64 / 5.0;
+            let p = to([f, 0.0]);
+            ticks.push(vec![p, [p[0], p[1] + 10.0]]);
+            label_pos.push([p[0], p[1] + 25.0]);
+            labels.push(format!("{f:.1} Hz"));
+            let x = x1 * i as f64 / 5.0;
+            let q = to([f0, x]);
+            ticks.push(vec![q, [q[0] - 10.0, q[1]]]);
+            label_pos.push([q[0] - 60.0, q[1]]);
+            labels.push(format!("{x:.2} mm"));
+        }
+        self.rec.log_static(
+            format!("{base}/axes/frame"),
+            &rerun::LineStrips2D::new([frame]).with_colors([rerun::Color::from_rgb(90, 90, 90)]).with_radii([0.8]),
+        )?;
+        self.rec.log_static(
+            format!("{base}/axes/ticks"),
+            &rerun::LineStrips2D::new(ticks).with_colors([rerun::Color::from_rgb(90, 90, 90)]).with_radii([0.6]),
+        )?;
+        self.rec.log_static(
+            format!("{base}/axes/labels"),
+            &rerun::Points2D::new(label_pos)
+                .with_labels(labels)
+                .with_radii([0.5])
+                .with_colors([rerun::Color::from_rgb(90, 90, 90)]),
+        )?;
+        self.rec.log_static(
+            format!("{base}/axes/titles"),
+            &rerun::Points2D::new([[500.0f32, 55.0], [-90.0, -630.0]])
+                .with_labels(["frequency (Hz)", "mount amplitude X (mm p-p)"])
+                .with_radii([0.5])
+                .with_colors([rerun::Color::from_rgb(40, 40, 40)]),
+        )?;
+        for level in &pic.levels {
+            let rgb = colour(level.colour);
+            for (b, (isolated, pts)) in level.branches.iter().enumerate() {
+                let strip: Vec<[f32; 2]> = pts.iter().map(|&p| to(p)).collect();
+                let name = if *isolated { format!("{}, isolated branch", level.label) } else { level.label.clone() };
+                self.rec.log_static(
+                    format!("{base}/{}/branch{b}", slug(&level.label)),
+                    &rerun::LineStrips2D::new([strip])
+                        .with_colors([rerun::Color::from_rgb(rgb[0], rgb[1], rgb[2])])
+                        .with_radii([if *isolated { 0.8 } else { 1.6 }])
+                        .with_labels([name]),
+                )?;
+            }
+        }
+        Ok(base)
+    }
+
+    /// Sends the layout: an "About" tab, one tab per figure, the continuation monitor.
+    pub fn send_blueprint(&mut self) {
+        self.flush_steps();
+        let mut tabs = vec![Node::View(ViewSpec {
+            class: "TextDocument",
+            name: "About this recording".into(),
+            origin: "/about".into(),
+            contents: vec!["$origin".into()],
+            x_range_ns: None,
+            y_range: None,
+        })];
+        tabs.extend(self.figures.iter().map(|(_, n)| n.clone()));
+        tabs.push(Node::Grid(
+            "Continuation monitor".into(),
+            vec![
+                Node::View(ViewSpec {
+                    class: "TimeSeries",
+                    name: "Continuation monitor (timeline continuation_step): frequency, X, step length, Newton iterations".into(),
+                    origin: "/monitor".into(),
+                    contents: vec!["$origin/**".into(), "- /monitor/log".into()],
+                    x_range_ns: None,
+                    y_range: None,
+                }),
+                Node::View(ViewSpec {
+                    class: "TextLog",
+                    name: "Curves and notes".into(),
+                    origin: "/monitor/log".into(),
+                    contents: vec!["$origin".into()],
+                    x_range_ns: None,
+                    y_range: None,
+                }),
+            ],
+            1,
+        ));
+        let root = Node::Tabs("mountfrf".into(), tabs);
+        let r = blueprint::send(&self.rec, &root, FREQUENCY_TIMELINE);
+        self.check(r);
+    }
+
+    /// Flushes everything to the sink (the file stays valid at any point after this).
+    pub fn flush(&mut self) {
+        self.flush_steps();
+        if let Err(e) = self.rec.flush_blocking() {
+            self.errors.push(e.to_string());
+        }
+    }
+}
+
+impl RunObserver for RecordingSink {
+    fn figure_started(&mut self, scenario: &Scenario) {
+        let r = self.rec.log_static(
+            format!("{}/notes", slug(&scenario.id)),
+            &rerun::TextDocument::from_markdown(format!(
+                "# {}\n\n{}\n\n(computing …)",
+                scenario.title, scenario.caption
+            )),
+        );
+        self.check(r);
+    }
+
+    fn step(&mut self, context: &str, record: &StepRecord) {
+        if record.accepted {
+            self.pending.push((context.to_string(), record.clone()));
+        }
+    }
+
+    fn series_done(&mut self, figure_id: &str, _spec: &PanelSpec, panel: &Panel, series: &Series) {
+        self.flush_steps();
+        let r = self.log_series(figure_id, panel, series);
+        self.check(r);
+    }
+
+    fn note(&mut self, _figure_id: &str, text: &str) {
+        self.flush_steps();
+        let r =
+            self.rec.log("monitor/log", &rerun::TextLog::new(text.to_string()).with_level(rerun::TextLogLevel::WARN));
+        self.check(r);
+    }
+
+    fn figure_done(&mut self, figure: &Figure) {
+        self.flush_steps();
+        let id = slug(&figure.id);
+        let r =
+            self.rec.log_static(format!("{id}/notes"), &rerun::TextDocument::from_markdown(figure.markdown.clone()));
+        self.check(r);
+        let mut views: Vec<Node> = Vec::new();
+        for p in &figure.panels {
+            let x_range = if p.x_is_frequency || p.x.range[1] > p.x.range[0] {
+                Some(((p.x.range[0] * 1e9) as i64, (p.x.range[1] * 1e9) as i64))
+            } else {
+                None
+            };
+            let y = if p.y.log {
+                [logged_value(p, p.y.range[0].max(1e-300)), logged_value(p, p.y.range[1].max(1e-300))]
+            } else {
+                p.y.range
+            };
+            views.push(Node::View(ViewSpec {
+                class: "TimeSeries",
+                name: if timeline_of(p) == FREQUENCY_TIMELINE {
+                    view_name(p)
+                } else {
+                    format!("{} (timeline {})", view_name(p), timeline_of(p))
+                },
+                origin: format!("/{}", panel_path(&figure.id, &p.id)),
+                contents: vec!["$origin/**".into()],
+                x_range_ns: x_range,
+                y_range: if y[1] > y[0] { Some(y) } else { None },
+            }));
+        }
+        for (k, pic) in figure.level_sets.iter().enumerate() {
+            match self.log_level_set(&figure.id, k, pic) {
+                Ok(base) => views.push(Node::View(ViewSpec {
+                    class: "Spatial2D",
+                    name: pic.title.clone(),
+                    origin: format!("/{base}"),
+                    contents: vec!["$origin/**".into()],
+                    x_range_ns: None,
+                    y_range: None,
+                })),
+                Err(e) => self.errors.push(e.to_string()),
+            }
+        }
+        views.push(Node::View(ViewSpec {
+            class: "TextDocument",
+            name: format!("{} — numbers", figure.title),
+            origin: format!("/{id}/notes"),
+            contents: vec!["$origin".into()],
+            x_range_ns: None,
+            y_range: None,
+        }));
+        let cols = if views.len() <= 2 {
+            views.len() as u32
+        } else if views.len() <= 4 {
+            2
+        } else {
+            3
+        };
+        self.figures.push((figure.id.clone(), Node::Grid(figure.title.clone(), views, cols)));
+        if let Err(e) = self.rec.flush_blocking() {
+            self.errors.push(e.to_string());
+        }
+    }
+}
