@@ -7,8 +7,8 @@
 //!   `panel,series,label,role,piece,<x column>,<y column>`, one row per point in order;
 //! - `{id}_levelset.csv` when the figure has level-set pictures:
 //!   `picture,level,label,force_n,branch,isolated,freq_hz,x_pp_mm`;
-//! - `{id}.json`, `{id}.md`, `{id}.svg`, `{id}.png`, and `{id}_levelset.svg`/`.png` for the
-//!   level-set pictures.
+//! - `{id}.json`, `{id}.md`, `{id}.svg`, `{id}.png` (no images for a figure without panels, such
+//!   as a table), and `{id}_levelset.svg`/`.png` for the level-set pictures.
 
 use crate::figure::{Axis, Figure};
 use crate::plot::{self, PlotError};
@@ -247,7 +247,8 @@ pub fn write_figure_files(fig: &Figure, dir: &Path) -> Result<Vec<PathBuf>, Expo
     write(&md, fig.markdown.as_bytes())?;
     written.push(md);
 
-    let mut images = vec![fig.clone()];
+    // A table without panels has nothing to draw.
+    let mut images: Vec<Figure> = if fig.panels.is_empty() { Vec::new() } else { vec![fig.clone()] };
     images.extend(plot::level_set_figure(fig));
     for image in &images {
         let svg_path = dir.join(format!("{}.svg", image.id));

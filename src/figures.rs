@@ -689,7 +689,9 @@ fn nonlinear_panel(
         }
         // Isolated branches at this force (level set).
         if spec.isolated {
-            for (k, iso) in sol.isolated.iter().enumerate() {
+            // Branches whose maximum lies beyond the data's amplitudes come from extrapolating
+            // the fit (typically up to where k_u(X) vanishes): reported in the notes, not drawn.
+            for (k, iso) in sol.isolated.iter().enumerate().filter(|(_, b)| !b.beyond_data_range) {
                 let ipts: Vec<[f64; 2]> = iso
                     .points
                     .iter()
@@ -701,9 +703,6 @@ fn nonlinear_panel(
                 let mut flags = Vec::new();
                 if iso.exceeds_x_max {
                     flags.push("exceeds X_max");
-                }
-                if iso.beyond_data_range {
-                    flags.push("beyond the data");
                 }
                 let s = Series {
                     name: format!("level_{level}_isolated_{k}"),

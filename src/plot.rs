@@ -99,8 +99,14 @@ fn text_width(text: &str, size: f64) -> f64 {
     font(size).box_size(text).map(|(w, _)| w as f64).unwrap_or(text.chars().count() as f64 * size * 0.6)
 }
 
+/// Colour index of the generic legend keys ("local maxima", "isolated branch").
+const KEY_GREY: usize = usize::MAX;
+
 /// The colour of a series colour index.
 pub fn palette(index: usize) -> RGBColor {
+    if index == KEY_GREY {
+        return RGBColor(60, 60, 60);
+    }
     let (r, g, b) = PALETTE[index % PALETTE.len()];
     RGBColor(r, g, b)
 }
@@ -172,6 +178,7 @@ struct LegendEntry {
 fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
     let mut out: Vec<LegendEntry> = Vec::new();
     let mut any_maxima = false;
+    let mut any_isolated = false;
     for s in &panel.series {
         if s.role.is_markers() {
             // A maximum of a drawn curve shares its colour: put the circle on that curve's key.
@@ -182,6 +189,14 @@ fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
                 continue;
             }
             out.push(LegendEntry { text: legend_label(s), colour: s.colour, style: None, role: s.role, circle: true });
+        } else if s.role == SeriesRole::Isolated
+            && panel
+                .series
+                .iter()
+                .any(|o| o.role != SeriesRole::Isolated && !o.role.is_markers() && o.colour == s.colour)
+        {
+            // An isolated branch of a drawn level: its colour says which; one key says "isolated".
+            any_isolated = true;
         } else {
             // The circle goes on the first connected (not isolated) line of the maxima's colour.
             let first_of_colour = panel
@@ -197,10 +212,19 @@ fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
             }
         }
     }
+    if any_isolated {
+        out.push(LegendEntry {
+            text: "isolated branch (in its level's colour)".into(),
+            colour: KEY_GREY,
+            style: Some(LineStyle::Solid),
+            role: SeriesRole::Isolated,
+            circle: false,
+        });
+    }
     if any_maxima {
         out.push(LegendEntry {
             text: "local maxima".into(),
-            colour: 6,
+            colour: KEY_GREY,
             style: None,
             role: SeriesRole::Maxima,
             circle: true,
@@ -301,14 +325,25 @@ fn layout(fig: &Figure) -> Layout {
     let mut legends = Vec::new();
     let mut y = HEADER_HEIGHT as i32;
     for r in 0..rows {
+        let in_row = &per_panel[(r * cols).min(per_panel.len())..((r + 1) * cols).min(per_panel.len())];
+        // Panels of a row with the same keys (Fig. 5's magnitude and phase) share one legend.
+        let row_shared = !shared && in_row.len() > 1 && in_row.iter().all(|e| *e == in_row[0]);
+        let row_width = in_row.len() as u32 * PANEL_WIDTH - 90;
         let mut row_legend_h = 0u32;
-        if !shared {
-            for c in 0..cols {
-                if let Some(e) = per_panel.get(r * cols + c) {
-                    let (_, lr) = flow(e, PANEL_WIDTH as f64 - 90.0);
-                    row_legend_h = row_legend_h.max(lr as u32 * LEGEND_ROW);
-                }
+        if row_shared {
+            row_legend_h = flow(&in_row[0], row_width as f64).1 as u32 * LEGEND_ROW;
+        } else if !shared {
+            for e in in_row {
+                let (_, lr) = flow(e, PANEL_WIDTH as f64 - 90.0);
+                row_legend_h = row_legend_h.max(lr as u32 * LEGEND_ROW);
             }
+        }
+        if row_shared && !in_row[0].is_empty() {
+            legends.push((
+                format!("legend-row-{}", r + 1),
+                Rect { x: (MARGIN + 90) as i32, y: y + PANEL_HEIGHT as i32, w: row_width, h: row_legend_h },
+                in_row[0].clone(),
+            ));
         }
         for c in 0..cols {
             let i = r * cols + c;
@@ -317,7 +352,7 @@ fn layout(fig: &Figure) -> Layout {
             }
             let x = (MARGIN + c as u32 * PANEL_WIDTH) as i32;
             cells.push(Rect { x, y, w: PANEL_WIDTH, h: PANEL_HEIGHT });
-            if !shared && !per_panel[i].is_empty() {
+            if !shared && !row_shared && !per_panel[i].is_empty() {
                 // Under the plot area (which starts after the y-label area).
                 legends.push((
                     format!("legend-{}", svg_id(&fig.panels[i].id)),
@@ -1157,7 +1192,11 @@ pub fn level_set_figure(fig: &Figure) -> Option<Figure> {
             }
             Panel {
                 id: id.clone(),
-                title: format!("({id}) {}", ls.title),
+                title: if ls.title.starts_with(fig.title.trim()) {
+                    ls.title.clone()
+                } else {
+                    format!("({id}) {}", ls.title)
+                },
                 x: Axis { label: "Frequency".into(), unit: "Hz".into(), range: ls.freq_range_hz, log: false },
                 y: Axis { label: "X".into(), unit: "mm p-p".into(), range: ls.x_range_pp_mm, log: false },
                 series,

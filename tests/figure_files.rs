@@ -307,7 +307,9 @@ fn check_svg(fig: &Figure) {
         assert!(texts.contains(&panel.x.title()), "x axis title {} in {}", panel.x.title(), fig.id);
         assert!(texts.contains(&panel.y.title()), "y axis title {} in {}", panel.y.title(), fig.id);
         for s in &panel.series {
-            if !s.role.is_markers() {
+            if s.role == SeriesRole::Isolated {
+                assert!(texts.contains("isolated"), "isolated branches said so in the legend of {}", fig.id);
+            } else if !s.role.is_markers() {
                 assert!(texts.contains(&s.label), "legend key {} in {}", s.label, fig.id);
             }
         }
@@ -428,7 +430,10 @@ fn synthetic_figure_files() {
     assert_eq!(csv.lines().next().unwrap(), "panel,series,label,role,piece,freq_hz,x_pp_mm");
     // The isolated branch says so in the legend.
     let svg = render_svg(&fig).unwrap();
-    assert!(svg.contains("X_max = 1.5 mm p-p (isolated branch)"));
+    assert!(
+        svg.contains("isolated branch (in its level&apos;s colour)")
+            || svg.contains("isolated branch (in its level's colour)")
+    );
     let groups = svg_series(&svg);
     assert!(groups["series-a-isolated_1.5"].2 > 0, "isolated branch marked with squares");
 }

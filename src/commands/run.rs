@@ -30,6 +30,9 @@ pub struct OutputArgs {
     /// No progress lines on the terminal.
     #[arg(long)]
     pub quiet: bool,
+    /// The tab the recording opens on, by figure title (e.g. "Fig. 8") [default: About].
+    #[arg(long, value_name = "TITLE")]
+    pub open_tab: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -159,6 +162,7 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     }
     let (rec, destination) = open_recording(out, recording_name)?;
     let mut recording = RecordingSink::new(rec);
+    recording.active_tab = out.open_tab.clone();
     let mut terminal = TerminalProgress::new(out.quiet);
     let mut workspace = Workspace::default();
     let mut failures = Vec::new();

@@ -59,7 +59,19 @@ fn uuid_text(b: &[u8; 16]) -> String {
 
 type BpResult = Result<(), rerun::RecordingStreamError>;
 
-fn log_node(bp: &RecordingStream, node: &Node, seed: &str) -> Result<String, rerun::RecordingStreamError> {
+fn node_name(node: &Node) -> &str {
+    match node {
+        Node::Tabs(n, _) | Node::Grid(n, _, _) | Node::Vertical(n, _) | Node::Horizontal(n, _) => n,
+        Node::View(v) => &v.name,
+    }
+}
+
+fn log_node(
+    bp: &RecordingStream,
+    node: &Node,
+    seed: &str,
+    active_tab: Option<&str>,
+) -> Result<String, rerun::RecordingStreamError> {
     match node {
         Node::View(v) => {
             let id = id_of(&format!("{seed}/view/{}", v.name));
@@ -105,8 +117,13 @@ fn log_node(bp: &RecordingStream, node: &Node, seed: &str) -> Result<String, rer
             };
             let child_seed = format!("{seed}/{name}");
             let mut paths = Vec::new();
+            let mut active = None;
             for c in children {
-                paths.push(IncludedContent(log_node(bp, c, &child_seed)?.into()));
+                let p = log_node(bp, c, &child_seed, active_tab)?;
+                if matches!(node, Node::Tabs(..)) && active_tab == Some(node_name(c)) {
+                    active = Some(p.clone());
+                }
+                paths.push(IncludedContent(p.into()));
             }
             let id = id_of(&format!("{seed}/container/{name}"));
             let path = format!("container/{}", uuid_text(&id));
@@ -115,6 +132,9 @@ fn log_node(bp: &RecordingStream, node: &Node, seed: &str) -> Result<String, rer
             if let Node::Grid(_, _, cols) = node {
                 arch = arch.with_grid_columns(GridColumns((*cols).into()));
             }
+            if let Some(p) = active {
+                arch = arch.with_active_tab(re_sdk_types::blueprint::components::ActiveTab(p.as_str().into()));
+            }
             bp.log(path.clone(), &arch)?;
             Ok(path)
         }
@@ -122,18 +142,12 @@ fn log_node(bp: &RecordingStream, node: &Node, seed: &str) -> Result<String, rer
 }
 
 /// Sends the layout to `rec` (saved with a recording, or shown at once by a live viewer), with
-/// `timeline` selected in the time panel.
-pub fn send(rec: &RecordingStream, root: &Node, timeline: &str) -> BpResult {
+/// `timeline` selected in the time panel and the tab named `active_tab` in front.
+pub fn send(rec: &RecordingStream, root: &Node, timeline: &str, active_tab: Option<&str>) -> BpResult {
     let (bp, storage) = rerun::RecordingStreamBuilder::new("mountfrf").blueprint().memory()?;
     bp.set_time_sequence("blueprint", 0);
-    let root_path = log_node(&bp, root, "mountfrf")?;
-    let root_id = id_of(&format!(
-        "mountfrf/container/{}",
-        match root {
-            Node::Tabs(n, _) | Node::Grid(n, _, _) | Node::Vertical(n, _) | Node::Horizontal(n, _) => n.clone(),
-            Node::View(v) => v.name.clone(),
-        }
-    ));
+    let root_path = log_node(&bp, root, "mountfrf", active_tab)?;
+    let root_id = id_of(&format!("mountfrf/container/{}", node_name(root)));
     debug_assert!(root_path.ends_with(&uuid_text(&root_id)));
     bp.log(
         "viewport",

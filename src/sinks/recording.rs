@@ -69,6 +69,8 @@ pub struct RecordingSink {
     last_context: String,
     figures: Vec<(String, Node)>,
     errors: Vec<String>,
+    /// Tab shown when the recording opens (a figure title such as `Fig. 8`).
+    pub active_tab: Option<String>,
 }
 
 const ABOUT: &str = "# mountfrf recording\n\nNonlinear frequency responses of quarter-vehicle models with \
@@ -97,6 +99,7 @@ impl RecordingSink {
             last_context: String::new(),
             figures: Vec::new(),
             errors: Vec::new(),
+            active_tab: None,
         }
     }
 
@@ -325,7 +328,7 @@ impl RecordingSink {
             1,
         ));
         let root = Node::Tabs("mountfrf".into(), tabs);
-        let r = blueprint::send(&self.rec, &root, FREQUENCY_TIMELINE);
+        let r = blueprint::send(&self.rec, &root, FREQUENCY_TIMELINE, self.active_tab.as_deref());
         self.check(r);
     }
 

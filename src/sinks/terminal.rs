@@ -14,12 +14,16 @@ pub struct TerminalProgress {
     steps: usize,
     curves: usize,
     quiet: bool,
+    /// On a terminal one status line is rewritten; in a log every curve gets its own line.
+    tty: bool,
     pub rows: Vec<(String, String, usize, usize, f64)>,
 }
 
 impl TerminalProgress {
     pub fn new(quiet: bool) -> Self {
+        use std::io::IsTerminal;
         TerminalProgress {
+            tty: std::io::stderr().is_terminal(),
             started: Instant::now(),
             figure_started: Instant::now(),
             steps: 0,
@@ -55,25 +59,26 @@ impl RunObserver for TerminalProgress {
     fn series_done(&mut self, _figure_id: &str, _spec: &PanelSpec, panel: &Panel, series: &Series) {
         self.curves += 1;
         if !self.quiet && series.role != SeriesRole::Maxima {
-            eprint!(
-                "\r  {:<60} {:>5} points  ",
-                format!("{} {}", panel.title, series.label).chars().take(60).collect::<String>(),
-                series.point_count()
-            );
-            let _ = std::io::stderr().flush();
+            let text = format!("{} {}", panel.title, series.label).chars().take(70).collect::<String>();
+            if self.tty {
+                eprint!("\r  {text:<70} {:>5} points  ", series.point_count());
+                let _ = std::io::stderr().flush();
+            } else {
+                eprintln!("  {text:<70} {:>5} points", series.point_count());
+            }
         }
     }
 
     fn note(&mut self, _figure_id: &str, text: &str) {
         if !self.quiet {
-            eprintln!("\r  note: {text}");
+            eprintln!("{}  note: {text}", if self.tty { "\r" } else { "" });
         }
     }
 
     fn figure_done(&mut self, figure: &Figure) {
         let ms = self.figure_started.elapsed().as_secs_f64() * 1e3;
         if !self.quiet {
-            eprintln!("\r  done: {} curves in {ms:.0} ms{:60}", self.curves, "");
+            eprintln!("{}  done: {} curves in {ms:.0} ms{:60}", if self.tty { "\r" } else { "" }, self.curves, "");
         }
         self.rows.push((figure.id.clone(), figure.title.clone(), figure.panels.len(), self.curves, ms));
     }
