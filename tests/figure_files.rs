@@ -402,7 +402,10 @@ fn check_files(fig: &Figure, name: &str) -> Vec<PathBuf> {
     assert_eq!(md, fig.markdown);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{}.json", fig.id))).unwrap()).unwrap();
-    assert_eq!(json["summary"], fig.summary);
+    // serde_json writes floats exactly but parses them to within an ulp without its
+    // float_roundtrip feature: compare with the summary sent through the same parser.
+    let summary: serde_json::Value = serde_json::from_str(&serde_json::to_string(&fig.summary).unwrap()).unwrap();
+    assert_eq!(json["summary"], summary);
     assert_eq!(json["panels"].as_array().unwrap().len(), fig.panels.len());
     for (jp, p) in json["panels"].as_array().unwrap().iter().zip(&fig.panels) {
         assert_eq!(jp["series"].as_array().unwrap().len(), p.series.len());
@@ -491,4 +494,25 @@ fn bad_output_directory_is_named() {
     assert!(err.to_string().contains(&below.display().to_string()), "{err}");
     let err = render_png(&fig, &below.join("x.png")).unwrap_err();
     assert!(err.to_string().contains("x.png"), "{err}");
+}
+
+/// The shipped scenarios through the real figure builder: the paper's Figs. 5, 9 (maxima,
+/// level sets with isolated branches) and 4 (data points and fits).
+#[test]
+fn paper_scenarios_files() {
+    use mountfrf::figures::{compute_figure, NoRunObserver, Workspace};
+    use mountfrf::scenario::Scenario;
+    let mut workspace = Workspace::default();
+    for id in ["fig4", "fig5", "fig9"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios").join(format!("{id}.toml"));
+        let scenario = Scenario::from_file(&path).unwrap();
+        let fig = compute_figure(&scenario, &mut workspace, &mut NoRunObserver).unwrap();
+        assert!(!fig.panels.is_empty(), "{id} has panels");
+        let files = check_files(&fig, &format!("paper_{id}"));
+        if mountfrf::plot::level_set_figure(&fig).is_some() {
+            let ls = mountfrf::plot::level_set_figure(&fig).unwrap();
+            check_png(&ls, files.iter().find(|f| f.ends_with(format!("{id}_levelset.png"))).unwrap());
+            check_svg(&ls);
+        }
+    }
 }

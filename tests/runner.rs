@@ -1,0 +1,193 @@
+//! The binary on shipped scenarios: the recording it saves is read back and its curves equal the
+//! computed ones; a run that fails half-way leaves a valid recording with what was computed.
+
+use mountfrf::figure::Figure;
+use mountfrf::figures::{compute_figure, NoRunObserver, Workspace};
+use mountfrf::scenario::Scenario;
+use mountfrf::sinks::recording::{logged_value, piece_path, timeline_of};
+use rerun::dataframe::external::re_chunk_store::{ChunkStore, ChunkStoreConfig};
+use rerun::external::re_log_types::StoreKind;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_mountfrf")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mountfrf-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Every scalar series of the recording: entity path -> (timeline name -> times ns, values).
+type Logged = HashMap<String, Vec<(String, Vec<i64>, Vec<f64>)>>;
+
+fn read_recording(path: &Path) -> (Logged, Vec<String>, bool) {
+    let file = std::fs::File::open(path).unwrap();
+    let stores = ChunkStore::handle_from_rrd_reader(&ChunkStoreConfig::DEFAULT, file).expect("a valid .rrd");
+    let mut scalars: Logged = HashMap::new();
+    let mut entities = Vec::new();
+    let mut has_blueprint = false;
+    for (id, store) in stores {
+        if id.kind() == StoreKind::Blueprint {
+            has_blueprint = true;
+            continue;
+        }
+        let store = store.read();
+        for chunk in store.iter_physical_chunks() {
+            let entity = chunk.entity_path().to_string();
+            entities.push(entity.clone());
+            let component = chunk.components_identifiers().find(|c| c.as_str().ends_with("scalars"));
+            let Some(component) = component else { continue };
+            let values: Vec<f64> = chunk.iter_slices::<f64>(component).flat_map(|s| s.to_vec()).collect();
+            for (name, col) in chunk.timelines() {
+                scalars.entry(entity.clone()).or_default().push((
+                    name.to_string(),
+                    col.times_raw().to_vec(),
+                    values.clone(),
+                ));
+            }
+        }
+    }
+    (scalars, entities, has_blueprint)
+}
+
+fn computed(paths: &[&str]) -> Vec<Figure> {
+    let mut ws = Workspace::default();
+    paths
+        .iter()
+        .map(|p| compute_figure(&Scenario::from_file(Path::new(p)).unwrap(), &mut ws, &mut NoRunObserver).unwrap())
+        .collect()
+}
+
+#[test]
+fn recording_holds_the_computed_curves() {
+    let dir = temp_dir("run");
+    let scenarios = ["data/scenarios/fig9.toml", "data/scenarios/fig5.toml"];
+    let out = Command::new(bin()).arg("run").args(scenarios).arg("--out").arg(&dir).arg("--quiet").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rrd = dir.join("run.rrd");
+    let (logged, entities, has_blueprint) = read_recording(&rrd);
+    assert!(has_blueprint, "the recording carries its layout");
+    for e in [
+        "/about",
+        "/fig9/notes",
+        "/fig5/notes",
+        "/monitor/freq_hz",
+        "/monitor/step_length",
+        "/monitor/newton_iters",
+        "/fig9/levelset0/axes/frame",
+    ] {
+        assert!(entities.iter().any(|x| x == e), "missing entity {e}");
+    }
+    let mut compared = 0;
+    for fig in computed(&scenarios) {
+        for panel in &fig.panels {
+            for series in &panel.series {
+                for (k, piece) in series.pieces.iter().enumerate().filter(|(_, p)| !p.is_empty()) {
+                    let path = format!("/{}", piece_path(&fig.id, &panel.id, &series.name, k));
+                    let columns = logged.get(&path).unwrap_or_else(|| panic!("{path} not in the recording"));
+                    let (timeline, times, values) = &columns[0];
+                    assert_eq!(timeline, timeline_of(panel), "{path}");
+                    assert_eq!(values.len(), piece.len(), "{path}");
+                    // The store keeps rows sorted by time: compare in that order.
+                    let mut expected: Vec<(f64, f64)> =
+                        piece.iter().map(|p| (p[0], logged_value(panel, p[1]))).collect();
+                    let descending = piece.len() > 1 && piece[piece.len() - 1][0] < piece[0][0];
+                    if descending {
+                        expected.reverse();
+                    }
+                    for (i, ((x, y), (t, v))) in expected.iter().zip(times.iter().zip(values)).enumerate() {
+                        assert_eq!(v, y, "{path} point {i}");
+                        assert!((*t as f64 * 1e-9 - x).abs() <= 1e-9 * (1.0 + i as f64), "{path} point {i}: x");
+                    }
+                    // Each piece runs one way along its timeline: no two points share a time.
+                    assert!(times.windows(2).all(|w| w[1] > w[0]), "{path} zig-zags");
+                    compared += 1;
+                }
+            }
+        }
+    }
+    assert!(compared > 50, "only {compared} pieces compared");
+    // The run wrote the report files too.
+    for f in ["fig9.svg", "fig9.png", "fig9.md", "fig9.json", "fig5.svg"] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_run_that_fails_half_way_leaves_a_valid_recording() {
+    let dir = temp_dir("fail");
+    let broken = dir.join("broken.toml");
+    std::fs::write(
+        &broken,
+        "id = \"broken\"\ntitle = \"Broken\"\n[model]\nsystem = \"a\"\nmount = \"inertia-track\"\ntable = \"no_such_table.toml\"\n\
+         [[panel]]\nid = \"a\"\ntitle = \"Xe\"\nkind = \"linear-frf\"\nresponse = \"xe\"\nfrozen_x_pp_mm = [1.0]\n",
+    )
+    .unwrap();
+    let out = Command::new(bin())
+        .arg("run")
+        .arg("data/scenarios/fig6.toml")
+        .arg(&broken)
+        .arg("--out")
+        .arg(&dir)
+        .arg("--no-files")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.toml") && err.contains("no_such_table.toml"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let (logged, _, _) = read_recording(&dir.join("run.rrd"));
+    assert!(logged.keys().any(|k| k.starts_with("/fig6/a/")), "fig6, computed before the failure, is in the recording");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_viewer_that_is_not_there_gives_a_saved_recording() {
+    let dir = temp_dir("connect");
+    // Nothing listens on this port.
+    let out = Command::new(bin())
+        .args(["run", "data/scenarios/fig4.toml", "--no-files", "--connect", "rerun+http://127.0.0.1:9/proxy", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no Rerun viewer answers") && err.contains("fig4.rrd"), "{err}");
+    let (logged, _, _) = read_recording(&dir.join("fig4.rrd"));
+    assert!(logged.keys().any(|k| k.starts_with("/fig4/a/")));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn an_unwritable_recording_path_is_a_clear_error() {
+    let out = Command::new(bin())
+        .args(["run", "data/scenarios/fig4.toml", "--no-files", "--save", "/proc/nope/x.rrd"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/proc/nope") && !err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn every_shipped_scenario_is_in_the_paper_run() {
+    let mut on_disk: Vec<String> = std::fs::read_dir("data/scenarios")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| format!("data/scenarios/{}", p.file_name().unwrap().to_string_lossy()))
+        .collect();
+    on_disk.sort();
+    let mut compiled: Vec<String> = mountfrf::paper::SCENARIOS.iter().map(|(p, _)| p.to_string()).collect();
+    compiled.sort();
+    assert_eq!(on_disk, compiled);
+    for (p, text) in mountfrf::paper::SCENARIOS {
+        assert_eq!(std::fs::read_to_string(p).unwrap(), text, "{p} is compiled in as it is on disk");
+    }
+}
