@@ -67,75 +67,84 @@ pub fn force_for_x_max(
     }
     // Linear first guess: the smallest force that reaches the target with X frozen there.
     let freqs = linspace(settings.freq_from_hz, settings.freq_to_hz, 400);
-    let mut f = freqs.iter().map(|&fr| level_function(system, TWO_PI * fr, target_pp_m)).fold(f64::INFINITY, f64::min);
+    let f = freqs.iter().map(|&fr| level_function(system, TWO_PI * fr, target_pp_m)).fold(f64::INFINITY, f64::min);
     if !f.is_finite() {
         return Err(AnalysisError::Unreachable { target_pp_mm: target_pp_m * 1e3, why: "singular system".into() });
     }
-    let (mut lo, mut hi): (Option<(f64, f64)>, Option<f64>) = (None, None);
+    // h(ln F) = ln(X_max(F) / target): nearly linear with slope 1. Secant steps, kept inside
+    // the bracket [lo, hi] (bisection in ln F when a step leaves it or a sweep stops early).
+    let mut lo: Option<(f64, f64)> = None; // (ln F, h < 0)
+    let mut hi: Option<(f64, f64)> = None; // (ln F, h > 0, or +inf for a failed sweep)
+    let mut prev: Option<(f64, f64)> = None;
+    let mut lf = f.ln();
     let mut runs = 0;
     let mut last_err = None;
+    let mut last_lo_x = 0.0;
     for _ in 0..200 {
         runs += 1;
-        let problem = HbmProblem::new(system, f);
+        let force = lf.exp();
+        let problem = HbmProblem::new(system, force);
         let outcome = sweep(&problem, settings, &mut NoObserver);
-        let x = match &outcome {
-            Ok(s) if s.stop.is_completed() => Some(sweep_x_max(&problem, s, settings)),
-            Ok(s) => {
-                last_err = Some(s.stop.describe());
-                None
-            }
-            Err(e) => {
-                last_err = Some(e.to_string());
-                None
-            }
-        };
-        match x {
-            Some((fx, xm)) => {
-                let ratio = xm / target_pp_m;
-                if (ratio - 1.0).abs() < 1e-11 {
+        let h = match &outcome {
+            Ok(s) if s.stop.is_completed() => {
+                let (fx, xm) = sweep_x_max(&problem, s, settings);
+                let h = (xm / target_pp_m).ln();
+                if h.abs() < 1e-11 {
                     return Ok(ForceForXMax {
-                        force: f,
+                        force,
                         x_max_pp_m: xm,
                         x_max_freq_hz: fx,
                         sweep: outcome.unwrap(),
                         sweeps_run: runs,
                     });
                 }
-                if ratio < 1.0 {
-                    lo = Some((f, xm));
-                } else {
-                    hi = Some(f);
+                if h < 0.0 {
+                    last_lo_x = xm;
                 }
-                let mut next = f / ratio;
-                if let Some((l, _)) = lo {
-                    if next <= l {
-                        next = hi.map_or(2.0 * l, |h| 0.5 * (l + h));
-                    }
-                }
-                if let Some(h) = hi {
-                    if next >= h {
-                        next = lo.map_or(0.5 * h, |(l, _)| 0.5 * (l + h));
-                    }
-                }
-                f = next;
+                h
             }
-            None => {
-                hi = Some(f);
-                f = lo.map_or(0.5 * f, |(l, _)| 0.5 * (l + f));
+            Ok(s) => {
+                last_err = Some(s.stop.describe());
+                f64::INFINITY
             }
+            Err(e) => {
+                last_err = Some(e.to_string());
+                f64::INFINITY
+            }
+        };
+        if h < 0.0 {
+            lo = Some((lf, h));
+        } else {
+            hi = Some((lf, h));
         }
-        if let (Some((l, xl)), Some(h)) = (lo, hi) {
-            if (h - l) < 1e-13 * h {
-                return Err(AnalysisError::Unreachable {
-                    target_pp_mm: target_pp_m * 1e3,
-                    why: format!(
-                        "X_max jumps at F = {l:.6} N from {:.4} mm p-p{}",
-                        xl * 1e3,
-                        last_err.map(|e| format!(" ({e})")).unwrap_or_default()
-                    ),
-                });
+        let mut next = match prev {
+            Some((pl, ph)) if h.is_finite() && ph.is_finite() && ph != h => lf - h * (lf - pl) / (h - ph),
+            _ if h.is_finite() => lf - h,
+            _ => f64::NAN,
+        };
+        prev = Some((lf, h));
+        match (lo, hi) {
+            (Some((l, _)), Some((u, _))) => {
+                if !(next > l && next < u) {
+                    next = 0.5 * (l + u);
+                }
+                if (u - l) < 1e-13 {
+                    return Err(AnalysisError::Unreachable {
+                        target_pp_mm: target_pp_m * 1e3,
+                        why: format!(
+                            "X_max jumps at F = {:.6} N from {:.4} mm p-p{}",
+                            l.exp(),
+                            last_lo_x * 1e3,
+                            last_err.as_ref().map(|e| format!(" ({e})")).unwrap_or_default()
+                        ),
+                    });
+                }
             }
+            (Some((l, _)), None) if !next.is_finite() || next <= l => next = l + 0.7,
+            (None, Some((u, _))) if !next.is_finite() || next >= u => next = u - 0.7,
+            _ => {}
         }
+        lf = next;
     }
     Err(AnalysisError::Unreachable { target_pp_mm: target_pp_m * 1e3, why: "the iteration did not converge".into() })
 }
@@ -428,7 +437,8 @@ pub fn largest_converging_force(
             Err(e) => Err(e.to_string()),
         }
     };
-    let mut lo = 1.0;
+    // Small forces always converge (Section 3.7): start at 20 N, double, then bisect.
+    let mut lo = 20.0_f64.min(force_cap);
     let mut lo_x = match ok(lo) {
         Ok((_, x)) => x,
         Err(e) => return ConvergenceRow { order, largest_force_n: 0.0, x_max_pp_mm: 0.0, failure: Some(e) },
@@ -449,7 +459,7 @@ pub fn largest_converging_force(
         }
     }
     if let Some(mut h) = hi {
-        while (h - lo) > 1e-6 * h {
+        while (h - lo) > 1e-5 * h {
             let m = 0.5 * (lo + h);
             match ok(m) {
                 Ok((_, x)) => {

@@ -318,7 +318,8 @@ impl<'p, 'a> Tracer<'p, 'a> {
             u -= du;
             last = size;
             if size < self.settings.newton_tol {
-                let (_, j) = self.scaled_system(&u);
+                // The Jacobian of this iterate serves for the tangent: the last update is below
+                // the tolerance, so re-evaluating it would change the tangent by as little.
                 return Some((u, it, j));
             }
         }

@@ -8,7 +8,7 @@ use crate::analysis::{
     fit_classical_backbones, force_for_x_max, isolated_branches, largest_converging_force, linear_modes_hz,
     nearest_mode, sweep_x_max, AnalysisError, IsolatedBranch,
 };
-use crate::continuation::{local_maxima, sweep, ContinuationSettings, Observer, StepRecord, Sweep, TWO_PI};
+use crate::continuation::{local_maxima, sweep, ContinuationSettings, StepRecord, Sweep, TWO_PI};
 use crate::figure::{
     monotone_pieces, Axis, Figure, LevelSetLevel, LevelSetPicture, LineStyle, Panel, Series, SeriesRole,
 };
@@ -63,7 +63,6 @@ pub struct Solution {
     pub sweep: Sweep,
     pub x_max_pp_m: f64,
     pub x_max_freq_hz: f64,
-    pub isolated: Vec<IsolatedBranch>,
 }
 
 /// Caches models, level grids and solutions across the panels and figures of a run.
@@ -72,6 +71,45 @@ pub struct Workspace {
     models: HashMap<String, Arc<Model>>,
     grids: HashMap<String, Arc<LevelGrid>>,
     solutions: HashMap<String, Arc<Result<Solution, AnalysisError>>>,
+    isolated: HashMap<String, Arc<Vec<IsolatedBranch>>>,
+}
+
+fn solution_key(model: &Model, settings: &ContinuationSettings, level: f64, target_is_force: bool) -> String {
+    format!("{}|{}|{}|{level}|{target_is_force}", model.key, settings.freq_from_hz, settings.freq_to_hz)
+}
+
+/// Solves one case: the force for a target `X_max` (or the given force) and its sweep.
+fn solve_case(
+    system: &System,
+    settings: &ContinuationSettings,
+    level: f64,
+    target_is_force: bool,
+) -> Result<Solution, AnalysisError> {
+    let (force, sw) = if target_is_force {
+        (level, sweep(&HbmProblem::new(system, level), settings, &mut crate::continuation::NoObserver)?)
+    } else {
+        let r = force_for_x_max(system, level * 1e-3, settings)?;
+        (r.force, r.sweep)
+    };
+    let (x_max_freq_hz, x_max_pp_m) = sweep_x_max(&HbmProblem::new(system, force), &sw, settings);
+    Ok(Solution { force, sweep: sw, x_max_pp_m, x_max_freq_hz })
+}
+
+/// The accepted steps of a finished sweep, for watchers of the continuation.
+fn emit_steps(observer: &mut dyn RunObserver, context: &str, sweep: &Sweep) {
+    for (i, p) in sweep.points.iter().enumerate() {
+        observer.step(
+            context,
+            &StepRecord {
+                step_index: i,
+                freq_hz: p.freq_hz(),
+                x_pp_mm: p.x_pp_m * 1e3,
+                step_length: p.step,
+                newton_iters: p.newton_iters,
+                accepted: true,
+            },
+        );
+    }
 }
 
 fn settings_for(scenario: &Scenario) -> ContinuationSettings {
@@ -91,16 +129,6 @@ fn response_label(name: &str) -> &'static str {
         "xe" => "Xe",
         "xc" => "Xc",
         _ => "X",
-    }
-}
-
-struct Observed<'a> {
-    context: String,
-    inner: &'a mut dyn RunObserver,
-}
-impl Observer for Observed<'_> {
-    fn on_step(&mut self, record: &StepRecord) {
-        self.inner.step(&self.context, record);
     }
 }
 
@@ -174,7 +202,24 @@ impl Workspace {
             .clone()
     }
 
-    /// The nonlinear solution for a target `X_max` (`target_is_force = false`) or a force.
+    /// Solves the cases not solved yet, in parallel (each case is independent and
+    /// deterministic, so the result does not depend on the number of threads).
+    pub fn prefetch(&mut self, model: &Model, settings: &ContinuationSettings, levels: &[f64], target_is_force: bool) {
+        use rayon::prelude::*;
+        let missing: Vec<f64> = levels
+            .iter()
+            .copied()
+            .filter(|&l| !self.solutions.contains_key(&solution_key(model, settings, l, target_is_force)))
+            .collect();
+        let solved: Vec<(f64, Result<Solution, AnalysisError>)> =
+            missing.par_iter().map(|&l| (l, solve_case(&model.system, settings, l, target_is_force))).collect();
+        for (l, r) in solved {
+            self.solutions.insert(solution_key(model, settings, l, target_is_force), Arc::new(r));
+        }
+    }
+
+    /// The nonlinear solution for a target `X_max` (`target_is_force = false`) or a force; its
+    /// steps go to the observer.
     pub fn solve(
         &mut self,
         model: &Model,
@@ -184,34 +229,30 @@ impl Workspace {
         context: &str,
         observer: &mut dyn RunObserver,
     ) -> Arc<Result<Solution, AnalysisError>> {
-        let key = format!("{}|{}|{}|{level}|{target_is_force}", model.key, settings.freq_from_hz, settings.freq_to_hz);
-        if let Some(s) = self.solutions.get(&key) {
-            return s.clone();
+        self.prefetch(model, settings, &[level], target_is_force);
+        let r = self.solutions[&solution_key(model, settings, level, target_is_force)].clone();
+        if let Ok(sol) = r.as_ref() {
+            emit_steps(observer, context, &sol.sweep);
         }
-        let system = &model.system;
-        let result = (|| {
-            let (force, sw) = if target_is_force {
-                let problem = HbmProblem::new(system, level);
-                let mut obs = Observed { context: context.to_string(), inner: &mut *observer };
-                (level, sweep(&problem, settings, &mut obs)?)
-            } else {
-                let r = force_for_x_max(system, level * 1e-3, settings)?;
-                // Replay the final sweep for watchers (the search's trial sweeps are not shown).
-                let problem = HbmProblem::new(system, r.force);
-                let mut obs = Observed { context: context.to_string(), inner: &mut *observer };
-                let s = sweep(&problem, settings, &mut obs)?;
-                (r.force, s)
-            };
-            let problem = HbmProblem::new(system, force);
-            let (x_max_freq_hz, x_max_pp_m) = sweep_x_max(&problem, &sw, settings);
-            let grid = self.grid(model, settings);
-            let branches = grid.branches(system, force);
-            let isolated = isolated_branches(system, force, &branches, x_max_pp_m);
-            Ok(Solution { force, sweep: sw, x_max_pp_m, x_max_freq_hz, isolated })
-        })();
-        let r = Arc::new(result);
-        self.solutions.insert(key, r.clone());
         r
+    }
+
+    /// Isolated branches (level set) at a solution's force.
+    pub fn isolated(
+        &mut self,
+        model: &Model,
+        settings: &ContinuationSettings,
+        sol: &Solution,
+    ) -> Arc<Vec<IsolatedBranch>> {
+        let key = format!("{}|{}|{}|{}", model.key, settings.freq_from_hz, settings.freq_to_hz, sol.force);
+        if let Some(v) = self.isolated.get(&key) {
+            return v.clone();
+        }
+        let grid = self.grid(model, settings);
+        let branches = grid.branches(&model.system, sol.force);
+        let v = Arc::new(isolated_branches(&model.system, sol.force, &branches, sol.x_max_pp_m));
+        self.isolated.insert(key, v.clone());
+        v
     }
 }
 
@@ -647,6 +688,7 @@ fn nonlinear_panel(
     let (levels, is_force) =
         if spec.x_max_pp_mm.is_empty() { (spec.force_n.clone(), true) } else { (spec.x_max_pp_mm.clone(), false) };
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
+    ws.prefetch(model, settings, &levels, is_force);
     let mut rows = Vec::new();
     let mut picture = LevelSetPicture {
         title: format!("{} (w, X) level set: every branch of G(w, X) = F", title),
@@ -672,6 +714,8 @@ fn nonlinear_panel(
             }
             Err(e) => return Err(e.clone()),
         };
+        let isolated =
+            if spec.isolated || scenario.level_set { ws.isolated(model, settings, sol) } else { Arc::new(Vec::new()) };
         let pts = sweep_curve(system, sol, &sel, quantity);
         let s = Series {
             name: format!("level_{level}"),
@@ -691,7 +735,7 @@ fn nonlinear_panel(
         if spec.isolated {
             // Branches whose maximum lies beyond the data's amplitudes come from extrapolating
             // the fit (typically up to where k_u(X) vanishes): reported in the notes, not drawn.
-            for (k, iso) in sol.isolated.iter().enumerate().filter(|(_, b)| !b.beyond_data_range) {
+            for (k, iso) in isolated.iter().enumerate().filter(|(_, b)| !b.beyond_data_range) {
                 let ipts: Vec<[f64; 2]> = iso
                     .points
                     .iter()
@@ -753,8 +797,7 @@ fn nonlinear_panel(
                 )
             })
             .collect();
-        let iso_text: Vec<String> = sol
-            .isolated
+        let iso_text: Vec<String> = isolated
             .iter()
             .map(|b| {
                 format!(
@@ -787,11 +830,11 @@ fn nonlinear_panel(
             "turning_points": sol.sweep.turning_points.iter().map(|t| json!({"freq_hz": t.freq_hz, "x_pp_mm": t.x_pp_mm})).collect::<Vec<_>>(),
             "points": sol.sweep.points.len(),
             "stop": sol.sweep.stop.describe(),
-            "isolated": sol.isolated.iter().map(|b| json!({"max_x_pp_mm": b.max_x_pp_mm, "max_freq_hz": b.max_freq_hz, "exceeds_x_max": b.exceeds_x_max, "beyond_data_range": b.beyond_data_range, "kind": b.kind})).collect::<Vec<_>>(),
+            "isolated": isolated.iter().map(|b| json!({"max_x_pp_mm": b.max_x_pp_mm, "max_freq_hz": b.max_freq_hz, "exceeds_x_max": b.exceeds_x_max, "beyond_data_range": b.beyond_data_range, "kind": b.kind})).collect::<Vec<_>>(),
         }));
         let mut branches: Vec<(bool, Vec<[f64; 2]>)> =
             vec![(false, sol.sweep.points.iter().map(|p| [p.freq_hz(), p.x_pp_m * 1e3]).collect())];
-        for iso in &sol.isolated {
+        for iso in isolated.iter() {
             branches.push((true, iso.points.iter().map(|p| [p.freq_hz, p.x_pp_m * 1e3]).collect()));
         }
         picture.levels.push(LevelSetLevel {
@@ -1002,6 +1045,7 @@ fn backbone_panel(
             })?;
         let modes = linear_modes_hz(&model.system, model.system.data_range_pp_m.map_or(1e-3, |r| r.0));
         let mut pts: Vec<[f64; 2]> = Vec::new();
+        ws.prefetch(&model, settings, &spec.x_max_pp_mm, false);
         for &x in &spec.x_max_pp_mm {
             let context = format!("{title} {} X_max = {x} mm p-p", bb.label);
             let sol = ws.solve(&model, settings, x, false, &context, obs);
@@ -1146,9 +1190,19 @@ fn convergence_panel(
     );
     let mut rows = Vec::new();
     let mut pts = Vec::new();
-    for &n in &orders {
-        let m = ws.model(scenario, &ModelSpec { order: Some(n), ..base.clone() }, field)?;
-        let row = largest_converging_force(&m.system, n, settings, cap);
+    let models = orders
+        .iter()
+        .map(|&n| ws.model(scenario, &ModelSpec { order: Some(n), ..base.clone() }, field))
+        .collect::<Result<Vec<_>, _>>()?;
+    let computed: Vec<_> = {
+        use rayon::prelude::*;
+        models
+            .par_iter()
+            .zip(orders.par_iter())
+            .map(|(m, &n)| largest_converging_force(&m.system, n, settings, cap))
+            .collect()
+    };
+    for (row, &n) in computed.into_iter().zip(&orders) {
         obs.note(&scenario.id, &format!("order {n}: largest converging force {:.2} N", row.largest_force_n));
         let _ = writeln!(
             md,

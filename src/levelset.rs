@@ -97,10 +97,19 @@ impl LevelGrid {
         let nx = settings.x_count.max(2);
         let freqs_hz = crate::linear::linspace(f_lo, f_hi, nf);
         let xs_pp_m: Vec<f64> = (0..nx).map(|j| x_lo * (x_hi / x_lo).powf(j as f64 / (nx - 1) as f64)).collect();
-        let mut g = Vec::with_capacity(nf * nx);
-        for &f in &freqs_hz {
-            for &x in &xs_pp_m {
-                g.push(level_function(system, TWO_PI * f, x));
+        // One column per amplitude, the columns in parallel.
+        use rayon::prelude::*;
+        let columns: Vec<Vec<f64>> = xs_pp_m
+            .par_iter()
+            .map(|&x| {
+                let frozen = crate::linear::Frozen::new(system, x);
+                freqs_hz.iter().map(|&f| frozen.level(TWO_PI * f, x)).collect()
+            })
+            .collect();
+        let mut g = vec![0.0; nf * nx];
+        for (j, col) in columns.iter().enumerate() {
+            for (i, &v) in col.iter().enumerate() {
+                g[i * nx + j] = v;
             }
         }
         LevelGrid { freqs_hz, xs_pp_m, g }
@@ -246,30 +255,52 @@ impl LevelGrid {
     }
 }
 
-/// Root of a continuous `g` with a sign change on `[a, b]`, by bisection with a secant finish.
+/// Root of a continuous `g` with a sign change on `[a, b]`: the Illinois variant of regula
+/// falsi (superlinear, bracketed), with a bisection step whenever it stalls.
 pub fn bisect_root(g: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
     let mut ga = g(a);
-    let gb = g(b);
+    let mut gb = g(b);
     if ga == 0.0 {
         return a;
     }
     if gb == 0.0 {
         return b;
     }
-    for _ in 0..200 {
-        let m = 0.5 * (a + b);
+    let width = (b - a).abs();
+    let mut side = 0;
+    for _ in 0..100 {
+        let mut m = (a * gb - b * ga) / (gb - ga);
+        if !(m > a.min(b) && m < a.max(b)) {
+            m = 0.5 * (a + b);
+        }
         let gm = g(m);
-        if gm == 0.0 || (b - a) < 1e-15 {
+        if gm == 0.0 {
             return m;
         }
         if gm.signum() == ga.signum() {
             a = m;
             ga = gm;
+            if side == -1 {
+                gb *= 0.5;
+            }
+            side = -1;
         } else {
             b = m;
+            gb = gm;
+            if side == 1 {
+                ga *= 0.5;
+            }
+            side = 1;
+        }
+        if (b - a).abs() <= 1e-14 * width {
+            break;
         }
     }
-    0.5 * (a + b)
+    if ga.abs() < gb.abs() {
+        a
+    } else {
+        b
+    }
 }
 
 /// Central-difference partial derivatives of `G` in `w` (rad/s) and `X` (m).

@@ -5,40 +5,136 @@
 use crate::system::System;
 use nalgebra::{Complex, DMatrix, DVector};
 
-/// Complex response `Z` of every variable to a unit force `1 cos wt`, with the parameters frozen
-/// at `x_pp_m`: `sum_k (i w)^k A_k(X) Z = forcing`. `None` where the matrix is singular.
-pub fn unit_response(system: &System, w: f64, x_pp_m: f64) -> Option<DVector<Complex<f64>>> {
-    let n = system.dim();
-    let mut m = DMatrix::<Complex<f64>>::zeros(n, n);
-    let s = Complex::new(0.0, w);
-    let mut sk = Complex::new(1.0, 0.0);
-    for ak in &system.coeffs {
+/// The system with its coefficients evaluated at one amplitude: `A_k(X)` as plain numbers,
+/// so that many frequencies can be solved without evaluating polynomials again.
+pub struct Frozen<'a> {
+    pub system: &'a System,
+    /// `a[k][i * n + j]`
+    pub a: Vec<Vec<f64>>,
+}
+
+const STACK_DIM: usize = 4;
+
+impl<'a> Frozen<'a> {
+    pub fn new(system: &'a System, x_pp_m: f64) -> Self {
+        let a = system.coeffs.iter().map(|ak| ak.iter().map(|p| p.eval(x_pp_m)).collect()).collect();
+        Frozen { system, a }
+    }
+
+    /// Complex response of every variable to the unit force at `w` (written into `z`).
+    fn solve_into(&self, w: f64, z: &mut [Complex<f64>]) -> bool {
+        let n = self.system.dim();
+        let s = Complex::new(0.0, w);
+        if n > STACK_DIM {
+            let mut m = DMatrix::<Complex<f64>>::zeros(n, n);
+            let mut sk = Complex::new(1.0, 0.0);
+            for ak in &self.a {
+                for ij in 0..n * n {
+                    m[(ij / n, ij % n)] += sk * ak[ij];
+                }
+                sk *= s;
+            }
+            let rhs = DVector::from_iterator(n, self.system.forcing.iter().map(|&f| Complex::new(f, 0.0)));
+            return match m.lu().solve(&rhs) {
+                Some(v) => {
+                    z.copy_from_slice(v.as_slice());
+                    true
+                }
+                None => false,
+            };
+        }
+        // Small systems: Gaussian elimination with partial pivoting on the stack.
+        let mut m = [[Complex::new(0.0, 0.0); STACK_DIM + 1]; STACK_DIM];
+        let mut sk = Complex::new(1.0, 0.0);
+        for ak in &self.a {
+            for i in 0..n {
+                for j in 0..n {
+                    let v = ak[i * n + j];
+                    if v != 0.0 {
+                        m[i][j] += sk * v;
+                    }
+                }
+            }
+            sk *= s;
+        }
         for i in 0..n {
-            for j in 0..n {
-                let p = &ak[i * n + j];
-                if !p.is_zero() {
-                    m[(i, j)] += sk * p.eval(x_pp_m);
+            m[i][n] = Complex::new(self.system.forcing[i], 0.0);
+        }
+        for c in 0..n {
+            let p = (c..n).max_by(|&x, &y| m[x][c].norm_sqr().total_cmp(&m[y][c].norm_sqr())).unwrap();
+            if m[p][c].norm_sqr() == 0.0 {
+                return false;
+            }
+            m.swap(c, p);
+            let inv = m[c][c].inv();
+            for r in c + 1..n {
+                let f = m[r][c] * inv;
+                if f != Complex::new(0.0, 0.0) {
+                    for k in c..=n {
+                        let v = m[c][k];
+                        m[r][k] -= f * v;
+                    }
                 }
             }
         }
-        sk *= s;
+        for r in (0..n).rev() {
+            let mut acc = m[r][n];
+            for k in r + 1..n {
+                acc -= m[r][k] * z[k];
+            }
+            z[r] = acc / m[r][r];
+        }
+        z.iter().all(|v| v.re.is_finite() && v.im.is_finite())
     }
-    let rhs = DVector::from_iterator(n, system.forcing.iter().map(|&f| Complex::new(f, 0.0)));
-    m.lu().solve(&rhs)
+
+    /// `selector . Z` at `w`, m/N.
+    pub fn receptance(&self, selector: &[f64], w: f64) -> Option<Complex<f64>> {
+        let mut z = [Complex::new(0.0, 0.0); 16];
+        let n = self.system.dim();
+        if n > 16 {
+            return receptance_general(self.system, selector, w, self);
+        }
+        if !self.solve_into(w, &mut z[..n]) {
+            return None;
+        }
+        Some(selector.iter().zip(&z[..n]).map(|(&b, zi)| zi * b).sum())
+    }
+
+    pub fn unit_response(&self, w: f64) -> Option<DVector<Complex<f64>>> {
+        let n = self.system.dim();
+        let mut z = vec![Complex::new(0.0, 0.0); n];
+        self.solve_into(w, &mut z).then(|| DVector::from_vec(z))
+    }
+
+    /// `G(w, X)`: the force (N 0-p) for mount amplitude `X` at `w`.
+    pub fn level(&self, w: f64, x_pp_m: f64) -> f64 {
+        match self.receptance(&self.system.amplitude, w) {
+            Some(h) if h.norm() > 0.0 => 0.5 * x_pp_m / h.norm(),
+            _ => f64::INFINITY,
+        }
+    }
+}
+
+fn receptance_general(system: &System, selector: &[f64], w: f64, frozen: &Frozen) -> Option<Complex<f64>> {
+    let z = frozen.unit_response(w)?;
+    let _ = system;
+    Some(selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum())
+}
+
+/// Complex response `Z` of every variable to a unit force `1 cos wt`, with the parameters frozen
+/// at `x_pp_m`: `sum_k (i w)^k A_k(X) Z = forcing`. `None` where the matrix is singular.
+pub fn unit_response(system: &System, w: f64, x_pp_m: f64) -> Option<DVector<Complex<f64>>> {
+    Frozen::new(system, x_pp_m).unit_response(w)
 }
 
 /// `selector . Z`: receptance of one response (m/N), complex.
 pub fn receptance(system: &System, selector: &[f64], w: f64, x_pp_m: f64) -> Option<Complex<f64>> {
-    let z = unit_response(system, w, x_pp_m)?;
-    Some(selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum())
+    Frozen::new(system, x_pp_m).receptance(selector, w)
 }
 
 /// Force amplitude (N, 0-p) at which the mount amplitude is `x_pp_m` at `w`.
 pub fn level_function(system: &System, w: f64, x_pp_m: f64) -> f64 {
-    match receptance(system, &system.amplitude, w, x_pp_m) {
-        Some(h) if h.norm() > 0.0 => 0.5 * x_pp_m / h.norm(),
-        _ => f64::INFINITY,
-    }
+    Frozen::new(system, x_pp_m).level(w, x_pp_m)
 }
 
 /// One point of a linear FRF.
@@ -56,9 +152,10 @@ pub struct FrfPoint {
 pub fn linear_frf(system: &System, selector: &[f64], freqs_hz: &[f64], x_pp_m: f64) -> Vec<FrfPoint> {
     let mut out: Vec<FrfPoint> = Vec::with_capacity(freqs_hz.len());
     let mut prev: Option<f64> = None;
+    let frozen = Frozen::new(system, x_pp_m);
     for &f in freqs_hz {
         let w = 2.0 * std::f64::consts::PI * f;
-        let Some(h) = receptance(system, selector, w, x_pp_m) else { continue };
+        let Some(h) = frozen.receptance(selector, w) else { continue };
         let mut phase = h.arg().to_degrees();
         if let Some(p) = prev {
             while phase - p > 180.0 {

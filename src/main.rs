@@ -33,6 +33,8 @@ enum Command {
     /// The whole paper: every figure and table, saved as one recording (out/paper.rrd) and as
     /// SVG, PNG, CSV, JSON and markdown in out/.
     Paper(commands::run::PaperArgs),
+    /// Measure the speed figures: one system-B sweep, its level set, the whole paper; peak memory.
+    Bench(commands::bench::BenchArgs),
 }
 
 /// An error with the exit code it maps to.
@@ -60,6 +62,7 @@ fn main() -> ExitCode {
         Command::Estimate(args) => commands::estimate::run(args),
         Command::Run(args) => commands::run::run(args),
         Command::Paper(args) => commands::run::paper(args),
+        Command::Bench(args) => commands::bench::run(args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

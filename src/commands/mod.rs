@@ -1,5 +1,6 @@
 //! One module per subcommand; shared argument groups live here.
 
+pub mod bench;
 pub mod estimate;
 pub mod fit;
 pub mod run;

@@ -30,6 +30,9 @@ pub struct OutputArgs {
     /// No progress lines on the terminal.
     #[arg(long)]
     pub quiet: bool,
+    /// Print the peak memory of the run at the end.
+    #[arg(long)]
+    pub report_memory: bool,
     /// The tab the recording opens on, by figure title (e.g. "Fig. 8") [default: About].
     #[arg(long, value_name = "TITLE")]
     pub open_tab: Option<String>,
@@ -184,9 +187,10 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
             }
         }
         // What is computed so far is on disk (or in the viewer) whatever happens next.
-        recording.send_blueprint();
         recording.flush();
     }
+    // One layout for the whole run (a blueprint per figure would store the layout many times).
+    recording.send_blueprint();
     recording.flush();
     if !out.quiet {
         eprint!("{}", terminal.summary());
@@ -194,6 +198,11 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     println!("recording {destination}");
     if !out.no_files {
         println!("{written} files in {}", out.out.display());
+    }
+    if out.report_memory {
+        if let Some(p) = crate::commands::bench::peak_memory_mib() {
+            println!("peak memory: {p:.1} MiB");
+        }
     }
     for e in recording.errors() {
         eprintln!("recording error: {e}");

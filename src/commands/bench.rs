@@ -1,0 +1,150 @@
+//! `mountfrf bench`: the speed figures the project promises, measured in this build on this
+//! machine — one system-B sweep, the level-set solve of the same case, the whole paper (compute
+//! alone and with every output), and the peak memory.
+
+use crate::Failure;
+use mountfrf::continuation::{sweep, ContinuationSettings, NoObserver};
+use mountfrf::figures::{compute_figure, NoRunObserver, Workspace};
+use mountfrf::hbm::HbmProblem;
+use mountfrf::levelset::{GridSettings, LevelGrid};
+use mountfrf::mount::QuasiLinearMount;
+use mountfrf::scenario::Scenario;
+use mountfrf::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
+use mountfrf::table::{paper_table, MountKind};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// Repetitions of the single-sweep and level-set measurements.
+    #[arg(long, default_value_t = 200)]
+    pub repeat: usize,
+    /// Repetitions of the whole-paper measurements.
+    #[arg(long, default_value_t = 3)]
+    pub paper_repeat: usize,
+}
+
+fn median(mut v: Vec<Duration>) -> Duration {
+    v.sort();
+    v[v.len() / 2]
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), in MiB.
+pub fn peak_memory_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
+    let repeat = args.repeat.max(1);
+    println!("mountfrf bench ({} threads available)", std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let mount = QuasiLinearMount::from_table(&paper_table(MountKind::InertiaTrack), 3, "Table 1")?;
+    let system = quarter_vehicle(SystemKind::B, &mount, &Bodies::default(), ForceOn::Engine);
+    let settings = ContinuationSettings::default();
+    let t = Instant::now();
+    let inverse = mountfrf::analysis::force_for_x_max(&system, 1.5e-3, &settings)?;
+    let inverse_time = t.elapsed();
+    let problem = HbmProblem::new(&system, inverse.force);
+    let mut times = Vec::with_capacity(repeat);
+    let mut points = 0;
+    for _ in 0..repeat {
+        let t = Instant::now();
+        let s = sweep(&problem, &settings, &mut NoObserver)?;
+        times.push(t.elapsed());
+        points = s.points.len();
+    }
+    let m = median(times.clone());
+    let best = *times.iter().min().unwrap();
+    println!(
+        "\nsystem B, inertia track n = 3, force on the engine, X_max = 1.5 mm p-p (F = {:.3} N), 0.5-50 Hz:",
+        inverse.force
+    );
+    println!("  continuation sweep: median {:.3} ms (best {:.3} ms) over {repeat} runs; {points} points, {:.2} us per point  [target <= 2 ms]", ms(m), ms(best), ms(m) * 1e3 / points as f64);
+    let mut ltimes = Vec::with_capacity(repeat);
+    let mut nbranches = 0;
+    let mut vertices = 0;
+    let lrepeat = (repeat / 10).max(3);
+    for _ in 0..lrepeat {
+        let t = Instant::now();
+        let grid = LevelGrid::new(&system, &GridSettings::default());
+        let b = grid.branches(&system, inverse.force);
+        ltimes.push(t.elapsed());
+        nbranches = b.len();
+        vertices = b.iter().map(|x| x.points.len()).sum();
+    }
+    let grid = LevelGrid::new(&system, &GridSettings::default());
+    let mut ctimes = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let t = Instant::now();
+        let _ = grid.branches(&system, inverse.force);
+        ctimes.push(t.elapsed());
+    }
+    let gs = GridSettings::default();
+    println!(
+        "  level set: grid ({} x {} points) + contour, median {:.3} ms over {lrepeat} runs; contour of the stored grid alone {:.3} ms; {nbranches} branches, {vertices} vertices",
+        gs.freq_count,
+        gs.x_count,
+        ms(median(ltimes)),
+        ms(median(ctimes))
+    );
+    println!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
+
+    let scenarios: Vec<Scenario> = mountfrf::paper::SCENARIOS
+        .iter()
+        .map(|(p, text)| Scenario::from_toml_str(text, Path::new(p)).expect("shipped scenarios parse"))
+        .collect();
+    let mut compute = Vec::new();
+    for _ in 0..args.paper_repeat.max(1) {
+        let t = Instant::now();
+        let mut ws = Workspace::default();
+        for s in &scenarios {
+            compute_figure(s, &mut ws, &mut NoRunObserver).map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        compute.push(t.elapsed());
+    }
+    println!("\nthe whole paper ({} scenarios):", scenarios.len());
+    println!(
+        "  compute only: median {:.1} ms over {} runs  [target <= 500 ms]",
+        ms(median(compute)),
+        args.paper_repeat.max(1)
+    );
+    let exe = std::env::current_exe().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let dir = std::env::temp_dir().join(format!("mountfrf-bench-{}", std::process::id()));
+    let mut wall = Vec::new();
+    let mut child_peak = None;
+    for _ in 0..args.paper_repeat.max(1) {
+        let _ = std::fs::remove_dir_all(&dir);
+        let t = Instant::now();
+        let out = std::process::Command::new(&exe)
+            .args(["paper", "--quiet", "--report-memory", "--out"])
+            .arg(&dir)
+            .output()
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        wall.push(t.elapsed());
+        if !out.status.success() {
+            return Err(anyhow::anyhow!("the paper run failed: {}", String::from_utf8_lossy(&out.stderr)).into());
+        }
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        child_peak = stdout.lines().find_map(|l| l.strip_prefix("peak memory: ").map(|s| s.to_string()));
+    }
+    let rrd = std::fs::metadata(dir.join("paper.rrd")).map(|m| m.len()).unwrap_or(0);
+    let files = std::fs::read_dir(&dir).map(|d| d.count()).unwrap_or(0);
+    println!(
+        "  `mountfrf paper` (recording, SVG, PNG, CSV, JSON, markdown): median {:.1} ms wall over {} runs  [target <= 2000 ms]; {files} files, paper.rrd {:.0} KiB; peak memory {}",
+        ms(median(wall)),
+        args.paper_repeat.max(1),
+        rrd as f64 / 1024.0,
+        child_peak.unwrap_or_else(|| "?".into())
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    if let Some(p) = peak_memory_mib() {
+        println!("  this bench process: peak memory {p:.1} MiB");
+    }
+    Ok(0)
+}
