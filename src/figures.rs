@@ -35,6 +35,10 @@ pub trait RunObserver {
     /// A note for the log (forces found, stops, isolated branches).
     fn note(&mut self, _figure_id: &str, _text: &str) {}
     fn figure_done(&mut self, _figure: &Figure) {}
+    /// Asked between curves: stop the run (Ctrl-C)?
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 pub struct NoRunObserver;
@@ -46,6 +50,15 @@ pub enum FigureError {
     Model { path: String, field: String, message: String },
     #[error("{path}: panel {panel}: {error}")]
     Analysis { path: String, panel: String, error: AnalysisError },
+    #[error("{path}: interrupted")]
+    Cancelled { path: String },
+}
+
+impl FigureError {
+    /// Whether the error is in what the user gave (file, field, value) rather than in a solve.
+    pub fn is_input_error(&self) -> bool {
+        matches!(self, FigureError::Model { .. })
+    }
 }
 
 /// A resolved model: the system and its mount, shared by the panels that use it.
@@ -345,9 +358,13 @@ pub fn compute_figure(
         warnings: Vec::new(),
     };
     let path = scenario.source.display().to_string();
-    for spec in &scenario.panels {
+    for (index, spec) in scenario.panels.iter().enumerate() {
+        if observer.cancelled() {
+            return Err(FigureError::Cancelled { path: path.clone() });
+        }
         let field = format!("panel {}", spec.id);
         let model_spec = spec.model.over(&scenario.model);
+        check_levels(scenario, workspace, spec, index, &model_spec, &mut fig)?;
         let title = format!("{}({}) {}", scenario.title, spec.id, spec.title);
         let mut md = String::new();
         let mut summary = json!({ "id": spec.id, "title": title });
@@ -436,6 +453,46 @@ pub fn compute_figure(
     );
     observer.figure_done(&fig);
     Ok(fig)
+}
+
+/// Targets beyond the amplitudes where the fitted parameters stay positive are input errors;
+/// targets beyond the data's amplitudes (extrapolated fits) are warnings.
+fn check_levels(
+    scenario: &Scenario,
+    ws: &mut Workspace,
+    spec: &PanelSpec,
+    index: usize,
+    model_spec: &ModelSpec,
+    fig: &mut Figure,
+) -> Result<(), FigureError> {
+    if spec.x_max_pp_mm.is_empty() || !matches!(spec.kind, PanelKind::Nonlinear | PanelKind::AdHoc) {
+        return Ok(());
+    }
+    let model = ws.model(scenario, model_spec, &format!("panel {}", spec.id))?;
+    for &x in &spec.x_max_pp_mm {
+        if let Some((name, _)) = model.system.violated_constraint(x * 1e-3) {
+            let limit = model.system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);
+            return Err(FigureError::Model {
+                path: scenario.source.display().to_string(),
+                field: format!("panel[{index}] ({}).x_max_pp_mm", spec.id),
+                message: format!(
+                    "X_max = {x} mm p-p lies where {name} <= 0 (the order-{} fit is positive only below {limit:.3} mm p-p): lower the target or change the order",
+                    model.mount.order
+                ),
+            });
+        }
+        if let Some((lo, hi)) = model.system.data_range_pp_m {
+            if x * 1e-3 > hi * (1.0 + 1e-9) || x * 1e-3 < lo * (1.0 - 1e-9) {
+                fig.warnings.push(format!(
+                    "panel {}: X_max = {x} mm p-p is outside the data's amplitudes ({} to {} mm p-p): the fit is extrapolated",
+                    spec.id,
+                    lo * 1e3,
+                    hi * 1e3
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn freq_axis(scenario: &Scenario) -> Axis {
@@ -699,6 +756,9 @@ fn nonlinear_panel(
     let _ = writeln!(md, "System: {}; response {}.\n", system.name, response_label(response));
     md.push_str("| level | F (N, 0-p) | X_max (mm p-p) at (Hz) | local maxima of the response: Hz (mm p-p, mode) | sweep | isolated branches |\n|---|---|---|---|---|---|\n");
     for (i, &level) in levels.iter().enumerate() {
+        if obs.cancelled() {
+            break;
+        }
         let lab = level_label(spec, level, system);
         let context = format!("{} {}", title, lab);
         let sol = ws.solve(model, settings, level, is_force, &context, obs);

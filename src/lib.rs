@@ -7,6 +7,7 @@
 pub mod analysis;
 pub mod continuation;
 pub mod estimate;
+pub mod estimate_figure;
 pub mod export;
 pub mod figure;
 pub mod figures;

@@ -138,7 +138,8 @@ fn a_run_that_fails_half_way_leaves_a_valid_recording() {
         .arg("--no-files")
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    // A table that is not there is bad input: exit code 2, after the good figure was computed.
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("broken.toml") && err.contains("no_such_table.toml"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
@@ -190,4 +191,38 @@ fn every_shipped_scenario_is_in_the_paper_run() {
     for (p, text) in mountfrf::paper::SCENARIOS {
         assert_eq!(std::fs::read_to_string(p).unwrap(), text, "{p} is compiled in as it is on disk");
     }
+}
+
+#[test]
+fn ctrl_c_during_paper_keeps_what_was_computed() {
+    use std::io::{BufRead, BufReader};
+    let dir = temp_dir("interrupt");
+    let mut child = Command::new(bin())
+        .args(["paper", "--no-files", "--out"])
+        .arg(&dir)
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let mut lines = BufReader::new(stderr).lines();
+    // Interrupt once Fig. 8 has started (Figs. 3-7 are done by then).
+    for line in lines.by_ref() {
+        if line.unwrap().starts_with("Fig. 8") {
+            break;
+        }
+    }
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{}", rest.join("\n"));
+    assert!(rest.iter().any(|l| l.contains("interrupted")), "{}", rest.join("\n"));
+    let (logged, _, has_blueprint) = read_recording(&dir.join("paper.rrd"));
+    assert!(has_blueprint, "the layout is written on interrupt too");
+    for fig in ["fig3", "fig5", "fig7"] {
+        assert!(logged.keys().any(|k| k.starts_with(&format!("/{fig}/"))), "{fig} was computed before the interrupt");
+    }
+    assert!(!logged.keys().any(|k| k.starts_with("/fig16/")), "the run stopped");
+    std::fs::remove_dir_all(&dir).ok();
 }

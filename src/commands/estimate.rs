@@ -1,9 +1,17 @@
 //! `mountfrf estimate`: measured spectra `K(w, X)` in, a parameter table (the format of
-//! Tables 1 and 3) and a JSON summary out, with a readable report on stdout. The work is
-//! [`mountfrf::estimate`]; this module reads and writes files and formats the report.
+//! Tables 1 and 3) and a JSON summary out, with a readable report on stdout, and the fit figure
+//! (measured spectra beside the estimated model, like the paper's Figs. 3 and 11) as SVG, PNG,
+//! CSV, JSON and markdown, optionally recorded to a Rerun `.rrd`. The work is
+//! [`mountfrf::estimate`] and [`mountfrf::estimate_figure`]; this module reads and writes files
+//! and formats the report.
 
 use anyhow::Context;
 use mountfrf::estimate::{estimate, Estimate, Spectra};
+use mountfrf::estimate_figure::{fit_figure, FitFigure};
+use mountfrf::figure::Figure;
+use mountfrf::figures::RunObserver;
+use mountfrf::scenario::{ModelSpec, PanelKind, PanelSpec, Quantity};
+use mountfrf::sinks::recording::RecordingSink;
 use mountfrf::table::MountKind;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -44,6 +52,13 @@ pub struct EstimateArgs {
     /// JSON summary to write (per-amplitude parameters with confidence, polynomial fits, warnings).
     #[arg(long, value_name = "FILE.json")]
     pub json: Option<PathBuf>,
+    /// Folder for the fit figure (measured spectra and model: SVG, PNG, CSV, JSON, markdown)
+    /// [default: next to the parameter table, `<name>_fit/`].
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+    /// Also record the fit figure to this Rerun recording (`rerun FILE.rrd` shows it).
+    #[arg(long, value_name = "FILE.rrd")]
+    pub save: Option<PathBuf>,
 }
 
 impl EstimateArgs {
@@ -57,6 +72,17 @@ impl EstimateArgs {
     pub fn out_path(&self) -> PathBuf {
         self.out.clone().unwrap_or_else(|| default_out_path(&self.spectra))
     }
+
+    pub fn figures_dir(&self) -> PathBuf {
+        self.figures.clone().unwrap_or_else(|| default_figures_dir(&self.out_path()))
+    }
+}
+
+/// `dir/name.params.toml` (or `dir/name.toml`) -> `dir/name_fit/`.
+pub fn default_figures_dir(table: &Path) -> PathBuf {
+    let stem = table.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "estimate".into());
+    let stem = stem.strip_suffix(".params").unwrap_or(&stem).to_string();
+    table.with_file_name(format!("{stem}_fit"))
 }
 
 /// `dir/name.csv` -> `dir/name.params.toml`.
@@ -93,7 +119,106 @@ pub fn run(args: &EstimateArgs) -> Result<u8, crate::Failure> {
         std::fs::write(json, text + "\n").with_context(|| format!("writing JSON summary {}", json.display()))?;
         println!("JSON summary:    {}", json.display());
     }
+
+    let fit = fit_figure(&spectra, &est).map_err(crate::bad_input)?;
+    print!("{}", format_misfits(&fit));
+    let dir = args.figures_dir();
+    if dir.exists() && !dir.is_dir() {
+        return Err(anyhow::anyhow!(
+            "the fit figure's folder {} exists and is not a folder (choose another --figures)",
+            dir.display()
+        )
+        .into());
+    }
+    std::fs::create_dir_all(&dir).with_context(|| {
+        format!("cannot create the fit figure's folder {} (choose another --figures)", dir.display())
+    })?;
+    let files = mountfrf::export::write_figure_files(&fit.figure, &dir)
+        .with_context(|| format!("writing the fit figure to {}", dir.display()))?;
+    println!("fit figure:      {} ({} files: {})", dir.display(), files.len(), file_names(&files));
+    if let Some(rrd) = &args.save {
+        record(&fit.figure, rrd)?;
+        println!("recording:       {}", rrd.display());
+    }
     Ok(0)
+}
+
+fn file_names(files: &[PathBuf]) -> String {
+    files.iter().filter_map(|f| f.file_name()).map(|n| n.to_string_lossy().into_owned()).collect::<Vec<_>>().join(", ")
+}
+
+/// The panel description the recording sink is handed with each series (it identifies the panel
+/// by the [`mountfrf::figure::Panel`] itself; this only says what kind of panel it is).
+fn panel_spec(id: &str, title: &str, quantity: Quantity) -> PanelSpec {
+    PanelSpec {
+        id: id.into(),
+        title: title.into(),
+        kind: PanelKind::Stiffness,
+        model: ModelSpec::default(),
+        response: None,
+        quantity: Some(quantity),
+        frozen_x_pp_mm: Vec::new(),
+        x_max_pp_mm: Vec::new(),
+        force_n: Vec::new(),
+        maxima: false,
+        isolated: false,
+        orders: Vec::new(),
+        backbones: Vec::new(),
+        classical: false,
+        force_cap_n: None,
+    }
+}
+
+/// Records the fit figure to a `.rrd`: one tab with a view per panel, opened on that tab.
+fn record(fig: &Figure, rrd: &Path) -> Result<(), crate::Failure> {
+    if let Some(parent) = rrd.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| {
+            format!("cannot create the folder of the recording {} (choose another --save)", rrd.display())
+        })?;
+    }
+    let rec = rerun::RecordingStreamBuilder::new("mountfrf")
+        .save(rrd)
+        .with_context(|| format!("cannot write the recording {} (choose another --save)", rrd.display()))?;
+    let mut sink = RecordingSink::new(rec);
+    sink.active_tab = Some(fig.title.clone());
+    for panel in &fig.panels {
+        let quantity = if panel.y.unit == "deg" { Quantity::LossAngle } else { Quantity::Magnitude };
+        let spec = panel_spec(&panel.id, &panel.title, quantity);
+        for series in &panel.series {
+            sink.series_done(&fig.id, &spec, panel, series);
+        }
+    }
+    sink.figure_done(fig);
+    sink.send_blueprint();
+    sink.flush();
+    if !sink.errors().is_empty() {
+        return Err(anyhow::anyhow!("writing the recording {}: {}", rrd.display(), sink.errors().join("; ")).into());
+    }
+    Ok(())
+}
+
+/// How far the model a sweep will use lies from the measured points, per amplitude.
+pub fn format_misfits(fit: &FitFigure) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "\nmodel vs measured (relative to |K|): per-amplitude fit rms, quasi-linear model rms and max");
+    let _ = writeln!(
+        s,
+        "{:>8} {:>9} {:>10} {:>10} {:>13}",
+        "X mm pp", "fit rms", "model rms", "model max", "max dloss deg"
+    );
+    for m in &fit.misfits {
+        let fit_rms = m.fit_rms_relative.map(|v| format!("{:.3}%", 100.0 * v)).unwrap_or_else(|| "?".into());
+        let _ = writeln!(
+            s,
+            "{:>8} {:>9} {:>9.3}% {:>9.3}% {:>13.2}",
+            m.x_pp_mm,
+            fit_rms,
+            100.0 * m.model_rms_relative,
+            100.0 * m.model_max_relative,
+            m.model_max_loss_angle_deg
+        );
+    }
+    s
 }
 
 /// The report printed by [`run`]: per-amplitude parameters with 95 % half-widths and residuals,

@@ -7,6 +7,20 @@ use mountfrf::scenario::Scenario;
 use mountfrf::sinks::recording::RecordingSink;
 use mountfrf::sinks::terminal::TerminalProgress;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by Ctrl-C: the run stops between curves, keeps what it has and flushes the recording.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+fn install_interrupt_handler() {
+    let _ = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, Ordering::SeqCst) {
+            // A second Ctrl-C: leave at once.
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupted: finishing the current curve, saving what is computed (Ctrl-C again to quit at once)");
+    });
+}
 
 pub const DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
 
@@ -151,6 +165,9 @@ impl RunObserver for Sinks<'_> {
         self.terminal.figure_done(f);
         self.recording.figure_done(f);
     }
+    fn cancelled(&self) -> bool {
+        INTERRUPTED.load(Ordering::SeqCst)
+    }
 }
 
 /// Runs scenarios into one recording; a failing scenario is reported and the others go on.
@@ -164,6 +181,8 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
         })?;
     }
     let (rec, destination) = open_recording(out, recording_name)?;
+    install_interrupt_handler();
+    let mut input_error = false;
     let mut recording = RecordingSink::new(rec);
     recording.active_tab = out.open_tab.clone();
     let mut terminal = TerminalProgress::new(out.quiet);
@@ -181,10 +200,15 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
                     }
                 }
             }
+            Err(mountfrf::figures::FigureError::Cancelled { .. }) => break,
             Err(e) => {
                 eprintln!("\rerror: {e}");
+                input_error |= e.is_input_error();
                 failures.push(e.to_string());
             }
+        }
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            break;
         }
         // What is computed so far is on disk (or in the viewer) whatever happens next.
         recording.flush();
@@ -207,12 +231,17 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     for e in recording.errors() {
         eprintln!("recording error: {e}");
     }
-    if failures.is_empty() {
+    for f in &failures {
+        eprintln!("failed: {f}");
+    }
+    if INTERRUPTED.load(Ordering::SeqCst) {
+        eprintln!("interrupted: the recording {destination} holds what was computed before");
+        Ok(130)
+    } else if input_error {
+        Ok(2)
+    } else if failures.is_empty() {
         Ok(0)
     } else {
-        for f in &failures {
-            eprintln!("failed: {f}");
-        }
         Ok(1)
     }
 }

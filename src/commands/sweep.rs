@@ -157,5 +157,15 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         println!("  wrote {}", path.display());
     }
+    if !r.stop.is_completed() {
+        // Say how far a sweep over this band can go.
+        let row = mountfrf::analysis::largest_converging_force(&system, args.order, &settings, r.force_n);
+        println!(
+            "  the largest force whose sweep completes the band is {:.3} N (X_max = {:.4} mm p-p){}",
+            row.largest_force_n,
+            row.x_max_pp_mm,
+            if args.x_max.is_some() { "" } else { "; or ask for a target with --x-max" }
+        );
+    }
     Ok(if r.stop.is_completed() { 0 } else { 3 })
 }

@@ -335,7 +335,7 @@ impl RecordingSink {
     /// Flushes everything to the sink (the file stays valid at any point after this).
     pub fn flush(&mut self) {
         self.flush_steps();
-        if let Err(e) = self.rec.flush_blocking() {
+        if let Err(e) = self.rec.flush_with_timeout(std::time::Duration::from_secs(10)) {
             self.errors.push(e.to_string());
         }
     }
@@ -432,7 +432,7 @@ impl RunObserver for RecordingSink {
             3
         };
         self.figures.push((figure.id.clone(), Node::Grid(figure.title.clone(), views, cols)));
-        if let Err(e) = self.rec.flush_blocking() {
+        if let Err(e) = self.rec.flush_with_timeout(std::time::Duration::from_secs(10)) {
             self.errors.push(e.to_string());
         }
     }
