@@ -128,7 +128,7 @@ pub fn force_for_x_max(
                 if !(next > l && next < u) {
                     next = 0.5 * (l + u);
                 }
-                if (u - l) < 1e-13 {
+                if (u - l) < 1e-10 {
                     return Err(AnalysisError::Unreachable {
                         target_pp_mm: target_pp_m * 1e3,
                         why: format!(
@@ -459,7 +459,7 @@ pub fn largest_converging_force(
         }
     }
     if let Some(mut h) = hi {
-        while (h - lo) > 1e-5 * h {
+        while (h - lo) > 2e-4 * h {
             let m = 0.5 * (lo + h);
             match ok(m) {
                 Ok((_, x)) => {

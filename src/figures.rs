@@ -91,6 +91,10 @@ fn solution_key(model: &Model, settings: &ContinuationSettings, level: f64, targ
     format!("{}|{}|{}|{level}|{target_is_force}", model.key, settings.freq_from_hz, settings.freq_to_hz)
 }
 
+fn isolated_key(model: &Model, settings: &ContinuationSettings, force: f64) -> String {
+    format!("{}|{}|{}|{force}", model.key, settings.freq_from_hz, settings.freq_to_hz)
+}
+
 /// Solves one case: the force for a target `X_max` (or the given force) and its sweep.
 fn solve_case(
     system: &System,
@@ -250,6 +254,36 @@ impl Workspace {
         r
     }
 
+    /// Isolated branches of several solved levels, in parallel.
+    pub fn prefetch_isolated(
+        &mut self,
+        model: &Model,
+        settings: &ContinuationSettings,
+        levels: &[f64],
+        target_is_force: bool,
+    ) {
+        use rayon::prelude::*;
+        let grid = self.grid(model, settings);
+        let todo: Vec<(String, f64, f64)> = levels
+            .iter()
+            .filter_map(|&l| match self.solutions.get(&solution_key(model, settings, l, target_is_force))?.as_ref() {
+                Ok(sol) => Some((isolated_key(model, settings, sol.force), sol.force, sol.x_max_pp_m)),
+                Err(_) => None,
+            })
+            .filter(|(k, _, _)| !self.isolated.contains_key(k))
+            .collect();
+        let done: Vec<(String, Vec<IsolatedBranch>)> = todo
+            .par_iter()
+            .map(|(k, force, x_max)| {
+                let branches = grid.branches(&model.system, *force);
+                (k.clone(), isolated_branches(&model.system, *force, &branches, *x_max))
+            })
+            .collect();
+        for (k, v) in done {
+            self.isolated.insert(k, Arc::new(v));
+        }
+    }
+
     /// Isolated branches (level set) at a solution's force.
     pub fn isolated(
         &mut self,
@@ -257,7 +291,7 @@ impl Workspace {
         settings: &ContinuationSettings,
         sol: &Solution,
     ) -> Arc<Vec<IsolatedBranch>> {
-        let key = format!("{}|{}|{}|{}", model.key, settings.freq_from_hz, settings.freq_to_hz, sol.force);
+        let key = isolated_key(model, settings, sol.force);
         if let Some(v) = self.isolated.get(&key) {
             return v.clone();
         }
@@ -746,6 +780,9 @@ fn nonlinear_panel(
         if spec.x_max_pp_mm.is_empty() { (spec.force_n.clone(), true) } else { (spec.x_max_pp_mm.clone(), false) };
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
     ws.prefetch(model, settings, &levels, is_force);
+    if spec.isolated || scenario.level_set {
+        ws.prefetch_isolated(model, settings, &levels, is_force);
+    }
     let mut rows = Vec::new();
     let mut picture = LevelSetPicture {
         title: format!("{} (w, X) level set: every branch of G(w, X) = F", title),
@@ -1105,10 +1142,16 @@ fn backbone_panel(
             })?;
         let modes = linear_modes_hz(&model.system, model.system.data_range_pp_m.map_or(1e-3, |r| r.0));
         let mut pts: Vec<[f64; 2]> = Vec::new();
-        ws.prefetch(&model, settings, &spec.x_max_pp_mm, false);
-        for &x in &spec.x_max_pp_mm {
-            let context = format!("{title} {} X_max = {x} mm p-p", bb.label);
-            let sol = ws.solve(&model, settings, x, false, &context, obs);
+        let (levels, is_force) =
+            if spec.force_n.is_empty() { (&spec.x_max_pp_mm, false) } else { (&spec.force_n, true) };
+        ws.prefetch(&model, settings, levels, is_force);
+        for &x in levels {
+            let context = if is_force {
+                format!("{title} {} F = {x} N", bb.label)
+            } else {
+                format!("{title} {} X_max = {x} mm p-p", bb.label)
+            };
+            let sol = ws.solve(&model, settings, x, is_force, &context, obs);
             let Ok(sol) = sol.as_ref() else { continue };
             let problem = HbmProblem::new(&model.system, sol.force);
             for m in local_maxima(&problem, &sol.sweep, &sel, settings) {

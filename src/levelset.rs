@@ -73,10 +73,10 @@ impl Default for GridSettings {
         GridSettings {
             freq_from_hz: 0.5,
             freq_to_hz: 50.0,
-            freq_count: 500,
+            freq_count: 400,
             x_from_pp_m: 1e-6,
             x_to_pp_m: 8e-3,
-            x_count: 240,
+            x_count: 180,
         }
     }
 }
@@ -203,12 +203,19 @@ impl LevelGrid {
                     } else {
                         (self.freqs_hz[i], self.xs_pp_m[j], self.freqs_hz[i], self.xs_pp_m[j + 1])
                     };
+                    // ln G is nearly linear along an edge: regula falsi on it from the known
+                    // node values converges in a few evaluations.
                     let g = |t: f64| {
                         let f = f_a + (f_b - f_a) * t;
                         let x = x_a * (x_b / x_a).powf(t);
-                        level_function(system, TWO_PI * f, x) - force
+                        (level_function(system, TWO_PI * f, x) / force).ln()
                     };
-                    let t = bisect_root(&g, 0.0, 1.0);
+                    let (ga, gb) = if e % 2 == 0 {
+                        (self.at(i, j), self.at(i + 1, j))
+                    } else {
+                        (self.at(i, j), self.at(i, j + 1))
+                    };
+                    let t = root_with_ends(&g, 0.0, 1.0, (ga / force).ln(), (gb / force).ln());
                     LevelPoint { freq_hz: f_a + (f_b - f_a) * t, x_pp_m: x_a * (x_b / x_a).powf(t) }
                 })
                 .clone()
@@ -257,9 +264,17 @@ impl LevelGrid {
 
 /// Root of a continuous `g` with a sign change on `[a, b]`: the Illinois variant of regula
 /// falsi (superlinear, bracketed), with a bisection step whenever it stalls.
-pub fn bisect_root(g: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
-    let mut ga = g(a);
-    let mut gb = g(b);
+pub fn bisect_root(g: &dyn Fn(f64) -> f64, a: f64, b: f64) -> f64 {
+    root_with_ends(g, a, b, g(a), g(b))
+}
+
+/// [`bisect_root`] with the end values already known.
+pub fn root_with_ends(g: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64, mut ga: f64, mut gb: f64) -> f64 {
+    if !(ga.is_finite() && gb.is_finite()) || ga.signum() == gb.signum() {
+        // Not a clean bracket (an infinite G at a singular node): fall back to bisection.
+        ga = g(a);
+        gb = g(b);
+    }
     if ga == 0.0 {
         return a;
     }
@@ -292,7 +307,7 @@ pub fn bisect_root(g: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
             }
             side = 1;
         }
-        if (b - a).abs() <= 1e-14 * width {
+        if (b - a).abs() <= 1e-13 * width {
             break;
         }
     }

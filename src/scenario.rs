@@ -294,10 +294,11 @@ impl Scenario {
                 PanelKind::Backbone if p.backbones.is_empty() => {
                     return Err(self.invalid(at("backbones"), "a backbone panel needs at least one [[panel.backbones]]"))
                 }
-                PanelKind::Backbone if p.x_max_pp_mm.len() < 3 => {
-                    return Err(
-                        self.invalid(at("x_max_pp_mm"), "a backbone needs at least 3 force levels (X_max values)")
-                    )
+                PanelKind::Backbone if p.x_max_pp_mm.len() < 3 && p.force_n.len() < 3 => {
+                    return Err(self.invalid(
+                        at("force_n"),
+                        "a backbone needs at least 3 force levels (force_n, or X_max targets in x_max_pp_mm)",
+                    ))
                 }
                 PanelKind::LinearFrf | PanelKind::Nonlinear | PanelKind::AdHoc if p.response.is_none() => {
                     return Err(self.invalid(at("response"), "which response: `xe`, `xc` or `x`"))

@@ -226,3 +226,43 @@ fn ctrl_c_during_paper_keeps_what_was_computed() {
     assert!(!logged.keys().any(|k| k.starts_with("/fig16/")), "the run stopped");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn one_thread_or_many_give_identical_output() {
+    let runs: Vec<PathBuf> = ["1", "4"]
+        .iter()
+        .map(|threads| {
+            let dir = temp_dir(&format!("threads{threads}"));
+            let out = Command::new(bin())
+                .args([
+                    "run",
+                    "data/scenarios/fig9.toml",
+                    "data/scenarios/fig16.toml",
+                    "data/scenarios/sec3_7.toml",
+                    "--quiet",
+                    "--out",
+                ])
+                .arg(&dir)
+                .env("RAYON_NUM_THREADS", threads)
+                .output()
+                .unwrap();
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            dir
+        })
+        .collect();
+    let mut compared = 0;
+    for entry in std::fs::read_dir(&runs[0]).unwrap() {
+        let p = entry.unwrap().path();
+        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if ["csv", "json", "md", "svg"].contains(&ext) {
+            let a = std::fs::read(&p).unwrap();
+            let b = std::fs::read(runs[1].join(p.file_name().unwrap())).unwrap();
+            assert!(a == b, "{} differs between 1 and 4 threads", p.display());
+            compared += 1;
+        }
+    }
+    assert!(compared >= 12, "only {compared} files compared");
+    for d in runs {
+        std::fs::remove_dir_all(d).ok();
+    }
+}

@@ -189,15 +189,19 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     let mut workspace = Workspace::default();
     let mut failures = Vec::new();
     let mut written = 0usize;
+    let mut writers = Vec::new();
     for scenario in &scenarios {
         let mut sinks = Sinks { terminal: &mut terminal, recording: &mut recording };
         match compute_figure(scenario, &mut workspace, &mut sinks) {
             Ok(figure) => {
                 if !out.no_files {
-                    match mountfrf::export::write_figure_files(&figure, &out.out) {
-                        Ok(files) => written += files.len(),
-                        Err(e) => failures.push(format!("{}: {e}", figure.id)),
-                    }
+                    // Report files are rendered in the background while the next figure computes.
+                    let dir = out.out.clone();
+                    writers.push(std::thread::spawn(move || {
+                        mountfrf::export::write_figure_files(&figure, &dir)
+                            .map(|f| f.len())
+                            .map_err(|e| format!("{}: {e}", figure.id))
+                    }));
                 }
             }
             Err(mountfrf::figures::FigureError::Cancelled { .. }) => break,
@@ -212,6 +216,13 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
         }
         // What is computed so far is on disk (or in the viewer) whatever happens next.
         recording.flush();
+    }
+    for w in writers {
+        match w.join() {
+            Ok(Ok(n)) => written += n,
+            Ok(Err(e)) => failures.push(e),
+            Err(_) => failures.push("a report writer failed".into()),
+        }
     }
     // One layout for the whole run (a blueprint per figure would store the layout many times).
     recording.send_blueprint();
