@@ -210,6 +210,10 @@ pub struct IsolatedBranch {
     pub beyond_data_range: bool,
     /// Traced by continuation from a level-set point, where that worked (method check).
     pub continuation_points: Option<usize>,
+    /// The largest mount amplitude of that continuation trace (refined), mm p-p.
+    pub continuation_max_x_pp_mm: Option<f64>,
+    /// How the continuation trace ended (`the isolated branch closed on itself` ...).
+    pub continuation_stop: Option<String>,
 }
 
 /// How far the two methods disagree on the connected branch.
@@ -316,6 +320,8 @@ pub fn isolated_branches(
                 reaches_amplitude_limit: b.reaches_amplitude_limit,
                 beyond_data_range: system.data_range_pp_m.is_some_and(|(_, hi)| top.x_pp_m > hi * (1.0 + 1e-9)),
                 continuation_points: None,
+                continuation_max_x_pp_mm: None,
+                continuation_stop: None,
             }
         })
         .collect()
@@ -495,4 +501,58 @@ pub fn level_grid_for(system: &System, settings: &ContinuationSettings) -> Level
         ..Default::default()
     };
     LevelGrid::new(system, &gs)
+}
+
+/// Traces each closed isolated branch by continuation from its highest level-set vertex, as a
+/// check of one method against the other. The level set finds isolated branches but can break a
+/// thin one into several small loops (narrower than a grid cell); the continuation trace goes
+/// round the whole branch, so fragments that lie on an already traced branch are merged into
+/// it, and a traced branch's points are the continuation's (exact and complete).
+pub fn trace_isolated_branches(
+    system: &System,
+    force: f64,
+    settings: &ContinuationSettings,
+    branches: &mut Vec<IsolatedBranch>,
+) {
+    let problem = HbmProblem::new(system, force);
+    branches.sort_by(|a, b| b.max_x_pp_mm.total_cmp(&a.max_x_pp_mm));
+    let mut traced: Vec<Vec<LevelPoint>> = Vec::new();
+    let on_traced = |b: &IsolatedBranch, traced: &[Vec<LevelPoint>]| {
+        traced.iter().any(|loop_pts| {
+            b.points.iter().all(|v| {
+                loop_pts.iter().any(|q| {
+                    ((q.freq_hz - v.freq_hz) / 0.25).powi(2) + ((q.x_pp_m / v.x_pp_m).ln() / 0.05).powi(2) < 1.0
+                })
+            })
+        })
+    };
+    let mut keep = vec![true; branches.len()];
+    for (i, b) in branches.iter_mut().enumerate() {
+        if b.kind != BranchKind::IsolatedClosed {
+            continue;
+        }
+        if on_traced(b, &traced) {
+            keep[i] = false;
+            continue;
+        }
+        let Some(top) = b.points.iter().max_by(|p, q| p.x_pp_m.total_cmp(&q.x_pp_m)) else { continue };
+        let Ok(trace) = crate::continuation::trace_isolated(&problem, settings, top.freq_hz, top.x_pp_m) else {
+            continue;
+        };
+        let mut best = trace.points.iter().map(|p| p.x_pp_m).fold(0.0, f64::max);
+        for m in local_maxima(&problem, &trace, &system.amplitude, settings) {
+            best = best.max(m.x_pp_m);
+        }
+        b.continuation_points = Some(trace.points.len());
+        b.continuation_max_x_pp_mm = Some(best * 1e3);
+        b.continuation_stop = Some(trace.stop.describe());
+        if trace.stop == crate::continuation::StopReason::Closed {
+            let pts: Vec<LevelPoint> =
+                trace.points.iter().map(|p| LevelPoint { freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m }).collect();
+            traced.push(pts.clone());
+            b.points = pts;
+        }
+    }
+    let mut k = keep.into_iter();
+    branches.retain(|_| k.next().unwrap());
 }

@@ -100,6 +100,13 @@ impl<F: FnMut(&StepRecord)> Observer for F {
 pub enum StopReason {
     /// Reached the end of the band.
     Completed,
+    /// An isolated branch traced all the way round.
+    Closed,
+    /// An isolated branch that leaves the band.
+    LeftBand {
+        freq_hz: f64,
+        x_pp_mm: f64,
+    },
     /// The branch runs into amplitudes where a mount parameter is not positive.
     NonPhysical {
         parameter: String,
@@ -145,6 +152,10 @@ impl StopReason {
             }
             StopReason::MaxPoints { points, freq_hz, x_pp_mm } => {
                 format!("stopped after {points} points at {freq_hz:.3} Hz, X = {x_pp_mm:.4} mm p-p")
+            }
+            StopReason::Closed => "the isolated branch closed on itself".into(),
+            StopReason::LeftBand { freq_hz, x_pp_mm } => {
+                format!("the branch leaves the band at {freq_hz:.3} Hz, X = {x_pp_mm:.4} mm p-p")
             }
         }
     }
@@ -504,7 +515,6 @@ pub fn sweep(
     }
     let w0 = TWO_PI * f0;
     let w1 = TWO_PI * f1;
-    let dir = (w1 - w0).signum();
     let x_guess = 1e-4;
     let guess = linear_start_guess(problem, w0, x_guess).ok_or_else(|| ContinuationError::NoStart {
         freq_hz: f0,
@@ -527,10 +537,32 @@ pub fn sweep(
         });
     }
     let tracer = Tracer::new(problem, Tracer::scales_for(problem, &xi_start, w0, (w0, w1)), settings.clone());
+    let mut s = follow(&tracer, settings, observer, &xi_start, w0, start_iters, (w0, w1), false);
+    s.stats.jacobian_evaluations += provisional.jacobian_evaluations();
+    Ok(s)
+}
+
+/// Follows a branch from a converged state: a sweep from one end of the band `(w0, w1)` to the
+/// other (`closed_loop = false`), or around an isolated branch until it closes or leaves the
+/// band (`closed_loop = true`, started in the direction of increasing frequency).
+#[allow(clippy::too_many_arguments)]
+fn follow(
+    tracer: &Tracer,
+    settings: &ContinuationSettings,
+    observer: &mut dyn Observer,
+    xi_start: &DVector<f64>,
+    w_start: f64,
+    start_iters: usize,
+    (w0, w1): (f64, f64),
+    closed_loop: bool,
+) -> Sweep {
+    let problem = tracer.problem;
+    let dir = (w1 - w0).signum();
+    let (w_lo, w_hi) = (w0.min(w1), w0.max(w1));
     let m = xi_start.len();
     let mut orient = DVector::zeros(m + 1);
     orient[m] = dir;
-    let u_start = tracer.to_scaled(&xi_start, w0);
+    let u_start = tracer.to_scaled(xi_start, w_start);
     let t_start = tracer.tangent_at(&u_start, &orient);
     let mut points = vec![tracer.point(&u_start, t_start, 0.0, start_iters)];
     let mut stats = SweepStats { newton_iterations: start_iters, ..Default::default() };
@@ -539,6 +571,7 @@ pub fn sweep(
     let cos_max = settings.max_turn_deg.to_radians().cos();
     let x_limit = problem.system.amplitude_limit(0.1);
     let mut step_index = 0;
+    let mut travelled = 0.0;
     let limit_of = |name: &str| x_limit.as_ref().filter(|(_, n)| n == name).map(|(x, _)| *x);
 
     let stop = loop {
@@ -585,7 +618,24 @@ pub fn sweep(
                     accepted: true,
                 });
                 let last = points.last().unwrap();
-                if (p.w - w1) * dir >= 0.0 {
+                travelled += h;
+                if closed_loop {
+                    if p.w > w_hi || p.w < w_lo {
+                        let (fp, xp) = (p.freq_hz(), p.x_pp_m * 1e3);
+                        points.push(p);
+                        break StopReason::LeftBand { freq_hz: fp, x_pp_mm: xp };
+                    }
+                    // Closed when the branch comes back to its start, heading the same way.
+                    let back = (&u - &u_start).norm();
+                    if travelled > 4.0 * settings.max_step && back < 1.5 * h && p.tangent.dot(&points[0].tangent) > 0.0
+                    {
+                        points.push(p);
+                        let first = points[0].clone();
+                        points.push(first);
+                        break StopReason::Closed;
+                    }
+                }
+                if !closed_loop && (p.w - w1) * dir >= 0.0 {
                     // Past the end: land exactly on w1.
                     let frac = (w1 - last.w) / (p.w - last.w);
                     let guess = &last.xi + (&p.xi - &last.xi) * frac;
@@ -598,7 +648,7 @@ pub fn sweep(
                     }
                     break StopReason::Completed;
                 }
-                if (p.w - w0) * dir < 0.0 {
+                if !closed_loop && (p.w - w0) * dir < 0.0 {
                     let fp = p.freq_hz();
                     let xp = p.x_pp_m * 1e3;
                     points.push(p);
@@ -653,8 +703,29 @@ pub fn sweep(
         }
     };
     stats.points = points.len();
-    stats.jacobian_evaluations = tracer.jacobian_evaluations() + provisional.jacobian_evaluations();
-    Ok(Sweep { force: problem.force, points, turning_points, stop, stats, scales: tracer.scales.clone() })
+    stats.jacobian_evaluations = tracer.jacobian_evaluations();
+    Sweep { force: problem.force, points, turning_points, stop, stats, scales: tracer.scales.clone() }
+}
+
+/// Traces an isolated branch by continuation from one of its points `(freq_hz, x_pp_m)` (for
+/// example a level-set vertex): the start state is the linear response frozen at that
+/// amplitude, polished by Newton-Raphson at fixed frequency.
+pub fn trace_isolated(
+    problem: &HbmProblem,
+    settings: &ContinuationSettings,
+    freq_hz: f64,
+    x_pp_m: f64,
+) -> Result<Sweep, ContinuationError> {
+    let w = TWO_PI * freq_hz;
+    let band = (TWO_PI * settings.freq_from_hz, TWO_PI * settings.freq_to_hz);
+    let no_start = |why: &str| ContinuationError::NoStart { freq_hz, force_n: problem.force, why: why.into() };
+    let z = unit_response(problem.system, w, x_pp_m).ok_or_else(|| no_start("the linear system is singular"))?;
+    let zf: Vec<_> = z.iter().map(|v| v * problem.force).collect();
+    let guess = problem.state_from_complex(&zf);
+    let tracer = Tracer::new(problem, Tracer::scales_for(problem, &guess, w, band), settings.clone());
+    let (xi, iters) = tracer.newton_at_fixed_w(&guess, w).ok_or_else(|| no_start("Newton-Raphson did not converge"))?;
+    let (lo, hi) = (band.0.min(band.1), band.0.max(band.1));
+    Ok(follow(&tracer, settings, &mut NoObserver, &xi, w, iters, (lo, hi), true))
 }
 
 /// A refined local maximum of one response along a branch.

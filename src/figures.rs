@@ -276,7 +276,9 @@ impl Workspace {
             .par_iter()
             .map(|(k, force, x_max)| {
                 let branches = grid.branches(&model.system, *force);
-                (k.clone(), isolated_branches(&model.system, *force, &branches, *x_max))
+                let mut iso = isolated_branches(&model.system, *force, &branches, *x_max);
+                crate::analysis::trace_isolated_branches(&model.system, *force, settings, &mut iso);
+                (k.clone(), iso)
             })
             .collect();
         for (k, v) in done {
@@ -297,7 +299,9 @@ impl Workspace {
         }
         let grid = self.grid(model, settings);
         let branches = grid.branches(&model.system, sol.force);
-        let v = Arc::new(isolated_branches(&model.system, sol.force, &branches, sol.x_max_pp_m));
+        let mut iso = isolated_branches(&model.system, sol.force, &branches, sol.x_max_pp_m);
+        crate::analysis::trace_isolated_branches(&model.system, sol.force, settings, &mut iso);
+        let v = Arc::new(iso);
         self.isolated.insert(key, v.clone());
         v
     }

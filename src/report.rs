@@ -140,7 +140,8 @@ pub fn analyse(
         .iter()
         .find(|b| b.kind == BranchKind::Connected)
         .map(|c| compare_methods(&problem, &sweep_result, c, settings));
-    let isolated = isolated_branches(system, force, &level, x_max);
+    let mut isolated = isolated_branches(system, force, &level, x_max);
+    crate::analysis::trace_isolated_branches(system, force, settings, &mut isolated);
     let responses_at = |xi: &nalgebra::DVector<f64>| -> Vec<(String, f64)> {
         system.responses.iter().map(|r| (r.name.clone(), problem.amplitude_pp(xi, &r.selector))).collect()
     };

@@ -67,6 +67,10 @@ fn isolated_branches_of_system_b_are_found_and_flagged() {
             "isolated branch near the third mode, got {} Hz",
             b.max_freq_hz
         );
+        // Continuation started on the level-set branch goes round it and finds the same maximum.
+        assert_eq!(b.continuation_stop.as_deref(), Some("the isolated branch closed on itself"), "{b:?}");
+        let c = b.continuation_max_x_pp_mm.unwrap();
+        assert!((c / b.max_x_pp_mm - 1.0).abs() < 1e-6, "continuation max {c} vs level set {}", b.max_x_pp_mm);
         // Every vertex satisfies G = F.
         for p in &b.points {
             let g = mountfrf::linear::level_function(&sys, 2.0 * std::f64::consts::PI * p.freq_hz, p.x_pp_m);
