@@ -369,11 +369,22 @@ impl PanelBuilder {
         let log = self.panel.y.log;
         self.panel.y.range =
             finite_range(self.panel.series.iter().flat_map(|s| s.pieces.iter().flatten().map(|p| p[1])), log);
-        if !self.panel.x_is_frequency {
+        if !self.panel.x_is_frequency && self.panel.x.range[1] <= self.panel.x.range[0] {
             self.panel.x.range =
                 finite_range(self.panel.series.iter().flat_map(|s| s.pieces.iter().flatten().map(|p| p[0])), false);
         }
         self.panel
+    }
+}
+
+/// `Fig. 8(b) Xc/Fe` for a panel lettered like the paper's; `Table 2: ...` for a named one.
+pub fn panel_title(scenario: &Scenario, spec: &PanelSpec) -> String {
+    if spec.id.chars().count() <= 2 {
+        format!("{}({}) {}", scenario.title, spec.id, spec.title)
+    } else if scenario.title == spec.id {
+        format!("{}: {}", spec.id, spec.title)
+    } else {
+        format!("{}, {}: {}", scenario.title, spec.id, spec.title)
     }
 }
 
@@ -403,7 +414,7 @@ pub fn compute_figure(
         let field = format!("panel {}", spec.id);
         let model_spec = spec.model.over(&scenario.model);
         check_levels(scenario, workspace, spec, index, &model_spec, &mut fig)?;
-        let title = format!("{}({}) {}", scenario.title, spec.id, spec.title);
+        let title = panel_title(scenario, spec);
         let mut md = String::new();
         let mut summary = json!({ "id": spec.id, "title": title });
         let analysis_err = |error| FigureError::Analysis { path: path.clone(), panel: spec.id.clone(), error };
@@ -1255,7 +1266,19 @@ fn backbone_panel(
         all.push(json!({"label": bb.label, "points": pts, "classical": fits, "line_slope_mm_per_hz": slope.as_ref().map(|s| s.poly.coeffs.get(1).copied().unwrap_or(0.0)), "line_r": slope.as_ref().map(|s| s.r)}));
     }
     summary["backbones"] = Value::Array(all);
-    Ok(b.finish())
+    let mut panel = b.finish();
+    // The backbones occupy part of the band: show that part (with some room for the fits).
+    let xs = panel
+        .series
+        .iter()
+        .filter(|s| s.role != SeriesRole::Classical)
+        .flat_map(|s| s.pieces.iter().flatten().map(|p| p[0]));
+    let r = finite_range(xs, false);
+    if r[1] > r[0] {
+        let pad = 0.15 * (r[1] - r[0]);
+        panel.x.range = [(r[0] - pad).max(scenario.band.from_hz), (r[1] + pad).min(scenario.band.to_hz)];
+    }
+    Ok(panel)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -1347,19 +1370,28 @@ fn convergence_panel(
         summary["direction_and_units"] = json!({"force_n": force, "up": a, "down": bd, "scaled_mm": c});
     }
     summary["convergence"] = Value::Array(rows);
-    b.push(
-        Series {
-            name: "largest_force".into(),
-            label: "largest converging force".into(),
-            role: SeriesRole::Data,
-            style: LineStyle::Solid,
-            colour: 0,
-            pieces: vec![pts],
-        },
-        &scenario.id,
-        spec,
-        obs,
-    );
+    // Orders that never failed are drawn apart: their value is the cap, not a limit.
+    let (capped, limited): (Vec<[f64; 2]>, Vec<[f64; 2]>) = pts.into_iter().partition(|p| p[1] >= cap);
+    for (name, label, colour, points) in [
+        ("largest_force", "largest force whose sweep converges".to_string(), 1, limited),
+        ("no_failure", format!("no failure up to {cap} N (the largest force tried)"), 2, capped),
+    ] {
+        if !points.is_empty() {
+            b.push(
+                Series {
+                    name: name.into(),
+                    label,
+                    role: SeriesRole::Data,
+                    style: LineStyle::Solid,
+                    colour,
+                    pieces: vec![points],
+                },
+                &scenario.id,
+                spec,
+                obs,
+            );
+        }
+    }
     Ok(b.finish())
 }
 
@@ -1382,6 +1414,10 @@ fn fit_table_markdown(
         .filter(|f| f.fit.is_some() || m0.mount.kind == MountKind::FreeDecoupler)
         .map(|f| f.name)
         .collect();
+    // The paper's column order (Table 4): k_r, c_r, k_u, m_ie, c_ie, c_de.
+    let order = ["k_r", "c_r", "k_u", "m_ie", "c_ie", "c_de"];
+    let mut names = names;
+    names.sort_by_key(|n| order.iter().position(|o| o == n).unwrap_or(order.len()));
     md.push_str(&format!(
         "| order | {} |\n|---|{}\n",
         names.iter().map(|n| format!("r of {n}")).collect::<Vec<_>>().join(" | "),

@@ -17,7 +17,7 @@ use rerun::RecordingStream;
 /// A view of the layout.
 #[derive(Clone, Debug)]
 pub struct ViewSpec {
-    /// `TimeSeries`, `TextDocument`, `TextLog`, `Spatial2D`.
+    /// `TimeSeries`, `TextDocument`, `TextLog`, `2D`.
     pub class: &'static str,
     pub name: String,
     pub origin: String,
@@ -25,13 +25,17 @@ pub struct ViewSpec {
     /// Visible range on the x timeline, in its nanosecond units.
     pub x_range_ns: Option<(i64, i64)>,
     pub y_range: Option<[f64; 2]>,
+    /// Legend in the bottom-left corner (where falling magnitude and phase curves leave room)
+    /// instead of the top right.
+    pub legend_bottom_left: bool,
 }
 
 #[derive(Clone, Debug)]
 pub enum Node {
     Tabs(String, Vec<Node>),
     Grid(String, Vec<Node>, u32),
-    Vertical(String, Vec<Node>),
+    /// Rows with their relative heights.
+    Vertical(String, Vec<Node>, Vec<f32>),
     Horizontal(String, Vec<Node>),
     View(ViewSpec),
 }
@@ -61,7 +65,7 @@ type BpResult = Result<(), rerun::RecordingStreamError>;
 
 fn node_name(node: &Node) -> &str {
     match node {
-        Node::Tabs(n, _) | Node::Grid(n, _, _) | Node::Vertical(n, _) | Node::Horizontal(n, _) => n,
+        Node::Tabs(n, _) | Node::Grid(n, _, _) | Node::Vertical(n, _, _) | Node::Horizontal(n, _) => n,
         Node::View(v) => &v.name,
     }
 }
@@ -107,7 +111,7 @@ fn log_node(
         }
         Node::Tabs(name, children)
         | Node::Grid(name, children, _)
-        | Node::Vertical(name, children)
+        | Node::Vertical(name, children, _)
         | Node::Horizontal(name, children) => {
             let kind = match node {
                 Node::Tabs(..) => ContainerKind::Tabs,
@@ -131,6 +135,13 @@ fn log_node(
                 ContainerBlueprint::new(kind).with_display_name(Name(name.clone().into())).with_contents(paths);
             if let Node::Grid(_, _, cols) = node {
                 arch = arch.with_grid_columns(GridColumns((*cols).into()));
+            }
+            if let Node::Vertical(_, _, shares) = node {
+                if shares.len() == children.len() {
+                    arch = arch.with_row_shares(
+                        shares.iter().map(|&v| re_sdk_types::blueprint::components::RowShare(v.into())),
+                    );
+                }
             }
             if let Some(p) = active {
                 arch = arch.with_active_tab(re_sdk_types::blueprint::components::ActiveTab(p.as_str().into()));
@@ -156,7 +167,17 @@ pub fn send(rec: &RecordingStream, root: &Node, timeline: &str, active_tab: Opti
             .with_auto_layout(AutoLayout(false.into()))
             .with_auto_views(AutoViews(false.into())),
     )?;
-    bp.log("time_panel", &TimePanelBlueprint::new().with_timeline(TimelineName(timeline.into())))?;
+    bp.log(
+        "time_panel",
+        &TimePanelBlueprint::new()
+            .with_timeline(TimelineName(timeline.into()))
+            .with_play_state(re_sdk_types::blueprint::components::PlayState::Paused),
+    )?;
+    // The plots get the room: the selection panel only shows metadata here.
+    use re_sdk_types::blueprint::archetypes::PanelBlueprint;
+    use re_sdk_types::blueprint::components::PanelState;
+    bp.log("selection_panel", &PanelBlueprint::new().with_state(PanelState::Collapsed))?;
+    bp.log("blueprint_panel", &PanelBlueprint::new().with_state(PanelState::Collapsed))?;
     bp.flush_blocking().ok();
     let msgs: Vec<LogMsg> = storage.take();
     let Some(blueprint_id) = msgs.iter().find_map(|m| match m {

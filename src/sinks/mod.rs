@@ -26,7 +26,19 @@ pub fn colour(i: usize) -> [u8; 3] {
 
 /// An entity-path-safe name: letters, digits and `_`.
 pub fn slug(s: &str) -> String {
-    let mut out: String = s.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+    // Non-ASCII characters keep their code point so that `b` and `b′` stay apart.
+    let mut out: String = s
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_string()
+            } else if c.is_ascii() {
+                "_".to_string()
+            } else {
+                format!("u{:04x}", c as u32)
+            }
+        })
+        .collect();
     while out.contains("__") {
         out = out.replace("__", "_");
     }

@@ -5,6 +5,15 @@
 
 use super::blueprint::{self, Node, ViewSpec};
 use super::{colour, slug};
+
+/// The figure palette on the viewer's dark background: black becomes light grey.
+fn viewer_colour(i: usize) -> [u8; 3] {
+    match colour(i) {
+        [0, 0, 0] => [230, 230, 230],
+        [120, 120, 120] => [170, 170, 170],
+        c => c,
+    }
+}
 use crate::continuation::StepRecord;
 use crate::figure::{Figure, LevelSetPicture, Panel, Series, SeriesRole};
 use crate::figures::RunObserver;
@@ -172,7 +181,7 @@ impl RecordingSink {
         panel: &Panel,
         series: &Series,
     ) -> Result<(), rerun::RecordingStreamError> {
-        let rgb = colour(series.colour);
+        let rgb = viewer_colour(series.colour);
         let isolated = series.role == SeriesRole::Isolated;
         let rgba = if isolated { [rgb[0], rgb[1], rgb[2], 150] } else { [rgb[0], rgb[1], rgb[2], 255] };
         let color = rerun::Color::from_unmultiplied_rgba(rgba[0], rgba[1], rgba[2], rgba[3]);
@@ -188,7 +197,7 @@ impl RecordingSink {
                     path.clone(),
                     &rerun::SeriesPoints::new()
                         .with_colors([color])
-                        .with_names([series.label.clone()])
+                        .with_names([format!("{} (○ maxima)", series.label.trim_start_matches("○, local maxima at "))])
                         .with_markers([rerun::components::MarkerShape::Circle])
                         .with_marker_sizes([4.0]),
                 )?;
@@ -242,13 +251,13 @@ impl RecordingSink {
         let mut ticks = Vec::new();
         let mut labels = Vec::new();
         let mut label_pos = Vec::new();
-        for i in 0..=5 {
-            let f = f0 + (f1 - f0) * i as f64 / 5.0;
+        for i in 0..=2 {
+            let f = f0 + (f1 - f0) * i as f64 / 2.0;
             let p = to([f, 0.0]);
             ticks.push(vec![p, [p[0], p[1] + 10.0]]);
             label_pos.push([p[0], p[1] + 25.0]);
             labels.push(format!("{f:.1} Hz"));
-            let x = x1 * i as f64 / 5.0;
+            let x = x1 * i as f64 / 2.0;
             let q = to([f0, x]);
             ticks.push(vec![q, [q[0] - 10.0, q[1]]]);
             label_pos.push([q[0] - 60.0, q[1]]);
@@ -256,38 +265,58 @@ impl RecordingSink {
         }
         self.rec.log_static(
             format!("{base}/axes/frame"),
-            &rerun::LineStrips2D::new([frame]).with_colors([rerun::Color::from_rgb(90, 90, 90)]).with_radii([0.8]),
+            &rerun::LineStrips2D::new([frame])
+                .with_colors([rerun::Color::from_rgb(150, 150, 150)])
+                .with_radii([rerun::components::Radius::new_ui_points(0.75)]),
         )?;
         self.rec.log_static(
             format!("{base}/axes/ticks"),
-            &rerun::LineStrips2D::new(ticks).with_colors([rerun::Color::from_rgb(90, 90, 90)]).with_radii([0.6]),
+            &rerun::LineStrips2D::new(ticks)
+                .with_colors([rerun::Color::from_rgb(150, 150, 150)])
+                .with_radii([rerun::components::Radius::new_ui_points(0.5)]),
         )?;
         self.rec.log_static(
             format!("{base}/axes/labels"),
             &rerun::Points2D::new(label_pos)
                 .with_labels(labels)
-                .with_radii([0.5])
-                .with_colors([rerun::Color::from_rgb(90, 90, 90)]),
+                .with_radii([rerun::components::Radius::new_ui_points(0.5)])
+                .with_colors([rerun::Color::from_rgb(200, 200, 200)]),
         )?;
         self.rec.log_static(
             format!("{base}/axes/titles"),
             &rerun::Points2D::new([[500.0f32, 55.0], [-90.0, -630.0]])
                 .with_labels(["frequency (Hz)", "mount amplitude X (mm p-p)"])
-                .with_radii([0.5])
-                .with_colors([rerun::Color::from_rgb(40, 40, 40)]),
+                .with_radii([rerun::components::Radius::new_ui_points(0.5)])
+                .with_colors([rerun::Color::from_rgb(220, 220, 220)]),
         )?;
         for level in &pic.levels {
-            let rgb = colour(level.colour);
+            let rgb = viewer_colour(level.colour);
             for (b, (isolated, pts)) in level.branches.iter().enumerate() {
                 let strip: Vec<[f32; 2]> = pts.iter().map(|&p| to(p)).collect();
-                let name = if *isolated { format!("{}, isolated branch", level.label) } else { level.label.clone() };
-                self.rec.log_static(
-                    format!("{base}/{}/branch{b}", slug(&level.label)),
-                    &rerun::LineStrips2D::new([strip])
-                        .with_colors([rerun::Color::from_rgb(rgb[0], rgb[1], rgb[2])])
-                        .with_radii([if *isolated { 0.8 } else { 1.6 }])
-                        .with_labels([name]),
-                )?;
+                // Isolated branches: thinner and paler; one short label per level, on its
+                // connected branch only.
+                let (c, radius) = if *isolated {
+                    (
+                        [
+                            (rgb[0] as u16 + 255) as u8 / 2,
+                            (rgb[1] as u16 + 255) as u8 / 2,
+                            (rgb[2] as u16 + 255) as u8 / 2,
+                        ],
+                        0.75,
+                    )
+                } else {
+                    (rgb, 1.5)
+                };
+                let mut strips = rerun::LineStrips2D::new([strip])
+                    .with_colors([rerun::Color::from_rgb(c[0], c[1], c[2])])
+                    .with_radii([rerun::components::Radius::new_ui_points(radius)]);
+                if !*isolated {
+                    strips = strips
+                        .with_labels([level.label.split(',').next().unwrap_or("").to_string()])
+                        .with_show_labels(false);
+                }
+                let kind = if *isolated { "isolated" } else { "connected" };
+                self.rec.log_static(format!("{base}/{}/{kind}{b}", slug(&level.label)), &strips)?;
             }
         }
         Ok(base)
@@ -303,19 +332,28 @@ impl RecordingSink {
             contents: vec!["$origin".into()],
             x_range_ns: None,
             y_range: None,
+            legend_bottom_left: false,
         })];
         tabs.extend(self.figures.iter().map(|(_, n)| n.clone()));
-        tabs.push(Node::Grid(
+        let monitor_range = Some((0, (self.step.max(1) - 1).max(1)));
+        let monitor_view = |name: &str, entity: &str| {
+            Node::View(ViewSpec {
+                class: "TimeSeries",
+                name: format!("{name} (timeline continuation_step: select it in the time panel)"),
+                origin: format!("/monitor/{entity}"),
+                contents: vec!["$origin".into()],
+                x_range_ns: monitor_range,
+                y_range: None,
+                legend_bottom_left: false,
+            })
+        };
+        tabs.push(Node::Vertical(
             "Continuation monitor".into(),
             vec![
-                Node::View(ViewSpec {
-                    class: "TimeSeries",
-                    name: "Continuation monitor (timeline continuation_step): frequency, X, step length, Newton iterations".into(),
-                    origin: "/monitor".into(),
-                    contents: vec!["$origin/**".into(), "- /monitor/log".into()],
-                    x_range_ns: None,
-                    y_range: None,
-                }),
+                monitor_view("frequency (Hz)", "freq_hz"),
+                monitor_view("mount amplitude X (mm p-p)", "x_pp_mm"),
+                monitor_view("step length (scaled arc length)", "step_length"),
+                monitor_view("Newton iterations", "newton_iters"),
                 Node::View(ViewSpec {
                     class: "TextLog",
                     name: "Curves and notes".into(),
@@ -323,9 +361,10 @@ impl RecordingSink {
                     contents: vec!["$origin".into()],
                     x_range_ns: None,
                     y_range: None,
+                    legend_bottom_left: false,
                 }),
             ],
-            1,
+            vec![1.0, 1.0, 1.0, 1.0, 1.2],
         ));
         let root = Node::Tabs("mountfrf".into(), tabs);
         let r = blueprint::send(&self.rec, &root, FREQUENCY_TIMELINE, self.active_tab.as_deref());
@@ -401,17 +440,19 @@ impl RunObserver for RecordingSink {
                 contents: vec!["$origin/**".into()],
                 x_range_ns: x_range,
                 y_range: if y[1] > y[0] { Some(y) } else { None },
+                legend_bottom_left: p.y.log || p.y.unit == "deg",
             }));
         }
         for (k, pic) in figure.level_sets.iter().enumerate() {
             match self.log_level_set(&figure.id, k, pic) {
                 Ok(base) => views.push(Node::View(ViewSpec {
-                    class: "Spatial2D",
+                    class: "2D",
                     name: pic.title.clone(),
                     origin: format!("/{base}"),
                     contents: vec!["$origin/**".into()],
                     x_range_ns: None,
                     y_range: None,
+                    legend_bottom_left: false,
                 })),
                 Err(e) => self.errors.push(e.to_string()),
             }
@@ -423,15 +464,29 @@ impl RunObserver for RecordingSink {
             contents: vec!["$origin".into()],
             x_range_ns: None,
             y_range: None,
+            legend_bottom_left: false,
         }));
-        let cols = if views.len() <= 2 {
-            views.len() as u32
-        } else if views.len() <= 4 {
-            2
-        } else {
-            3
+        let n_panels = figure.panels.len();
+        let extras = views.split_off(n_panels);
+        let cols = match n_panels {
+            0..=3 => n_panels.max(1) as u32,
+            4 => 2,
+            _ => 3,
         };
-        self.figures.push((figure.id.clone(), Node::Grid(figure.title.clone(), views, cols)));
+        let node = if n_panels == 0 {
+            Node::Grid(figure.title.clone(), extras, 1)
+        } else {
+            let rows = n_panels.div_ceil(cols as usize) as f32;
+            Node::Vertical(
+                figure.title.clone(),
+                vec![
+                    Node::Grid(format!("{} panels", figure.title), views, cols),
+                    Node::Horizontal(format!("{} level set and numbers", figure.title), extras),
+                ],
+                vec![rows.max(1.0) * 1.6, 1.0],
+            )
+        };
+        self.figures.push((figure.id.clone(), node));
         if let Err(e) = self.rec.flush_with_timeout(std::time::Duration::from_secs(10)) {
             self.errors.push(e.to_string());
         }
