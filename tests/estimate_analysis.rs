@@ -194,7 +194,7 @@ fn compare(kind: SystemKind, force_on: ForceOn, cases: &[(f64, u64, Tolerances)]
     assert!(failures.is_empty(), "{}\n{report}", failures.join("\n"));
 }
 
-// Tolerances rest on `spread_over_seeds` (run it with `--ignored`): the largest changes over
+// Tolerances rest on `spread_over_seeds`: the largest changes over
 // seeds 1..=10, with a margin of about 1.5-2, so that they hold for any seed, not only the one
 // chosen. Largest |changes| over the 10 seeds (force, first peak, other peaks):
 //   system A, 1 % noise: 0.57 %, 0.16 %, 0.44 %;  5 % noise: 3.1 %, 0.73 %, 2.4 %;
@@ -228,9 +228,9 @@ fn system_b_engine_forces_and_peaks_survive_the_estimate() {
     );
 }
 
-/// The largest changes over seeds 1..=10 at 1 % and 5 % noise (what the tolerances rest on).
+/// The largest changes over seeds 1..=10 at 1 % and 5 % noise stay inside the tolerances the
+/// single-seed tests assert (so those hold for any seed, not only the one chosen).
 #[test]
-#[ignore]
 fn spread_over_seeds() {
     let settings = ContinuationSettings::default();
     for (kind, force_on) in [(SystemKind::A, ForceOn::Engine), (SystemKind::B, ForceOn::Engine)] {
@@ -257,6 +257,21 @@ fn spread_over_seeds() {
                 worst.other_peaks_pct,
                 worst.mode_switches
             );
+            let tol = match (kind, relative < 0.02) {
+                (SystemKind::A, true) => (1.0, 0.3, 1.0),
+                (SystemKind::A, false) => (5.0, 1.0, 4.0),
+                (_, true) => (3.0, 0.05, 0.5),
+                (_, false) => (15.0, 0.05, 2.5),
+            };
+            assert!(
+                worst.force_pct < tol.0 && worst.first_peak_pct < tol.1 && worst.other_peaks_pct < tol.2,
+                "{label}, {} % noise: worst changes {:.3} / {:.3} / {:.3} % exceed {tol:?}",
+                100.0 * relative,
+                worst.force_pct,
+                worst.first_peak_pct,
+                worst.other_peaks_pct
+            );
+            assert_eq!(failures, 0, "{label}: structural differences between estimated and tabulated responses");
         }
     }
 }

@@ -28,6 +28,8 @@ pub struct ViewSpec {
     /// Legend in the bottom-left corner (where falling magnitude and phase curves leave room)
     /// instead of the top right.
     pub legend_bottom_left: bool,
+    /// Visible region of a 2D view: `[x0, x1, y0, y1]` in scene units.
+    pub bounds_2d: Option<[f64; 4]>,
 }
 
 #[derive(Clone, Debug)]
@@ -101,6 +103,17 @@ fn log_node(
             if let Some(r) = v.y_range {
                 bp.log(format!("{path}/ScalarAxis"), &ScalarAxis::new().with_range(r))?;
             }
+            if let Some([x0, x1, y0, y1]) = v.bounds_2d {
+                use re_sdk_types::datatypes::{Range1D, Range2D};
+                let bounds = re_sdk_types::blueprint::components::VisualBounds2D(Range2D {
+                    x_range: Range1D([x0, x1]),
+                    y_range: Range1D([y0, y1]),
+                });
+                bp.log(
+                    format!("{path}/VisualBounds2D"),
+                    &re_sdk_types::blueprint::archetypes::VisualBounds2D::new(bounds),
+                )?;
+            }
             if v.class == "TimeSeries" {
                 bp.log(
                     format!("{path}/PlotLegend"),
@@ -171,7 +184,8 @@ pub fn send(rec: &RecordingStream, root: &Node, timeline: &str, active_tab: Opti
         "time_panel",
         &TimePanelBlueprint::new()
             .with_timeline(TimelineName(timeline.into()))
-            .with_play_state(re_sdk_types::blueprint::components::PlayState::Paused),
+            .with_play_state(re_sdk_types::blueprint::components::PlayState::Paused)
+            .with_state(re_sdk_types::blueprint::components::PanelState::Collapsed),
     )?;
     // The plots get the room: the selection panel only shows metadata here.
     use re_sdk_types::blueprint::archetypes::PanelBlueprint;

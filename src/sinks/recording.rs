@@ -197,7 +197,11 @@ impl RecordingSink {
                     path.clone(),
                     &rerun::SeriesPoints::new()
                         .with_colors([color])
-                        .with_names([format!("{} (○ maxima)", series.label.trim_start_matches("○, local maxima at "))])
+                        .with_names([if series.label.starts_with("○, local maxima at ") {
+                            format!("{} (○ maxima)", series.label.trim_start_matches("○, local maxima at "))
+                        } else {
+                            series.label.clone()
+                        }])
                         .with_markers([rerun::components::MarkerShape::Circle])
                         .with_marker_sizes([4.0]),
                 )?;
@@ -255,12 +259,12 @@ impl RecordingSink {
             let f = f0 + (f1 - f0) * i as f64 / 2.0;
             let p = to([f, 0.0]);
             ticks.push(vec![p, [p[0], p[1] + 10.0]]);
-            label_pos.push([p[0], p[1] + 25.0]);
+            label_pos.push([p[0], p[1] + 30.0]);
             labels.push(format!("{f:.1} Hz"));
             let x = x1 * i as f64 / 2.0;
             let q = to([f0, x]);
             ticks.push(vec![q, [q[0] - 10.0, q[1]]]);
-            label_pos.push([q[0] - 60.0, q[1]]);
+            label_pos.push([q[0] - 80.0, q[1]]);
             labels.push(format!("{x:.2} mm"));
         }
         self.rec.log_static(
@@ -284,7 +288,7 @@ impl RecordingSink {
         )?;
         self.rec.log_static(
             format!("{base}/axes/titles"),
-            &rerun::Points2D::new([[500.0f32, 55.0], [-90.0, -630.0]])
+            &rerun::Points2D::new([[750.0f32, 70.0], [120.0, -670.0]])
                 .with_labels(["frequency (Hz)", "mount amplitude X (mm p-p)"])
                 .with_radii([rerun::components::Radius::new_ui_points(0.5)])
                 .with_colors([rerun::Color::from_rgb(220, 220, 220)]),
@@ -333,6 +337,7 @@ impl RecordingSink {
             x_range_ns: None,
             y_range: None,
             legend_bottom_left: false,
+            bounds_2d: None,
         })];
         tabs.extend(self.figures.iter().map(|(_, n)| n.clone()));
         let monitor_range = Some((0, (self.step.max(1) - 1).max(1)));
@@ -345,6 +350,7 @@ impl RecordingSink {
                 x_range_ns: monitor_range,
                 y_range: None,
                 legend_bottom_left: false,
+                bounds_2d: None,
             })
         };
         tabs.push(Node::Vertical(
@@ -362,6 +368,7 @@ impl RecordingSink {
                     x_range_ns: None,
                     y_range: None,
                     legend_bottom_left: false,
+                    bounds_2d: None,
                 }),
             ],
             vec![1.0, 1.0, 1.0, 1.0, 1.2],
@@ -440,7 +447,9 @@ impl RunObserver for RecordingSink {
                 contents: vec!["$origin/**".into()],
                 x_range_ns: x_range,
                 y_range: if y[1] > y[0] { Some(y) } else { None },
-                legend_bottom_left: p.y.log || p.y.unit == "deg",
+                // Top right: where falling magnitudes and phases leave room.
+                legend_bottom_left: false,
+                bounds_2d: None,
             }));
         }
         for (k, pic) in figure.level_sets.iter().enumerate() {
@@ -453,6 +462,7 @@ impl RunObserver for RecordingSink {
                     x_range_ns: None,
                     y_range: None,
                     legend_bottom_left: false,
+                    bounds_2d: Some([-170.0, 1080.0, -700.0, 90.0]),
                 })),
                 Err(e) => self.errors.push(e.to_string()),
             }
@@ -465,6 +475,7 @@ impl RunObserver for RecordingSink {
             x_range_ns: None,
             y_range: None,
             legend_bottom_left: false,
+            bounds_2d: None,
         }));
         let n_panels = figure.panels.len();
         let extras = views.split_off(n_panels);
