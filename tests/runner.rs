@@ -266,3 +266,52 @@ fn one_thread_or_many_give_identical_output() {
         std::fs::remove_dir_all(d).ok();
     }
 }
+
+#[test]
+fn sweep_json_has_the_keys_scripts_read() {
+    let dir = temp_dir("sweepjson");
+    let json = dir.join("b.json");
+    let out = Command::new(bin())
+        .args(["sweep", "--system", "b", "--order", "2", "--force-on", "engine", "--x-max", "1.5", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!((v["x_max_pp_mm"].as_f64().unwrap() - 1.5).abs() < 1e-8);
+    assert!(v["force_n"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["inputs"]["system"], "b");
+    assert_eq!(v["inputs"]["order"], 2);
+    let maxima = v["maxima"].as_array().unwrap();
+    assert!(maxima.iter().all(|m| m["freq_hz"].is_f64() && m["x_pp_mm"].is_f64() && m.get("mode").is_some()));
+    let branches = v["branches"].as_array().unwrap();
+    let connected: Vec<_> = branches.iter().filter(|b| b["connected"] == true).collect();
+    assert_eq!(connected.len(), 1);
+    assert!(branches.iter().any(|b| b["connected"] == false), "system B, n = 2, X_max 1.5 mm has an isolated branch");
+    for b in branches {
+        for p in b["points"].as_array().unwrap() {
+            for k in ["freq_hz", "x_pp_mm", "xe_pp_mm", "xc_pp_mm"] {
+                assert!(p[k].is_f64(), "point lacks {k}: {p}");
+            }
+        }
+    }
+    for t in v["turning_points"].as_array().unwrap() {
+        assert!(t["freq_hz"].is_f64() && t["x_pp_mm"].is_f64());
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_full_disk_is_a_clear_error() {
+    if !Path::new("/dev/full").exists() {
+        eprintln!("no /dev/full on this machine");
+        return;
+    }
+    let out = Command::new(bin())
+        .args(["run", "data/scenarios/fig4.toml", "--no-files", "--save", "/dev/full"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/dev/full") && err.contains("No space left") && !err.contains("panicked"), "{err}");
+}
