@@ -315,3 +315,44 @@ fn a_full_disk_is_a_clear_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("/dev/full") && err.contains("No space left") && !err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn a_viewer_that_goes_away_mid_stream_leaves_a_saved_recording() {
+    // A "viewer" on loopback that accepts the connection and hangs up: the stream breaks.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    listener.set_nonblocking(true).unwrap();
+    let server = std::thread::spawn(move || {
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        while std::time::Instant::now() < until {
+            match listener.accept() {
+                Ok((s, _)) => drop(s),
+                Err(_) => std::thread::sleep(std::time::Duration::from_millis(5)),
+            }
+        }
+    });
+    let dir = temp_dir("gone");
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let out = Command::new(bin())
+        .args([
+            "run",
+            "data/scenarios/fig4.toml",
+            "data/scenarios/fig6.toml",
+            "--no-files",
+            "--quiet",
+            "--connect",
+            &url,
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(4), "{err}");
+    assert!(err.contains("went away") && !err.contains("panicked"), "{err}");
+    let (logged, _, has_blueprint) = read_recording(&dir.join("run.rrd"));
+    assert!(has_blueprint);
+    assert!(logged.keys().any(|k| k.starts_with("/fig6/a/")), "the saved copy holds the figures");
+    drop(server);
+    std::fs::remove_dir_all(&dir).ok();
+}

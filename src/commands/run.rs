@@ -104,12 +104,25 @@ fn open_recording(out: &OutputArgs, default_name: &str) -> Result<(rerun::Record
         Ok((rec, format!("saved to {}", path.display())))
     };
     let default_path = out.out.join(format!("{default_name}.rrd"));
+    // Streaming to a viewer also saves the recording, so that nothing is lost if it goes away.
+    let stream_and_save = |url: &str, how: String| -> Result<(rerun::RecordingStream, String), Failure> {
+        let uri: rerun::external::re_uri::ProxyUri =
+            url.parse().map_err(|e| bad_input(anyhow::anyhow!("--connect {url}: not a Rerun URL ({e})")))?;
+        if let Some(dir) = default_path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                bad_input(anyhow::anyhow!("cannot create the folder {} for the recording: {e}", dir.display()))
+            })?;
+        }
+        let file = rerun::sink::FileSink::new(&default_path)
+            .map_err(|e| bad_input(anyhow::anyhow!("cannot write the recording {}: {e}", default_path.display())))?;
+        let rec = builder()
+            .set_sinks((rerun::sink::GrpcSink::new(uri), file))
+            .map_err(|e| anyhow::anyhow!("cannot open the recording stream: {e}"))?;
+        Ok((rec, format!("{how}, and saved to {}", default_path.display())))
+    };
     if let Some(url) = &out.connect {
         if viewer_reachable(url) {
-            let rec = builder()
-                .connect_grpc_opts(url.clone())
-                .map_err(|e| anyhow::anyhow!("cannot connect to {url}: {e}"))?;
-            return Ok((rec, format!("streamed to the viewer at {url}")));
+            return stream_and_save(url, format!("streamed to the viewer at {url}"));
         }
         eprintln!(
             "no Rerun viewer answers at {url} (start one with `rerun`, or `pip install rerun-sdk==0.36.3`); saving the recording to {} instead",
@@ -118,8 +131,8 @@ fn open_recording(out: &OutputArgs, default_name: &str) -> Result<(rerun::Record
         return save_to(&default_path);
     }
     if out.spawn {
-        match builder().spawn() {
-            Ok(rec) => return Ok((rec, "streamed to a spawned viewer".into())),
+        match rerun::spawn(&rerun::SpawnOptions::default()) {
+            Ok(_) => return stream_and_save(DEFAULT_URL, "streamed to a spawned viewer".into()),
             Err(e) => {
                 eprintln!(
                     "could not start a Rerun viewer ({e}); install it with `pip install rerun-sdk==0.36.3`. Saving the recording to {} instead",
@@ -239,7 +252,8 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
             println!("peak memory: {p:.1} MiB");
         }
     }
-    for e in recording.errors() {
+    let sink_errors = recording.errors().to_vec();
+    for e in sink_errors.iter().take(3) {
         eprintln!("recording error: {e}");
     }
     for f in &failures {
@@ -250,10 +264,13 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
         Ok(130)
     } else if input_error {
         Ok(2)
-    } else if failures.is_empty() {
-        Ok(0)
-    } else {
+    } else if !failures.is_empty() {
         Ok(1)
+    } else if !sink_errors.is_empty() {
+        eprintln!("the viewer went away or the stream failed; the recording is complete in {destination}");
+        Ok(4)
+    } else {
+        Ok(0)
     }
 }
 
