@@ -12,27 +12,10 @@ use mountfrf::figure::Figure;
 use mountfrf::figures::RunObserver;
 use mountfrf::scenario::{ModelSpec, PanelKind, PanelSpec, Quantity};
 use mountfrf::sinks::recording::RecordingSink;
-use mountfrf::table::MountKind;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Which quasi-linear model to fit.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MountArg {
-    /// Eq. (9): k_r, c_r, k_u, m_ie, c_ie.
-    InertiaTrack,
-    /// Eq. (27): k_r, c_r, k_u, m_ie, c_ie, c_de.
-    FreeDecoupler,
-}
-
-impl From<MountArg> for MountKind {
-    fn from(m: MountArg) -> Self {
-        match m {
-            MountArg::InertiaTrack => MountKind::InertiaTrack,
-            MountArg::FreeDecoupler => MountKind::FreeDecoupler,
-        }
-    }
-}
+use super::MountArg;
 
 /// Estimate the quasi-linear mount parameters from measured transfer-stiffness spectra.
 #[derive(clap::Args, Clone, Debug)]

@@ -12,9 +12,12 @@ use mountfrf::mount::QuasiLinearMount;
 use mountfrf::table::{paper_table, MountKind, MountTable};
 use std::path::Path;
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
+/// Which quasi-linear mount model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MountArg {
+    /// Eq. (9): k_r, c_r, k_u, m_ie, c_ie.
     InertiaTrack,
+    /// Eq. (27): k_r, c_r, k_u, m_ie, c_ie, c_de.
     FreeDecoupler,
 }
 
