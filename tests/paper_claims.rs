@@ -230,3 +230,21 @@ fn mode_of_system_b_maximum_depends_on_force_location_and_order() {
     eprintln!("force on the chassis, n = 3: at {fc:.3} Hz (mode {nc:?})");
     assert_ne!(nc, n3, "the force location moves the maximum to another mode");
 }
+
+#[test]
+fn system_b_linear_and_nonlinear_agree_at_the_first_mode_not_the_third() {
+    // Figs. 7 vs 8: nearly identical at the first mode, different at the third.
+    let sys = system(SystemKind::B, IT, 3, ForceOn::Chassis);
+    for x in [1.0, 1.5] {
+        let s = solve(&sys, x);
+        let nl = maxima(&sys, &s, "xc");
+        let lin = linear_peaks(&sys, "xc", x);
+        let first = (nl[0].0 / lin[0].0 - 1.0).abs();
+        let nl_third = nl.iter().filter(|p| p.0 > 12.0).map(|p| p.0).next().unwrap();
+        let lin_third = lin.iter().filter(|p| p.0 > 12.0).map(|p| p.0).next().unwrap();
+        let third = (nl_third / lin_third - 1.0).abs();
+        eprintln!("B X_max {x}: first-mode peak df {first:.4}; third-mode peak {nl_third:.2} vs linear {lin_third:.2} Hz (df {third:.3})");
+        assert!(first < 0.01, "first mode nearly identical: {first}");
+        assert!(third > 0.03 && third > 10.0 * first, "third mode differs: {third}");
+    }
+}
