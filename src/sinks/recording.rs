@@ -87,9 +87,10 @@ amplitude-sensitive hydraulic engine mounts (Lee & Singh), by one-term harmonic 
 continuation, checked against the fixed-amplitude level set.\n\n\
 * **Frequency is on the timeline `frequency_hz`: 1 s on it stands for 1 Hz.** Select that timeline (it is \
 selected when the recording opens) to see the response curves.\n\
-* `amplitude_mm_pp` carries Fig. 4 (1 s stands for 1 mm p-p); `polynomial_order` the Section 3.7 study \
-(1 s stands for order 1); `continuation_step` the continuation monitor (step, frequency, X, step length, \
-Newton iterations).\n\
+* Fig. 4 (x = X, 1 s stands for 1 mm p-p) and the Section 3.7 study (x = polynomial order) are on the \
+frequency timeline too, and on their own (`amplitude_mm_pp`, `polynomial_order`). The continuation monitor \
+(frequency, X, step length, Newton iterations of every accepted step) is on `continuation_step`, and on \
+`frequency_hz` as a scatter over all sweeps.\n\
 * Magnitudes are logged in dB re 1 m/N (20 log10 of the receptance or normalized response in m/N); amplitudes \
 in mm peak-to-peak; phases in degrees. The figures' SVG/PNG files show magnitudes on a log axis in m/N.\n\
 * A branch that folds back in frequency is split at its turning points into pieces (`p0`, `p1` ...) that \
@@ -101,6 +102,20 @@ every branch of G(w, X) = F: x = frequency, y = X (up), isolated branches thinne
 impl RecordingSink {
     pub fn new(rec: RecordingStream) -> Self {
         let _ = rec.log_static("about", &rerun::TextDocument::from_markdown(ABOUT));
+        for (name, label) in [
+            ("freq_hz", "frequency (Hz)"),
+            ("x_pp_mm", "mount amplitude X (mm p-p)"),
+            ("step_length", "step length"),
+            ("newton_iters", "Newton iterations"),
+        ] {
+            let _ = rec.log_static(
+                format!("monitor/{name}"),
+                &rerun::SeriesPoints::new()
+                    .with_names([label])
+                    .with_marker_sizes([1.5])
+                    .with_colors([rerun::Color::from_rgb(86, 180, 233)]),
+            );
+        }
         RecordingSink {
             rec,
             step: 0,
@@ -138,15 +153,18 @@ impl RecordingSink {
             ("step_length", col(&|r| r.step_length)),
             ("newton_iters", col(&|r| r.newton_iters as f64)),
         ];
+        let freqs = col(&|r| r.freq_hz);
         let mut results = Vec::new();
         for (name, values) in series {
             let scalars = rerun::Scalars::new(values).columns_of_unit_batches();
+            // On the step timeline, and on the frequency timeline as a scatter over all sweeps
+            // (where the steps shrank, where Newton worked hard).
+            let times = [
+                TimeColumn::new_sequence(STEP_TIMELINE, steps.clone()),
+                TimeColumn::new_duration_secs(FREQUENCY_TIMELINE, freqs.clone()),
+            ];
             results.push(match scalars {
-                Ok(cols) => self.rec.send_columns(
-                    format!("monitor/{name}"),
-                    [TimeColumn::new_sequence(STEP_TIMELINE, steps.clone())],
-                    cols,
-                ),
+                Ok(cols) => self.rec.send_columns(format!("monitor/{name}"), times, cols),
                 Err(e) => Err(e.into()),
             });
         }
@@ -230,11 +248,13 @@ impl RecordingSink {
                 }
             }
             let secs: Vec<f64> = ns.iter().map(|&n| n as f64 * 1e-9).collect();
-            self.rec.send_columns(
-                path,
-                [TimeColumn::new_duration_secs(timeline, secs)],
-                rerun::Scalars::new(ys).columns_of_unit_batches()?,
-            )?;
+            // Panels whose x is not a frequency are on their own timeline and on the frequency
+            // timeline too (the view name gives the unit), so that they show whichever is selected.
+            let mut times = vec![TimeColumn::new_duration_secs(timeline, secs.clone())];
+            if timeline != FREQUENCY_TIMELINE {
+                times.push(TimeColumn::new_duration_secs(FREQUENCY_TIMELINE, secs));
+            }
+            self.rec.send_columns(path, times, rerun::Scalars::new(ys).columns_of_unit_batches()?)?;
         }
         Ok(())
     }
@@ -340,11 +360,12 @@ impl RecordingSink {
             bounds_2d: None,
         })];
         tabs.extend(self.figures.iter().map(|(_, n)| n.clone()));
-        let monitor_range = Some((0, (self.step.max(1) - 1).max(1)));
+        // No x range: the same views serve the step and the frequency timelines.
+        let monitor_range: Option<(i64, i64)> = None;
         let monitor_view = |name: &str, entity: &str| {
             Node::View(ViewSpec {
                 class: "TimeSeries",
-                name: format!("{name} (timeline continuation_step: select it in the time panel)"),
+                name: format!("{name}: select the continuation_step timeline to see it per step (on frequency_hz: over frequency, all sweeps)"),
                 origin: format!("/monitor/{entity}"),
                 contents: vec!["$origin".into()],
                 x_range_ns: monitor_range,
@@ -413,6 +434,7 @@ impl RunObserver for RecordingSink {
 
     fn note(&mut self, _figure_id: &str, text: &str) {
         self.flush_steps();
+        self.rec.set_time_sequence(STEP_TIMELINE, self.step);
         let r =
             self.rec.log("monitor/log", &rerun::TextLog::new(text.to_string()).with_level(rerun::TextLogLevel::WARN));
         self.check(r);
@@ -441,7 +463,12 @@ impl RunObserver for RecordingSink {
                 name: if timeline_of(p) == FREQUENCY_TIMELINE {
                     view_name(p)
                 } else {
-                    format!("{} (timeline {})", view_name(p), timeline_of(p))
+                    format!(
+                        "{} vs {} (1 s on the time axis stands for 1 {})",
+                        view_name(p),
+                        p.x.title(),
+                        if p.x.unit.is_empty() { "unit" } else { p.x.unit.as_str() }
+                    )
                 },
                 origin: format!("/{}", panel_path(&figure.id, &p.id)),
                 contents: vec!["$origin/**".into()],
