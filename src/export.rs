@@ -149,7 +149,10 @@ pub fn csv_documents(fig: &Figure) -> Vec<(String, String)> {
     docs
 }
 
+/// A panel id as part of a file name: `b′` (the paper's Fig. 3(b′)) -> `b_prime`, other
+/// characters outside `[A-Za-z0-9_-]` -> `_`.
 fn file_part(s: &str) -> String {
+    let s = s.replace(['′', '\''], "_prime");
     s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
 }
 

@@ -9,8 +9,11 @@
 //! same keys, otherwise under each panel, so it never hides data. Warnings go in a footer.
 //!
 //! Drawing: lines get the paper's dash patterns (computed here in pixels, so SVG and PNG look the
-//! same), clipped to the plot; maxima are open circles, data points filled circles; isolated
-//! branches are thinner with open squares along them and say "isolated" in the legend.
+//! same), clipped to the plot; maxima are open circles, data points filled circles (measured
+//! points and the model line of one colour share one key, the dot on the line); isolated
+//! branches are thinner, drawn over the connected curves with open squares along them, and say
+//! "isolated" in the legend. Log axes are narrowed to the data (padded to 1, 2 or 5 x 10^k), so
+//! no decade stays empty; headings, caption and keys show the ASCII `w` as ω.
 //! In the SVG every series is a `<g id="series-{panel}-{name}" class="series role-{role}">` group
 //! (every legend a `<g class="legend">`), so scripts and tests can find them.
 //!
@@ -42,6 +45,8 @@ const LEGEND_GAP: f64 = 26.0;
 const FOOTER_ROW: u32 = 22;
 const ROW_GAP: u32 = 16;
 const MAX_FOOTER_LINES: usize = 4;
+const MAX_CAPTION_LINES: usize = 2;
+const CAPTION_ROW: u32 = 22;
 
 const SIZE_TITLE: f64 = 26.0;
 const SIZE_CAPTION: f64 = 17.0;
@@ -126,7 +131,7 @@ fn dash_pattern(style: LineStyle) -> &'static [f64] {
 
 fn line_width(role: SeriesRole) -> u32 {
     match role {
-        SeriesRole::Isolated => 1,
+        SeriesRole::Isolated => 2,
         SeriesRole::Nonlinear | SeriesRole::Backbone => 3,
         _ => 2,
     }
@@ -146,26 +151,69 @@ pub fn legend_label(series: &Series) -> String {
 }
 
 /// Panel title as the paper prints it under a figure: `Fig. 8(b) Xc/Fe` becomes `(b) Xc/Fe`.
+/// Named panels (`Fig. 4, Table 2: ...`) keep their name without the figure number; the first
+/// word after the panel letter starts with a capital (`(b′) Loss angle`), symbols stay as given.
 pub fn panel_heading(fig: &Figure, panel: &Panel) -> String {
     let t = panel.title.trim();
     if let Some(rest) = t.strip_prefix(fig.title.trim()) {
-        let rest = rest.trim();
+        let rest = rest.trim_start_matches([',', ':', ';', ' ']).trim();
         if !rest.is_empty() {
-            return rest.to_string();
+            return display_text(&capitalised(rest));
         }
     }
-    if t.starts_with('(') || panel.id.is_empty() {
-        t.to_string()
-    } else {
-        format!("({}) {}", panel.id, t)
+    let t = if t.starts_with('(') || panel.id.is_empty() { t.to_string() } else { format!("({}) {}", panel.id, t) };
+    display_text(&capitalised(&t))
+}
+
+/// `(b) loss angle of ...` -> `(b) Loss angle of ...`: only a plain lowercase word of three or
+/// more letters (not a symbol such as `k_u(X)` or `w`).
+fn capitalised(t: &str) -> String {
+    let (head, body) = match t.strip_prefix('(').and_then(|r| r.find(") ").map(|i| i + 3)) {
+        Some(i) => (&t[..i], &t[i..]),
+        None => ("", t),
+    };
+    let word: String = body.chars().take_while(|c| !c.is_whitespace()).collect();
+    let plain = word.chars().count() >= 3 && word.chars().all(|c| c.is_ascii_lowercase());
+    if !plain || body.len() == word.len() {
+        return t.to_string();
     }
+    let mut c = body.chars();
+    let first = c.next().map(|f| f.to_ascii_uppercase()).unwrap_or_default();
+    format!("{head}{first}{}", c.as_str())
+}
+
+/// Text as a reader sees it: the frequency symbol `w` of the ASCII labels (`K(w, X)`,
+/// `cos wt`, `G(w, X)`, `dG/dw`) as ω. Data files keep the labels as they are.
+pub fn display_text(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut word = String::new();
+    let flush = |word: &mut String, out: &mut String| {
+        match word.as_str() {
+            "w" => out.push('ω'),
+            "wt" => out.push_str("ωt"),
+            "dw" => out.push_str("dω"),
+            _ => out.push_str(word),
+        }
+        word.clear();
+    };
+    for c in text.chars() {
+        if c.is_alphanumeric() || c == '_' {
+            word.push(c);
+        } else {
+            flush(&mut word, &mut out);
+            out.push(c);
+        }
+    }
+    flush(&mut word, &mut out);
+    out
 }
 
 // ---------------------------------------------------------------------------------------------
 // Layout
 // ---------------------------------------------------------------------------------------------
 
-/// One legend entry: sample line (style, colour, role), optional circle on it, text.
+/// One legend entry: sample line (style, colour, role), optional circle on it (an open circle
+/// for maxima, a filled dot for data points drawn with the line's colour), text.
 #[derive(Clone, Debug, PartialEq)]
 struct LegendEntry {
     text: String,
@@ -173,12 +221,29 @@ struct LegendEntry {
     style: Option<LineStyle>,
     role: SeriesRole,
     circle: bool,
+    dot: bool,
+}
+
+/// `X = 0.3 mm p-p, measured` and `X = 0.3 mm p-p, model` -> (`X = 0.3 mm p-p`, `measured`,
+/// `model`) when the two labels differ only after their last comma.
+fn split_common(a: &str, b: &str) -> Option<(String, String, String)> {
+    let (ha, ta) = a.rsplit_once(", ")?;
+    let (hb, tb) = b.rsplit_once(", ")?;
+    (ha == hb && !ha.trim().is_empty()).then(|| (ha.to_string(), ta.to_string(), tb.to_string()))
 }
 
 fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
     let mut out: Vec<LegendEntry> = Vec::new();
     let mut any_maxima = false;
     let mut any_isolated = false;
+    // Data points and a connected line of one colour (measured spectra and their model) share a
+    // key: the line with a filled dot on it; generic keys say which is which.
+    let line_of = |colour: usize| {
+        panel.series.iter().find(|o| !o.role.is_markers() && o.role != SeriesRole::Isolated && o.colour == colour)
+    };
+    let data_of = |colour: usize| panel.series.iter().find(|o| o.role == SeriesRole::Data && o.colour == colour);
+    let mut pair_words: Option<(String, String)> = None;
+    let mut any_paired = false;
     for s in &panel.series {
         if s.role.is_markers() {
             // A maximum of a drawn curve shares its colour: put the circle on that curve's key.
@@ -188,7 +253,17 @@ fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
                 any_maxima = true;
                 continue;
             }
-            out.push(LegendEntry { text: legend_label(s), colour: s.colour, style: None, role: s.role, circle: true });
+            if s.role == SeriesRole::Data && line_of(s.colour).is_some() {
+                continue;
+            }
+            out.push(LegendEntry {
+                text: legend_label(s),
+                colour: s.colour,
+                style: None,
+                role: s.role,
+                circle: true,
+                dot: false,
+            });
         } else if s.role == SeriesRole::Isolated
             && panel
                 .series
@@ -206,11 +281,52 @@ fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
                 .is_some_and(|o| std::ptr::eq(o, s));
             let circle =
                 first_of_colour && panel.series.iter().any(|o| o.role == SeriesRole::Maxima && o.colour == s.colour);
-            let e = LegendEntry { text: legend_label(s), colour: s.colour, style: Some(s.style), role: s.role, circle };
+            let data = if first_of_colour { data_of(s.colour) } else { None };
+            let mut text = legend_label(s);
+            if let Some(d) = data {
+                any_paired = true;
+                match split_common(&d.label, &s.label) {
+                    Some((common, data_word, line_word)) if s.role != SeriesRole::Isolated => {
+                        text = common;
+                        match &pair_words {
+                            None => pair_words = Some((data_word, line_word)),
+                            Some(w) if *w != (data_word.clone(), line_word.clone()) => {
+                                pair_words = Some((String::new(), String::new()))
+                            }
+                            _ => {}
+                        }
+                    }
+                    _ => pair_words = Some((String::new(), String::new())),
+                }
+            }
+            let e =
+                LegendEntry { text, colour: s.colour, style: Some(s.style), role: s.role, circle, dot: data.is_some() };
             if !out.contains(&e) {
                 out.push(e);
             }
         }
+    }
+    if any_paired {
+        let (data_word, line_word) = match pair_words {
+            Some((d, l)) if !d.is_empty() && !l.is_empty() => (d, l),
+            _ => ("data points".to_string(), "line".to_string()),
+        };
+        out.push(LegendEntry {
+            text: data_word,
+            colour: KEY_GREY,
+            style: None,
+            role: SeriesRole::Data,
+            circle: true,
+            dot: false,
+        });
+        out.push(LegendEntry {
+            text: line_word,
+            colour: KEY_GREY,
+            style: Some(LineStyle::Solid),
+            role: SeriesRole::Fit,
+            circle: false,
+            dot: false,
+        });
     }
     if any_isolated {
         out.push(LegendEntry {
@@ -219,6 +335,7 @@ fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
             style: Some(LineStyle::Solid),
             role: SeriesRole::Isolated,
             circle: false,
+            dot: false,
         });
     }
     if any_maxima {
@@ -228,7 +345,11 @@ fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
             style: None,
             role: SeriesRole::Maxima,
             circle: true,
+            dot: false,
         });
+    }
+    for e in &mut out {
+        e.text = display_text(&e.text);
     }
     out
 }
@@ -268,7 +389,7 @@ struct Layout {
     cells: Vec<Rect>,
     /// Legend (SVG id, box, entries) of each panel, or one shared legend.
     legends: Vec<(String, Rect, Vec<LegendEntry>)>,
-    caption_line: String,
+    caption_lines: Vec<String>,
     footer: Vec<String>,
     footer_y: i32,
 }
@@ -283,16 +404,42 @@ fn grid_cols(n: usize) -> usize {
     }
 }
 
-/// The caption's first sentence (before the panel list or the key), cut to fit `width`.
-fn caption_line(fig: &Figure, width: f64) -> String {
+/// The caption's first sentence (before the panel list or the key), wrapped at words onto at
+/// most [`MAX_CAPTION_LINES`] lines of `width`, the last cut with an ellipsis when needed.
+fn caption_lines(fig: &Figure, width: f64) -> Vec<String> {
     let mut text = fig.caption.trim().to_string();
     for stop in [" Key:", ": (a)", ". (a)", " (a) "] {
         if let Some(i) = text.find(stop) {
             text.truncate(i);
         }
     }
-    let text = text.trim_end_matches(['.', ':', ' ']).to_string();
-    fit_text(&text, SIZE_CAPTION, width)
+    let text = display_text(text.trim_end_matches(['.', ':', ' ']));
+    let mut lines: Vec<String> = Vec::new();
+    let mut cur = String::new();
+    let words: Vec<&str> = text.split_whitespace().collect();
+    for (i, w) in words.iter().enumerate() {
+        let trial = if cur.is_empty() { w.to_string() } else { format!("{cur} {w}") };
+        if cur.is_empty() || text_width(&trial, SIZE_CAPTION) <= width {
+            cur = trial;
+            continue;
+        }
+        if lines.len() + 1 == MAX_CAPTION_LINES {
+            // The last line: the rest, cut with an ellipsis.
+            cur = fit_text(&format!("{cur} {}", words[i..].join(" ")), SIZE_CAPTION, width);
+            break;
+        }
+        lines.push(std::mem::take(&mut cur));
+        cur = w.to_string();
+    }
+    if !cur.is_empty() {
+        lines.push(fit_text(&cur, SIZE_CAPTION, width));
+    }
+    lines
+}
+
+/// Height of the title and caption block.
+fn header_height(caption_lines: usize) -> u32 {
+    HEADER_HEIGHT + caption_lines.saturating_sub(1) as u32 * CAPTION_ROW
 }
 
 fn fit_text(text: &str, size: f64, width: f64) -> String {
@@ -323,7 +470,8 @@ fn layout(fig: &Figure) -> Layout {
 
     let mut cells = Vec::new();
     let mut legends = Vec::new();
-    let mut y = HEADER_HEIGHT as i32;
+    let captions = caption_lines(fig, inner);
+    let mut y = header_height(captions.len()) as i32;
     for r in 0..rows {
         let in_row = &per_panel[(r * cols).min(per_panel.len())..((r + 1) * cols).min(per_panel.len())];
         // Panels of a row with the same keys (Fig. 5's magnitude and phase) share one legend.
@@ -388,7 +536,7 @@ fn layout(fig: &Figure) -> Layout {
     }
     let footer_y = y + 4;
     y += footer.len() as i32 * FOOTER_ROW as i32 + MARGIN as i32;
-    Layout { size: (width, y as u32), cells, legends, caption_line: caption_line(fig, inner), footer, footer_y }
+    Layout { size: (width, y as u32), cells, legends, caption_lines: captions, footer, footer_y }
 }
 
 /// Pixel size `(width, height)` of the image of a figure.
@@ -428,11 +576,11 @@ fn draw_ops<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, ops: &[Op]) -> Re
                 root.draw(&Circle::new(*centre, *radius, st))
             }
             Op::Square { centre, half, colour } => {
+                // White inside, so the marks stay visible where the branch crosses other curves.
                 let (x, y) = *centre;
-                root.draw(&Rectangle::new(
-                    [(x - half, y - half), (x + half, y + half)],
-                    ShapeStyle::from(colour).stroke_width(1),
-                ))
+                let corners = [(x - half, y - half), (x + half, y + half)];
+                root.draw(&Rectangle::new(corners, ShapeStyle::from(&WHITE).filled()))
+                    .and_then(|_| root.draw(&Rectangle::new(corners, ShapeStyle::from(colour).stroke_width(1))))
             }
             Op::Text { text, pos, size, colour, anchor } => {
                 let st = TextStyle::from(font(*size)).color(colour).pos(*anchor);
@@ -595,7 +743,7 @@ fn line_ops(runs: &[Vec<(f64, f64)>], style: LineStyle, role: SeriesRole, colour
         }
         if role == SeriesRole::Isolated {
             for m in marks_along(run, 26.0) {
-                out.push(Op::Square { centre: (m.0.round() as i32, m.1.round() as i32), half: 3, colour });
+                out.push(Op::Square { centre: (m.0.round() as i32, m.1.round() as i32), half: 4, colour });
             }
         }
     }
@@ -715,6 +863,67 @@ fn sane_range(axis: &Axis) -> (f64, f64) {
     (lo, hi)
 }
 
+/// The largest of 1, 2, 5 x 10^k not above `v` (`up`: the smallest not below).
+fn round_125(v: f64, up: bool) -> f64 {
+    let e = v.log10().floor();
+    let p = 10f64.powf(e);
+    let m = v / p;
+    let steps = [1.0, 2.0, 5.0, 10.0];
+    let k = if up {
+        steps.iter().copied().find(|&s| s >= m * (1.0 - 1e-9)).unwrap_or(10.0)
+    } else {
+        steps.iter().copied().rev().find(|&s| s <= m * (1.0 + 1e-9)).unwrap_or(1.0)
+    };
+    k * p
+}
+
+/// The axes a panel is drawn with. A log axis is narrowed to its data, padded to the next
+/// 1, 2 or 5 x 10^k, so that no empty decade is left (the range given stays the outer limit);
+/// linear axes keep their range. The flags say whether every value on the axis is a whole
+/// number (a polynomial order, a count), which then gets whole-number ticks. Panels of the
+/// figure with the same axes as this one (Fig. 6's two amplitudes) are narrowed together, so
+/// that they stay comparable.
+fn view_axes(fig: &Figure, panel: &Panel) -> (Axis, Axis, bool, bool) {
+    let (x0, x1) = sane_range(&panel.x);
+    let (y0, y1) = sane_range(&panel.y);
+    let inside = |v: f64, lo: f64, hi: f64, log: bool| v.is_finite() && (!log || v > 0.0) && v >= lo && v <= hi;
+    let same = |a: &Axis, b: &Axis| a.label == b.label && a.unit == b.unit && a.log == b.log && a.range == b.range;
+    let points_of = |p: &Panel| -> Vec<[f64; 2]> {
+        p.series
+            .iter()
+            .flat_map(|s| s.pieces.iter().flatten().copied())
+            .filter(|q| inside(q[0], x0, x1, panel.x.log) && inside(q[1], y0, y1, panel.y.log))
+            .collect()
+    };
+    let points: Vec<[f64; 2]> = points_of(panel);
+    let shared: Vec<[f64; 2]> = fig
+        .panels
+        .iter()
+        .filter(|p| std::ptr::eq(*p, panel) || (same(&p.x, &panel.x) && same(&p.y, &panel.y)))
+        .flat_map(points_of)
+        .collect();
+    let shared = if shared.is_empty() { points.clone() } else { shared };
+    let narrowed = |axis: &Axis, (lo, hi): (f64, f64), k: usize| {
+        let mut a = Axis { range: [lo, hi], ..axis.clone() };
+        if axis.log && !shared.is_empty() {
+            let dmin = shared.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min);
+            let dmax = shared.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max);
+            // A little room so that curves do not run along the frame.
+            let (nlo, nhi) = (round_125(dmin * 0.97, false).max(lo), round_125(dmax * 1.03, true).min(hi));
+            if nlo < nhi && nlo <= dmin && nhi >= dmax {
+                a.range = [nlo, nhi];
+            }
+        }
+        a
+    };
+    let whole = |k: usize| {
+        points.len() >= 2
+            && points.iter().all(|p| (p[k] - p[k].round()).abs() < 1e-9 && p[k].abs() < 1e6)
+            && points.iter().any(|p| p[k] != points[0][k])
+    };
+    (narrowed(&panel.x, (x0, x1), 0), narrowed(&panel.y, (y0, y1), 1), whole(0), whole(1))
+}
+
 // ---------------------------------------------------------------------------------------------
 // Panels
 // ---------------------------------------------------------------------------------------------
@@ -737,7 +946,7 @@ struct AxisCoord {
 }
 
 impl AxisCoord {
-    fn new(axis: &Axis) -> Self {
+    fn new(axis: &Axis, whole: bool) -> Self {
         let (lo, hi) = sane_range(axis);
         let (ticks, light) = if axis.log {
             log_ticks(lo, hi)
@@ -757,7 +966,13 @@ impl AxisCoord {
                 None => linear_ticks(lo, hi),
             }
         } else {
-            linear_ticks(lo, hi)
+            let (t, l) = linear_ticks(lo, hi);
+            if whole && t.len() > 1 && t[1] - t[0] < 1.0 {
+                // Polynomial orders 1 ... 4: no ticks at 1.5.
+                (multiples(lo, hi, 1.0), Vec::new())
+            } else {
+                (t, l)
+            }
         };
         AxisCoord { lo, hi, log: axis.log, ticks, light }
     }
@@ -845,6 +1060,10 @@ fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
         }
     }
     ticks.retain(inside);
+    if decades >= 1.5 && ticks.len() < 3 {
+        // Only two powers of ten in a range narrowed to the data: label 2 and 5 x 10^k too.
+        ticks = (e0..=e1).flat_map(|e| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(e))).filter(inside).collect();
+    }
     light.retain(inside);
     if ticks.len() < 3 {
         // Less than half a decade: plain nice steps read better.
@@ -856,11 +1075,13 @@ fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
 
 fn frame_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
+    fig: &Figure,
     panel: &Panel,
     heading: &str,
 ) -> Result<PlotBox, String> {
-    let xc = AxisCoord::new(&panel.x);
-    let yc = AxisCoord::new(&panel.y);
+    let (x_axis, y_axis, x_whole, y_whole) = view_axes(fig, panel);
+    let xc = AxisCoord::new(&x_axis, x_whole);
+    let yc = AxisCoord::new(&y_axis, y_whole);
     let corners = ([xc.lo, yc.lo], [xc.hi, yc.hi]);
     let x_log = panel.x.log;
     let y_log = panel.y.log;
@@ -901,9 +1122,10 @@ struct Mapper {
 }
 
 impl Mapper {
-    fn new(panel: &Panel, plot: &PlotBox) -> Self {
-        let (x0, x1) = sane_range(&panel.x);
-        let (y0, y1) = sane_range(&panel.y);
+    fn new(fig: &Figure, panel: &Panel, plot: &PlotBox) -> Self {
+        let (x_axis, y_axis, _, _) = view_axes(fig, panel);
+        let (x0, x1) = sane_range(&x_axis);
+        let (y0, y1) = sane_range(&y_axis);
         let u = |v: f64, log: bool| if log { v.log10() } else { v };
         Mapper {
             rect: plot.rect,
@@ -975,6 +1197,9 @@ fn legend_layer(id: String, rect: &Rect, entries: &[LegendEntry]) -> Layer {
         if let Some(style) = e.style {
             line_ops(&[vec![(x, y), (x + LEGEND_SAMPLE, y)]], style, e.role, colour, &mut ops);
         }
+        if e.dot {
+            ops.push(marker_op((x + LEGEND_SAMPLE / 2.0, y), SeriesRole::Data, colour));
+        }
         if e.circle {
             // White inside, so the key reads as a circle on the line, as the paper's.
             let c = ((x + LEGEND_SAMPLE / 2.0).round() as i32, y.round() as i32);
@@ -1015,15 +1240,17 @@ fn draw_frame<DB: DrawingBackend>(
         TextStyle::from(FontDesc::new(FontFamily::Name(FAMILY), SIZE_TITLE, FontStyle::Bold)).color(&BLACK);
     root.draw_text(&fig.title, &title_style, (MARGIN as i32, 10)).map_err(|e| err("the title", e.to_string()))?;
     let cap_style = TextStyle::from(font(SIZE_CAPTION)).color(&RGBColor(70, 70, 70));
-    root.draw_text(&lay.caption_line, &cap_style, (MARGIN as i32, 40))
-        .map_err(|e| err("the caption", e.to_string()))?;
+    for (i, line) in lay.caption_lines.iter().enumerate() {
+        root.draw_text(line, &cap_style, (MARGIN as i32, 40 + (i as u32 * CAPTION_ROW) as i32))
+            .map_err(|e| err("the caption", e.to_string()))?;
+    }
 
     let mut layers = Vec::new();
     for (panel, cell) in fig.panels.iter().zip(&lay.cells) {
         let what = format!("panel {}", panel.title);
         let area = root.clone().shrink((cell.x, cell.y), (cell.w, cell.h));
         let heading = panel_heading(fig, panel);
-        let plot = frame_panel(&area, panel, &heading).map_err(|e| err(&what, e))?;
+        let plot = frame_panel(&area, fig, panel, &heading).map_err(|e| err(&what, e))?;
         if panel.series.iter().all(|s| s.point_count() == 0) {
             let st = TextStyle::from(font(SIZE_LEGEND))
                 .color(&RGBColor(120, 120, 120))
@@ -1031,9 +1258,13 @@ fn draw_frame<DB: DrawingBackend>(
             let c = (((plot.rect[0] + plot.rect[1]) / 2.0) as i32, ((plot.rect[2] + plot.rect[3]) / 2.0) as i32);
             root.draw_text("no data", &st, c).map_err(|e| err(&what, e.to_string()))?;
         }
-        let mapper = Mapper::new(panel, &plot);
-        // Lines first, markers on top.
-        for s in panel.series.iter().filter(|s| !s.role.is_markers()) {
+        let mapper = Mapper::new(fig, panel, &plot);
+        // Lines first, isolated branches over them (they often run along another level's
+        // curve), markers on top.
+        for s in panel.series.iter().filter(|s| !s.role.is_markers() && s.role != SeriesRole::Isolated) {
+            layers.push(series_layer(panel, s, &mapper));
+        }
+        for s in panel.series.iter().filter(|s| s.role == SeriesRole::Isolated) {
             layers.push(series_layer(panel, s, &mapper));
         }
         for s in panel.series.iter().filter(|s| s.role.is_markers()) {
@@ -1164,7 +1395,9 @@ pub fn level_set_figure(fig: &Figure) -> Option<Figure> {
             let id = letters.chars().nth(i).map(String::from).unwrap_or_else(|| format!("{i}"));
             let mut series = Vec::new();
             for (j, level) in ls.levels.iter().enumerate() {
-                let style = LineStyle::nth(j);
+                // The style follows the colour (the level's place in the figure), as in the
+                // response panels, even when a level in between is left out.
+                let style = LineStyle::nth(level.colour);
                 let connected: Vec<Vec<[f64; 2]>> =
                     level.branches.iter().filter(|(iso, _)| !iso).map(|(_, b)| b.clone()).collect();
                 let isolated: Vec<Vec<[f64; 2]>> =
@@ -1190,13 +1423,18 @@ pub fn level_set_figure(fig: &Figure) -> Option<Figure> {
                     });
                 }
             }
+            // "Fig. 5(c) Xe/Fe, nonlinear (w, X) level set: every branch of G(w, X) = F": the
+            // caption says what a level set is; the heading names the panel it comes from.
+            let mut title = ls.title.clone();
+            if let Some(i) = title.find(" (w, X) level set") {
+                let head = title[..i].trim_end_matches([',', ':', ';', ' ']);
+                if !head.is_empty() && head != fig.title.trim() {
+                    title = head.to_string();
+                }
+            }
             Panel {
                 id: id.clone(),
-                title: if ls.title.starts_with(fig.title.trim()) {
-                    ls.title.clone()
-                } else {
-                    format!("({id}) {}", ls.title)
-                },
+                title: if title.starts_with(fig.title.trim()) { title } else { format!("({id}) {title}") },
                 x: Axis { label: "Frequency".into(), unit: "Hz".into(), range: ls.freq_range_hz, log: false },
                 y: Axis { label: "X".into(), unit: "mm p-p".into(), range: ls.x_range_pp_mm, log: false },
                 series,
@@ -1274,5 +1512,54 @@ mod tests {
             warnings: vec![],
         };
         assert_eq!(panel_heading(&fig, &p), "(b) Xc/Fe");
+        let named = Panel { title: "Fig. 8, Table 2: polynomial coefficients".into(), ..p.clone() };
+        assert_eq!(panel_heading(&fig, &named), "Table 2: polynomial coefficients");
+        let lower = Panel { title: "Fig. 8(b′) loss angle of K(w, X)".into(), ..p.clone() };
+        assert_eq!(panel_heading(&fig, &lower), "(b′) Loss angle of K(ω, X)");
+        let symbol = Panel { title: "Fig. 8(a) k_u(X)".into(), ..p };
+        assert_eq!(panel_heading(&fig, &symbol), "(a) k_u(X)");
+    }
+
+    #[test]
+    fn omega_only_where_it_stands_alone() {
+        assert_eq!(display_text("f_e = Fe cos wt, G(w, X) = F, dG/dw = 0"), "f_e = Fe cos ωt, G(ω, X) = F, dG/dω = 0");
+        assert_eq!(display_text("with the inertia track; wt%"), "with the inertia track; ωt%");
+    }
+
+    #[test]
+    fn log_ranges_round_to_1_2_5() {
+        assert_eq!(round_125(9.1e-8, false), 5e-8);
+        assert!((round_125(5.6e-6, true) - 1e-5).abs() < 1e-20);
+        assert!((round_125(1.2e-4, true) - 2e-4).abs() < 1e-18);
+    }
+
+    #[test]
+    fn paired_data_and_line_share_a_key() {
+        let ax = Axis { label: "y".into(), unit: "".into(), range: [0.0, 1.0], log: false };
+        let s = |name: &str, label: &str, role, colour| Series {
+            name: name.into(),
+            label: label.into(),
+            role,
+            style: LineStyle::Solid,
+            colour,
+            pieces: vec![vec![[0.1, 0.2], [0.5, 0.6]]],
+        };
+        let panel = Panel {
+            id: "a".into(),
+            title: "(a) |K|".into(),
+            x: ax.clone(),
+            y: ax,
+            series: vec![
+                s("m0", "X = 0.3 mm p-p, measured", SeriesRole::Data, 0),
+                s("f0", "X = 0.3 mm p-p, model", SeriesRole::Fit, 0),
+                s("m1", "X = 1 mm p-p, measured", SeriesRole::Data, 1),
+                s("f1", "X = 1 mm p-p, model", SeriesRole::Fit, 1),
+            ],
+            x_is_frequency: true,
+        };
+        let e = legend_entries(&panel);
+        let texts: Vec<&str> = e.iter().map(|e| e.text.as_str()).collect();
+        assert_eq!(texts, ["X = 0.3 mm p-p", "X = 1 mm p-p", "measured", "model"]);
+        assert!(e[0].dot && e[1].dot && !e[2].dot);
     }
 }
