@@ -20,7 +20,7 @@
 //! Internally SI (N/m, N s/m, kg, rad/s); spectra and reports in table units (N/mm, N s/m, kg,
 //! mm p-p).
 
-use crate::poly::{polyfit, FitError, Poly};
+use crate::poly::{polyfit, FitError};
 use crate::table::{MountKind, MountTable};
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
@@ -1131,15 +1131,15 @@ pub fn estimate(spectra: &Spectra, kind: MountKind, order: usize) -> Result<Esti
         let unit = table_unit(name).0;
         let p = &fit.poly;
         let range = format!("{lo}-{hi} mm p-p");
-        if let Some(at) = nonpositive_between(p, lo, hi) {
+        if let Some(at) = p.first_nonpositive(lo, hi) {
             warnings.push(format!(
                 "`{name}(X)` of order {order} is non-positive at X = {at:.3} mm p-p, inside the data range {range}: use a lower order"
             ));
-        } else if let Some(at) = nonpositive_between(p, lo, 0.0) {
+        } else if let Some(at) = p.first_nonpositive(lo, 0.0) {
             warnings.push(format!(
                 "`{name}(X)` of order {order} is non-positive at X = {at:.3} mm p-p (the largest such X below the data range {range}), which small responses reach: use a lower order or keep amplitudes above it"
             ));
-        } else if let Some(at) = nonpositive_between(p, hi, hi_ext) {
+        } else if let Some(at) = p.first_nonpositive(hi, hi_ext) {
             warnings.push(format!(
                 "`{name}(X)` of order {order} is non-positive at X = {at:.3} mm p-p, within 20 % beyond the data range {range}: do not extrapolate"
             ));
@@ -1161,33 +1161,6 @@ pub fn estimate(spectra: &Spectra, kind: MountKind, order: usize) -> Result<Esti
         polynomial_fits: ParamSet::from_vec(fits),
         warnings,
     })
-}
-
-/// The point nearest `from` on the way to `to` (either direction) where `p <= 0`, if any:
-/// scanned in 2000 steps, then bisected.
-fn nonpositive_between(p: &Poly, from: f64, to: f64) -> Option<f64> {
-    if p.eval(from) <= 0.0 {
-        return Some(from);
-    }
-    let steps = 2000;
-    let mut a = from;
-    for i in 1..=steps {
-        let b = from + (to - from) * i as f64 / steps as f64;
-        if p.eval(b) <= 0.0 {
-            let (mut good, mut bad) = (a, b);
-            for _ in 0..100 {
-                let m = 0.5 * (good + bad);
-                if p.eval(m) <= 0.0 {
-                    bad = m;
-                } else {
-                    good = m;
-                }
-            }
-            return Some(bad);
-        }
-        a = b;
-    }
-    None
 }
 
 impl Estimate {

@@ -90,7 +90,8 @@ impl Poly {
         Poly::new(self.coeffs.iter().enumerate().map(|(i, &c)| value_scale * c / arg_scale.powi(i as i32)).collect())
     }
 
-    /// The smallest `x` in `[lo, hi]` where `p(x) <= 0`, if any (scanned, then bisected).
+    /// The point nearest `lo` on the way to `hi` (either direction) where `p(x) <= 0`, if any
+    /// (scanned in 2000 steps, then bisected).
     pub fn first_nonpositive(&self, lo: f64, hi: f64) -> Option<f64> {
         if self.eval(lo) <= 0.0 {
             return Some(lo);
