@@ -94,6 +94,12 @@ pub struct Series {
 }
 
 impl Series {
+    /// The `index`th curve of a panel: the paper's `index`th line style and colour (a level's
+    /// curve, its isolated branches and its maxima share them).
+    pub fn new(name: String, label: String, role: SeriesRole, index: usize, pieces: Vec<Vec<[f64; 2]>>) -> Series {
+        Series { name, label, role, style: LineStyle::nth(index), colour: index, pieces }
+    }
+
     pub fn point_count(&self) -> usize {
         self.pieces.iter().map(|p| p.len()).sum()
     }

@@ -605,14 +605,7 @@ fn stiffness_panel(
                 ]
             })
             .collect();
-        let s = Series {
-            name: format!("x_{x}"),
-            label: format!("X = {x} mm p-p"),
-            role: SeriesRole::Fit,
-            style: LineStyle::nth(k),
-            colour: k,
-            pieces: vec![pts],
-        };
+        let s = Series::new(format!("x_{x}"), format!("X = {x} mm p-p"), SeriesRole::Fit, k, vec![pts]);
         b.push(s, &scenario.id, spec, obs);
     }
     b.finish()
@@ -721,14 +714,13 @@ fn linear_panel(scenario: &Scenario, model: &Model, spec: &PanelSpec, title: &st
             .iter()
             .map(|p| [p.freq_hz, if quantity == Quantity::Phase { p.phase_deg } else { p.magnitude_m_per_n }])
             .collect();
-        let s = Series {
-            name: format!("x_{x}"),
-            label: if it { format!("k_u at X = {x} mm p-p") } else { format!("X = {x} mm p-p") },
-            role: SeriesRole::Linear,
-            style: LineStyle::nth(i),
-            colour: i,
-            pieces: vec![pts],
-        };
+        let s = Series::new(
+            format!("x_{x}"),
+            if it { format!("k_u at X = {x} mm p-p") } else { format!("X = {x} mm p-p") },
+            SeriesRole::Linear,
+            i,
+            vec![pts],
+        );
         b.push(s, &scenario.id, spec, obs);
     }
     b.finish()
@@ -829,14 +821,7 @@ fn nonlinear_panel(
         let isolated =
             if spec.isolated || scenario.level_set { ws.isolated(model, settings, sol) } else { Arc::new(Vec::new()) };
         let pts = sweep_curve(system, sol, &sel, quantity);
-        let s = Series {
-            name: format!("level_{level}"),
-            label: lab.clone(),
-            role: SeriesRole::Nonlinear,
-            style: LineStyle::nth(i),
-            colour: i,
-            pieces: monotone_pieces(&pts),
-        };
+        let s = Series::new(format!("level_{level}"), lab.clone(), SeriesRole::Nonlinear, i, monotone_pieces(&pts));
         b.push(s, &scenario.id, spec, obs);
         if !sol.sweep.stop.is_completed() {
             let w = format!("{title} {lab}: {}", sol.sweep.stop.describe());
@@ -888,14 +873,13 @@ fn nonlinear_panel(
                     [m.freq_hz, v]
                 })
                 .collect();
-            let s = Series {
-                name: format!("level_{level}_maxima"),
-                label: format!("○, local maxima at {lab}"),
-                role: SeriesRole::Maxima,
-                style: LineStyle::nth(i),
-                colour: i,
-                pieces: vec![mpts],
-            };
+            let s = Series::new(
+                format!("level_{level}_maxima"),
+                format!("○, local maxima at {lab}"),
+                SeriesRole::Maxima,
+                i,
+                vec![mpts],
+            );
             b.push(s, &scenario.id, spec, obs);
         }
         let peaks: Vec<String> = maxima
@@ -1177,27 +1161,19 @@ fn backbone_panel(
         }
         pts.sort_by(|a, c| a[0].total_cmp(&c[0]));
         b.push(
-            Series {
-                name: format!("backbone_{k}"),
-                label: bb.label.clone(),
-                role: SeriesRole::Backbone,
-                style: LineStyle::nth(k),
-                colour: k,
-                pieces: monotone_pieces(&pts),
-            },
+            Series::new(format!("backbone_{k}"), bb.label.clone(), SeriesRole::Backbone, k, monotone_pieces(&pts)),
             &scenario.id,
             spec,
             obs,
         );
         b.push(
-            Series {
-                name: format!("backbone_{k}_maxima"),
-                label: format!("○, local maxima ({})", bb.label),
-                role: SeriesRole::Maxima,
-                style: LineStyle::nth(k),
-                colour: k,
-                pieces: vec![pts.clone()],
-            },
+            Series::new(
+                format!("backbone_{k}_maxima"),
+                format!("○, local maxima ({})", bb.label),
+                SeriesRole::Maxima,
+                k,
+                vec![pts.clone()],
+            ),
             &scenario.id,
             spec,
             obs,
