@@ -85,10 +85,29 @@ pub struct Workspace {
     grids: HashMap<String, Arc<LevelGrid>>,
     solutions: HashMap<String, Arc<Result<Solution, AnalysisError>>>,
     isolated: HashMap<String, Arc<Vec<IsolatedBranch>>>,
+    /// Cases being solved in the background, each delivered on its own channel.
+    pending: HashMap<String, std::sync::mpsc::Receiver<Solved>>,
 }
+
+/// A solved case and, where asked for, its isolated branches.
+type Solved = (Result<Solution, AnalysisError>, Option<(String, Vec<IsolatedBranch>)>);
 
 fn solution_key(model: &Model, settings: &ContinuationSettings, level: f64, target_is_force: bool) -> String {
     format!("{}|{}|{}|{level}|{target_is_force}", model.key, settings.freq_from_hz, settings.freq_to_hz)
+}
+
+/// Isolated branches at `force`: found by the level set, traced by continuation.
+fn isolated_of(
+    system: &System,
+    settings: &ContinuationSettings,
+    grid: &LevelGrid,
+    force: f64,
+    x_max_pp_m: f64,
+) -> Vec<IsolatedBranch> {
+    let branches = grid.branches(system, force);
+    let mut iso = isolated_branches(system, force, &branches, x_max_pp_m);
+    crate::analysis::trace_isolated_branches(system, force, settings, &mut iso);
+    iso
 }
 
 fn isolated_key(model: &Model, settings: &ContinuationSettings, force: f64) -> String {
@@ -219,19 +238,59 @@ impl Workspace {
             .clone()
     }
 
-    /// Solves the cases not solved yet, in parallel (each case is independent and
-    /// deterministic, so the result does not depend on the number of threads).
-    pub fn prefetch(&mut self, model: &Model, settings: &ContinuationSettings, levels: &[f64], target_is_force: bool) {
+    /// Starts solving the cases not solved yet, in parallel and in the background (with their
+    /// isolated branches if `with_isolated`); [`Workspace::solve`] takes each as it is needed,
+    /// so a panel's curves go out one by one while the later ones are still being computed.
+    /// Each case is independent and deterministic: the result does not depend on the threads.
+    pub fn prefetch(
+        &mut self,
+        model: &Arc<Model>,
+        settings: &ContinuationSettings,
+        levels: &[f64],
+        target_is_force: bool,
+        with_isolated: bool,
+    ) {
         use rayon::prelude::*;
-        let missing: Vec<f64> = levels
+        let missing: Vec<(f64, String)> = levels
             .iter()
-            .copied()
-            .filter(|&l| !self.solutions.contains_key(&solution_key(model, settings, l, target_is_force)))
+            .map(|&l| (l, solution_key(model, settings, l, target_is_force)))
+            .filter(|(_, k)| !self.solutions.contains_key(k) && !self.pending.contains_key(k))
             .collect();
-        let solved: Vec<(f64, Result<Solution, AnalysisError>)> =
-            missing.par_iter().map(|&l| (l, solve_case(&model.system, settings, l, target_is_force))).collect();
-        for (l, r) in solved {
-            self.solutions.insert(solution_key(model, settings, l, target_is_force), Arc::new(r));
+        if missing.is_empty() {
+            return;
+        }
+        let grid = with_isolated.then(|| self.grid(model, settings));
+        let mut jobs = Vec::new();
+        for (l, k) in missing {
+            let (tx, rx) = std::sync::mpsc::channel();
+            self.pending.insert(k, rx);
+            jobs.push((l, tx));
+        }
+        let (model, settings) = (model.clone(), settings.clone());
+        std::thread::spawn(move || {
+            jobs.into_par_iter().for_each(|(l, tx)| {
+                let r = solve_case(&model.system, &settings, l, target_is_force);
+                let iso = match (&r, &grid) {
+                    (Ok(sol), Some(grid)) => Some((
+                        isolated_key(&model, &settings, sol.force),
+                        isolated_of(&model.system, &settings, grid, sol.force, sol.x_max_pp_m),
+                    )),
+                    _ => None,
+                };
+                let _ = tx.send((r, iso));
+            });
+        });
+    }
+
+    /// Waits for a case solving in the background and files its results.
+    fn collect(&mut self, key: &str) {
+        if let Some(rx) = self.pending.remove(key) {
+            let (r, iso) =
+                rx.recv().unwrap_or_else(|_| (Err(AnalysisError::Invalid("a solver thread failed".into())), None));
+            if let Some((k, v)) = iso {
+                self.isolated.insert(k, Arc::new(v));
+            }
+            self.solutions.insert(key.to_string(), Arc::new(r));
         }
     }
 
@@ -239,51 +298,23 @@ impl Workspace {
     /// steps go to the observer.
     pub fn solve(
         &mut self,
-        model: &Model,
+        model: &Arc<Model>,
         settings: &ContinuationSettings,
         level: f64,
         target_is_force: bool,
         context: &str,
         observer: &mut dyn RunObserver,
     ) -> Arc<Result<Solution, AnalysisError>> {
-        self.prefetch(model, settings, &[level], target_is_force);
-        let r = self.solutions[&solution_key(model, settings, level, target_is_force)].clone();
+        let key = solution_key(model, settings, level, target_is_force);
+        if !self.solutions.contains_key(&key) && !self.pending.contains_key(&key) {
+            self.prefetch(model, settings, &[level], target_is_force, false);
+        }
+        self.collect(&key);
+        let r = self.solutions[&key].clone();
         if let Ok(sol) = r.as_ref() {
             emit_steps(observer, context, &sol.sweep);
         }
         r
-    }
-
-    /// Isolated branches of several solved levels, in parallel.
-    pub fn prefetch_isolated(
-        &mut self,
-        model: &Model,
-        settings: &ContinuationSettings,
-        levels: &[f64],
-        target_is_force: bool,
-    ) {
-        use rayon::prelude::*;
-        let grid = self.grid(model, settings);
-        let todo: Vec<(String, f64, f64)> = levels
-            .iter()
-            .filter_map(|&l| match self.solutions.get(&solution_key(model, settings, l, target_is_force))?.as_ref() {
-                Ok(sol) => Some((isolated_key(model, settings, sol.force), sol.force, sol.x_max_pp_m)),
-                Err(_) => None,
-            })
-            .filter(|(k, _, _)| !self.isolated.contains_key(k))
-            .collect();
-        let done: Vec<(String, Vec<IsolatedBranch>)> = todo
-            .par_iter()
-            .map(|(k, force, x_max)| {
-                let branches = grid.branches(&model.system, *force);
-                let mut iso = isolated_branches(&model.system, *force, &branches, *x_max);
-                crate::analysis::trace_isolated_branches(&model.system, *force, settings, &mut iso);
-                (k.clone(), iso)
-            })
-            .collect();
-        for (k, v) in done {
-            self.isolated.insert(k, Arc::new(v));
-        }
     }
 
     /// Isolated branches (level set) at a solution's force.
@@ -298,9 +329,7 @@ impl Workspace {
             return v.clone();
         }
         let grid = self.grid(model, settings);
-        let branches = grid.branches(&model.system, sol.force);
-        let mut iso = isolated_branches(&model.system, sol.force, &branches, sol.x_max_pp_m);
-        crate::analysis::trace_isolated_branches(&model.system, sol.force, settings, &mut iso);
+        let iso = isolated_of(&model.system, settings, &grid, sol.force, sol.x_max_pp_m);
         let v = Arc::new(iso);
         self.isolated.insert(key, v.clone());
         v
@@ -754,7 +783,7 @@ fn sweep_curve(system: &System, sol: &Solution, selector: &[f64], quantity: Quan
 fn nonlinear_panel(
     scenario: &Scenario,
     ws: &mut Workspace,
-    model: &Model,
+    model: &Arc<Model>,
     spec: &PanelSpec,
     title: &str,
     settings: &ContinuationSettings,
@@ -786,10 +815,7 @@ fn nonlinear_panel(
     let (levels, is_force) =
         if spec.x_max_pp_mm.is_empty() { (spec.force_n.clone(), true) } else { (spec.x_max_pp_mm.clone(), false) };
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
-    ws.prefetch(model, settings, &levels, is_force);
-    if spec.isolated || scenario.level_set {
-        ws.prefetch_isolated(model, settings, &levels, is_force);
-    }
+    ws.prefetch(model, settings, &levels, is_force, spec.isolated || scenario.level_set);
     let mut rows = Vec::new();
     let mut picture = LevelSetPicture {
         title: format!("{} (w, X) level set: every branch of G(w, X) = F", title),
@@ -963,7 +989,7 @@ fn same_forces(a: &LevelSetPicture, b: &LevelSetPicture) -> bool {
 fn adhoc_panel(
     scenario: &Scenario,
     ws: &mut Workspace,
-    model: &Model,
+    model: &Arc<Model>,
     spec: &PanelSpec,
     title: &str,
     settings: &ContinuationSettings,
@@ -1143,7 +1169,7 @@ fn backbone_panel(
         let mut pts: Vec<[f64; 2]> = Vec::new();
         let (levels, is_force) =
             if spec.force_n.is_empty() { (&spec.x_max_pp_mm, false) } else { (&spec.force_n, true) };
-        ws.prefetch(&model, settings, levels, is_force);
+        ws.prefetch(&model, settings, levels, is_force, false);
         for &x in levels {
             let context = if is_force {
                 format!("{title} {} F = {x} N", bb.label)
