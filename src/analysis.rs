@@ -280,14 +280,12 @@ pub fn compare_methods(
         }
     }
     let (_, xm_cont) = sweep_x_max(problem, s, settings);
+    let ends = [connected.points.first(), connected.points.last()];
     let xm_level = branch_mount_maxima(system, force, connected)
         .into_iter()
         .map(|p| p.x_pp_m)
-        .chain(connected.points.iter().map(|p| p.x_pp_m).filter(|_| false))
-        .fold(
-            connected.points.first().map_or(0.0, |p| p.x_pp_m).max(connected.points.last().map_or(0.0, |p| p.x_pp_m)),
-            f64::max,
-        );
+        .chain(ends.into_iter().flatten().map(|p| p.x_pp_m))
+        .fold(0.0, f64::max);
     Agreement {
         max_level_residual,
         max_relative_x_difference: worst.0,

@@ -456,8 +456,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
 }
 
 /// The event "tangent's frequency component": zero at turning points.
-pub fn turning_event(tracer: &Tracer, p: &BranchPoint) -> f64 {
-    let _ = tracer;
+pub fn turning_event(_tracer: &Tracer, p: &BranchPoint) -> f64 {
     p.tangent[p.tangent.len() - 1]
 }
 

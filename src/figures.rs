@@ -449,30 +449,21 @@ pub fn compute_figure(
         let analysis_err = |error| FigureError::Analysis { path: path.clone(), panel: spec.id.clone(), error };
         let panel = match spec.kind {
             PanelKind::FitTable => {
-                let model = workspace.model(scenario, &model_spec, &field)?;
                 fit_table_markdown(scenario, &model_spec, workspace, spec, &mut md, &mut summary, &field)?;
-                let _ = model;
                 None
             }
-            PanelKind::Convergence => {
-                let model = workspace.model(scenario, &model_spec, &field)?;
-                Some(convergence_panel(
-                    scenario,
-                    workspace,
-                    &model_spec,
-                    spec,
-                    &title,
-                    &settings,
-                    &mut md,
-                    &mut summary,
-                    &field,
-                    observer,
-                )?)
-                .map(|p| {
-                    let _ = &model;
-                    p
-                })
-            }
+            PanelKind::Convergence => Some(convergence_panel(
+                scenario,
+                workspace,
+                &model_spec,
+                spec,
+                &title,
+                &settings,
+                &mut md,
+                &mut summary,
+                &field,
+                observer,
+            )?),
             PanelKind::Backbone => {
                 Some(backbone_panel(scenario, workspace, spec, &title, &settings, &mut md, &mut summary, observer)?)
             }

@@ -221,14 +221,12 @@ impl LevelGrid {
                 .clone()
         };
         let on_x_top = |e: usize| e % 2 == 1 && (e / 2) % nx == nx - 2 || e % 2 == 0 && (e / 2) % nx == nx - 1;
-        let on_left = |e: usize| e % 2 == 1 && (e / 2) / nx == 0;
         let mut out: Vec<LevelBranch> = chains
             .into_iter()
             .map(|(chain, closed)| {
                 let ends_top = !closed && (on_x_top(chain[0]) || on_x_top(*chain.last().unwrap()));
                 let points = chain.iter().map(|&e| vertex(e)).collect();
                 let kind = if closed { BranchKind::IsolatedClosed } else { BranchKind::IsolatedOpen };
-                let _ = on_left;
                 LevelBranch {
                     kind,
                     points,

@@ -92,7 +92,8 @@ impl<'a> Frozen<'a> {
         let mut z = [Complex::new(0.0, 0.0); 16];
         let n = self.system.dim();
         if n > 16 {
-            return receptance_general(self.system, selector, w, self);
+            let z = self.unit_response(w)?;
+            return Some(selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum());
         }
         if !self.solve_into(w, &mut z[..n]) {
             return None;
@@ -113,12 +114,6 @@ impl<'a> Frozen<'a> {
             _ => f64::INFINITY,
         }
     }
-}
-
-fn receptance_general(system: &System, selector: &[f64], w: f64, frozen: &Frozen) -> Option<Complex<f64>> {
-    let z = frozen.unit_response(w)?;
-    let _ = system;
-    Some(selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum())
 }
 
 /// Complex response `Z` of every variable to a unit force `1 cos wt`, with the parameters frozen

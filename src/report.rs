@@ -80,8 +80,7 @@ pub struct Case {
     pub isolated: Vec<IsolatedBranch>,
 }
 
-fn point_map(system: &System, freq_hz: f64, x_pp_m: f64, responses: &[(String, f64)]) -> Map<String, Value> {
-    let _ = system;
+fn point_map(freq_hz: f64, x_pp_m: f64, responses: &[(String, f64)]) -> Map<String, Value> {
     let mut m = Map::new();
     m.insert("freq_hz".into(), Value::from(freq_hz));
     m.insert("x_pp_mm".into(), Value::from(x_pp_m * 1e3));
@@ -154,11 +153,7 @@ pub fn analyse(
         exceeds_x_max: false,
         beyond_data_range: false,
         reaches_amplitude_limit: !sweep_result.stop.is_completed(),
-        points: sweep_result
-            .points
-            .iter()
-            .map(|p| point_map(system, p.freq_hz(), p.x_pp_m, &responses_at(&p.xi)))
-            .collect(),
+        points: sweep_result.points.iter().map(|p| point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi))).collect(),
     }];
     for b in &isolated {
         branches.push(BranchEntry {
@@ -181,7 +176,7 @@ pub fn analyse(
                             (r.name.clone(), crate::levelset::response_amplitude_pp(system, &r.selector, force, p))
                         })
                         .collect();
-                    point_map(system, p.freq_hz, p.x_pp_m, &r)
+                    point_map(p.freq_hz, p.x_pp_m, &r)
                 })
                 .collect(),
         });
