@@ -6,10 +6,10 @@ mod common;
 
 use common::{settings, system};
 use mountfrf::analysis::{backbone_direct, fit_classical_backbones, largest_converging_force, linear_modes_hz};
-use mountfrf::continuation::{local_maxima, sweep, NoObserver};
-use mountfrf::hbm::HbmProblem;
-use mountfrf::system::{ForceOn, SystemKind};
-use mountfrf::table::MountKind;
+use mountfrf::model::system::{ForceOn, SystemKind};
+use mountfrf::model::table::MountKind;
+use mountfrf::solve::continuation::{local_maxima, sweep, NoObserver};
+use mountfrf::solve::hbm::HbmProblem;
 
 #[test]
 fn direct_backbone_equals_the_locus_of_maxima() {

@@ -3,7 +3,7 @@
 //! strictness; the shipped synthetic file; the `estimate` command's files.
 
 use mountfrf::estimate::*;
-use mountfrf::table::{paper_table, MountKind, MountTable};
+use mountfrf::model::table::{paper_table, MountKind, MountTable};
 
 const KINDS: [MountKind; 2] = [MountKind::InertiaTrack, MountKind::FreeDecoupler];
 
@@ -459,7 +459,7 @@ fn estimated_table_reads_back_as_a_mount_table() {
                 assert!((u / v - 1.0).abs() < 1e-7, "{}: {u} vs {v}", a.0);
             }
         }
-        mountfrf::mount::QuasiLinearMount::from_table(&back, order_for(kind), "estimated.toml").unwrap();
+        mountfrf::model::mount::QuasiLinearMount::from_table(&back, order_for(kind), "estimated.toml").unwrap();
     }
 }
 

@@ -4,12 +4,12 @@
 //! compared with those of Table 1 itself. Also the `estimate` command's fit figure and recording.
 
 use mountfrf::analysis::{force_for_x_max, ForceForXMax};
-use mountfrf::continuation::{local_maxima, ContinuationSettings};
 use mountfrf::estimate::{estimate, paper_synthetic_frequencies_hz, synthetic_spectra, NoiseModel};
-use mountfrf::hbm::HbmProblem;
-use mountfrf::mount::QuasiLinearMount;
-use mountfrf::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
-use mountfrf::table::{paper_table, MountKind, MountTable};
+use mountfrf::model::mount::QuasiLinearMount;
+use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
+use mountfrf::model::table::{paper_table, MountKind, MountTable};
+use mountfrf::solve::continuation::{local_maxima, ContinuationSettings};
+use mountfrf::solve::hbm::HbmProblem;
 
 const X_MAX_PP_MM: [f64; 5] = [0.5, 1.0, 1.5, 2.0, 2.5];
 const ORDER: usize = 3;

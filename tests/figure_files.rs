@@ -3,15 +3,15 @@
 //! and a bad output directory gives an error that names it. Built on small synthetic figures and
 //! on realistic ones from the library (linear FRFs of systems A and B with the inertia-track mount).
 
-use mountfrf::export::{csv_documents, write_figure_files, ExportError};
 use mountfrf::figure::{
     monotone_pieces, Axis, Figure, LevelSetLevel, LevelSetPicture, LineStyle, Panel, Series, SeriesRole,
 };
-use mountfrf::linear::{linear_frf, linspace};
-use mountfrf::mount::QuasiLinearMount;
-use mountfrf::plot::{image_size, render_png, render_svg};
-use mountfrf::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
-use mountfrf::table::{paper_table, MountKind};
+use mountfrf::model::mount::QuasiLinearMount;
+use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
+use mountfrf::model::table::{paper_table, MountKind};
+use mountfrf::sinks::files::export::{csv_documents, write_figure_files, ExportError};
+use mountfrf::sinks::files::plot::{image_size, render_png, render_svg};
+use mountfrf::solve::linear::{linear_frf, linspace};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -466,7 +466,7 @@ fn realistic_fig5_files_with_level_set() {
     for n in ["fig5ab_a.csv", "fig5ab_b.csv", "fig5ab_levelset.csv", "fig5ab_levelset.svg", "fig5ab_levelset.png"] {
         assert!(names.contains(&n.to_string()), "{n} in {names:?}");
     }
-    let ls = mountfrf::plot::level_set_figure(&fig).unwrap();
+    let ls = mountfrf::sinks::files::plot::level_set_figure(&fig).unwrap();
     check_png(&ls, &files.iter().find(|f| f.ends_with("fig5ab_levelset.png")).unwrap().clone());
     let groups = svg_series(&render_svg(&ls).unwrap());
     assert!(groups.keys().any(|k| k.ends_with("_isolated")), "{groups:?}");
@@ -500,8 +500,9 @@ fn bad_output_directory_is_named() {
 /// level sets with isolated branches) and 4 (data points and fits).
 #[test]
 fn paper_scenarios_files() {
-    use mountfrf::figures::{compute_figure, NoRunObserver, Workspace};
-    use mountfrf::scenario::Scenario;
+    use mountfrf::app::scenario::Scenario;
+    use mountfrf::app::{compute_figure, Workspace};
+    use mountfrf::figure::NoRunObserver;
     let mut workspace = Workspace::default();
     for id in ["fig4", "fig5", "fig9"] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios").join(format!("{id}.toml"));
@@ -509,8 +510,8 @@ fn paper_scenarios_files() {
         let fig = compute_figure(&scenario, &mut workspace, &mut NoRunObserver).unwrap();
         assert!(!fig.panels.is_empty(), "{id} has panels");
         let files = check_files(&fig, &format!("paper_{id}"));
-        if mountfrf::plot::level_set_figure(&fig).is_some() {
-            let ls = mountfrf::plot::level_set_figure(&fig).unwrap();
+        if mountfrf::sinks::files::plot::level_set_figure(&fig).is_some() {
+            let ls = mountfrf::sinks::files::plot::level_set_figure(&fig).unwrap();
             check_png(&ls, files.iter().find(|f| f.ends_with(format!("{id}_levelset.png"))).unwrap());
             check_svg(&ls);
         }

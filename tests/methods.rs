@@ -4,13 +4,13 @@
 mod common;
 
 use common::{paper_cases, settings, system};
+use mountfrf::analysis::report::{analyse, Forcing};
 use mountfrf::analysis::{force_for_x_max, sweep_x_max, AnalysisError};
-use mountfrf::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver};
-use mountfrf::hbm::HbmProblem;
-use mountfrf::levelset::BranchKind;
-use mountfrf::report::{analyse, Forcing};
-use mountfrf::system::{ForceOn, SystemKind};
-use mountfrf::table::MountKind;
+use mountfrf::model::system::{ForceOn, SystemKind};
+use mountfrf::model::table::MountKind;
+use mountfrf::solve::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver};
+use mountfrf::solve::hbm::HbmProblem;
+use mountfrf::solve::levelset::BranchKind;
 
 #[test]
 fn continuation_and_level_set_agree_on_every_paper_case() {
@@ -73,7 +73,7 @@ fn isolated_branches_of_system_b_are_found_and_flagged() {
         assert!((c / b.max_x_pp_mm - 1.0).abs() < 1e-6, "continuation max {c} vs level set {}", b.max_x_pp_mm);
         // Every vertex satisfies G = F.
         for p in &b.points {
-            let g = mountfrf::linear::level_function(&sys, 2.0 * std::f64::consts::PI * p.freq_hz, p.x_pp_m);
+            let g = mountfrf::solve::linear::level_function(&sys, 2.0 * std::f64::consts::PI * p.freq_hz, p.x_pp_m);
             assert!((g / case.report.force_n - 1.0).abs() < 1e-9);
         }
     }
@@ -93,7 +93,7 @@ fn a_target_inside_a_jump_of_x_max_is_reported_not_faked() {
     }
 }
 
-fn maxima_of(sys: &mountfrf::system::System, force: f64, s: &ContinuationSettings) -> Vec<(f64, f64)> {
+fn maxima_of(sys: &mountfrf::model::system::System, force: f64, s: &ContinuationSettings) -> Vec<(f64, f64)> {
     let p = HbmProblem::new(sys, force);
     let sw = sweep(&p, s, &mut NoObserver).unwrap();
     assert!(sw.stop.is_completed(), "{}", sw.stop.describe());
@@ -166,7 +166,7 @@ fn a_sweep_into_the_non_physical_range_stops_with_a_diagnosis() {
     let p = HbmProblem::new(&sys, 800.0);
     let s = sweep(&p, &settings(), &mut NoObserver).unwrap();
     match &s.stop {
-        mountfrf::continuation::StopReason::NonPhysical { parameter, limit_x_pp_mm, freq_hz, .. } => {
+        mountfrf::solve::continuation::StopReason::NonPhysical { parameter, limit_x_pp_mm, freq_hz, .. } => {
             assert_eq!(parameter, "k_u(X)");
             // k_u of Table 2, n = 3, vanishes near 4.015 mm p-p.
             assert!((limit_x_pp_mm - 4.0153).abs() < 1e-3, "{limit_x_pp_mm}");

@@ -5,11 +5,11 @@ mod common;
 
 use common::{settings, system};
 use mountfrf::analysis::force_for_x_max;
-use mountfrf::continuation::{local_maxima, Sweep};
-use mountfrf::hbm::HbmProblem;
-use mountfrf::linear::{linear_frf, linspace, receptance};
-use mountfrf::system::{ForceOn, System, SystemKind};
-use mountfrf::table::MountKind;
+use mountfrf::model::system::{ForceOn, System, SystemKind};
+use mountfrf::model::table::MountKind;
+use mountfrf::solve::continuation::{local_maxima, Sweep};
+use mountfrf::solve::hbm::HbmProblem;
+use mountfrf::solve::linear::{linear_frf, linspace, receptance};
 
 const IT: MountKind = MountKind::InertiaTrack;
 const FD: MountKind = MountKind::FreeDecoupler;

@@ -2,13 +2,13 @@
 //! on random physical parameter sets every converged continuation point satisfies the HBM
 //! residual to 1e-9 (relative to the size of its terms) and lies on the level set `G = F`.
 
-use mountfrf::continuation::{sweep, ContinuationSettings, NoObserver};
-use mountfrf::hbm::HbmProblem;
-use mountfrf::linear::level_function;
-use mountfrf::mount::QuasiLinearMount;
-use mountfrf::scenario::Scenario;
-use mountfrf::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
-use mountfrf::table::{MountKind, MountTable};
+use mountfrf::app::scenario::Scenario;
+use mountfrf::model::mount::QuasiLinearMount;
+use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
+use mountfrf::model::table::{MountKind, MountTable};
+use mountfrf::solve::continuation::{sweep, ContinuationSettings, NoObserver};
+use mountfrf::solve::hbm::HbmProblem;
+use mountfrf::solve::linear::level_function;
 use std::path::Path;
 
 struct Rng(u64);
@@ -73,7 +73,7 @@ fn mangle(text: &str, rng: &mut Rng) -> String {
 fn mangled_scenarios_never_panic() {
     let mut rng = Rng(7);
     let (mut ok, mut err) = (0, 0);
-    for (path, text) in mountfrf::paper::SCENARIOS {
+    for (path, text) in mountfrf::app::paper::SCENARIOS {
         for _ in 0..150 {
             match Scenario::from_toml_str(&mangle(text, &mut rng), Path::new(path)) {
                 Ok(_) => ok += 1,

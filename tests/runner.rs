@@ -1,9 +1,10 @@
 //! The binary on shipped scenarios: the recording it saves is read back and its curves equal the
 //! computed ones; a run that fails half-way leaves a valid recording with what was computed.
 
+use mountfrf::app::scenario::Scenario;
+use mountfrf::app::{compute_figure, Workspace};
 use mountfrf::figure::Figure;
-use mountfrf::figures::{compute_figure, NoRunObserver, Workspace};
-use mountfrf::scenario::Scenario;
+use mountfrf::figure::NoRunObserver;
 use mountfrf::sinks::recording::{logged_value, piece_path, timeline_of};
 use rerun::dataframe::external::re_chunk_store::{ChunkStore, ChunkStoreConfig};
 use rerun::external::re_log_types::StoreKind;
@@ -185,10 +186,10 @@ fn every_shipped_scenario_is_in_the_paper_run() {
         .map(|p| format!("data/scenarios/{}", p.file_name().unwrap().to_string_lossy()))
         .collect();
     on_disk.sort();
-    let mut compiled: Vec<String> = mountfrf::paper::SCENARIOS.iter().map(|(p, _)| p.to_string()).collect();
+    let mut compiled: Vec<String> = mountfrf::app::paper::SCENARIOS.iter().map(|(p, _)| p.to_string()).collect();
     compiled.sort();
     assert_eq!(on_disk, compiled);
-    for (p, text) in mountfrf::paper::SCENARIOS {
+    for (p, text) in mountfrf::app::paper::SCENARIOS {
         assert_eq!(std::fs::read_to_string(p).unwrap(), text, "{p} is compiled in as it is on disk");
     }
 }

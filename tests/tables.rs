@@ -1,7 +1,7 @@
 //! Tables 2 and 4 and the Table 1 averages, to the digits the paper prints.
 
-use mountfrf::mount::QuasiLinearMount;
-use mountfrf::table::{paper_table, MountKind};
+use mountfrf::model::mount::QuasiLinearMount;
+use mountfrf::model::table::{paper_table, MountKind};
 use std::collections::BTreeMap;
 
 #[derive(serde::Deserialize)]

@@ -2,15 +2,14 @@
 //! machine — one system-B sweep, the level-set solve of the same case, the whole paper (compute
 //! alone and with every output), and the peak memory.
 
-use crate::Failure;
-use mountfrf::continuation::{sweep, ContinuationSettings, NoObserver};
-use mountfrf::figures::{compute_figure, NoRunObserver, Workspace};
-use mountfrf::hbm::HbmProblem;
-use mountfrf::levelset::{GridSettings, LevelGrid};
-use mountfrf::mount::QuasiLinearMount;
-use mountfrf::scenario::Scenario;
-use mountfrf::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
-use mountfrf::table::{paper_table, MountKind};
+use super::Failure;
+use mountfrf::app::scenario::Scenario;
+use mountfrf::app::{compute_figure, Workspace};
+use mountfrf::figure::NoRunObserver;
+use mountfrf::model::system::ForceOn;
+use mountfrf::solve::continuation::{sweep, ContinuationSettings, NoObserver};
+use mountfrf::solve::hbm::HbmProblem;
+use mountfrf::solve::levelset::{GridSettings, LevelGrid};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -44,8 +43,7 @@ pub fn peak_memory_mib() -> Option<f64> {
 pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
     let repeat = args.repeat.max(1);
     println!("mountfrf bench ({} threads available)", std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let mount = QuasiLinearMount::from_table(&paper_table(MountKind::InertiaTrack), 3, "Table 1")?;
-    let system = quarter_vehicle(SystemKind::B, &mount, &Bodies::default(), ForceOn::Engine);
+    let system = mountfrf::model::reference::system_b(3, ForceOn::Engine);
     let settings = ContinuationSettings::default();
     let t = Instant::now();
     let inverse = mountfrf::analysis::force_for_x_max(&system, 1.5e-3, &settings)?;
@@ -95,7 +93,7 @@ pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
     );
     println!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
 
-    let scenarios: Vec<Scenario> = mountfrf::paper::SCENARIOS
+    let scenarios: Vec<Scenario> = mountfrf::app::paper::SCENARIOS
         .iter()
         .map(|(p, text)| Scenario::from_toml_str(text, Path::new(p)).expect("shipped scenarios parse"))
         .collect();

@@ -2,15 +2,14 @@
 //! Tables 1 and 3) and a JSON summary out, with a readable report on stdout, and the fit figure
 //! (measured spectra beside the estimated model, like the paper's Figs. 3 and 11) as SVG, PNG,
 //! CSV, JSON and markdown, optionally recorded to a Rerun `.rrd`. The work is
-//! [`mountfrf::estimate`] and [`mountfrf::estimate_figure`]; this module reads and writes files
+//! [`mountfrf::estimate`] and [`mountfrf::app::estimate_figure`]; this module reads and writes files
 //! and formats the report.
 
 use anyhow::Context;
+use mountfrf::app::estimate_figure::{fit_figure, FitFigure};
 use mountfrf::estimate::{estimate, Estimate, Spectra};
-use mountfrf::estimate_figure::{fit_figure, FitFigure};
 use mountfrf::figure::Figure;
-use mountfrf::figures::RunObserver;
-use mountfrf::scenario::{ModelSpec, PanelKind, PanelSpec, Quantity};
+use mountfrf::figure::RunObserver;
 use mountfrf::sinks::recording::RecordingSink;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -74,13 +73,13 @@ pub fn default_out_path(spectra: &Path) -> PathBuf {
     spectra.with_file_name(format!("{stem}.params.toml"))
 }
 
-pub fn run(args: &EstimateArgs) -> Result<u8, crate::Failure> {
+pub fn run(args: &EstimateArgs) -> Result<u8, super::Failure> {
     let path = args.spectra.display().to_string();
     let text = std::fs::read_to_string(&args.spectra)
         .with_context(|| format!("reading spectra {path}"))
-        .map_err(crate::bad_input)?;
-    let spectra = Spectra::from_csv_str(&text, &path).map_err(crate::bad_input)?;
-    let est = estimate(&spectra, args.mount.into(), args.order()).map_err(crate::bad_input)?;
+        .map_err(super::bad_input)?;
+    let spectra = Spectra::from_csv_str(&text, &path).map_err(super::bad_input)?;
+    let est = estimate(&spectra, args.mount.into(), args.order()).map_err(super::bad_input)?;
     print!("{}", format_report(&est));
 
     let out = args.out_path();
@@ -103,7 +102,7 @@ pub fn run(args: &EstimateArgs) -> Result<u8, crate::Failure> {
         println!("JSON summary:    {}", json.display());
     }
 
-    let fit = fit_figure(&spectra, &est).map_err(crate::bad_input)?;
+    let fit = fit_figure(&spectra, &est).map_err(super::bad_input)?;
     print!("{}", format_misfits(&fit));
     let dir = args.figures_dir();
     if dir.exists() && !dir.is_dir() {
@@ -116,7 +115,7 @@ pub fn run(args: &EstimateArgs) -> Result<u8, crate::Failure> {
     std::fs::create_dir_all(&dir).with_context(|| {
         format!("cannot create the fit figure's folder {} (choose another --figures)", dir.display())
     })?;
-    let files = mountfrf::export::write_figure_files(&fit.figure, &dir)
+    let files = mountfrf::sinks::files::export::write_figure_files(&fit.figure, &dir)
         .with_context(|| format!("writing the fit figure to {}", dir.display()))?;
     println!("fit figure:      {} ({} files: {})", dir.display(), files.len(), file_names(&files));
     if let Some(rrd) = &args.save {
@@ -130,30 +129,8 @@ fn file_names(files: &[PathBuf]) -> String {
     files.iter().filter_map(|f| f.file_name()).map(|n| n.to_string_lossy().into_owned()).collect::<Vec<_>>().join(", ")
 }
 
-/// The panel description the recording sink is handed with each series (it identifies the panel
-/// by the [`mountfrf::figure::Panel`] itself; this only says what kind of panel it is).
-fn panel_spec(id: &str, title: &str, quantity: Quantity) -> PanelSpec {
-    PanelSpec {
-        id: id.into(),
-        title: title.into(),
-        kind: PanelKind::Stiffness,
-        model: ModelSpec::default(),
-        response: None,
-        quantity: Some(quantity),
-        frozen_x_pp_mm: Vec::new(),
-        x_max_pp_mm: Vec::new(),
-        force_n: Vec::new(),
-        maxima: false,
-        isolated: false,
-        orders: Vec::new(),
-        backbones: Vec::new(),
-        classical: false,
-        force_cap_n: None,
-    }
-}
-
 /// Records the fit figure to a `.rrd`: one tab with a view per panel, opened on that tab.
-fn record(fig: &Figure, rrd: &Path) -> Result<(), crate::Failure> {
+fn record(fig: &Figure, rrd: &Path) -> Result<(), super::Failure> {
     if let Some(parent) = rrd.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).with_context(|| {
             format!("cannot create the folder of the recording {} (choose another --save)", rrd.display())
@@ -165,10 +142,8 @@ fn record(fig: &Figure, rrd: &Path) -> Result<(), crate::Failure> {
     let mut sink = RecordingSink::new(rec);
     sink.active_tab = Some(fig.title.clone());
     for panel in &fig.panels {
-        let quantity = if panel.y.unit == "deg" { Quantity::LossAngle } else { Quantity::Magnitude };
-        let spec = panel_spec(&panel.id, &panel.title, quantity);
         for series in &panel.series {
-            sink.series_done(&fig.id, &spec, panel, series);
+            sink.series_done(&fig.id, panel, series);
         }
     }
     sink.figure_done(fig);

@@ -1,8 +1,8 @@
 //! `mountfrf fit`: the polynomial fits of Tables 2 and 4, printed beside the paper's numbers.
 
+use super::Failure;
 use super::{build_mount, load_table};
-use crate::Failure;
-use mountfrf::table::MountKind;
+use mountfrf::model::table::MountKind;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -33,9 +33,9 @@ pub fn run(args: &FitArgs) -> Result<u8, Failure> {
         None => vec![MountKind::InertiaTrack, MountKind::FreeDecoupler],
         Some(p) => {
             let text = std::fs::read_to_string(p)
-                .map_err(|e| crate::bad_input(anyhow::anyhow!("cannot read {}: {e}", p.display())))?;
-            let t = mountfrf::table::MountTable::from_toml_str(&text, &p.display().to_string())
-                .map_err(crate::bad_input)?;
+                .map_err(|e| super::bad_input(anyhow::anyhow!("cannot read {}: {e}", p.display())))?;
+            let t = mountfrf::model::table::MountTable::from_toml_str(&text, &p.display().to_string())
+                .map_err(super::bad_input)?;
             vec![t.mount]
         }
     };

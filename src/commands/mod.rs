@@ -6,11 +6,27 @@ pub mod fit;
 pub mod run;
 pub mod sweep;
 
-use crate::{bad_input, Failure};
 use clap::ValueEnum;
-use mountfrf::mount::QuasiLinearMount;
-use mountfrf::table::{paper_table, MountKind, MountTable};
+use mountfrf::model::mount::QuasiLinearMount;
+use mountfrf::model::table::{paper_table, MountKind, MountTable};
 use std::path::Path;
+
+/// An error with the exit code it maps to.
+#[derive(Debug)]
+pub struct Failure {
+    pub code: u8,
+    pub error: anyhow::Error,
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure { code: 1, error: e.into() }
+    }
+}
+
+pub fn bad_input(error: impl Into<anyhow::Error>) -> Failure {
+    Failure { code: 2, error: error.into() }
+}
 
 /// Which quasi-linear mount model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

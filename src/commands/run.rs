@@ -1,9 +1,10 @@
 //! `mountfrf run FILE...` and `mountfrf paper`: scenarios computed into figures, streamed to a
 //! Rerun viewer or saved as a `.rrd`, and written as SVG, PNG, CSV, JSON and markdown.
 
-use crate::{bad_input, Failure};
-use mountfrf::figures::{compute_figure, RunObserver, Workspace};
-use mountfrf::scenario::Scenario;
+use super::{bad_input, Failure};
+use mountfrf::app::scenario::Scenario;
+use mountfrf::app::{compute_figure, Workspace};
+use mountfrf::figure::{FigureStart, RunObserver};
 use mountfrf::sinks::recording::RecordingSink;
 use mountfrf::sinks::terminal::TerminalProgress;
 use std::path::{Path, PathBuf};
@@ -69,7 +70,7 @@ pub struct PaperArgs {
 
 /// The scenarios of the paper's figures and tables, in the paper's order, compiled in.
 pub fn paper_scenarios() -> Vec<(&'static str, &'static str)> {
-    mountfrf::paper::SCENARIOS.to_vec()
+    mountfrf::app::paper::SCENARIOS.to_vec()
 }
 
 /// `host:port` of a gRPC URL such as `rerun+http://127.0.0.1:9876/proxy`.
@@ -152,23 +153,17 @@ struct Sinks<'a> {
 }
 
 impl RunObserver for Sinks<'_> {
-    fn figure_started(&mut self, s: &Scenario) {
+    fn figure_started(&mut self, s: &FigureStart) {
         self.terminal.figure_started(s);
         self.recording.figure_started(s);
     }
-    fn step(&mut self, c: &str, r: &mountfrf::continuation::StepRecord) {
+    fn step(&mut self, c: &str, r: &mountfrf::solve::continuation::StepRecord) {
         self.terminal.step(c, r);
         self.recording.step(c, r);
     }
-    fn series_done(
-        &mut self,
-        id: &str,
-        spec: &mountfrf::scenario::PanelSpec,
-        p: &mountfrf::figure::Panel,
-        s: &mountfrf::figure::Series,
-    ) {
-        self.terminal.series_done(id, spec, p, s);
-        self.recording.series_done(id, spec, p, s);
+    fn series_done(&mut self, id: &str, p: &mountfrf::figure::Panel, s: &mountfrf::figure::Series) {
+        self.terminal.series_done(id, p, s);
+        self.recording.series_done(id, p, s);
     }
     fn note(&mut self, id: &str, t: &str) {
         self.terminal.note(id, t);
@@ -198,6 +193,9 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     let mut input_error = false;
     let mut recording = RecordingSink::new(rec);
     recording.active_tab = out.open_tab.clone();
+    // The layout goes first, so that a live viewer is readable from the first curve.
+    let planned: Vec<FigureStart> = scenarios.iter().map(mountfrf::app::figure_start).collect();
+    recording.plan(&planned);
     let mut terminal = TerminalProgress::new(out.quiet);
     let mut workspace = Workspace::default();
     let mut failures = Vec::new();
@@ -211,13 +209,13 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
                     // Report files are rendered in the background while the next figure computes.
                     let dir = out.out.clone();
                     writers.push(std::thread::spawn(move || {
-                        mountfrf::export::write_figure_files(&figure, &dir)
+                        mountfrf::sinks::files::export::write_figure_files(&figure, &dir)
                             .map(|f| f.len())
                             .map_err(|e| format!("{}: {e}", figure.id))
                     }));
                 }
             }
-            Err(mountfrf::figures::FigureError::Cancelled { .. }) => break,
+            Err(mountfrf::app::FigureError::Cancelled { .. }) => break,
             Err(e) => {
                 eprintln!("\rerror: {e}");
                 input_error |= e.is_input_error();
@@ -237,7 +235,7 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
             Err(_) => failures.push("a report writer failed".into()),
         }
     }
-    // One layout for the whole run (a blueprint per figure would store the layout many times).
+    // The final layout, with the axis ranges of the computed panels (planned at the start).
     recording.send_blueprint();
     recording.flush();
     if !out.quiet {

@@ -1,11 +1,11 @@
 //! `mountfrf sweep`: one nonlinear frequency response, on the terminal and as JSON.
 
+use super::{bad_input, Failure};
 use super::{build_mount, load_table, MountArg};
-use crate::{bad_input, Failure};
 use clap::ValueEnum;
-use mountfrf::continuation::ContinuationSettings;
-use mountfrf::report::{analyse, Forcing};
-use mountfrf::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
+use mountfrf::analysis::report::{analyse, Forcing};
+use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
+use mountfrf::solve::continuation::ContinuationSettings;
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]

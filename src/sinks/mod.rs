@@ -1,28 +1,13 @@
 //! Where computed figures go: a Rerun recording (live or saved), and the terminal. The files
-//! of a figure (SVG, PNG, CSV, JSON, markdown) are [`crate::export`]. Sinks see figures,
+//! of a figure (SVG, PNG, CSV, JSON, markdown) are [`crate::sinks::files::export`]. Sinks see figures,
 //! series and continuation steps, never the solvers' insides.
 
 #[cfg(feature = "recording")]
 pub mod blueprint;
+pub mod files;
 #[cfg(feature = "recording")]
 pub mod recording;
 pub mod terminal;
-
-/// The paper's curves in a palette that stays apart in print and on screen.
-pub const PALETTE: [[u8; 3]; 8] = [
-    [0, 0, 0],
-    [0, 114, 178],
-    [213, 94, 0],
-    [0, 158, 115],
-    [204, 121, 167],
-    [230, 159, 0],
-    [86, 180, 233],
-    [120, 120, 120],
-];
-
-pub fn colour(i: usize) -> [u8; 3] {
-    PALETTE[i % PALETTE.len()]
-}
 
 /// An entity-path-safe name: letters, digits and `_`.
 pub fn slug(s: &str) -> String {

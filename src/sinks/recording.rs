@@ -4,20 +4,19 @@
 //! a 2D level-set picture, and at the end a blueprint lays out one tab per figure.
 
 use super::blueprint::{self, Node, ViewSpec};
-use super::{colour, slug};
+use super::slug;
+use crate::figure::colour;
 
 /// The figure palette on the viewer's dark background: black becomes light grey.
 fn viewer_colour(i: usize) -> [u8; 3] {
     match colour(i) {
         [0, 0, 0] => [230, 230, 230],
-        [120, 120, 120] => [170, 170, 170],
         c => c,
     }
 }
-use crate::continuation::StepRecord;
 use crate::figure::{Figure, LevelSetPicture, Panel, Series, SeriesRole};
-use crate::figures::RunObserver;
-use crate::scenario::{PanelSpec, Scenario};
+use crate::figure::{FigureStart, RunObserver};
+use crate::solve::continuation::StepRecord;
 use rerun::{RecordingStream, TimeColumn};
 
 pub const FREQUENCY_TIMELINE: &str = "frequency_hz";
@@ -75,6 +74,9 @@ pub struct RecordingSink {
     pub rec: RecordingStream,
     step: i64,
     pending: Vec<(String, StepRecord)>,
+    /// When the buffered steps were last sent: they go out every few tens of milliseconds, so a
+    /// live viewer sees each curve grow while it is computed.
+    last_flush: std::time::Instant,
     last_context: String,
     figures: Vec<(String, Node)>,
     errors: Vec<String>,
@@ -116,10 +118,18 @@ impl RecordingSink {
                     .with_colors([rerun::Color::from_rgb(86, 180, 233)]),
             );
         }
+        let _ = rec.log_static(
+            "monitor/step_length/rejected",
+            &rerun::SeriesPoints::new()
+                .with_names(["rejected step (retried shorter)"])
+                .with_marker_sizes([2.0])
+                .with_colors([rerun::Color::from_rgb(213, 94, 0)]),
+        );
         RecordingSink {
             rec,
             step: 0,
             pending: Vec::new(),
+            last_flush: std::time::Instant::now(),
             last_context: String::new(),
             figures: Vec::new(),
             errors: Vec::new(),
@@ -144,30 +154,48 @@ impl RecordingSink {
         if self.pending.is_empty() {
             return;
         }
-        let steps: Vec<i64> = (0..self.pending.len() as i64).map(|i| self.step + i).collect();
+        let all_steps: Vec<i64> = (0..self.pending.len() as i64).map(|i| self.step + i).collect();
         self.step += self.pending.len() as i64;
-        let col = |f: &dyn Fn(&StepRecord) -> f64| self.pending.iter().map(|(_, r)| f(r)).collect::<Vec<f64>>();
-        let series: [(&str, Vec<f64>); 4] = [
-            ("freq_hz", col(&|r| r.freq_hz)),
-            ("x_pp_mm", col(&|r| r.x_pp_mm)),
-            ("step_length", col(&|r| r.step_length)),
-            ("newton_iters", col(&|r| r.newton_iters as f64)),
-        ];
-        let freqs = col(&|r| r.freq_hz);
         let mut results = Vec::new();
-        for (name, values) in series {
-            let scalars = rerun::Scalars::new(values).columns_of_unit_batches();
-            // On the step timeline, and on the frequency timeline as a scatter over all sweeps
-            // (where the steps shrank, where Newton worked hard).
-            let times = [
-                TimeColumn::new_sequence(STEP_TIMELINE, steps.clone()),
-                TimeColumn::new_duration_secs(FREQUENCY_TIMELINE, freqs.clone()),
-            ];
-            results.push(match scalars {
-                Ok(cols) => self.rec.send_columns(format!("monitor/{name}"), times, cols),
-                Err(e) => Err(e.into()),
-            });
+        // Accepted steps on the monitor; rejected ones (retried shorter) as their step length.
+        for accepted in [true, false] {
+            let rows: Vec<(i64, &StepRecord)> = all_steps
+                .iter()
+                .zip(&self.pending)
+                .filter(|(_, (_, r))| r.accepted == accepted)
+                .map(|(&i, (_, r))| (i, r))
+                .collect();
+            if rows.is_empty() {
+                continue;
+            }
+            let steps: Vec<i64> = rows.iter().map(|(i, _)| *i).collect();
+            let col = |f: &dyn Fn(&StepRecord) -> f64| rows.iter().map(|(_, r)| f(r)).collect::<Vec<f64>>();
+            let series: Vec<(&str, Vec<f64>)> = if accepted {
+                vec![
+                    ("freq_hz", col(&|r| r.freq_hz)),
+                    ("x_pp_mm", col(&|r| r.x_pp_mm)),
+                    ("step_length", col(&|r| r.step_length)),
+                    ("newton_iters", col(&|r| r.newton_iters as f64)),
+                ]
+            } else {
+                vec![("step_length/rejected", col(&|r| r.step_length))]
+            };
+            let freqs = col(&|r| r.freq_hz);
+            for (name, values) in series {
+                let scalars = rerun::Scalars::new(values).columns_of_unit_batches();
+                // On the step timeline, and on the frequency timeline as a scatter over all
+                // sweeps (where the steps shrank, where Newton worked hard).
+                let times = [
+                    TimeColumn::new_sequence(STEP_TIMELINE, steps.clone()),
+                    TimeColumn::new_duration_secs(FREQUENCY_TIMELINE, freqs.clone()),
+                ];
+                results.push(match scalars {
+                    Ok(cols) => self.rec.send_columns(format!("monitor/{name}"), times, cols),
+                    Err(e) => Err(e.into()),
+                });
+            }
         }
+        let steps = all_steps;
         // The curve each run of steps belongs to, as a log line at its first step.
         let mut idx = Vec::new();
         let mut texts = Vec::new();
@@ -188,6 +216,7 @@ impl RecordingSink {
             });
         }
         self.pending.clear();
+        self.last_flush = std::time::Instant::now();
         for r in results {
             self.check(r);
         }
@@ -346,6 +375,33 @@ impl RecordingSink {
         Ok(base)
     }
 
+    /// Lays out the recording before anything is computed and sends it: a tab per figure to
+    /// come with a view per panel (the axis ranges follow in the final layout), so that a live
+    /// viewer is readable from the first curve.
+    pub fn plan(&mut self, figures: &[FigureStart]) {
+        for f in figures {
+            let views = f
+                .panels
+                .iter()
+                .map(|(pid, title)| {
+                    Node::View(ViewSpec {
+                        class: "TimeSeries",
+                        name: title.clone(),
+                        origin: format!("/{}", panel_path(&f.id, pid)),
+                        contents: vec!["$origin/**".into()],
+                        x_range_ns: None,
+                        y_range: None,
+                        legend_bottom_left: false,
+                        bounds_2d: None,
+                    })
+                })
+                .collect();
+            let node = figure_layout(&f.title, views, vec![notes_view(&f.id, &f.title)]);
+            self.figures.push((f.id.clone(), node));
+        }
+        self.send_blueprint();
+    }
+
     /// Sends the layout: an "About" tab, one tab per figure, the continuation monitor.
     pub fn send_blueprint(&mut self) {
         self.flush_steps();
@@ -367,7 +423,7 @@ impl RecordingSink {
                 class: "TimeSeries",
                 name: format!("{name}: select the continuation_step timeline to see it per step (on frequency_hz: over frequency, all sweeps)"),
                 origin: format!("/monitor/{entity}"),
-                contents: vec!["$origin".into()],
+                contents: vec!["$origin/**".into()],
                 x_range_ns: monitor_range,
                 y_range: None,
                 legend_bottom_left: false,
@@ -409,7 +465,7 @@ impl RecordingSink {
 }
 
 impl RunObserver for RecordingSink {
-    fn figure_started(&mut self, scenario: &Scenario) {
+    fn figure_started(&mut self, scenario: &FigureStart) {
         let r = self.rec.log_static(
             format!("{}/notes", slug(&scenario.id)),
             &rerun::TextDocument::from_markdown(format!(
@@ -421,12 +477,13 @@ impl RunObserver for RecordingSink {
     }
 
     fn step(&mut self, context: &str, record: &StepRecord) {
-        if record.accepted {
-            self.pending.push((context.to_string(), record.clone()));
+        self.pending.push((context.to_string(), record.clone()));
+        if self.pending.len() >= 256 || self.last_flush.elapsed() >= std::time::Duration::from_millis(50) {
+            self.flush_steps();
         }
     }
 
-    fn series_done(&mut self, figure_id: &str, _spec: &PanelSpec, panel: &Panel, series: &Series) {
+    fn series_done(&mut self, figure_id: &str, panel: &Panel, series: &Series) {
         self.flush_steps();
         let r = self.log_series(figure_id, panel, series);
         self.check(r);
@@ -494,39 +551,54 @@ impl RunObserver for RecordingSink {
                 Err(e) => self.errors.push(e.to_string()),
             }
         }
-        views.push(Node::View(ViewSpec {
-            class: "TextDocument",
-            name: format!("{} — numbers", figure.title),
-            origin: format!("/{id}/notes"),
-            contents: vec!["$origin".into()],
-            x_range_ns: None,
-            y_range: None,
-            legend_bottom_left: false,
-            bounds_2d: None,
-        }));
+        views.push(notes_view(&figure.id, &figure.title));
         let n_panels = figure.panels.len();
         let extras = views.split_off(n_panels);
-        let cols = match n_panels {
-            0..=3 => n_panels.max(1) as u32,
-            4 => 2,
-            _ => 3,
-        };
-        let node = if n_panels == 0 {
-            Node::Grid(figure.title.clone(), extras, 1)
-        } else {
-            let rows = n_panels.div_ceil(cols as usize) as f32;
-            Node::Vertical(
-                figure.title.clone(),
-                vec![
-                    Node::Grid(format!("{} panels", figure.title), views, cols),
-                    Node::Horizontal(format!("{} level set and numbers", figure.title), extras),
-                ],
-                vec![rows.max(1.0) * 1.6, 1.0],
-            )
-        };
-        self.figures.push((figure.id.clone(), node));
+        let node = figure_layout(&figure.title, views, extras);
+        // The final layout (with axis ranges) replaces the planned one.
+        match self.figures.iter_mut().find(|(fid, _)| *fid == figure.id) {
+            Some(entry) => entry.1 = node,
+            None => self.figures.push((figure.id.clone(), node)),
+        }
         if let Err(e) = self.rec.flush_with_timeout(std::time::Duration::from_secs(10)) {
             self.errors.push(e.to_string());
         }
+    }
+}
+
+/// A figure's markdown notes as a view.
+fn notes_view(figure_id: &str, title: &str) -> Node {
+    Node::View(ViewSpec {
+        class: "TextDocument",
+        name: format!("{title} — numbers"),
+        origin: format!("/{}/notes", slug(figure_id)),
+        contents: vec!["$origin".into()],
+        x_range_ns: None,
+        y_range: None,
+        legend_bottom_left: false,
+        bounds_2d: None,
+    })
+}
+
+/// A figure's tab: its panels in a grid, the level-set pictures and notes in a row below.
+fn figure_layout(title: &str, views: Vec<Node>, extras: Vec<Node>) -> Node {
+    let n_panels = views.len();
+    let cols = match n_panels {
+        0..=3 => n_panels.max(1) as u32,
+        4 => 2,
+        _ => 3,
+    };
+    if n_panels == 0 {
+        Node::Grid(title.to_string(), extras, 1)
+    } else {
+        let rows = n_panels.div_ceil(cols as usize) as f32;
+        Node::Vertical(
+            title.to_string(),
+            vec![
+                Node::Grid(format!("{title} panels"), views, cols),
+                Node::Horizontal(format!("{title} level set and numbers"), extras),
+            ],
+            vec![rows.max(1.0) * 1.6, 1.0],
+        )
     }
 }

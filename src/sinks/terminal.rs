@@ -1,10 +1,9 @@
 //! Progress on the terminal (stderr): one line per curve as it finishes, with the figure's
 //! count, and a summary table at the end.
 
-use crate::continuation::StepRecord;
 use crate::figure::{Figure, Panel, Series, SeriesRole};
-use crate::figures::RunObserver;
-use crate::scenario::{PanelSpec, Scenario};
+use crate::figure::{FigureStart, RunObserver};
+use crate::solve::continuation::StepRecord;
 use std::io::Write;
 use std::time::Instant;
 
@@ -44,11 +43,11 @@ impl TerminalProgress {
 }
 
 impl RunObserver for TerminalProgress {
-    fn figure_started(&mut self, scenario: &Scenario) {
+    fn figure_started(&mut self, scenario: &FigureStart) {
         self.figure_started = Instant::now();
         self.curves = 0;
         if !self.quiet {
-            eprintln!("{} — {} panel(s) [{}]", scenario.title, scenario.panels.len(), scenario.source.display());
+            eprintln!("{} — {} panel(s) [{}]", scenario.title, scenario.panel_count, scenario.source);
         }
     }
 
@@ -56,7 +55,7 @@ impl RunObserver for TerminalProgress {
         self.steps += 1;
     }
 
-    fn series_done(&mut self, _figure_id: &str, _spec: &PanelSpec, panel: &Panel, series: &Series) {
+    fn series_done(&mut self, _figure_id: &str, panel: &Panel, series: &Series) {
         self.curves += 1;
         if !self.quiet && series.role != SeriesRole::Maxima {
             let text = format!("{} {}", panel.title, series.label).chars().take(70).collect::<String>();

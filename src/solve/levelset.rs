@@ -5,8 +5,8 @@
 //! every branch on the band, including closed (isolated) ones no sweep from the band's start
 //! can reach.
 
-use crate::linear::{level_function, receptance};
-use crate::system::System;
+use crate::model::system::System;
+use crate::solve::linear::{level_function, receptance};
 use serde::Serialize;
 use std::collections::HashMap;
 
@@ -95,14 +95,14 @@ impl LevelGrid {
         let x_lo = settings.x_from_pp_m.min(0.5 * x_hi);
         let nf = settings.freq_count.max(2);
         let nx = settings.x_count.max(2);
-        let freqs_hz = crate::linear::linspace(f_lo, f_hi, nf);
+        let freqs_hz = crate::solve::linear::linspace(f_lo, f_hi, nf);
         let xs_pp_m: Vec<f64> = (0..nx).map(|j| x_lo * (x_hi / x_lo).powf(j as f64 / (nx - 1) as f64)).collect();
         // One column per amplitude, the columns in parallel.
         use rayon::prelude::*;
         let columns: Vec<Vec<f64>> = xs_pp_m
             .par_iter()
             .map(|&x| {
-                let frozen = crate::linear::Frozen::new(system, x);
+                let frozen = crate::solve::linear::Frozen::new(system, x);
                 freqs_hz.iter().map(|&f| frozen.level(TWO_PI * f, x)).collect()
             })
             .collect();

@@ -3,13 +3,16 @@
 //! the level set), the agreement of both methods, backbones, the Duffing and asymmetric
 //! comparisons (Eqs. 34-35), and the convergence study of Section 3.7.
 
-use crate::continuation::{
-    local_maxima, sweep, ContinuationError, ContinuationSettings, Maximum, NoObserver, Observer, Sweep, Tracer, TWO_PI,
+pub mod report;
+
+use crate::model::system::System;
+use crate::solve::continuation::{
+    local_maxima, sweep, ContinuationError, ContinuationSettings, Maximum, NoObserver, Observer, StopReason, Sweep,
+    Tracer, TWO_PI,
 };
-use crate::hbm::HbmProblem;
-use crate::levelset::{branch_mount_maxima, BranchKind, LevelBranch, LevelGrid, LevelPoint};
-use crate::linear::{level_function, linspace};
-use crate::system::System;
+use crate::solve::hbm::HbmProblem;
+use crate::solve::levelset::{branch_mount_maxima, BranchKind, LevelBranch, LevelGrid, LevelPoint};
+use crate::solve::linear::{level_function, linspace};
 use serde::Serialize;
 
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -20,6 +23,8 @@ pub enum AnalysisError {
     Unreachable { target_pp_mm: f64, why: String },
     #[error("invalid target: {0}")]
     Invalid(String),
+    #[error("interrupted at {freq_hz:.3} Hz while sweeping with F = {force_n:.3} N")]
+    Interrupted { freq_hz: f64, force_n: f64 },
 }
 
 /// The largest mount amplitude on a sweep (refined maxima and the end points), with its frequency.
@@ -56,6 +61,17 @@ pub fn force_for_x_max(
     target_pp_m: f64,
     settings: &ContinuationSettings,
 ) -> Result<ForceForXMax, AnalysisError> {
+    force_for_x_max_observed(system, target_pp_m, settings, &mut NoObserver)
+}
+
+/// [`force_for_x_max`] with every step of every sweep it runs going to `observer`; an
+/// interrupted sweep ends the iteration with [`AnalysisError::Interrupted`].
+pub fn force_for_x_max_observed(
+    system: &System,
+    target_pp_m: f64,
+    settings: &ContinuationSettings,
+    observer: &mut dyn Observer,
+) -> Result<ForceForXMax, AnalysisError> {
     if !(target_pp_m.is_finite() && target_pp_m > 0.0) {
         return Err(AnalysisError::Invalid(format!("X_max must be positive, got {} mm p-p", target_pp_m * 1e3)));
     }
@@ -84,7 +100,12 @@ pub fn force_for_x_max(
         runs += 1;
         let force = lf.exp();
         let problem = HbmProblem::new(system, force);
-        let outcome = sweep(&problem, settings, &mut NoObserver);
+        let outcome = sweep(&problem, settings, observer);
+        if let Ok(s) = &outcome {
+            if let StopReason::Interrupted { freq_hz, .. } = s.stop {
+                return Err(AnalysisError::Interrupted { freq_hz, force_n: force });
+            }
+        }
         let h = match &outcome {
             Ok(s) if s.stop.is_completed() => {
                 let (fx, xm) = sweep_x_max(&problem, s, settings);
@@ -193,7 +214,7 @@ pub fn nearest_mode(freq_hz: f64, modes_hz: &[f64]) -> Option<usize> {
 
 /// Damped natural frequencies of the system frozen at `x_pp_m`, for labelling modes.
 pub fn linear_modes_hz(system: &System, x_pp_m: f64) -> Vec<f64> {
-    crate::linear::modes(system, x_pp_m).iter().map(|m| m.freq_hz).collect()
+    crate::solve::linear::modes(system, x_pp_m).iter().map(|m| m.freq_hz).collect()
 }
 
 /// An isolated branch at the analysed force, with its largest mount amplitude.
@@ -252,10 +273,10 @@ pub fn compare_methods(
     for v in &connected.points {
         // The exact HBM state of the vertex: at a frozen amplitude the response is linear.
         let w = TWO_PI * v.freq_hz;
-        let Some(z) = crate::linear::unit_response(system, w, v.x_pp_m) else { continue };
+        let Some(z) = crate::solve::linear::unit_response(system, w, v.x_pp_m) else { continue };
         let zf: Vec<_> = z.iter().map(|c| c * force).collect();
         let xi_v = problem.state_from_complex(&zf);
-        let u_v = tracer.scaled_of(&crate::continuation::BranchPoint {
+        let u_v = tracer.scaled_of(&crate::solve::continuation::BranchPoint {
             w,
             xi: xi_v,
             x_pp_m: v.x_pp_m,
@@ -352,12 +373,12 @@ pub fn backbone_direct(
         if system.violated_constraint(x).is_some() {
             continue;
         }
-        let gw = |f: f64| crate::levelset::level_gradient(system, TWO_PI * f, x).0;
+        let gw = |f: f64| crate::solve::levelset::level_gradient(system, TWO_PI * f, x).0;
         let mut prev = gw(freqs[0]);
         for i in 1..freqs.len() {
             let cur = gw(freqs[i]);
             if prev < 0.0 && cur >= 0.0 {
-                let f = crate::levelset::bisect_root(&gw, freqs[i - 1], freqs[i]);
+                let f = crate::solve::levelset::bisect_root(&gw, freqs[i - 1], freqs[i]);
                 out.push(BackbonePoint {
                     freq_hz: f,
                     x_pp_mm: x * 1e3,
@@ -402,7 +423,7 @@ pub fn fit_classical_backbones(points: &[(f64, f64)]) -> Vec<ClassicalBackbone> 
     for (model, square) in [("duffing", true), ("asymmetric", false)] {
         let xs: Vec<f64> = points.iter().map(|p| (TWO_PI * p.0).powi(2)).collect();
         let ys: Vec<f64> = points.iter().map(|p| if square { p.1 * p.1 } else { p.1 }).collect();
-        let Ok(fit) = crate::poly::polyfit(&xs, &ys, 1) else { continue };
+        let Ok(fit) = crate::model::poly::polyfit(&xs, &ys, 1) else { continue };
         let (a, b) = (fit.poly.coeffs[0], fit.poly.coeffs.get(1).copied().unwrap_or(0.0));
         if a <= 0.0 || b >= 0.0 {
             continue; // not a softening backbone
@@ -493,7 +514,7 @@ pub fn sweep_observed(
 
 /// The level-set grid matching a sweep's band.
 pub fn level_grid_for(system: &System, settings: &ContinuationSettings) -> LevelGrid {
-    let gs = crate::levelset::GridSettings {
+    let gs = crate::solve::levelset::GridSettings {
         freq_from_hz: settings.freq_from_hz,
         freq_to_hz: settings.freq_to_hz,
         ..Default::default()
@@ -534,7 +555,7 @@ pub fn trace_isolated_branches(
             continue;
         }
         let Some(top) = b.points.iter().max_by(|p, q| p.x_pp_m.total_cmp(&q.x_pp_m)) else { continue };
-        let Ok(trace) = crate::continuation::trace_isolated(&problem, settings, top.freq_hz, top.x_pp_m) else {
+        let Ok(trace) = crate::solve::continuation::trace_isolated(&problem, settings, top.freq_hz, top.x_pp_m) else {
             continue;
         };
         let mut best = trace.points.iter().map(|p| p.x_pp_m).fold(0.0, f64::max);
@@ -544,7 +565,7 @@ pub fn trace_isolated_branches(
         b.continuation_points = Some(trace.points.len());
         b.continuation_max_x_pp_mm = Some(best * 1e3);
         b.continuation_stop = Some(trace.stop.describe());
-        if trace.stop == crate::continuation::StopReason::Closed {
+        if trace.stop == crate::solve::continuation::StopReason::Closed {
             let pts: Vec<LevelPoint> =
                 trace.points.iter().map(|p| LevelPoint { freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m }).collect();
             traced.push(pts.clone());

@@ -6,8 +6,8 @@
 //! Internally SI: parameters in N/m, N s/m, kg, of `X` in metres p-p. Tables (N/mm, mm) are
 //! converted once, in [`QuasiLinearMount::from_table`].
 
-use crate::poly::{polyfit, FitError, Poly, PolyFit};
-use crate::table::{MountKind, MountTable};
+use crate::model::poly::{polyfit, FitError, Poly, PolyFit};
+use crate::model::table::{MountKind, MountTable};
 use nalgebra::Complex;
 use serde::Serialize;
 
@@ -256,7 +256,7 @@ impl QuasiLinearMount {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::table::paper_table;
+    use crate::model::table::paper_table;
 
     #[test]
     fn expansion_equals_the_model() {

@@ -2,7 +2,7 @@
 
 macro_rules! scenario {
     ($name:literal) => {
-        (concat!("data/scenarios/", $name), include_str!(concat!("../data/scenarios/", $name)))
+        (concat!("data/scenarios/", $name), include_str!(concat!("../../data/scenarios/", $name)))
     };
 }
 

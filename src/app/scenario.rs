@@ -2,8 +2,8 @@
 //! every figure of the paper is one such file in `data/scenarios/`. Parsing is strict (unknown
 //! keys are errors) and every error names the file and the field, with what to do.
 
-use crate::system::{ForceOn, SystemKind};
-use crate::table::MountKind;
+use crate::model::system::{ForceOn, SystemKind};
+use crate::model::table::MountKind;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

@@ -152,8 +152,8 @@ impl MountTable {
 /// The shipped tables, compiled in so that the binary works from any folder.
 pub fn paper_table(kind: MountKind) -> MountTable {
     let (text, path) = match kind {
-        MountKind::InertiaTrack => (include_str!("../data/inertia_track.toml"), "data/inertia_track.toml"),
-        MountKind::FreeDecoupler => (include_str!("../data/free_decoupler.toml"), "data/free_decoupler.toml"),
+        MountKind::InertiaTrack => (include_str!("../../data/inertia_track.toml"), "data/inertia_track.toml"),
+        MountKind::FreeDecoupler => (include_str!("../../data/free_decoupler.toml"), "data/free_decoupler.toml"),
     };
     MountTable::from_toml_str(text, path).expect("shipped tables are valid")
 }
@@ -173,13 +173,13 @@ mod tests {
 
     #[test]
     fn errors_name_the_field_and_column() {
-        let text = include_str!("../data/inertia_track.toml").replace("[528,", "[-528,");
+        let text = include_str!("../../data/inertia_track.toml").replace("[528,", "[-528,");
         let err = MountTable::from_toml_str(&text, "t.toml").unwrap_err().to_string();
         assert!(err.contains("k_r_n_per_mm") && err.contains("column 1") && err.contains("t.toml"), "{err}");
-        let text = include_str!("../data/inertia_track.toml").replace("46.3]", "]");
+        let text = include_str!("../../data/inertia_track.toml").replace("46.3]", "]");
         let err = MountTable::from_toml_str(&text, "t.toml").unwrap_err().to_string();
         assert!(err.contains("m_ie_kg") && err.contains("6 values"), "{err}");
-        let text = include_str!("../data/inertia_track.toml").replace("mount =", "colour = 1\nmount =");
+        let text = include_str!("../../data/inertia_track.toml").replace("mount =", "colour = 1\nmount =");
         let err = MountTable::from_toml_str(&text, "t.toml").unwrap_err().to_string();
         assert!(err.contains("colour"), "{err}");
     }

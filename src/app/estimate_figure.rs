@@ -14,9 +14,9 @@
 
 use crate::estimate::{Estimate, Spectra};
 use crate::figure::{Axis, Figure, LineStyle, Panel, Series, SeriesRole};
-use crate::linear::linspace;
-use crate::mount::{MountError, QuasiLinearMount};
-use crate::table::MountKind;
+use crate::model::mount::{MountError, QuasiLinearMount};
+use crate::model::table::MountKind;
+use crate::solve::linear::linspace;
 use nalgebra::Complex;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -241,7 +241,7 @@ fn fit_markdown(est: &Estimate, caption: &str, misfits: &[ModelMisfit]) -> Strin
 mod tests {
     use super::*;
     use crate::estimate::{estimate, paper_synthetic_frequencies_hz, synthetic_spectra, NoiseModel};
-    use crate::table::paper_table;
+    use crate::model::table::paper_table;
 
     #[test]
     fn noise_free_spectra_lie_on_the_model_up_to_the_averaging() {

@@ -3,8 +3,8 @@
 //! variables, the forcing, and the responses a user reads. Systems A and B (Fig. 1) with any
 //! mount are built here; a third body or another isolator is another builder, not new solver code.
 
-use crate::mount::{Constraint, Transfer};
-use crate::poly::Poly;
+use crate::model::mount::{Constraint, Transfer};
+use crate::model::poly::Poly;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -241,7 +241,7 @@ pub fn system_b(mount: &Transfer, constraints: Vec<Constraint>, bodies: &Bodies,
 /// data range come along.
 pub fn quarter_vehicle(
     kind: SystemKind,
-    mount: &crate::mount::QuasiLinearMount,
+    mount: &crate::model::mount::QuasiLinearMount,
     bodies: &Bodies,
     force_on: ForceOn,
 ) -> System {

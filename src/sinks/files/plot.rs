@@ -29,7 +29,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// The bundled font (DejaVu Sans, Bitstream Vera licence: `assets/fonts/LICENSE-DejaVu.txt`).
-static FONT_TTF: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+static FONT_TTF: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 /// The family name under which the font is registered; SVG viewers read it as a CSS list.
 const FAMILY: &str = "DejaVu Sans, sans-serif";
 
@@ -55,18 +55,6 @@ const SIZE_AXIS_TITLE: f64 = 18.0;
 const SIZE_TICK: f64 = 16.0;
 const SIZE_LEGEND: f64 = 17.0;
 const SIZE_FOOTER: f64 = 15.0;
-
-/// Line colours by [`Series::colour`] (Okabe–Ito, readable on white and by colour-blind readers).
-const PALETTE: [(u8, u8, u8); 8] = [
-    (0, 114, 178),
-    (213, 94, 0),
-    (0, 158, 115),
-    (204, 121, 167),
-    (230, 159, 0),
-    (86, 180, 233),
-    (0, 0, 0),
-    (140, 86, 75),
-];
 
 /// Why a figure could not be drawn or written.
 #[derive(Debug, thiserror::Error)]
@@ -112,7 +100,7 @@ pub fn palette(index: usize) -> RGBColor {
     if index == KEY_GREY {
         return RGBColor(60, 60, 60);
     }
-    let (r, g, b) = PALETTE[index % PALETTE.len()];
+    let [r, g, b] = crate::figure::colour(index);
     RGBColor(r, g, b)
 }
 

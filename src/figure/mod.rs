@@ -5,47 +5,11 @@
 
 use serde::Serialize;
 
-/// The paper's line keys, in the order its legends use them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum LineStyle {
-    Solid,
-    Dashed,
-    DashDot,
-    Dotted,
-    LongDash,
-    DashDotDot,
-    FineDashed,
-}
+pub mod observer;
+pub mod style;
 
-impl LineStyle {
-    /// The style of the `i`th curve of a panel (the paper cycles —, - - -, — · —, ·····, — — —).
-    pub fn nth(i: usize) -> LineStyle {
-        const ORDER: [LineStyle; 7] = [
-            LineStyle::Solid,
-            LineStyle::Dashed,
-            LineStyle::DashDot,
-            LineStyle::Dotted,
-            LineStyle::LongDash,
-            LineStyle::FineDashed,
-            LineStyle::DashDotDot,
-        ];
-        ORDER[i % ORDER.len()]
-    }
-
-    /// The paper's key glyph.
-    pub fn glyph(self) -> &'static str {
-        match self {
-            LineStyle::Solid => "—",
-            LineStyle::Dashed => "- - -",
-            LineStyle::DashDot => "— · —",
-            LineStyle::Dotted => "·····",
-            LineStyle::LongDash => "— — —",
-            LineStyle::FineDashed => "- - - - -",
-            LineStyle::DashDotDot => "- · - · - ·",
-        }
-    }
-}
+pub use observer::{FigureStart, NoRunObserver, RunObserver};
+pub use style::{colour, LineStyle, PALETTE};
 
 /// What a series is, so that sinks can draw it distinctly.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

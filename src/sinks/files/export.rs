@@ -1,6 +1,6 @@
 //! A figure's files for reports and scripts: every curve as CSV (long format, units in the
 //! column names, values at full precision), a JSON summary with the series metadata, the
-//! markdown table, and the SVG and PNG images of [`crate::plot`].
+//! markdown table, and the SVG and PNG images of [`crate::sinks::files::plot`].
 //!
 //! Files in `dir` for a figure `id`:
 //! - `{id}.csv` when every panel has the same axis units, otherwise `{id}_{panel}.csv` per panel:
@@ -11,7 +11,7 @@
 //!   as a table), and `{id}_levelset.svg`/`.png` for the level-set pictures.
 
 use crate::figure::{Axis, Figure};
-use crate::plot::{self, PlotError};
+use crate::sinks::files::plot::{self, PlotError};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

@@ -20,8 +20,8 @@
 //! Internally SI (N/m, N s/m, kg, rad/s); spectra and reports in table units (N/mm, N s/m, kg,
 //! mm p-p).
 
-use crate::poly::{polyfit, FitError};
-use crate::table::{MountKind, MountTable};
+use crate::model::poly::{polyfit, FitError};
+use crate::model::table::{MountKind, MountTable};
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -721,7 +721,7 @@ pub const PAPER_SYNTHETIC_NOISE: NoiseModel = NoiseModel { relative: 0.01, seed:
 /// The exact text of `data/synthetic_spectra_inertia_track.csv`: Table 1, every amplitude,
 /// [`paper_synthetic_frequencies_hz`], [`PAPER_SYNTHETIC_NOISE`], `|K|` and loss angle.
 pub fn paper_synthetic_spectra_csv() -> String {
-    let table = crate::table::paper_table(MountKind::InertiaTrack);
+    let table = crate::model::table::paper_table(MountKind::InertiaTrack);
     let freqs = paper_synthetic_frequencies_hz();
     let noise = PAPER_SYNTHETIC_NOISE;
     let spectra = synthetic_spectra(&table, &freqs, noise, "synthetic");
@@ -1189,8 +1189,8 @@ impl Estimate {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mount::QuasiLinearMount;
-    use crate::table::paper_table;
+    use crate::model::mount::QuasiLinearMount;
+    use crate::model::table::paper_table;
 
     #[test]
     fn gradient_matches_finite_differences() {

@@ -3,7 +3,7 @@
 //! with `xi = [q1_0, q1_s, q1_c, q2_0, ...]` (each variable `q0 + qs sin wt + qc cos wt`) and its
 //! analytic Jacobians in `xi` and in `w`.
 
-use crate::system::System;
+use crate::model::system::System;
 use nalgebra::{DMatrix, DVector};
 
 /// `D_0 = I3` and the paper's `D_1, D_2, D_3`: the `k`th time derivative of
@@ -188,17 +188,16 @@ impl<'a> HbmProblem<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mount::QuasiLinearMount;
-    use crate::system::{system_a, system_b, Bodies, ForceOn};
-    use crate::table::{paper_table, MountKind};
+    use crate::model::reference::paper_system;
+    use crate::model::system::{ForceOn, SystemKind};
+    use crate::model::table::MountKind;
 
     fn systems() -> Vec<System> {
         let mut v = Vec::new();
         for kind in [MountKind::InertiaTrack, MountKind::FreeDecoupler] {
-            let m = QuasiLinearMount::from_table(&paper_table(kind), 3, "t").unwrap();
-            v.push(system_a(&m.transfer(), m.constraints(), 120.0));
+            v.push(paper_system(SystemKind::A, kind, 3, ForceOn::Engine));
             for f in [ForceOn::Engine, ForceOn::Chassis] {
-                v.push(system_b(&m.transfer(), m.constraints(), &Bodies::default(), f));
+                v.push(paper_system(SystemKind::B, kind, 3, f));
             }
         }
         v
@@ -210,7 +209,8 @@ mod tests {
             let p = HbmProblem::new(&sys, 150.0);
             let m = p.dim();
             let xi = DVector::from_fn(m, |i, _| {
-                let scale = if sys.variables[i / 3].kind == crate::system::VariableKind::Force { 300.0 } else { 6e-4 };
+                let scale =
+                    if sys.variables[i / 3].kind == crate::model::system::VariableKind::Force { 300.0 } else { 6e-4 };
                 scale * (0.3 + ((i * 7919) % 13) as f64 / 13.0) * if i % 2 == 0 { 1.0 } else { -1.0 }
             });
             let w = 2.0 * std::f64::consts::PI * 12.0;

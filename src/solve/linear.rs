@@ -2,7 +2,7 @@
 //! and the level-set function `G(w, X) = (X_pp / 2) / |H_x(w, X)|`, the force (0-p) that makes
 //! the mount amplitude equal `X` at `w`.
 
-use crate::system::System;
+use crate::model::system::System;
 use nalgebra::{Complex, DMatrix, DVector};
 
 /// The system with its coefficients evaluated at one amplitude: `A_k(X)` as plain numbers,
@@ -186,8 +186,8 @@ pub struct Mode {
 }
 
 /// The characteristic polynomial `det(sum_k s^k A_k(X))` in `s`, by cofactor expansion.
-pub fn characteristic_polynomial(system: &System, x_pp_m: f64) -> crate::poly::Poly {
-    use crate::poly::Poly;
+pub fn characteristic_polynomial(system: &System, x_pp_m: f64) -> crate::model::poly::Poly {
+    use crate::model::poly::Poly;
     let n = system.dim();
     let entries: Vec<Poly> =
         (0..n * n).map(|ij| Poly::new(system.coeffs.iter().map(|ak| ak[ij].eval(x_pp_m)).collect())).collect();

@@ -6,10 +6,10 @@ use crate::analysis::{
     compare_methods, force_for_x_max, isolated_branches, linear_modes_hz, nearest_mode, peaks_of, sweep_x_max,
     Agreement, AnalysisError, IsolatedBranch, Peak,
 };
-use crate::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver, Sweep, SweepStats};
-use crate::hbm::HbmProblem;
-use crate::levelset::{BranchKind, GridSettings, LevelGrid};
-use crate::system::System;
+use crate::model::system::System;
+use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver, Sweep, SweepStats};
+use crate::solve::hbm::HbmProblem;
+use crate::solve::levelset::{BranchKind, GridSettings, LevelGrid};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -65,7 +65,7 @@ pub struct CaseReport {
     pub linear_modes_hz: Vec<f64>,
     pub branches: Vec<BranchEntry>,
     pub turning_points: Vec<TurningEntry>,
-    pub stop: crate::continuation::StopReason,
+    pub stop: crate::solve::continuation::StopReason,
     pub stop_description: String,
     pub agreement: Option<Agreement>,
     pub stats: SweepStats,
@@ -173,7 +173,10 @@ pub fn analyse(
                         .responses
                         .iter()
                         .map(|r| {
-                            (r.name.clone(), crate::levelset::response_amplitude_pp(system, &r.selector, force, p))
+                            (
+                                r.name.clone(),
+                                crate::solve::levelset::response_amplitude_pp(system, &r.selector, force, p),
+                            )
                         })
                         .collect();
                     point_map(p.freq_hz, p.x_pp_m, &r)

@@ -1,0 +1,176 @@
+//! The app layer: scenario files, the workspace that solves and caches their cases, one module
+//! per panel kind, and [`compute_figure`], which turns a scenario into a [`Figure`] (plain data
+//! for every sink) while a [`RunObserver`] watches; also the paper's compiled-in scenarios and
+//! the `estimate` fit figure.
+
+pub mod estimate_figure;
+pub mod panels;
+pub mod paper;
+pub mod scenario;
+pub mod workspace;
+
+pub use workspace::{Model, Solution, Workspace};
+
+use crate::analysis::AnalysisError;
+use crate::figure::{Figure, FigureStart, LevelSetPicture, RunObserver};
+use panels::PanelContext;
+use scenario::{ModelSpec, PanelKind, PanelSpec, Scenario};
+use serde_json::json;
+use std::fmt::Write as _;
+
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    #[error("{path}: {field}: {message}")]
+    Model { path: String, field: String, message: String },
+    #[error("{path}: panel {panel}: {error}")]
+    Analysis { path: String, panel: String, error: AnalysisError },
+    #[error("{path}: interrupted")]
+    Cancelled { path: String },
+}
+
+impl FigureError {
+    /// Whether the error is in what the user gave (file, field, value) rather than in a solve.
+    pub fn is_input_error(&self) -> bool {
+        matches!(self, FigureError::Model { .. })
+    }
+}
+
+/// `Fig. 8(b) Xc/Fe` for a panel lettered like the paper's; `Table 2: ...` for a named one.
+pub fn panel_title(scenario: &Scenario, spec: &PanelSpec) -> String {
+    if spec.id.chars().count() <= 2 {
+        format!("{}({}) {}", scenario.title, spec.id, spec.title)
+    } else if scenario.title == spec.id {
+        format!("{}: {}", spec.id, spec.title)
+    } else {
+        format!("{}, {}: {}", scenario.title, spec.id, spec.title)
+    }
+}
+
+/// What a scenario's figure will be, before it is computed (for a layout sent at the start).
+pub fn figure_start(scenario: &Scenario) -> FigureStart {
+    FigureStart {
+        id: scenario.id.clone(),
+        title: scenario.title.clone(),
+        caption: scenario.caption.clone(),
+        panel_count: scenario.panels.len(),
+        panels: scenario
+            .panels
+            .iter()
+            .filter(|p| p.kind != PanelKind::FitTable)
+            .map(|p| (p.id.clone(), panel_title(scenario, p)))
+            .collect(),
+        source: scenario.source.display().to_string(),
+    }
+}
+
+/// Computes every panel of a scenario.
+pub fn compute_figure(
+    scenario: &Scenario,
+    workspace: &mut Workspace,
+    observer: &mut dyn RunObserver,
+) -> Result<Figure, FigureError> {
+    observer.figure_started(&figure_start(scenario));
+    let settings = panels::settings_for(scenario);
+    let mut fig = Figure {
+        id: scenario.id.clone(),
+        title: scenario.title.clone(),
+        caption: scenario.caption.clone(),
+        panels: Vec::new(),
+        level_sets: Vec::new(),
+        markdown: format!("# {}\n\n{}\n\n", scenario.title, scenario.caption),
+        summary: json!({ "id": scenario.id, "title": scenario.title, "panels": [] }),
+        warnings: Vec::new(),
+    };
+    let path = scenario.source.display().to_string();
+    for (index, spec) in scenario.panels.iter().enumerate() {
+        if observer.cancelled() {
+            return Err(FigureError::Cancelled { path: path.clone() });
+        }
+        let model_spec = spec.model.over(&scenario.model);
+        check_levels(scenario, workspace, spec, index, &model_spec, &mut fig)?;
+        let title = panel_title(scenario, spec);
+        let mut cx = PanelContext {
+            scenario,
+            spec,
+            model_spec,
+            title: title.clone(),
+            field: format!("panel {}", spec.id),
+            settings: settings.clone(),
+            workspace: &mut *workspace,
+            observer: &mut *observer,
+        };
+        let out = panels::build(&mut cx)?;
+        if !out.markdown.is_empty() {
+            let _ = write!(fig.markdown, "## {title}\n\n{}\n", out.markdown);
+        }
+        let mut summary = json!({ "id": spec.id, "title": title });
+        summary.as_object_mut().expect("an object").extend(out.summary);
+        fig.summary["panels"].as_array_mut().expect("an array").push(summary);
+        fig.warnings.extend(out.warnings);
+        if let Some(pic) = out.level_set {
+            // Panels of one figure often draw the same forces: one picture for them.
+            let same_forces = |p: &LevelSetPicture| {
+                p.levels.len() == pic.levels.len()
+                    && p.levels.iter().zip(&pic.levels).all(|(x, y)| x.force_n == y.force_n)
+            };
+            if !fig.level_sets.iter().any(same_forces) {
+                fig.level_sets.push(pic);
+            }
+        }
+        if let Some(p) = out.panel {
+            fig.panels.push(p);
+        }
+    }
+    if !fig.warnings.is_empty() {
+        fig.markdown.push_str("## Warnings\n\n");
+        for w in &fig.warnings {
+            let _ = writeln!(fig.markdown, "- {w}");
+        }
+    }
+    fig.markdown.push_str(
+        "\nFrequencies in Hz; amplitudes peak-to-peak (mm p-p); forces zero-to-peak (N). Normalized responses are \
+         response amplitude (0-p) over force, m/N.\n",
+    );
+    observer.figure_done(&fig);
+    Ok(fig)
+}
+
+/// Targets beyond the amplitudes where the fitted parameters stay positive are input errors;
+/// targets beyond the data's amplitudes (extrapolated fits) are warnings.
+fn check_levels(
+    scenario: &Scenario,
+    ws: &mut Workspace,
+    spec: &PanelSpec,
+    index: usize,
+    model_spec: &ModelSpec,
+    fig: &mut Figure,
+) -> Result<(), FigureError> {
+    if spec.x_max_pp_mm.is_empty() || !matches!(spec.kind, PanelKind::Nonlinear | PanelKind::AdHoc) {
+        return Ok(());
+    }
+    let model = ws.model(scenario, model_spec, &format!("panel {}", spec.id))?;
+    for &x in &spec.x_max_pp_mm {
+        if let Some((name, _)) = model.system.violated_constraint(x * 1e-3) {
+            let limit = model.system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);
+            return Err(FigureError::Model {
+                path: scenario.source.display().to_string(),
+                field: format!("panel[{index}] ({}).x_max_pp_mm", spec.id),
+                message: format!(
+                    "X_max = {x} mm p-p lies where {name} <= 0 (the order-{} fit is positive only below {limit:.3} mm p-p): lower the target or change the order",
+                    model.mount.order
+                ),
+            });
+        }
+        if let Some((lo, hi)) = model.system.data_range_pp_m {
+            if x * 1e-3 > hi * (1.0 + 1e-9) || x * 1e-3 < lo * (1.0 - 1e-9) {
+                fig.warnings.push(format!(
+                    "panel {}: X_max = {x} mm p-p is outside the data's amplitudes ({} to {} mm p-p): the fit is extrapolated",
+                    spec.id,
+                    lo * 1e3,
+                    hi * 1e3
+                ));
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,230 @@
+//! One module per panel kind. Every builder takes one [`PanelContext`] (the scenario, the
+//! panel, its resolved model fields, the band's continuation settings, the workspace and the
+//! run's observer) and returns one [`PanelOutput`] (the panel, its markdown, its JSON summary,
+//! its warnings and its level-set picture); `compute_figure` assembles them into a figure.
+
+pub mod adhoc;
+pub mod backbone;
+pub mod convergence;
+pub mod fit_table;
+pub mod ku_fit;
+pub mod linear;
+pub mod nonlinear;
+pub mod stiffness;
+
+use super::scenario::{ModelSpec, PanelKind, PanelSpec, Quantity, Scenario};
+use super::workspace::{Model, Solution, Workspace};
+use super::FigureError;
+use crate::analysis::AnalysisError;
+use crate::figure::{Axis, LevelSetPicture, Panel, RunObserver, Series};
+use crate::model::system::System;
+use crate::solve::continuation::ContinuationSettings;
+use crate::solve::hbm::HbmProblem;
+use nalgebra::Complex;
+use serde_json::{Map, Value};
+use std::sync::Arc;
+
+/// What a panel builder works with.
+pub struct PanelContext<'a> {
+    pub scenario: &'a Scenario,
+    pub spec: &'a PanelSpec,
+    /// The panel's model fields over the scenario's.
+    pub model_spec: ModelSpec,
+    /// The panel's title as the paper writes it (`Fig. 8(b) Xc/Fe`).
+    pub title: String,
+    /// The field errors name (`panel b`).
+    pub field: String,
+    pub settings: ContinuationSettings,
+    pub workspace: &'a mut Workspace,
+    pub observer: &'a mut dyn RunObserver,
+}
+
+/// What a panel builder gives back.
+#[derive(Default)]
+pub struct PanelOutput {
+    /// `None` for panels that are only a table (`fit-table`).
+    pub panel: Option<Panel>,
+    pub markdown: String,
+    /// Keys added to the panel's JSON summary (beside `id` and `title`).
+    pub summary: Map<String, Value>,
+    /// Left-out curves, stops and extrapolations, for the figure's notes.
+    pub warnings: Vec<String>,
+    pub level_set: Option<LevelSetPicture>,
+}
+
+impl PanelContext<'_> {
+    pub fn path(&self) -> String {
+        self.scenario.source.display().to_string()
+    }
+
+    /// The panel's model (cached in the workspace).
+    pub fn model(&mut self) -> Result<Arc<Model>, FigureError> {
+        self.workspace.model(self.scenario, &self.model_spec, &self.field)
+    }
+
+    pub fn analysis_error(&self, error: AnalysisError) -> FigureError {
+        FigureError::Analysis { path: self.path(), panel: self.spec.id.clone(), error }
+    }
+
+    /// A warning in the figure's notes that the observer also sees now.
+    pub fn warn(&mut self, out: &mut PanelOutput, text: String) {
+        self.observer.note(&self.scenario.id, &text);
+        out.warnings.push(text);
+    }
+}
+
+/// Builds one panel of the kind its spec names.
+pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
+    match cx.spec.kind {
+        PanelKind::FitTable => fit_table::build(cx),
+        PanelKind::Convergence => convergence::build(cx),
+        PanelKind::Backbone => backbone::build(cx),
+        PanelKind::Stiffness => stiffness::build(cx),
+        PanelKind::KuFit => ku_fit::build(cx),
+        PanelKind::LinearFrf => linear::build(cx),
+        PanelKind::Nonlinear => nonlinear::build(cx),
+        PanelKind::AdHoc => adhoc::build(cx),
+    }
+}
+
+pub fn settings_for(scenario: &Scenario) -> ContinuationSettings {
+    ContinuationSettings { freq_from_hz: scenario.band.from_hz, freq_to_hz: scenario.band.to_hz, ..Default::default() }
+}
+
+pub(super) fn force_letter(system: &System) -> &'static str {
+    if system.forcing[0] == 1.0 && system.dim() == 3 {
+        "Fc"
+    } else {
+        "Fe"
+    }
+}
+
+pub(super) fn response_label(name: &str) -> &'static str {
+    match name {
+        "xe" => "Xe",
+        "xc" => "Xc",
+        _ => "X",
+    }
+}
+
+pub(super) fn level_label(spec: &PanelSpec, level: f64, system: &System) -> String {
+    if spec.x_max_pp_mm.is_empty() {
+        format!("F = {level} N")
+    } else if system.dim() == 2 && spec.response.as_deref() == Some("xe") && spec.quantity == Some(Quantity::Amplitude)
+    {
+        format!("X_emax = {level} mm p-p")
+    } else {
+        format!("X_max = {level} mm p-p")
+    }
+}
+
+pub(super) fn finite_range(values: impl Iterator<Item = f64>, log: bool) -> [f64; 2] {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite() && (!log || *v > 0.0)) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return [0.0, 1.0];
+    }
+    if log {
+        [10f64.powf(lo.log10().floor()), 10f64.powf(hi.log10().ceil())]
+    } else {
+        let pad = 0.05 * (hi - lo).max(hi.abs() * 1e-3).max(1e-12);
+        [if lo >= 0.0 && lo - pad < 0.0 { 0.0 } else { lo - pad }, hi + pad]
+    }
+}
+
+pub(super) fn unwrap_phase(values: &mut [f64]) {
+    for i in 1..values.len() {
+        while values[i] - values[i - 1] > 180.0 {
+            values[i] -= 360.0;
+        }
+        while values[i] - values[i - 1] < -180.0 {
+            values[i] += 360.0;
+        }
+    }
+}
+
+/// `y` of a response from a complex amplitude per unit force: magnitude (m/N) or phase (deg).
+pub(super) fn response_value(quantity: Quantity, z_per_force: Complex<f64>, force: f64) -> f64 {
+    match quantity {
+        Quantity::Phase => z_per_force.arg().to_degrees(),
+        Quantity::Amplitude => 2.0 * z_per_force.norm() * force * 1e3,
+        _ => z_per_force.norm(),
+    }
+}
+
+pub(super) struct PanelBuilder {
+    pub(super) panel: Panel,
+}
+
+impl PanelBuilder {
+    /// A panel with no curves yet.
+    pub(super) fn new(cx: &PanelContext, x: Axis, y: Axis, x_is_frequency: bool) -> Self {
+        PanelBuilder {
+            panel: Panel { id: cx.spec.id.clone(), title: cx.title.clone(), x, y, series: Vec::new(), x_is_frequency },
+        }
+    }
+
+    /// Adds a finished curve and tells the run's observer at once.
+    pub(super) fn push(&mut self, series: Series, cx: &mut PanelContext) {
+        cx.observer.series_done(&cx.scenario.id, &self.panel, &series);
+        self.panel.series.push(series);
+    }
+
+    pub(super) fn finish(mut self) -> Panel {
+        let log = self.panel.y.log;
+        self.panel.y.range =
+            finite_range(self.panel.series.iter().flat_map(|s| s.pieces.iter().flatten().map(|p| p[1])), log);
+        if !self.panel.x_is_frequency && self.panel.x.range[1] <= self.panel.x.range[0] {
+            self.panel.x.range =
+                finite_range(self.panel.series.iter().flat_map(|s| s.pieces.iter().flatten().map(|p| p[0])), false);
+        }
+        self.panel
+    }
+}
+
+pub(super) fn freq_axis(scenario: &Scenario) -> Axis {
+    Axis {
+        label: "Frequency".into(),
+        unit: "Hz".into(),
+        range: [scenario.band.from_hz, scenario.band.to_hz],
+        log: false,
+    }
+}
+
+pub(super) fn y_axis(quantity: Quantity, label: String) -> Axis {
+    match quantity {
+        Quantity::Phase => {
+            Axis { label: format!("Phase of {label}"), unit: "deg".into(), range: [0.0, 0.0], log: false }
+        }
+        Quantity::Amplitude => Axis { label, unit: "mm p-p".into(), range: [0.0, 0.0], log: false },
+        Quantity::LossAngle => Axis { label: "Loss angle".into(), unit: "deg".into(), range: [0.0, 0.0], log: false },
+        Quantity::Magnitude => Axis { label: format!("|{label}|"), unit: "m/N".into(), range: [0.0, 0.0], log: true },
+    }
+}
+
+/// Points `[freq_hz, y]` of a response along a sweep.
+pub(super) fn sweep_curve(system: &System, sol: &Solution, selector: &[f64], quantity: Quantity) -> Vec<[f64; 2]> {
+    let problem = HbmProblem::new(system, sol.force);
+    let mut pts: Vec<[f64; 2]> = sol
+        .sweep
+        .points
+        .iter()
+        .map(|p| {
+            let (s, c) = problem.harmonic(&p.xi, selector);
+            // q = Re(Z e^{iwt}) with Z = c - i s.
+            let z = Complex::new(c, -s) / sol.force;
+            [p.freq_hz(), response_value(quantity, z, sol.force)]
+        })
+        .collect();
+    if quantity == Quantity::Phase {
+        let mut ph: Vec<f64> = pts.iter().map(|p| p[1]).collect();
+        unwrap_phase(&mut ph);
+        for (p, v) in pts.iter_mut().zip(ph) {
+            p[1] = v;
+        }
+    }
+    pts
+}

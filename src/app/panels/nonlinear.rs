@@ -1,0 +1,237 @@
+//! Figs. 5(c,d), 8, 9, 10, 12(b), 14, 15: nonlinear responses for each `X_max` (or force) by
+//! continuation, branches split at turning points, isolated branches from the level set, local
+//! maxima, and the `(w, X)` level-set picture of every branch of `G(w, X) = F`.
+
+use super::{
+    finite_range, force_letter, freq_axis, level_label, response_label, response_value, sweep_curve, y_axis,
+    PanelBuilder, PanelContext, PanelOutput,
+};
+use crate::analysis::{linear_modes_hz, nearest_mode, AnalysisError, IsolatedBranch};
+use crate::app::scenario::Quantity;
+use crate::app::workspace::{Model, Solution};
+use crate::app::FigureError;
+use crate::figure::{monotone_pieces, LevelSetLevel, LevelSetPicture, LineStyle, Series, SeriesRole};
+use crate::solve::continuation::{local_maxima, Maximum, TWO_PI};
+use crate::solve::hbm::HbmProblem;
+use crate::solve::linear::receptance;
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+use std::sync::Arc;
+
+/// What the levels of one panel share while they are drawn.
+struct Levels {
+    model: Arc<Model>,
+    quantity: Quantity,
+    selector: Vec<f64>,
+    modes: Vec<f64>,
+    builder: PanelBuilder,
+    rows: Vec<Value>,
+    picture: LevelSetPicture,
+    out: PanelOutput,
+}
+
+pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
+    let model = cx.model()?;
+    let quantity = cx.spec.quantity.unwrap_or(Quantity::Magnitude);
+    let system = &model.system;
+    let response = cx.spec.response.clone().unwrap_or_else(|| "xe".into());
+    let selector = system.response(&response).expect("validated response").selector.clone();
+    let label = format!("{}/{}", response_label(&response), force_letter(system));
+    let y = if quantity == Quantity::Amplitude {
+        y_axis(quantity, response_label(&response).to_string())
+    } else {
+        y_axis(quantity, label)
+    };
+    let (levels, is_force) = if cx.spec.x_max_pp_mm.is_empty() {
+        (cx.spec.force_n.clone(), true)
+    } else {
+        (cx.spec.x_max_pp_mm.clone(), false)
+    };
+    let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
+    let with_isolated = cx.spec.isolated || cx.scenario.level_set;
+    cx.workspace.prefetch(&model, &cx.settings, &levels, is_force, with_isolated);
+    let mut out = PanelOutput::default();
+    let _ = writeln!(out.markdown, "System: {}; response {}.\n", system.name, response_label(&response));
+    out.markdown.push_str("| level | F (N, 0-p) | X_max (mm p-p) at (Hz) | local maxima of the response: Hz (mm p-p, mode) | sweep | isolated branches |\n|---|---|---|---|---|---|\n");
+    let band = &cx.scenario.band;
+    let picture = LevelSetPicture {
+        title: format!("{} (w, X) level set: every branch of G(w, X) = F", cx.title),
+        levels: Vec::new(),
+        freq_range_hz: [band.from_hz, band.to_hz],
+        x_range_pp_mm: [0.0, 0.0],
+    };
+    let builder = PanelBuilder::new(cx, freq_axis(cx.scenario), y, true);
+    let mut st = Levels { model, quantity, selector, modes, builder, rows: Vec::new(), picture, out };
+    for (i, &level) in levels.iter().enumerate() {
+        if cx.observer.cancelled() {
+            break;
+        }
+        one_level(cx, &mut st, i, level, is_force)?;
+    }
+    st.out.summary.insert("levels".into(), Value::Array(st.rows));
+    st.out.summary.insert("linear_modes_hz".into(), json!(st.modes));
+    if cx.scenario.level_set && !st.picture.levels.is_empty() {
+        let xs = st.picture.levels.iter().flat_map(|l| l.branches.iter().flat_map(|b| b.1.iter().map(|p| p[1])));
+        st.picture.x_range_pp_mm = finite_range(xs.chain([0.0]), false);
+        st.out.level_set = Some(st.picture);
+    }
+    st.out.panel = Some(st.builder.finish());
+    Ok(st.out)
+}
+
+/// The curve, isolated branches, maxima, table row and level-set entry of one level.
+fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_force: bool) -> Result<(), FigureError> {
+    let model = st.model.clone();
+    let system = &model.system;
+    let lab = level_label(cx.spec, level, system);
+    let context = format!("{} {}", cx.title, lab);
+    let solved = cx.workspace.solve(&st.model, &cx.settings, level, is_force, &context, cx.observer);
+    let sol = match solved.as_ref() {
+        Ok(s) => s,
+        Err(AnalysisError::Unreachable { target_pp_mm, why }) => {
+            let w =
+                format!("{}: no force gives X_max = {target_pp_mm} mm p-p ({why}); the curve is left out", cx.title);
+            cx.warn(&mut st.out, w);
+            let _ = writeln!(st.out.markdown, "| {lab} | — | unreachable: {why} | | | |");
+            st.rows.push(json!({ "label": lab, "reachable": false, "why": why }));
+            return Ok(());
+        }
+        Err(e) => return Err(cx.analysis_error(e.clone())),
+    };
+    let isolated = if cx.spec.isolated || cx.scenario.level_set {
+        cx.workspace.isolated(&st.model, &cx.settings, sol)
+    } else {
+        Arc::new(Vec::new())
+    };
+    let pts = sweep_curve(system, sol, &st.selector, st.quantity);
+    let s = Series::new(format!("level_{level}"), lab.clone(), SeriesRole::Nonlinear, i, monotone_pieces(&pts));
+    st.builder.push(s, cx);
+    if !sol.sweep.stop.is_completed() {
+        let w = format!("{} {lab}: {}", cx.title, sol.sweep.stop.describe());
+        cx.warn(&mut st.out, w);
+    }
+    if cx.spec.isolated {
+        push_isolated(cx, st, i, level, &lab, sol, &isolated);
+    }
+    let problem = HbmProblem::new(system, sol.force);
+    let maxima = local_maxima(&problem, &sol.sweep, &st.selector, &cx.settings);
+    if cx.spec.maxima && st.quantity != Quantity::Phase {
+        push_maxima(cx, st, i, level, &lab, sol, &maxima);
+    }
+    record_level(st, i, &lab, sol, &maxima, &isolated);
+    Ok(())
+}
+
+/// Isolated branches at the level's force. Branches whose maximum lies beyond the data's
+/// amplitudes come from extrapolating the fit (typically up to where `k_u(X)` vanishes): they
+/// are reported in the notes, not drawn.
+fn push_isolated(
+    cx: &mut PanelContext,
+    st: &mut Levels,
+    i: usize,
+    level: f64,
+    lab: &str,
+    sol: &Solution,
+    isolated: &[IsolatedBranch],
+) {
+    let model = st.model.clone();
+    let system = &model.system;
+    for (k, iso) in isolated.iter().enumerate().filter(|(_, b)| !b.beyond_data_range) {
+        let ipts: Vec<[f64; 2]> = iso
+            .points
+            .iter()
+            .filter_map(|p| {
+                let z = receptance(system, &st.selector, TWO_PI * p.freq_hz, p.x_pp_m)?;
+                Some([p.freq_hz, response_value(st.quantity, z, sol.force)])
+            })
+            .collect();
+        let flags = if iso.exceeds_x_max { " (exceeds X_max)" } else { "" };
+        let s = Series {
+            name: format!("level_{level}_isolated_{k}"),
+            label: format!("{lab}, isolated branch{flags}"),
+            role: SeriesRole::Isolated,
+            style: LineStyle::nth(i),
+            colour: i,
+            pieces: monotone_pieces(&ipts),
+        };
+        st.builder.push(s, cx);
+    }
+}
+
+fn push_maxima(
+    cx: &mut PanelContext,
+    st: &mut Levels,
+    i: usize,
+    level: f64,
+    lab: &str,
+    sol: &Solution,
+    maxima: &[Maximum],
+) {
+    let amplitude = st.quantity == Quantity::Amplitude;
+    let mpts = maxima
+        .iter()
+        .map(|m| [m.freq_hz, if amplitude { m.amplitude_pp_m * 1e3 } else { 0.5 * m.amplitude_pp_m / sol.force }])
+        .collect();
+    let name = format!("level_{level}_maxima");
+    let s = Series::new(name, format!("○, local maxima at {lab}"), SeriesRole::Maxima, i, vec![mpts]);
+    st.builder.push(s, cx);
+}
+
+/// The level's markdown row, JSON row and level-set entry.
+fn record_level(st: &mut Levels, i: usize, lab: &str, sol: &Solution, maxima: &[Maximum], isolated: &[IsolatedBranch]) {
+    let modes = &st.modes;
+    let mode_of = |f: f64| nearest_mode(f, modes);
+    let peaks: Vec<String> = maxima
+        .iter()
+        .map(|m| {
+            let mode = mode_of(m.freq_hz).map_or("-".into(), |v| v.to_string());
+            format!("{:.3} ({:.4}, {mode})", m.freq_hz, m.amplitude_pp_m * 1e3)
+        })
+        .collect();
+    let iso_text: Vec<String> = isolated
+        .iter()
+        .map(|b| {
+            format!(
+                "max {:.4} mm at {:.2} Hz{}{}",
+                b.max_x_pp_mm,
+                b.max_freq_hz,
+                if b.exceeds_x_max { ", exceeds X_max" } else { "" },
+                if b.beyond_data_range { ", beyond the data" } else { "" }
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        st.out.markdown,
+        "| {lab} | {:.3} | {:.4} at {:.3} | {} | {} points, {} | {} |",
+        sol.force,
+        sol.x_max_pp_m * 1e3,
+        sol.x_max_freq_hz,
+        peaks.join("; "),
+        sol.sweep.points.len(),
+        sol.sweep.stop.describe(),
+        if iso_text.is_empty() { "none".into() } else { iso_text.join("; ") }
+    );
+    st.rows.push(json!({
+        "label": lab,
+        "reachable": true,
+        "force_n": sol.force,
+        "x_max_pp_mm": sol.x_max_pp_m * 1e3,
+        "x_max_freq_hz": sol.x_max_freq_hz,
+        "maxima": maxima.iter().map(|m| json!({"freq_hz": m.freq_hz, "x_pp_mm": m.amplitude_pp_m * 1e3, "mount_x_pp_mm": m.x_pp_m * 1e3, "mode": mode_of(m.freq_hz)})).collect::<Vec<_>>(),
+        "turning_points": sol.sweep.turning_points.iter().map(|t| json!({"freq_hz": t.freq_hz, "x_pp_mm": t.x_pp_mm})).collect::<Vec<_>>(),
+        "points": sol.sweep.points.len(),
+        "stop": sol.sweep.stop.describe(),
+        "isolated": isolated.iter().map(|b| json!({"max_x_pp_mm": b.max_x_pp_mm, "max_freq_hz": b.max_freq_hz, "exceeds_x_max": b.exceeds_x_max, "beyond_data_range": b.beyond_data_range, "kind": b.kind})).collect::<Vec<_>>(),
+    }));
+    let mut branches: Vec<(bool, Vec<[f64; 2]>)> =
+        vec![(false, sol.sweep.points.iter().map(|p| [p.freq_hz(), p.x_pp_m * 1e3]).collect())];
+    for iso in isolated {
+        branches.push((true, iso.points.iter().map(|p| [p.freq_hz, p.x_pp_m * 1e3]).collect()));
+    }
+    st.picture.levels.push(LevelSetLevel {
+        label: format!("{lab}, F = {:.2} N", sol.force),
+        force_n: sol.force,
+        colour: i,
+        branches,
+    });
+}

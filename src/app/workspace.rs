@@ -1,0 +1,291 @@
+//! The workspace of a run: resolved models, level-set grids, solved cases and isolated
+//! branches, cached across the panels and figures that share them. Cases are solved in parallel
+//! in the background; each streams its continuation steps to the run's observer as they happen
+//! and is delivered in the order the panels ask for them, so the output does not depend on the
+//! number of threads.
+
+use super::scenario::{ModelSpec, Scenario};
+use super::FigureError;
+use crate::analysis::{force_for_x_max_observed, isolated_branches, sweep_x_max, AnalysisError, IsolatedBranch};
+use crate::figure::RunObserver;
+use crate::model::mount::QuasiLinearMount;
+use crate::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
+use crate::model::table::{paper_table, MountKind, MountTable};
+use crate::solve::continuation::{sweep, ContinuationSettings, Observer, StepRecord, Sweep};
+use crate::solve::hbm::HbmProblem;
+use crate::solve::levelset::{GridSettings, LevelGrid};
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::Arc;
+
+/// A resolved model: the system and its mount, shared by the panels that use it.
+pub struct Model {
+    pub key: String,
+    pub system: System,
+    pub mount: QuasiLinearMount,
+    pub table: MountTable,
+    pub spec: ModelSpec,
+}
+
+/// One solved nonlinear case.
+pub struct Solution {
+    pub force: f64,
+    pub sweep: Sweep,
+    pub x_max_pp_m: f64,
+    pub x_max_freq_hz: f64,
+}
+
+/// Caches models, level grids and solutions across the panels and figures of a run.
+#[derive(Default)]
+pub struct Workspace {
+    models: HashMap<String, Arc<Model>>,
+    grids: HashMap<String, Arc<LevelGrid>>,
+    solutions: HashMap<String, Arc<Result<Solution, AnalysisError>>>,
+    isolated: HashMap<String, Arc<Vec<IsolatedBranch>>>,
+    /// Cases being solved in the background, each delivering its steps as they happen and then
+    /// its result on its own channel.
+    pending: HashMap<String, Receiver<Message>>,
+    /// Set when the run's observer asks to stop: every sweep in flight ends at its next step.
+    cancel: Arc<AtomicBool>,
+}
+
+/// What a case solving in the background sends: its continuation steps, then its result.
+enum Message {
+    Step(StepRecord),
+    Done(Box<Solved>),
+}
+
+/// The continuation observer of a background case: forwards each step and stops the sweep when
+/// the run is cancelled.
+struct Forward {
+    tx: Sender<Message>,
+    cancel: Arc<AtomicBool>,
+}
+
+impl Observer for Forward {
+    fn on_step(&mut self, record: &StepRecord) {
+        let _ = self.tx.send(Message::Step(record.clone()));
+    }
+    fn interrupted(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+}
+
+/// A solved case and, where asked for, its isolated branches.
+type Solved = (Result<Solution, AnalysisError>, Option<(String, Vec<IsolatedBranch>)>);
+
+fn solution_key(model: &Model, settings: &ContinuationSettings, level: f64, target_is_force: bool) -> String {
+    format!("{}|{}|{}|{level}|{target_is_force}", model.key, settings.freq_from_hz, settings.freq_to_hz)
+}
+
+/// Isolated branches at `force`: found by the level set, traced by continuation.
+fn isolated_of(
+    system: &System,
+    settings: &ContinuationSettings,
+    grid: &LevelGrid,
+    force: f64,
+    x_max_pp_m: f64,
+) -> Vec<IsolatedBranch> {
+    let branches = grid.branches(system, force);
+    let mut iso = isolated_branches(system, force, &branches, x_max_pp_m);
+    crate::analysis::trace_isolated_branches(system, force, settings, &mut iso);
+    iso
+}
+
+fn isolated_key(model: &Model, settings: &ContinuationSettings, force: f64) -> String {
+    format!("{}|{}|{}|{force}", model.key, settings.freq_from_hz, settings.freq_to_hz)
+}
+
+/// Solves one case: the force for a target `X_max` (or the given force) and its sweep.
+fn solve_case(
+    system: &System,
+    settings: &ContinuationSettings,
+    level: f64,
+    target_is_force: bool,
+    observer: &mut dyn Observer,
+) -> Result<Solution, AnalysisError> {
+    let (force, sw) = if target_is_force {
+        (level, sweep(&HbmProblem::new(system, level), settings, observer)?)
+    } else {
+        let r = force_for_x_max_observed(system, level * 1e-3, settings, observer)?;
+        (r.force, r.sweep)
+    };
+    let (x_max_freq_hz, x_max_pp_m) = sweep_x_max(&HbmProblem::new(system, force), &sw, settings);
+    Ok(Solution { force, sweep: sw, x_max_pp_m, x_max_freq_hz })
+}
+
+impl Workspace {
+    pub fn model(&mut self, scenario: &Scenario, spec: &ModelSpec, field: &str) -> Result<Arc<Model>, FigureError> {
+        let path = scenario.source.display().to_string();
+        let err = |message: String| FigureError::Model { path: path.clone(), field: field.to_string(), message };
+        let kind = spec.mount.ok_or_else(|| err("no mount given".into()))?;
+        let order = spec.order.unwrap_or(match kind {
+            MountKind::InertiaTrack => 3,
+            MountKind::FreeDecoupler => 2,
+        });
+        let system_kind = spec.system.unwrap_or(SystemKind::A);
+        let force_on = spec.force_on.unwrap_or(ForceOn::Engine);
+        let table_path = spec.table.as_ref().map(|p| scenario.resolve(p));
+        let defaults = Bodies::default();
+        let bodies = Bodies {
+            m_e_kg: spec.m_e_kg.unwrap_or(defaults.m_e_kg),
+            m_c_kg: spec.m_c_kg.unwrap_or(defaults.m_c_kg),
+            k_c_n_per_m: spec.k_c_n_per_m.unwrap_or(defaults.k_c_n_per_m),
+            c_c_n_s_per_m: spec.c_c_n_s_per_m.unwrap_or(defaults.c_c_n_s_per_m),
+        };
+        let key = format!("{system_kind:?}|{kind:?}|{order}|{force_on:?}|{table_path:?}|{bodies:?}");
+        if let Some(m) = self.models.get(&key) {
+            return Ok(m.clone());
+        }
+        let (table, name) = match &table_path {
+            None => (paper_table(kind), format!("data/{}.toml", kind.label().replace('-', "_"))),
+            Some(p) => {
+                let name = p.display().to_string();
+                let text = std::fs::read_to_string(p).map_err(|e| err(format!("cannot read the table {name}: {e}")))?;
+                let t = MountTable::from_toml_str(&text, &name).map_err(|e| err(e.to_string()))?;
+                if t.mount != kind {
+                    return Err(err(format!("{name} is a {} table but mount = \"{}\"", t.mount.label(), kind.label())));
+                }
+                (t, name)
+            }
+        };
+        let mount = QuasiLinearMount::from_table(&table, order, &name).map_err(|e| err(e.to_string()))?;
+        let system = quarter_vehicle(system_kind, &mount, &bodies, force_on);
+        let resolved = ModelSpec {
+            system: Some(system_kind),
+            mount: Some(kind),
+            order: Some(order),
+            force_on: Some(force_on),
+            table: table_path,
+            m_e_kg: Some(bodies.m_e_kg),
+            m_c_kg: Some(bodies.m_c_kg),
+            k_c_n_per_m: Some(bodies.k_c_n_per_m),
+            c_c_n_s_per_m: Some(bodies.c_c_n_s_per_m),
+        };
+        let m = Arc::new(Model { key: key.clone(), system, mount, table, spec: resolved });
+        self.models.insert(key, m.clone());
+        Ok(m)
+    }
+
+    fn grid(&mut self, model: &Model, settings: &ContinuationSettings) -> Arc<LevelGrid> {
+        let key = format!("{}|{}|{}", model.key, settings.freq_from_hz, settings.freq_to_hz);
+        self.grids
+            .entry(key)
+            .or_insert_with(|| {
+                Arc::new(LevelGrid::new(
+                    &model.system,
+                    &GridSettings {
+                        freq_from_hz: settings.freq_from_hz,
+                        freq_to_hz: settings.freq_to_hz,
+                        ..Default::default()
+                    },
+                ))
+            })
+            .clone()
+    }
+
+    /// Starts solving the cases not solved yet, in parallel and in the background (with their
+    /// isolated branches if `with_isolated`); [`Workspace::solve`] takes each as it is needed,
+    /// so a panel's curves go out one by one while the later ones are still being computed.
+    /// Each case is independent and deterministic: the result does not depend on the threads.
+    pub fn prefetch(
+        &mut self,
+        model: &Arc<Model>,
+        settings: &ContinuationSettings,
+        levels: &[f64],
+        target_is_force: bool,
+        with_isolated: bool,
+    ) {
+        use rayon::prelude::*;
+        let missing: Vec<(f64, String)> = levels
+            .iter()
+            .map(|&l| (l, solution_key(model, settings, l, target_is_force)))
+            .filter(|(_, k)| !self.solutions.contains_key(k) && !self.pending.contains_key(k))
+            .collect();
+        if missing.is_empty() {
+            return;
+        }
+        let grid = with_isolated.then(|| self.grid(model, settings));
+        let mut jobs = Vec::new();
+        for (l, k) in missing {
+            let (tx, rx) = channel();
+            self.pending.insert(k, rx);
+            jobs.push((l, tx));
+        }
+        let (model, settings, cancel) = (model.clone(), settings.clone(), self.cancel.clone());
+        std::thread::spawn(move || {
+            jobs.into_par_iter().for_each(|(l, tx)| {
+                let mut forward = Forward { tx: tx.clone(), cancel: cancel.clone() };
+                let r = solve_case(&model.system, &settings, l, target_is_force, &mut forward);
+                let iso = match (&r, &grid) {
+                    (Ok(sol), Some(grid)) => Some((
+                        isolated_key(&model, &settings, sol.force),
+                        isolated_of(&model.system, &settings, grid, sol.force, sol.x_max_pp_m),
+                    )),
+                    _ => None,
+                };
+                let _ = tx.send(Message::Done(Box::new((r, iso))));
+            });
+        });
+    }
+
+    /// Waits for a case solving in the background, passing its steps to `observer` as they
+    /// arrive (and the observer's Ctrl-C to the sweeps), and files its results.
+    fn collect(&mut self, key: &str, context: &str, observer: &mut dyn RunObserver) {
+        if let Some(rx) = self.pending.remove(key) {
+            let (r, iso) = loop {
+                if observer.cancelled() {
+                    self.cancel.store(true, Ordering::Relaxed);
+                }
+                match rx.recv() {
+                    Ok(Message::Step(record)) => observer.step(context, &record),
+                    Ok(Message::Done(solved)) => break *solved,
+                    Err(_) => break (Err(AnalysisError::Invalid("a solver thread failed".into())), None),
+                }
+            };
+            if let Some((k, v)) = iso {
+                self.isolated.insert(k, Arc::new(v));
+            }
+            self.solutions.insert(key.to_string(), Arc::new(r));
+        }
+    }
+
+    /// The nonlinear solution for a target `X_max` (`target_is_force = false`) or a force; its
+    /// steps go to the observer live, while it is computed (a solution computed before is not
+    /// replayed).
+    pub fn solve(
+        &mut self,
+        model: &Arc<Model>,
+        settings: &ContinuationSettings,
+        level: f64,
+        target_is_force: bool,
+        context: &str,
+        observer: &mut dyn RunObserver,
+    ) -> Arc<Result<Solution, AnalysisError>> {
+        let key = solution_key(model, settings, level, target_is_force);
+        if !self.solutions.contains_key(&key) && !self.pending.contains_key(&key) {
+            self.prefetch(model, settings, &[level], target_is_force, false);
+        }
+        self.collect(&key, context, observer);
+        self.solutions[&key].clone()
+    }
+
+    /// Isolated branches (level set) at a solution's force.
+    pub fn isolated(
+        &mut self,
+        model: &Model,
+        settings: &ContinuationSettings,
+        sol: &Solution,
+    ) -> Arc<Vec<IsolatedBranch>> {
+        let key = isolated_key(model, settings, sol.force);
+        if let Some(v) = self.isolated.get(&key) {
+            return v.clone();
+        }
+        let grid = self.grid(model, settings);
+        let iso = isolated_of(&model.system, settings, &grid, sol.force, sol.x_max_pp_m);
+        let v = Arc::new(iso);
+        self.isolated.insert(key, v.clone());
+        v
+    }
+}

@@ -1,0 +1,56 @@
+//! The paper's reference models, in one place for unit tests, integration tests, examples and
+//! `bench` (as diffsol's `test_models/`): systems A and B (Fig. 1) with their paper parameters
+//! (`m_e = 120 kg`; `m_c = 270 kg`, `k_c = 20 kN/m`, `c_c = 1400 N s/m`) on the paper's mount
+//! tables (Tables 1 and 3), and the cases its figures draw.
+
+use super::mount::QuasiLinearMount;
+use super::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
+use super::table::{paper_table, MountKind};
+
+/// The paper's mount `kind` fitted at polynomial `order` (Tables 2 and 4).
+pub fn paper_mount(kind: MountKind, order: usize) -> QuasiLinearMount {
+    QuasiLinearMount::from_table(&paper_table(kind), order, "paper").expect("the paper's tables fit at orders 1-4")
+}
+
+/// System A or B on the paper's mount, with the paper's bodies.
+pub fn paper_system(system: SystemKind, mount: MountKind, order: usize, force_on: ForceOn) -> System {
+    quarter_vehicle(system, &paper_mount(mount, order), &Bodies::default(), force_on)
+}
+
+/// System A (engine on a rigid base) on the paper's inertia-track mount.
+pub fn system_a(order: usize) -> System {
+    paper_system(SystemKind::A, MountKind::InertiaTrack, order, ForceOn::Engine)
+}
+
+/// System B (engine, mount, chassis) on the paper's inertia-track mount.
+pub fn system_b(order: usize, force_on: ForceOn) -> System {
+    paper_system(SystemKind::B, MountKind::InertiaTrack, order, force_on)
+}
+
+/// One system of the paper's figures with the `X_max` levels (mm p-p) it is drawn at.
+pub struct PaperCase {
+    pub name: &'static str,
+    pub system: System,
+    pub x_max_pp_mm: Vec<f64>,
+}
+
+/// Every system/mount/order/force-location pair the paper's figures use.
+pub fn paper_cases() -> Vec<PaperCase> {
+    use ForceOn::{Chassis, Engine};
+    use MountKind::{FreeDecoupler as Fd, InertiaTrack as It};
+    use SystemKind::{A, B};
+    let x_it = vec![0.5, 1.0, 1.5, 2.0, 2.5];
+    let x_fd = vec![1.0, 1.5, 2.0, 2.5];
+    let case =
+        |name, s, m, n, f, x: &Vec<f64>| PaperCase { name, system: paper_system(s, m, n, f), x_max_pp_mm: x.clone() };
+    vec![
+        case("A it n3", A, It, 3, Engine, &x_it),
+        case("A it n2", A, It, 2, Engine, &x_it),
+        case("B it n3 chassis", B, It, 3, Chassis, &x_it),
+        case("B it n3 engine", B, It, 3, Engine, &x_it),
+        case("B it n2 engine", B, It, 2, Engine, &x_it),
+        case("A fd n2", A, Fd, 2, Engine, &x_fd),
+        case("B fd n2 chassis", B, Fd, 2, Chassis, &x_fd),
+        case("B fd n2 engine", B, Fd, 2, Engine, &x_fd),
+    ]
+}

@@ -1,0 +1,5 @@
+//! Report files of a figure: SVG and PNG drawn with plotters and resvg (`plot`), CSV, JSON and
+//! markdown (`export`).
+
+pub mod export;
+pub mod plot;

@@ -1,0 +1,65 @@
+//! Events along a branch, placed exactly on the arc by [`Tracer::locate_event`]: turning points
+//! (`dw/ds = 0`) and the local maxima of any response.
+
+use super::{BranchPoint, ContinuationSettings};
+use super::{Sweep, Tracer};
+use crate::solve::hbm::HbmProblem;
+use serde::Serialize;
+
+/// The event "tangent's frequency component": zero at turning points.
+pub fn turning_event(_tracer: &Tracer, p: &BranchPoint) -> f64 {
+    p.tangent[p.tangent.len() - 1]
+}
+
+/// Derivative along the arc of the amplitude of `selector . q` (up to a positive factor):
+/// zero at its local maxima and minima.
+pub fn amplitude_slope_event(selector: &[f64]) -> impl Fn(&Tracer, &BranchPoint) -> f64 + '_ {
+    move |tracer: &Tracer, p: &BranchPoint| {
+        let (s, c) = tracer.problem.harmonic(&p.xi, selector);
+        let (mut ds, mut dc) = (0.0, 0.0);
+        for (i, &b) in selector.iter().enumerate() {
+            ds += b * p.tangent[3 * i + 1] * tracer.scales.xi[3 * i + 1];
+            dc += b * p.tangent[3 * i + 2] * tracer.scales.xi[3 * i + 2];
+        }
+        s * ds + c * dc
+    }
+}
+
+/// A refined local maximum of one response along a branch.
+#[derive(Clone, Debug, Serialize)]
+pub struct Maximum {
+    pub freq_hz: f64,
+    /// Response amplitude, m p-p.
+    pub amplitude_pp_m: f64,
+    /// Mount amplitude there, m p-p.
+    pub x_pp_m: f64,
+    pub index: usize,
+}
+
+/// All local maxima of the amplitude of `selector . q` along a sweep, placed exactly.
+pub fn local_maxima(
+    problem: &HbmProblem,
+    sweep: &Sweep,
+    selector: &[f64],
+    settings: &ContinuationSettings,
+) -> Vec<Maximum> {
+    let tracer = Tracer::new(problem, sweep.scales.clone(), settings.clone());
+    let event = amplitude_slope_event(selector);
+    let mut out = Vec::new();
+    for i in 0..sweep.points.len().saturating_sub(1) {
+        let (a, b) = (&sweep.points[i], &sweep.points[i + 1]);
+        let (ga, gb) = (event(&tracer, a), event(&tracer, b));
+        if ga > 0.0 && gb <= 0.0 {
+            let p = if gb == 0.0 { Some(b.clone()) } else { tracer.locate_event(a, b, &event) };
+            if let Some(p) = p {
+                out.push(Maximum {
+                    freq_hz: p.freq_hz(),
+                    amplitude_pp_m: problem.amplitude_pp(&p.xi, selector),
+                    x_pp_m: p.x_pp_m,
+                    index: i,
+                });
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,265 @@
+//! The tracer of one problem: its scales, the scaled residual and augmented Jacobian, the QR
+//! tangent (Eqs. 23-24), the Moore-Penrose corrector (Eq. 25), the bordered corrector and
+//! Newton at a fixed frequency (Eq. 22), and the exact location of events along the arc.
+
+use super::BranchPoint;
+use super::ContinuationSettings;
+use crate::solve::hbm::HbmProblem;
+use crate::solve::linear::unit_response;
+use nalgebra::{DMatrix, DVector};
+
+/// Variable and row scales of a sweep.
+#[derive(Clone, Debug)]
+pub struct Scales {
+    pub xi: DVector<f64>,
+    pub w: f64,
+    pub rows: DVector<f64>,
+}
+
+/// Solves, predicts and corrects for one problem; holds the scales.
+pub struct Tracer<'p, 'a> {
+    pub problem: &'p HbmProblem<'a>,
+    pub scales: Scales,
+    pub settings: ContinuationSettings,
+    jacobians: std::cell::Cell<usize>,
+}
+
+fn nonfinite(v: &DVector<f64>) -> bool {
+    v.iter().any(|x| !x.is_finite())
+}
+
+impl<'p, 'a> Tracer<'p, 'a> {
+    pub fn new(problem: &'p HbmProblem<'a>, scales: Scales, settings: ContinuationSettings) -> Self {
+        Tracer { problem, scales, settings, jacobians: std::cell::Cell::new(0) }
+    }
+
+    /// Scales for a sweep: each variable's largest amplitude over the band in the linear
+    /// response frozen at the start amplitude (so that no variable's resonance dominates the
+    /// arc length), and each row's largest scaled Jacobian entry at the start point.
+    pub fn scales_for(problem: &HbmProblem, xi: &DVector<f64>, w: f64, band: (f64, f64)) -> Scales {
+        let n = problem.system.dim();
+        let x0 = problem.mount_amplitude_pp(xi);
+        let mut amp = vec![0.0f64; n];
+        for j in 0..n {
+            amp[j] = xi[3 * j + 1].hypot(xi[3 * j + 2]);
+        }
+        let (w_lo, w_hi) = (band.0.min(band.1), band.0.max(band.1));
+        for k in 0..=200 {
+            let wk = w_lo * (w_hi / w_lo).powf(k as f64 / 200.0);
+            if let Some(z) = unit_response(problem.system, wk, x0) {
+                for j in 0..n {
+                    amp[j] = amp[j].max(z[j].norm() * problem.force);
+                }
+            }
+        }
+        let largest = amp.iter().cloned().fold(0.0, f64::max).max(1e-300);
+        let mut s = DVector::zeros(3 * n);
+        for j in 0..n {
+            let a = if amp[j] > 1e-12 * largest { amp[j] } else { largest };
+            for c in 0..3 {
+                s[3 * j + c] = a;
+            }
+        }
+        let lin = problem.linearise(xi, w);
+        let mut rows = DVector::zeros(3 * n);
+        for i in 0..3 * n {
+            let mut r: f64 = 0.0;
+            for j in 0..3 * n {
+                r = r.max((lin.d_xi[(i, j)] * s[j]).abs());
+            }
+            rows[i] = if r > 0.0 { 1.0 / r } else { 1.0 };
+        }
+        Scales { xi: s, w: (w_hi - w_lo), rows }
+    }
+
+    pub(super) fn to_scaled(&self, xi: &DVector<f64>, w: f64) -> DVector<f64> {
+        let m = xi.len();
+        DVector::from_fn(m + 1, |i, _| if i < m { xi[i] / self.scales.xi[i] } else { w / self.scales.w })
+    }
+
+    pub(super) fn from_scaled(&self, u: &DVector<f64>) -> (DVector<f64>, f64) {
+        let m = u.len() - 1;
+        (DVector::from_fn(m, |i, _| u[i] * self.scales.xi[i]), u[m] * self.scales.w)
+    }
+
+    /// Scaled residual and augmented Jacobian `J = [rho_xi S, rho_w s_w]` (rows scaled).
+    pub(super) fn scaled_system(&self, u: &DVector<f64>) -> (DVector<f64>, DMatrix<f64>) {
+        self.jacobians.set(self.jacobians.get() + 1);
+        let (xi, w) = self.from_scaled(u);
+        let lin = self.problem.linearise(&xi, w);
+        let m = xi.len();
+        let mut j = DMatrix::zeros(m, m + 1);
+        for r in 0..m {
+            let rs = self.scales.rows[r];
+            for c in 0..m {
+                j[(r, c)] = lin.d_xi[(r, c)] * self.scales.xi[c] * rs;
+            }
+            j[(r, m)] = lin.d_w[r] * self.scales.w * rs;
+        }
+        let res = lin.residual.component_mul(&self.scales.rows);
+        (res, j)
+    }
+
+    /// The tangent: last column of `Q` in the QR factorisation of `J^T` (padded to square),
+    /// oriented so that `t . orient > 0`.
+    pub(super) fn tangent(j: &DMatrix<f64>, orient: &DVector<f64>) -> DVector<f64> {
+        let m = j.nrows();
+        let mut jt = DMatrix::zeros(m + 1, m + 1);
+        jt.view_mut((0, 0), (m + 1, m)).copy_from(&j.transpose());
+        let q = jt.qr().q();
+        let mut t: DVector<f64> = q.column(m).into_owned();
+        t /= t.norm();
+        if t.dot(orient) < 0.0 {
+            t = -t;
+        }
+        t
+    }
+
+    pub fn tangent_at(&self, u: &DVector<f64>, orient: &DVector<f64>) -> DVector<f64> {
+        let (_, j) = self.scaled_system(u);
+        Self::tangent(&j, orient)
+    }
+
+    /// Moore-Penrose corrector (Eq. 25): `u <- u - J^+ rho` with `J^+ = J^T (J J^T)^-1`.
+    pub(super) fn correct(&self, mut u: DVector<f64>) -> Option<(DVector<f64>, usize, DMatrix<f64>)> {
+        let mut last = f64::INFINITY;
+        for it in 1..=self.settings.max_newton_iters {
+            let (res, j) = self.scaled_system(&u);
+            if nonfinite(&res) {
+                return None;
+            }
+            let jjt = &j * j.transpose();
+            let z = jjt.lu().solve(&res)?;
+            let du = j.transpose() * z;
+            let size = du.amax();
+            if !size.is_finite() || (it > 3 && size > 0.5 * last) {
+                return None;
+            }
+            u -= du;
+            last = size;
+            if size < self.settings.newton_tol {
+                // The Jacobian of this iterate serves for the tangent: the last update is below
+                // the tolerance, so re-evaluating it would change the tangent by as little.
+                return Some((u, it, j));
+            }
+        }
+        None
+    }
+
+    /// Bordered corrector at arc length `h` from `u0` along `t0`: solves `rho = 0`,
+    /// `t0 . (u - u0) = h` (used to place events exactly).
+    pub fn correct_on_arc(&self, u0: &DVector<f64>, t0: &DVector<f64>, h: f64) -> Option<DVector<f64>> {
+        let m = u0.len() - 1;
+        let mut u = u0 + t0 * h;
+        for _ in 0..30 {
+            let (res, j) = self.scaled_system(&u);
+            let mut a = DMatrix::zeros(m + 1, m + 1);
+            a.view_mut((0, 0), (m, m + 1)).copy_from(&j);
+            for c in 0..=m {
+                a[(m, c)] = t0[c];
+            }
+            let mut b = DVector::zeros(m + 1);
+            b.rows_mut(0, m).copy_from(&res);
+            b[m] = t0.dot(&(&u - u0)) - h;
+            let du = a.lu().solve(&b)?;
+            u -= &du;
+            if du.amax() < 1e-13 {
+                return Some(u);
+            }
+        }
+        None
+    }
+
+    /// Newton at a fixed frequency (Eq. 22) from a guess.
+    pub fn newton_at_fixed_w(&self, xi0: &DVector<f64>, w: f64) -> Option<(DVector<f64>, usize)> {
+        let mut xi = xi0.clone();
+        for it in 1..=50 {
+            let lin = self.problem.linearise(&xi, w);
+            self.jacobians.set(self.jacobians.get() + 1);
+            let dx = lin.d_xi.lu().solve(&lin.residual)?;
+            if nonfinite(&dx) {
+                return None;
+            }
+            xi -= &dx;
+            let rel = dx.iter().zip(self.scales.xi.iter()).map(|(d, s)| (d / s).abs()).fold(0.0, f64::max);
+            if rel < 1e-12 {
+                return Some((xi, it));
+            }
+        }
+        None
+    }
+
+    pub fn point(&self, u: &DVector<f64>, tangent: DVector<f64>, step: f64, newton_iters: usize) -> BranchPoint {
+        let (xi, w) = self.from_scaled(u);
+        let x_pp_m = self.problem.mount_amplitude_pp(&xi);
+        BranchPoint { w, xi, x_pp_m, tangent, step, newton_iters }
+    }
+
+    pub fn scaled_of(&self, p: &BranchPoint) -> DVector<f64> {
+        self.to_scaled(&p.xi, p.w)
+    }
+
+    /// Locates a root of `event(point)` between branch points `a` and `b` (signs differ) along
+    /// the arc, by the Illinois method on the arc length from `a`.
+    pub fn locate_event(
+        &self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        event: &dyn Fn(&Tracer, &BranchPoint) -> f64,
+    ) -> Option<BranchPoint> {
+        let ua = self.scaled_of(a);
+        let ub = self.scaled_of(b);
+        let t0 = a.tangent.clone();
+        let h1 = t0.dot(&(&ub - &ua));
+        if h1 <= 0.0 {
+            return None;
+        }
+        let eval = |h: f64| -> Option<(f64, BranchPoint)> {
+            let u = self.correct_on_arc(&ua, &t0, h)?;
+            let t = self.tangent_at(&u, &t0);
+            let p = self.point(&u, t, h, 0);
+            Some((event(self, &p), p))
+        };
+        let (mut lo, mut glo) = (0.0, event(self, a));
+        let (mut hi, mut ghi) = (h1, event(self, b));
+        if glo == 0.0 {
+            return Some(a.clone());
+        }
+        if glo.signum() == ghi.signum() {
+            return None;
+        }
+        let mut best = b.clone();
+        let mut side = 0;
+        for _ in 0..80 {
+            let h = (lo * ghi - hi * glo) / (ghi - glo);
+            let (g, p) = eval(h)?;
+            best = p;
+            if g == 0.0 {
+                break;
+            }
+            if g.signum() == glo.signum() {
+                lo = h;
+                glo = g;
+                if side == -1 {
+                    ghi *= 0.5;
+                }
+                side = -1;
+            } else {
+                hi = h;
+                ghi = g;
+                if side == 1 {
+                    glo *= 0.5;
+                }
+                side = 1;
+            }
+            if (hi - lo).abs() < 1e-14 * h1 {
+                break;
+            }
+        }
+        Some(best)
+    }
+
+    pub fn jacobian_evaluations(&self) -> usize {
+        self.jacobians.get()
+    }
+}

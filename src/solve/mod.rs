@@ -1,0 +1,8 @@
+//! The solver layer: the one-term HBM engine with its analytic Jacobians, linear responses at a
+//! frozen amplitude, the fixed-amplitude level set `G(w, X) = F` (the second, independent
+//! solver) and pseudo-arclength continuation with its settings, tracer, events and observer.
+
+pub mod continuation;
+pub mod hbm;
+pub mod levelset;
+pub mod linear;
