@@ -62,8 +62,12 @@ impl PanelContext<'_> {
         self.workspace.model(self.scenario, &self.model_spec, &self.field)
     }
 
+    /// A solver's error as the panel's (an interrupted solve is the run's Ctrl-C).
     pub fn analysis_error(&self, error: AnalysisError) -> FigureError {
-        FigureError::Analysis { path: self.path(), panel: self.spec.id.clone(), error }
+        match error {
+            AnalysisError::Interrupted { .. } => FigureError::Cancelled { path: self.path() },
+            error => FigureError::Analysis { path: self.path(), panel: self.spec.id.clone(), error },
+        }
     }
 
     /// A warning in the figure's notes that the observer also sees now.
