@@ -27,20 +27,39 @@ pub enum AnalysisError {
     Interrupted { freq_hz: f64, force_n: f64 },
 }
 
-/// The largest mount amplitude on a sweep (refined maxima and the end points), with its frequency.
-pub fn sweep_x_max(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings) -> (f64, f64) {
-    let mut best = (f64::NAN, 0.0);
+/// The largest mount amplitude on a sweep, where it is, and whether it was placed exactly.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct XMax {
+    pub freq_hz: f64,
+    pub x_pp_m: f64,
+    /// `false` when the event refinement failed at that maximum and the largest computed point
+    /// stands in (a lower bound).
+    pub refined: bool,
+}
+
+/// The largest mount amplitude on a sweep: the refined local maxima and the end points (exact
+/// points of the branch); a maximum whose refinement failed counts with its largest computed
+/// point and says so.
+pub fn sweep_x_max_checked(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings) -> XMax {
+    let mut best = XMax { freq_hz: f64::NAN, x_pp_m: 0.0, refined: true };
     for p in [s.points.first(), s.points.last()].into_iter().flatten() {
-        if p.x_pp_m > best.1 {
-            best = (p.freq_hz(), p.x_pp_m);
+        if p.x_pp_m > best.x_pp_m {
+            best = XMax { freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m, refined: true };
         }
     }
     for m in local_maxima(problem, s, &problem.system.amplitude, settings) {
-        if m.x_pp_m > best.1 {
-            best = (m.freq_hz, m.x_pp_m);
+        if m.x_pp_m > best.x_pp_m {
+            best = XMax { freq_hz: m.freq_hz, x_pp_m: m.x_pp_m, refined: m.refined };
         }
     }
     best
+}
+
+/// The largest mount amplitude on a sweep (refined maxima and the end points), with its
+/// frequency: `(freq_hz, x_pp_m)` of [`sweep_x_max_checked`].
+pub fn sweep_x_max(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings) -> (f64, f64) {
+    let m = sweep_x_max_checked(problem, s, settings);
+    (m.freq_hz, m.x_pp_m)
 }
 
 /// The solution of the inverse problem.
@@ -237,6 +256,10 @@ pub struct IsolatedBranch {
     pub continuation_stop: Option<String>,
 }
 
+/// The largest relative disagreement of continuation and level set that a result may have and
+/// still count as checked: `|G - F| / F`, `|dX| / X` at the level-set vertices, and `X_max`.
+pub const AGREEMENT_TOLERANCE: f64 = 1e-6;
+
 /// How far the two methods disagree on the connected branch.
 #[derive(Clone, Debug, Serialize)]
 pub struct Agreement {
@@ -249,7 +272,47 @@ pub struct Agreement {
     pub worst_freq_hz: f64,
     /// `X_max` by the level set (refined peaks) relative to the continuation's.
     pub x_max_relative_difference: f64,
+    /// `X_max` by continuation and by the level set, mm p-p.
+    pub x_max_continuation_pp_mm: f64,
+    pub x_max_level_set_pp_mm: f64,
     pub vertices_compared: usize,
+    /// Every figure within [`AGREEMENT_TOLERANCE`] (and vertices were compared).
+    pub within_tolerance: bool,
+    pub tolerance: f64,
+}
+
+impl Agreement {
+    /// The disagreement when the level set has no branch from the band's start to compare with.
+    pub fn no_level_branch() -> Agreement {
+        Agreement {
+            max_level_residual: f64::NAN,
+            max_relative_x_difference: f64::NAN,
+            worst_freq_hz: f64::NAN,
+            x_max_relative_difference: f64::NAN,
+            x_max_continuation_pp_mm: f64::NAN,
+            x_max_level_set_pp_mm: f64::NAN,
+            vertices_compared: 0,
+            within_tolerance: false,
+            tolerance: AGREEMENT_TOLERANCE,
+        }
+    }
+
+    /// One line: `|G - F|/F 3.1e-14, |dX|/X 1.2e-13 (312 vertices), X_max 2.5000 / 2.5000 mm`.
+    pub fn describe(&self) -> String {
+        format!(
+            "|G - F|/F {:.1e}, |dX|/X {:.1e} ({} vertices), X_max {:.4} mm (continuation) / {:.4} mm (level set){}",
+            self.max_level_residual,
+            self.max_relative_x_difference,
+            self.vertices_compared,
+            self.x_max_continuation_pp_mm,
+            self.x_max_level_set_pp_mm,
+            if self.within_tolerance {
+                String::new()
+            } else {
+                format!(" — OUTSIDE the tolerance {:.0e}", self.tolerance)
+            }
+        )
+    }
 }
 
 /// Compares a continuation sweep with the connected level-set branch at the same force.
@@ -307,12 +370,21 @@ pub fn compare_methods(
         .map(|p| p.x_pp_m)
         .chain(ends.into_iter().flatten().map(|p| p.x_pp_m))
         .fold(0.0, f64::max);
+    let x_max_relative_difference = (xm_level - xm_cont).abs() / xm_cont;
+    let tol = AGREEMENT_TOLERANCE;
     Agreement {
         max_level_residual,
         max_relative_x_difference: worst.0,
         worst_freq_hz: worst.1,
-        x_max_relative_difference: (xm_level - xm_cont).abs() / xm_cont,
+        x_max_relative_difference,
+        x_max_continuation_pp_mm: xm_cont * 1e3,
+        x_max_level_set_pp_mm: xm_level * 1e3,
         vertices_compared: compared,
+        within_tolerance: compared > 0
+            && max_level_residual <= tol
+            && worst.0 <= tol
+            && x_max_relative_difference <= tol,
+        tolerance: tol,
     }
 }
 

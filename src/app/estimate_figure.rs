@@ -198,6 +198,7 @@ pub fn fit_figure(spectra: &Spectra, est: &Estimate) -> Result<FitFigure, MountE
         markdown,
         summary,
         warnings: est.warnings.clone(),
+        checks: Vec::new(),
     };
     Ok(FitFigure { figure, mount, misfits })
 }

@@ -80,6 +80,7 @@ pub fn compute_figure(
         markdown: format!("# {}\n\n{}\n\n", scenario.title, scenario.caption),
         summary: json!({ "id": scenario.id, "title": scenario.title, "panels": [] }),
         warnings: Vec::new(),
+        checks: Vec::new(),
     };
     let path = scenario.source.display().to_string();
     for (index, spec) in scenario.panels.iter().enumerate() {
@@ -107,6 +108,7 @@ pub fn compute_figure(
         summary.as_object_mut().expect("an object").extend(out.summary);
         fig.summary["panels"].as_array_mut().expect("an array").push(summary);
         fig.warnings.extend(out.warnings);
+        fig.checks.extend(out.checks);
         if let Some(pic) = out.level_set {
             // Panels of one figure often draw the same forces: one picture for them.
             let same_forces = |p: &LevelSetPicture| {
@@ -121,6 +123,9 @@ pub fn compute_figure(
             fig.panels.push(p);
         }
     }
+    if !fig.checks.is_empty() {
+        fig.markdown.push_str(&checks_markdown(&fig.checks));
+    }
     if !fig.warnings.is_empty() {
         fig.markdown.push_str("## Warnings\n\n");
         for w in &fig.warnings {
@@ -133,6 +138,31 @@ pub fn compute_figure(
     );
     observer.figure_done(&fig);
     Ok(fig)
+}
+
+/// Every nonlinear curve against the level set, one line each.
+fn checks_markdown(checks: &[crate::figure::CurveCheck]) -> String {
+    let bad = checks.iter().filter(|c| !c.within_tolerance).count();
+    let mut md = format!(
+        "## Checked against the level set\n\nEvery nonlinear curve against the independent fixed-amplitude level set G(w, X) = F at its force (tolerance {:.0e}): {} of {} within it.\n\n| curve | max abs(G - F)/F | max abs(dX)/X at the level-set vertices | X_max continuation (mm p-p) | X_max level set (mm p-p) | |\n|---|---|---|---|---|---|\n",
+        crate::analysis::AGREEMENT_TOLERANCE,
+        checks.len() - bad,
+        checks.len()
+    );
+    for c in checks {
+        let _ = writeln!(
+            md,
+            "| {} | {:.1e} | {:.1e} | {:.6} | {:.6} | {} |",
+            c.curve,
+            c.max_level_residual,
+            c.max_relative_x_difference,
+            c.x_max_continuation_pp_mm,
+            c.x_max_level_set_pp_mm,
+            if c.within_tolerance { "ok" } else { "**outside**" }
+        );
+    }
+    md.push('\n');
+    md
 }
 
 /// Targets beyond the amplitudes where the fitted parameters stay positive are input errors;

@@ -6,14 +6,17 @@
 
 use super::scenario::{ModelSpec, Scenario};
 use super::FigureError;
-use crate::analysis::{force_for_x_max_observed, isolated_branches, sweep_x_max, AnalysisError, IsolatedBranch};
+use crate::analysis::{
+    compare_methods, force_for_x_max_observed, isolated_branches, sweep_x_max_checked, Agreement, AnalysisError,
+    IsolatedBranch,
+};
 use crate::figure::RunObserver;
 use crate::model::mount::QuasiLinearMount;
 use crate::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
 use crate::model::table::{paper_table, MountKind, MountTable};
 use crate::solve::continuation::{sweep, ContinuationSettings, Observer, StepRecord, Sweep};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::{GridSettings, LevelGrid};
+use crate::solve::levelset::{BranchKind, GridSettings, LevelBranch, LevelGrid};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
@@ -34,6 +37,10 @@ pub struct Solution {
     pub sweep: Sweep,
     pub x_max_pp_m: f64,
     pub x_max_freq_hz: f64,
+    /// `false` when the refinement of the maximum failed and a computed point stands in.
+    pub x_max_refined: bool,
+    /// The curve checked against the level set at the same force (the second solver).
+    pub agreement: Agreement,
 }
 
 /// Caches models, level grids and solutions across the panels and figures of a run.
@@ -80,19 +87,6 @@ fn solution_key(model: &Model, settings: &ContinuationSettings, level: f64, targ
 }
 
 /// Isolated branches at `force`: found by the level set, traced by continuation.
-fn isolated_of(
-    system: &System,
-    settings: &ContinuationSettings,
-    grid: &LevelGrid,
-    force: f64,
-    x_max_pp_m: f64,
-) -> Vec<IsolatedBranch> {
-    let branches = grid.branches(system, force);
-    let mut iso = isolated_branches(system, force, &branches, x_max_pp_m);
-    crate::analysis::trace_isolated_branches(system, force, settings, &mut iso);
-    iso
-}
-
 fn isolated_key(model: &Model, settings: &ContinuationSettings, force: f64) -> String {
     format!("{}|{}|{}|{force}", model.key, settings.freq_from_hz, settings.freq_to_hz)
 }
@@ -111,8 +105,43 @@ fn solve_case(
         let r = force_for_x_max_observed(system, level * 1e-3, settings, observer)?;
         (r.force, r.sweep)
     };
-    let (x_max_freq_hz, x_max_pp_m) = sweep_x_max(&HbmProblem::new(system, force), &sw, settings);
-    Ok(Solution { force, sweep: sw, x_max_pp_m, x_max_freq_hz })
+    let xm = sweep_x_max_checked(&HbmProblem::new(system, force), &sw, settings);
+    Ok(Solution {
+        force,
+        sweep: sw,
+        x_max_pp_m: xm.x_pp_m,
+        x_max_freq_hz: xm.freq_hz,
+        x_max_refined: xm.refined,
+        agreement: Agreement::no_level_branch(),
+    })
+}
+
+/// Checks a solved case against the level set at its force (its connected branch), and finds
+/// the isolated branches there when asked.
+fn check_case(
+    system: &System,
+    settings: &ContinuationSettings,
+    grid: &LevelGrid,
+    sol: &mut Solution,
+    with_isolated: bool,
+) -> Option<Vec<IsolatedBranch>> {
+    let branches = grid.branches(system, sol.force);
+    let problem = HbmProblem::new(system, sol.force);
+    if let Some(connected) = branches.iter().find(|b| b.kind == BranchKind::Connected) {
+        sol.agreement = compare_methods(&problem, &sol.sweep, connected, settings);
+    }
+    with_isolated.then(|| isolated_from(system, settings, &branches, sol))
+}
+
+fn isolated_from(
+    system: &System,
+    settings: &ContinuationSettings,
+    branches: &[LevelBranch],
+    sol: &Solution,
+) -> Vec<IsolatedBranch> {
+    let mut iso = isolated_branches(system, sol.force, branches, sol.x_max_pp_m);
+    crate::analysis::trace_isolated_branches(system, sol.force, settings, &mut iso);
+    iso
 }
 
 impl Workspace {
@@ -206,7 +235,7 @@ impl Workspace {
         if missing.is_empty() {
             return;
         }
-        let grid = with_isolated.then(|| self.grid(model, settings));
+        let grid = self.grid(model, settings);
         let mut jobs = Vec::new();
         for (l, k) in missing {
             let (tx, rx) = channel();
@@ -217,14 +246,11 @@ impl Workspace {
         std::thread::spawn(move || {
             jobs.into_par_iter().for_each(|(l, tx)| {
                 let mut forward = Forward { tx: tx.clone(), cancel: cancel.clone() };
-                let r = solve_case(&model.system, &settings, l, target_is_force, &mut forward);
-                let iso = match (&r, &grid) {
-                    (Ok(sol), Some(grid)) => Some((
-                        isolated_key(&model, &settings, sol.force),
-                        isolated_of(&model.system, &settings, grid, sol.force, sol.x_max_pp_m),
-                    )),
-                    _ => None,
-                };
+                let mut r = solve_case(&model.system, &settings, l, target_is_force, &mut forward);
+                let iso = r.as_mut().ok().and_then(|sol| {
+                    let iso = check_case(&model.system, &settings, &grid, sol, with_isolated)?;
+                    Some((isolated_key(&model, &settings, sol.force), iso))
+                });
                 let _ = tx.send(Message::Done(Box::new((r, iso))));
             });
         });
@@ -283,7 +309,7 @@ impl Workspace {
             return v.clone();
         }
         let grid = self.grid(model, settings);
-        let iso = isolated_of(&model.system, settings, &grid, sol.force, sol.x_max_pp_m);
+        let iso = isolated_from(&model.system, settings, &grid.branches(&model.system, sol.force), sol);
         let v = Arc::new(iso);
         self.isolated.insert(key, v.clone());
         v

@@ -135,6 +135,22 @@ pub struct Figure {
     /// The same numbers for scripts.
     pub summary: serde_json::Value,
     pub warnings: Vec<String>,
+    /// Every nonlinear curve's check against the second solver (the level set).
+    pub checks: Vec<CurveCheck>,
+}
+
+/// How one nonlinear curve agrees with the level set at its force.
+#[derive(Clone, Debug, Serialize)]
+pub struct CurveCheck {
+    /// `Fig. 8(a) Xc/Fc X_max = 1.5 mm p-p`
+    pub curve: String,
+    /// Largest `|G - F| / F` over the curve's points.
+    pub max_level_residual: f64,
+    /// Largest `|dX| / X` of a level-set vertex against the curve.
+    pub max_relative_x_difference: f64,
+    pub x_max_continuation_pp_mm: f64,
+    pub x_max_level_set_pp_mm: f64,
+    pub within_tolerance: bool,
 }
 
 /// Splits a curve into pieces that each run one way in `x` (at every reversal the shared point

@@ -15,7 +15,19 @@ pub struct TerminalProgress {
     quiet: bool,
     /// On a terminal one status line is rewritten; in a log every curve gets its own line.
     tty: bool,
-    pub rows: Vec<(String, String, usize, usize, f64)>,
+    pub rows: Vec<Row>,
+}
+
+/// One figure in the summary table.
+pub struct Row {
+    pub id: String,
+    pub title: String,
+    pub panels: usize,
+    pub curves: usize,
+    pub ms: f64,
+    /// Nonlinear curves checked against the level set, and how many of them fail the check.
+    pub checked: usize,
+    pub disagree: usize,
 }
 
 impl TerminalProgress {
@@ -33,12 +45,30 @@ impl TerminalProgress {
     }
 
     pub fn summary(&self) -> String {
-        let mut s = String::from("figure     panels  curves   time (ms)  title\n");
-        for (id, title, panels, curves, ms) in &self.rows {
-            s.push_str(&format!("{id:<10} {panels:>6}  {curves:>6}  {ms:>10.1}  {title}\n"));
+        let mut s = String::from("figure     panels  curves   time (ms)  level-set check  title\n");
+        for r in &self.rows {
+            let check = match (r.checked, r.disagree) {
+                (0, _) => "-".to_string(),
+                (n, 0) => format!("{n}/{n} agree"),
+                (n, d) => format!("{d} of {n} DISAGREE"),
+            };
+            s.push_str(&format!(
+                "{:<10} {:>6}  {:>6}  {:>10.1}  {check:<15}  {}\n",
+                r.id, r.panels, r.curves, r.ms, r.title
+            ));
         }
-        s.push_str(&format!("total: {:.2} s\n", self.started.elapsed().as_secs_f64()));
+        let (checked, disagree) = (self.rows.iter().map(|r| r.checked).sum::<usize>(), self.disagreements());
+        s.push_str(&format!(
+            "total: {:.2} s; {checked} nonlinear curves checked against the level set, {disagree} outside the tolerance {:.0e}\n",
+            self.started.elapsed().as_secs_f64(),
+            crate::analysis::AGREEMENT_TOLERANCE
+        ));
         s
+    }
+
+    /// Nonlinear curves whose check against the level set failed, over the whole run.
+    pub fn disagreements(&self) -> usize {
+        self.rows.iter().map(|r| r.disagree).sum()
     }
 }
 
@@ -79,6 +109,14 @@ impl RunObserver for TerminalProgress {
         if !self.quiet {
             eprintln!("{}  done: {} curves in {ms:.0} ms{:60}", if self.tty { "\r" } else { "" }, self.curves, "");
         }
-        self.rows.push((figure.id.clone(), figure.title.clone(), figure.panels.len(), self.curves, ms));
+        self.rows.push(Row {
+            id: figure.id.clone(),
+            title: figure.title.clone(),
+            panels: figure.panels.len(),
+            curves: self.curves,
+            ms,
+            checked: figure.checks.len(),
+            disagree: figure.checks.iter().filter(|c| !c.within_tolerance).count(),
+        });
     }
 }

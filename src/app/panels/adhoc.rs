@@ -28,6 +28,9 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let context = format!("{} X_max = {x} mm p-p", cx.title);
     let solved = cx.workspace.solve(&model, &cx.settings, x, false, &context, cx.observer);
     let sol = solved.as_ref().as_ref().map_err(|e| cx.analysis_error(e.clone()))?;
+    let mut out = PanelOutput::default();
+    let agreement = cx.check(&mut out, context, sol);
+    out.summary.insert("agreement".into(), agreement);
     let pts = sweep_curve(system, sol, &sel, Quantity::Magnitude);
     let line = |name: &str, label: &str, role, style, colour, pieces| Series {
         name: name.into(),
@@ -59,7 +62,6 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         cx,
     );
     let nl: Vec<(f64, f64)> = nl_max.iter().map(|m| (m.freq_hz, 0.5 * m.amplitude_pp_m / sol.force)).collect();
-    let mut out = PanelOutput::default();
     let _ = writeln!(out.markdown, "X_max = {x} mm p-p: F = {:.3} N. Kelvin–Voigt constants from K(w*, X_max) at the nonlinear peak w* = {f_star:.3} Hz: k = {:.1} N/mm, c = {:.1} N s/m.\n", sol.force, k * 1e-3, c);
     let rows = peak_table(&mut out.markdown, &nl, &[("K(w)", &kw), ("Kelvin–Voigt", &kvp)]);
     out.summary.insert("force_n".into(), json!(sol.force));

@@ -92,6 +92,7 @@ fn backbone_points(
                 continue;
             }
         };
+        cx.check(out, context.clone(), sol);
         if !sol.sweep.stop.is_completed() {
             let why = sol.sweep.stop.describe();
             cx.warn(

@@ -2,13 +2,14 @@
 //! converges, order by order), and the same case swept down instead of up and in mN and mm.
 
 use super::{PanelBuilder, PanelContext, PanelOutput};
-use crate::analysis::{largest_converging_force, sweep_x_max};
+use crate::analysis::{compare_methods, largest_converging_force, level_grid_for, sweep_x_max, Agreement};
 use crate::app::scenario::ModelSpec;
 use crate::app::FigureError;
 use crate::figure::{Axis, LineStyle, Series, SeriesRole};
 use crate::model::system::System;
 use crate::solve::continuation::{sweep, ContinuationSettings, NoObserver, Sweep};
 use crate::solve::hbm::HbmProblem;
+use crate::solve::levelset::BranchKind;
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 
@@ -105,6 +106,11 @@ fn direction_and_units(cx: &mut PanelContext, out: &mut PanelOutput) -> Result<(
             return Ok(());
         }
     };
+    // The swept-up curve against the level set; the other two are the same curve, compared
+    // with it below (the level-set grid is laid out in SI, so the mN/mm system is not gridded).
+    let a = level_set_agreement(&m.system, force, &u, &settings);
+    let v = cx.check_agreement(out, format!("{} F = {force} N, n = 3, swept up", cx.title), &a);
+    out.summary.insert("agreement_up".into(), v);
     let xm =
         |sys: &System, sw: &Sweep, st: &ContinuationSettings, f: f64| sweep_x_max(&HbmProblem::new(sys, f), sw, st);
     let a = xm(&m.system, &u, &settings, force);
@@ -117,4 +123,14 @@ fn direction_and_units(cx: &mut PanelContext, out: &mut PanelOutput) -> Result<(
     );
     out.summary.insert("direction_and_units".into(), json!({"force_n": force, "up": a, "down": bd, "scaled_mm": c}));
     Ok(())
+}
+
+/// A sweep against the level set of its own system and band (a fresh grid: the scaled system
+/// of the units check is not a model of the run).
+fn level_set_agreement(system: &System, force: f64, sweep: &Sweep, settings: &ContinuationSettings) -> Agreement {
+    let branches = level_grid_for(system, settings).branches(system, force);
+    match branches.iter().find(|b| b.kind == BranchKind::Connected) {
+        Some(connected) => compare_methods(&HbmProblem::new(system, force), sweep, connected, settings),
+        None => Agreement::no_level_branch(),
+    }
 }

@@ -15,8 +15,8 @@ pub mod stiffness;
 use super::scenario::{ModelSpec, PanelKind, PanelSpec, Quantity, Scenario};
 use super::workspace::{Model, Solution, Workspace};
 use super::FigureError;
-use crate::analysis::AnalysisError;
-use crate::figure::{Axis, LevelSetPicture, Panel, RunObserver, Series};
+use crate::analysis::{Agreement, AnalysisError};
+use crate::figure::{Axis, CurveCheck, LevelSetPicture, Panel, RunObserver, Series};
 use crate::model::system::System;
 use crate::solve::continuation::ContinuationSettings;
 use crate::solve::hbm::HbmProblem;
@@ -50,6 +50,8 @@ pub struct PanelOutput {
     /// Left-out curves, stops and extrapolations, for the figure's notes.
     pub warnings: Vec<String>,
     pub level_set: Option<LevelSetPicture>,
+    /// The panel's nonlinear curves checked against the level set.
+    pub checks: Vec<CurveCheck>,
 }
 
 impl PanelContext<'_> {
@@ -68,6 +70,32 @@ impl PanelContext<'_> {
             AnalysisError::Interrupted { .. } => FigureError::Cancelled { path: self.path() },
             error => FigureError::Analysis { path: self.path(), panel: self.spec.id.clone(), error },
         }
+    }
+
+    /// Files a solved curve's check against the level set (a warning when it fails, or when
+    /// its maximum could not be placed exactly) and returns its JSON for the panel's summary.
+    pub fn check(&mut self, out: &mut PanelOutput, curve: String, sol: &Solution) -> Value {
+        if !sol.x_max_refined {
+            let w = format!("{curve}: the maximum X_max = {:.4} mm p-p could not be placed exactly (refined: false); the largest computed point stands in", sol.x_max_pp_m * 1e3);
+            self.warn(out, w);
+        }
+        self.check_agreement(out, curve, &sol.agreement)
+    }
+
+    /// Files a curve's agreement with the level set; a warning when it is outside the tolerance.
+    pub fn check_agreement(&mut self, out: &mut PanelOutput, curve: String, a: &Agreement) -> Value {
+        if !a.within_tolerance {
+            self.warn(out, format!("{curve}: continuation and level set disagree: {}", a.describe()));
+        }
+        out.checks.push(CurveCheck {
+            curve,
+            max_level_residual: a.max_level_residual,
+            max_relative_x_difference: a.max_relative_x_difference,
+            x_max_continuation_pp_mm: a.x_max_continuation_pp_mm,
+            x_max_level_set_pp_mm: a.x_max_level_set_pp_mm,
+            within_tolerance: a.within_tolerance,
+        });
+        serde_json::to_value(a).expect("plain numbers")
     }
 
     /// A warning in the figure's notes that the observer also sees now.

@@ -118,7 +118,12 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
     if cx.spec.maxima && st.quantity != Quantity::Phase {
         push_maxima(cx, st, i, level, &lab, sol, &maxima);
     }
+    let agreement = cx.check(&mut st.out, context, sol);
     record_level(st, i, &lab, sol, &maxima, &isolated);
+    if let Some(Value::Object(row)) = st.rows.last_mut() {
+        row.insert("agreement".into(), agreement);
+        row.insert("x_max_refined".into(), json!(sol.x_max_refined));
+    }
     Ok(())
 }
 

@@ -223,6 +223,7 @@ pub fn json_document(fig: &Figure, files: &[String]) -> serde_json::Value {
         "caption": fig.caption,
         "summary": fig.summary,
         "warnings": fig.warnings,
+        "agreement": fig.checks,
         "panels": panels,
         "level_sets": level_sets,
         "files": files,

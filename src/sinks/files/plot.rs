@@ -1442,6 +1442,7 @@ pub fn level_set_figure(fig: &Figure) -> Option<Figure> {
         markdown: String::new(),
         summary: serde_json::Value::Null,
         warnings: Vec::new(),
+        checks: Vec::new(),
     })
 }
 
@@ -1498,6 +1499,7 @@ mod tests {
             markdown: String::new(),
             summary: serde_json::Value::Null,
             warnings: vec![],
+            checks: Vec::new(),
         };
         assert_eq!(panel_heading(&fig, &p), "(b) Xc/Fe");
         let named = Panel { title: "Fig. 8, Table 2: polynomial coefficients".into(), ..p.clone() };

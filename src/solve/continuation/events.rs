@@ -34,6 +34,9 @@ pub struct Maximum {
     /// Mount amplitude there, m p-p.
     pub x_pp_m: f64,
     pub index: usize,
+    /// Placed exactly on the arc; `false` where the event could not be located and the larger
+    /// of the two computed points that bracket it stands in.
+    pub refined: bool,
 }
 
 /// All local maxima of the amplitude of `selector . q` along a sweep, placed exactly.
@@ -50,15 +53,23 @@ pub fn local_maxima(
         let (a, b) = (&sweep.points[i], &sweep.points[i + 1]);
         let (ga, gb) = (event(&tracer, a), event(&tracer, b));
         if ga > 0.0 && gb <= 0.0 {
-            let p = if gb == 0.0 { Some(b.clone()) } else { tracer.locate_event(a, b, &event) };
-            if let Some(p) = p {
-                out.push(Maximum {
-                    freq_hz: p.freq_hz(),
-                    amplitude_pp_m: problem.amplitude_pp(&p.xi, selector),
-                    x_pp_m: p.x_pp_m,
-                    index: i,
-                });
-            }
+            let located = if gb == 0.0 { Some(b.clone()) } else { tracer.locate_event(a, b, &event) };
+            let refined = located.is_some();
+            let p = located.unwrap_or_else(|| {
+                let amp = |p: &BranchPoint| problem.amplitude_pp(&p.xi, selector);
+                if amp(a) >= amp(b) {
+                    a.clone()
+                } else {
+                    b.clone()
+                }
+            });
+            out.push(Maximum {
+                freq_hz: p.freq_hz(),
+                amplitude_pp_m: problem.amplitude_pp(&p.xi, selector),
+                x_pp_m: p.x_pp_m,
+                index: i,
+                refined,
+            });
         }
     }
     out

@@ -138,6 +138,9 @@ pub struct TurningPoint {
     pub x_pp_mm: f64,
     /// Index of the branch point just before it.
     pub after_index: usize,
+    /// Placed exactly on the arc; `false` where it could not be located and the bracketing
+    /// point with the smaller frequency slope stands in.
+    pub refined: bool,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -383,13 +386,17 @@ impl Follow<'_, '_, '_> {
         let last = self.points.last().unwrap();
         if last.tangent[m] * p.tangent[m] < 0.0 {
             let i = self.points.len() - 1;
-            if let Some(tp) = tracer.locate_event(&self.points[i], &p, &turning_event) {
-                self.turning_points.push(TurningPoint {
-                    freq_hz: tp.freq_hz(),
-                    x_pp_mm: tp.x_pp_m * 1e3,
-                    after_index: i,
-                });
-            }
+            let located = tracer.locate_event(&self.points[i], &p, &turning_event);
+            let refined = located.is_some();
+            let slope = |q: &BranchPoint| q.tangent[m].abs();
+            let before = &self.points[i];
+            let tp = located.unwrap_or_else(|| if slope(before) <= slope(&p) { before.clone() } else { p.clone() });
+            self.turning_points.push(TurningPoint {
+                freq_hz: tp.freq_hz(),
+                x_pp_mm: tp.x_pp_m * 1e3,
+                after_index: i,
+                refined,
+            });
         }
         self.points.push(p);
         if iters <= 3 {

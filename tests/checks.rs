@@ -1,0 +1,80 @@
+//! Every result checked: each nonlinear curve of every shipped figure carries its agreement with
+//! the level set, within the stated tolerance, in the figure's JSON and markdown; a curve that
+//! disagrees is marked.
+
+use mountfrf::analysis::{compare_methods, level_grid_for, AGREEMENT_TOLERANCE};
+use mountfrf::app::scenario::Scenario;
+use mountfrf::app::{compute_figure, Workspace};
+use mountfrf::figure::NoRunObserver;
+use mountfrf::model::reference;
+use mountfrf::model::system::ForceOn;
+use mountfrf::solve::continuation::{sweep, ContinuationSettings, NoObserver};
+use mountfrf::solve::hbm::HbmProblem;
+use mountfrf::solve::levelset::BranchKind;
+use std::path::Path;
+
+#[test]
+fn every_nonlinear_curve_of_the_paper_agrees_with_the_level_set() {
+    let mut ws = Workspace::default();
+    let mut total = 0;
+    for (path, text) in mountfrf::app::paper::SCENARIOS {
+        let scenario = Scenario::from_toml_str(text, Path::new(path)).unwrap();
+        let fig = compute_figure(&scenario, &mut ws, &mut NoRunObserver).unwrap();
+        let has_nonlinear = scenario.panels.iter().any(|p| {
+            use mountfrf::app::scenario::PanelKind::*;
+            matches!(p.kind, Nonlinear | AdHoc | Backbone | Convergence)
+        });
+        assert_eq!(has_nonlinear, !fig.checks.is_empty(), "{}: checks {}", fig.id, fig.checks.len());
+        for c in &fig.checks {
+            assert!(c.within_tolerance, "{}: {} disagrees: {c:?}", fig.id, c.curve);
+            assert!(c.max_level_residual < AGREEMENT_TOLERANCE && c.max_relative_x_difference < AGREEMENT_TOLERANCE);
+            let dx = (c.x_max_continuation_pp_mm / c.x_max_level_set_pp_mm - 1.0).abs();
+            assert!(dx < AGREEMENT_TOLERANCE, "{}: X_max {dx:e}", c.curve);
+        }
+        if !fig.checks.is_empty() {
+            assert!(fig.markdown.contains("## Checked against the level set"), "{}", fig.id);
+            let json = mountfrf::sinks::files::export::json_document(&fig, &[]);
+            assert_eq!(json["agreement"].as_array().unwrap().len(), fig.checks.len());
+        }
+        total += fig.checks.len();
+    }
+    // 5 levels x 4 panels (Fig. 8) and so on: well over a hundred curves in all.
+    assert!(total > 100, "{total} curves checked");
+}
+
+#[test]
+fn each_level_row_of_a_nonlinear_panel_carries_its_agreement() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/fig9.toml");
+    let fig =
+        compute_figure(&Scenario::from_file(&path).unwrap(), &mut Workspace::default(), &mut NoRunObserver).unwrap();
+    let panels = fig.summary["panels"].as_array().unwrap();
+    let rows: Vec<_> = panels.iter().flat_map(|p| p["levels"].as_array().cloned().unwrap_or_default()).collect();
+    assert!(rows.len() >= 10);
+    for r in rows.iter().filter(|r| r["reachable"] == true) {
+        let a = &r["agreement"];
+        assert!(a["max_level_residual"].as_f64().unwrap() < 1e-10, "{r}");
+        assert!(a["within_tolerance"].as_bool().unwrap());
+        assert_eq!(r["x_max_refined"], true);
+    }
+}
+
+#[test]
+fn a_curve_off_the_level_set_is_marked() {
+    let system = reference::system_b(3, ForceOn::Engine);
+    let settings = ContinuationSettings::default();
+    let force = 150.0;
+    let mut s = sweep(&HbmProblem::new(&system, force), &settings, &mut NoObserver).unwrap();
+    let branches = level_grid_for(&system, &settings).branches(&system, force);
+    let connected = branches.iter().find(|b| b.kind == BranchKind::Connected).unwrap();
+    let good = compare_methods(&HbmProblem::new(&system, force), &s, connected, &settings);
+    assert!(good.within_tolerance, "{}", good.describe());
+    // The same branch with every amplitude 1 % too large: no longer on G = F.
+    for p in &mut s.points {
+        p.xi *= 1.01;
+        p.x_pp_m *= 1.01;
+    }
+    let bad = compare_methods(&HbmProblem::new(&system, force), &s, connected, &settings);
+    assert!(!bad.within_tolerance);
+    assert!(bad.max_level_residual > 5e-3, "{}", bad.describe());
+    assert!(bad.describe().contains("OUTSIDE the tolerance"));
+}
