@@ -18,7 +18,12 @@ fn main() -> anyhow::Result<()> {
     let system = system_b(3, ForceOn::Engine);
     let settings = ContinuationSettings::default();
     println!("{}", system.name);
-    println!("band {} .. {} Hz, target X_max = {} mm p-p", settings.freq_from_hz, settings.freq_to_hz, X_MAX_PP_M * 1e3);
+    println!(
+        "band {} .. {} Hz, target X_max = {} mm p-p",
+        settings.freq_from_hz,
+        settings.freq_to_hz,
+        X_MAX_PP_M * 1e3
+    );
 
     // The inverse problem: the force whose connected branch peaks at X_max.
     let solved = force_for_x_max(&system, X_MAX_PP_M, &settings)?;
