@@ -78,3 +78,41 @@ fn a_curve_off_the_level_set_is_marked() {
     assert!(bad.max_level_residual > 5e-3, "{}", bad.describe());
     assert!(bad.describe().contains("OUTSIDE the tolerance"));
 }
+
+#[test]
+fn isolated_branches_at_290_n_are_checked_by_continuation() {
+    // System B, inertia track, n = 2, force on the engine, F = 290.10 N: the 400 x 180 grid joins
+    // two pieces of the connected branch near 19.97 Hz into a small loop; continuation from it
+    // runs to the band's ends, so it is not isolated. The real isolated branch (17.46-18.43 Hz)
+    // gets its maximum refined on the arc: about 2.26348 mm p-p near 17.491 Hz (its level-set
+    // vertices say 2.263393 mm at 17.4954 Hz).
+    use mountfrf::analysis::{isolated_branches, sweep_x_max, validate_isolated_branches};
+    use mountfrf::model::system::SystemKind;
+    use mountfrf::model::table::MountKind;
+    let system = reference::paper_system(SystemKind::B, MountKind::InertiaTrack, 2, ForceOn::Engine);
+    let settings = ContinuationSettings::default();
+    let force = 290.10;
+    let problem = HbmProblem::new(&system, force);
+    let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+    let (_, x_max) = sweep_x_max(&problem, &s, &settings);
+    let level = level_grid_for(&system, &settings).branches(&system, force);
+    let mut iso = isolated_branches(&system, force, &level, x_max);
+    let found_near_20 = iso.iter().any(|b| (b.max_freq_hz - 19.97).abs() < 0.1);
+    let notes = validate_isolated_branches(&system, force, &settings, &s, &mut iso);
+    assert!(iso.iter().all(|b| (b.max_freq_hz - 19.97).abs() > 0.1), "{iso:#?}");
+    if found_near_20 {
+        assert!(
+            notes.iter().any(|n| n.text.starts_with("not isolated") && n.text.contains("connected branch")),
+            "{notes:?}"
+        );
+    }
+    let real: Vec<_> = iso.iter().filter(|b| b.max_freq_hz > 17.0 && b.max_freq_hz < 18.5).collect();
+    assert_eq!(real.len(), 1, "{iso:#?}");
+    let b = real[0];
+    assert_eq!(b.method, "continuation");
+    assert!(b.max_refined);
+    assert!((b.max_x_pp_mm - 2.26348).abs() < 2e-5, "max {} mm", b.max_x_pp_mm);
+    assert!((b.max_freq_hz - 17.491).abs() < 2e-3, "at {} Hz", b.max_freq_hz);
+    assert!(b.max_x_pp_mm >= b.points.iter().map(|p| p.x_pp_m * 1e3).fold(0.0, f64::max) - 1e-9);
+    assert!(!b.turning_points.is_empty(), "a closed branch turns twice at least");
+}

@@ -48,6 +48,7 @@ fn figure(id: &str, title: &str, caption: &str, panels: Vec<Panel>) -> Figure {
         markdown: format!("# {title}\n\n| a | b |\n|---|---|\n| 1 | 2 |\n"),
         summary: serde_json::json!({ "peaks_hz": [1.5, 12.25] }),
         warnings: vec![],
+        checks: vec![],
     }
 }
 

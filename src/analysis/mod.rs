@@ -3,12 +3,15 @@
 //! the level set), the agreement of both methods, backbones, the Duffing and asymmetric
 //! comparisons (Eqs. 34-35), and the convergence study of Section 3.7.
 
+pub mod isolated;
 pub mod report;
+
+pub use isolated::{validate_isolated_branches, BranchNote};
 
 use crate::model::system::System;
 use crate::solve::continuation::{
     local_maxima, sweep, ContinuationError, ContinuationSettings, Maximum, NoObserver, Observer, StopReason, Sweep,
-    Tracer, TWO_PI,
+    Tracer, TurningPoint, TWO_PI,
 };
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{branch_mount_maxima, BranchKind, LevelBranch, LevelGrid, LevelPoint};
@@ -254,6 +257,14 @@ pub struct IsolatedBranch {
     pub continuation_max_x_pp_mm: Option<f64>,
     /// How the continuation trace ended (`the isolated branch closed on itself` ...).
     pub continuation_stop: Option<String>,
+    /// Which solver produced `points`: `level_set` (vertices), or `continuation` once traced.
+    pub method: &'static str,
+    /// The maximum is placed exactly on the arc (`false`: a level-set vertex or computed point).
+    pub max_refined: bool,
+    /// Turning points of the traced branch, placed on the arc.
+    pub turning_points: Vec<TurningPoint>,
+    /// The connected branch's `X_max` at the same force, m p-p (what `exceeds_x_max` compares).
+    pub connected_x_max_pp_m: f64,
 }
 
 /// The largest relative disagreement of continuation and level set that a result may have and
@@ -413,6 +424,10 @@ pub fn isolated_branches(
                 continuation_points: None,
                 continuation_max_x_pp_mm: None,
                 continuation_stop: None,
+                method: "level_set",
+                max_refined: false,
+                turning_points: Vec::new(),
+                connected_x_max_pp_m: x_max_pp_m,
             }
         })
         .collect()

@@ -7,8 +7,8 @@
 use super::scenario::{ModelSpec, Scenario};
 use super::FigureError;
 use crate::analysis::{
-    compare_methods, force_for_x_max_observed, isolated_branches, sweep_x_max_checked, Agreement, AnalysisError,
-    IsolatedBranch,
+    compare_methods, force_for_x_max_observed, isolated_branches, sweep_x_max_checked, validate_isolated_branches,
+    Agreement, AnalysisError, BranchNote, IsolatedBranch,
 };
 use crate::figure::RunObserver;
 use crate::model::mount::QuasiLinearMount;
@@ -49,7 +49,7 @@ pub struct Workspace {
     models: HashMap<String, Arc<Model>>,
     grids: HashMap<String, Arc<LevelGrid>>,
     solutions: HashMap<String, Arc<Result<Solution, AnalysisError>>>,
-    isolated: HashMap<String, Arc<Vec<IsolatedBranch>>>,
+    isolated: HashMap<String, Arc<IsolatedSearch>>,
     /// Cases being solved in the background, each delivering its steps as they happen and then
     /// its result on its own channel.
     pending: HashMap<String, Receiver<Message>>,
@@ -80,7 +80,7 @@ impl Observer for Forward {
 }
 
 /// A solved case and, where asked for, its isolated branches.
-type Solved = (Result<Solution, AnalysisError>, Option<(String, Vec<IsolatedBranch>)>);
+type Solved = (Result<Solution, AnalysisError>, Option<(String, IsolatedSearch)>);
 
 fn solution_key(model: &Model, settings: &ContinuationSettings, level: f64, target_is_force: bool) -> String {
     format!("{}|{}|{}|{level}|{target_is_force}", model.key, settings.freq_from_hz, settings.freq_to_hz)
@@ -124,7 +124,7 @@ fn check_case(
     grid: &LevelGrid,
     sol: &mut Solution,
     with_isolated: bool,
-) -> Option<Vec<IsolatedBranch>> {
+) -> Option<IsolatedSearch> {
     let branches = grid.branches(system, sol.force);
     let problem = HbmProblem::new(system, sol.force);
     if let Some(connected) = branches.iter().find(|b| b.kind == BranchKind::Connected) {
@@ -133,15 +133,23 @@ fn check_case(
     with_isolated.then(|| isolated_from(system, settings, &branches, sol))
 }
 
+/// The isolated branches at a solution's force: found by the level set, each checked by
+/// continuation; what was dropped or could not be traced is in `notes`.
+#[derive(Default)]
+pub struct IsolatedSearch {
+    pub branches: Vec<IsolatedBranch>,
+    pub notes: Vec<BranchNote>,
+}
+
 fn isolated_from(
     system: &System,
     settings: &ContinuationSettings,
     branches: &[LevelBranch],
     sol: &Solution,
-) -> Vec<IsolatedBranch> {
+) -> IsolatedSearch {
     let mut iso = isolated_branches(system, sol.force, branches, sol.x_max_pp_m);
-    crate::analysis::trace_isolated_branches(system, sol.force, settings, &mut iso);
-    iso
+    let notes = validate_isolated_branches(system, sol.force, settings, &sol.sweep, &mut iso);
+    IsolatedSearch { branches: iso, notes }
 }
 
 impl Workspace {
@@ -298,12 +306,7 @@ impl Workspace {
     }
 
     /// Isolated branches (level set) at a solution's force.
-    pub fn isolated(
-        &mut self,
-        model: &Model,
-        settings: &ContinuationSettings,
-        sol: &Solution,
-    ) -> Arc<Vec<IsolatedBranch>> {
+    pub fn isolated(&mut self, model: &Model, settings: &ContinuationSettings, sol: &Solution) -> Arc<IsolatedSearch> {
         let key = isolated_key(model, settings, sol.force);
         if let Some(v) = self.isolated.get(&key) {
             return v.clone();

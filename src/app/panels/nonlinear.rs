@@ -8,7 +8,7 @@ use super::{
 };
 use crate::analysis::{linear_modes_hz, nearest_mode, AnalysisError, IsolatedBranch};
 use crate::app::scenario::Quantity;
-use crate::app::workspace::{Model, Solution};
+use crate::app::workspace::{IsolatedSearch, Model, Solution};
 use crate::app::FigureError;
 use crate::figure::{monotone_pieces, LevelSetLevel, LevelSetPicture, LineStyle, Series, SeriesRole};
 use crate::solve::continuation::{local_maxima, Maximum, TWO_PI};
@@ -101,8 +101,13 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
     let isolated = if cx.spec.isolated || cx.scenario.level_set {
         cx.workspace.isolated(&st.model, &cx.settings, sol)
     } else {
-        Arc::new(Vec::new())
+        Arc::new(IsolatedSearch::default())
     };
+    for n in &isolated.notes {
+        let w = format!("{context}: level-set loop at {:.3} Hz, X = {:.4} mm p-p: {}", n.freq_hz, n.x_pp_mm, n.text);
+        cx.warn(&mut st.out, w);
+    }
+    let isolated = &isolated.branches;
     let pts = sweep_curve(system, sol, &st.selector, st.quantity);
     let s = Series::new(format!("level_{level}"), lab.clone(), SeriesRole::Nonlinear, i, monotone_pieces(&pts));
     st.builder.push(s, cx);
@@ -111,7 +116,7 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
         cx.warn(&mut st.out, w);
     }
     if cx.spec.isolated {
-        push_isolated(cx, st, i, level, &lab, sol, &isolated);
+        push_isolated(cx, st, i, level, &lab, sol, isolated);
     }
     let problem = HbmProblem::new(system, sol.force);
     let maxima = local_maxima(&problem, &sol.sweep, &st.selector, &cx.settings);
@@ -119,7 +124,7 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
         push_maxima(cx, st, i, level, &lab, sol, &maxima);
     }
     let agreement = cx.check(&mut st.out, context, sol);
-    record_level(st, i, &lab, sol, &maxima, &isolated);
+    record_level(st, i, &lab, sol, &maxima, isolated);
     if let Some(Value::Object(row)) = st.rows.last_mut() {
         row.insert("agreement".into(), agreement);
         row.insert("x_max_refined".into(), json!(sol.x_max_refined));
@@ -226,7 +231,7 @@ fn record_level(st: &mut Levels, i: usize, lab: &str, sol: &Solution, maxima: &[
         "turning_points": sol.sweep.turning_points.iter().map(|t| json!({"freq_hz": t.freq_hz, "x_pp_mm": t.x_pp_mm})).collect::<Vec<_>>(),
         "points": sol.sweep.points.len(),
         "stop": sol.sweep.stop.describe(),
-        "isolated": isolated.iter().map(|b| json!({"max_x_pp_mm": b.max_x_pp_mm, "max_freq_hz": b.max_freq_hz, "exceeds_x_max": b.exceeds_x_max, "beyond_data_range": b.beyond_data_range, "kind": b.kind})).collect::<Vec<_>>(),
+        "isolated": isolated.iter().map(|b| json!({"max_x_pp_mm": b.max_x_pp_mm, "max_freq_hz": b.max_freq_hz, "exceeds_x_max": b.exceeds_x_max, "beyond_data_range": b.beyond_data_range, "kind": b.kind, "method": b.method, "refined": b.max_refined, "trace": b.continuation_stop, "turning_points": b.turning_points.iter().map(|t| json!({"freq_hz": t.freq_hz, "x_pp_mm": t.x_pp_mm, "refined": t.refined})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
     }));
     let mut branches: Vec<(bool, Vec<[f64; 2]>)> =
         vec![(false, sol.sweep.points.iter().map(|p| [p.freq_hz(), p.x_pp_m * 1e3]).collect())];

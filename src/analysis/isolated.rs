@@ -1,0 +1,137 @@
+//! Isolated branches checked by the first solver: a closed curve of the level set counts as an
+//! isolated branch only if continuation started on it closes on itself (or runs into the
+//! amplitudes where the fit turns non-physical) without reaching either end of the band. A loop
+//! that continuation follows to the band's end was not isolated (a coarse grid can join two
+//! pieces of the connected branch that lie a cell apart into a loop); a trace that fails is
+//! kept as level-set-only and said so. Traced branches get their maxima and turning points
+//! refined on the arc, to the connected branch's tolerance.
+
+use super::IsolatedBranch;
+use crate::model::system::System;
+use crate::solve::continuation::{local_maxima, trace_isolated, ContinuationSettings, StopReason, Sweep};
+use crate::solve::hbm::HbmProblem;
+use crate::solve::levelset::{BranchKind, LevelPoint};
+
+/// Two points lie on one branch when closer than this in frequency (Hz) and in `ln X`.
+const SAME_POINT_HZ: f64 = 0.05;
+const SAME_POINT_LN_X: f64 = 0.01;
+
+/// What became of a level-set loop that is not reported as isolated, or whose trace failed.
+#[derive(Clone, Debug)]
+pub struct BranchNote {
+    pub freq_hz: f64,
+    pub x_pp_mm: f64,
+    pub text: String,
+}
+
+/// Traces every closed level-set branch from its highest vertex, keeps those that are isolated
+/// (replacing their points by the trace's and refining their maximum), drops those that are
+/// not, and returns a note for each dropped branch and each failed trace.
+pub fn validate_isolated_branches(
+    system: &System,
+    force: f64,
+    settings: &ContinuationSettings,
+    connected: &Sweep,
+    branches: &mut Vec<IsolatedBranch>,
+) -> Vec<BranchNote> {
+    let problem = HbmProblem::new(system, force);
+    branches.sort_by(|a, b| b.max_x_pp_mm.total_cmp(&a.max_x_pp_mm));
+    let mut traced: Vec<Vec<LevelPoint>> = Vec::new();
+    let mut notes = Vec::new();
+    let mut keep = vec![true; branches.len()];
+    for (i, b) in branches.iter_mut().enumerate() {
+        if b.kind != BranchKind::IsolatedClosed {
+            continue;
+        }
+        if traced.iter().any(|t| lies_on(&b.points, t, 0.25, 0.05)) {
+            keep[i] = false; // a fragment of a branch traced already
+            continue;
+        }
+        let Some(top) = b.points.iter().max_by(|p, q| p.x_pp_m.total_cmp(&q.x_pp_m)).cloned() else { continue };
+        let at = |text: String| BranchNote { freq_hz: top.freq_hz, x_pp_mm: top.x_pp_m * 1e3, text };
+        let trace = match trace_isolated(&problem, settings, top.freq_hz, top.x_pp_m) {
+            Ok(t) => t,
+            Err(e) => {
+                b.continuation_stop = Some(format!("no trace: {e}"));
+                notes.push(at(format!("continuation could not start on it ({e}): reported from the level set only")));
+                continue;
+            }
+        };
+        b.continuation_points = Some(trace.points.len());
+        b.continuation_stop = Some(trace.stop.describe());
+        match &trace.stop {
+            StopReason::Closed => {
+                let pts: Vec<LevelPoint> =
+                    trace.points.iter().map(|p| LevelPoint { freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m }).collect();
+                refine(&problem, settings, &trace, b);
+                b.points = pts.clone();
+                b.method = "continuation";
+                traced.push(pts);
+            }
+            StopReason::NonPhysical { .. } => refine(&problem, settings, &trace, b),
+            StopReason::LeftBand { freq_hz, .. } => {
+                keep[i] = false;
+                let on_connected = trace.points.iter().filter(|p| near_any(p.freq_hz(), p.x_pp_m, connected)).count();
+                let what = if 2 * on_connected > trace.points.len() {
+                    "it lies on the connected branch".to_string()
+                } else {
+                    "it is part of a branch that reaches the band's end".to_string()
+                };
+                notes.push(at(format!(
+                    "not isolated: continuation from it reaches the band's end at {freq_hz:.3} Hz, {what} (the level-set grid joined two pieces into a loop)"
+                )));
+            }
+            other => {
+                notes.push(at(format!("its trace failed ({}): reported from the level set only", other.describe())));
+            }
+        }
+    }
+    let mut k = keep.into_iter();
+    branches.retain(|_| k.next().unwrap());
+    notes
+}
+
+/// The trace's refined maxima and turning points become the branch's.
+fn refine(problem: &HbmProblem, settings: &ContinuationSettings, trace: &Sweep, b: &mut IsolatedBranch) {
+    let maxima = local_maxima(problem, trace, &problem.system.amplitude, settings);
+    let best_point = trace.points.iter().max_by(|p, q| p.x_pp_m.total_cmp(&q.x_pp_m));
+    let best = maxima.iter().filter(|m| m.refined).max_by(|p, q| p.x_pp_m.total_cmp(&q.x_pp_m));
+    let (f, x, refined) = match (best, best_point) {
+        (Some(m), Some(p)) if m.x_pp_m >= p.x_pp_m => (m.freq_hz, m.x_pp_m, true),
+        (_, Some(p)) => (p.freq_hz(), p.x_pp_m, false),
+        (Some(m), None) => (m.freq_hz, m.x_pp_m, true),
+        (None, None) => return,
+    };
+    b.continuation_max_x_pp_mm = Some(x * 1e3);
+    b.max_freq_hz = f;
+    b.max_x_pp_mm = x * 1e3;
+    b.max_refined = refined;
+    b.exceeds_x_max = x > b.connected_x_max_pp_m * (1.0 + 1e-9);
+    b.turning_points = trace.turning_points.clone();
+}
+
+/// Whether `(freq_hz, x_pp_m)` lies on the sweep: within `SAME_POINT_LN_X` in `ln X` of one of
+/// its segments that spans that frequency (interpolated), or within `SAME_POINT_HZ` of a point.
+fn near_any(freq_hz: f64, x_pp_m: f64, sweep: &Sweep) -> bool {
+    let close = |x: f64| (x / x_pp_m).ln().abs() < SAME_POINT_LN_X;
+    sweep.points.windows(2).any(|w| {
+        let (fa, fb) = (w[0].freq_hz(), w[1].freq_hz());
+        let (xa, xb) = (w[0].x_pp_m, w[1].x_pp_m);
+        if (fa - freq_hz).abs() < SAME_POINT_HZ && close(xa) {
+            return true;
+        }
+        if (freq_hz - fa) * (freq_hz - fb) > 0.0 || fa == fb {
+            return false;
+        }
+        let t = (freq_hz - fa) / (fb - fa);
+        close((xa.ln() + t * (xb.ln() - xa.ln())).exp())
+    })
+}
+
+/// Whether every point of `pts` lies within the ellipse `(df / hz)^2 + (dlnX / ln_x)^2 < 1` of a
+/// point of `on`.
+fn lies_on(pts: &[LevelPoint], on: &[LevelPoint], hz: f64, ln_x: f64) -> bool {
+    pts.iter().all(|v| {
+        on.iter().any(|q| ((q.freq_hz - v.freq_hz) / hz).powi(2) + ((q.x_pp_m / v.x_pp_m).ln() / ln_x).powi(2) < 1.0)
+    })
+}
