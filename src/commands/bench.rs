@@ -6,7 +6,7 @@ use super::Failure;
 use mountfrf::app::scenario::Scenario;
 use mountfrf::app::{compute_figure, Workspace};
 use mountfrf::figure::NoRunObserver;
-use mountfrf::model::system::ForceOn;
+use mountfrf::model::system::{ForceOn, System};
 use mountfrf::solve::continuation::{sweep, ContinuationSettings, NoObserver};
 use mountfrf::solve::hbm::HbmProblem;
 use mountfrf::solve::levelset::{GridSettings, LevelGrid};
@@ -43,6 +43,22 @@ pub fn peak_memory_mib() -> Option<f64> {
 pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
     let repeat = args.repeat.max(1);
     println!("mountfrf bench ({} threads available)", std::thread::available_parallelism().map_or(1, |n| n.get()));
+    bench_one_case(repeat)?;
+    let scenarios: Vec<Scenario> = mountfrf::app::paper::SCENARIOS
+        .iter()
+        .map(|(p, text)| Scenario::from_toml_str(text, Path::new(p)).expect("shipped scenarios parse"))
+        .collect();
+    let paper_repeat = args.paper_repeat.max(1);
+    bench_paper_compute(&scenarios, paper_repeat)?;
+    bench_paper_run(paper_repeat)?;
+    if let Some(p) = peak_memory_mib() {
+        println!("  this bench process: peak memory {p:.1} MiB");
+    }
+    Ok(0)
+}
+
+/// System B, inertia track n = 3, X_max = 1.5 mm p-p: the sweep, the level set, the inverse problem.
+fn bench_one_case(repeat: usize) -> Result<(), Failure> {
     let system = mountfrf::model::reference::system_b(3, ForceOn::Engine);
     let settings = ContinuationSettings::default();
     let t = Instant::now();
@@ -64,23 +80,30 @@ pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
         inverse.force
     );
     println!("  continuation sweep: median {:.3} ms (best {:.3} ms) over {repeat} runs; {points} points, {:.2} us per point  [target <= 2 ms]", ms(m), ms(best), ms(m) * 1e3 / points as f64);
+    bench_level_set(&system, inverse.force, repeat);
+    println!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
+    Ok(())
+}
+
+/// The level set of the same case: grid and contour together, then the contour of a stored grid.
+fn bench_level_set(system: &System, force: f64, repeat: usize) {
     let mut ltimes = Vec::with_capacity(repeat);
     let mut nbranches = 0;
     let mut vertices = 0;
     let lrepeat = (repeat / 10).max(3);
     for _ in 0..lrepeat {
         let t = Instant::now();
-        let grid = LevelGrid::new(&system, &GridSettings::default());
-        let b = grid.branches(&system, inverse.force);
+        let grid = LevelGrid::new(system, &GridSettings::default());
+        let b = grid.branches(system, force);
         ltimes.push(t.elapsed());
         nbranches = b.len();
         vertices = b.iter().map(|x| x.points.len()).sum();
     }
-    let grid = LevelGrid::new(&system, &GridSettings::default());
+    let grid = LevelGrid::new(system, &GridSettings::default());
     let mut ctimes = Vec::with_capacity(repeat);
     for _ in 0..repeat {
         let t = Instant::now();
-        let _ = grid.branches(&system, inverse.force);
+        let _ = grid.branches(system, force);
         ctimes.push(t.elapsed());
     }
     let gs = GridSettings::default();
@@ -91,32 +114,31 @@ pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
         ms(median(ltimes)),
         ms(median(ctimes))
     );
-    println!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
+}
 
-    let scenarios: Vec<Scenario> = mountfrf::app::paper::SCENARIOS
-        .iter()
-        .map(|(p, text)| Scenario::from_toml_str(text, Path::new(p)).expect("shipped scenarios parse"))
-        .collect();
+/// Every figure of the paper computed in this process, no output.
+fn bench_paper_compute(scenarios: &[Scenario], paper_repeat: usize) -> Result<(), Failure> {
     let mut compute = Vec::new();
-    for _ in 0..args.paper_repeat.max(1) {
+    for _ in 0..paper_repeat {
         let t = Instant::now();
         let mut ws = Workspace::default();
-        for s in &scenarios {
+        for s in scenarios {
             compute_figure(s, &mut ws, &mut NoRunObserver).map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         compute.push(t.elapsed());
     }
     println!("\nthe whole paper ({} scenarios):", scenarios.len());
-    println!(
-        "  compute only: median {:.1} ms over {} runs  [target <= 500 ms]",
-        ms(median(compute)),
-        args.paper_repeat.max(1)
-    );
+    println!("  compute only: median {:.1} ms over {} runs  [target <= 500 ms]", ms(median(compute)), paper_repeat);
+    Ok(())
+}
+
+/// `mountfrf paper` as a child process with every output, timed from outside.
+fn bench_paper_run(paper_repeat: usize) -> Result<(), Failure> {
     let exe = std::env::current_exe().map_err(|e| anyhow::anyhow!("{e}"))?;
     let dir = std::env::temp_dir().join(format!("mountfrf-bench-{}", std::process::id()));
     let mut wall = Vec::new();
     let mut child_peak = None;
-    for _ in 0..args.paper_repeat.max(1) {
+    for _ in 0..paper_repeat {
         let _ = std::fs::remove_dir_all(&dir);
         let t = Instant::now();
         let out = std::process::Command::new(&exe)
@@ -136,13 +158,10 @@ pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
     println!(
         "  `mountfrf paper` (recording, SVG, PNG, CSV, JSON, markdown): median {:.1} ms wall over {} runs  [target <= 2000 ms]; {files} files, paper.rrd {:.0} KiB; peak memory {}",
         ms(median(wall)),
-        args.paper_repeat.max(1),
+        paper_repeat,
         rrd as f64 / 1024.0,
         child_peak.unwrap_or_else(|| "?".into())
     );
     let _ = std::fs::remove_dir_all(&dir);
-    if let Some(p) = peak_memory_mib() {
-        println!("  this bench process: peak memory {p:.1} MiB");
-    }
-    Ok(0)
+    Ok(())
 }

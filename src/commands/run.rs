@@ -190,23 +190,57 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     }
     let (rec, destination) = open_recording(out, recording_name)?;
     install_interrupt_handler();
-    let mut input_error = false;
     let mut recording = RecordingSink::new(rec);
     recording.active_tab = out.open_tab.clone();
     // The layout goes first, so that a live viewer is readable from the first curve.
     let planned: Vec<FigureStart> = scenarios.iter().map(mountfrf::app::figure_start).collect();
     recording.plan(&planned);
     let mut terminal = TerminalProgress::new(out.quiet);
+    let outcome = compute_all(&scenarios, out, &mut terminal, &mut recording);
+    // The final layout, with the axis ranges of the computed panels (planned at the start).
+    recording.send_blueprint();
+    recording.flush();
+    if !out.quiet {
+        eprint!("{}", terminal.summary());
+    }
+    println!("recording {destination}");
+    if !out.no_files {
+        println!("{} files in {}", outcome.written, out.out.display());
+    }
+    if out.report_memory {
+        if let Some(p) = crate::commands::bench::peak_memory_mib() {
+            println!("peak memory: {p:.1} MiB");
+        }
+    }
+    Ok(exit_code(&outcome, recording.errors(), &destination))
+}
+
+/// What a run's figures came to.
+struct Outcome {
+    /// Scenarios that failed and report files that could not be written.
+    failures: Vec<String>,
+    /// Some failure was the input's fault (a model the scenario describes cannot be built).
+    input_error: bool,
+    /// Report files written.
+    written: usize,
+}
+
+/// Computes the figures in order until the end or Ctrl-C, each one's report files rendered in
+/// the background while the next computes.
+fn compute_all(
+    scenarios: &[Scenario],
+    out: &OutputArgs,
+    terminal: &mut TerminalProgress,
+    recording: &mut RecordingSink,
+) -> Outcome {
+    let mut outcome = Outcome { failures: Vec::new(), input_error: false, written: 0 };
     let mut workspace = Workspace::default();
-    let mut failures = Vec::new();
-    let mut written = 0usize;
     let mut writers = Vec::new();
-    for scenario in &scenarios {
-        let mut sinks = Sinks { terminal: &mut terminal, recording: &mut recording };
+    for scenario in scenarios {
+        let mut sinks = Sinks { terminal: &mut *terminal, recording: &mut *recording };
         match compute_figure(scenario, &mut workspace, &mut sinks) {
             Ok(figure) => {
                 if !out.no_files {
-                    // Report files are rendered in the background while the next figure computes.
                     let dir = out.out.clone();
                     writers.push(std::thread::spawn(move || {
                         mountfrf::sinks::files::export::write_figure_files(&figure, &dir)
@@ -218,8 +252,8 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
             Err(mountfrf::app::FigureError::Cancelled { .. }) => break,
             Err(e) => {
                 eprintln!("\rerror: {e}");
-                input_error |= e.is_input_error();
-                failures.push(e.to_string());
+                outcome.input_error |= e.is_input_error();
+                outcome.failures.push(e.to_string());
             }
         }
         if INTERRUPTED.load(Ordering::SeqCst) {
@@ -230,45 +264,35 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     }
     for w in writers {
         match w.join() {
-            Ok(Ok(n)) => written += n,
-            Ok(Err(e)) => failures.push(e),
-            Err(_) => failures.push("a report writer failed".into()),
+            Ok(Ok(n)) => outcome.written += n,
+            Ok(Err(e)) => outcome.failures.push(e),
+            Err(_) => outcome.failures.push("a report writer failed".into()),
         }
     }
-    // The final layout, with the axis ranges of the computed panels (planned at the start).
-    recording.send_blueprint();
-    recording.flush();
-    if !out.quiet {
-        eprint!("{}", terminal.summary());
-    }
-    println!("recording {destination}");
-    if !out.no_files {
-        println!("{written} files in {}", out.out.display());
-    }
-    if out.report_memory {
-        if let Some(p) = crate::commands::bench::peak_memory_mib() {
-            println!("peak memory: {p:.1} MiB");
-        }
-    }
-    let sink_errors = recording.errors().to_vec();
+    outcome
+}
+
+/// Reports what went wrong and gives the exit code: 130 interrupted, 2 bad input, 1 a figure
+/// failed, 4 the viewer went away, 0 done.
+fn exit_code(outcome: &Outcome, sink_errors: &[String], destination: &str) -> u8 {
     for e in sink_errors.iter().take(3) {
         eprintln!("recording error: {e}");
     }
-    for f in &failures {
+    for f in &outcome.failures {
         eprintln!("failed: {f}");
     }
     if INTERRUPTED.load(Ordering::SeqCst) {
         eprintln!("interrupted: the recording {destination} holds what was computed before");
-        Ok(130)
-    } else if input_error {
-        Ok(2)
-    } else if !failures.is_empty() {
-        Ok(1)
+        130
+    } else if outcome.input_error {
+        2
+    } else if !outcome.failures.is_empty() {
+        1
     } else if !sink_errors.is_empty() {
         eprintln!("the viewer went away or the stream failed; the recording is complete in {destination}");
-        Ok(4)
+        4
     } else {
-        Ok(0)
+        0
     }
 }
 

@@ -3,7 +3,7 @@
 use super::{bad_input, Failure};
 use super::{build_mount, load_table, MountArg};
 use clap::ValueEnum;
-use mountfrf::analysis::report::{analyse, Forcing};
+use mountfrf::analysis::report::{analyse, CaseReport, Forcing};
 use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
 use mountfrf::solve::continuation::ContinuationSettings;
 use std::path::PathBuf;
@@ -58,32 +58,9 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let kind = args.mount.into();
     let (table, name) = load_table(kind, args.table.as_deref())?;
     let mount = build_mount(&table, args.order, &name)?;
-    let system_kind = match args.system {
-        SystemArg::A => SystemKind::A,
-        SystemArg::B => SystemKind::B,
-    };
-    let force_on = match args.force_on {
-        ForceOnArg::Engine => ForceOn::Engine,
-        ForceOnArg::Chassis => ForceOn::Chassis,
-    };
-    if matches!(system_kind, SystemKind::A) && matches!(force_on, ForceOn::Chassis) {
-        return Err(bad_input(anyhow::anyhow!("--force-on chassis: system A has no chassis; use --system b")));
-    }
-    for (flag, v) in [("--from", args.from), ("--to", args.to)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(bad_input(anyhow::anyhow!("{flag} {v}: frequencies must be positive, in Hz")));
-        }
-    }
-    if args.from == args.to {
-        return Err(bad_input(anyhow::anyhow!("--from and --to are both {} Hz: give a band", args.from)));
-    }
-    let forcing = match (args.x_max, args.force) {
-        (Some(x), None) if x.is_finite() && x > 0.0 => Forcing::XMaxPpMm(x),
-        (None, Some(f)) if f.is_finite() && f > 0.0 => Forcing::ForceN(f),
-        (Some(x), None) => return Err(bad_input(anyhow::anyhow!("--x-max {x}: give a positive amplitude in mm p-p"))),
-        (None, Some(f)) => return Err(bad_input(anyhow::anyhow!("--force {f}: give a positive force in N (0-p)"))),
-        _ => unreachable!("clap enforces exactly one of --x-max and --force"),
-    };
+    let (system_kind, force_on) = placement(args)?;
+    check_band(args)?;
+    let forcing = forcing(args)?;
     let system = quarter_vehicle(system_kind, &mount, &Bodies::default(), force_on);
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let inputs = serde_json::json!({
@@ -99,8 +76,68 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     });
     let started = std::time::Instant::now();
     let case = analyse(&system, forcing, &settings, None, inputs)?;
-    let elapsed = started.elapsed();
     let r = &case.report;
+    print_summary(r, started.elapsed());
+    print_maxima(r);
+    print_branches(r);
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&r)?;
+        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        println!("  wrote {}", path.display());
+    }
+    if !r.stop.is_completed() {
+        // Say how far a sweep over this band can go.
+        let row = mountfrf::analysis::largest_converging_force(&system, args.order, &settings, r.force_n);
+        println!(
+            "  the largest force whose sweep completes the band is {:.3} N (X_max = {:.4} mm p-p){}",
+            row.largest_force_n,
+            row.x_max_pp_mm,
+            if args.x_max.is_some() { "" } else { "; or ask for a target with --x-max" }
+        );
+    }
+    Ok(if r.stop.is_completed() { 0 } else { 3 })
+}
+
+/// The system and where the force acts; system A has no chassis to push on.
+fn placement(args: &SweepArgs) -> Result<(SystemKind, ForceOn), Failure> {
+    let system_kind = match args.system {
+        SystemArg::A => SystemKind::A,
+        SystemArg::B => SystemKind::B,
+    };
+    let force_on = match args.force_on {
+        ForceOnArg::Engine => ForceOn::Engine,
+        ForceOnArg::Chassis => ForceOn::Chassis,
+    };
+    if matches!(system_kind, SystemKind::A) && matches!(force_on, ForceOn::Chassis) {
+        return Err(bad_input(anyhow::anyhow!("--force-on chassis: system A has no chassis; use --system b")));
+    }
+    Ok((system_kind, force_on))
+}
+
+fn check_band(args: &SweepArgs) -> Result<(), Failure> {
+    for (flag, v) in [("--from", args.from), ("--to", args.to)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(bad_input(anyhow::anyhow!("{flag} {v}: frequencies must be positive, in Hz")));
+        }
+    }
+    if args.from == args.to {
+        return Err(bad_input(anyhow::anyhow!("--from and --to are both {} Hz: give a band", args.from)));
+    }
+    Ok(())
+}
+
+fn forcing(args: &SweepArgs) -> Result<Forcing, Failure> {
+    Ok(match (args.x_max, args.force) {
+        (Some(x), None) if x.is_finite() && x > 0.0 => Forcing::XMaxPpMm(x),
+        (None, Some(f)) if f.is_finite() && f > 0.0 => Forcing::ForceN(f),
+        (Some(x), None) => return Err(bad_input(anyhow::anyhow!("--x-max {x}: give a positive amplitude in mm p-p"))),
+        (None, Some(f)) => return Err(bad_input(anyhow::anyhow!("--force {f}: give a positive force in N (0-p)"))),
+        _ => unreachable!("clap enforces exactly one of --x-max and --force"),
+    })
+}
+
+/// The force, X_max and how the sweep went.
+fn print_summary(r: &CaseReport, elapsed: std::time::Duration) {
     println!("{}", r.system);
     println!("  F = {:.4} N (0-p)   X_max = {:.4} mm p-p at {:.3} Hz", r.force_n, r.x_max_pp_mm, r.x_max_freq_hz);
     println!(
@@ -111,6 +148,10 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         r.sweeps_run,
         elapsed.as_secs_f64() * 1e3
     );
+}
+
+/// Local maxima of the mount amplitude and of every response, then the turning points.
+fn print_maxima(r: &CaseReport) {
     println!("  local maxima of X (mount amplitude):");
     for m in &r.maxima {
         println!(
@@ -134,6 +175,10 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     for t in &r.turning_points {
         println!("  turning point at {:.4} Hz, X = {:.4} mm p-p", t.freq_hz, t.x_pp_mm);
     }
+}
+
+/// Isolated branches from the level set, and how closely both methods agree.
+fn print_branches(r: &CaseReport) {
     for b in r.branches.iter().filter(|b| !b.connected) {
         println!(
             "  isolated branch ({:?}, {} points): max X = {:.4} mm p-p at {:.3} Hz{}{}{}",
@@ -152,20 +197,4 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
             a.max_level_residual, a.max_relative_x_difference, a.vertices_compared, a.x_max_relative_difference
         );
     }
-    if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&r)?;
-        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
-        println!("  wrote {}", path.display());
-    }
-    if !r.stop.is_completed() {
-        // Say how far a sweep over this band can go.
-        let row = mountfrf::analysis::largest_converging_force(&system, args.order, &settings, r.force_n);
-        println!(
-            "  the largest force whose sweep completes the band is {:.3} N (X_max = {:.4} mm p-p){}",
-            row.largest_force_n,
-            row.x_max_pp_mm,
-            if args.x_max.is_some() { "" } else { "; or ask for a target with --x-max" }
-        );
-    }
-    Ok(if r.stop.is_completed() { 0 } else { 3 })
 }
