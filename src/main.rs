@@ -1,6 +1,8 @@
 //! The `mountfrf` binary: parses arguments, turns them into the library's objects, prints and
-//! writes what they return. Exit codes: 0 done, 1 failed, 2 bad input, 3 finished with
-//! incomplete results (a sweep stopped early, a target not reachable), 130 interrupted.
+//! writes what they return. Exit codes: 0 done, 1 failed (also when stdout fails), 2 bad input,
+//! 3 finished with incomplete results (`sweep`: the sweep stopped early, or no force reaches the
+//! `--x-max` target), 4 the viewer went away (`run`, `paper`), 130 interrupted. A reader that
+//! closes stdout early (`| head`) is not a failure: the run ends quietly with its usual code.
 
 mod commands;
 
@@ -47,6 +49,14 @@ fn main() -> ExitCode {
         Command::Paper(args) => commands::run::paper(args),
         Command::Bench(args) => commands::bench::run(args),
     };
+    if let Some(e) = commands::stdout_error() {
+        // The results did not all reach stdout: a failure whatever the command concluded.
+        eprintln!("error: cannot write the results to stdout: {e}");
+        if let Err(f) = &result {
+            eprintln!("error: {:#}", f.error);
+        }
+        return ExitCode::from(1);
+    }
     match result {
         Ok(code) => ExitCode::from(code),
         Err(f) => {

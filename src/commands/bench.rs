@@ -42,7 +42,7 @@ pub fn peak_memory_mib() -> Option<f64> {
 
 pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
     let repeat = args.repeat.max(1);
-    println!("mountfrf bench ({} threads available)", std::thread::available_parallelism().map_or(1, |n| n.get()));
+    outln!("mountfrf bench ({} threads available)", std::thread::available_parallelism().map_or(1, |n| n.get()));
     bench_one_case(repeat)?;
     let scenarios: Vec<Scenario> = mountfrf::app::paper::SCENARIOS
         .iter()
@@ -52,7 +52,7 @@ pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
     bench_paper_compute(&scenarios, paper_repeat)?;
     bench_paper_run(paper_repeat)?;
     if let Some(p) = peak_memory_mib() {
-        println!("  this bench process: peak memory {p:.1} MiB");
+        outln!("  this bench process: peak memory {p:.1} MiB");
     }
     Ok(0)
 }
@@ -75,13 +75,13 @@ fn bench_one_case(repeat: usize) -> Result<(), Failure> {
     }
     let m = median(times.clone());
     let best = *times.iter().min().unwrap();
-    println!(
+    outln!(
         "\nsystem B, inertia track n = 3, force on the engine, X_max = 1.5 mm p-p (F = {:.3} N), 0.5-50 Hz:",
         inverse.force
     );
-    println!("  continuation sweep: median {:.3} ms (best {:.3} ms) over {repeat} runs; {points} points, {:.2} us per point  [target <= 2 ms]", ms(m), ms(best), ms(m) * 1e3 / points as f64);
+    outln!("  continuation sweep: median {:.3} ms (best {:.3} ms) over {repeat} runs; {points} points, {:.2} us per point  [target <= 2 ms]", ms(m), ms(best), ms(m) * 1e3 / points as f64);
     bench_level_set(&system, inverse.force, repeat);
-    println!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
+    outln!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
     Ok(())
 }
 
@@ -107,7 +107,7 @@ fn bench_level_set(system: &System, force: f64, repeat: usize) {
         ctimes.push(t.elapsed());
     }
     let gs = GridSettings::default();
-    println!(
+    outln!(
         "  level set: grid ({} x {} points) + contour, median {:.3} ms over {lrepeat} runs; contour of the stored grid alone {:.3} ms; {nbranches} branches, {vertices} vertices",
         gs.freq_count,
         gs.x_count,
@@ -127,8 +127,8 @@ fn bench_paper_compute(scenarios: &[Scenario], paper_repeat: usize) -> Result<()
         }
         compute.push(t.elapsed());
     }
-    println!("\nthe whole paper ({} scenarios):", scenarios.len());
-    println!("  compute only: median {:.1} ms over {} runs  [target <= 500 ms]", ms(median(compute)), paper_repeat);
+    outln!("\nthe whole paper ({} scenarios):", scenarios.len());
+    outln!("  compute only: median {:.1} ms over {} runs  [target <= 500 ms]", ms(median(compute)), paper_repeat);
     Ok(())
 }
 
@@ -155,7 +155,7 @@ fn bench_paper_run(paper_repeat: usize) -> Result<(), Failure> {
     }
     let rrd = std::fs::metadata(dir.join("paper.rrd")).map(|m| m.len()).unwrap_or(0);
     let files = std::fs::read_dir(&dir).map(|d| d.count()).unwrap_or(0);
-    println!(
+    outln!(
         "  `mountfrf paper` (recording, SVG, PNG, CSV, JSON, markdown): median {:.1} ms wall over {} runs  [target <= 2000 ms]; {files} files, paper.rrd {:.0} KiB; peak memory {}",
         ms(median(wall)),
         paper_repeat,

@@ -80,7 +80,7 @@ pub fn run(args: &EstimateArgs) -> Result<u8, super::Failure> {
         .map_err(super::bad_input)?;
     let spectra = Spectra::from_csv_str(&text, &path).map_err(super::bad_input)?;
     let est = estimate(&spectra, args.mount.into(), args.order()).map_err(super::bad_input)?;
-    print!("{}", format_report(&est));
+    out!("{}", format_report(&est));
 
     let out = args.out_path();
     let table = est.to_table();
@@ -95,15 +95,15 @@ pub fn run(args: &EstimateArgs) -> Result<u8, super::Failure> {
         table.to_toml_string()
     );
     std::fs::write(&out, toml).with_context(|| format!("writing parameter table {}", out.display()))?;
-    println!("parameter table: {}", out.display());
+    outln!("parameter table: {}", out.display());
     if let Some(json) = &args.json {
         let text = serde_json::to_string_pretty(&est).context("serialising the estimate")?;
         std::fs::write(json, text + "\n").with_context(|| format!("writing JSON summary {}", json.display()))?;
-        println!("JSON summary:    {}", json.display());
+        outln!("JSON summary:    {}", json.display());
     }
 
     let fit = fit_figure(&spectra, &est).map_err(super::bad_input)?;
-    print!("{}", format_misfits(&fit));
+    out!("{}", format_misfits(&fit));
     let dir = args.figures_dir();
     if dir.exists() && !dir.is_dir() {
         return Err(anyhow::anyhow!(
@@ -117,10 +117,10 @@ pub fn run(args: &EstimateArgs) -> Result<u8, super::Failure> {
     })?;
     let files = mountfrf::sinks::files::export::write_figure_files(&fit.figure, &dir)
         .with_context(|| format!("writing the fit figure to {}", dir.display()))?;
-    println!("fit figure:      {} ({} files: {})", dir.display(), files.len(), file_names(&files));
+    outln!("fit figure:      {} ({} files: {})", dir.display(), files.len(), file_names(&files));
     if let Some(rrd) = &args.save {
         record(&fit.figure, rrd)?;
-        println!("recording:       {}", rrd.display());
+        outln!("recording:       {}", rrd.display());
     }
     Ok(0)
 }

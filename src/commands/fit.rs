@@ -61,15 +61,15 @@ fn print_inertia_track(
     reference: &Reference,
     beside: bool,
 ) -> Result<(), Failure> {
-    println!("k_u(X) of the inertia-track mount ({name}), N/mm of X in mm p-p  [Table 2]");
-    println!("{:>3}  {:>9} {:>9} {:>9} {:>9} {:>9}  {:>7}  {:>7}", "n", "a0", "a1", "a2", "a3", "a4", "r", "paper r");
+    outln!("k_u(X) of the inertia-track mount ({name}), N/mm of X in mm p-p  [Table 2]");
+    outln!("{:>3}  {:>9} {:>9} {:>9} {:>9} {:>9}  {:>7}  {:>7}", "n", "a0", "a1", "a2", "a3", "a4", "r", "paper r");
     for order in 1..=max_order {
         let m = build_mount(table, order, name)?;
         let fit = m.fits.iter().find(|f| f.name == "k_u").and_then(|f| f.fit.clone()).unwrap();
         let mut cells: Vec<String> = fit.poly.coeffs.iter().map(|c| format!("{c:9.1}")).collect();
         cells.resize(5, format!("{:>9}", ""));
         let row = reference.table2.get(&format!("n{order}"));
-        println!(
+        outln!(
             "{order:>3}  {}  {:7.4}  {}",
             cells.join(" "),
             fit.r,
@@ -77,7 +77,7 @@ fn print_inertia_track(
         );
         if let (Some(p), true) = (row, beside) {
             let paper_cells: Vec<String> = p.coeffs.iter().map(|c| format!("{c:9.1}")).collect();
-            println!("{:>3}  {}", "pap", paper_cells.join(" "));
+            outln!("{:>3}  {}", "pap", paper_cells.join(" "));
         }
     }
     let m = build_mount(table, 1, name)?;
@@ -87,7 +87,7 @@ fn print_inertia_track(
         .filter(|f| f.fit.is_none())
         .map(|f| format!("{} = {:.1} {}", f.name, f.average, f.unit))
         .collect();
-    println!("averages used for the other parameters: {}\n", avg.join(", "));
+    outln!("averages used for the other parameters: {}\n", avg.join(", "));
     Ok(())
 }
 
@@ -99,8 +99,8 @@ fn print_free_decoupler(
     reference: &Reference,
     beside: bool,
 ) -> Result<(), Failure> {
-    println!("free-decoupler parameter fits ({name}): r per parameter  [Table 4]");
-    println!("{:>3}  {:>15} {:>15} {:>15} {:>15} {:>15} {:>15}", "n", "k_r", "c_r", "k_u", "m_ie", "c_ie", "c_de");
+    outln!("free-decoupler parameter fits ({name}): r per parameter  [Table 4]");
+    outln!("{:>3}  {:>15} {:>15} {:>15} {:>15} {:>15} {:>15}", "n", "k_r", "c_r", "k_u", "m_ie", "c_ie", "c_de");
     for order in 1..=max_order {
         let m = build_mount(table, order, name)?;
         let row = reference.table4.get(&format!("n{order}"));
@@ -114,15 +114,15 @@ fn print_free_decoupler(
                 }
             })
             .collect();
-        println!("{order:>3}  {}", cells.join(" "));
+        outln!("{order:>3}  {}", cells.join(" "));
     }
-    println!("(paper's r in brackets)");
+    outln!("(paper's r in brackets)");
     let m = build_mount(table, 2, name)?;
-    println!("second-order fits, lowest power first, table units of X in mm p-p:");
+    outln!("second-order fits, lowest power first, table units of X in mm p-p:");
     for f in &m.fits {
         let c: Vec<String> = f.fit.as_ref().unwrap().poly.coeffs.iter().map(|c| format!("{c:.4}")).collect();
-        println!("  {:>5} [{}]: {}", f.name, f.unit, c.join(", "));
+        outln!("  {:>5} [{}]: {}", f.name, f.unit, c.join(", "));
     }
-    println!();
+    outln!();
     Ok(())
 }

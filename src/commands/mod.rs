@@ -1,5 +1,23 @@
 //! One module per subcommand; shared argument groups live here.
 
+/// `println!` for the commands' results, through [`write_stdout`]: a reader that goes away
+/// (`mountfrf sweep .. | head -3`) is no failure, and no panic.
+macro_rules! outln {
+    () => {
+        $crate::commands::write_stdout(format_args!("\n"))
+    };
+    ($($arg:tt)*) => {
+        $crate::commands::write_stdout(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// `print!` through [`write_stdout`].
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::commands::write_stdout(format_args!($($arg)*))
+    };
+}
+
 pub mod bench;
 pub mod estimate;
 pub mod fit;
@@ -9,7 +27,31 @@ pub mod sweep;
 use clap::ValueEnum;
 use mountfrf::model::mount::QuasiLinearMount;
 use mountfrf::model::table::{paper_table, MountKind, MountTable};
+use std::io::Write;
 use std::path::Path;
+
+/// Whether stdout stopped taking output, and why (`None` for a reader that closed the pipe).
+static STDOUT_GONE: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+
+/// Text to stdout, for [`outln!`] and [`out!`]. When stdout stops taking it, the rest of the
+/// output is dropped and the command goes on: the files it writes are still written and its
+/// exit code is still the one it returns. A closed pipe (the reader had enough, like `head`) is
+/// no error, as in ripgrep; any other write error is reported by [`stdout_error`].
+pub fn write_stdout(text: std::fmt::Arguments) {
+    if STDOUT_GONE.get().is_some() {
+        return;
+    }
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(text).and_then(|()| out.flush()) {
+        let why = (e.kind() != std::io::ErrorKind::BrokenPipe).then(|| e.to_string());
+        let _ = STDOUT_GONE.set(why);
+    }
+}
+
+/// The error that stopped the output, other than a closed pipe.
+pub fn stdout_error() -> Option<&'static str> {
+    STDOUT_GONE.get().and_then(|why| why.as_deref())
+}
 
 /// An error with the exit code it maps to.
 #[derive(Debug)]
@@ -26,6 +68,11 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 
 pub fn bad_input(error: impl Into<anyhow::Error>) -> Failure {
     Failure { code: 2, error: error.into() }
+}
+
+/// Finished, but without the result asked for (a target no force reaches).
+pub fn incomplete(error: impl Into<anyhow::Error>) -> Failure {
+    Failure { code: 3, error: error.into() }
 }
 
 /// Which quasi-linear mount model.

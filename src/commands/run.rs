@@ -203,13 +203,13 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     if !out.quiet {
         eprint!("{}", terminal.summary());
     }
-    println!("recording {destination}");
+    outln!("recording {destination}");
     if !out.no_files {
-        println!("{} files in {}", outcome.written, out.out.display());
+        outln!("{} files in {}", outcome.written, out.out.display());
     }
     if out.report_memory {
         if let Some(p) = crate::commands::bench::peak_memory_mib() {
-            println!("peak memory: {p:.1} MiB");
+            outln!("peak memory: {p:.1} MiB");
         }
     }
     Ok(exit_code(&outcome, recording.errors(), &destination))

@@ -1,10 +1,11 @@
 //! `mountfrf sweep`: one nonlinear frequency response, on the terminal and as JSON.
 
-use super::{bad_input, Failure};
+use super::{bad_input, incomplete, Failure};
 use super::{build_mount, load_table, MountArg};
 use clap::ValueEnum;
 use mountfrf::analysis::report::{analyse, CaseReport, Forcing};
-use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
+use mountfrf::analysis::AnalysisError;
+use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
 use mountfrf::solve::continuation::ContinuationSettings;
 use std::path::PathBuf;
 
@@ -62,6 +63,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     check_band(args)?;
     let forcing = forcing(args)?;
     let system = quarter_vehicle(system_kind, &mount, &Bodies::default(), force_on);
+    check_target(&system, args)?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let inputs = serde_json::json!({
         "system": format!("{:?}", args.system).to_lowercase(),
@@ -75,7 +77,11 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         "table": name,
     });
     let started = std::time::Instant::now();
-    let case = analyse(&system, forcing, &settings, None, inputs)?;
+    let case = analyse(&system, forcing, &settings, None, inputs).map_err(|e| match e {
+        AnalysisError::Unreachable { .. } => incomplete(e),
+        AnalysisError::Invalid(_) => bad_input(e),
+        e => e.into(),
+    })?;
     let r = &case.report;
     print_summary(r, started.elapsed());
     print_maxima(r);
@@ -83,12 +89,12 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&r)?;
         std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
-        println!("  wrote {}", path.display());
+        outln!("  wrote {}", path.display());
     }
     if !r.stop.is_completed() {
         // Say how far a sweep over this band can go.
         let row = mountfrf::analysis::largest_converging_force(&system, args.order, &settings, r.force_n);
-        println!(
+        outln!(
             "  the largest force whose sweep completes the band is {:.3} N (X_max = {:.4} mm p-p){}",
             row.largest_force_n,
             row.x_max_pp_mm,
@@ -136,11 +142,25 @@ fn forcing(args: &SweepArgs) -> Result<Forcing, Failure> {
     })
 }
 
+/// A target where the fit is non-physical is the input's fault, as in a scenario; one that no
+/// force reaches for other reasons is found out only by solving (exit code 3).
+fn check_target(system: &System, args: &SweepArgs) -> Result<(), Failure> {
+    let Some(x) = args.x_max else { return Ok(()) };
+    if let Some((name, _)) = system.violated_constraint(x * 1e-3) {
+        let limit = system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);
+        return Err(bad_input(anyhow::anyhow!(
+            "--x-max {x}: X_max = {x} mm p-p lies where {name} <= 0 (the order-{} fit is positive only below {limit:.3} mm p-p): lower the target or change --order",
+            args.order
+        )));
+    }
+    Ok(())
+}
+
 /// The force, X_max and how the sweep went.
 fn print_summary(r: &CaseReport, elapsed: std::time::Duration) {
-    println!("{}", r.system);
-    println!("  F = {:.4} N (0-p)   X_max = {:.4} mm p-p at {:.3} Hz", r.force_n, r.x_max_pp_mm, r.x_max_freq_hz);
-    println!(
+    outln!("{}", r.system);
+    outln!("  F = {:.4} N (0-p)   X_max = {:.4} mm p-p at {:.3} Hz", r.force_n, r.x_max_pp_mm, r.x_max_freq_hz);
+    outln!(
         "  sweep: {} points, {} rejected steps, {} ({} sweeps, {:.1} ms)",
         r.stats.points,
         r.stats.rejected_steps,
@@ -152,18 +172,18 @@ fn print_summary(r: &CaseReport, elapsed: std::time::Duration) {
 
 /// Local maxima of the mount amplitude and of every response, then the turning points.
 fn print_maxima(r: &CaseReport) {
-    println!("  local maxima of X (mount amplitude):");
+    outln!("  local maxima of X (mount amplitude):");
     for m in &r.maxima {
-        println!(
+        outln!(
             "    {:8.3} Hz  {:8.4} mm p-p  mode {}",
             m.freq_hz,
             m.x_pp_mm,
             m.mode.map_or("-".into(), |m| m.to_string())
         );
     }
-    println!("  local maxima of each response:");
+    outln!("  local maxima of each response:");
     for p in &r.response_maxima {
-        println!(
+        outln!(
             "    {:>3} {:8.3} Hz  {:9.4} mm p-p  (X = {:.4} mm)  mode {}",
             p.response,
             p.freq_hz,
@@ -173,14 +193,14 @@ fn print_maxima(r: &CaseReport) {
         );
     }
     for t in &r.turning_points {
-        println!("  turning point at {:.4} Hz, X = {:.4} mm p-p", t.freq_hz, t.x_pp_mm);
+        outln!("  turning point at {:.4} Hz, X = {:.4} mm p-p", t.freq_hz, t.x_pp_mm);
     }
 }
 
 /// Isolated branches from the level set, and how closely both methods agree.
 fn print_branches(r: &CaseReport) {
     for b in r.branches.iter().filter(|b| !b.connected) {
-        println!(
+        outln!(
             "  isolated branch ({:?}, {} points): max X = {:.4} mm p-p at {:.3} Hz{}{}{}",
             b.kind,
             b.points.len(),
@@ -192,7 +212,7 @@ fn print_branches(r: &CaseReport) {
         );
     }
     if let Some(a) = &r.agreement {
-        println!(
+        outln!(
             "  continuation vs level set: |G - F|/F <= {:.1e}, |dX|/X <= {:.1e} over {} vertices, X_max differs by {:.1e}",
             a.max_level_residual, a.max_relative_x_difference, a.vertices_compared, a.x_max_relative_difference
         );

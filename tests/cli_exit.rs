@@ -1,0 +1,137 @@
+//! Exit codes and a reader that goes away, each through the real binary: 0 done, 1 a failure
+//! that is nobody's input (a file that cannot be written, stdout full), 2 bad input, 3 an
+//! incomplete result (a sweep that stops early, a target no force reaches); and a closed stdout
+//! (`mountfrf sweep .. | head -3`) ends the run quietly with the status it would have had.
+
+use std::process::{Command, Output, Stdio};
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_mountfrf")
+}
+
+fn run(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(bin()).args(args).output().unwrap();
+    (out.status.code(), format!("{}{}", String::from_utf8_lossy(&out.stderr), String::from_utf8_lossy(&out.stdout)))
+}
+
+/// Runs with stdout a pipe whose reading end is closed before the binary writes its first line
+/// (a sweep computes for milliseconds before it prints).
+fn run_with_stdout_closed(args: &[&str]) -> Output {
+    let mut child = Command::new(bin()).args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    drop(child.stdout.take());
+    child.wait_with_output().unwrap()
+}
+
+fn assert_quiet(what: &str, out: &Output, code: i32) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked") && !stderr.contains("Broken pipe"), "{what}: {stderr}");
+    assert_eq!(out.status.code(), Some(code), "{what}: {stderr}");
+}
+
+#[test]
+fn exit_0_when_done() {
+    let (code, text) = run(&["sweep", "--system", "a", "--force", "100"]);
+    assert_eq!(code, Some(0), "{text}");
+    assert!(text.contains("reached the end of the band"), "{text}");
+}
+
+#[test]
+fn exit_1_when_the_json_cannot_be_written() {
+    let (code, text) = run(&["sweep", "--system", "a", "--force", "100", "--json", "/no/such/folder/case.json"]);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("cannot write /no/such/folder/case.json") && !text.contains("panicked"), "{text}");
+}
+
+#[test]
+fn exit_1_when_stdout_is_full() {
+    let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
+        eprintln!("no /dev/full here: skipped");
+        return;
+    };
+    let out = Command::new(bin()).arg("fit").stdout(full).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("cannot write the results to stdout") && !stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn exit_2_for_bad_input() {
+    for args in [
+        vec!["sweep", "--system", "a", "--force", "-5"],
+        vec!["sweep", "--system", "a", "--x-max", "1", "--force-on", "chassis"],
+        // Beyond where the order-3 fit of k_u is positive (4.015 mm p-p): the input's fault, as in a scenario.
+        vec!["sweep", "--system", "a", "--x-max", "4.5"],
+    ] {
+        let (code, text) = run(&args);
+        assert_eq!(code, Some(2), "{args:?}: {text}");
+        assert!(!text.contains("panicked"), "{args:?}: {text}");
+    }
+    let (_, text) = run(&["sweep", "--system", "a", "--x-max", "4.5"]);
+    assert!(text.contains("k_u(X) <= 0") && text.contains("4.015"), "{text}");
+}
+
+#[test]
+fn exit_3_when_the_sweep_stops_early() {
+    let (code, text) = run(&["sweep", "--system", "a", "--force", "800"]);
+    assert_eq!(code, Some(3), "{text}");
+    assert!(text.contains("largest force"), "{text}");
+}
+
+#[test]
+fn exit_3_when_no_force_reaches_the_target() {
+    // With the order-2 fit, X_max jumps past 2 mm p-p at about 292 N (from about 1.56 mm p-p).
+    let args = [
+        "sweep",
+        "--system",
+        "b",
+        "--mount",
+        "inertia-track",
+        "--order",
+        "2",
+        "--force-on",
+        "engine",
+        "--x-max",
+        "2.0",
+    ];
+    let (code, text) = run(&args);
+    assert_eq!(code, Some(3), "{text}");
+    assert!(text.contains("no force gives X_max = 2 mm p-p") && !text.contains("panicked"), "{text}");
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_with_the_usual_status() {
+    let out = run_with_stdout_closed(&["sweep", "--system", "a", "--force", "100"]);
+    assert_quiet("sweep", &out, 0);
+    let out = run_with_stdout_closed(&["sweep", "--system", "a", "--force", "800"]);
+    assert_quiet("sweep stopping early", &out, 3);
+    let out = run_with_stdout_closed(&["fit"]);
+    assert_quiet("fit", &out, 0);
+}
+
+#[test]
+fn a_closed_stdout_still_gets_the_files_written() {
+    let dir = std::env::temp_dir().join(format!("mountfrf-cli-exit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("case.json");
+    let out = run_with_stdout_closed(&["sweep", "--system", "b", "--x-max", "1.0", "--json", json.to_str().unwrap()]);
+    assert_quiet("sweep --json", &out, 0);
+    let text = std::fs::read_to_string(&json).unwrap();
+    assert!(text.contains("\"x_max_pp_mm\""), "{text}");
+    let table = dir.join("est.params.toml");
+    let spectra = concat!(env!("CARGO_MANIFEST_DIR"), "/data/synthetic_spectra_inertia_track.csv");
+    let figures = dir.join("fit");
+    let out = run_with_stdout_closed(&[
+        "estimate",
+        spectra,
+        "--mount",
+        "inertia-track",
+        "--out",
+        table.to_str().unwrap(),
+        "--figures",
+        figures.to_str().unwrap(),
+    ]);
+    assert_quiet("estimate", &out, 0);
+    assert!(std::fs::read_to_string(&table).unwrap().contains("k_u"), "the parameter table is written");
+    assert!(figures.is_dir(), "the fit figure is written");
+    let _ = std::fs::remove_dir_all(&dir);
+}
