@@ -248,3 +248,53 @@ fn system_b_linear_and_nonlinear_agree_at_the_first_mode_not_the_third() {
         assert!(third > 0.03 && third > 10.0 * first, "third mode differs: {third}");
     }
 }
+
+#[test]
+fn free_decoupler_system_b_is_near_reciprocal_and_near_lti() {
+    // Section 4.3 on system B with the free decoupler, in absolute terms.
+    // Reciprocity: Xc/Fe vs Xe/Fc over 2..40 Hz differ by at most 0.0156, 0.0196, 0.0211, 0.0209
+    // at X_max = 1.0, 1.5, 2.0, 2.5 mm (the inertia track: 0.11, 0.47, 0.024, 0.026); bound 0.05.
+    for x in [1.0, 1.5, 2.0, 2.5] {
+        let (lin, nl) = reciprocity_gap(FD, 2, x);
+        eprintln!("free decoupler, X_max {x}: reciprocity gap {nl:.4} (linear {lin:.1e})");
+        assert!(nl < 0.05, "X_max {x}: Xc/Fe and Xe/Fc within 5 %: {nl}");
+    }
+    // Near-LTI: the normalized responses Xe/F and Xc/F for X_max = 1.0 and 2.5 mm lie on one
+    // curve, as an LTI system's would. Largest gap over 2..40 Hz: 0.180 (Xe) and 0.156 (Xc) with
+    // the force on the engine, 0.155 and 0.082 on the chassis; the inertia track's are 0.59 to
+    // 0.82. Bound 0.25, so a 40 % gap fails.
+    let freqs = linspace(2.0, 40.0, 200);
+    for force_on in [ForceOn::Engine, ForceOn::Chassis] {
+        let sys = system(SystemKind::B, FD, 2, force_on);
+        let (lo, hi) = (solve(&sys, 1.0), solve(&sys, 2.5));
+        for r in ["xe", "xc"] {
+            let a = normalized(&sys, &lo, r, &freqs);
+            let b = normalized(&sys, &hi, r, &freqs);
+            let gap = a.iter().zip(&b).map(|(a, b)| (a - b).abs() / a.max(*b)).fold(0.0, f64::max);
+            eprintln!("free decoupler, force on {force_on:?}: {r}/F at X_max 1.0 vs 2.5 mm differ by {gap:.4}");
+            assert!(gap < 0.25, "{force_on:?} {r}/F nearly independent of the level: {gap}");
+        }
+    }
+}
+
+#[test]
+fn no_softening_with_the_free_decoupler() {
+    // Peaks of X at X_max = 1.0 and 2.5 mm, system B, free decoupler n = 2. Measured: first mode
+    // 0.992 -> 0.992 Hz (engine) and 1.219 -> 1.219 Hz (chassis); second 7.18 -> 6.93 Hz (-3.5 %)
+    // and 7.15 -> 6.93 Hz (-3.1 %); third 17.09 -> 17.20 Hz (+0.7 %) and 17.04 -> 17.25 Hz
+    // (+1.2 %). The inertia track's third-mode peak falls from 24.1 to 17.7 Hz (-27 %).
+    // Bounds: no peak falls by 5 % or more, the third mode moves by less than 2 %.
+    for force_on in [ForceOn::Engine, ForceOn::Chassis] {
+        let sys = system(SystemKind::B, FD, 2, force_on);
+        let peaks = |x: f64| maxima(&sys, &solve(&sys, x), "x");
+        let (lo, hi) = (peaks(1.0), peaks(2.5));
+        eprintln!("free decoupler, force on {force_on:?}: peaks of X at 1.0 mm {lo:?}, at 2.5 mm {hi:?}");
+        assert_eq!(lo.len(), 3, "three peaks: {lo:?}");
+        assert_eq!(hi.len(), 3, "three peaks: {hi:?}");
+        for (a, b) in lo.iter().zip(&hi) {
+            assert!(b.0 > 0.95 * a.0, "{force_on:?}: a peak falls from {:.3} to {:.3} Hz", a.0, b.0);
+        }
+        let third = hi[2].0 / lo[2].0 - 1.0;
+        assert!(third.abs() < 0.02, "{force_on:?}: the third-mode peak stays put: {third:+.4}");
+    }
+}
