@@ -1,10 +1,11 @@
 //! `mountfrf sweep`: one nonlinear frequency response, on the terminal and as JSON.
 
-use super::{bad_input, Failure};
+use super::{bad_input, incomplete, Failure};
 use super::{build_mount, load_table, MountArg};
 use clap::ValueEnum;
-use mountfrf::analysis::report::{analyse, Forcing};
-use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
+use mountfrf::analysis::report::{analyse, CaseReport, Forcing};
+use mountfrf::analysis::AnalysisError;
+use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
 use mountfrf::solve::continuation::ContinuationSettings;
 use std::path::PathBuf;
 
@@ -58,33 +59,11 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let kind = args.mount.into();
     let (table, name) = load_table(kind, args.table.as_deref())?;
     let mount = build_mount(&table, args.order, &name)?;
-    let system_kind = match args.system {
-        SystemArg::A => SystemKind::A,
-        SystemArg::B => SystemKind::B,
-    };
-    let force_on = match args.force_on {
-        ForceOnArg::Engine => ForceOn::Engine,
-        ForceOnArg::Chassis => ForceOn::Chassis,
-    };
-    if matches!(system_kind, SystemKind::A) && matches!(force_on, ForceOn::Chassis) {
-        return Err(bad_input(anyhow::anyhow!("--force-on chassis: system A has no chassis; use --system b")));
-    }
-    for (flag, v) in [("--from", args.from), ("--to", args.to)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(bad_input(anyhow::anyhow!("{flag} {v}: frequencies must be positive, in Hz")));
-        }
-    }
-    if args.from == args.to {
-        return Err(bad_input(anyhow::anyhow!("--from and --to are both {} Hz: give a band", args.from)));
-    }
-    let forcing = match (args.x_max, args.force) {
-        (Some(x), None) if x.is_finite() && x > 0.0 => Forcing::XMaxPpMm(x),
-        (None, Some(f)) if f.is_finite() && f > 0.0 => Forcing::ForceN(f),
-        (Some(x), None) => return Err(bad_input(anyhow::anyhow!("--x-max {x}: give a positive amplitude in mm p-p"))),
-        (None, Some(f)) => return Err(bad_input(anyhow::anyhow!("--force {f}: give a positive force in N (0-p)"))),
-        _ => unreachable!("clap enforces exactly one of --x-max and --force"),
-    };
+    let (system_kind, force_on) = placement(args)?;
+    check_band(args)?;
+    let forcing = forcing(args)?;
     let system = quarter_vehicle(system_kind, &mount, &Bodies::default(), force_on);
+    check_target(&system, args)?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let inputs = serde_json::json!({
         "system": format!("{:?}", args.system).to_lowercase(),
@@ -98,12 +77,90 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         "table": name,
     });
     let started = std::time::Instant::now();
-    let case = analyse(&system, forcing, &settings, None, inputs)?;
-    let elapsed = started.elapsed();
+    let case = analyse(&system, forcing, &settings, None, inputs).map_err(|e| match e {
+        AnalysisError::Unreachable { .. } => incomplete(e),
+        AnalysisError::Invalid(_) => bad_input(e),
+        e => e.into(),
+    })?;
     let r = &case.report;
-    println!("{}", r.system);
-    println!("  F = {:.4} N (0-p)   X_max = {:.4} mm p-p at {:.3} Hz", r.force_n, r.x_max_pp_mm, r.x_max_freq_hz);
-    println!(
+    print_summary(r, started.elapsed());
+    print_maxima(r);
+    print_branches(r);
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&r)?;
+        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        outln!("  wrote {}", path.display());
+    }
+    if !r.stop.is_completed() {
+        // Say how far a sweep over this band can go.
+        let row = mountfrf::analysis::largest_converging_force(&system, args.order, &settings, r.force_n);
+        outln!(
+            "  the largest force whose sweep completes the band is {:.3} N (X_max = {:.4} mm p-p){}",
+            row.largest_force_n,
+            row.x_max_pp_mm,
+            if args.x_max.is_some() { "" } else { "; or ask for a target with --x-max" }
+        );
+    }
+    Ok(if r.stop.is_completed() { 0 } else { 3 })
+}
+
+/// The system and where the force acts; system A has no chassis to push on.
+fn placement(args: &SweepArgs) -> Result<(SystemKind, ForceOn), Failure> {
+    let system_kind = match args.system {
+        SystemArg::A => SystemKind::A,
+        SystemArg::B => SystemKind::B,
+    };
+    let force_on = match args.force_on {
+        ForceOnArg::Engine => ForceOn::Engine,
+        ForceOnArg::Chassis => ForceOn::Chassis,
+    };
+    if matches!(system_kind, SystemKind::A) && matches!(force_on, ForceOn::Chassis) {
+        return Err(bad_input(anyhow::anyhow!("--force-on chassis: system A has no chassis; use --system b")));
+    }
+    Ok((system_kind, force_on))
+}
+
+fn check_band(args: &SweepArgs) -> Result<(), Failure> {
+    for (flag, v) in [("--from", args.from), ("--to", args.to)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(bad_input(anyhow::anyhow!("{flag} {v}: frequencies must be positive, in Hz")));
+        }
+    }
+    if args.from == args.to {
+        return Err(bad_input(anyhow::anyhow!("--from and --to are both {} Hz: give a band", args.from)));
+    }
+    Ok(())
+}
+
+fn forcing(args: &SweepArgs) -> Result<Forcing, Failure> {
+    Ok(match (args.x_max, args.force) {
+        (Some(x), None) if x.is_finite() && x > 0.0 => Forcing::XMaxPpMm(x),
+        (None, Some(f)) if f.is_finite() && f > 0.0 => Forcing::ForceN(f),
+        (Some(x), None) => return Err(bad_input(anyhow::anyhow!("--x-max {x}: give a positive amplitude in mm p-p"))),
+        (None, Some(f)) => return Err(bad_input(anyhow::anyhow!("--force {f}: give a positive force in N (0-p)"))),
+        _ => unreachable!("clap enforces exactly one of --x-max and --force"),
+    })
+}
+
+/// A target where the fit is non-physical is the input's fault, as in a scenario; one that no
+/// force reaches for other reasons is found out only by solving (exit code 3).
+fn check_target(system: &System, args: &SweepArgs) -> Result<(), Failure> {
+    let Some(x) = args.x_max else { return Ok(()) };
+    if let Some((name, _)) = system.violated_constraint(x * 1e-3) {
+        let limit = system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);
+        return Err(bad_input(anyhow::anyhow!(
+            "--x-max {x}: X_max = {x} mm p-p lies where {name} <= 0 (the order-{} fit is positive only below {limit:.3} mm p-p): lower the target or change --order",
+            args.order
+        )));
+    }
+    Ok(())
+}
+
+/// The force, X_max and how the sweep went.
+fn print_summary(r: &CaseReport, elapsed: std::time::Duration) {
+    outln!("{}", r.system);
+    outln!("  F = {:.4} N (0-p)   X_max = {:.4} mm p-p at {:.3} Hz", r.force_n, r.x_max_pp_mm, r.x_max_freq_hz);
+    outln!(
         "  sweep: {} points, {} rejected steps, {} ({} sweeps, {:.1} ms)",
         r.stats.points,
         r.stats.rejected_steps,
@@ -111,18 +168,22 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         r.sweeps_run,
         elapsed.as_secs_f64() * 1e3
     );
-    println!("  local maxima of X (mount amplitude):");
+}
+
+/// Local maxima of the mount amplitude and of every response, then the turning points.
+fn print_maxima(r: &CaseReport) {
+    outln!("  local maxima of X (mount amplitude):");
     for m in &r.maxima {
-        println!(
+        outln!(
             "    {:8.3} Hz  {:8.4} mm p-p  mode {}",
             m.freq_hz,
             m.x_pp_mm,
             m.mode.map_or("-".into(), |m| m.to_string())
         );
     }
-    println!("  local maxima of each response:");
+    outln!("  local maxima of each response:");
     for p in &r.response_maxima {
-        println!(
+        outln!(
             "    {:>3} {:8.3} Hz  {:9.4} mm p-p  (X = {:.4} mm)  mode {}",
             p.response,
             p.freq_hz,
@@ -132,10 +193,14 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         );
     }
     for t in &r.turning_points {
-        println!("  turning point at {:.4} Hz, X = {:.4} mm p-p", t.freq_hz, t.x_pp_mm);
+        outln!("  turning point at {:.4} Hz, X = {:.4} mm p-p", t.freq_hz, t.x_pp_mm);
     }
+}
+
+/// Isolated branches from the level set, and how closely both methods agree.
+fn print_branches(r: &CaseReport) {
     for b in r.branches.iter().filter(|b| !b.connected) {
-        println!(
+        outln!(
             "  isolated branch ({:?}, {} points): max X = {:.4} mm p-p at {:.3} Hz{}{}{}",
             b.kind,
             b.points.len(),
@@ -147,25 +212,9 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         );
     }
     if let Some(a) = &r.agreement {
-        println!(
+        outln!(
             "  continuation vs level set: |G - F|/F <= {:.1e}, |dX|/X <= {:.1e} over {} vertices, X_max differs by {:.1e}",
             a.max_level_residual, a.max_relative_x_difference, a.vertices_compared, a.x_max_relative_difference
         );
     }
-    if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&r)?;
-        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
-        println!("  wrote {}", path.display());
-    }
-    if !r.stop.is_completed() {
-        // Say how far a sweep over this band can go.
-        let row = mountfrf::analysis::largest_converging_force(&system, args.order, &settings, r.force_n);
-        println!(
-            "  the largest force whose sweep completes the band is {:.3} N (X_max = {:.4} mm p-p){}",
-            row.largest_force_n,
-            row.x_max_pp_mm,
-            if args.x_max.is_some() { "" } else { "; or ask for a target with --x-max" }
-        );
-    }
-    Ok(if r.stop.is_completed() { 0 } else { 3 })
 }
