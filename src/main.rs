@@ -1,7 +1,9 @@
 //! The `mountfrf` binary: parses arguments, turns them into the library's objects, prints and
 //! writes what they return. Exit codes: 0 done, 1 failed (also when stdout fails), 2 bad input,
 //! 3 finished with incomplete results (`sweep`: the sweep stopped early, or no force reaches the
-//! `--x-max` target), 4 the viewer went away (`run`, `paper`), 130 interrupted. A reader that
+//! `--x-max` target), 4 the viewer went away (`run`, `paper`), 5 a result failed its check
+//! against the level set (`run`, `paper`, `sweep`: continuation and level set disagree beyond the
+//! tolerance), 130 interrupted. A reader that
 //! closes stdout early (`| head`) is not a failure: the run ends quietly with its usual code.
 
 mod commands;

@@ -116,3 +116,40 @@ fn isolated_branches_at_290_n_are_checked_by_continuation() {
     assert!(b.max_x_pp_mm >= b.points.iter().map(|p| p.x_pp_m * 1e3).fold(0.0, f64::max) - 1e-9);
     assert!(!b.turning_points.is_empty(), "a closed branch turns twice at least");
 }
+
+#[test]
+fn wide_bands_are_swept_to_their_end_at_physical_frequencies() {
+    // Up to 100 kHz (and beyond) the sweep reaches the band's end, every point at w > 0, with
+    // the same X_max as over 0.5-50 Hz (the resonances lie there), and the level set agrees.
+    use mountfrf::analysis::{force_for_x_max, sweep_x_max};
+    for system in [reference::system_a(3), reference::system_b(3, ForceOn::Engine)] {
+        let base = ContinuationSettings::default();
+        let problem = HbmProblem::new(&system, 100.0);
+        let narrow = sweep(&problem, &base, &mut NoObserver).unwrap();
+        let (f_n, x_n) = sweep_x_max(&problem, &narrow, &base);
+        // Far beyond (1 GHz) a sweep may stop, but says where and why, and soon.
+        let far = sweep(&problem, &base.clone().with_band(0.5, 1e9).unwrap(), &mut NoObserver).unwrap();
+        assert!(far.points.len() < 5000 && far.points.iter().all(|p| p.w > 0.0), "{}", far.stop.describe());
+        for to in [1e3, 1e4, 1e5] {
+            let settings = base.clone().with_band(0.5, to).unwrap();
+            let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+            assert!(s.stop.is_completed(), "{} to {to} Hz: {}", system.name, s.stop.describe());
+            assert!(s.points.iter().all(|p| p.w > 0.0));
+            assert!((s.points.last().unwrap().freq_hz() / to - 1.0).abs() < 1e-12);
+            assert!(s.points.len() < 2000, "{} points", s.points.len());
+            let (f, x) = sweep_x_max(&problem, &s, &settings);
+            assert!(
+                (x / x_n - 1.0).abs() < 1e-9 && (f - f_n).abs() < 1e-6,
+                "{to} Hz: X_max {x} at {f} vs {x_n} at {f_n}"
+            );
+            let branches = level_grid_for(&system, &settings).branches(&system, 100.0);
+            let connected = branches.iter().find(|b| b.kind == BranchKind::Connected).unwrap();
+            let a = compare_methods(&problem, &s, connected, &settings);
+            assert!(a.within_tolerance, "{} to {to} Hz: {}", system.name, a.describe());
+        }
+    }
+    // The inverse problem over 0.5 Hz .. 1 GHz ends at once (it ran 44 s and failed before).
+    let settings = ContinuationSettings::default().with_band(0.5, 1e9).unwrap();
+    let r = force_for_x_max(&reference::system_a(3), 1e-3, &settings).unwrap();
+    assert!((r.x_max_pp_m / 1e-3 - 1.0).abs() < 1e-9 && r.sweeps_run < 20);
+}

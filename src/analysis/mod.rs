@@ -265,6 +265,8 @@ pub struct IsolatedBranch {
     pub turning_points: Vec<TurningPoint>,
     /// The connected branch's `X_max` at the same force, m p-p (what `exceeds_x_max` compares).
     pub connected_x_max_pp_m: f64,
+    /// The level set's own vertices of the branch (kept when `points` become the trace's).
+    pub vertices: Vec<LevelPoint>,
 }
 
 /// The largest relative disagreement of continuation and level set that a result may have and
@@ -428,6 +430,7 @@ pub fn isolated_branches(
                 max_refined: false,
                 turning_points: Vec::new(),
                 connected_x_max_pp_m: x_max_pp_m,
+                vertices: b.points.clone(),
             }
         })
         .collect()

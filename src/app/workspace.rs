@@ -16,7 +16,7 @@ use crate::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind}
 use crate::model::table::{paper_table, MountKind, MountTable};
 use crate::solve::continuation::{sweep, ContinuationSettings, Observer, StepRecord, Sweep};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::{BranchKind, GridSettings, LevelBranch, LevelGrid};
+use crate::solve::levelset::{BranchKind, GridSettings, LevelBranch, LevelGrid, LevelPoint};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
@@ -41,6 +41,8 @@ pub struct Solution {
     pub x_max_refined: bool,
     /// The curve checked against the level set at the same force (the second solver).
     pub agreement: Agreement,
+    /// The level set's vertices of the branch from the band's start, `(freq_hz, X m p-p)`.
+    pub level_set_connected: Vec<LevelPoint>,
 }
 
 /// Caches models, level grids and solutions across the panels and figures of a run.
@@ -113,6 +115,7 @@ fn solve_case(
         x_max_freq_hz: xm.freq_hz,
         x_max_refined: xm.refined,
         agreement: Agreement::no_level_branch(),
+        level_set_connected: Vec::new(),
     })
 }
 
@@ -129,6 +132,7 @@ fn check_case(
     let problem = HbmProblem::new(system, sol.force);
     if let Some(connected) = branches.iter().find(|b| b.kind == BranchKind::Connected) {
         sol.agreement = compare_methods(&problem, &sol.sweep, connected, settings);
+        sol.level_set_connected = connected.points.clone();
     }
     with_isolated.then(|| isolated_from(system, settings, &branches, sol))
 }

@@ -212,7 +212,7 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
             outln!("peak memory: {p:.1} MiB");
         }
     }
-    Ok(exit_code(&outcome, recording.errors(), &destination))
+    Ok(exit_code(&outcome, recording.errors(), &destination, terminal.disagreements()))
 }
 
 /// What a run's figures came to.
@@ -274,7 +274,7 @@ fn compute_all(
 
 /// Reports what went wrong and gives the exit code: 130 interrupted, 2 bad input, 1 a figure
 /// failed, 4 the viewer went away, 0 done.
-fn exit_code(outcome: &Outcome, sink_errors: &[String], destination: &str) -> u8 {
+fn exit_code(outcome: &Outcome, sink_errors: &[String], destination: &str, disagreements: usize) -> u8 {
     for e in sink_errors.iter().take(3) {
         eprintln!("recording error: {e}");
     }
@@ -291,6 +291,11 @@ fn exit_code(outcome: &Outcome, sink_errors: &[String], destination: &str) -> u8
     } else if !sink_errors.is_empty() {
         eprintln!("the viewer went away or the stream failed; the recording is complete in {destination}");
         4
+    } else if disagreements > 0 {
+        eprintln!(
+            "{disagreements} nonlinear curve(s) disagree with the level set beyond the tolerance: see the figures' warnings"
+        );
+        5
     } else {
         0
     }

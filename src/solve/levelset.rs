@@ -81,6 +81,19 @@ impl Default for GridSettings {
     }
 }
 
+/// The grid's frequencies: `count` evenly spaced over the first two decades of the band (all of
+/// a band like 0.5-50 Hz), then 100 per decade, logarithmically, up to a wider band's end
+/// (mass-line behaviour, where even spacing would leave the resonances a handful of cells).
+fn grid_frequencies(f_lo: f64, f_hi: f64, count: usize) -> Vec<f64> {
+    let linear_to = f_hi.min(100.0 * f_lo);
+    let mut freqs = crate::solve::linear::linspace(f_lo, linear_to, count);
+    if f_hi > linear_to * (1.0 + 1e-12) {
+        let n = ((f_hi / linear_to).log10() * 100.0).ceil().max(1.0) as usize;
+        freqs.extend((1..=n).map(|k| linear_to * (f_hi / linear_to).powf(k as f64 / n as f64)));
+    }
+    freqs
+}
+
 impl LevelGrid {
     pub fn new(system: &System, settings: &GridSettings) -> LevelGrid {
         let (f_lo, f_hi) = if settings.freq_from_hz <= settings.freq_to_hz {
@@ -95,7 +108,7 @@ impl LevelGrid {
         let x_lo = settings.x_from_pp_m.min(0.5 * x_hi);
         let nf = settings.freq_count.max(2);
         let nx = settings.x_count.max(2);
-        let freqs_hz = crate::solve::linear::linspace(f_lo, f_hi, nf);
+        let freqs_hz = grid_frequencies(f_lo, f_hi, nf);
         let xs_pp_m: Vec<f64> = (0..nx).map(|j| x_lo * (x_hi / x_lo).powf(j as f64 / (nx - 1) as f64)).collect();
         // One column per amplitude, the columns in parallel.
         use rayon::prelude::*;
@@ -106,7 +119,7 @@ impl LevelGrid {
                 freqs_hz.iter().map(|&f| frozen.level(TWO_PI * f, x)).collect()
             })
             .collect();
-        let mut g = vec![0.0; nf * nx];
+        let mut g = vec![0.0; freqs_hz.len() * nx];
         for (j, col) in columns.iter().enumerate() {
             for (i, &v) in col.iter().enumerate() {
                 g[i * nx + j] = v;

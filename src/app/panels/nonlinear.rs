@@ -233,10 +233,12 @@ fn record_level(st: &mut Levels, i: usize, lab: &str, sol: &Solution, maxima: &[
         "stop": sol.sweep.stop.describe(),
         "isolated": isolated.iter().map(|b| json!({"max_x_pp_mm": b.max_x_pp_mm, "max_freq_hz": b.max_freq_hz, "exceeds_x_max": b.exceeds_x_max, "beyond_data_range": b.beyond_data_range, "kind": b.kind, "method": b.method, "refined": b.max_refined, "trace": b.continuation_stop, "turning_points": b.turning_points.iter().map(|t| json!({"freq_hz": t.freq_hz, "x_pp_mm": t.x_pp_mm, "refined": t.refined})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
     }));
-    let mut branches: Vec<(bool, Vec<[f64; 2]>)> =
-        vec![(false, sol.sweep.points.iter().map(|p| [p.freq_hz(), p.x_pp_m * 1e3]).collect())];
+    // The second solver's own picture: the level set's vertices, not the continuation's points.
+    let vertices =
+        |pts: &[crate::solve::levelset::LevelPoint]| pts.iter().map(|p| [p.freq_hz, p.x_pp_m * 1e3]).collect();
+    let mut branches: Vec<(bool, Vec<[f64; 2]>)> = vec![(false, vertices(&sol.level_set_connected))];
     for iso in isolated {
-        branches.push((true, iso.points.iter().map(|p| [p.freq_hz, p.x_pp_m * 1e3]).collect()));
+        branches.push((true, vertices(&iso.vertices)));
     }
     st.picture.levels.push(LevelSetLevel {
         label: format!("{lab}, F = {:.2} N", sol.force),

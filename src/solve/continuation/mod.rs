@@ -219,10 +219,75 @@ pub fn sweep(
             parameter: name.to_string(),
         });
     }
-    let tracer = Tracer::new(problem, Tracer::scales_for(problem, &xi_start, w0, (w0, w1)), settings.clone());
-    let mut s = follow(&tracer, observer, (&xi_start, w0, start_iters), Course { w0, w1, closed_loop: false });
+    let mut s = follow_sub_bands(problem, settings, observer, (&xi_start, start_iters), (w0, w1));
     s.stats.jacobian_evaluations += provisional.jacobian_evaluations();
     Ok(s)
+}
+
+/// The widest frequency ratio one tracer's scales serve: the arc length measures frequency in
+/// units of its band, so over a wider band (0.5 Hz .. 100 kHz) one step would jump over every
+/// resonance. Wider bands are followed in sub-bands of at most this ratio, each with its own
+/// scales, each continuing from the last point of the one before.
+pub const MAX_SUB_BAND_RATIO: f64 = 100.0 * (1.0 + 1e-9);
+
+/// The sub-band edges of `(w0, w1)`: geometric, each of ratio at most [`MAX_SUB_BAND_RATIO`].
+fn sub_bands(w0: f64, w1: f64) -> Vec<(f64, f64)> {
+    let ratio = (w1 / w0).abs().max((w0 / w1).abs());
+    let n = (ratio.ln() / MAX_SUB_BAND_RATIO.ln()).ceil().max(1.0) as usize;
+    let edge = |k: usize| if k == n { w1 } else { w0 * (w1 / w0).powf(k as f64 / n as f64) };
+    (0..n).map(|k| (edge(k), edge(k + 1))).collect()
+}
+
+/// Follows the branch from the converged start over the band, sub-band by sub-band.
+fn follow_sub_bands(
+    problem: &HbmProblem,
+    settings: &ContinuationSettings,
+    observer: &mut dyn Observer,
+    (xi_start, start_iters): (&DVector<f64>, usize),
+    (w0, w1): (f64, f64),
+) -> Sweep {
+    let mut whole: Option<Sweep> = None;
+    let mut start = (xi_start.clone(), start_iters);
+    for (a, b) in sub_bands(w0, w1) {
+        let tracer = Tracer::new(problem, Tracer::scales_for(problem, &start.0, a, (a, b)), settings.clone());
+        let course = Course { w0: a, w1: b, w_start: w0, closed_loop: false };
+        let part = follow(&tracer, observer, (&start.0, a, start.1), course);
+        let done = !part.stop.is_completed();
+        start = (part.points.last().expect("a branch has its start").xi.clone(), 0);
+        whole = Some(match whole {
+            None => part,
+            Some(w) => join(w, part),
+        });
+        if done {
+            break;
+        }
+    }
+    whole.expect("at least one sub-band")
+}
+
+/// `b` continued from the last point of `a` (which is `b`'s first). The joined sweep keeps
+/// `a`'s scales (those of the band's start, where the resonances are); `b`'s tangents are
+/// carried over into them, so that events anywhere on the branch are located with one tracer.
+fn join(mut a: Sweep, b: Sweep) -> Sweep {
+    let offset = a.points.len() - 1;
+    let (sa, sb) = (&a.scales, &b.scales);
+    let m = sa.xi.len();
+    let rescale = |t: &DVector<f64>| {
+        let mut r = DVector::from_fn(m + 1, |i, _| if i < m { t[i] * sb.xi[i] / sa.xi[i] } else { t[m] * sb.w / sa.w });
+        r /= r.norm();
+        r
+    };
+    let carried: Vec<BranchPoint> =
+        b.points.into_iter().skip(1).map(|p| BranchPoint { tangent: rescale(&p.tangent), ..p }).collect();
+    a.points.extend(carried);
+    a.turning_points
+        .extend(b.turning_points.into_iter().map(|t| TurningPoint { after_index: t.after_index + offset, ..t }));
+    a.stop = b.stop;
+    a.stats.points = a.points.len();
+    a.stats.rejected_steps += b.stats.rejected_steps;
+    a.stats.newton_iterations += b.stats.newton_iterations;
+    a.stats.jacobian_evaluations += b.stats.jacobian_evaluations;
+    a
 }
 
 /// Where a branch is followed: from one end of the band `(w0, w1)` to the other
@@ -232,6 +297,8 @@ pub fn sweep(
 struct Course {
     w0: f64,
     w1: f64,
+    /// The start of the whole band (a sub-band's branch may fold back below its own start).
+    w_start: f64,
     closed_loop: bool,
 }
 
@@ -409,7 +476,7 @@ impl Follow<'_, '_, '_> {
 
     /// Whether the branch ends at the accepted point `p` (pushing the last points if so).
     fn ends_here(&mut self, u: &DVector<f64>, p: &BranchPoint) -> Option<StopReason> {
-        let Course { w0, w1, closed_loop } = self.course;
+        let Course { w0, w1, w_start, closed_loop } = self.course;
         let (dir, h) = (self.dir, self.h);
         let (fp, xp) = (p.freq_hz(), p.x_pp_m * 1e3);
         if closed_loop {
@@ -432,24 +499,34 @@ impl Follow<'_, '_, '_> {
             return None;
         }
         if (p.w - w1) * dir >= 0.0 {
-            // Past the end: land exactly on w1.
-            let tracer = self.tracer;
-            let last = self.points.last().unwrap();
-            let frac = (w1 - last.w) / (p.w - last.w);
-            let guess = &last.xi + (&p.xi - &last.xi) * frac;
-            let end = tracer.newton_at_fixed_w(&guess, w1).map(|(xi, it)| {
-                let u = tracer.to_scaled(&xi, w1);
-                let t = tracer.tangent_at(&u, &last.tangent);
-                tracer.point(&u, t, h * frac, it)
-            });
-            self.points.push(end.unwrap_or_else(|| p.clone()));
+            // Past the end: land exactly on w1 (a point past it at w <= 0 is never kept).
+            let end = self.land_at(p, w1, h).or_else(|| (p.w > 0.0).then(|| p.clone()));
+            self.points.extend(end);
             return Some(StopReason::Completed);
         }
-        if (p.w - w0) * dir < 0.0 {
-            self.points.push(p.clone());
+        if (p.w - w_start) * dir < 0.0 {
+            // Back past the start: the last point is the branch's crossing of it, never a point
+            // at a non-physical frequency.
+            let end = self.land_at(p, w_start, h).or_else(|| (p.w > 0.0).then(|| p.clone()));
+            let (fp, xp) = end.as_ref().map_or((fp, xp), |q| (q.freq_hz(), q.x_pp_m * 1e3));
+            self.points.extend(end);
             return Some(StopReason::ReturnedToStart { freq_hz: fp, x_pp_mm: xp });
         }
         None
+    }
+
+    /// The branch's point at frequency `w` between the last point and `p`: Newton at fixed
+    /// frequency from the linear interpolation.
+    fn land_at(&self, p: &BranchPoint, w: f64, h: f64) -> Option<BranchPoint> {
+        let tracer = self.tracer;
+        let last = self.points.last().unwrap();
+        let frac = (w - last.w) / (p.w - last.w);
+        let guess = &last.xi + (&p.xi - &last.xi) * frac;
+        tracer.newton_at_fixed_w(&guess, w).map(|(xi, it)| {
+            let u = tracer.to_scaled(&xi, w);
+            let t = tracer.tangent_at(&u, &last.tangent);
+            tracer.point(&u, t, h * frac, it)
+        })
     }
 
     /// A rejected step: the observer hears why, the step halves, and below the smallest step
@@ -512,5 +589,5 @@ pub fn trace_isolated(
     let tracer = Tracer::new(problem, Tracer::scales_for(problem, &guess, w, band), settings.clone());
     let (xi, iters) = tracer.newton_at_fixed_w(&guess, w).ok_or_else(|| no_start("Newton-Raphson did not converge"))?;
     let (lo, hi) = (band.0.min(band.1), band.0.max(band.1));
-    Ok(follow(&tracer, &mut NoObserver, (&xi, w, iters), Course { w0: lo, w1: hi, closed_loop: true }))
+    Ok(follow(&tracer, &mut NoObserver, (&xi, w, iters), Course { w0: lo, w1: hi, w_start: lo, closed_loop: true }))
 }
