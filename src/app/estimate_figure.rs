@@ -12,7 +12,7 @@
 //!
 //! Pure: a [`Figure`] from values; files and recordings are the caller's.
 
-use crate::estimate::{Estimate, Spectra};
+use crate::estimate::{AmplitudeSpectrum, Estimate, Spectra};
 use crate::figure::{Axis, Figure, LineStyle, Panel, Series, SeriesRole};
 use crate::model::mount::{MountError, QuasiLinearMount};
 use crate::model::table::MountKind;
@@ -88,81 +88,12 @@ pub fn fit_figure(spectra: &Spectra, est: &Estimate) -> Result<FitFigure, MountE
     let f_max = if f_max > 0.0 { f_max } else { 50.0 };
     let freqs = linspace(0.0, f_max, LINE_POINTS);
 
-    let freq_axis = || Axis { label: "Frequency".into(), unit: "Hz".into(), range: [0.0, f_max], log: false };
-    let mut magnitude = Panel {
-        id: "a".into(),
-        title: "(a) |K(ω, X)|".into(),
-        x: freq_axis(),
-        y: Axis { label: "|K|".into(), unit: "N/mm".into(), range: [0.0, 1.0], log: false },
-        series: Vec::new(),
-        x_is_frequency: true,
-    };
-    let mut loss = Panel {
-        id: "b".into(),
-        title: "(b) Loss angle of K(ω, X)".into(),
-        x: freq_axis(),
-        y: Axis { label: "Loss angle".into(), unit: "deg".into(), range: [0.0, 1.0], log: false },
-        series: Vec::new(),
-        x_is_frequency: true,
-    };
-
+    let mut magnitude = fit_panel("a", "(a) |K(ω, X)|", f_max, ("|K|", "N/mm"));
+    let mut loss = fit_panel("b", "(b) Loss angle of K(ω, X)", f_max, ("Loss angle", "deg"));
     let mut misfits = Vec::new();
     for (k, g) in groups.iter().enumerate() {
-        let x = g.x_pp_mm;
-        let name = amplitude_name(x);
-        let model_k = |f: f64| mount.stiffness(s_of(f), x * 1e-3) * 1e-3;
-        let measured_abs: Vec<[f64; 2]> = g.points.iter().map(|p| [p.freq_hz, p.abs_k_n_per_mm()]).collect();
-        let measured_loss: Vec<[f64; 2]> = g.points.iter().map(|p| [p.freq_hz, p.loss_angle_deg()]).collect();
-        let line: Vec<Complex<f64>> = freqs.iter().map(|&f| model_k(f)).collect();
-        let model_abs: Vec<[f64; 2]> = freqs.iter().zip(&line).map(|(&f, kk)| [f, kk.norm()]).collect();
-        let model_loss: Vec<[f64; 2]> = freqs.iter().zip(&line).map(|(&f, kk)| [f, kk.arg().to_degrees()]).collect();
-        let measured = |pieces| Series {
-            name: format!("measured_x_{name}"),
-            label: format!("X = {x} mm p-p, measured"),
-            role: SeriesRole::Data,
-            style: LineStyle::Solid,
-            colour: k,
-            pieces: vec![pieces],
-        };
-        let model = |pieces| Series {
-            name: format!("model_x_{name}"),
-            label: format!("X = {x} mm p-p, model"),
-            role: SeriesRole::Fit,
-            style: LineStyle::nth(k),
-            colour: k,
-            pieces: vec![pieces],
-        };
-        magnitude.series.push(measured(measured_abs));
-        magnitude.series.push(model(model_abs));
-        loss.series.push(measured(measured_loss));
-        loss.series.push(model(model_loss));
-
-        let (mut sum, mut worst, mut worst_loss) = (0.0, 0.0f64, 0.0f64);
-        for p in &g.points {
-            let meas = p.k_n_per_mm();
-            let m = model_k(p.freq_hz);
-            let rel = (m - meas).norm() / meas.norm();
-            sum += rel * rel;
-            worst = worst.max(rel);
-            let mut d = m.arg().to_degrees() - p.loss_angle_deg();
-            d -= 360.0 * (d / 360.0).round();
-            if d.abs() > worst_loss.abs() {
-                worst_loss = d;
-            }
-        }
-        let fit_rms = est
-            .amplitudes
-            .iter()
-            .find(|a| (a.x_pp_mm - x).abs() <= 1e-9 * x.abs().max(1.0))
-            .map(|a| a.rms_relative_residual);
-        misfits.push(ModelMisfit {
-            x_pp_mm: x,
-            points: g.points.len(),
-            fit_rms_relative: fit_rms,
-            model_rms_relative: (sum / g.points.len().max(1) as f64).sqrt(),
-            model_max_relative: worst,
-            model_max_loss_angle_deg: worst_loss,
-        });
+        push_amplitude_series([&mut magnitude, &mut loss], k, g, &mount, &freqs);
+        misfits.push(model_misfit(g, &mount, est));
     }
     for p in [&mut magnitude, &mut loss] {
         p.y.range = range_of(p.series.iter().flat_map(|s| s.pieces.iter().flatten().map(|q| q[1])));
@@ -200,6 +131,92 @@ pub fn fit_figure(spectra: &Spectra, est: &Estimate) -> Result<FitFigure, MountE
         warnings: est.warnings.clone(),
     };
     Ok(FitFigure { figure, mount, misfits })
+}
+
+/// An empty panel against frequency up to `f_max` Hz, with y `(label, unit)`.
+fn fit_panel(id: &str, title: &str, f_max: f64, (y_label, y_unit): (&str, &str)) -> Panel {
+    Panel {
+        id: id.into(),
+        title: title.into(),
+        x: Axis { label: "Frequency".into(), unit: "Hz".into(), range: [0.0, f_max], log: false },
+        y: Axis { label: y_label.into(), unit: y_unit.into(), range: [0.0, 1.0], log: false },
+        series: Vec::new(),
+        x_is_frequency: true,
+    }
+}
+
+/// The model's transfer stiffness at `freq_hz` and amplitude `x_pp_mm`, N/mm.
+fn model_k_n_per_mm(mount: &QuasiLinearMount, freq_hz: f64, x_pp_mm: f64) -> Complex<f64> {
+    mount.stiffness(s_of(freq_hz), x_pp_mm * 1e-3) * 1e-3
+}
+
+/// The measured points and the model line of the `k`th amplitude in the magnitude and the loss
+/// panels.
+fn push_amplitude_series(
+    [magnitude, loss]: [&mut Panel; 2],
+    k: usize,
+    g: &AmplitudeSpectrum,
+    mount: &QuasiLinearMount,
+    freqs: &[f64],
+) {
+    let x = g.x_pp_mm;
+    let name = amplitude_name(x);
+    let measured_abs: Vec<[f64; 2]> = g.points.iter().map(|p| [p.freq_hz, p.abs_k_n_per_mm()]).collect();
+    let measured_loss: Vec<[f64; 2]> = g.points.iter().map(|p| [p.freq_hz, p.loss_angle_deg()]).collect();
+    let line: Vec<Complex<f64>> = freqs.iter().map(|&f| model_k_n_per_mm(mount, f, x)).collect();
+    let model_abs: Vec<[f64; 2]> = freqs.iter().zip(&line).map(|(&f, kk)| [f, kk.norm()]).collect();
+    let model_loss: Vec<[f64; 2]> = freqs.iter().zip(&line).map(|(&f, kk)| [f, kk.arg().to_degrees()]).collect();
+    let measured = |pieces| Series {
+        name: format!("measured_x_{name}"),
+        label: format!("X = {x} mm p-p, measured"),
+        role: SeriesRole::Data,
+        style: LineStyle::Solid,
+        colour: k,
+        pieces: vec![pieces],
+    };
+    let model = |pieces| Series {
+        name: format!("model_x_{name}"),
+        label: format!("X = {x} mm p-p, model"),
+        role: SeriesRole::Fit,
+        style: LineStyle::nth(k),
+        colour: k,
+        pieces: vec![pieces],
+    };
+    magnitude.series.push(measured(measured_abs));
+    magnitude.series.push(model(model_abs));
+    loss.series.push(measured(measured_loss));
+    loss.series.push(model(model_loss));
+}
+
+/// How far the quasi-linear model is from the measured points of one amplitude.
+fn model_misfit(g: &AmplitudeSpectrum, mount: &QuasiLinearMount, est: &Estimate) -> ModelMisfit {
+    let x = g.x_pp_mm;
+    let (mut sum, mut worst, mut worst_loss) = (0.0, 0.0f64, 0.0f64);
+    for p in &g.points {
+        let meas = p.k_n_per_mm();
+        let m = model_k_n_per_mm(mount, p.freq_hz, x);
+        let rel = (m - meas).norm() / meas.norm();
+        sum += rel * rel;
+        worst = worst.max(rel);
+        let mut d = m.arg().to_degrees() - p.loss_angle_deg();
+        d -= 360.0 * (d / 360.0).round();
+        if d.abs() > worst_loss.abs() {
+            worst_loss = d;
+        }
+    }
+    let fit_rms = est
+        .amplitudes
+        .iter()
+        .find(|a| (a.x_pp_mm - x).abs() <= 1e-9 * x.abs().max(1.0))
+        .map(|a| a.rms_relative_residual);
+    ModelMisfit {
+        x_pp_mm: x,
+        points: g.points.len(),
+        fit_rms_relative: fit_rms,
+        model_rms_relative: (sum / g.points.len().max(1) as f64).sqrt(),
+        model_max_relative: worst,
+        model_max_loss_angle_deg: worst_loss,
+    }
 }
 
 fn fit_markdown(est: &Estimate, caption: &str, misfits: &[ModelMisfit]) -> String {

@@ -72,6 +72,7 @@ fn node_name(node: &Node) -> &str {
     }
 }
 
+/// Logs `node` and, for a container, its children; returns the blueprint path it was logged at.
 fn log_node(
     bp: &RecordingStream,
     node: &Node,
@@ -79,90 +80,95 @@ fn log_node(
     active_tab: Option<&str>,
 ) -> Result<String, rerun::RecordingStreamError> {
     match node {
-        Node::View(v) => {
-            let id = id_of(&format!("{seed}/view/{}", v.name));
-            let path = format!("view/{}", uuid_text(&id));
-            bp.log(
-                path.clone(),
-                &ViewBlueprint::new(ViewClass(v.class.into()))
-                    .with_display_name(Name(v.name.clone().into()))
-                    .with_space_origin(v.origin.clone()),
-            )?;
-            bp.log(
-                format!("{path}/ViewContents"),
-                &ViewContents::new(v.contents.iter().map(|q| QueryExpression(q.clone().into()))),
-            )?;
-            if let Some((a, b)) = v.x_range_ns {
-                use re_sdk_types::datatypes::{TimeInt, TimeRange, TimeRangeBoundary};
-                let range = re_sdk_types::blueprint::components::TimeRange(TimeRange {
-                    start: TimeRangeBoundary::Absolute(TimeInt(a)),
-                    end: TimeRangeBoundary::Absolute(TimeInt(b)),
-                });
-                bp.log(format!("{path}/TimeAxis"), &TimeAxis::new().with_view_range(range))?;
-            }
-            if let Some(r) = v.y_range {
-                bp.log(format!("{path}/ScalarAxis"), &ScalarAxis::new().with_range(r))?;
-            }
-            if let Some([x0, x1, y0, y1]) = v.bounds_2d {
-                use re_sdk_types::datatypes::{Range1D, Range2D};
-                let bounds = re_sdk_types::blueprint::components::VisualBounds2D(Range2D {
-                    x_range: Range1D([x0, x1]),
-                    y_range: Range1D([y0, y1]),
-                });
-                bp.log(
-                    format!("{path}/VisualBounds2D"),
-                    &re_sdk_types::blueprint::archetypes::VisualBounds2D::new(bounds),
-                )?;
-            }
-            if v.class == "TimeSeries" {
-                bp.log(
-                    format!("{path}/PlotLegend"),
-                    &PlotLegend::new().with_corner(Corner2D::RightTop).with_visible(true),
-                )?;
-            }
-            Ok(path)
-        }
+        Node::View(v) => log_view(bp, v, seed),
         Node::Tabs(name, children)
         | Node::Grid(name, children, _)
         | Node::Vertical(name, children, _)
-        | Node::Horizontal(name, children) => {
-            let kind = match node {
-                Node::Tabs(..) => ContainerKind::Tabs,
-                Node::Grid(..) => ContainerKind::Grid,
-                Node::Vertical(..) => ContainerKind::Vertical,
-                _ => ContainerKind::Horizontal,
-            };
-            let child_seed = format!("{seed}/{name}");
-            let mut paths = Vec::new();
-            let mut active = None;
-            for c in children {
-                let p = log_node(bp, c, &child_seed, active_tab)?;
-                if matches!(node, Node::Tabs(..)) && active_tab == Some(node_name(c)) {
-                    active = Some(p.clone());
-                }
-                paths.push(IncludedContent(p.into()));
-            }
-            let id = id_of(&format!("{seed}/container/{name}"));
-            let path = format!("container/{}", uuid_text(&id));
-            let mut arch =
-                ContainerBlueprint::new(kind).with_display_name(Name(name.clone().into())).with_contents(paths);
-            if let Node::Grid(_, _, cols) = node {
-                arch = arch.with_grid_columns(GridColumns((*cols).into()));
-            }
-            if let Node::Vertical(_, _, shares) = node {
-                if shares.len() == children.len() {
-                    arch = arch.with_row_shares(
-                        shares.iter().map(|&v| re_sdk_types::blueprint::components::RowShare(v.into())),
-                    );
-                }
-            }
-            if let Some(p) = active {
-                arch = arch.with_active_tab(re_sdk_types::blueprint::components::ActiveTab(p.as_str().into()));
-            }
-            bp.log(path.clone(), &arch)?;
-            Ok(path)
+        | Node::Horizontal(name, children) => log_container(bp, node, name, children, seed, active_tab),
+    }
+}
+
+/// One view: its class, contents and, where given, axis ranges, 2-D bounds and legend.
+fn log_view(bp: &RecordingStream, v: &ViewSpec, seed: &str) -> Result<String, rerun::RecordingStreamError> {
+    let id = id_of(&format!("{seed}/view/{}", v.name));
+    let path = format!("view/{}", uuid_text(&id));
+    bp.log(
+        path.clone(),
+        &ViewBlueprint::new(ViewClass(v.class.into()))
+            .with_display_name(Name(v.name.clone().into()))
+            .with_space_origin(v.origin.clone()),
+    )?;
+    bp.log(
+        format!("{path}/ViewContents"),
+        &ViewContents::new(v.contents.iter().map(|q| QueryExpression(q.clone().into()))),
+    )?;
+    if let Some((a, b)) = v.x_range_ns {
+        use re_sdk_types::datatypes::{TimeInt, TimeRange, TimeRangeBoundary};
+        let range = re_sdk_types::blueprint::components::TimeRange(TimeRange {
+            start: TimeRangeBoundary::Absolute(TimeInt(a)),
+            end: TimeRangeBoundary::Absolute(TimeInt(b)),
+        });
+        bp.log(format!("{path}/TimeAxis"), &TimeAxis::new().with_view_range(range))?;
+    }
+    if let Some(r) = v.y_range {
+        bp.log(format!("{path}/ScalarAxis"), &ScalarAxis::new().with_range(r))?;
+    }
+    if let Some([x0, x1, y0, y1]) = v.bounds_2d {
+        use re_sdk_types::datatypes::{Range1D, Range2D};
+        let bounds = re_sdk_types::blueprint::components::VisualBounds2D(Range2D {
+            x_range: Range1D([x0, x1]),
+            y_range: Range1D([y0, y1]),
+        });
+        bp.log(format!("{path}/VisualBounds2D"), &re_sdk_types::blueprint::archetypes::VisualBounds2D::new(bounds))?;
+    }
+    if v.class == "TimeSeries" {
+        bp.log(format!("{path}/PlotLegend"), &PlotLegend::new().with_corner(Corner2D::RightTop).with_visible(true))?;
+    }
+    Ok(path)
+}
+
+/// One container, `node` with its `name` and `children`, logged after its children.
+fn log_container(
+    bp: &RecordingStream,
+    node: &Node,
+    name: &str,
+    children: &[Node],
+    seed: &str,
+    active_tab: Option<&str>,
+) -> Result<String, rerun::RecordingStreamError> {
+    let kind = match node {
+        Node::Tabs(..) => ContainerKind::Tabs,
+        Node::Grid(..) => ContainerKind::Grid,
+        Node::Vertical(..) => ContainerKind::Vertical,
+        _ => ContainerKind::Horizontal,
+    };
+    let child_seed = format!("{seed}/{name}");
+    let mut paths = Vec::new();
+    let mut active = None;
+    for c in children {
+        let p = log_node(bp, c, &child_seed, active_tab)?;
+        if matches!(node, Node::Tabs(..)) && active_tab == Some(node_name(c)) {
+            active = Some(p.clone());
+        }
+        paths.push(IncludedContent(p.into()));
+    }
+    let id = id_of(&format!("{seed}/container/{name}"));
+    let path = format!("container/{}", uuid_text(&id));
+    let mut arch = ContainerBlueprint::new(kind).with_display_name(Name(name.to_string().into())).with_contents(paths);
+    if let Node::Grid(_, _, cols) = node {
+        arch = arch.with_grid_columns(GridColumns((*cols).into()));
+    }
+    if let Node::Vertical(_, _, shares) = node {
+        if shares.len() == children.len() {
+            arch =
+                arch.with_row_shares(shares.iter().map(|&v| re_sdk_types::blueprint::components::RowShare(v.into())));
         }
     }
+    if let Some(p) = active {
+        arch = arch.with_active_tab(re_sdk_types::blueprint::components::ActiveTab(p.as_str().into()));
+    }
+    bp.log(path.clone(), &arch)?;
+    Ok(path)
 }
 
 /// Sends the layout to `rec` (saved with a recording, or shown at once by a live viewer), with

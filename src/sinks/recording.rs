@@ -295,23 +295,56 @@ impl RecordingSink {
         pic: &LevelSetPicture,
     ) -> Result<String, rerun::RecordingStreamError> {
         let base = format!("{}/levelset{k}", slug(figure_id));
-        // Canvas: x = frequency over 1000 units, y = X over 600 units, drawn upward.
-        let [f0, f1] = pic.freq_range_hz;
-        let [_, x1] = pic.x_range_pp_mm;
-        let x1 = if x1 > 0.0 { x1 } else { 1.0 };
-        let to = |p: [f64; 2]| [(1000.0 * (p[0] - f0) / (f1 - f0)) as f32, (-600.0 * p[1] / x1) as f32];
+        let canvas = LevelSetCanvas::new(pic);
+        self.log_level_set_axes(&base, &canvas)?;
+        for level in &pic.levels {
+            let rgb = viewer_colour(level.colour);
+            for (b, (isolated, pts)) in level.branches.iter().enumerate() {
+                let strip: Vec<[f32; 2]> = pts.iter().map(|&p| canvas.to(p)).collect();
+                // Isolated branches: thinner and paler; one short label per level, on its
+                // connected branch only.
+                let (c, radius) = if *isolated {
+                    (
+                        [
+                            (rgb[0] as u16 + 255) as u8 / 2,
+                            (rgb[1] as u16 + 255) as u8 / 2,
+                            (rgb[2] as u16 + 255) as u8 / 2,
+                        ],
+                        0.75,
+                    )
+                } else {
+                    (rgb, 1.5)
+                };
+                let mut strips = rerun::LineStrips2D::new([strip])
+                    .with_colors([rerun::Color::from_rgb(c[0], c[1], c[2])])
+                    .with_radii([rerun::components::Radius::new_ui_points(radius)]);
+                if !*isolated {
+                    strips = strips
+                        .with_labels([level.label.split(',').next().unwrap_or("").to_string()])
+                        .with_show_labels(false);
+                }
+                let kind = if *isolated { "isolated" } else { "connected" };
+                self.rec.log_static(format!("{base}/{}/{kind}{b}", slug(&level.label)), &strips)?;
+            }
+        }
+        Ok(base)
+    }
+
+    /// The level-set canvas's frame, ticks, tick labels and axis titles.
+    fn log_level_set_axes(&mut self, base: &str, canvas: &LevelSetCanvas) -> Result<(), rerun::RecordingStreamError> {
+        let LevelSetCanvas { f0, f1, x1 } = *canvas;
         let frame = vec![[0.0f32, 0.0], [1000.0, 0.0], [1000.0, -600.0], [0.0, -600.0], [0.0, 0.0]];
         let mut ticks = Vec::new();
         let mut labels = Vec::new();
         let mut label_pos = Vec::new();
         for i in 0..=2 {
             let f = f0 + (f1 - f0) * i as f64 / 2.0;
-            let p = to([f, 0.0]);
+            let p = canvas.to([f, 0.0]);
             ticks.push(vec![p, [p[0], p[1] + 10.0]]);
             label_pos.push([p[0], p[1] + 30.0]);
             labels.push(format!("{f:.1} Hz"));
             let x = x1 * i as f64 / 2.0;
-            let q = to([f0, x]);
+            let q = canvas.to([f0, x]);
             ticks.push(vec![q, [q[0] - 10.0, q[1]]]);
             label_pos.push([q[0] - 80.0, q[1]]);
             labels.push(format!("{x:.2} mm"));
@@ -342,37 +375,7 @@ impl RecordingSink {
                 .with_radii([rerun::components::Radius::new_ui_points(0.5)])
                 .with_colors([rerun::Color::from_rgb(220, 220, 220)]),
         )?;
-        for level in &pic.levels {
-            let rgb = viewer_colour(level.colour);
-            for (b, (isolated, pts)) in level.branches.iter().enumerate() {
-                let strip: Vec<[f32; 2]> = pts.iter().map(|&p| to(p)).collect();
-                // Isolated branches: thinner and paler; one short label per level, on its
-                // connected branch only.
-                let (c, radius) = if *isolated {
-                    (
-                        [
-                            (rgb[0] as u16 + 255) as u8 / 2,
-                            (rgb[1] as u16 + 255) as u8 / 2,
-                            (rgb[2] as u16 + 255) as u8 / 2,
-                        ],
-                        0.75,
-                    )
-                } else {
-                    (rgb, 1.5)
-                };
-                let mut strips = rerun::LineStrips2D::new([strip])
-                    .with_colors([rerun::Color::from_rgb(c[0], c[1], c[2])])
-                    .with_radii([rerun::components::Radius::new_ui_points(radius)]);
-                if !*isolated {
-                    strips = strips
-                        .with_labels([level.label.split(',').next().unwrap_or("").to_string()])
-                        .with_show_labels(false);
-                }
-                let kind = if *isolated { "isolated" } else { "connected" };
-                self.rec.log_static(format!("{base}/{}/{kind}{b}", slug(&level.label)), &strips)?;
-            }
-        }
-        Ok(base)
+        Ok(())
     }
 
     /// Lays out the recording before anything is computed and sends it: a tab per figure to
@@ -600,5 +603,27 @@ fn figure_layout(title: &str, views: Vec<Node>, extras: Vec<Node>) -> Node {
             ],
             vec![rows.max(1.0) * 1.6, 1.0],
         )
+    }
+}
+
+/// A level-set picture's canvas: x = frequency over 1000 units, y = X over 600 units, drawn
+/// upward.
+#[derive(Clone, Copy)]
+struct LevelSetCanvas {
+    f0: f64,
+    f1: f64,
+    x1: f64,
+}
+
+impl LevelSetCanvas {
+    fn new(pic: &LevelSetPicture) -> Self {
+        let [f0, f1] = pic.freq_range_hz;
+        let [_, x1] = pic.x_range_pp_mm;
+        let x1 = if x1 > 0.0 { x1 } else { 1.0 };
+        LevelSetCanvas { f0, f1, x1 }
+    }
+
+    fn to(&self, p: [f64; 2]) -> [f32; 2] {
+        [(1000.0 * (p[0] - self.f0) / (self.f1 - self.f0)) as f32, (-600.0 * p[1] / self.x1) as f32]
     }
 }

@@ -221,37 +221,17 @@ fn split_common(a: &str, b: &str) -> Option<(String, String, String)> {
 }
 
 fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
-    let mut out: Vec<LegendEntry> = Vec::new();
-    let mut any_maxima = false;
-    let mut any_isolated = false;
-    // Data points and a connected line of one colour (measured spectra and their model) share a
-    // key: the line with a filled dot on it; generic keys say which is which.
-    let line_of = |colour: usize| {
-        panel.series.iter().find(|o| !o.role.is_markers() && o.role != SeriesRole::Isolated && o.colour == colour)
+    let mut legend = LegendBuilder {
+        panel,
+        out: Vec::new(),
+        any_maxima: false,
+        any_isolated: false,
+        pair_words: None,
+        any_paired: false,
     };
-    let data_of = |colour: usize| panel.series.iter().find(|o| o.role == SeriesRole::Data && o.colour == colour);
-    let mut pair_words: Option<(String, String)> = None;
-    let mut any_paired = false;
     for s in &panel.series {
         if s.role.is_markers() {
-            // A maximum of a drawn curve shares its colour: put the circle on that curve's key.
-            let on_curve = s.role == SeriesRole::Maxima
-                && panel.series.iter().any(|o| !o.role.is_markers() && o.colour == s.colour);
-            if on_curve {
-                any_maxima = true;
-                continue;
-            }
-            if s.role == SeriesRole::Data && line_of(s.colour).is_some() {
-                continue;
-            }
-            out.push(LegendEntry {
-                text: legend_label(s),
-                colour: s.colour,
-                style: None,
-                role: s.role,
-                circle: true,
-                dot: false,
-            });
+            legend.add_markers(s);
         } else if s.role == SeriesRole::Isolated
             && panel
                 .series
@@ -259,87 +239,141 @@ fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
                 .any(|o| o.role != SeriesRole::Isolated && !o.role.is_markers() && o.colour == s.colour)
         {
             // An isolated branch of a drawn level: its colour says which; one key says "isolated".
-            any_isolated = true;
+            legend.any_isolated = true;
         } else {
-            // The circle goes on the first connected (not isolated) line of the maxima's colour.
-            let first_of_colour = panel
-                .series
-                .iter()
-                .find(|o| !o.role.is_markers() && o.role != SeriesRole::Isolated && o.colour == s.colour)
-                .is_some_and(|o| std::ptr::eq(o, s));
-            let circle =
-                first_of_colour && panel.series.iter().any(|o| o.role == SeriesRole::Maxima && o.colour == s.colour);
-            let data = if first_of_colour { data_of(s.colour) } else { None };
-            let mut text = legend_label(s);
-            if let Some(d) = data {
-                any_paired = true;
-                match split_common(&d.label, &s.label) {
-                    Some((common, data_word, line_word)) if s.role != SeriesRole::Isolated => {
-                        text = common;
-                        match &pair_words {
-                            None => pair_words = Some((data_word, line_word)),
-                            Some(w) if *w != (data_word.clone(), line_word.clone()) => {
-                                pair_words = Some((String::new(), String::new()))
-                            }
-                            _ => {}
-                        }
-                    }
-                    _ => pair_words = Some((String::new(), String::new())),
-                }
-            }
-            let e =
-                LegendEntry { text, colour: s.colour, style: Some(s.style), role: s.role, circle, dot: data.is_some() };
-            if !out.contains(&e) {
-                out.push(e);
-            }
+            legend.add_line(s);
         }
     }
-    if any_paired {
-        let (data_word, line_word) = match pair_words {
-            Some((d, l)) if !d.is_empty() && !l.is_empty() => (d, l),
-            _ => ("data points".to_string(), "line".to_string()),
-        };
-        out.push(LegendEntry {
-            text: data_word,
-            colour: KEY_GREY,
+    legend.finish()
+}
+
+/// The legend of one panel as it is built: its entries so far and what the generic keys at the
+/// end must explain.
+struct LegendBuilder<'a> {
+    panel: &'a Panel,
+    out: Vec<LegendEntry>,
+    any_maxima: bool,
+    any_isolated: bool,
+    /// The words that tell data points from their line (`measured`, `model`); empty when the
+    /// pairs disagree.
+    pair_words: Option<(String, String)>,
+    any_paired: bool,
+}
+
+impl<'a> LegendBuilder<'a> {
+    // Data points and a connected line of one colour (measured spectra and their model) share a
+    // key: the line with a filled dot on it; generic keys say which is which.
+    fn line_of(&self, colour: usize) -> Option<&'a Series> {
+        let panel: &'a Panel = self.panel;
+        panel.series.iter().find(|o| !o.role.is_markers() && o.role != SeriesRole::Isolated && o.colour == colour)
+    }
+
+    fn data_of(&self, colour: usize) -> Option<&'a Series> {
+        let panel: &'a Panel = self.panel;
+        panel.series.iter().find(|o| o.role == SeriesRole::Data && o.colour == colour)
+    }
+
+    fn add_markers(&mut self, s: &Series) {
+        // A maximum of a drawn curve shares its colour: put the circle on that curve's key.
+        let on_curve = s.role == SeriesRole::Maxima
+            && self.panel.series.iter().any(|o| !o.role.is_markers() && o.colour == s.colour);
+        if on_curve {
+            self.any_maxima = true;
+            return;
+        }
+        if s.role == SeriesRole::Data && self.line_of(s.colour).is_some() {
+            return;
+        }
+        self.out.push(LegendEntry {
+            text: legend_label(s),
+            colour: s.colour,
             style: None,
-            role: SeriesRole::Data,
+            role: s.role,
             circle: true,
             dot: false,
         });
-        out.push(LegendEntry {
-            text: line_word,
-            colour: KEY_GREY,
-            style: Some(LineStyle::Solid),
-            role: SeriesRole::Fit,
-            circle: false,
-            dot: false,
-        });
     }
-    if any_isolated {
-        out.push(LegendEntry {
-            text: "isolated branch (in its level's colour)".into(),
-            colour: KEY_GREY,
-            style: Some(LineStyle::Solid),
-            role: SeriesRole::Isolated,
-            circle: false,
-            dot: false,
-        });
+
+    fn add_line(&mut self, s: &Series) {
+        let panel = self.panel;
+        // The circle goes on the first connected (not isolated) line of the maxima's colour.
+        let first_of_colour = self.line_of(s.colour).is_some_and(|o| std::ptr::eq(o, s));
+        let circle =
+            first_of_colour && panel.series.iter().any(|o| o.role == SeriesRole::Maxima && o.colour == s.colour);
+        let data = if first_of_colour { self.data_of(s.colour) } else { None };
+        let mut text = legend_label(s);
+        if let Some(d) = data {
+            self.any_paired = true;
+            match split_common(&d.label, &s.label) {
+                Some((common, data_word, line_word)) if s.role != SeriesRole::Isolated => {
+                    text = common;
+                    match &self.pair_words {
+                        None => self.pair_words = Some((data_word, line_word)),
+                        Some(w) if *w != (data_word.clone(), line_word.clone()) => {
+                            self.pair_words = Some((String::new(), String::new()))
+                        }
+                        _ => {}
+                    }
+                }
+                _ => self.pair_words = Some((String::new(), String::new())),
+            }
+        }
+        let e = LegendEntry { text, colour: s.colour, style: Some(s.style), role: s.role, circle, dot: data.is_some() };
+        if !self.out.contains(&e) {
+            self.out.push(e);
+        }
     }
-    if any_maxima {
-        out.push(LegendEntry {
-            text: "local maxima".into(),
-            colour: KEY_GREY,
-            style: None,
-            role: SeriesRole::Maxima,
-            circle: true,
-            dot: false,
-        });
+
+    /// The entries followed by the generic keys they need, with their display text.
+    fn finish(self) -> Vec<LegendEntry> {
+        let mut out = self.out;
+        if self.any_paired {
+            let (data_word, line_word) = match self.pair_words {
+                Some((d, l)) if !d.is_empty() && !l.is_empty() => (d, l),
+                _ => ("data points".to_string(), "line".to_string()),
+            };
+            out.push(LegendEntry {
+                text: data_word,
+                colour: KEY_GREY,
+                style: None,
+                role: SeriesRole::Data,
+                circle: true,
+                dot: false,
+            });
+            out.push(LegendEntry {
+                text: line_word,
+                colour: KEY_GREY,
+                style: Some(LineStyle::Solid),
+                role: SeriesRole::Fit,
+                circle: false,
+                dot: false,
+            });
+        }
+        if self.any_isolated {
+            out.push(LegendEntry {
+                text: "isolated branch (in its level's colour)".into(),
+                colour: KEY_GREY,
+                style: Some(LineStyle::Solid),
+                role: SeriesRole::Isolated,
+                circle: false,
+                dot: false,
+            });
+        }
+        if self.any_maxima {
+            out.push(LegendEntry {
+                text: "local maxima".into(),
+                colour: KEY_GREY,
+                style: None,
+                role: SeriesRole::Maxima,
+                circle: true,
+                dot: false,
+            });
+        }
+        for e in &mut out {
+            e.text = display_text(&e.text);
+        }
+        out
     }
-    for e in &mut out {
-        e.text = display_text(&e.text);
-    }
-    out
 }
 
 fn entry_width(e: &LegendEntry) -> f64 {
