@@ -72,30 +72,12 @@ pub fn force_for_x_max_observed(
     settings: &ContinuationSettings,
     observer: &mut dyn Observer,
 ) -> Result<ForceForXMax, AnalysisError> {
-    if !(target_pp_m.is_finite() && target_pp_m > 0.0) {
-        return Err(AnalysisError::Invalid(format!("X_max must be positive, got {} mm p-p", target_pp_m * 1e3)));
-    }
-    if let Some((name, _)) = system.violated_constraint(target_pp_m) {
-        return Err(AnalysisError::Unreachable {
-            target_pp_mm: target_pp_m * 1e3,
-            why: format!("{name} <= 0 at that amplitude"),
-        });
-    }
-    // Linear first guess: the smallest force that reaches the target with X frozen there.
-    let freqs = linspace(settings.freq_from_hz, settings.freq_to_hz, 400);
-    let f = freqs.iter().map(|&fr| level_function(system, TWO_PI * fr, target_pp_m)).fold(f64::INFINITY, f64::min);
-    if !f.is_finite() {
-        return Err(AnalysisError::Unreachable { target_pp_mm: target_pp_m * 1e3, why: "singular system".into() });
-    }
+    let f = first_force_guess(system, target_pp_m, settings)?;
     // h(ln F) = ln(X_max(F) / target): nearly linear with slope 1. Secant steps, kept inside
     // the bracket [lo, hi] (bisection in ln F when a step leaves it or a sweep stops early).
-    let mut lo: Option<(f64, f64)> = None; // (ln F, h < 0)
-    let mut hi: Option<(f64, f64)> = None; // (ln F, h > 0, or +inf for a failed sweep)
-    let mut prev: Option<(f64, f64)> = None;
+    let mut bracket = SecantBracket { lo: None, hi: None, prev: None, last_err: None, last_lo_x: 0.0 };
     let mut lf = f.ln();
     let mut runs = 0;
-    let mut last_err = None;
-    let mut last_lo_x = 0.0;
     for _ in 0..200 {
         runs += 1;
         let force = lf.exp();
@@ -120,31 +102,71 @@ pub fn force_for_x_max_observed(
                     });
                 }
                 if h < 0.0 {
-                    last_lo_x = xm;
+                    bracket.last_lo_x = xm;
                 }
                 h
             }
             Ok(s) => {
-                last_err = Some(s.stop.describe());
+                bracket.last_err = Some(s.stop.describe());
                 f64::INFINITY
             }
             Err(e) => {
-                last_err = Some(e.to_string());
+                bracket.last_err = Some(e.to_string());
                 f64::INFINITY
             }
         };
+        lf = bracket.next(lf, h, target_pp_m)?;
+    }
+    Err(AnalysisError::Unreachable { target_pp_mm: target_pp_m * 1e3, why: "the iteration did not converge".into() })
+}
+
+/// The linear first guess of [`force_for_x_max`]: the smallest force that reaches the target
+/// with X frozen there, after checking that the target can be reached at all.
+fn first_force_guess(system: &System, target_pp_m: f64, settings: &ContinuationSettings) -> Result<f64, AnalysisError> {
+    if !(target_pp_m.is_finite() && target_pp_m > 0.0) {
+        return Err(AnalysisError::Invalid(format!("X_max must be positive, got {} mm p-p", target_pp_m * 1e3)));
+    }
+    if let Some((name, _)) = system.violated_constraint(target_pp_m) {
+        return Err(AnalysisError::Unreachable {
+            target_pp_mm: target_pp_m * 1e3,
+            why: format!("{name} <= 0 at that amplitude"),
+        });
+    }
+    let freqs = linspace(settings.freq_from_hz, settings.freq_to_hz, 400);
+    let f = freqs.iter().map(|&fr| level_function(system, TWO_PI * fr, target_pp_m)).fold(f64::INFINITY, f64::min);
+    if !f.is_finite() {
+        return Err(AnalysisError::Unreachable { target_pp_mm: target_pp_m * 1e3, why: "singular system".into() });
+    }
+    Ok(f)
+}
+
+/// The safeguarded secant iteration of [`force_for_x_max`] on `h(ln F)`: the bracket so far,
+/// the previous step, and what to say if X_max turns out to jump.
+struct SecantBracket {
+    /// (ln F, h < 0)
+    lo: Option<(f64, f64)>,
+    /// (ln F, h > 0, or +inf for a failed sweep)
+    hi: Option<(f64, f64)>,
+    prev: Option<(f64, f64)>,
+    last_err: Option<String>,
+    last_lo_x: f64,
+}
+
+impl SecantBracket {
+    /// The next `ln F` after `h` at `lf`; an error once the bracket closes on a jump.
+    fn next(&mut self, lf: f64, h: f64, target_pp_m: f64) -> Result<f64, AnalysisError> {
         if h < 0.0 {
-            lo = Some((lf, h));
+            self.lo = Some((lf, h));
         } else {
-            hi = Some((lf, h));
+            self.hi = Some((lf, h));
         }
-        let mut next = match prev {
+        let mut next = match self.prev {
             Some((pl, ph)) if h.is_finite() && ph.is_finite() && ph != h => lf - h * (lf - pl) / (h - ph),
             _ if h.is_finite() => lf - h,
             _ => f64::NAN,
         };
-        prev = Some((lf, h));
-        match (lo, hi) {
+        self.prev = Some((lf, h));
+        match (self.lo, self.hi) {
             (Some((l, _)), Some((u, _))) => {
                 if !(next > l && next < u) {
                     next = 0.5 * (l + u);
@@ -155,8 +177,8 @@ pub fn force_for_x_max_observed(
                         why: format!(
                             "X_max jumps at F = {:.6} N from {:.4} mm p-p{}",
                             l.exp(),
-                            last_lo_x * 1e3,
-                            last_err.as_ref().map(|e| format!(" ({e})")).unwrap_or_default()
+                            self.last_lo_x * 1e3,
+                            self.last_err.as_ref().map(|e| format!(" ({e})")).unwrap_or_default()
                         ),
                     });
                 }
@@ -165,9 +187,8 @@ pub fn force_for_x_max_observed(
             (None, Some((u, _))) if !next.is_finite() || next >= u => next = u - 0.7,
             _ => {}
         }
-        lf = next;
+        Ok(next)
     }
-    Err(AnalysisError::Unreachable { target_pp_mm: target_pp_m * 1e3, why: "the iteration did not converge".into() })
 }
 
 /// A local maximum of a response, for reports.

@@ -101,16 +101,7 @@ pub fn analyse(
     grid: Option<&LevelGrid>,
     inputs: Value,
 ) -> Result<Case, AnalysisError> {
-    let (force, sweep_result, runs) = match forcing {
-        Forcing::ForceN(f) => {
-            let problem = HbmProblem::new(system, f);
-            (f, sweep(&problem, settings, &mut NoObserver)?, 1)
-        }
-        Forcing::XMaxPpMm(x) => {
-            let r = force_for_x_max(system, x * 1e-3, settings)?;
-            (r.force, r.sweep, r.sweeps_run)
-        }
-    };
+    let (force, sweep_result, runs) = connected_sweep(system, forcing, settings)?;
     let problem = HbmProblem::new(system, force);
     let (x_max_freq_hz, x_max) = sweep_x_max(&problem, &sweep_result, settings);
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
@@ -141,48 +132,9 @@ pub fn analyse(
         .map(|c| compare_methods(&problem, &sweep_result, c, settings));
     let mut isolated = isolated_branches(system, force, &level, x_max);
     crate::analysis::trace_isolated_branches(system, force, settings, &mut isolated);
-    let responses_at = |xi: &nalgebra::DVector<f64>| -> Vec<(String, f64)> {
-        system.responses.iter().map(|r| (r.name.clone(), problem.amplitude_pp(xi, &r.selector))).collect()
-    };
-    let mut branches = vec![BranchEntry {
-        connected: true,
-        method: "continuation",
-        kind: BranchKind::Connected,
-        max_x_pp_mm: x_max * 1e3,
-        max_freq_hz: x_max_freq_hz,
-        exceeds_x_max: false,
-        beyond_data_range: false,
-        reaches_amplitude_limit: !sweep_result.stop.is_completed(),
-        points: sweep_result.points.iter().map(|p| point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi))).collect(),
-    }];
+    let mut branches = vec![connected_entry(&problem, &sweep_result, x_max, x_max_freq_hz)];
     for b in &isolated {
-        branches.push(BranchEntry {
-            connected: false,
-            method: "level_set",
-            kind: b.kind,
-            max_x_pp_mm: b.max_x_pp_mm,
-            max_freq_hz: b.max_freq_hz,
-            exceeds_x_max: b.exceeds_x_max,
-            beyond_data_range: b.beyond_data_range,
-            reaches_amplitude_limit: b.reaches_amplitude_limit,
-            points: b
-                .points
-                .iter()
-                .map(|p| {
-                    let r: Vec<(String, f64)> = system
-                        .responses
-                        .iter()
-                        .map(|r| {
-                            (
-                                r.name.clone(),
-                                crate::solve::levelset::response_amplitude_pp(system, &r.selector, force, p),
-                            )
-                        })
-                        .collect();
-                    point_map(p.freq_hz, p.x_pp_m, &r)
-                })
-                .collect(),
-        });
+        branches.push(isolated_entry(system, force, b));
     }
     let report = CaseReport {
         system: system.name.clone(),
@@ -206,4 +158,70 @@ pub fn analyse(
         sweeps_run: runs,
     };
     Ok(Case { report, sweep: sweep_result, isolated })
+}
+
+/// The force of a case, the sweep of its connected branch, and how many sweeps that took.
+fn connected_sweep(
+    system: &System,
+    forcing: Forcing,
+    settings: &ContinuationSettings,
+) -> Result<(f64, Sweep, usize), AnalysisError> {
+    Ok(match forcing {
+        Forcing::ForceN(f) => {
+            let problem = HbmProblem::new(system, f);
+            (f, sweep(&problem, settings, &mut NoObserver)?, 1)
+        }
+        Forcing::XMaxPpMm(x) => {
+            let r = force_for_x_max(system, x * 1e-3, settings)?;
+            (r.force, r.sweep, r.sweeps_run)
+        }
+    })
+}
+
+/// The connected branch, by continuation, with its largest amplitude `x_max` (m p-p) at
+/// `x_max_freq_hz`.
+fn connected_entry(problem: &HbmProblem, sweep_result: &Sweep, x_max: f64, x_max_freq_hz: f64) -> BranchEntry {
+    let system = problem.system;
+    let responses_at = |xi: &nalgebra::DVector<f64>| -> Vec<(String, f64)> {
+        system.responses.iter().map(|r| (r.name.clone(), problem.amplitude_pp(xi, &r.selector))).collect()
+    };
+    BranchEntry {
+        connected: true,
+        method: "continuation",
+        kind: BranchKind::Connected,
+        max_x_pp_mm: x_max * 1e3,
+        max_freq_hz: x_max_freq_hz,
+        exceeds_x_max: false,
+        beyond_data_range: false,
+        reaches_amplitude_limit: !sweep_result.stop.is_completed(),
+        points: sweep_result.points.iter().map(|p| point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi))).collect(),
+    }
+}
+
+/// An isolated branch of the level set at `force`.
+fn isolated_entry(system: &System, force: f64, b: &IsolatedBranch) -> BranchEntry {
+    BranchEntry {
+        connected: false,
+        method: "level_set",
+        kind: b.kind,
+        max_x_pp_mm: b.max_x_pp_mm,
+        max_freq_hz: b.max_freq_hz,
+        exceeds_x_max: b.exceeds_x_max,
+        beyond_data_range: b.beyond_data_range,
+        reaches_amplitude_limit: b.reaches_amplitude_limit,
+        points: b
+            .points
+            .iter()
+            .map(|p| {
+                let r: Vec<(String, f64)> = system
+                    .responses
+                    .iter()
+                    .map(|r| {
+                        (r.name.clone(), crate::solve::levelset::response_amplitude_pp(system, &r.selector, force, p))
+                    })
+                    .collect();
+                point_map(p.freq_hz, p.x_pp_m, &r)
+            })
+            .collect(),
+    }
 }

@@ -220,6 +220,23 @@ impl Scenario {
                 self.invalid("id", format!("`{}`: use letters, digits, `_` or `-` (it names output files)", self.id))
             );
         }
+        self.validate_band()?;
+        if self.panels.is_empty() {
+            return Err(self.invalid("panel", "no [[panel]]: a scenario computes at least one panel"));
+        }
+        self.validate_model("model", &self.model)?;
+        let mut seen = std::collections::HashSet::new();
+        for (i, p) in self.panels.iter().enumerate() {
+            if !seen.insert(p.id.clone()) {
+                return Err(self.invalid(format!("panel[{i}] ({}).id", p.id), "two panels share this id"));
+            }
+            self.validate_panel(i, p)?;
+        }
+        Ok(())
+    }
+
+    /// The frequency band: finite, positive, low to high, a sensible number of points.
+    fn validate_band(&self) -> Result<(), ScenarioError> {
         let b = &self.band;
         for (field, v) in [("band.from_hz", b.from_hz), ("band.to_hz", b.to_hz)] {
             if !(v.is_finite() && v > 0.0) {
@@ -235,86 +252,83 @@ impl Scenario {
         if b.points < 2 || b.points > 200_000 {
             return Err(self.invalid("band.points", format!("{}: give 2 ... 200000 frequencies", b.points)));
         }
-        if self.panels.is_empty() {
-            return Err(self.invalid("panel", "no [[panel]]: a scenario computes at least one panel"));
-        }
-        self.validate_model("model", &self.model)?;
-        let mut seen = std::collections::HashSet::new();
-        for (i, p) in self.panels.iter().enumerate() {
-            let at = |f: &str| format!("panel[{i}] ({}).{f}", p.id);
-            if !seen.insert(p.id.clone()) {
-                return Err(self.invalid(at("id"), "two panels share this id"));
-            }
-            let m = p.model.over(&self.model);
-            self.validate_model(&at("model"), &p.model)?;
-            if let Some(r) = &p.response {
-                let known = match m.system {
-                    Some(SystemKind::A) => vec!["xe", "x"],
-                    _ => vec!["xe", "xc", "x"],
-                };
-                if !known.contains(&r.as_str()) {
-                    return Err(self.invalid(at("response"), format!("`{r}`: one of {}", known.join(", "))));
-                }
-            }
-            let positive = |field: &str, v: &[f64]| -> Result<(), ScenarioError> {
-                for &x in v {
-                    if !(x.is_finite() && x > 0.0) {
-                        return Err(self.invalid(at(field), format!("{x}: values must be finite and positive")));
-                    }
-                }
-                Ok(())
+        Ok(())
+    }
+
+    /// One panel (the `i`th): its model, response, lists and what its kind needs.
+    fn validate_panel(&self, i: usize, p: &PanelSpec) -> Result<(), ScenarioError> {
+        let at = |f: &str| format!("panel[{i}] ({}).{f}", p.id);
+        let m = p.model.over(&self.model);
+        self.validate_model(&at("model"), &p.model)?;
+        if let Some(r) = &p.response {
+            let known = match m.system {
+                Some(SystemKind::A) => vec!["xe", "x"],
+                _ => vec!["xe", "xc", "x"],
             };
-            positive("frozen_x_pp_mm", &p.frozen_x_pp_mm)?;
-            positive("x_max_pp_mm", &p.x_max_pp_mm)?;
-            positive("force_n", &p.force_n)?;
-            let needs_system =
-                !matches!(p.kind, PanelKind::Stiffness | PanelKind::KuFit | PanelKind::FitTable | PanelKind::Backbone);
-            if needs_system && m.system.is_none() {
-                return Err(
-                    self.invalid(at("system"), "no system: set `system = \"a\"` or `\"b\"` in [model] or the panel")
-                );
+            if !known.contains(&r.as_str()) {
+                return Err(self.invalid(at("response"), format!("`{r}`: one of {}", known.join(", "))));
             }
-            if m.mount.is_none() && p.kind != PanelKind::Backbone {
-                return Err(
-                    self.invalid(at("mount"), "no mount: set `mount = \"inertia-track\"` or `\"free-decoupler\"`")
-                );
-            }
-            match p.kind {
-                PanelKind::LinearFrf if p.frozen_x_pp_mm.is_empty() => {
-                    return Err(
-                        self.invalid(at("frozen_x_pp_mm"), "a linear-frf panel needs the amplitudes to freeze at")
-                    )
-                }
-                PanelKind::Nonlinear if p.x_max_pp_mm.is_empty() == p.force_n.is_empty() => {
-                    return Err(self.invalid(at("x_max_pp_mm"), "give either x_max_pp_mm or force_n (one list)"))
-                }
-                PanelKind::AdHoc if p.x_max_pp_mm.len() != 1 => {
-                    return Err(self.invalid(at("x_max_pp_mm"), "an ad-hoc panel compares at one X_max: give one value"))
-                }
-                PanelKind::Backbone if p.backbones.is_empty() => {
-                    return Err(self.invalid(at("backbones"), "a backbone panel needs at least one [[panel.backbones]]"))
-                }
-                PanelKind::Backbone if p.x_max_pp_mm.len() < 3 && p.force_n.len() < 3 => {
-                    return Err(self.invalid(
-                        at("force_n"),
-                        "a backbone needs at least 3 force levels (force_n, or X_max targets in x_max_pp_mm)",
-                    ))
-                }
-                PanelKind::LinearFrf | PanelKind::Nonlinear | PanelKind::AdHoc if p.response.is_none() => {
-                    return Err(self.invalid(at("response"), "which response: `xe`, `xc` or `x`"))
-                }
-                _ => {}
-            }
-            for (k, bb) in p.backbones.iter().enumerate() {
-                let bm = bb.model.over(&m);
-                self.validate_model(&at(&format!("backbones[{k}]")), &bb.model)?;
-                if bm.system.is_none() || bm.mount.is_none() {
-                    return Err(self.invalid(at(&format!("backbones[{k}]")), "needs a system and a mount"));
-                }
-                if bb.mode == 0 {
-                    return Err(self.invalid(at(&format!("backbones[{k}].mode")), "modes count from 1"));
+        }
+        let positive = |field: &str, v: &[f64]| -> Result<(), ScenarioError> {
+            for &x in v {
+                if !(x.is_finite() && x > 0.0) {
+                    return Err(self.invalid(at(field), format!("{x}: values must be finite and positive")));
                 }
             }
+            Ok(())
+        };
+        positive("frozen_x_pp_mm", &p.frozen_x_pp_mm)?;
+        positive("x_max_pp_mm", &p.x_max_pp_mm)?;
+        positive("force_n", &p.force_n)?;
+        let needs_system =
+            !matches!(p.kind, PanelKind::Stiffness | PanelKind::KuFit | PanelKind::FitTable | PanelKind::Backbone);
+        if needs_system && m.system.is_none() {
+            return Err(
+                self.invalid(at("system"), "no system: set `system = \"a\"` or `\"b\"` in [model] or the panel")
+            );
+        }
+        if m.mount.is_none() && p.kind != PanelKind::Backbone {
+            return Err(self.invalid(at("mount"), "no mount: set `mount = \"inertia-track\"` or `\"free-decoupler\"`"));
+        }
+        self.validate_panel_kind(p, &at)?;
+        for (k, bb) in p.backbones.iter().enumerate() {
+            let bm = bb.model.over(&m);
+            self.validate_model(&at(&format!("backbones[{k}]")), &bb.model)?;
+            if bm.system.is_none() || bm.mount.is_none() {
+                return Err(self.invalid(at(&format!("backbones[{k}]")), "needs a system and a mount"));
+            }
+            if bb.mode == 0 {
+                return Err(self.invalid(at(&format!("backbones[{k}].mode")), "modes count from 1"));
+            }
+        }
+        Ok(())
+    }
+
+    /// What a panel of each kind needs beyond the common fields; `at` names a field of it.
+    fn validate_panel_kind(&self, p: &PanelSpec, at: &dyn Fn(&str) -> String) -> Result<(), ScenarioError> {
+        match p.kind {
+            PanelKind::LinearFrf if p.frozen_x_pp_mm.is_empty() => {
+                return Err(self.invalid(at("frozen_x_pp_mm"), "a linear-frf panel needs the amplitudes to freeze at"))
+            }
+            PanelKind::Nonlinear if p.x_max_pp_mm.is_empty() == p.force_n.is_empty() => {
+                return Err(self.invalid(at("x_max_pp_mm"), "give either x_max_pp_mm or force_n (one list)"))
+            }
+            PanelKind::AdHoc if p.x_max_pp_mm.len() != 1 => {
+                return Err(self.invalid(at("x_max_pp_mm"), "an ad-hoc panel compares at one X_max: give one value"))
+            }
+            PanelKind::Backbone if p.backbones.is_empty() => {
+                return Err(self.invalid(at("backbones"), "a backbone panel needs at least one [[panel.backbones]]"))
+            }
+            PanelKind::Backbone if p.x_max_pp_mm.len() < 3 && p.force_n.len() < 3 => {
+                return Err(self.invalid(
+                    at("force_n"),
+                    "a backbone needs at least 3 force levels (force_n, or X_max targets in x_max_pp_mm)",
+                ))
+            }
+            PanelKind::LinearFrf | PanelKind::Nonlinear | PanelKind::AdHoc if p.response.is_none() => {
+                return Err(self.invalid(at("response"), "which response: `xe`, `xc` or `x`"))
+            }
+            _ => {}
         }
         Ok(())
     }

@@ -121,10 +121,40 @@ impl LevelGrid {
 
     /// All branches of `G = force` on the grid.
     pub fn branches(&self, system: &System, force: f64) -> Vec<LevelBranch> {
+        let nx = self.xs_pp_m.len();
+        let (segments, adjacency) = self.crossing_segments(force);
+        let chains = chain_segments(&segments, &adjacency);
+        // Place every vertex exactly on its edge.
+        let mut cache: HashMap<usize, LevelPoint> = HashMap::new();
+        let mut vertex =
+            |e: usize| -> LevelPoint { cache.entry(e).or_insert_with(|| self.edge_point(system, force, e)).clone() };
+        let on_x_top = |e: usize| e % 2 == 1 && (e / 2) % nx == nx - 2 || e % 2 == 0 && (e / 2) % nx == nx - 1;
+        let mut out: Vec<LevelBranch> = chains
+            .into_iter()
+            .map(|(chain, closed)| {
+                let ends_top = !closed && (on_x_top(chain[0]) || on_x_top(*chain.last().unwrap()));
+                let points = chain.iter().map(|&e| vertex(e)).collect();
+                let kind = if closed { BranchKind::IsolatedClosed } else { BranchKind::IsolatedOpen };
+                LevelBranch {
+                    kind,
+                    points,
+                    reaches_amplitude_limit: ends_top,
+                    grid_step_hz: self.freqs_hz[1] - self.freqs_hz[0],
+                }
+            })
+            .collect();
+        self.mark_connected(&mut out);
+        out.sort_by_key(|b| b.kind != BranchKind::Connected);
+        out
+    }
+
+    /// Marching squares: the segments of `G = force` in every cell, each joining two edge ids
+    /// (horizontal (i,j)-(i+1,j) -> 2*(i*nx+j); vertical (i,j)-(i,j+1) -> 2*(i*nx+j)+1), and
+    /// for each edge id the segments that touch it.
+    fn crossing_segments(&self, force: f64) -> (Vec<(usize, usize)>, HashMap<usize, Vec<usize>>) {
         let nf = self.freqs_hz.len();
         let nx = self.xs_pp_m.len();
         let above = |i: usize, j: usize| self.at(i, j) > force;
-        // Edge ids: horizontal (i,j)-(i+1,j) -> 2*(i*nx+j); vertical (i,j)-(i,j+1) -> 2*(i*nx+j)+1.
         let h_edge = |i: usize, j: usize| 2 * (i * nx + j);
         let v_edge = |i: usize, j: usize| 2 * (i * nx + j) + 1;
         let mut adjacency: HashMap<usize, Vec<usize>> = HashMap::new();
@@ -159,83 +189,34 @@ impl LevelGrid {
                 }
             }
         }
-        // Chain segments into polylines of edge ids.
-        let mut used = vec![false; segments.len()];
-        let mut chains: Vec<(Vec<usize>, bool)> = Vec::new();
-        let degree = |e: usize| adjacency.get(&e).map_or(0, |v| v.len());
-        let mut order: Vec<usize> = (0..segments.len()).collect();
-        // Start open chains at their ends first.
-        order.sort_by_key(|&s| (degree(segments[s].0).min(degree(segments[s].1)) != 1) as u8);
-        for &s0 in &order {
-            if used[s0] {
-                continue;
-            }
-            let (a, b) = segments[s0];
-            let (start, mut cur) = if degree(b) == 1 && degree(a) != 1 { (b, a) } else { (a, b) };
-            used[s0] = true;
-            let mut chain = vec![start, cur];
-            let mut closed = false;
-            loop {
-                let next = adjacency[&cur].iter().copied().find(|&s| !used[s]);
-                let Some(s) = next else { break };
-                used[s] = true;
-                let (p, q) = segments[s];
-                cur = if p == cur { q } else { p };
-                if cur == start {
-                    closed = true;
-                    chain.push(cur);
-                    break;
-                }
-                chain.push(cur);
-            }
-            chains.push((chain, closed));
-        }
-        // Place every vertex exactly on its edge.
-        let mut cache: HashMap<usize, LevelPoint> = HashMap::new();
-        let mut vertex = |e: usize| -> LevelPoint {
-            cache
-                .entry(e)
-                .or_insert_with(|| {
-                    let node = e / 2;
-                    let (i, j) = (node / nx, node % nx);
-                    let (f_a, x_a, f_b, x_b) = if e % 2 == 0 {
-                        (self.freqs_hz[i], self.xs_pp_m[j], self.freqs_hz[i + 1], self.xs_pp_m[j])
-                    } else {
-                        (self.freqs_hz[i], self.xs_pp_m[j], self.freqs_hz[i], self.xs_pp_m[j + 1])
-                    };
-                    // ln G is nearly linear along an edge: regula falsi on it from the known
-                    // node values converges in a few evaluations.
-                    let g = |t: f64| {
-                        let f = f_a + (f_b - f_a) * t;
-                        let x = x_a * (x_b / x_a).powf(t);
-                        (level_function(system, TWO_PI * f, x) / force).ln()
-                    };
-                    let (ga, gb) = if e % 2 == 0 {
-                        (self.at(i, j), self.at(i + 1, j))
-                    } else {
-                        (self.at(i, j), self.at(i, j + 1))
-                    };
-                    let t = root_with_ends(&g, 0.0, 1.0, (ga / force).ln(), (gb / force).ln());
-                    LevelPoint { freq_hz: f_a + (f_b - f_a) * t, x_pp_m: x_a * (x_b / x_a).powf(t) }
-                })
-                .clone()
+        (segments, adjacency)
+    }
+
+    /// The point of `G = force` on edge `e`, found on the edge from its nodes' values.
+    fn edge_point(&self, system: &System, force: f64, e: usize) -> LevelPoint {
+        let nx = self.xs_pp_m.len();
+        let node = e / 2;
+        let (i, j) = (node / nx, node % nx);
+        let (f_a, x_a, f_b, x_b) = if e % 2 == 0 {
+            (self.freqs_hz[i], self.xs_pp_m[j], self.freqs_hz[i + 1], self.xs_pp_m[j])
+        } else {
+            (self.freqs_hz[i], self.xs_pp_m[j], self.freqs_hz[i], self.xs_pp_m[j + 1])
         };
-        let on_x_top = |e: usize| e % 2 == 1 && (e / 2) % nx == nx - 2 || e % 2 == 0 && (e / 2) % nx == nx - 1;
-        let mut out: Vec<LevelBranch> = chains
-            .into_iter()
-            .map(|(chain, closed)| {
-                let ends_top = !closed && (on_x_top(chain[0]) || on_x_top(*chain.last().unwrap()));
-                let points = chain.iter().map(|&e| vertex(e)).collect();
-                let kind = if closed { BranchKind::IsolatedClosed } else { BranchKind::IsolatedOpen };
-                LevelBranch {
-                    kind,
-                    points,
-                    reaches_amplitude_limit: ends_top,
-                    grid_step_hz: self.freqs_hz[1] - self.freqs_hz[0],
-                }
-            })
-            .collect();
-        // The connected branch: the one through the lowest crossing of the band's start edge.
+        // ln G is nearly linear along an edge: regula falsi on it from the known
+        // node values converges in a few evaluations.
+        let g = |t: f64| {
+            let f = f_a + (f_b - f_a) * t;
+            let x = x_a * (x_b / x_a).powf(t);
+            (level_function(system, TWO_PI * f, x) / force).ln()
+        };
+        let (ga, gb) = if e % 2 == 0 { (self.at(i, j), self.at(i + 1, j)) } else { (self.at(i, j), self.at(i, j + 1)) };
+        let t = root_with_ends(&g, 0.0, 1.0, (ga / force).ln(), (gb / force).ln());
+        LevelPoint { freq_hz: f_a + (f_b - f_a) * t, x_pp_m: x_a * (x_b / x_a).powf(t) }
+    }
+
+    /// The connected branch: the one through the lowest crossing of the band's start edge,
+    /// turned to start there.
+    fn mark_connected(&self, out: &mut [LevelBranch]) {
         let f_start = self.freqs_hz[0];
         let mut best: Option<(usize, usize, f64)> = None;
         for (b, br) in out.iter().enumerate() {
@@ -255,9 +236,43 @@ impl LevelGrid {
                 out[b].points.reverse();
             }
         }
-        out.sort_by_key(|b| b.kind != BranchKind::Connected);
-        out
     }
+}
+
+/// Chains segments (edge-id pairs, with the segments at each edge id) into polylines of edge
+/// ids, open chains started at their ends; each with whether it closes on itself.
+fn chain_segments(segments: &[(usize, usize)], adjacency: &HashMap<usize, Vec<usize>>) -> Vec<(Vec<usize>, bool)> {
+    let mut used = vec![false; segments.len()];
+    let mut chains: Vec<(Vec<usize>, bool)> = Vec::new();
+    let degree = |e: usize| adjacency.get(&e).map_or(0, |v| v.len());
+    let mut order: Vec<usize> = (0..segments.len()).collect();
+    // Start open chains at their ends first.
+    order.sort_by_key(|&s| (degree(segments[s].0).min(degree(segments[s].1)) != 1) as u8);
+    for &s0 in &order {
+        if used[s0] {
+            continue;
+        }
+        let (a, b) = segments[s0];
+        let (start, mut cur) = if degree(b) == 1 && degree(a) != 1 { (b, a) } else { (a, b) };
+        used[s0] = true;
+        let mut chain = vec![start, cur];
+        let mut closed = false;
+        loop {
+            let next = adjacency[&cur].iter().copied().find(|&s| !used[s]);
+            let Some(s) = next else { break };
+            used[s] = true;
+            let (p, q) = segments[s];
+            cur = if p == cur { q } else { p };
+            if cur == start {
+                closed = true;
+                chain.push(cur);
+                break;
+            }
+            chain.push(cur);
+        }
+        chains.push((chain, closed));
+    }
+    chains
 }
 
 /// Root of a continuous `g` with a sign change on `[a, b]`: the Illinois variant of regula
