@@ -419,53 +419,43 @@ impl Spectra {
             (!content.is_empty()).then_some((i + 1, content))
         });
         let (header_line, header) = rows.next().ok_or(SpectraError::NoHeader { source_name: src() })?;
+        let layout = CsvLayout::from_header(source_name, header_line, header)?;
+        let mut points: Vec<SpectrumPoint> = Vec::new();
+        for (line, content) in rows {
+            points.push(layout.point(line, content)?);
+        }
+        if points.is_empty() {
+            return Err(SpectraError::NoData { source_name: src(), header_line });
+        }
+        let amplitude = layout.amplitude;
+        let spectra =
+            Spectra { source: src(), amplitude_column: (amplitude + 1, layout.names[amplitude].clone()), points };
+        layout.check_amplitudes(&spectra)?;
+        Ok(spectra)
+    }
+}
+
+/// What the header of a spectra CSV file says: the separator, the column names, and which
+/// column holds each quantity.
+struct CsvLayout<'a> {
+    source_name: &'a str,
+    header_line: usize,
+    sep: char,
+    names: Vec<String>,
+    amplitude: usize,
+    frequency: usize,
+    /// The two stiffness columns: Re K and Im K when `cartesian`, else |K| and the loss angle.
+    k1: usize,
+    k2: usize,
+    cartesian: bool,
+}
+
+impl<'a> CsvLayout<'a> {
+    fn from_header(source_name: &'a str, header_line: usize, header: &str) -> Result<CsvLayout<'a>, SpectraError> {
+        let src = || source_name.to_string();
         let sep = ['\t', ';', ','].into_iter().find(|&c| header.contains(c)).unwrap_or(',');
         let names: Vec<String> = split_fields(header, sep).into_iter().map(str::to_string).collect();
-
-        let mut slots: [Option<usize>; 6] = [None; 6];
-        for (i, name) in names.iter().enumerate() {
-            let column = i + 1;
-            let role = match match_header(name) {
-                HeaderMatch::Role(role) => role,
-                HeaderMatch::WrongUnit { role, unit } => {
-                    return Err(SpectraError::WrongUnit {
-                        source_name: src(),
-                        line: header_line,
-                        column,
-                        name: name.clone(),
-                        unit,
-                        quantity: role.describe(),
-                    })
-                }
-                HeaderMatch::Unknown => {
-                    if parse_number(name, sep).is_some() {
-                        return Err(SpectraError::HeaderIsData {
-                            source_name: src(),
-                            line: header_line,
-                            column,
-                            text: name.clone(),
-                        });
-                    }
-                    return Err(SpectraError::UnknownColumn {
-                        source_name: src(),
-                        line: header_line,
-                        column,
-                        name: name.clone(),
-                    });
-                }
-            };
-            let slot = &mut slots[role as usize];
-            if let Some(first) = *slot {
-                return Err(SpectraError::DuplicateColumn {
-                    source_name: src(),
-                    line: header_line,
-                    first: first + 1,
-                    second: column,
-                    quantity: role.describe(),
-                });
-            }
-            *slot = Some(i);
-        }
+        let slots = column_roles(source_name, header_line, sep, &names)?;
         let missing = |role: Role| SpectraError::MissingColumn {
             source_name: src(),
             line: header_line,
@@ -488,90 +478,102 @@ impl Spectra {
         }
         let k1 = slots[first_k as usize].ok_or_else(|| missing(first_k))?;
         let k2 = slots[second_k as usize].ok_or_else(|| missing(second_k))?;
+        Ok(CsvLayout { source_name, header_line, sep, names, amplitude, frequency, k1, k2, cartesian })
+    }
 
-        let mut points: Vec<SpectrumPoint> = Vec::new();
-        for (line, content) in rows {
-            let fields = split_fields(content, sep);
-            if fields.len() != names.len() {
-                return Err(SpectraError::FieldCount {
-                    source_name: src(),
-                    line,
-                    got: fields.len(),
-                    expected: names.len(),
-                    header_line,
-                });
-            }
-            let value = |i: usize| -> Result<f64, SpectraError> {
-                let text = fields[i];
-                let v = parse_number(text, sep).ok_or_else(|| SpectraError::NotANumber {
-                    source_name: src(),
-                    line,
-                    column: i + 1,
-                    name: names[i].clone(),
-                    text: text.to_string(),
-                })?;
-                if !v.is_finite() {
-                    return Err(SpectraError::NonPhysical {
-                        source_name: src(),
-                        line,
-                        column: i + 1,
-                        name: names[i].clone(),
-                        value: v,
-                        why: "is not finite".into(),
-                    });
-                }
-                Ok(v)
-            };
-            let bad = |i: usize, v: f64, why: String| SpectraError::NonPhysical {
+    /// The point of one data row (`content`, from file line `line`), checked.
+    fn point(&self, line: usize, content: &str) -> Result<SpectrumPoint, SpectraError> {
+        let src = || self.source_name.to_string();
+        let (sep, names) = (self.sep, &self.names);
+        let fields = split_fields(content, sep);
+        if fields.len() != names.len() {
+            return Err(SpectraError::FieldCount {
+                source_name: src(),
+                line,
+                got: fields.len(),
+                expected: names.len(),
+                header_line: self.header_line,
+            });
+        }
+        let value = |i: usize| -> Result<f64, SpectraError> {
+            let text = fields[i];
+            let v = parse_number(text, sep).ok_or_else(|| SpectraError::NotANumber {
                 source_name: src(),
                 line,
                 column: i + 1,
                 name: names[i].clone(),
-                value: v,
-                why,
-            };
-            let x_pp_mm = value(amplitude)?;
-            if x_pp_mm <= 0.0 {
-                return Err(bad(amplitude, x_pp_mm, "mm p-p: an amplitude must be positive".into()));
+                text: text.to_string(),
+            })?;
+            if !v.is_finite() {
+                return Err(SpectraError::NonPhysical {
+                    source_name: src(),
+                    line,
+                    column: i + 1,
+                    name: names[i].clone(),
+                    value: v,
+                    why: "is not finite".into(),
+                });
             }
-            let freq_hz = value(frequency)?;
-            if freq_hz <= 0.0 {
-                return Err(bad(frequency, freq_hz, "Hz: frequencies must be positive".into()));
+            Ok(v)
+        };
+        let bad = |i: usize, v: f64, why: String| self.non_physical(line, i, v, why);
+        let x_pp_mm = value(self.amplitude)?;
+        if x_pp_mm <= 0.0 {
+            return Err(bad(self.amplitude, x_pp_mm, "mm p-p: an amplitude must be positive".into()));
+        }
+        let freq_hz = value(self.frequency)?;
+        if freq_hz <= 0.0 {
+            return Err(bad(self.frequency, freq_hz, "Hz: frequencies must be positive".into()));
+        }
+        let k = self.stiffness(line, value(self.k1)?, value(self.k2)?)?;
+        Ok(SpectrumPoint { x_pp_mm, freq_hz, re_k_n_per_mm: k.re, im_k_n_per_mm: k.im, line })
+    }
+
+    fn non_physical(&self, line: usize, i: usize, value: f64, why: String) -> SpectraError {
+        SpectraError::NonPhysical {
+            source_name: self.source_name.to_string(),
+            line,
+            column: i + 1,
+            name: self.names[i].clone(),
+            value,
+            why,
+        }
+    }
+
+    /// The stiffness, N/mm, of the two stiffness fields `a`, `b` of a row, checked to be a
+    /// passive mount's.
+    fn stiffness(&self, line: usize, a: f64, b: f64) -> Result<Complex<f64>, SpectraError> {
+        let bad = |i: usize, v: f64, why: String| self.non_physical(line, i, v, why);
+        let (k1, k2) = (self.k1, self.k2);
+        let k = if self.cartesian {
+            let k = Complex::new(a, b);
+            let angle = b.atan2(a).to_degrees();
+            if k.norm() == 0.0 {
+                return Err(bad(k1, a, format!("N/mm with Im K = {b} N/mm: |K| = 0 is not a stiffness")));
             }
-            let (a, b) = (value(k1)?, value(k2)?);
-            let k = if cartesian {
-                let k = Complex::new(a, b);
-                let angle = b.atan2(a).to_degrees();
-                if k.norm() == 0.0 {
-                    return Err(bad(k1, a, format!("N/mm with Im K = {b} N/mm: |K| = 0 is not a stiffness")));
-                }
-                if angle <= -90.0 || angle >= 180.0 {
-                    return Err(bad(
-                        k1,
-                        a,
-                        format!("N/mm with Im K = {b} N/mm gives the loss angle {angle:.1} deg, outside (-90, 180) deg: not a passive mount (check the sign convention)"),
-                    ));
-                }
-                k
-            } else {
-                if a <= 0.0 {
-                    return Err(bad(k1, a, "N/mm: |K| must be positive".into()));
-                }
-                if b <= -90.0 || b >= 180.0 {
-                    return Err(bad(
-                        k2,
-                        b,
-                        "deg: the loss angle must lie in (-90, 180) deg (is it in radians?)".into(),
-                    ));
-                }
-                Complex::from_polar(a, b.to_radians())
-            };
-            points.push(SpectrumPoint { x_pp_mm, freq_hz, re_k_n_per_mm: k.re, im_k_n_per_mm: k.im, line });
-        }
-        if points.is_empty() {
-            return Err(SpectraError::NoData { source_name: src(), header_line });
-        }
-        let spectra = Spectra { source: src(), amplitude_column: (amplitude + 1, names[amplitude].clone()), points };
+            if angle <= -90.0 || angle >= 180.0 {
+                return Err(bad(
+                    k1,
+                    a,
+                    format!("N/mm with Im K = {b} N/mm gives the loss angle {angle:.1} deg, outside (-90, 180) deg: not a passive mount (check the sign convention)"),
+                ));
+            }
+            k
+        } else {
+            if a <= 0.0 {
+                return Err(bad(k1, a, "N/mm: |K| must be positive".into()));
+            }
+            if b <= -90.0 || b >= 180.0 {
+                return Err(bad(k2, b, "deg: the loss angle must lie in (-90, 180) deg (is it in radians?)".into()));
+            }
+            Complex::from_polar(a, b.to_radians())
+        };
+        Ok(k)
+    }
+
+    /// No frequency twice at one amplitude, and more than one amplitude.
+    fn check_amplitudes(&self, spectra: &Spectra) -> Result<(), SpectraError> {
+        let src = || self.source_name.to_string();
         let groups = spectra.by_amplitude();
         for g in &groups {
             for w in g.points.windows(2) {
@@ -591,15 +593,71 @@ impl Spectra {
             let lines = spectra.points.iter().map(|p| p.line);
             return Err(SpectraError::OneAmplitude {
                 source_name: src(),
-                column: amplitude + 1,
-                name: names[amplitude].clone(),
+                column: self.amplitude + 1,
+                name: self.names[self.amplitude].clone(),
                 first_line: lines.clone().min().unwrap(),
                 last_line: lines.max().unwrap(),
                 x_pp_mm: groups[0].x_pp_mm,
             });
         }
-        Ok(spectra)
+        Ok(())
     }
+}
+
+/// The column of each quantity ([`Role`]) named in the header, rejecting unknown names, wrong
+/// units and a quantity given twice.
+fn column_roles(
+    source_name: &str,
+    header_line: usize,
+    sep: char,
+    names: &[String],
+) -> Result<[Option<usize>; 6], SpectraError> {
+    let src = || source_name.to_string();
+    let mut slots: [Option<usize>; 6] = [None; 6];
+    for (i, name) in names.iter().enumerate() {
+        let column = i + 1;
+        let role = match match_header(name) {
+            HeaderMatch::Role(role) => role,
+            HeaderMatch::WrongUnit { role, unit } => {
+                return Err(SpectraError::WrongUnit {
+                    source_name: src(),
+                    line: header_line,
+                    column,
+                    name: name.clone(),
+                    unit,
+                    quantity: role.describe(),
+                })
+            }
+            HeaderMatch::Unknown => {
+                if parse_number(name, sep).is_some() {
+                    return Err(SpectraError::HeaderIsData {
+                        source_name: src(),
+                        line: header_line,
+                        column,
+                        text: name.clone(),
+                    });
+                }
+                return Err(SpectraError::UnknownColumn {
+                    source_name: src(),
+                    line: header_line,
+                    column,
+                    name: name.clone(),
+                });
+            }
+        };
+        let slot = &mut slots[role as usize];
+        if let Some(first) = *slot {
+            return Err(SpectraError::DuplicateColumn {
+                source_name: src(),
+                line: header_line,
+                first: first + 1,
+                second: column,
+                quantity: role.describe(),
+            });
+        }
+        *slot = Some(i);
+    }
+    Ok(slots)
 }
 
 /// Which stiffness columns a CSV file gets.
@@ -1011,7 +1069,34 @@ pub fn estimate(spectra: &Spectra, kind: MountKind, order: usize) -> Result<Esti
     }
     let np = parameter_count(kind);
     let groups = spectra.by_amplitude();
-    for g in &groups {
+    check_estimable(spectra, &groups, kind, order)?;
+    let names = &ESTIMATED_PARAMETERS[..np];
+    let mut warnings = Vec::new();
+    let amplitudes: Vec<AmplitudeEstimate> =
+        groups.iter().map(|g| estimate_amplitude(kind, g, names, &mut warnings)).collect();
+    let fits = polynomial_fits(spectra, &amplitudes, names, order, &mut warnings)?;
+    let units = ParamSet::from_vec(names.iter().map(|n| table_unit(n).0).collect());
+    Ok(Estimate {
+        mount: kind,
+        source: spectra.source.clone(),
+        order,
+        units,
+        amplitudes,
+        polynomial_fits: ParamSet::from_vec(fits),
+        warnings,
+    })
+}
+
+/// Enough points at every amplitude for the parameters of `kind`, and enough amplitudes for a
+/// polynomial of order `order`.
+fn check_estimable(
+    spectra: &Spectra,
+    groups: &[AmplitudeSpectrum],
+    kind: MountKind,
+    order: usize,
+) -> Result<(), EstimateError> {
+    let np = parameter_count(kind);
+    for g in groups {
         if g.points.len() < np {
             return Err(EstimateError::TooFewPoints {
                 source_name: spectra.source.clone(),
@@ -1032,90 +1117,134 @@ pub fn estimate(spectra: &Spectra, kind: MountKind, order: usize) -> Result<Esti
             amplitudes: groups.len(),
         });
     }
-    let names = &ESTIMATED_PARAMETERS[..np];
-    let to_table_units = |i: usize, v: f64| v / table_unit(names[i]).1;
-    let mut warnings = Vec::new();
-    let mut amplitudes = Vec::new();
-    for g in &groups {
-        let data: Vec<Measured> = g
-            .points
-            .iter()
-            .map(|p| {
-                let k = p.k_n_per_mm() * 1e3;
-                Measured { s: s_of(p.freq_hz), k, weight: 1.0 / k.norm() }
-            })
-            .collect();
-        let fit = fit_one_amplitude(kind, &data);
-        let (r, j) = residuals(&data, &fit.p, true);
-        let j = j.unwrap();
-        let rel: Vec<f64> = (0..data.len()).map(|i| r[2 * i].hypot(r[2 * i + 1])).collect();
-        let rms = (rel.iter().map(|e| e * e).sum::<f64>() / rel.len() as f64).sqrt();
-        let max = rel.iter().cloned().fold(0.0, f64::max);
-        let dof = 2 * data.len() - np;
-        let s2 = fit.cost / dof as f64;
-        let cov = (j.transpose() * &j).try_inverse();
-        let t = t95(dof);
-        let mut std_error = Vec::new();
-        let mut ci95 = Vec::new();
-        for i in 0..np {
-            let value = to_table_units(i, fit.p[i]);
-            let sigma_ln = cov.as_ref().map(|c| (s2 * c[(i, i)]).sqrt()).filter(|s| s.is_finite());
-            std_error.push(sigma_ln.map(|s| value * s));
-            ci95.push(sigma_ln.map(|s| [value * (-t * s).exp(), value * (t * s).exp()]));
-            if let Some(s) = sigma_ln {
-                if s > 0.25 {
-                    warnings.push(format!(
-                        "X = {} mm p-p: `{}` is poorly determined by the data (standard error {:.0} % of the value)",
-                        g.x_pp_mm,
-                        names[i],
-                        100.0 * s
-                    ));
-                }
-            } else {
+    Ok(())
+}
+
+/// A parameter value in table units (`i`th of `names`) from SI.
+fn to_table_units(names: &[&'static str], i: usize, v: f64) -> f64 {
+    v / table_unit(names[i]).1
+}
+
+/// The fit at one amplitude with its uncertainties; what looks doubtful goes to `warnings`.
+fn estimate_amplitude(
+    kind: MountKind,
+    g: &AmplitudeSpectrum,
+    names: &[&'static str],
+    warnings: &mut Vec<String>,
+) -> AmplitudeEstimate {
+    let np = names.len();
+    let data: Vec<Measured> = g
+        .points
+        .iter()
+        .map(|p| {
+            let k = p.k_n_per_mm() * 1e3;
+            Measured { s: s_of(p.freq_hz), k, weight: 1.0 / k.norm() }
+        })
+        .collect();
+    let fit = fit_one_amplitude(kind, &data);
+    let (r, j) = residuals(&data, &fit.p, true);
+    let j = j.unwrap();
+    let rel: Vec<f64> = (0..data.len()).map(|i| r[2 * i].hypot(r[2 * i + 1])).collect();
+    let rms = (rel.iter().map(|e| e * e).sum::<f64>() / rel.len() as f64).sqrt();
+    let max = rel.iter().cloned().fold(0.0, f64::max);
+    let dof = 2 * data.len() - np;
+    let (std_error, ci95) = uncertainties(&fit, &j, dof, g.x_pp_mm, names, warnings);
+    if !fit.converged {
+        warnings.push(format!(
+            "X = {} mm p-p: Levenberg-Marquardt stopped after {} iterations without converging",
+            g.x_pp_mm, fit.iterations
+        ));
+    }
+    let correlation = residual_correlation(&r, data.len());
+    if rms > 1e-6 && correlation > 0.5 {
+        warnings.push(format!(
+            "X = {} mm p-p: the residuals follow a pattern over frequency (lag-1 correlation {:.2}, rms {:.2} %): the {} model does not describe these data; check the mount type",
+            g.x_pp_mm,
+            correlation,
+            100.0 * rms,
+            kind.label()
+        ));
+    } else if rms > 0.15 {
+        warnings.push(format!("X = {} mm p-p: the fit misses the data by {:.1} % rms", g.x_pp_mm, 100.0 * rms));
+    }
+    AmplitudeEstimate {
+        x_pp_mm: g.x_pp_mm,
+        points: data.len(),
+        values: ParamSet::from_vec((0..np).map(|i| to_table_units(names, i, fit.p[i])).collect()),
+        std_error: ParamSet::from_vec(std_error),
+        ci95: ParamSet::from_vec(ci95),
+        rms_relative_residual: rms,
+        max_relative_residual: max,
+        residual_correlation: correlation,
+        iterations: fit.iterations,
+        starts: fit.starts,
+        converged: fit.converged,
+    }
+}
+
+/// Standard errors and 95 % intervals, table units, of the parameters (`names`) of a fit at
+/// amplitude `x_pp_mm` with Jacobian `j` and `dof` degrees of freedom; the parameters the data
+/// barely determine go to `warnings`.
+fn uncertainties(
+    fit: &AmplitudeFit,
+    j: &DMatrix<f64>,
+    dof: usize,
+    x_pp_mm: f64,
+    names: &[&'static str],
+    warnings: &mut Vec<String>,
+) -> (Vec<Option<f64>>, Vec<Option<[f64; 2]>>) {
+    let s2 = fit.cost / dof as f64;
+    let cov = (j.transpose() * j).try_inverse();
+    let t = t95(dof);
+    let mut std_error = Vec::new();
+    let mut ci95 = Vec::new();
+    for i in 0..names.len() {
+        let value = to_table_units(names, i, fit.p[i]);
+        let sigma_ln = cov.as_ref().map(|c| (s2 * c[(i, i)]).sqrt()).filter(|s| s.is_finite());
+        std_error.push(sigma_ln.map(|s| value * s));
+        ci95.push(sigma_ln.map(|s| [value * (-t * s).exp(), value * (t * s).exp()]));
+        if let Some(s) = sigma_ln {
+            if s > 0.25 {
                 warnings.push(format!(
-                    "X = {} mm p-p: `{}` has no standard error (the Jacobian is singular at the optimum)",
-                    g.x_pp_mm, names[i]
+                    "X = {} mm p-p: `{}` is poorly determined by the data (standard error {:.0} % of the value)",
+                    x_pp_mm,
+                    names[i],
+                    100.0 * s
                 ));
             }
-        }
-        if !fit.converged {
+        } else {
             warnings.push(format!(
-                "X = {} mm p-p: Levenberg-Marquardt stopped after {} iterations without converging",
-                g.x_pp_mm, fit.iterations
+                "X = {} mm p-p: `{}` has no standard error (the Jacobian is singular at the optimum)",
+                x_pp_mm, names[i]
             ));
         }
-        // Noise leaves neighbouring residuals uncorrelated (about +-0.14 for 51 points); a model
-        // that misses the spectrum's shape leaves long runs of one sign.
-        let e: Vec<Complex<f64>> = (0..data.len()).map(|i| Complex::new(r[2 * i], r[2 * i + 1])).collect();
-        let power: f64 = e.iter().map(|v| v.norm_sqr()).sum();
-        let lag1: f64 = e.windows(2).map(|w| (w[0] * w[1].conj()).re).sum();
-        let correlation = if power > 0.0 { lag1 / power } else { 0.0 };
-        if rms > 1e-6 && correlation > 0.5 {
-            warnings.push(format!(
-                "X = {} mm p-p: the residuals follow a pattern over frequency (lag-1 correlation {:.2}, rms {:.2} %): the {} model does not describe these data; check the mount type",
-                g.x_pp_mm,
-                correlation,
-                100.0 * rms,
-                kind.label()
-            ));
-        } else if rms > 0.15 {
-            warnings.push(format!("X = {} mm p-p: the fit misses the data by {:.1} % rms", g.x_pp_mm, 100.0 * rms));
-        }
-        amplitudes.push(AmplitudeEstimate {
-            x_pp_mm: g.x_pp_mm,
-            points: data.len(),
-            values: ParamSet::from_vec((0..np).map(|i| to_table_units(i, fit.p[i])).collect()),
-            std_error: ParamSet::from_vec(std_error),
-            ci95: ParamSet::from_vec(ci95),
-            rms_relative_residual: rms,
-            max_relative_residual: max,
-            residual_correlation: correlation,
-            iterations: fit.iterations,
-            starts: fit.starts,
-            converged: fit.converged,
-        });
     }
+    (std_error, ci95)
+}
 
+/// The lag-1 correlation of the complex residuals `r` (re, im interleaved) of `n` points over
+/// frequency. Noise leaves neighbouring residuals uncorrelated (about +-0.14 for 51 points); a
+/// model that misses the spectrum's shape leaves long runs of one sign.
+fn residual_correlation(r: &DVector<f64>, n: usize) -> f64 {
+    let e: Vec<Complex<f64>> = (0..n).map(|i| Complex::new(r[2 * i], r[2 * i + 1])).collect();
+    let power: f64 = e.iter().map(|v| v.norm_sqr()).sum();
+    let lag1: f64 = e.windows(2).map(|w| (w[0] * w[1].conj()).re).sum();
+    if power > 0.0 {
+        lag1 / power
+    } else {
+        0.0
+    }
+}
+
+/// Each parameter (`names`) over the amplitudes as a polynomial of order `order` in `X`; a
+/// polynomial that turns non-positive where a sweep may use it goes to `warnings`.
+fn polynomial_fits(
+    spectra: &Spectra,
+    amplitudes: &[AmplitudeEstimate],
+    names: &[&'static str],
+    order: usize,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<PolynomialFitSummary>, EstimateError> {
     let x: Vec<f64> = amplitudes.iter().map(|a| a.x_pp_mm).collect();
     let (lo, hi) = (x[0], x[x.len() - 1]);
     let hi_ext = 1.2 * hi;
@@ -1151,16 +1280,7 @@ pub fn estimate(spectra: &Spectra, kind: MountKind, order: usize) -> Result<Esti
             rms_residual: fit.rms_residual,
         });
     }
-    let units = ParamSet::from_vec(names.iter().map(|n| table_unit(n).0).collect());
-    Ok(Estimate {
-        mount: kind,
-        source: spectra.source.clone(),
-        order,
-        units,
-        amplitudes,
-        polynomial_fits: ParamSet::from_vec(fits),
-        warnings,
-    })
+    Ok(fits)
 }
 
 impl Estimate {
