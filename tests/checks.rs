@@ -153,3 +153,31 @@ fn wide_bands_are_swept_to_their_end_at_physical_frequencies() {
     let r = force_for_x_max(&reference::system_a(3), 1e-3, &settings).unwrap();
     assert!((r.x_max_pp_m / 1e-3 - 1.0).abs() < 1e-9 && r.sweeps_run < 20);
 }
+
+#[test]
+fn sweep_json_says_how_each_branch_was_found_and_checked() {
+    let json = std::env::temp_dir().join(format!("mountfrf-checks-{}.json", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+        .args(["sweep", "--system", "b", "--mount", "inertia-track", "--order", "2", "--force-on", "engine"])
+        .args(["--force", "290.10", "--json", json.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("not isolated"), "{stdout}");
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let branches = j["branches"].as_array().unwrap();
+    assert_eq!(branches.len(), 2, "the connected branch and one isolated branch: {branches:#?}");
+    let iso = &branches[1];
+    assert_eq!(iso["method"], "continuation");
+    assert_eq!(iso["trace"], "the isolated branch closed on itself");
+    assert_eq!(iso["refined"], true);
+    assert!(iso["turning_points"].as_array().unwrap().len() >= 2);
+    assert!((iso["max_x_pp_mm"].as_f64().unwrap() - 2.26348).abs() < 2e-5);
+    assert_eq!(j["isolated_notes"].as_array().unwrap().len(), 1);
+    assert_eq!(j["x_max_refined"], true);
+    assert!(j["maxima"].as_array().unwrap().iter().all(|m| m["refined"] == true));
+    assert!(j["turning_points"].as_array().unwrap().iter().all(|t| t["refined"] == true));
+    assert_eq!(j["agreement"]["within_tolerance"], true);
+    let _ = std::fs::remove_file(json);
+}

@@ -26,6 +26,8 @@ pub enum AnalysisError {
     Unreachable { target_pp_mm: f64, why: String },
     #[error("invalid target: {0}")]
     Invalid(String),
+    #[error("the maximum of the sweep at F = {force_n:.4} N (target X_max = {target_pp_mm} mm p-p) could not be placed exactly, and the level set does not confirm it: no force is returned unverified")]
+    Unverified { force_n: f64, target_pp_mm: f64 },
     #[error("interrupted at {freq_hz:.3} Hz while sweeping with F = {force_n:.3} N")]
     Interrupted { freq_hz: f64, force_n: f64 },
 }
@@ -112,7 +114,8 @@ pub fn force_for_x_max_observed(
         }
         let h = match &outcome {
             Ok(s) if s.stop.is_completed() => {
-                let (fx, xm) = sweep_x_max(&problem, s, settings);
+                let (fx, xm) = verified_x_max(&problem, s, settings)
+                    .ok_or(AnalysisError::Unverified { force_n: force, target_pp_mm: target_pp_m * 1e3 })?;
                 let h = (xm / target_pp_m).ln();
                 if h.abs() < 1e-11 {
                     return Ok(ForceForXMax {
@@ -140,6 +143,19 @@ pub fn force_for_x_max_observed(
         lf = bracket.next(lf, h, target_pp_m)?;
     }
     Err(AnalysisError::Unreachable { target_pp_mm: target_pp_m * 1e3, why: "the iteration did not converge".into() })
+}
+
+/// `X_max` of a sweep, verified: placed exactly on the arc, or, where that failed, by the level
+/// set's own refinement of the peak near the largest computed point (`None` if neither can).
+fn verified_x_max(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings) -> Option<(f64, f64)> {
+    let m = sweep_x_max_checked(problem, s, settings);
+    if m.refined {
+        return Some((m.freq_hz, m.x_pp_m));
+    }
+    let reach = 0.5; // Hz (and ln X): a few continuation steps around the computed point
+    crate::solve::levelset::refine_mount_peak(problem.system, problem.force, m.freq_hz, m.x_pp_m, reach)
+        .filter(|p| p.x_pp_m >= m.x_pp_m * (1.0 - 1e-9))
+        .map(|p| (p.freq_hz, p.x_pp_m))
 }
 
 /// The linear first guess of [`force_for_x_max`]: the smallest force that reaches the target
@@ -631,58 +647,4 @@ pub fn level_grid_for(system: &System, settings: &ContinuationSettings) -> Level
         ..Default::default()
     };
     LevelGrid::new(system, &gs)
-}
-
-/// Traces each closed isolated branch by continuation from its highest level-set vertex, as a
-/// check of one method against the other. The level set finds isolated branches but can break a
-/// thin one into several small loops (narrower than a grid cell); the continuation trace goes
-/// round the whole branch, so fragments that lie on an already traced branch are merged into
-/// it, and a traced branch's points are the continuation's (exact and complete).
-pub fn trace_isolated_branches(
-    system: &System,
-    force: f64,
-    settings: &ContinuationSettings,
-    branches: &mut Vec<IsolatedBranch>,
-) {
-    let problem = HbmProblem::new(system, force);
-    branches.sort_by(|a, b| b.max_x_pp_mm.total_cmp(&a.max_x_pp_mm));
-    let mut traced: Vec<Vec<LevelPoint>> = Vec::new();
-    let on_traced = |b: &IsolatedBranch, traced: &[Vec<LevelPoint>]| {
-        traced.iter().any(|loop_pts| {
-            b.points.iter().all(|v| {
-                loop_pts.iter().any(|q| {
-                    ((q.freq_hz - v.freq_hz) / 0.25).powi(2) + ((q.x_pp_m / v.x_pp_m).ln() / 0.05).powi(2) < 1.0
-                })
-            })
-        })
-    };
-    let mut keep = vec![true; branches.len()];
-    for (i, b) in branches.iter_mut().enumerate() {
-        if b.kind != BranchKind::IsolatedClosed {
-            continue;
-        }
-        if on_traced(b, &traced) {
-            keep[i] = false;
-            continue;
-        }
-        let Some(top) = b.points.iter().max_by(|p, q| p.x_pp_m.total_cmp(&q.x_pp_m)) else { continue };
-        let Ok(trace) = crate::solve::continuation::trace_isolated(&problem, settings, top.freq_hz, top.x_pp_m) else {
-            continue;
-        };
-        let mut best = trace.points.iter().map(|p| p.x_pp_m).fold(0.0, f64::max);
-        for m in local_maxima(&problem, &trace, &system.amplitude, settings) {
-            best = best.max(m.x_pp_m);
-        }
-        b.continuation_points = Some(trace.points.len());
-        b.continuation_max_x_pp_mm = Some(best * 1e3);
-        b.continuation_stop = Some(trace.stop.describe());
-        if trace.stop == crate::solve::continuation::StopReason::Closed {
-            let pts: Vec<LevelPoint> =
-                trace.points.iter().map(|p| LevelPoint { freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m }).collect();
-            traced.push(pts.clone());
-            b.points = pts;
-        }
-    }
-    let mut k = keep.into_iter();
-    branches.retain(|_| k.next().unwrap());
 }

@@ -3,8 +3,8 @@
 //! the sweep ended, and how well the two methods agree. Serialised as the `--json` output.
 
 use crate::analysis::{
-    compare_methods, force_for_x_max, isolated_branches, linear_modes_hz, nearest_mode, peaks_of, sweep_x_max,
-    Agreement, AnalysisError, IsolatedBranch, Peak,
+    compare_methods, force_for_x_max, isolated_branches, linear_modes_hz, nearest_mode, peaks_of, sweep_x_max_checked,
+    validate_isolated_branches, Agreement, AnalysisError, IsolatedBranch, Peak,
 };
 use crate::model::system::System;
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver, Sweep, SweepStats};
@@ -28,12 +28,15 @@ pub struct MaximumEntry {
     pub freq_hz: f64,
     pub x_pp_mm: f64,
     pub mode: Option<usize>,
+    /// Placed exactly on the arc (`false`: the refinement failed, a computed point stands in).
+    pub refined: bool,
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct TurningEntry {
     pub freq_hz: f64,
     pub x_pp_mm: f64,
+    pub refined: bool,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -50,6 +53,13 @@ pub struct BranchEntry {
     /// Isolated only: its maximum lies beyond the data's amplitudes (extrapolated fit).
     pub beyond_data_range: bool,
     pub reaches_amplitude_limit: bool,
+    /// The maximum is placed exactly (on the arc, or by the level set's refinement).
+    pub refined: bool,
+    /// How the continuation trace of the branch ended (`null` for the connected branch, whose
+    /// end is `stop`): `the isolated branch closed on itself`, a stop, or why no trace started.
+    pub trace: Option<String>,
+    /// Turning points of a traced branch (the connected branch's are `turning_points`).
+    pub turning_points: Vec<TurningEntry>,
     pub points: Vec<Map<String, Value>>,
 }
 
@@ -60,6 +70,8 @@ pub struct CaseReport {
     pub force_n: f64,
     pub x_max_pp_mm: f64,
     pub x_max_freq_hz: f64,
+    /// `X_max` placed exactly (`false`: its refinement failed, the largest computed point stands in).
+    pub x_max_refined: bool,
     pub maxima: Vec<MaximumEntry>,
     pub response_maxima: Vec<Peak>,
     pub linear_modes_hz: Vec<f64>,
@@ -68,6 +80,8 @@ pub struct CaseReport {
     pub stop: crate::solve::continuation::StopReason,
     pub stop_description: String,
     pub agreement: Option<Agreement>,
+    /// Level-set loops that continuation showed not to be isolated, and traces that failed.
+    pub isolated_notes: Vec<String>,
     pub stats: SweepStats,
     /// Sweeps the inverse problem ran.
     pub sweeps_run: usize,
@@ -103,11 +117,17 @@ pub fn analyse(
 ) -> Result<Case, AnalysisError> {
     let (force, sweep_result, runs) = connected_sweep(system, forcing, settings)?;
     let problem = HbmProblem::new(system, force);
-    let (x_max_freq_hz, x_max) = sweep_x_max(&problem, &sweep_result, settings);
+    let xm = sweep_x_max_checked(&problem, &sweep_result, settings);
+    let (x_max_freq_hz, x_max) = (xm.freq_hz, xm.x_pp_m);
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
     let maxima = local_maxima(&problem, &sweep_result, &system.amplitude, settings)
         .iter()
-        .map(|m| MaximumEntry { freq_hz: m.freq_hz, x_pp_mm: m.x_pp_m * 1e3, mode: nearest_mode(m.freq_hz, &modes) })
+        .map(|m| MaximumEntry {
+            freq_hz: m.freq_hz,
+            x_pp_mm: m.x_pp_m * 1e3,
+            mode: nearest_mode(m.freq_hz, &modes),
+            refined: m.refined,
+        })
         .collect();
     let response_maxima = peaks_of(&problem, &sweep_result, settings, &modes);
     let owned_grid;
@@ -131,8 +151,12 @@ pub fn analyse(
         .find(|b| b.kind == BranchKind::Connected)
         .map(|c| compare_methods(&problem, &sweep_result, c, settings));
     let mut isolated = isolated_branches(system, force, &level, x_max);
-    crate::analysis::trace_isolated_branches(system, force, settings, &mut isolated);
-    let mut branches = vec![connected_entry(&problem, &sweep_result, x_max, x_max_freq_hz)];
+    let notes = validate_isolated_branches(system, force, settings, &sweep_result, &mut isolated);
+    let isolated_notes = notes
+        .iter()
+        .map(|n| format!("level-set loop at {:.3} Hz, X = {:.4} mm p-p: {}", n.freq_hz, n.x_pp_mm, n.text))
+        .collect();
+    let mut branches = vec![connected_entry(&problem, &sweep_result, x_max, x_max_freq_hz, xm.refined)];
     for b in &isolated {
         branches.push(isolated_entry(system, force, b));
     }
@@ -142,6 +166,7 @@ pub fn analyse(
         force_n: force,
         x_max_pp_mm: x_max * 1e3,
         x_max_freq_hz,
+        x_max_refined: xm.refined,
         maxima,
         response_maxima,
         linear_modes_hz: modes,
@@ -149,11 +174,12 @@ pub fn analyse(
         turning_points: sweep_result
             .turning_points
             .iter()
-            .map(|t| TurningEntry { freq_hz: t.freq_hz, x_pp_mm: t.x_pp_mm })
+            .map(|t| TurningEntry { freq_hz: t.freq_hz, x_pp_mm: t.x_pp_mm, refined: t.refined })
             .collect(),
         stop: sweep_result.stop.clone(),
         stop_description: sweep_result.stop.describe(),
         agreement,
+        isolated_notes,
         stats: sweep_result.stats.clone(),
         sweeps_run: runs,
     };
@@ -180,7 +206,13 @@ fn connected_sweep(
 
 /// The connected branch, by continuation, with its largest amplitude `x_max` (m p-p) at
 /// `x_max_freq_hz`.
-fn connected_entry(problem: &HbmProblem, sweep_result: &Sweep, x_max: f64, x_max_freq_hz: f64) -> BranchEntry {
+fn connected_entry(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    x_max: f64,
+    x_max_freq_hz: f64,
+    refined: bool,
+) -> BranchEntry {
     let system = problem.system;
     let responses_at = |xi: &nalgebra::DVector<f64>| -> Vec<(String, f64)> {
         system.responses.iter().map(|r| (r.name.clone(), problem.amplitude_pp(xi, &r.selector))).collect()
@@ -194,15 +226,25 @@ fn connected_entry(problem: &HbmProblem, sweep_result: &Sweep, x_max: f64, x_max
         exceeds_x_max: false,
         beyond_data_range: false,
         reaches_amplitude_limit: !sweep_result.stop.is_completed(),
+        refined,
+        trace: None,
+        turning_points: Vec::new(),
         points: sweep_result.points.iter().map(|p| point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi))).collect(),
     }
 }
 
-/// An isolated branch of the level set at `force`.
+/// An isolated branch at `force`: the level set's, traced by continuation where that closed.
 fn isolated_entry(system: &System, force: f64, b: &IsolatedBranch) -> BranchEntry {
     BranchEntry {
         connected: false,
-        method: "level_set",
+        method: b.method,
+        refined: b.max_refined,
+        trace: b.continuation_stop.clone(),
+        turning_points: b
+            .turning_points
+            .iter()
+            .map(|t| TurningEntry { freq_hz: t.freq_hz, x_pp_mm: t.x_pp_mm, refined: t.refined })
+            .collect(),
         kind: b.kind,
         max_x_pp_mm: b.max_x_pp_mm,
         max_freq_hz: b.max_freq_hz,

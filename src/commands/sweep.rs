@@ -79,6 +79,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let started = std::time::Instant::now();
     let case = analyse(&system, forcing, &settings, None, inputs).map_err(|e| match e {
         AnalysisError::Unreachable { .. } => incomplete(e),
+        AnalysisError::Unverified { .. } => Failure { code: 5, error: e.into() },
         AnalysisError::Invalid(_) => bad_input(e),
         e => e.into(),
     })?;
@@ -101,7 +102,15 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
             if args.x_max.is_some() { "" } else { "; or ask for a target with --x-max" }
         );
     }
-    Ok(if r.stop.is_completed() { 0 } else { 3 })
+    let checked = r.agreement.as_ref().is_some_and(|a| a.within_tolerance);
+    Ok(match (r.stop.is_completed(), checked) {
+        (false, _) => 3,
+        (true, false) => {
+            eprintln!("the result failed its check against the level set (see above)");
+            5
+        }
+        (true, true) => 0,
+    })
 }
 
 /// The system and where the force acts; system A has no chassis to push on.
@@ -210,11 +219,27 @@ fn print_branches(r: &CaseReport) {
             if b.beyond_data_range { " (beyond the data's amplitudes)" } else { "" },
             if b.reaches_amplitude_limit { " (runs into the non-physical amplitude limit)" } else { "" },
         );
-    }
-    if let Some(a) = &r.agreement {
         outln!(
-            "  continuation vs level set: |G - F|/F <= {:.1e}, |dX|/X <= {:.1e} over {} vertices, X_max differs by {:.1e}",
-            a.max_level_residual, a.max_relative_x_difference, a.vertices_compared, a.x_max_relative_difference
+            "    points by {}{}",
+            b.method.replace('_', " "),
+            b.trace.as_ref().map(|t| format!("; continuation from it: {t}")).unwrap_or_default()
         );
+    }
+    for n in &r.isolated_notes {
+        outln!("  note: {n}");
+    }
+    if !r.x_max_refined {
+        outln!("  note: X_max could not be placed exactly; the largest computed point stands in (refined: false)");
+    }
+    match &r.agreement {
+        Some(a) => outln!(
+            "  continuation vs level set: |G - F|/F <= {:.1e}, |dX|/X <= {:.1e} over {} vertices, X_max differs by {:.1e}{}",
+            a.max_level_residual,
+            a.max_relative_x_difference,
+            a.vertices_compared,
+            a.x_max_relative_difference,
+            if a.within_tolerance { String::new() } else { format!(" — OUTSIDE the tolerance {:.0e}", a.tolerance) }
+        ),
+        None => outln!("  continuation vs level set: the level set has no branch from the band's start to compare"),
     }
 }
