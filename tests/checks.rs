@@ -181,3 +181,42 @@ fn sweep_json_says_how_each_branch_was_found_and_checked() {
     assert_eq!(j["agreement"]["within_tolerance"], true);
     let _ = std::fs::remove_file(json);
 }
+
+fn computed(toml: &str) -> mountfrf::figure::Figure {
+    let scenario = Scenario::from_toml_str(toml, Path::new("test.toml")).unwrap();
+    compute_figure(&scenario, &mut Workspace::default(), &mut NoRunObserver).unwrap()
+}
+
+#[test]
+fn left_out_fits_and_backbone_levels_are_warnings_not_silence() {
+    // Table 1 has a handful of amplitudes: a fit of order 12 cannot be made.
+    let fig = computed(
+        "id = \"t\"\ntitle = \"T\"\ncaption = \"\"\n[model]\nmount = \"inertia-track\"\n\
+         [[panel]]\nid = \"a\"\ntitle = \"k_u\"\nkind = \"ku-fit\"\norders = [1, 2, 12]\n",
+    );
+    assert_eq!(fig.panels[0].series.len(), 3, "the table and two fits");
+    assert!(fig.warnings.iter().any(|w| w.contains("order-12 fit of k_u is left out")), "{:?}", fig.warnings);
+    assert!(fig.markdown.contains("| 12 | no fit:"), "{}", fig.markdown);
+    // A backbone over levels one of which no force reaches (system B, n = 2, X_max = 2.0 mm:
+    // X_max jumps over it): that level is named, the others kept.
+    let fig = computed(
+        "id = \"b\"\ntitle = \"B\"\ncaption = \"\"\n[model]\nmount = \"inertia-track\"\norder = 2\n\
+         [[panel]]\nid = \"a\"\ntitle = \"backbone\"\nkind = \"backbone\"\nclassical = true\nx_max_pp_mm = [1.0, 1.5, 2.0]\n\
+         [[panel.backbones]]\nlabel = \"B\"\nsystem = \"b\"\nforce_on = \"engine\"\nresponse = \"x\"\nmode = 3\n",
+    );
+    let w = fig.warnings.join("\n");
+    assert!(w.contains("X_max = 2 mm p-p is left out of the backbone"), "{w}");
+    // A mode no maximum belongs to (system A has two): an empty backbone, and no fits, said so.
+    let fig = computed(
+        "id = \"c\"\ntitle = \"C\"\ncaption = \"\"\n[model]\nmount = \"inertia-track\"\norder = 3\n\
+         [[panel]]\nid = \"a\"\ntitle = \"backbone\"\nkind = \"backbone\"\nclassical = true\nforce_n = [50.0, 100.0, 150.0]\n\
+         [[panel.backbones]]\nlabel = \"A\"\nsystem = \"a\"\nresponse = \"xe\"\nmode = 5\n",
+    );
+    assert!(
+        fig.warnings
+            .iter()
+            .any(|w| w.contains("of the Duffing and asymmetric fits only [] could be made from 0 points")),
+        "{:?}",
+        fig.warnings
+    );
+}
