@@ -313,6 +313,10 @@ pub struct Agreement {
     /// Every figure within [`AGREEMENT_TOLERANCE`] (and vertices were compared).
     pub within_tolerance: bool,
     pub tolerance: f64,
+    /// Several mounts: every mount frozen at its `X_i` against the continuation (the level-set
+    /// fields are then `null`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frozen_mounts: Option<FrozenCheck>,
 }
 
 impl Agreement {
@@ -328,6 +332,7 @@ impl Agreement {
             vertices_compared: 0,
             within_tolerance: false,
             tolerance: AGREEMENT_TOLERANCE,
+            frozen_mounts: None,
         }
     }
 
@@ -346,6 +351,65 @@ impl Agreement {
                 format!(" — OUTSIDE the tolerance {:.0e}", self.tolerance)
             }
         )
+    }
+}
+
+/// The second solver for several mounts: at every converged point, every mount frozen at its
+/// own `X_i` makes the system linear; its response must reproduce every `X_i = 2 |b_i . q|`.
+#[derive(Clone, Debug, Serialize)]
+pub struct FrozenCheck {
+    /// max over points and mounts of `|X_i(linear) - X_i| / X_i`.
+    pub max_relative_mismatch: f64,
+    pub worst_freq_hz: f64,
+    pub worst_mount: String,
+    pub points_compared: usize,
+}
+
+/// [`FrozenCheck`] of a sweep.
+pub fn frozen_mount_check(problem: &HbmProblem, s: &Sweep) -> FrozenCheck {
+    let system = problem.system;
+    let mut check = FrozenCheck {
+        max_relative_mismatch: 0.0,
+        worst_freq_hz: f64::NAN,
+        worst_mount: String::new(),
+        points_compared: 0,
+    };
+    for p in &s.points {
+        let xs = problem.mount_amplitudes_pp(&p.xi);
+        let Some(z) = crate::solve::linear::Frozen::at_amplitudes(system, &xs).unit_response(p.w) else {
+            check.max_relative_mismatch = f64::INFINITY;
+            continue;
+        };
+        check.points_compared += 1;
+        for (m, &x) in system.mounts.iter().zip(&xs) {
+            let h: nalgebra::Complex<f64> = m.selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum();
+            let x_linear = 2.0 * problem.force * h.norm();
+            let rel = if x > 0.0 { (x_linear - x).abs() / x } else { x_linear };
+            if rel > check.max_relative_mismatch || rel.is_nan() {
+                check.max_relative_mismatch = rel;
+                check.worst_freq_hz = p.freq_hz();
+                check.worst_mount = m.name.clone();
+            }
+        }
+    }
+    check
+}
+
+impl Agreement {
+    /// The agreement of a several-mount sweep: no level set, the frozen-mount check only.
+    pub fn frozen_only(check: &FrozenCheck, x_max_pp_mm: f64) -> Agreement {
+        Agreement {
+            max_level_residual: f64::NAN,
+            max_relative_x_difference: check.max_relative_mismatch,
+            worst_freq_hz: check.worst_freq_hz,
+            x_max_relative_difference: f64::NAN,
+            x_max_continuation_pp_mm: x_max_pp_mm,
+            x_max_level_set_pp_mm: f64::NAN,
+            vertices_compared: 0,
+            within_tolerance: check.points_compared > 0 && check.max_relative_mismatch <= AGREEMENT_TOLERANCE,
+            tolerance: AGREEMENT_TOLERANCE,
+            frozen_mounts: Some(check.clone()),
+        }
     }
 }
 
@@ -419,6 +483,7 @@ pub fn compare_methods(
             && worst.0 <= tol
             && x_max_relative_difference <= tol,
         tolerance: tol,
+        frozen_mounts: None,
     }
 }
 

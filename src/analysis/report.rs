@@ -6,7 +6,7 @@ use crate::analysis::{
     compare_methods, force_for_x_max, isolated_branches, linear_modes_hz, nearest_mode, peaks_of, sweep_x_max,
     Agreement, AnalysisError, IsolatedBranch, Peak,
 };
-use crate::model::system::System;
+use crate::model::system::{System, VariableKind};
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver, Sweep, SweepStats};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{BranchKind, GridSettings, LevelGrid};
@@ -71,7 +71,16 @@ pub struct CaseReport {
     pub stats: SweepStats,
     /// Sweeps the inverse problem ran.
     pub sweeps_run: usize,
+    /// Model files: the factor on the file's forces (`force_n` over the first force's amplitude).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub force_scale: Option<f64>,
+    /// What was not done, for example the isolated-branch search of a several-mount model.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
+
+/// The note of a several-mount model, whose level set is not defined.
+pub const NO_ISOLATED_SEARCH: &str = "isolated branches were not searched: the level set G(w, X) = F needs one mount amplitude, this model has several (every point is checked with all mounts frozen at their X_i instead)";
 
 /// Everything computed for one case, kept for sinks that need more than the report.
 pub struct Case {
@@ -92,6 +101,24 @@ fn point_map(freq_hz: f64, x_pp_m: f64, responses: &[(String, f64)]) -> Map<Stri
     m
 }
 
+/// `mounts_pp_mm` (every mount's X by name) and `coordinates_pp` (mm p-p for translations,
+/// mrad p-p for pitch) of one point.
+fn add_mounts_and_coordinates(problem: &HbmProblem, xi: &nalgebra::DVector<f64>, m: &mut Map<String, Value>) {
+    let system = problem.system;
+    let mut mounts = Map::new();
+    for (mount, x) in system.mounts.iter().zip(problem.mount_amplitudes_pp(xi)) {
+        mounts.insert(mount.name.clone(), Value::from(x * 1e3));
+    }
+    let mut coordinates = Map::new();
+    for (j, v) in system.variables.iter().enumerate() {
+        if v.kind != VariableKind::Force {
+            coordinates.insert(v.name.clone(), Value::from(2.0 * xi[3 * j + 1].hypot(xi[3 * j + 2]) * 1e3));
+        }
+    }
+    m.insert("mounts_pp_mm".into(), Value::Object(mounts));
+    m.insert("coordinates_pp".into(), Value::Object(coordinates));
+}
+
 /// Analyses one case: the force (given, or found for `X_max`), the connected branch by
 /// continuation, all other branches from the level set, maxima, agreement.
 pub fn analyse(
@@ -110,32 +137,15 @@ pub fn analyse(
         .map(|m| MaximumEntry { freq_hz: m.freq_hz, x_pp_mm: m.x_pp_m * 1e3, mode: nearest_mode(m.freq_hz, &modes) })
         .collect();
     let response_maxima = peaks_of(&problem, &sweep_result, settings, &modes);
-    let owned_grid;
-    let grid = match grid {
-        Some(g) => g,
-        None => {
-            owned_grid = LevelGrid::new(
-                system,
-                &GridSettings {
-                    freq_from_hz: settings.freq_from_hz,
-                    freq_to_hz: settings.freq_to_hz,
-                    ..Default::default()
-                },
-            );
-            &owned_grid
-        }
+    let (branches, agreement, isolated, notes) = if system.is_multi_mount() {
+        let check = crate::analysis::frozen_mount_check(&problem, &sweep_result);
+        let branches = vec![connected_entry(&problem, &sweep_result, x_max, x_max_freq_hz)];
+        (branches, Some(Agreement::frozen_only(&check, x_max * 1e3)), Vec::new(), vec![NO_ISOLATED_SEARCH.to_string()])
+    } else {
+        let (branches, agreement, isolated) =
+            level_set_side(&problem, &sweep_result, settings, grid, x_max, x_max_freq_hz);
+        (branches, agreement, isolated, Vec::new())
     };
-    let level = grid.branches(system, force);
-    let agreement = level
-        .iter()
-        .find(|b| b.kind == BranchKind::Connected)
-        .map(|c| compare_methods(&problem, &sweep_result, c, settings));
-    let mut isolated = isolated_branches(system, force, &level, x_max);
-    crate::analysis::trace_isolated_branches(system, force, settings, &mut isolated);
-    let mut branches = vec![connected_entry(&problem, &sweep_result, x_max, x_max_freq_hz)];
-    for b in &isolated {
-        branches.push(isolated_entry(system, force, b));
-    }
     let report = CaseReport {
         system: system.name.clone(),
         inputs,
@@ -156,8 +166,51 @@ pub fn analyse(
         agreement,
         stats: sweep_result.stats.clone(),
         sweeps_run: runs,
+        force_scale: None,
+        notes,
     };
     Ok(Case { report, sweep: sweep_result, isolated })
+}
+
+/// The single-mount checks: the level set at the case's force, its agreement with the connected
+/// branch, and its isolated branches (traced by continuation).
+fn level_set_side(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    settings: &ContinuationSettings,
+    grid: Option<&LevelGrid>,
+    x_max: f64,
+    x_max_freq_hz: f64,
+) -> (Vec<BranchEntry>, Option<Agreement>, Vec<IsolatedBranch>) {
+    let system = problem.system;
+    let force = problem.force;
+    let owned_grid;
+    let grid = match grid {
+        Some(g) => g,
+        None => {
+            owned_grid = LevelGrid::new(
+                system,
+                &GridSettings {
+                    freq_from_hz: settings.freq_from_hz,
+                    freq_to_hz: settings.freq_to_hz,
+                    ..Default::default()
+                },
+            );
+            &owned_grid
+        }
+    };
+    let level = grid.branches(system, force);
+    let agreement = level
+        .iter()
+        .find(|b| b.kind == BranchKind::Connected)
+        .map(|c| compare_methods(problem, sweep_result, c, settings));
+    let mut isolated = isolated_branches(system, force, &level, x_max);
+    crate::analysis::trace_isolated_branches(system, force, settings, &mut isolated);
+    let mut branches = vec![connected_entry(problem, sweep_result, x_max, x_max_freq_hz)];
+    for b in &isolated {
+        branches.push(isolated_entry(system, force, b));
+    }
+    (branches, agreement, isolated)
 }
 
 /// The force of a case, the sweep of its connected branch, and how many sweeps that took.
@@ -183,7 +236,14 @@ fn connected_sweep(
 fn connected_entry(problem: &HbmProblem, sweep_result: &Sweep, x_max: f64, x_max_freq_hz: f64) -> BranchEntry {
     let system = problem.system;
     let responses_at = |xi: &nalgebra::DVector<f64>| -> Vec<(String, f64)> {
-        system.responses.iter().map(|r| (r.name.clone(), problem.amplitude_pp(xi, &r.selector))).collect()
+        // Mounts and pitch go to `mounts_pp_mm` and `coordinates_pp` (pitch is not in mm).
+        let own_key = |name: &str| name.ends_with(".pitch") || system.mounts.iter().any(|m| m.name == name);
+        system
+            .responses
+            .iter()
+            .filter(|r| !own_key(&r.name))
+            .map(|r| (r.name.clone(), problem.amplitude_pp(xi, &r.selector)))
+            .collect()
     };
     BranchEntry {
         connected: true,
@@ -194,7 +254,15 @@ fn connected_entry(problem: &HbmProblem, sweep_result: &Sweep, x_max: f64, x_max
         exceeds_x_max: false,
         beyond_data_range: false,
         reaches_amplitude_limit: !sweep_result.stop.is_completed(),
-        points: sweep_result.points.iter().map(|p| point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi))).collect(),
+        points: sweep_result
+            .points
+            .iter()
+            .map(|p| {
+                let mut m = point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi));
+                add_mounts_and_coordinates(problem, &p.xi, &mut m);
+                m
+            })
+            .collect(),
     }
 }
 

@@ -1,9 +1,10 @@
 //! The app layer: scenario files, the workspace that solves and caches their cases, one module
 //! per panel kind, and [`compute_figure`], which turns a scenario into a [`Figure`] (plain data
 //! for every sink) while a [`RunObserver`] watches; also the paper's compiled-in scenarios and
-//! the `estimate` fit figure.
+//! the `estimate` fit figure, and the reading of model files from disk.
 
 pub mod estimate_figure;
+pub mod model_file;
 pub mod panels;
 pub mod paper;
 pub mod scenario;

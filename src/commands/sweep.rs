@@ -5,6 +5,7 @@ use super::{build_mount, load_table, MountArg};
 use clap::ValueEnum;
 use mountfrf::analysis::report::{analyse, CaseReport, Forcing};
 use mountfrf::analysis::AnalysisError;
+use mountfrf::app::model_file::load_model;
 use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
 use mountfrf::solve::continuation::ContinuationSettings;
 use std::path::PathBuf;
@@ -22,19 +23,29 @@ pub enum ForceOnArg {
 }
 
 #[derive(clap::Args)]
-#[command(group(clap::ArgGroup::new("level").required(true).args(["x_max", "force"])))]
+#[command(group(clap::ArgGroup::new("level").required(true).args(["x_max", "force", "force_scale"])))]
+#[command(group(clap::ArgGroup::new("which").required(true).args(["system", "model"])))]
 pub struct SweepArgs {
     /// Quarter-vehicle model of Fig. 1: a (engine on a rigid base) or b (engine-mount-chassis).
     #[arg(long, value_enum)]
-    system: SystemArg,
+    system: Option<SystemArg>,
+    /// A model file (TOML: bodies, springs, mounts, forces; see data/models/).
+    #[arg(long, conflicts_with_all = ["system", "table", "force_on"])]
+    model: Option<PathBuf>,
+    /// Model files: the mount whose largest X --x-max sets (default: the first in the file).
+    #[arg(long, requires = "model")]
+    target_mount: Option<String>,
+    /// Model files: multiply every force of the file by S.
+    #[arg(long, requires = "model")]
+    force_scale: Option<f64>,
     #[arg(long, value_enum, default_value = "inertia-track")]
     mount: MountArg,
     /// Polynomial order of k_u(X) (the free decoupler fits all its parameters with this order).
     #[arg(long, default_value_t = 3)]
     order: usize,
     /// Where the force F cos wt acts (system A: always the engine).
-    #[arg(long, value_enum, default_value = "engine")]
-    force_on: ForceOnArg,
+    #[arg(long, value_enum)]
+    force_on: Option<ForceOnArg>,
     /// Target largest mount amplitude on the connected branch, mm p-p (the force is solved for).
     #[arg(long)]
     x_max: Option<f64>,
@@ -56,6 +67,9 @@ pub struct SweepArgs {
 }
 
 pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
+    if let Some(path) = &args.model {
+        return run_model(args, path);
+    }
     let kind = args.mount.into();
     let (table, name) = load_table(kind, args.table.as_deref())?;
     let mount = build_mount(&table, args.order, &name)?;
@@ -66,7 +80,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     check_target(&system, args)?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let inputs = serde_json::json!({
-        "system": format!("{:?}", args.system).to_lowercase(),
+        "system": format!("{:?}", args.system.unwrap_or(SystemArg::A)).to_lowercase(),
         "mount": kind.label(),
         "order": args.order,
         "force_on": force_on.label(),
@@ -77,20 +91,12 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         "table": name,
     });
     let started = std::time::Instant::now();
-    let case = analyse(&system, forcing, &settings, None, inputs).map_err(|e| match e {
-        AnalysisError::Unreachable { .. } => incomplete(e),
-        AnalysisError::Invalid(_) => bad_input(e),
-        e => e.into(),
-    })?;
+    let case = analyse(&system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
     let r = &case.report;
     print_summary(r, started.elapsed());
     print_maxima(r);
     print_branches(r);
-    if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&r)?;
-        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
-        outln!("  wrote {}", path.display());
-    }
+    write_json(r, args.json.as_deref())?;
     if !r.stop.is_completed() {
         // Say how far a sweep over this band can go.
         let row = mountfrf::analysis::largest_converging_force(&system, args.order, &settings, r.force_n);
@@ -104,15 +110,98 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     Ok(if r.stop.is_completed() { 0 } else { 3 })
 }
 
+fn analysis_failure(e: AnalysisError) -> Failure {
+    match e {
+        AnalysisError::Unreachable { .. } => incomplete(e),
+        AnalysisError::Invalid(_) => bad_input(e),
+        e => e.into(),
+    }
+}
+
+fn write_json(r: &CaseReport, path: Option<&std::path::Path>) -> Result<(), Failure> {
+    if let Some(path) = path {
+        let text = serde_json::to_string_pretty(&r)?;
+        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        outln!("  wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// `sweep --model FILE.toml`: the file's system, its forces scaled by one factor (given, or
+/// found so that the target mount's largest X on the connected branch is `--x-max`).
+fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
+    if args.order != 3 || args.mount != MountArg::InertiaTrack {
+        return Err(bad_input(anyhow::anyhow!(
+            "--mount and --order belong to --system: a model file names each mount's table and order"
+        )));
+    }
+    let model = load_model(path, args.target_mount.as_deref()).map_err(bad_input)?;
+    check_band(args)?;
+    let forcing = match (args.force_scale, args.force) {
+        (Some(s), _) if s.is_finite() && s > 0.0 => Forcing::ForceN(s * model.first_force_n),
+        (Some(s), _) => return Err(bad_input(anyhow::anyhow!("--force-scale {s}: give a positive factor"))),
+        _ => forcing(args)?,
+    };
+    let system = &model.system;
+    check_target(system, args)?;
+    let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
+    let target = &system.mounts[system.target_mount()].name;
+    let inputs = serde_json::json!({
+        "model": path.display().to_string(),
+        "target_mount": target,
+        "x_max_pp_mm": args.x_max,
+        "force_scale": args.force_scale,
+        "force_n": args.force,
+        "from_hz": args.from,
+        "to_hz": args.to,
+    });
+    let started = std::time::Instant::now();
+    let mut case = analyse(system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
+    case.report.force_scale = Some(case.report.force_n / model.first_force_n);
+    let r = &case.report;
+    print_summary(r, started.elapsed());
+    outln!(
+        "  force scale {:.6} on the file's forces; X is mount `{target}`; every mount near X_max: {}",
+        r.force_scale.unwrap_or(f64::NAN),
+        mounts_at_x_max(r)
+    );
+    print_maxima(r);
+    print_branches(r);
+    for note in &r.notes {
+        outln!("  note: {note}");
+    }
+    write_json(r, args.json.as_deref())?;
+    Ok(if r.stop.is_completed() { 0 } else { 3 })
+}
+
+/// Every mount's X (mm p-p) at the connected branch's point nearest `X_max`.
+fn mounts_at_x_max(r: &CaseReport) -> String {
+    let Some(branch) = r.branches.first() else { return "-".into() };
+    let nearest = branch.points.iter().min_by(|a, b| {
+        let d = |p: &serde_json::Map<String, serde_json::Value>| {
+            (p["freq_hz"].as_f64().unwrap_or(f64::NAN) - r.x_max_freq_hz).abs()
+        };
+        d(a).total_cmp(&d(b))
+    });
+    match nearest.and_then(|p| p.get("mounts_pp_mm")).and_then(|m| m.as_object()) {
+        Some(m) => m
+            .iter()
+            .map(|(k, v)| format!("{k} {:.4} mm", v.as_f64().unwrap_or(f64::NAN)))
+            .collect::<Vec<_>>()
+            .join(", "),
+        None => "-".into(),
+    }
+}
+
 /// The system and where the force acts; system A has no chassis to push on.
 fn placement(args: &SweepArgs) -> Result<(SystemKind, ForceOn), Failure> {
     let system_kind = match args.system {
-        SystemArg::A => SystemKind::A,
-        SystemArg::B => SystemKind::B,
+        Some(SystemArg::A) | None => SystemKind::A,
+        Some(SystemArg::B) => SystemKind::B,
     };
     let force_on = match args.force_on {
-        ForceOnArg::Engine => ForceOn::Engine,
-        ForceOnArg::Chassis => ForceOn::Chassis,
+        Some(ForceOnArg::Engine) | None => ForceOn::Engine,
+        Some(ForceOnArg::Chassis) => ForceOn::Chassis,
     };
     if matches!(system_kind, SystemKind::A) && matches!(force_on, ForceOn::Chassis) {
         return Err(bad_input(anyhow::anyhow!("--force-on chassis: system A has no chassis; use --system b")));
@@ -149,8 +238,9 @@ fn check_target(system: &System, args: &SweepArgs) -> Result<(), Failure> {
     if let Some((name, _)) = system.violated_constraint(x * 1e-3) {
         let limit = system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);
         return Err(bad_input(anyhow::anyhow!(
-            "--x-max {x}: X_max = {x} mm p-p lies where {name} <= 0 (the order-{} fit is positive only below {limit:.3} mm p-p): lower the target or change --order",
-            args.order
+            "--x-max {x}: X_max = {x} mm p-p lies where {name} <= 0 (the {} fit is positive only below {limit:.3} mm p-p): lower the target or change {}",
+            if args.model.is_some() { "target mount's".to_string() } else { format!("order-{}", args.order) },
+            if args.model.is_some() { "the mount's `order`" } else { "--order" }
         )));
     }
     Ok(())
@@ -184,10 +274,11 @@ fn print_maxima(r: &CaseReport) {
     outln!("  local maxima of each response:");
     for p in &r.response_maxima {
         outln!(
-            "    {:>3} {:8.3} Hz  {:9.4} mm p-p  (X = {:.4} mm)  mode {}",
+            "    {:>3} {:8.3} Hz  {:9.4} {} p-p  (X = {:.4} mm)  mode {}",
             p.response,
             p.freq_hz,
             p.x_pp_mm,
+            if p.response.ends_with(".pitch") { "mrad" } else { "mm" },
             p.mount_x_pp_mm,
             p.mode.map_or("-".into(), |m| m.to_string())
         );
@@ -211,7 +302,12 @@ fn print_branches(r: &CaseReport) {
             if b.reaches_amplitude_limit { " (runs into the non-physical amplitude limit)" } else { "" },
         );
     }
-    if let Some(a) = &r.agreement {
+    if let Some(f) = r.agreement.as_ref().and_then(|a| a.frozen_mounts.as_ref()) {
+        outln!(
+            "  every mount frozen at its X_i reproduces every X_i: largest relative mismatch {:.1e} (mount `{}` at {:.3} Hz) over {} points",
+            f.max_relative_mismatch, f.worst_mount, f.worst_freq_hz, f.points_compared
+        );
+    } else if let Some(a) = &r.agreement {
         outln!(
             "  continuation vs level set: |G - F|/F <= {:.1e}, |dX|/X <= {:.1e} over {} vertices, X_max differs by {:.1e}",
             a.max_level_residual, a.max_relative_x_difference, a.vertices_compared, a.x_max_relative_difference

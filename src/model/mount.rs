@@ -89,6 +89,8 @@ impl Transfer {
 pub struct Constraint {
     pub name: String,
     pub poly: Poly,
+    /// The mount (index into `System::mounts`) whose amplitude the polynomial takes.
+    pub mount: usize,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -236,7 +238,7 @@ impl QuasiLinearMount {
             .named()
             .into_iter()
             .filter(|(_, p)| p.degree() > 0 || p.eval(0.0) <= 0.0)
-            .map(|(name, p)| Constraint { name: format!("{name}(X)"), poly: p.clone() })
+            .map(|(name, p)| Constraint { name: format!("{name}(X)"), poly: p.clone(), mount: 0 })
             .collect()
     }
 

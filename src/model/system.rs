@@ -10,6 +10,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum VariableKind {
     Displacement,
+    /// A pitch angle (rad): reported in mrad p-p.
+    Rotation,
     Force,
 }
 
@@ -69,17 +71,35 @@ impl Default for Bodies {
     }
 }
 
-/// `sum_k (d/dt)^k A_k(X) q = forcing * F cos wt`, `X = 2 |amplitude . q|` (peak-to-peak).
+/// One mount's relative displacement `b_i . q`; its peak-to-peak amplitude `X_i` sets the
+/// coefficients of the rows that belong to it.
+#[derive(Clone, Debug, Serialize)]
+pub struct MountAmplitude {
+    pub name: String,
+    pub selector: Vec<f64>,
+    /// Amplitudes (m p-p) covered by this mount's data, where known.
+    pub data_range_pp_m: Option<(f64, f64)>,
+}
+
+/// `sum_k (d/dt)^k A_k(X) q = F (forcing cos wt + forcing_sin sin wt)`; row `i` of every `A_k`
+/// depends on `X_{row_mount[i]} = 2 |mounts[row_mount[i]].selector . q|` (peak-to-peak).
 #[derive(Clone, Debug, Serialize)]
 pub struct System {
     pub name: String,
     pub variables: Vec<Variable>,
     /// `A_0 .. A_K`, each `n x n` row-major, entries polynomials in `X` (m p-p).
     pub coeffs: Vec<Vec<Poly>>,
-    /// The mount's relative displacement, as a combination of the variables.
+    /// The target mount's relative displacement (`mounts[target].selector`): the `X` that
+    /// continuation follows, the level set parameterises and `--x-max` aims at.
     pub amplitude: Vec<f64>,
-    /// Row weights of the force `F cos wt`.
+    /// Every mount's relative displacement (systems A and B: one).
+    pub mounts: Vec<MountAmplitude>,
+    /// Which mount's amplitude each row's coefficients depend on (rows without `X` say 0).
+    pub row_mount: Vec<usize>,
+    /// Row weights of the force's `cos wt` part.
     pub forcing: Vec<f64>,
+    /// Row weights of the force's `sin wt` part (a phase); zero for systems A and B.
+    pub forcing_sin: Vec<f64>,
     pub responses: Vec<Response>,
     /// Quantities that must stay positive over the reached amplitudes.
     pub constraints: Vec<Constraint>,
@@ -100,18 +120,40 @@ impl System {
         self.responses.iter().find(|r| r.name == name)
     }
 
-    /// The first constraint violated at amplitude `x_pp_m`, with its value.
+    /// The first constraint of the target mount violated at its amplitude `x_pp_m`, with its
+    /// value (systems A and B: every constraint).
     pub fn violated_constraint(&self, x_pp_m: f64) -> Option<(&str, f64)> {
-        self.constraints.iter().find_map(|c| {
+        let target = self.target_mount();
+        self.constraints.iter().filter(|c| c.mount == target).find_map(|c| {
             let v = c.poly.eval(x_pp_m);
             (v <= 0.0 || !v.is_finite()).then_some((c.name.as_str(), v))
         })
     }
 
-    /// Smallest amplitude in `(0, hi]` at which a constraint fails.
+    /// The first constraint violated with mount `i` at amplitude `x_pp_m[i]`, with its value.
+    pub fn violated_constraint_at(&self, x_pp_m: &[f64]) -> Option<(&str, f64)> {
+        self.constraints.iter().find_map(|c| {
+            let v = c.poly.eval(x_pp_m[c.mount]);
+            (v <= 0.0 || !v.is_finite()).then_some((c.name.as_str(), v))
+        })
+    }
+
+    /// Whether more than one amplitude sets the coefficients.
+    pub fn is_multi_mount(&self) -> bool {
+        self.mounts.len() > 1
+    }
+
+    /// Index of the mount whose selector is `amplitude` (the target).
+    pub fn target_mount(&self) -> usize {
+        self.mounts.iter().position(|m| m.selector == self.amplitude).unwrap_or(0)
+    }
+
+    /// Smallest amplitude in `(0, hi]` at which a constraint of the target mount fails.
     pub fn amplitude_limit(&self, hi_pp_m: f64) -> Option<(f64, String)> {
+        let target = self.target_mount();
         self.constraints
             .iter()
+            .filter(|c| c.mount == target)
             .filter_map(|c| c.poly.first_nonpositive(0.0, hi_pp_m).map(|x| (x, c.name.clone())))
             .min_by(|a, b| a.0.total_cmp(&b.0))
     }
@@ -126,6 +168,7 @@ impl System {
             .iter()
             .map(|v| match v.kind {
                 VariableKind::Displacement => length_scale,
+                VariableKind::Rotation => 1.0,
                 VariableKind::Force => force_scale,
             })
             .collect();
@@ -145,14 +188,25 @@ impl System {
         let constraints = self
             .constraints
             .iter()
-            .map(|c| Constraint { name: c.name.clone(), poly: c.poly.rescaled(1.0, length_scale) })
+            .map(|c| Constraint { name: c.name.clone(), poly: c.poly.rescaled(1.0, length_scale), mount: c.mount })
             .collect();
         System {
             name: format!("{} [x{force_scale} N, x{length_scale} m]", self.name),
             variables: self.variables.clone(),
             coeffs,
             amplitude: self.amplitude.clone(),
+            mounts: self
+                .mounts
+                .iter()
+                .map(|m| MountAmplitude {
+                    name: m.name.clone(),
+                    selector: m.selector.clone(),
+                    data_range_pp_m: m.data_range_pp_m.map(|(a, b)| (a * length_scale, b * length_scale)),
+                })
+                .collect(),
+            row_mount: self.row_mount.clone(),
             forcing: self.forcing.clone(),
+            forcing_sin: self.forcing_sin.clone(),
             responses: self.responses.clone(),
             constraints,
             data_range_pp_m: self.data_range_pp_m.map(|(a, b)| (a * length_scale, b * length_scale)),
@@ -160,7 +214,11 @@ impl System {
     }
 }
 
-fn matrices(n: usize, orders: usize) -> Vec<Vec<Poly>> {
+fn single_mount(selector: Vec<f64>) -> MountAmplitude {
+    MountAmplitude { name: "mount".into(), selector, data_range_pp_m: None }
+}
+
+pub(crate) fn matrices(n: usize, orders: usize) -> Vec<Vec<Poly>> {
     vec![vec![Poly::zero(); n * n]; orders]
 }
 
@@ -185,7 +243,10 @@ pub fn system_a(mount: &Transfer, constraints: Vec<Constraint>, m_e_kg: f64) -> 
         ],
         coeffs: a,
         amplitude: vec![1.0, 0.0],
+        mounts: vec![single_mount(vec![1.0, 0.0])],
+        row_mount: vec![0; n],
         forcing: vec![1.0, 0.0],
+        forcing_sin: vec![0.0; n],
         responses: vec![Response { name: "xe".into(), label: "Xe".into(), selector: vec![1.0, 0.0] }],
         constraints,
         data_range_pp_m: None,
@@ -226,7 +287,10 @@ pub fn system_b(mount: &Transfer, constraints: Vec<Constraint>, bodies: &Bodies,
         ],
         coeffs: a,
         amplitude: vec![-1.0, 1.0, 0.0],
+        mounts: vec![single_mount(vec![-1.0, 1.0, 0.0])],
+        row_mount: vec![0; n],
         forcing,
+        forcing_sin: vec![0.0; n],
         responses: vec![
             Response { name: "xc".into(), label: "Xc".into(), selector: vec![1.0, 0.0, 0.0] },
             Response { name: "xe".into(), label: "Xe".into(), selector: vec![0.0, 1.0, 0.0] },
@@ -252,5 +316,6 @@ pub fn quarter_vehicle(
     };
     system.name = format!("{} with the {} mount (order {})", system.name, mount.kind.label(), mount.order);
     system.data_range_pp_m = Some(mount.data_range_pp_m);
+    system.mounts[0].data_range_pp_m = Some(mount.data_range_pp_m);
     system
 }

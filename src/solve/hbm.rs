@@ -1,7 +1,8 @@
 //! The one-term harmonic balance engine for every system of shape
 //! `rho(xi, w) = sum_k w^k (A_k(X) (x) I3)(I_n (x) D_k) xi - phi` (Eqs. 17, 18, 21, 29, 31),
 //! with `xi = [q1_0, q1_s, q1_c, q2_0, ...]` (each variable `q0 + qs sin wt + qc cos wt`) and its
-//! analytic Jacobians in `xi` and in `w`.
+//! analytic Jacobians in `xi` and in `w`. Each row's coefficients take the amplitude of the
+//! mount the row belongs to (`System::row_mount`), so several mounts each see their own `X_i`.
 
 use crate::model::system::System;
 use nalgebra::{DMatrix, DVector};
@@ -41,6 +42,11 @@ impl<'a> HbmProblem<'a> {
         for (i, &f) in system.forcing.iter().enumerate() {
             phi[3 * i + 2] = f * force; // F cos wt: the cosine component
         }
+        for (i, &f) in system.forcing_sin.iter().enumerate() {
+            if f != 0.0 {
+                phi[3 * i + 1] = f * force;
+            }
+        }
         let d = (0..=system.order()).map(d_matrix).collect();
         HbmProblem { system, force, d, phi }
     }
@@ -63,6 +69,20 @@ impl<'a> HbmProblem<'a> {
     /// The mount amplitude `X` (m p-p) on which the parameters depend.
     pub fn mount_amplitude_pp(&self, xi: &DVector<f64>) -> f64 {
         self.amplitude_pp(xi, &self.system.amplitude)
+    }
+
+    /// Every mount's amplitude `X_i` (m p-p), in `System::mounts` order.
+    pub fn mount_amplitudes_pp(&self, xi: &DVector<f64>) -> Vec<f64> {
+        self.system.mounts.iter().map(|m| self.amplitude_pp(xi, &m.selector)).collect()
+    }
+
+    /// The first positivity constraint violated at the mounts' amplitudes of `xi`.
+    pub fn violated_constraint(&self, xi: &DVector<f64>) -> Option<String> {
+        if self.system.constraints.is_empty() {
+            return None;
+        }
+        let xs = self.mount_amplitudes_pp(xi);
+        self.system.violated_constraint_at(&xs).map(|(name, _)| name.to_string())
     }
 
     /// `y = sum_k w^k (A_k ⊗ D_k) xi` with the matrices `A_k` given.
@@ -99,8 +119,13 @@ impl<'a> HbmProblem<'a> {
         out
     }
 
-    /// `A_k(X)` and `dA_k/dX` evaluated.
+    /// `A_k(X)` and `dA_k/dX` evaluated with every mount at `x_pp_m`.
     pub fn coefficient_matrices(&self, x_pp_m: f64) -> (Vec<DMatrix<f64>>, Vec<DMatrix<f64>>) {
+        self.coefficient_matrices_at(&vec![x_pp_m; self.system.mounts.len().max(1)])
+    }
+
+    /// `A_k` and `dA_k/dX_i` evaluated, row `i` at its own mount's amplitude `x_pp_m[row_mount[i]]`.
+    pub fn coefficient_matrices_at(&self, x_pp_m: &[f64]) -> (Vec<DMatrix<f64>>, Vec<DMatrix<f64>>) {
         let n = self.system.dim();
         let mut a = Vec::with_capacity(self.system.coeffs.len());
         let mut da = Vec::with_capacity(self.system.coeffs.len());
@@ -108,8 +133,9 @@ impl<'a> HbmProblem<'a> {
             let mut m = DMatrix::zeros(n, n);
             let mut dm = DMatrix::zeros(n, n);
             for i in 0..n {
+                let x = x_pp_m[self.system.row_mount[i]];
                 for j in 0..n {
-                    let (v, d) = ak[i * n + j].eval_with_derivative(x_pp_m);
+                    let (v, d) = ak[i * n + j].eval_with_derivative(x);
                     m[(i, j)] = v;
                     dm[(i, j)] = d;
                 }
@@ -121,21 +147,21 @@ impl<'a> HbmProblem<'a> {
     }
 
     pub fn residual(&self, xi: &DVector<f64>, w: f64) -> DVector<f64> {
-        let x = self.mount_amplitude_pp(xi);
-        let (a, _) = self.coefficient_matrices(x);
+        let xs = self.mount_amplitudes_pp(xi);
+        let (a, _) = self.coefficient_matrices_at(&xs);
         self.apply(&a, xi, w, false) - &self.phi
     }
 
-    /// Residual with its analytic Jacobians: `d rho/d xi = sum_k w^k A_k ⊗ D_k + v (dX/d xi)^T`
-    /// with `v = sum_k w^k (A_k' ⊗ D_k) xi`, and `d rho/d w = sum_k k w^(k-1) (A_k ⊗ D_k) xi`.
+    /// Residual with its analytic Jacobians: `d rho/d xi = sum_k w^k A_k ⊗ D_k + v (dX_i/d xi)^T`
+    /// (each row with its own mount `i`) with `v = sum_k w^k (A_k' ⊗ D_k) xi`, and
+    /// `d rho/d w = sum_k k w^(k-1) (A_k ⊗ D_k) xi`.
     pub fn linearise(&self, xi: &DVector<f64>, w: f64) -> Linearisation {
         let n = self.system.dim();
-        let m = 3 * n;
-        let x = self.mount_amplitude_pp(xi);
-        let (a, da) = self.coefficient_matrices(x);
+        let xs = self.mount_amplitudes_pp(xi);
+        let (a, da) = self.coefficient_matrices_at(&xs);
         let residual = self.apply(&a, xi, w, false) - &self.phi;
         let d_w = self.apply(&a, xi, w, true);
-        let mut d_xi = DMatrix::zeros(m, m);
+        let mut d_xi = DMatrix::zeros(3 * n, 3 * n);
         for (k, ak) in a.iter().enumerate() {
             let wk = w.powi(k as i32);
             let dk = &self.d[k];
@@ -153,20 +179,27 @@ impl<'a> HbmProblem<'a> {
                 }
             }
         }
-        // Amplitude dependence: X = 2 sqrt(s^2 + c^2), s = b . q_s, c = b . q_c.
-        let (s, c) = self.harmonic(xi, &self.system.amplitude);
-        let h = s.hypot(c);
-        if h > 0.0 {
-            let v = self.apply(&da, xi, w, false);
-            for (j, &b) in self.system.amplitude.iter().enumerate() {
+        // Amplitude dependence: X_i = 2 sqrt(s^2 + c^2), s = b_i . q_s, c = b_i . q_c, for the
+        // rows of mount i only.
+        let v = self.apply(&da, xi, w, false);
+        for (mi, mount) in self.system.mounts.iter().enumerate() {
+            let (s, c) = self.harmonic(xi, &mount.selector);
+            let h = s.hypot(c);
+            if h <= 0.0 {
+                continue;
+            }
+            let rows: Vec<usize> = (0..n).filter(|&i| self.system.row_mount[i] == mi).collect();
+            for (j, &b) in mount.selector.iter().enumerate() {
                 if b == 0.0 {
                     continue;
                 }
                 let dx_ds = 2.0 * s / h * b;
                 let dx_dc = 2.0 * c / h * b;
-                for r in 0..m {
-                    d_xi[(r, 3 * j + 1)] += v[r] * dx_ds;
-                    d_xi[(r, 3 * j + 2)] += v[r] * dx_dc;
+                for &i in &rows {
+                    for r in 3 * i..3 * i + 3 {
+                        d_xi[(r, 3 * j + 1)] += v[r] * dx_ds;
+                        d_xi[(r, 3 * j + 2)] += v[r] * dx_dc;
+                    }
                 }
             }
         }

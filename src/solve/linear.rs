@@ -21,6 +21,23 @@ impl<'a> Frozen<'a> {
         Frozen { system, a }
     }
 
+    /// Every mount frozen at its own amplitude: row `i` at `x_pp_m[row_mount[i]]`.
+    pub fn at_amplitudes(system: &'a System, x_pp_m: &[f64]) -> Self {
+        let n = system.dim();
+        let a = system
+            .coeffs
+            .iter()
+            .map(|ak| (0..n * n).map(|ij| ak[ij].eval(x_pp_m[system.row_mount[ij / n]])).collect())
+            .collect();
+        Frozen { system, a }
+    }
+
+    /// Complex force weights `forcing - i forcing_sin` (`Re(R e^{iwt})` is the force).
+    fn rhs(&self, i: usize) -> Complex<f64> {
+        let s = self.system.forcing_sin.get(i).copied().unwrap_or(0.0);
+        Complex::new(self.system.forcing[i], if s == 0.0 { 0.0 } else { -s })
+    }
+
     /// Complex response of every variable to the unit force at `w` (written into `z`).
     fn solve_into(&self, w: f64, z: &mut [Complex<f64>]) -> bool {
         let n = self.system.dim();
@@ -34,7 +51,7 @@ impl<'a> Frozen<'a> {
                 }
                 sk *= s;
             }
-            let rhs = DVector::from_iterator(n, self.system.forcing.iter().map(|&f| Complex::new(f, 0.0)));
+            let rhs = DVector::from_iterator(n, (0..n).map(|i| self.rhs(i)));
             return match m.lu().solve(&rhs) {
                 Some(v) => {
                     z.copy_from_slice(v.as_slice());
@@ -58,7 +75,7 @@ impl<'a> Frozen<'a> {
             sk *= s;
         }
         for i in 0..n {
-            m[i][n] = Complex::new(self.system.forcing[i], 0.0);
+            m[i][n] = self.rhs(i);
         }
         for c in 0..n {
             let p = (c..n).max_by(|&x, &y| m[x][c].norm_sqr().total_cmp(&m[y][c].norm_sqr())).unwrap();

@@ -164,6 +164,9 @@ pub struct Sweep {
 
 /// Start guess at `w`: the linear response at a frozen amplitude, iterated on the amplitude.
 pub fn linear_start_guess(problem: &HbmProblem, w: f64, x_guess_pp_m: f64) -> Option<DVector<f64>> {
+    if problem.system.is_multi_mount() {
+        return linear_start_guess_per_mount(problem, w, x_guess_pp_m);
+    }
     let mut x = x_guess_pp_m;
     let mut xi = None;
     for _ in 0..100 {
@@ -177,6 +180,31 @@ pub fn linear_start_guess(problem: &HbmProblem, w: f64, x_guess_pp_m: f64) -> Op
         }
         let done = (x_new - x).abs() < 1e-13 * x_new.abs();
         x = 0.5 * (x + x_new);
+        if done {
+            break;
+        }
+    }
+    xi
+}
+
+/// The start guess with every mount frozen at its own amplitude, all iterated together.
+fn linear_start_guess_per_mount(problem: &HbmProblem, w: f64, x_guess_pp_m: f64) -> Option<DVector<f64>> {
+    let mut xs = vec![x_guess_pp_m; problem.system.mounts.len()];
+    let mut xi = None;
+    for _ in 0..100 {
+        let z = crate::solve::linear::Frozen::at_amplitudes(problem.system, &xs).unit_response(w)?;
+        let zf: Vec<_> = z.iter().map(|v| v * problem.force).collect();
+        let state = problem.state_from_complex(&zf);
+        let xs_new = problem.mount_amplitudes_pp(&state);
+        let nonphysical = problem.violated_constraint(&state).is_some();
+        xi = Some(state);
+        if xs_new.iter().any(|x| !x.is_finite()) || nonphysical {
+            break;
+        }
+        let done = xs.iter().zip(&xs_new).all(|(x, x_new)| (x_new - x).abs() < 1e-13 * x_new.abs());
+        for (x, x_new) in xs.iter_mut().zip(&xs_new) {
+            *x = 0.5 * (*x + x_new);
+        }
         if done {
             break;
         }
@@ -212,7 +240,7 @@ pub fn sweep(
             why: "Newton-Raphson did not converge".into(),
         })?;
     let x_start = problem.mount_amplitude_pp(&xi_start);
-    if let Some((name, _)) = problem.system.violated_constraint(x_start) {
+    if let Some(name) = problem.violated_constraint(&xi_start) {
         return Err(ContinuationError::StartNonPhysical {
             freq_hz: f0,
             x_pp_mm: x_start * 1e3,
@@ -400,16 +428,14 @@ impl Follow<'_, '_, '_> {
         let h = self.h;
         let pred = &u_last + t_last * h;
         let (xi_pred, _) = tracer.from_scaled(&pred);
-        let x_pred = problem.mount_amplitude_pp(&xi_pred);
-        let nonphysical = |x: f64| problem.system.violated_constraint(x).map(|(name, _)| name.to_string());
-        if let Some(name) = nonphysical(x_pred) {
+        if let Some(name) = problem.violated_constraint(&xi_pred) {
             return Attempt::Rejected { why: Rejection::NonPhysical, nonphysical: Some(name) };
         }
         let Some((u, iters, j)) = tracer.correct(pred) else {
             return Attempt::Rejected { why: Rejection::CorrectorFailed, nonphysical: None };
         };
         let (xi, _) = tracer.from_scaled(&u);
-        if let Some(name) = nonphysical(problem.mount_amplitude_pp(&xi)) {
+        if let Some(name) = problem.violated_constraint(&xi) {
             return Attempt::Rejected { why: Rejection::NonPhysical, nonphysical: Some(name) };
         }
         let t = Tracer::tangent(&j, t_last);

@@ -1,0 +1,23 @@
+//! Model files from disk: the model layer parses and builds (pure, with a table resolver); here
+//! a model file's tables are read relative to the file's own folder, as its users write them.
+
+use crate::model::file::{Model, ModelFile, ModelFileError};
+use std::path::Path;
+
+/// Reads, parses and builds the model file at `path`, following mount `target` (default: the
+/// first). Every error names the file and the field.
+pub fn load_model(path: &Path, target: Option<&str>) -> Result<Model, ModelFileError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| ModelFileError::Parse {
+        path: name.clone(),
+        message: format!("cannot read the model file: {e}"),
+    })?;
+    let file = ModelFile::from_toml_str(&text, &name)?;
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let resolve = |table: &str| -> Result<(String, String), String> {
+        let p = folder.join(table);
+        let shown = p.display().to_string();
+        std::fs::read_to_string(&p).map(|t| (t, shown.clone())).map_err(|e| format!("{shown}: {e}"))
+    };
+    file.build(&name, target, &resolve)
+}

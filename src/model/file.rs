@@ -1,0 +1,509 @@
+//! Model files (TOML): bodies, linear springs and dampers, amplitude-sensitive mounts and forces,
+//! turned into a [`System`] for the one HBM engine (SPEC section 7).
+//!
+//! Parsing is pure: [`ModelFile::from_toml_str`] takes the text, and [`ModelFile::build`] takes a
+//! resolver that returns a mount table's text for the path written in the file. Reading files is
+//! the caller's business (`app::model_file` resolves paths against the model file's folder), so
+//! that tests, the compiled-in models and users' files all go through the same code.
+//!
+//! Coordinates: each body's translation `z` (m), named by the body, and with `inertia_kg_m2` its
+//! pitch (rad, small angles), named `body.pitch`; a point `x_m` along a body moves
+//! `z + x_m * pitch`. Every mount adds one internal force variable `mount.f` with the row
+//! `D_i(X_i) f_i = N_i(X_i) b_i . q`, and `X_i = 2 |b_i . q|` sets that row's coefficients.
+
+use crate::model::mount::{Constraint, QuasiLinearMount, Transfer};
+use crate::model::poly::Poly;
+use crate::model::system::{matrices, MountAmplitude, Response, System, Variable, VariableKind};
+use crate::model::table::MountTable;
+use serde::Deserialize;
+
+/// A model file as a person writes it.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelFile {
+    pub name: String,
+    pub body: Vec<BodySpec>,
+    #[serde(default)]
+    pub spring: Vec<SpringSpec>,
+    #[serde(default)]
+    pub mount: Vec<MountSpec>,
+    pub force: Vec<ForceSpec>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    pub name: String,
+    pub mass_kg: f64,
+    /// Pitch inertia about the body's reference point; adds the coordinate `name.pitch`.
+    pub inertia_kg_m2: Option<f64>,
+}
+
+/// A body's translation (its name), `"ground"`, or a point along a body.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum Endpoint {
+    Name(String),
+    Point(PointSpec),
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointSpec {
+    pub body: String,
+    pub x_m: f64,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpringSpec {
+    pub between: [Endpoint; 2],
+    #[serde(default)]
+    pub k_n_per_m: f64,
+    #[serde(default)]
+    pub c_n_s_per_m: f64,
+}
+
+/// A mount: a parameter table (`table`, `order`) or a Kelvin-Voigt element (`k_n_per_m`,
+/// `c_n_s_per_m`).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MountSpec {
+    pub name: String,
+    pub between: [Endpoint; 2],
+    pub table: Option<String>,
+    pub order: Option<usize>,
+    pub k_n_per_m: Option<f64>,
+    pub c_n_s_per_m: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceSpec {
+    pub on: Endpoint,
+    /// 0-p, the force is `F cos(wt + phase)`.
+    pub amplitude_n: f64,
+    #[serde(default)]
+    pub phase_deg: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ModelFileError {
+    #[error("{path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("{path}: field `{field}`: {message}")]
+    Invalid { path: String, field: String, message: String },
+}
+
+/// A built model: the system, with its force normalised by the first force's amplitude (so that
+/// `HbmProblem`'s force is that amplitude in N), and the mounts' models.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub system: System,
+    /// The first `[[force]]`'s amplitude, N 0-p: the force scale is `F / first_force_n`.
+    pub first_force_n: f64,
+    /// Per mount, in file order: its name and its quasi-linear model (`None`: Kelvin-Voigt).
+    pub mounts: Vec<(String, Option<QuasiLinearMount>)>,
+}
+
+/// A mount table's text and the name to show in messages, for the path written in the file.
+pub type TableResolver<'r> = dyn Fn(&str) -> Result<(String, String), String> + 'r;
+
+/// The assembled pieces of a system, before names and constraints are attached.
+struct Parts {
+    coeffs: Vec<Vec<Poly>>,
+    /// Per mount, `b_i` over all variables.
+    selectors: Vec<Vec<f64>>,
+    forcing: Vec<f64>,
+    forcing_sin: Vec<f64>,
+    target: usize,
+}
+
+/// Where a coordinate or point sits in the coordinate vector.
+struct Layout {
+    names: Vec<String>,
+    /// Per body: index of `z` and of `pitch`.
+    bodies: Vec<(String, usize, Option<usize>)>,
+}
+
+impl ModelFile {
+    /// Parses TOML text strictly (unknown fields are errors); `path` names it in messages.
+    pub fn from_toml_str(text: &str, path: &str) -> Result<Self, ModelFileError> {
+        toml::from_str(text).map_err(|e| ModelFileError::Parse { path: path.into(), message: e.to_string() })
+    }
+
+    /// The system of this file, with the force on mount `target` (`None`: the first) followed.
+    pub fn build(&self, path: &str, target: Option<&str>, resolve: &TableResolver) -> Result<Model, ModelFileError> {
+        let bad = |field: String, message: String| ModelFileError::Invalid { path: path.into(), field, message };
+        let layout = self.layout(&bad)?;
+        if self.mount.is_empty() {
+            return Err(bad("mount".into(), "the model has no [[mount]]: give at least one".into()));
+        }
+        let nc = layout.names.len();
+        let mut transfers = Vec::new();
+        let mut mounts = Vec::new();
+        for (i, m) in self.mount.iter().enumerate() {
+            let (t, model) = mount_transfer(m, i, resolve, &bad)?;
+            transfers.push(t);
+            mounts.push((m.name.clone(), model));
+        }
+        let n = nc + self.mount.len();
+        let orders = transfers.iter().map(|t| t.num.len().max(t.den.len())).max().unwrap_or(0).max(3);
+        let mut a = matrices(n, orders);
+        for (b, body) in self.body.iter().zip(&layout.bodies) {
+            a[2][body.1 * n + body.1] = Poly::constant(b.mass_kg);
+            if let (Some(p), Some(inertia)) = (body.2, b.inertia_kg_m2) {
+                a[2][p * n + p] = Poly::constant(inertia);
+            }
+        }
+        for (i, s) in self.spring.iter().enumerate() {
+            let field = |k: usize| format!("spring[{}].between[{k}]", i + 1);
+            let b = layout.relative(&s.between, &field, &bad, "a spring")?;
+            check_nonnegative(s.k_n_per_m, &format!("spring[{}].k_n_per_m", i + 1), &bad)?;
+            check_nonnegative(s.c_n_s_per_m, &format!("spring[{}].c_n_s_per_m", i + 1), &bad)?;
+            for r in 0..nc {
+                for c in 0..nc {
+                    let bb = b[r] * b[c];
+                    if bb != 0.0 {
+                        add_to(&mut a[0][r * n + c], s.k_n_per_m * bb);
+                        add_to(&mut a[1][r * n + c], s.c_n_s_per_m * bb);
+                    }
+                }
+            }
+        }
+        let mut selectors = Vec::new();
+        for (i, (m, t)) in self.mount.iter().zip(&transfers).enumerate() {
+            let field = |k: usize| format!("mount[{}].between[{k}]", i + 1);
+            let b = layout.relative(&m.between, &field, &bad, "a mount")?;
+            let f = nc + i;
+            for (r, &br) in b.iter().enumerate() {
+                if br != 0.0 {
+                    add_to(&mut a[0][r * n + f], br);
+                    for (k, p) in t.num.iter().enumerate() {
+                        a[k][f * n + r] = p.scale(-br);
+                    }
+                }
+            }
+            for (k, p) in t.den.iter().enumerate() {
+                a[k][f * n + f] = p.clone();
+            }
+            let mut selector = b;
+            selector.resize(n, 0.0);
+            selectors.push(selector);
+        }
+        let (forcing, forcing_sin, first_force_n) = self.forcing(&layout, n, &bad)?;
+        let target_index = match target {
+            None => 0,
+            Some(name) => self.mount.iter().position(|m| m.name == name).ok_or_else(|| {
+                let names: Vec<&str> = self.mount.iter().map(|m| m.name.as_str()).collect();
+                bad("mount".into(), format!("no mount named `{name}` (the file has {})", names.join(", ")))
+            })?,
+        };
+        let parts = Parts { coeffs: a, selectors, forcing, forcing_sin, target: target_index };
+        let system = self.assemble(&layout, parts, &mounts);
+        check_held(&system, nc, &layout.names, &bad)?;
+        Ok(Model { system, first_force_n, mounts })
+    }
+
+    /// Coordinates and bodies, with the bodies' masses checked.
+    fn layout(&self, bad: &dyn Fn(String, String) -> ModelFileError) -> Result<Layout, ModelFileError> {
+        if self.body.is_empty() {
+            return Err(bad("body".into(), "the model has no [[body]]: give at least one".into()));
+        }
+        let mut names = Vec::new();
+        let mut bodies: Vec<(String, usize, Option<usize>)> = Vec::new();
+        for (i, b) in self.body.iter().enumerate() {
+            if b.name == "ground" || b.name.is_empty() || bodies.iter().any(|x| x.0 == b.name) {
+                return Err(bad(
+                    format!("body[{}].name", i + 1),
+                    format!("`{}`: body names must be unique, not empty and not `ground`", b.name),
+                ));
+            }
+            if !(b.mass_kg.is_finite() && b.mass_kg > 0.0) {
+                return Err(bad(
+                    format!("body[{}].mass_kg", i + 1),
+                    format!("{} kg: the mass of `{}` must be positive", b.mass_kg, b.name),
+                ));
+            }
+            if let Some(j) = b.inertia_kg_m2 {
+                if !(j.is_finite() && j > 0.0) {
+                    return Err(bad(
+                        format!("body[{}].inertia_kg_m2", i + 1),
+                        format!("{j} kg m^2: the inertia of `{}` must be positive (or leave it out)", b.name),
+                    ));
+                }
+            }
+            let z = names.len();
+            names.push(b.name.clone());
+            let pitch = b.inertia_kg_m2.map(|_| {
+                names.push(format!("{}.pitch", b.name));
+                z + 1
+            });
+            bodies.push((b.name.clone(), z, pitch));
+        }
+        Ok(Layout { names, bodies })
+    }
+
+    /// `forcing`, `forcing_sin` (normalised by the first force's amplitude) and that amplitude.
+    fn forcing(
+        &self,
+        layout: &Layout,
+        n: usize,
+        bad: &dyn Fn(String, String) -> ModelFileError,
+    ) -> Result<(Vec<f64>, Vec<f64>, f64), ModelFileError> {
+        let Some(first) = self.force.first() else {
+            return Err(bad("force".into(), "the model has no [[force]]: give at least one".into()));
+        };
+        let mut cos = vec![0.0; n];
+        let mut sin = vec![0.0; n];
+        for (i, f) in self.force.iter().enumerate() {
+            if !(f.amplitude_n.is_finite() && f.amplitude_n > 0.0) {
+                return Err(bad(
+                    format!("force[{}].amplitude_n", i + 1),
+                    format!("{} N: a force amplitude must be positive (0-p)", f.amplitude_n),
+                ));
+            }
+            let e = layout.point(&f.on, &format!("force[{}].on", i + 1), bad)?;
+            let e = e.ok_or_else(|| bad(format!("force[{}].on", i + 1), "a force cannot act on the ground".into()))?;
+            let ratio = f.amplitude_n / first.amplitude_n;
+            let phase = f.phase_deg.to_radians();
+            for (r, &er) in e.iter().enumerate() {
+                if er != 0.0 {
+                    cos[r] += ratio * phase.cos() * er;
+                    let s = -ratio * phase.sin() * er;
+                    if s != 0.0 {
+                        sin[r] += s;
+                    }
+                }
+            }
+        }
+        Ok((cos, sin, first.amplitude_n))
+    }
+
+    /// The `System` from its assembled matrices.
+    fn assemble(&self, layout: &Layout, parts: Parts, mounts: &[(String, Option<QuasiLinearMount>)]) -> System {
+        let Parts { coeffs, selectors, forcing, forcing_sin, target } = parts;
+        let nc = layout.names.len();
+        let n = nc + selectors.len();
+        let mut variables: Vec<Variable> = layout
+            .names
+            .iter()
+            .map(|name| Variable {
+                name: name.clone(),
+                kind: if name.ends_with(".pitch") { VariableKind::Rotation } else { VariableKind::Displacement },
+            })
+            .collect();
+        let mut responses: Vec<Response> = layout
+            .names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| {
+                let mut selector = vec![0.0; n];
+                selector[i] = 1.0;
+                Response { name: name.clone(), label: name.clone(), selector }
+            })
+            .collect();
+        let mut constraints = Vec::new();
+        let mut row_mount = vec![0; n];
+        let mut amplitudes = Vec::new();
+        let several = mounts.len() > 1;
+        for (i, ((name, model), selector)) in mounts.iter().zip(&selectors).enumerate() {
+            variables.push(Variable { name: format!("{name}.f"), kind: VariableKind::Force });
+            responses.push(Response { name: name.clone(), label: format!("X {name}"), selector: selector.clone() });
+            row_mount[nc + i] = i;
+            if let Some(m) = model {
+                for c in m.constraints() {
+                    let label = if several { format!("{name}: {}", c.name) } else { c.name };
+                    constraints.push(Constraint { name: label, poly: c.poly, mount: i });
+                }
+            }
+            amplitudes.push(MountAmplitude {
+                name: name.clone(),
+                selector: selector.clone(),
+                data_range_pp_m: model.as_ref().map(|m| m.data_range_pp_m),
+            });
+        }
+        System {
+            name: self.name.clone(),
+            variables,
+            coeffs,
+            amplitude: selectors[target].clone(),
+            data_range_pp_m: amplitudes[target].data_range_pp_m,
+            mounts: amplitudes,
+            row_mount,
+            forcing,
+            forcing_sin,
+            responses,
+            constraints,
+        }
+    }
+}
+
+impl Layout {
+    /// The coordinate weights of an endpoint; `None` for the ground.
+    fn point(
+        &self,
+        e: &Endpoint,
+        field: &str,
+        bad: &dyn Fn(String, String) -> ModelFileError,
+    ) -> Result<Option<Vec<f64>>, ModelFileError> {
+        let (body, x_m) = match e {
+            Endpoint::Name(name) if name == "ground" => return Ok(None),
+            Endpoint::Name(name) => (name.as_str(), 0.0),
+            Endpoint::Point(p) => (p.body.as_str(), p.x_m),
+        };
+        let Some(&(_, z, pitch)) = self.bodies.iter().find(|b| b.0 == body) else {
+            let names: Vec<&str> = self.bodies.iter().map(|b| b.0.as_str()).collect();
+            return Err(bad(
+                field.into(),
+                format!("unknown body `{body}` (the bodies are {}, or \"ground\")", names.join(", ")),
+            ));
+        };
+        if !x_m.is_finite() {
+            return Err(bad(field.into(), format!("x_m = {x_m}: give a finite position in m")));
+        }
+        let mut v = vec![0.0; self.names.len()];
+        v[z] = 1.0;
+        match pitch {
+            Some(p) => v[p] = x_m,
+            None if x_m != 0.0 => {
+                return Err(bad(
+                    field.into(),
+                    format!("a point x_m = {x_m} m on `{body}` needs its pitch: give the body `inertia_kg_m2`"),
+                ))
+            }
+            None => {}
+        }
+        Ok(Some(v))
+    }
+
+    /// First endpoint minus second; both on one body is an error.
+    fn relative(
+        &self,
+        between: &[Endpoint; 2],
+        field: &dyn Fn(usize) -> String,
+        bad: &dyn Fn(String, String) -> ModelFileError,
+        what: &str,
+    ) -> Result<Vec<f64>, ModelFileError> {
+        let body_of = |e: &Endpoint| match e {
+            Endpoint::Name(n) => n.clone(),
+            Endpoint::Point(p) => p.body.clone(),
+        };
+        let (b1, b2) = (body_of(&between[0]), body_of(&between[1]));
+        if b1 == b2 {
+            return Err(bad(
+                field(2),
+                format!("{what} between two points of `{b1}` connects the body to itself: connect two bodies, or a body and \"ground\""),
+            ));
+        }
+        let p1 = self.point(&between[0], &field(1), bad)?;
+        let p2 = self.point(&between[1], &field(2), bad)?;
+        let mut b = p1.unwrap_or_else(|| vec![0.0; self.names.len()]);
+        if let Some(p2) = p2 {
+            for (x, y) in b.iter_mut().zip(p2) {
+                *x -= y;
+            }
+        }
+        Ok(b)
+    }
+}
+
+fn add_to(p: &mut Poly, value: f64) {
+    *p = p.add(&Poly::constant(value));
+}
+
+fn check_nonnegative(
+    v: f64,
+    field: &str,
+    bad: &dyn Fn(String, String) -> ModelFileError,
+) -> Result<(), ModelFileError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field.into(), format!("{v}: stiffness and damping must be finite and not negative")))
+    }
+}
+
+/// A mount's transfer `K(s, X)` and its quasi-linear model (table) or `None` (Kelvin-Voigt).
+fn mount_transfer(
+    m: &MountSpec,
+    i: usize,
+    resolve: &TableResolver,
+    bad: &dyn Fn(String, String) -> ModelFileError,
+) -> Result<(Transfer, Option<QuasiLinearMount>), ModelFileError> {
+    let field = |f: &str| format!("mount[{}].{f}", i + 1);
+    match (&m.table, m.k_n_per_m) {
+        (Some(path), None) => {
+            if m.c_n_s_per_m.is_some() {
+                return Err(bad(field("c_n_s_per_m"), "a table mount takes its damping from the table".into()));
+            }
+            let (text, name) =
+                resolve(path).map_err(|e| bad(field("table"), format!("cannot read the mount table `{path}`: {e}")))?;
+            let table = MountTable::from_toml_str(&text, &name).map_err(|e| bad(field("table"), e.to_string()))?;
+            let mount = QuasiLinearMount::from_table(&table, m.order.unwrap_or(3), &name)
+                .map_err(|e| bad(field("order"), e.to_string()))?;
+            Ok((mount.transfer(), Some(mount)))
+        }
+        (None, Some(k)) => {
+            let c = m.c_n_s_per_m.unwrap_or(0.0);
+            check_nonnegative(k, &field("k_n_per_m"), bad)?;
+            check_nonnegative(c, &field("c_n_s_per_m"), bad)?;
+            if m.order.is_some() {
+                return Err(bad(field("order"), "`order` belongs to a table mount".into()));
+            }
+            Ok((Transfer::kelvin_voigt(k, c), None))
+        }
+        (Some(_), Some(_)) => {
+            Err(bad(field("k_n_per_m"), "give a `table` or a Kelvin-Voigt `k_n_per_m`, not both".into()))
+        }
+        (None, None) => Err(bad(
+            field("table"),
+            format!("mount `{}` needs a `table` (and `order`) or `k_n_per_m` (and `c_n_s_per_m`)", m.name),
+        )),
+    }
+}
+
+/// The static stiffness (every mount at the low end of its data) must hold every coordinate: a
+/// body with no path to ground, or a pitch no connection resists, makes it singular.
+fn check_held(
+    system: &System,
+    nc: usize,
+    names: &[String],
+    bad: &dyn Fn(String, String) -> ModelFileError,
+) -> Result<(), ModelFileError> {
+    let n = system.dim();
+    let xs: Vec<f64> = system.mounts.iter().map(|m| m.data_range_pp_m.map_or(1e-3, |r| r.0)).collect();
+    // Static mount stiffness K(0, X) = N_0 / D_0, condensed onto the coordinates.
+    let mut k = nalgebra::DMatrix::<f64>::zeros(nc, nc);
+    for r in 0..nc {
+        for c in 0..nc {
+            k[(r, c)] = system.coeffs[0][r * n + c].eval(0.0);
+        }
+    }
+    for (i, m) in system.mounts.iter().enumerate() {
+        let f = nc + i;
+        let d0 = system.coeffs[0][f * n + f].eval(xs[i]);
+        let ks = (0..nc).map(|j| system.coeffs[0][f * n + j].eval(xs[i])).collect::<Vec<_>>();
+        // Row: d0 f = -sum ks_j q_j, so f = -(ks . q) / d0, entering rows r with weight b_r.
+        for r in 0..nc {
+            for (c, &kc) in ks.iter().enumerate() {
+                k[(r, c)] -= m.selector[r] * kc / d0;
+            }
+        }
+    }
+    let eig = nalgebra::SymmetricEigen::new(k.clone());
+    let largest = eig.eigenvalues.iter().fold(0.0_f64, |a, &v| a.max(v.abs()));
+    if let Some((j, _)) = eig.eigenvalues.iter().enumerate().find(|(_, &v)| v.abs() <= 1e-9 * largest || v <= 0.0) {
+        let vector = eig.eigenvectors.column(j);
+        let worst = (0..nc).max_by(|&a, &b| vector[a].abs().total_cmp(&vector[b].abs())).unwrap_or(0);
+        let body = names[worst].trim_end_matches(".pitch");
+        return Err(bad(
+            "body".into(),
+            format!(
+                "coordinate `{}` has no path to ground: nothing holds it statically (the stiffness matrix is singular); connect body `{body}` to the ground or to a held body by a spring or mount",
+                names[worst]
+            ),
+        ));
+    }
+    Ok(())
+}
