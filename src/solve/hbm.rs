@@ -26,7 +26,13 @@ pub struct HbmProblem<'a> {
     pub force: f64,
     d: Vec<[[f64; 3]; 3]>,
     phi: DVector<f64>,
+    /// Per `k`, the entries `(i, j)` of `A_k` that are not identically zero, by column then row
+    /// (the order in which the dense loops met them, so that sums are the same to the bit).
+    pattern: Vec<Vec<(usize, usize)>>,
 }
+
+/// `A_k` and `dA_k/dX` at the nonzero entries of the pattern: `(i, j, value, derivative)`.
+type SparseCoefficients = Vec<Vec<(usize, usize, f64, f64)>>;
 
 /// Residual and Jacobians at one point.
 pub struct Linearisation {
@@ -48,7 +54,22 @@ impl<'a> HbmProblem<'a> {
             }
         }
         let d = (0..=system.order()).map(d_matrix).collect();
-        HbmProblem { system, force, d, phi }
+        let pattern = system
+            .coeffs
+            .iter()
+            .map(|ak| {
+                let mut entries = Vec::new();
+                for j in 0..n {
+                    for i in 0..n {
+                        if !ak[i * n + j].is_zero() {
+                            entries.push((i, j));
+                        }
+                    }
+                }
+                entries
+            })
+            .collect();
+        HbmProblem { system, force, d, phi, pattern }
     }
 
     pub fn dim(&self) -> usize {
@@ -85,7 +106,9 @@ impl<'a> HbmProblem<'a> {
         self.system.violated_constraint_at(&xs).map(|(name, _)| name.to_string())
     }
 
-    /// `y = sum_k w^k (A_k ⊗ D_k) xi` with the matrices `A_k` given.
+    /// `y = sum_k w^k (A_k ⊗ D_k) xi` with the dense matrices `A_k` given: the reference the
+    /// sparse path must reproduce to the bit.
+    #[cfg(test)]
     fn apply(&self, a: &[DMatrix<f64>], xi: &DVector<f64>, w: f64, derivative_in_w: bool) -> DVector<f64> {
         let n = self.system.dim();
         let mut out = DVector::zeros(3 * n);
@@ -119,6 +142,55 @@ impl<'a> HbmProblem<'a> {
         out
     }
 
+    /// `sum_k w^k (A_k ⊗ D_k) xi` (or its `w`-derivative) over the nonzero entries, with
+    /// `A_k` (`derivative = false`) or `dA_k/dX` (`true`).
+    fn apply_sparse(&self, a: &SparseCoefficients, xi: &DVector<f64>, w: f64, flags: (bool, bool)) -> DVector<f64> {
+        let (derivative, derivative_in_w) = flags;
+        let n = self.system.dim();
+        let mut out = DVector::zeros(3 * n);
+        for (k, ak) in a.iter().enumerate() {
+            let wk = if derivative_in_w {
+                if k == 0 {
+                    continue;
+                }
+                k as f64 * w.powi(k as i32 - 1)
+            } else {
+                w.powi(k as i32)
+            };
+            let dk = &self.d[k];
+            for &(i, j, v, dv) in ak {
+                let aij = if derivative { dv } else { v } * wk;
+                if aij == 0.0 {
+                    continue;
+                }
+                let q = [xi[3 * j], xi[3 * j + 1], xi[3 * j + 2]];
+                for c in 0..3 {
+                    let dq = dk[c][0] * q[0] + dk[c][1] * q[1] + dk[c][2] * q[2];
+                    out[3 * i + c] += aij * dq;
+                }
+            }
+        }
+        out
+    }
+
+    /// The nonzero entries of `A_k` and `dA_k/dX_i`, row `i` at its own mount's amplitude.
+    fn sparse_coefficients(&self, x_pp_m: &[f64]) -> SparseCoefficients {
+        let n = self.system.dim();
+        self.pattern
+            .iter()
+            .zip(&self.system.coeffs)
+            .map(|(entries, ak)| {
+                entries
+                    .iter()
+                    .map(|&(i, j)| {
+                        let (v, d) = ak[i * n + j].eval_with_derivative(x_pp_m[self.system.row_mount[i]]);
+                        (i, j, v, d)
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
     /// `A_k(X)` and `dA_k/dX` evaluated with every mount at `x_pp_m`.
     pub fn coefficient_matrices(&self, x_pp_m: f64) -> (Vec<DMatrix<f64>>, Vec<DMatrix<f64>>) {
         self.coefficient_matrices_at(&vec![x_pp_m; self.system.mounts.len().max(1)])
@@ -148,8 +220,8 @@ impl<'a> HbmProblem<'a> {
 
     pub fn residual(&self, xi: &DVector<f64>, w: f64) -> DVector<f64> {
         let xs = self.mount_amplitudes_pp(xi);
-        let (a, _) = self.coefficient_matrices_at(&xs);
-        self.apply(&a, xi, w, false) - &self.phi
+        let a = self.sparse_coefficients(&xs);
+        self.apply_sparse(&a, xi, w, (false, false)) - &self.phi
     }
 
     /// Residual with its analytic Jacobians: `d rho/d xi = sum_k w^k A_k ⊗ D_k + v (dX_i/d xi)^T`
@@ -158,30 +230,28 @@ impl<'a> HbmProblem<'a> {
     pub fn linearise(&self, xi: &DVector<f64>, w: f64) -> Linearisation {
         let n = self.system.dim();
         let xs = self.mount_amplitudes_pp(xi);
-        let (a, da) = self.coefficient_matrices_at(&xs);
-        let residual = self.apply(&a, xi, w, false) - &self.phi;
-        let d_w = self.apply(&a, xi, w, true);
+        let a = self.sparse_coefficients(&xs);
+        let residual = self.apply_sparse(&a, xi, w, (false, false)) - &self.phi;
+        let d_w = self.apply_sparse(&a, xi, w, (false, true));
         let mut d_xi = DMatrix::zeros(3 * n, 3 * n);
         for (k, ak) in a.iter().enumerate() {
             let wk = w.powi(k as i32);
             let dk = &self.d[k];
-            for i in 0..n {
-                for j in 0..n {
-                    let aij = ak[(i, j)] * wk;
-                    if aij == 0.0 {
-                        continue;
-                    }
-                    for r in 0..3 {
-                        for c in 0..3 {
-                            d_xi[(3 * i + r, 3 * j + c)] += aij * dk[r][c];
-                        }
+            for &(i, j, v, _) in ak {
+                let aij = v * wk;
+                if aij == 0.0 {
+                    continue;
+                }
+                for r in 0..3 {
+                    for c in 0..3 {
+                        d_xi[(3 * i + r, 3 * j + c)] += aij * dk[r][c];
                     }
                 }
             }
         }
         // Amplitude dependence: X_i = 2 sqrt(s^2 + c^2), s = b_i . q_s, c = b_i . q_c, for the
         // rows of mount i only.
-        let v = self.apply(&da, xi, w, false);
+        let v = self.apply_sparse(&a, xi, w, (true, false));
         for (mi, mount) in self.system.mounts.iter().enumerate() {
             let (s, c) = self.harmonic(xi, &mount.selector);
             let h = s.hypot(c);
@@ -263,6 +333,22 @@ mod tests {
             let fd = (p.residual(&xi, w + hw) - p.residual(&xi, w - hw)) / (2.0 * hw);
             assert!((&fd - &lin.d_w).norm() <= 1e-7 * fd.norm(), "{}: d/dw", sys.name);
             assert!((&lin.residual - p.residual(&xi, w)).norm() == 0.0);
+        }
+    }
+
+    #[test]
+    fn sparse_path_equals_the_dense_one_to_the_bit() {
+        for sys in systems() {
+            let p = HbmProblem::new(&sys, 150.0);
+            let xi =
+                DVector::from_fn(p.dim(), |i, _| 1e-4 * (1.0 + i as f64).sin() * if i % 3 == 0 { 1e5 } else { 1.0 });
+            let w = 2.0 * std::f64::consts::PI * 7.3;
+            let (a, da) = p.coefficient_matrices_at(&p.mount_amplitudes_pp(&xi));
+            let lin = p.linearise(&xi, w);
+            assert_eq!(lin.residual, p.apply(&a, &xi, w, false) - &p.phi, "{}", sys.name);
+            assert_eq!(lin.d_w, p.apply(&a, &xi, w, true), "{}", sys.name);
+            let sparse = p.apply_sparse(&p.sparse_coefficients(&p.mount_amplitudes_pp(&xi)), &xi, w, (true, false));
+            assert_eq!(sparse, p.apply(&da, &xi, w, false), "{}", sys.name);
         }
     }
 
