@@ -239,3 +239,24 @@ fn sweep_model_cli_writes_every_mount_and_coordinate() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success() && stdout.contains("F = 50.0000 N"), "{stdout}");
 }
+
+#[test]
+fn a_bad_model_file_is_bad_input_naming_file_and_field() {
+    let dir = std::env::temp_dir().join(format!("mountfrf_bad_model_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, BASE.replace(r#"table = "it.toml""#, r#"table = "nowhere.toml""#)).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+        .args(["sweep", "--model"])
+        .arg(&path)
+        .args(["--x-max", "1"])
+        .output()
+        .unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("bad.toml") && stderr.contains("mount[1].table") && stderr.contains("nowhere.toml"),
+        "{stderr}"
+    );
+}

@@ -43,7 +43,7 @@ pub struct SweepArgs {
     /// Polynomial order of k_u(X) (the free decoupler fits all its parameters with this order).
     #[arg(long, default_value_t = 3)]
     order: usize,
-    /// Where the force F cos wt acts (system A: always the engine).
+    /// Where the force F cos wt acts (default engine; system A: always the engine).
     #[arg(long, value_enum)]
     force_on: Option<ForceOnArg>,
     /// Target largest mount amplitude on the connected branch, mm p-p (the force is solved for).
@@ -158,6 +158,11 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     let started = std::time::Instant::now();
     let mut case = analyse(system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
     case.report.force_scale = Some(case.report.force_n / model.first_force_n);
+    if let Some(a) = case.report.agreement.as_mut().filter(|a| a.frozen_mounts.is_none()) {
+        // One mount: the level set checked the sweep; the frozen-mount check is reported too.
+        let problem = mountfrf::solve::hbm::HbmProblem::new(system, case.report.force_n);
+        a.frozen_mounts = Some(mountfrf::analysis::frozen_mount_check(&problem, &case.sweep));
+    }
     let r = &case.report;
     print_summary(r, started.elapsed());
     outln!(
@@ -302,12 +307,14 @@ fn print_branches(r: &CaseReport) {
             if b.reaches_amplitude_limit { " (runs into the non-physical amplitude limit)" } else { "" },
         );
     }
-    if let Some(f) = r.agreement.as_ref().and_then(|a| a.frozen_mounts.as_ref()) {
+    let frozen = r.agreement.as_ref().and_then(|a| a.frozen_mounts.as_ref());
+    if let Some(f) = frozen {
         outln!(
             "  every mount frozen at its X_i reproduces every X_i: largest relative mismatch {:.1e} (mount `{}` at {:.3} Hz) over {} points",
             f.max_relative_mismatch, f.worst_mount, f.worst_freq_hz, f.points_compared
         );
-    } else if let Some(a) = &r.agreement {
+    }
+    if let Some(a) = r.agreement.as_ref().filter(|a| a.vertices_compared > 0 || frozen.is_none()) {
         outln!(
             "  continuation vs level set: |G - F|/F <= {:.1e}, |dX|/X <= {:.1e} over {} vertices, X_max differs by {:.1e}",
             a.max_level_residual, a.max_relative_x_difference, a.vertices_compared, a.x_max_relative_difference
