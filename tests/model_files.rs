@@ -260,3 +260,57 @@ fn a_bad_model_file_is_bad_input_naming_file_and_field() {
         "{stderr}"
     );
 }
+
+#[test]
+fn the_model_scenarios_run_and_check_every_curve() {
+    let out_dir = std::env::temp_dir().join(format!("mountfrf_model_scenarios_{}", std::process::id()));
+    let scenarios = models().join("scenarios");
+    let files = ["quarter_car_tyre.toml", "engine_two_mounts.toml", "powertrain_bounce_pitch.toml"];
+    let out = Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+        .arg("run")
+        .args(files.iter().map(|f| scenarios.join(f)))
+        .arg("--out")
+        .arg(&out_dir)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in files {
+        let id = f.trim_end_matches(".toml");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out_dir.join(format!("{id}.json"))).unwrap()).unwrap();
+        let checks = v["agreement"].as_array().unwrap();
+        assert!(!checks.is_empty(), "{id}");
+        for c in checks {
+            assert!(c["within_tolerance"].as_bool().unwrap(), "{id}: {c}");
+            assert!(c["max_relative_x_difference"].as_f64().unwrap() < 1e-9, "{id}: {c}");
+        }
+        let md = std::fs::read_to_string(out_dir.join(format!("{id}.md"))).unwrap();
+        assert_eq!(md.contains("not searched (several mounts)"), id != "quarter_car_tyre", "{id}");
+    }
+    std::fs::remove_dir_all(&out_dir).ok();
+}
+
+#[test]
+fn a_scenario_response_the_model_lacks_is_bad_input() {
+    let dir = std::env::temp_dir().join(format!("mountfrf_bad_response_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(models().join("scenarios/engine_two_mounts.toml"))
+        .unwrap()
+        .replace("../engine_two_mounts.toml", &models().join("engine_two_mounts.toml").display().to_string())
+        .replace(r#"response = "left""#, r#"response = "xe""#);
+    let path = dir.join("s.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("s.toml") && stderr.contains("response") && stderr.contains("left, right"), "{stderr}");
+}

@@ -90,6 +90,7 @@ pub fn compute_figure(
         }
         let model_spec = spec.model.over(&scenario.model);
         check_levels(scenario, workspace, spec, index, &model_spec, &mut fig)?;
+        check_file_response(scenario, workspace, spec, index, &model_spec)?;
         let title = panel_title(scenario, spec);
         let mut cx = PanelContext {
             scenario,
@@ -145,11 +146,15 @@ pub fn compute_figure(
 fn checks_markdown(checks: &[crate::figure::CurveCheck]) -> String {
     let bad = checks.iter().filter(|c| !c.within_tolerance).count();
     let mut md = format!(
-        "## Checked against the level set\n\nEvery nonlinear curve against the independent fixed-amplitude level set G(w, X) = F at its force (tolerance {:.0e}): {} of {} within it.\n\n| curve | max abs(G - F)/F | max abs(dX)/X at the level-set vertices | X_max continuation (mm p-p) | X_max level set (mm p-p) | |\n|---|---|---|---|---|---|\n",
+        "## Checked against the level set\n\nEvery nonlinear curve against the independent fixed-amplitude level set G(w, X) = F at its force (tolerance {:.0e}): {} of {} within it.\n\n",
         crate::analysis::AGREEMENT_TOLERANCE,
         checks.len() - bad,
         checks.len()
     );
+    if checks.iter().any(|c| c.max_level_residual.is_nan()) {
+        md.push_str("Curves of models with several mounts have no level set (one force, several amplitudes): for them the third column is the largest relative mismatch of every mount's X_i with every mount frozen at its X_i, and the level-set columns are NaN.\n\n");
+    }
+    md.push_str("| curve | max abs(G - F)/F | max abs(dX)/X at the level-set vertices | X_max continuation (mm p-p) | X_max level set (mm p-p) | |\n|---|---|---|---|---|---|\n");
     for c in checks {
         let _ = writeln!(
             md,
@@ -164,6 +169,27 @@ fn checks_markdown(checks: &[crate::figure::CurveCheck]) -> String {
     }
     md.push('\n');
     md
+}
+
+/// A panel on a model file names one of its coordinates or mounts.
+fn check_file_response(
+    scenario: &Scenario,
+    ws: &mut Workspace,
+    spec: &PanelSpec,
+    index: usize,
+    model_spec: &ModelSpec,
+) -> Result<(), FigureError> {
+    let (Some(_), Some(response)) = (&model_spec.file, &spec.response) else { return Ok(()) };
+    let model = ws.model(scenario, model_spec, &format!("panel {}", spec.id))?;
+    if model.system.response(response).is_none() {
+        let names: Vec<&str> = model.system.responses.iter().map(|r| r.name.as_str()).collect();
+        return Err(FigureError::Model {
+            path: scenario.source.display().to_string(),
+            field: format!("panel[{index}] ({}).response", spec.id),
+            message: format!("`{response}`: the model's coordinates and mounts are {}", names.join(", ")),
+        });
+    }
+    Ok(())
 }
 
 /// Targets beyond the amplitudes where the fitted parameters stay positive are input errors;

@@ -11,6 +11,13 @@ use std::path::{Path, PathBuf};
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ModelSpec {
+    /// A model file (path relative to the scenario file) instead of `system`, `mount` and the
+    /// bodies; nonlinear and linear-frf panels take it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<PathBuf>,
+    /// With `file`: the mount whose X the panel's `x_max_pp_mm` sets (default: the first).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_mount: Option<String>,
     pub system: Option<SystemKind>,
     pub mount: Option<MountKind>,
     /// Polynomial order of `k_u(X)` (free decoupler: of every parameter).
@@ -24,10 +31,25 @@ pub struct ModelSpec {
     pub c_c_n_s_per_m: Option<f64>,
 }
 
+/// The amplitude and force lists of a panel must be positive.
+fn positive_all(sc: &Scenario, at: &dyn Fn(&str) -> String, p: &PanelSpec) -> Result<(), ScenarioError> {
+    for (field, v) in [("frozen_x_pp_mm", &p.frozen_x_pp_mm), ("x_max_pp_mm", &p.x_max_pp_mm), ("force_n", &p.force_n)]
+    {
+        for &x in v.iter() {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(sc.invalid(at(field), format!("{x}: values must be finite and positive")));
+            }
+        }
+    }
+    Ok(())
+}
+
 impl ModelSpec {
     /// `self` with the unset fields taken from `base`.
     pub fn over(&self, base: &ModelSpec) -> ModelSpec {
         ModelSpec {
+            file: self.file.clone().or_else(|| base.file.clone()),
+            target_mount: self.target_mount.clone().or_else(|| base.target_mount.clone()),
             system: self.system.or(base.system),
             mount: self.mount.or(base.mount),
             order: self.order.or(base.order),
@@ -260,6 +282,17 @@ impl Scenario {
         let at = |f: &str| format!("panel[{i}] ({}).{f}", p.id);
         let m = p.model.over(&self.model);
         self.validate_model(&at("model"), &p.model)?;
+        if m.file.is_some() {
+            // The responses are the model file's coordinates and mounts, checked once it is read.
+            if !matches!(p.kind, PanelKind::Nonlinear | PanelKind::LinearFrf) {
+                return Err(self.invalid(at("kind"), "a model file takes nonlinear and linear-frf panels (so far)"));
+            }
+            if p.response.is_none() {
+                return Err(self.invalid(at("response"), "which response: a coordinate or a mount of the model file"));
+            }
+            positive_all(self, &at, p)?;
+            return self.validate_panel_kind(p, &at);
+        }
         if let Some(r) = &p.response {
             let known = match m.system {
                 Some(SystemKind::A) => vec!["xe", "x"],

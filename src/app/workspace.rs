@@ -128,8 +128,14 @@ fn check_case(
     sol: &mut Solution,
     with_isolated: bool,
 ) -> Option<IsolatedSearch> {
-    let branches = grid.branches(system, sol.force);
     let problem = HbmProblem::new(system, sol.force);
+    if system.is_multi_mount() {
+        // No level set for several amplitudes: every mount frozen at its X_i checks the sweep.
+        let check = crate::analysis::frozen_mount_check(&problem, &sol.sweep);
+        sol.agreement = Agreement::frozen_only(&check, sol.x_max_pp_m * 1e3);
+        return with_isolated.then(IsolatedSearch::default);
+    }
+    let branches = grid.branches(system, sol.force);
     if let Some(connected) = branches.iter().find(|b| b.kind == BranchKind::Connected) {
         sol.agreement = compare_methods(&problem, &sol.sweep, connected, settings);
         sol.level_set_connected = connected.points.clone();
@@ -160,6 +166,9 @@ impl Workspace {
     pub fn model(&mut self, scenario: &Scenario, spec: &ModelSpec, field: &str) -> Result<Arc<Model>, FigureError> {
         let path = scenario.source.display().to_string();
         let err = |message: String| FigureError::Model { path: path.clone(), field: field.to_string(), message };
+        if let Some(file) = &spec.file {
+            return self.file_model(&scenario.resolve(file), spec, &err);
+        }
         let kind = spec.mount.ok_or_else(|| err("no mount given".into()))?;
         let order = spec.order.unwrap_or(match kind {
             MountKind::InertiaTrack => 3,
@@ -194,6 +203,8 @@ impl Workspace {
         let mount = QuasiLinearMount::from_table(&table, order, &name).map_err(|e| err(e.to_string()))?;
         let system = quarter_vehicle(system_kind, &mount, &bodies, force_on);
         let resolved = ModelSpec {
+            file: None,
+            target_mount: None,
             system: Some(system_kind),
             mount: Some(kind),
             order: Some(order),
@@ -205,6 +216,33 @@ impl Workspace {
             c_c_n_s_per_m: Some(bodies.c_c_n_s_per_m),
         };
         let m = Arc::new(Model { key: key.clone(), system, mount, table, spec: resolved });
+        self.models.insert(key, m.clone());
+        Ok(m)
+    }
+
+    /// A model file's system; its target mount must be a table mount (the panels read its fits).
+    fn file_model(
+        &mut self,
+        path: &std::path::Path,
+        spec: &ModelSpec,
+        err: &dyn Fn(String) -> FigureError,
+    ) -> Result<Arc<Model>, FigureError> {
+        let key = format!("file|{}|{:?}", path.display(), spec.target_mount);
+        if let Some(m) = self.models.get(&key) {
+            return Ok(m.clone());
+        }
+        let built =
+            crate::app::model_file::load_model(path, spec.target_mount.as_deref()).map_err(|e| err(e.to_string()))?;
+        let target = built.system.target_mount();
+        let Some((mount, table)) = built.mounts[target].model.clone() else {
+            return Err(err(format!(
+                "{}: the target mount `{}` is a Kelvin-Voigt mount; a scenario follows a table mount (set target_mount)",
+                path.display(),
+                built.mounts[target].name
+            )));
+        };
+        let resolved = ModelSpec { file: Some(path.to_path_buf()), ..spec.clone() };
+        let m = Arc::new(Model { key: key.clone(), system: built.system, mount, table, spec: resolved });
         self.models.insert(key, m.clone());
         Ok(m)
     }
@@ -314,6 +352,9 @@ impl Workspace {
         let key = isolated_key(model, settings, sol.force);
         if let Some(v) = self.isolated.get(&key) {
             return v.clone();
+        }
+        if model.system.is_multi_mount() {
+            return Arc::new(IsolatedSearch::default());
         }
         let grid = self.grid(model, settings);
         let iso = isolated_from(&model.system, settings, &grid.branches(&model.system, sol.force), sol);

@@ -102,8 +102,16 @@ pub struct Model {
     pub system: System,
     /// The first `[[force]]`'s amplitude, N 0-p: the force scale is `F / first_force_n`.
     pub first_force_n: f64,
-    /// Per mount, in file order: its name and its quasi-linear model (`None`: Kelvin-Voigt).
-    pub mounts: Vec<(String, Option<QuasiLinearMount>)>,
+    /// Per mount, in file order.
+    pub mounts: Vec<FileMount>,
+}
+
+/// One mount of a model file: its name, and for a table mount its model and table.
+#[derive(Clone, Debug)]
+pub struct FileMount {
+    pub name: String,
+    /// `None` for a Kelvin-Voigt mount.
+    pub model: Option<(QuasiLinearMount, MountTable)>,
 }
 
 /// A mount table's text and the name to show in messages, for the path written in the file.
@@ -145,7 +153,7 @@ impl ModelFile {
         for (i, m) in self.mount.iter().enumerate() {
             let (t, model) = mount_transfer(m, i, resolve, &bad)?;
             transfers.push(t);
-            mounts.push((m.name.clone(), model));
+            mounts.push(FileMount { name: m.name.clone(), model });
         }
         let n = nc + self.mount.len();
         let orders = transfers.iter().map(|t| t.num.len().max(t.den.len())).max().unwrap_or(0).max(3);
@@ -281,7 +289,7 @@ impl ModelFile {
     }
 
     /// The `System` from its assembled matrices.
-    fn assemble(&self, layout: &Layout, parts: Parts, mounts: &[(String, Option<QuasiLinearMount>)]) -> System {
+    fn assemble(&self, layout: &Layout, parts: Parts, mounts: &[FileMount]) -> System {
         let Parts { coeffs, selectors, forcing, forcing_sin, target } = parts;
         let nc = layout.names.len();
         let n = nc + selectors.len();
@@ -307,7 +315,8 @@ impl ModelFile {
         let mut row_mount = vec![0; n];
         let mut amplitudes = Vec::new();
         let several = mounts.len() > 1;
-        for (i, ((name, model), selector)) in mounts.iter().zip(&selectors).enumerate() {
+        for (i, (FileMount { name, model }, selector)) in mounts.iter().zip(&selectors).enumerate() {
+            let model = model.as_ref().map(|(m, _)| m);
             variables.push(Variable { name: format!("{name}.f"), kind: VariableKind::Force });
             responses.push(Response { name: name.clone(), label: format!("X {name}"), selector: selector.clone() });
             row_mount[nc + i] = i;
@@ -320,7 +329,7 @@ impl ModelFile {
             amplitudes.push(MountAmplitude {
                 name: name.clone(),
                 selector: selector.clone(),
-                data_range_pp_m: model.as_ref().map(|m| m.data_range_pp_m),
+                data_range_pp_m: model.map(|m| m.data_range_pp_m),
             });
         }
         System {
@@ -430,7 +439,7 @@ fn mount_transfer(
     i: usize,
     resolve: &TableResolver,
     bad: &dyn Fn(String, String) -> ModelFileError,
-) -> Result<(Transfer, Option<QuasiLinearMount>), ModelFileError> {
+) -> Result<(Transfer, Option<(QuasiLinearMount, MountTable)>), ModelFileError> {
     let field = |f: &str| format!("mount[{}].{f}", i + 1);
     match (&m.table, m.k_n_per_m) {
         (Some(path), None) => {
@@ -442,7 +451,7 @@ fn mount_transfer(
             let table = MountTable::from_toml_str(&text, &name).map_err(|e| bad(field("table"), e.to_string()))?;
             let mount = QuasiLinearMount::from_table(&table, m.order.unwrap_or(3), &name)
                 .map_err(|e| bad(field("order"), e.to_string()))?;
-            Ok((mount.transfer(), Some(mount)))
+            Ok((mount.transfer(), Some((mount, table))))
         }
         (None, Some(k)) => {
             let c = m.c_n_s_per_m.unwrap_or(0.0);

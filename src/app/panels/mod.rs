@@ -131,11 +131,13 @@ pub(super) fn force_letter(system: &System) -> &'static str {
     }
 }
 
-pub(super) fn response_label(name: &str) -> &'static str {
+/// The paper's labels for its responses; a model file's coordinate or mount by its name.
+pub(super) fn response_label(name: &str) -> String {
     match name {
-        "xe" => "Xe",
-        "xc" => "Xc",
-        _ => "X",
+        "xe" => "Xe".into(),
+        "xc" => "Xc".into(),
+        "x" => "X".into(),
+        other => other.to_string(),
     }
 }
 

@@ -38,7 +38,7 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let selector = system.response(&response).expect("validated response").selector.clone();
     let label = format!("{}/{}", response_label(&response), force_letter(system));
     let y = if quantity == Quantity::Amplitude {
-        y_axis(quantity, response_label(&response).to_string())
+        y_axis(quantity, response_label(&response))
     } else {
         y_axis(quantity, label)
     };
@@ -48,10 +48,18 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         (cx.spec.x_max_pp_mm.clone(), false)
     };
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
-    let with_isolated = cx.spec.isolated || cx.scenario.level_set;
+    let with_isolated = (cx.spec.isolated || cx.scenario.level_set) && !system.is_multi_mount();
     cx.workspace.prefetch(&model, &cx.settings, &levels, is_force, with_isolated);
     let mut out = PanelOutput::default();
     let _ = writeln!(out.markdown, "System: {}; response {}.\n", system.name, response_label(&response));
+    if system.is_multi_mount() {
+        let _ = writeln!(
+            out.markdown,
+            "{}; X_max is mount `{}`'s.\n",
+            crate::analysis::report::NO_ISOLATED_SEARCH,
+            system.mounts[system.target_mount()].name
+        );
+    }
     out.markdown.push_str("| level | F (N, 0-p) | X_max (mm p-p) at (Hz) | local maxima of the response: Hz (mm p-p, mode) | sweep | isolated branches |\n|---|---|---|---|---|---|\n");
     let band = &cx.scenario.band;
     let picture = LevelSetPicture {
@@ -70,7 +78,8 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     }
     st.out.summary.insert("levels".into(), Value::Array(st.rows));
     st.out.summary.insert("linear_modes_hz".into(), json!(st.modes));
-    if cx.scenario.level_set && !st.picture.levels.is_empty() {
+    // Several mounts: no level set, so no picture of it.
+    if cx.scenario.level_set && !st.picture.levels.is_empty() && !st.model.system.is_multi_mount() {
         let xs = st.picture.levels.iter().flat_map(|l| l.branches.iter().flat_map(|b| b.1.iter().map(|p| p[1])));
         st.picture.x_range_pp_mm = finite_range(xs.chain([0.0]), false);
         st.out.level_set = Some(st.picture);
@@ -219,7 +228,13 @@ fn record_level(st: &mut Levels, i: usize, lab: &str, sol: &Solution, maxima: &[
         peaks.join("; "),
         sol.sweep.points.len(),
         sol.sweep.stop.describe(),
-        if iso_text.is_empty() { "none".into() } else { iso_text.join("; ") }
+        if st.model.system.is_multi_mount() {
+            "not searched (several mounts)".into()
+        } else if iso_text.is_empty() {
+            "none".into()
+        } else {
+            iso_text.join("; ")
+        }
     );
     st.rows.push(json!({
         "label": lab,
