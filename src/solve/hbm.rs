@@ -173,6 +173,41 @@ impl<'a> HbmProblem<'a> {
         out
     }
 
+    /// The three products [`linearise`](Self::linearise) needs in one pass over the entries:
+    /// `sum_k w^k (A_k ⊗ D_k) xi`, its `w`-derivative and `sum_k w^k (A_k' ⊗ D_k) xi`. Each
+    /// receives the same additions in the same order as from [`apply_sparse`](Self::apply_sparse).
+    fn apply_all(&self, a: &SparseCoefficients, xi: &DVector<f64>, w: f64) -> [DVector<f64>; 3] {
+        let n = self.system.dim();
+        let mut y = DVector::zeros(3 * n);
+        let mut y_w = DVector::zeros(3 * n);
+        let mut y_da = DVector::zeros(3 * n);
+        for (k, ak) in a.iter().enumerate() {
+            let wk = w.powi(k as i32);
+            let wk_w = if k == 0 { 0.0 } else { k as f64 * w.powi(k as i32 - 1) };
+            let dk = &self.d[k];
+            for &(i, j, v, dv) in ak {
+                let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
+                if a0 == 0.0 && a_w == 0.0 && a_d == 0.0 {
+                    continue;
+                }
+                let q = [xi[3 * j], xi[3 * j + 1], xi[3 * j + 2]];
+                for c in 0..3 {
+                    let dq = dk[c][0] * q[0] + dk[c][1] * q[1] + dk[c][2] * q[2];
+                    if a0 != 0.0 {
+                        y[3 * i + c] += a0 * dq;
+                    }
+                    if k > 0 && a_w != 0.0 {
+                        y_w[3 * i + c] += a_w * dq;
+                    }
+                    if a_d != 0.0 {
+                        y_da[3 * i + c] += a_d * dq;
+                    }
+                }
+            }
+        }
+        [y, y_w, y_da]
+    }
+
     /// The nonzero entries of `A_k` and `dA_k/dX_i`, row `i` at its own mount's amplitude.
     fn sparse_coefficients(&self, x_pp_m: &[f64]) -> SparseCoefficients {
         let n = self.system.dim();
@@ -231,8 +266,8 @@ impl<'a> HbmProblem<'a> {
         let n = self.system.dim();
         let xs = self.mount_amplitudes_pp(xi);
         let a = self.sparse_coefficients(&xs);
-        let residual = self.apply_sparse(&a, xi, w, (false, false)) - &self.phi;
-        let d_w = self.apply_sparse(&a, xi, w, (false, true));
+        let [y, d_w, v] = self.apply_all(&a, xi, w);
+        let residual = y - &self.phi;
         let mut d_xi = DMatrix::zeros(3 * n, 3 * n);
         for (k, ak) in a.iter().enumerate() {
             let wk = w.powi(k as i32);
@@ -251,7 +286,6 @@ impl<'a> HbmProblem<'a> {
         }
         // Amplitude dependence: X_i = 2 sqrt(s^2 + c^2), s = b_i . q_s, c = b_i . q_c, for the
         // rows of mount i only.
-        let v = self.apply_sparse(&a, xi, w, (true, false));
         for (mi, mount) in self.system.mounts.iter().enumerate() {
             let (s, c) = self.harmonic(xi, &mount.selector);
             let h = s.hypot(c);
