@@ -284,10 +284,14 @@ impl Scenario {
         self.validate_model(&at("model"), &p.model)?;
         if m.file.is_some() {
             // The responses are the model file's coordinates and mounts, checked once it is read.
-            if !matches!(p.kind, PanelKind::Nonlinear | PanelKind::LinearFrf) {
-                return Err(self.invalid(at("kind"), "a model file takes nonlinear and linear-frf panels (so far)"));
+            if !matches!(p.kind, PanelKind::Nonlinear | PanelKind::LinearFrf | PanelKind::Stiffness | PanelKind::KuFit)
+            {
+                return Err(self.invalid(
+                    at("kind"),
+                    "a model file takes nonlinear, linear-frf, stiffness and ku-fit panels (so far)",
+                ));
             }
-            if p.response.is_none() {
+            if p.response.is_none() && matches!(p.kind, PanelKind::Nonlinear | PanelKind::LinearFrf) {
                 return Err(self.invalid(at("response"), "which response: a coordinate or a mount of the model file"));
             }
             positive_all(self, &at, p)?;
