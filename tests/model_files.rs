@@ -314,3 +314,41 @@ fn a_scenario_response_the_model_lacks_is_bad_input() {
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("s.toml") && stderr.contains("response") && stderr.contains("left, right"), "{stderr}");
 }
+
+/// System A or B as a model file for one of the paper's cases: the shipped file with its table,
+/// order and force placement changed.
+fn paper_case_as_file(name: &str) -> System {
+    let words: Vec<&str> = name.split_whitespace().collect();
+    let (file, table, order) = (
+        if words[0] == "A" { "system_a.toml" } else { "system_b.toml" },
+        if words[1] == "it" { "../inertia_track.toml" } else { "../free_decoupler.toml" },
+        words[2].trim_start_matches('n'),
+    );
+    let mut text = std::fs::read_to_string(models().join(file))
+        .unwrap()
+        .replace(r#"table = "../inertia_track.toml""#, &format!(r#"table = "{table}""#))
+        .replace("order = 3", &format!("order = {order}"));
+    if words.get(3) == Some(&"chassis") {
+        text = text.replace("[[force]]\non = \"engine\"", "[[force]]\non = \"chassis\"");
+    }
+    let folder = models();
+    let resolve = |p: &str| -> Result<(String, String), String> {
+        std::fs::read_to_string(folder.join(p)).map(|t| (t, p.to_string())).map_err(|e| e.to_string())
+    };
+    ModelFile::from_toml_str(&text, file).unwrap().build(file, None, &resolve).unwrap().system
+}
+
+#[test]
+fn every_paper_case_as_a_model_file_gives_the_same_numbers() {
+    let settings = common::settings();
+    for (name, reference, levels) in common::paper_cases() {
+        let from_file = paper_case_as_file(&name);
+        same_coefficients(&from_file, &reference);
+        for x_mm in [levels[0], *levels.last().unwrap()] {
+            let a = force_for_x_max(&reference, x_mm * 1e-3, &settings).unwrap();
+            let b = force_for_x_max(&from_file, x_mm * 1e-3, &settings).unwrap();
+            assert!((a.force - b.force).abs() <= 1e-12 * a.force, "{name} {x_mm}: F {} vs {}", a.force, b.force);
+            assert!((a.x_max_pp_m - b.x_max_pp_m).abs() <= 1e-12 * a.x_max_pp_m, "{name} {x_mm}: X_max");
+        }
+    }
+}
