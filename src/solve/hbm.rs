@@ -26,13 +26,14 @@ pub struct HbmProblem<'a> {
     pub force: f64,
     d: Vec<[[f64; 3]; 3]>,
     phi: DVector<f64>,
-    /// Per `k`, the entries `(i, j)` of `A_k` that are not identically zero, by column then row
-    /// (the order in which the dense loops met them, so that sums are the same to the bit).
-    pattern: Vec<Vec<(usize, usize)>>,
+    /// The entries `(k, i, j)` of the `A_k` that are not identically zero, by `k`, then column,
+    /// then row (the order in which the dense loops met them, so that sums are the same to the
+    /// bit).
+    pattern: Vec<(usize, usize, usize)>,
 }
 
-/// `A_k` and `dA_k/dX` at the nonzero entries of the pattern: `(i, j, value, derivative)`.
-type SparseCoefficients = Vec<Vec<(usize, usize, f64, f64)>>;
+/// `A_k` and `dA_k/dX` at the nonzero entries of the pattern: `(k, i, j, value, derivative)`.
+type SparseCoefficients = Vec<(usize, usize, usize, f64, f64)>;
 
 /// Residual and Jacobians at one point.
 pub struct Linearisation {
@@ -54,21 +55,16 @@ impl<'a> HbmProblem<'a> {
             }
         }
         let d = (0..=system.order()).map(d_matrix).collect();
-        let pattern = system
-            .coeffs
-            .iter()
-            .map(|ak| {
-                let mut entries = Vec::new();
-                for j in 0..n {
-                    for i in 0..n {
-                        if !ak[i * n + j].is_zero() {
-                            entries.push((i, j));
-                        }
+        let mut pattern = Vec::new();
+        for (k, ak) in system.coeffs.iter().enumerate() {
+            for j in 0..n {
+                for i in 0..n {
+                    if !ak[i * n + j].is_zero() {
+                        pattern.push((k, i, j));
                     }
                 }
-                entries
-            })
-            .collect();
+            }
+        }
         HbmProblem { system, force, d, phi, pattern }
     }
 
@@ -148,7 +144,7 @@ impl<'a> HbmProblem<'a> {
         let (derivative, derivative_in_w) = flags;
         let n = self.system.dim();
         let mut out = DVector::zeros(3 * n);
-        for (k, ak) in a.iter().enumerate() {
+        for &(k, i, j, v, dv) in a {
             let wk = if derivative_in_w {
                 if k == 0 {
                     continue;
@@ -158,16 +154,14 @@ impl<'a> HbmProblem<'a> {
                 w.powi(k as i32)
             };
             let dk = &self.d[k];
-            for &(i, j, v, dv) in ak {
-                let aij = if derivative { dv } else { v } * wk;
-                if aij == 0.0 {
-                    continue;
-                }
-                let q = [xi[3 * j], xi[3 * j + 1], xi[3 * j + 2]];
-                for c in 0..3 {
-                    let dq = dk[c][0] * q[0] + dk[c][1] * q[1] + dk[c][2] * q[2];
-                    out[3 * i + c] += aij * dq;
-                }
+            let aij = if derivative { dv } else { v } * wk;
+            if aij == 0.0 {
+                continue;
+            }
+            let q = [xi[3 * j], xi[3 * j + 1], xi[3 * j + 2]];
+            for c in 0..3 {
+                let dq = dk[c][0] * q[0] + dk[c][1] * q[1] + dk[c][2] * q[2];
+                out[3 * i + c] += aij * dq;
             }
         }
         out
@@ -181,27 +175,25 @@ impl<'a> HbmProblem<'a> {
         let mut y = DVector::zeros(3 * n);
         let mut y_w = DVector::zeros(3 * n);
         let mut y_da = DVector::zeros(3 * n);
-        for (k, ak) in a.iter().enumerate() {
+        for &(k, i, j, v, dv) in a {
             let wk = w.powi(k as i32);
             let wk_w = if k == 0 { 0.0 } else { k as f64 * w.powi(k as i32 - 1) };
             let dk = &self.d[k];
-            for &(i, j, v, dv) in ak {
-                let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
-                if a0 == 0.0 && a_w == 0.0 && a_d == 0.0 {
-                    continue;
+            let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
+            if a0 == 0.0 && a_w == 0.0 && a_d == 0.0 {
+                continue;
+            }
+            let q = [xi[3 * j], xi[3 * j + 1], xi[3 * j + 2]];
+            for c in 0..3 {
+                let dq = dk[c][0] * q[0] + dk[c][1] * q[1] + dk[c][2] * q[2];
+                if a0 != 0.0 {
+                    y[3 * i + c] += a0 * dq;
                 }
-                let q = [xi[3 * j], xi[3 * j + 1], xi[3 * j + 2]];
-                for c in 0..3 {
-                    let dq = dk[c][0] * q[0] + dk[c][1] * q[1] + dk[c][2] * q[2];
-                    if a0 != 0.0 {
-                        y[3 * i + c] += a0 * dq;
-                    }
-                    if k > 0 && a_w != 0.0 {
-                        y_w[3 * i + c] += a_w * dq;
-                    }
-                    if a_d != 0.0 {
-                        y_da[3 * i + c] += a_d * dq;
-                    }
+                if k > 0 && a_w != 0.0 {
+                    y_w[3 * i + c] += a_w * dq;
+                }
+                if a_d != 0.0 {
+                    y_da[3 * i + c] += a_d * dq;
                 }
             }
         }
@@ -213,15 +205,9 @@ impl<'a> HbmProblem<'a> {
         let n = self.system.dim();
         self.pattern
             .iter()
-            .zip(&self.system.coeffs)
-            .map(|(entries, ak)| {
-                entries
-                    .iter()
-                    .map(|&(i, j)| {
-                        let (v, d) = ak[i * n + j].eval_with_derivative(x_pp_m[self.system.row_mount[i]]);
-                        (i, j, v, d)
-                    })
-                    .collect()
+            .map(|&(k, i, j)| {
+                let (v, d) = self.system.coeffs[k][i * n + j].eval_with_derivative(x_pp_m[self.system.row_mount[i]]);
+                (k, i, j, v, d)
             })
             .collect()
     }
@@ -269,18 +255,15 @@ impl<'a> HbmProblem<'a> {
         let [y, d_w, v] = self.apply_all(&a, xi, w);
         let residual = y - &self.phi;
         let mut d_xi = DMatrix::zeros(3 * n, 3 * n);
-        for (k, ak) in a.iter().enumerate() {
-            let wk = w.powi(k as i32);
+        for &(k, i, j, v, _) in &a {
+            let aij = v * w.powi(k as i32);
+            if aij == 0.0 {
+                continue;
+            }
             let dk = &self.d[k];
-            for &(i, j, v, _) in ak {
-                let aij = v * wk;
-                if aij == 0.0 {
-                    continue;
-                }
-                for r in 0..3 {
-                    for c in 0..3 {
-                        d_xi[(3 * i + r, 3 * j + c)] += aij * dk[r][c];
-                    }
+            for r in 0..3 {
+                for c in 0..3 {
+                    d_xi[(3 * i + r, 3 * j + c)] += aij * dk[r][c];
                 }
             }
         }
@@ -292,14 +275,13 @@ impl<'a> HbmProblem<'a> {
             if h <= 0.0 {
                 continue;
             }
-            let rows: Vec<usize> = (0..n).filter(|&i| self.system.row_mount[i] == mi).collect();
             for (j, &b) in mount.selector.iter().enumerate() {
                 if b == 0.0 {
                     continue;
                 }
                 let dx_ds = 2.0 * s / h * b;
                 let dx_dc = 2.0 * c / h * b;
-                for &i in &rows {
+                for i in (0..n).filter(|&i| self.system.row_mount[i] == mi) {
                     for r in 3 * i..3 * i + 3 {
                         d_xi[(r, 3 * j + 1)] += v[r] * dx_ds;
                         d_xi[(r, 3 * j + 2)] += v[r] * dx_dc;
