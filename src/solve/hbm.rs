@@ -1,7 +1,8 @@
 //! The one-term harmonic balance engine for every system of shape
 //! `rho(xi, w) = sum_k w^k (A_k(X) (x) I3)(I_n (x) D_k) xi - phi` (Eqs. 17, 18, 21, 29, 31),
 //! with `xi = [q1_0, q1_s, q1_c, q2_0, ...]` (each variable `q0 + qs sin wt + qc cos wt`) and its
-//! analytic Jacobians in `xi` and in `w`.
+//! analytic Jacobians in `xi` and in `w`. Each row's coefficients take the amplitude of the
+//! mount the row belongs to (`System::row_mount`), so several mounts each see their own `X_i`.
 
 use crate::model::system::System;
 use nalgebra::{DMatrix, DVector};
@@ -25,7 +26,14 @@ pub struct HbmProblem<'a> {
     pub force: f64,
     d: Vec<[[f64; 3]; 3]>,
     phi: DVector<f64>,
+    /// The entries `(k, i, j)` of the `A_k` that are not identically zero, by `k`, then column,
+    /// then row (the order in which the dense loops met them, so that sums are the same to the
+    /// bit).
+    pattern: Vec<(usize, usize, usize)>,
 }
+
+/// `A_k` and `dA_k/dX` at the nonzero entries of the pattern: `(k, i, j, value, derivative)`.
+type SparseCoefficients = Vec<(usize, usize, usize, f64, f64)>;
 
 /// Residual and Jacobians at one point.
 pub struct Linearisation {
@@ -41,8 +49,23 @@ impl<'a> HbmProblem<'a> {
         for (i, &f) in system.forcing.iter().enumerate() {
             phi[3 * i + 2] = f * force; // F cos wt: the cosine component
         }
+        for (i, &f) in system.forcing_sin.iter().enumerate() {
+            if f != 0.0 {
+                phi[3 * i + 1] = f * force;
+            }
+        }
         let d = (0..=system.order()).map(d_matrix).collect();
-        HbmProblem { system, force, d, phi }
+        let mut pattern = Vec::new();
+        for (k, ak) in system.coeffs.iter().enumerate() {
+            for j in 0..n {
+                for i in 0..n {
+                    if !ak[i * n + j].is_zero() {
+                        pattern.push((k, i, j));
+                    }
+                }
+            }
+        }
+        HbmProblem { system, force, d, phi, pattern }
     }
 
     pub fn dim(&self) -> usize {
@@ -65,7 +88,23 @@ impl<'a> HbmProblem<'a> {
         self.amplitude_pp(xi, &self.system.amplitude)
     }
 
-    /// `y = sum_k w^k (A_k ⊗ D_k) xi` with the matrices `A_k` given.
+    /// Every mount's amplitude `X_i` (m p-p), in `System::mounts` order.
+    pub fn mount_amplitudes_pp(&self, xi: &DVector<f64>) -> Vec<f64> {
+        self.system.mounts.iter().map(|m| self.amplitude_pp(xi, &m.selector)).collect()
+    }
+
+    /// The first positivity constraint violated at the mounts' amplitudes of `xi`.
+    pub fn violated_constraint(&self, xi: &DVector<f64>) -> Option<String> {
+        if self.system.constraints.is_empty() {
+            return None;
+        }
+        let xs = self.mount_amplitudes_pp(xi);
+        self.system.violated_constraint_at(&xs).map(|(name, _)| name.to_string())
+    }
+
+    /// `y = sum_k w^k (A_k ⊗ D_k) xi` with the dense matrices `A_k` given: the reference the
+    /// sparse path must reproduce to the bit.
+    #[cfg(test)]
     fn apply(&self, a: &[DMatrix<f64>], xi: &DVector<f64>, w: f64, derivative_in_w: bool) -> DVector<f64> {
         let n = self.system.dim();
         let mut out = DVector::zeros(3 * n);
@@ -99,8 +138,87 @@ impl<'a> HbmProblem<'a> {
         out
     }
 
-    /// `A_k(X)` and `dA_k/dX` evaluated.
+    /// `sum_k w^k (A_k ⊗ D_k) xi` (or its `w`-derivative) over the nonzero entries, with
+    /// `A_k` (`derivative = false`) or `dA_k/dX` (`true`).
+    fn apply_sparse(&self, a: &SparseCoefficients, xi: &DVector<f64>, w: f64, flags: (bool, bool)) -> DVector<f64> {
+        let (derivative, derivative_in_w) = flags;
+        let n = self.system.dim();
+        let mut out = DVector::zeros(3 * n);
+        for &(k, i, j, v, dv) in a {
+            let wk = if derivative_in_w {
+                if k == 0 {
+                    continue;
+                }
+                k as f64 * w.powi(k as i32 - 1)
+            } else {
+                w.powi(k as i32)
+            };
+            let dk = &self.d[k];
+            let aij = if derivative { dv } else { v } * wk;
+            if aij == 0.0 {
+                continue;
+            }
+            let q = [xi[3 * j], xi[3 * j + 1], xi[3 * j + 2]];
+            for c in 0..3 {
+                let dq = dk[c][0] * q[0] + dk[c][1] * q[1] + dk[c][2] * q[2];
+                out[3 * i + c] += aij * dq;
+            }
+        }
+        out
+    }
+
+    /// The three products [`linearise`](Self::linearise) needs in one pass over the entries:
+    /// `sum_k w^k (A_k ⊗ D_k) xi`, its `w`-derivative and `sum_k w^k (A_k' ⊗ D_k) xi`. Each
+    /// receives the same additions in the same order as from [`apply_sparse`](Self::apply_sparse).
+    fn apply_all(&self, a: &SparseCoefficients, xi: &DVector<f64>, w: f64) -> [DVector<f64>; 3] {
+        let n = self.system.dim();
+        let mut y = DVector::zeros(3 * n);
+        let mut y_w = DVector::zeros(3 * n);
+        let mut y_da = DVector::zeros(3 * n);
+        for &(k, i, j, v, dv) in a {
+            let wk = w.powi(k as i32);
+            let wk_w = if k == 0 { 0.0 } else { k as f64 * w.powi(k as i32 - 1) };
+            let dk = &self.d[k];
+            let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
+            if a0 == 0.0 && a_w == 0.0 && a_d == 0.0 {
+                continue;
+            }
+            let q = [xi[3 * j], xi[3 * j + 1], xi[3 * j + 2]];
+            for c in 0..3 {
+                let dq = dk[c][0] * q[0] + dk[c][1] * q[1] + dk[c][2] * q[2];
+                if a0 != 0.0 {
+                    y[3 * i + c] += a0 * dq;
+                }
+                if k > 0 && a_w != 0.0 {
+                    y_w[3 * i + c] += a_w * dq;
+                }
+                if a_d != 0.0 {
+                    y_da[3 * i + c] += a_d * dq;
+                }
+            }
+        }
+        [y, y_w, y_da]
+    }
+
+    /// The nonzero entries of `A_k` and `dA_k/dX_i`, row `i` at its own mount's amplitude.
+    fn sparse_coefficients(&self, x_pp_m: &[f64]) -> SparseCoefficients {
+        let n = self.system.dim();
+        self.pattern
+            .iter()
+            .map(|&(k, i, j)| {
+                let (v, d) = self.system.coeffs[k][i * n + j].eval_with_derivative(x_pp_m[self.system.row_mount[i]]);
+                (k, i, j, v, d)
+            })
+            .collect()
+    }
+
+    /// `A_k(X)` and `dA_k/dX` evaluated with every mount at `x_pp_m`.
     pub fn coefficient_matrices(&self, x_pp_m: f64) -> (Vec<DMatrix<f64>>, Vec<DMatrix<f64>>) {
+        self.coefficient_matrices_at(&vec![x_pp_m; self.system.mounts.len().max(1)])
+    }
+
+    /// `A_k` and `dA_k/dX_i` evaluated, row `i` at its own mount's amplitude `x_pp_m[row_mount[i]]`.
+    pub fn coefficient_matrices_at(&self, x_pp_m: &[f64]) -> (Vec<DMatrix<f64>>, Vec<DMatrix<f64>>) {
         let n = self.system.dim();
         let mut a = Vec::with_capacity(self.system.coeffs.len());
         let mut da = Vec::with_capacity(self.system.coeffs.len());
@@ -108,8 +226,9 @@ impl<'a> HbmProblem<'a> {
             let mut m = DMatrix::zeros(n, n);
             let mut dm = DMatrix::zeros(n, n);
             for i in 0..n {
+                let x = x_pp_m[self.system.row_mount[i]];
                 for j in 0..n {
-                    let (v, d) = ak[i * n + j].eval_with_derivative(x_pp_m);
+                    let (v, d) = ak[i * n + j].eval_with_derivative(x);
                     m[(i, j)] = v;
                     dm[(i, j)] = d;
                 }
@@ -121,52 +240,52 @@ impl<'a> HbmProblem<'a> {
     }
 
     pub fn residual(&self, xi: &DVector<f64>, w: f64) -> DVector<f64> {
-        let x = self.mount_amplitude_pp(xi);
-        let (a, _) = self.coefficient_matrices(x);
-        self.apply(&a, xi, w, false) - &self.phi
+        let xs = self.mount_amplitudes_pp(xi);
+        let a = self.sparse_coefficients(&xs);
+        self.apply_sparse(&a, xi, w, (false, false)) - &self.phi
     }
 
-    /// Residual with its analytic Jacobians: `d rho/d xi = sum_k w^k A_k ⊗ D_k + v (dX/d xi)^T`
-    /// with `v = sum_k w^k (A_k' ⊗ D_k) xi`, and `d rho/d w = sum_k k w^(k-1) (A_k ⊗ D_k) xi`.
+    /// Residual with its analytic Jacobians: `d rho/d xi = sum_k w^k A_k ⊗ D_k + v (dX_i/d xi)^T`
+    /// (each row with its own mount `i`) with `v = sum_k w^k (A_k' ⊗ D_k) xi`, and
+    /// `d rho/d w = sum_k k w^(k-1) (A_k ⊗ D_k) xi`.
     pub fn linearise(&self, xi: &DVector<f64>, w: f64) -> Linearisation {
         let n = self.system.dim();
-        let m = 3 * n;
-        let x = self.mount_amplitude_pp(xi);
-        let (a, da) = self.coefficient_matrices(x);
-        let residual = self.apply(&a, xi, w, false) - &self.phi;
-        let d_w = self.apply(&a, xi, w, true);
-        let mut d_xi = DMatrix::zeros(m, m);
-        for (k, ak) in a.iter().enumerate() {
-            let wk = w.powi(k as i32);
+        let xs = self.mount_amplitudes_pp(xi);
+        let a = self.sparse_coefficients(&xs);
+        let [y, d_w, v] = self.apply_all(&a, xi, w);
+        let residual = y - &self.phi;
+        let mut d_xi = DMatrix::zeros(3 * n, 3 * n);
+        for &(k, i, j, v, _) in &a {
+            let aij = v * w.powi(k as i32);
+            if aij == 0.0 {
+                continue;
+            }
             let dk = &self.d[k];
-            for i in 0..n {
-                for j in 0..n {
-                    let aij = ak[(i, j)] * wk;
-                    if aij == 0.0 {
-                        continue;
-                    }
-                    for r in 0..3 {
-                        for c in 0..3 {
-                            d_xi[(3 * i + r, 3 * j + c)] += aij * dk[r][c];
-                        }
-                    }
+            for r in 0..3 {
+                for c in 0..3 {
+                    d_xi[(3 * i + r, 3 * j + c)] += aij * dk[r][c];
                 }
             }
         }
-        // Amplitude dependence: X = 2 sqrt(s^2 + c^2), s = b . q_s, c = b . q_c.
-        let (s, c) = self.harmonic(xi, &self.system.amplitude);
-        let h = s.hypot(c);
-        if h > 0.0 {
-            let v = self.apply(&da, xi, w, false);
-            for (j, &b) in self.system.amplitude.iter().enumerate() {
+        // Amplitude dependence: X_i = 2 sqrt(s^2 + c^2), s = b_i . q_s, c = b_i . q_c, for the
+        // rows of mount i only.
+        for (mi, mount) in self.system.mounts.iter().enumerate() {
+            let (s, c) = self.harmonic(xi, &mount.selector);
+            let h = s.hypot(c);
+            if h <= 0.0 {
+                continue;
+            }
+            for (j, &b) in mount.selector.iter().enumerate() {
                 if b == 0.0 {
                     continue;
                 }
                 let dx_ds = 2.0 * s / h * b;
                 let dx_dc = 2.0 * c / h * b;
-                for r in 0..m {
-                    d_xi[(r, 3 * j + 1)] += v[r] * dx_ds;
-                    d_xi[(r, 3 * j + 2)] += v[r] * dx_dc;
+                for i in (0..n).filter(|&i| self.system.row_mount[i] == mi) {
+                    for r in 3 * i..3 * i + 3 {
+                        d_xi[(r, 3 * j + 1)] += v[r] * dx_ds;
+                        d_xi[(r, 3 * j + 2)] += v[r] * dx_dc;
+                    }
                 }
             }
         }
@@ -230,6 +349,22 @@ mod tests {
             let fd = (p.residual(&xi, w + hw) - p.residual(&xi, w - hw)) / (2.0 * hw);
             assert!((&fd - &lin.d_w).norm() <= 1e-7 * fd.norm(), "{}: d/dw", sys.name);
             assert!((&lin.residual - p.residual(&xi, w)).norm() == 0.0);
+        }
+    }
+
+    #[test]
+    fn sparse_path_equals_the_dense_one_to_the_bit() {
+        for sys in systems() {
+            let p = HbmProblem::new(&sys, 150.0);
+            let xi =
+                DVector::from_fn(p.dim(), |i, _| 1e-4 * (1.0 + i as f64).sin() * if i % 3 == 0 { 1e5 } else { 1.0 });
+            let w = 2.0 * std::f64::consts::PI * 7.3;
+            let (a, da) = p.coefficient_matrices_at(&p.mount_amplitudes_pp(&xi));
+            let lin = p.linearise(&xi, w);
+            assert_eq!(lin.residual, p.apply(&a, &xi, w, false) - &p.phi, "{}", sys.name);
+            assert_eq!(lin.d_w, p.apply(&a, &xi, w, true), "{}", sys.name);
+            let sparse = p.apply_sparse(&p.sparse_coefficients(&p.mount_amplitudes_pp(&xi)), &xi, w, (true, false));
+            assert_eq!(sparse, p.apply(&da, &xi, w, false), "{}", sys.name);
         }
     }
 
