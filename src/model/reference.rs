@@ -54,3 +54,26 @@ pub fn paper_cases() -> Vec<PaperCase> {
         case("B fd n2 engine", B, Fd, 2, Engine, &x_fd),
     ]
 }
+
+/// A single mass on a hardening quasi-linear spring and a dashpot:
+/// `m x'' + c x' + k (1 + b X^2) x = F cos wt`, `X` the peak-to-peak amplitude of `x` (m).
+/// The one-term HBM response `a^2 [(k (1 + 4 b a^2) - m w^2)^2 + (c w)^2] = F^2` (`a = X / 2`)
+/// is known in closed form: backbone, folds and the unstable middle branch (Duffing-like tests).
+pub fn duffing_like(m_kg: f64, c_n_s_per_m: f64, k_n_per_m: f64, b_per_m2: f64) -> System {
+    use super::poly::Poly;
+    use super::system::{Response, Variable, VariableKind};
+    System {
+        name: format!("single mass, k(X) = {k_n_per_m} (1 + {b_per_m2} X^2)"),
+        variables: vec![Variable { name: "x".into(), kind: VariableKind::Displacement }],
+        coeffs: vec![
+            vec![Poly::new(vec![k_n_per_m, 0.0, k_n_per_m * b_per_m2])],
+            vec![Poly::constant(c_n_s_per_m)],
+            vec![Poly::constant(m_kg)],
+        ],
+        amplitude: vec![1.0],
+        forcing: vec![1.0],
+        responses: vec![Response { name: "x".into(), label: "X".into(), selector: vec![1.0] }],
+        constraints: Vec::new(),
+        data_range_pp_m: None,
+    }
+}

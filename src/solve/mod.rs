@@ -6,3 +6,4 @@ pub mod continuation;
 pub mod hbm;
 pub mod levelset;
 pub mod linear;
+pub mod stability;

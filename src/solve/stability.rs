@@ -1,0 +1,409 @@
+//! Stability of one-term HBM branch points from the slow flow (averaged equations).
+//!
+//! Let the harmonic coefficients `xi = [q_0, q_s, q_c, ..]` vary slowly in time. With
+//! `q = q_0 + Re(Z e^{iwt})`, `Z = q_c - i q_s`, the product rule gives
+//! `d^k/dt^k (Z e^{iwt}) = ((iw)^k Z + k (iw)^(k-1) Z' + O(Z'')) e^{iwt}`, so the first-order
+//! term of the `k`th derivative is `k w^(k-1) D_(k-1) xi'` (for `k = 1` it is `xi'` itself, the
+//! mean `q_0'` included; for `k >= 2` the mean's term is of second order and `D_(k-1)` has no
+//! mean entry). Balancing harmonics then gives the slow flow
+//! `B(xi, w) xi' = -rho(xi, w)`, `B = sum_k k w^(k-1) (A_k(X) (x) I3)(I_n (x) D_(k-1))`,
+//! the same structure as the engine's `d rho / d w` with `D_k` lowered by one. Linearised about a
+//! branch point (`rho = 0`): `B dxi' = -J dxi`, `J = d rho / d xi`, with eigenvalues `lambda` of
+//! the pencil `J v = -lambda B v`; the point is stable when every finite `lambda` has a negative
+//! real part.
+//!
+//! This is a *describing-function* criterion. The paper's `K(w, X)` is a family of linear mounts
+//! indexed by the amplitude; it defines no time-domain law beyond harmonic forcing, so the
+//! result is the stability of the averaged one-term HBM equations, not of any particular
+//! time-domain mount. Assumptions:
+//! - a perturbation is a modulation of the mean and the one harmonic (its sidebands are not
+//!   balanced on their own); the strict slow flow also drops the second and higher derivatives
+//!   of `xi` (`|lambda| << w`), the eigenvalues below keep them;
+//! - the parameters follow the amplitude instantaneously and sit in front of the derivatives
+//!   (`A_k(X) q^(k)`): no `dA_k/dX * X'` terms, so the amplitude dependence enters only
+//!   through `J` (its `v (dX/d xi)^T` term);
+//! - higher harmonics are neglected, as in the one-term HBM itself.
+//!
+//! Only the first-order term is a slow flow in the strict sense, and it is accurate only for
+//! `|lambda| << w`: on the free-decoupler cases it maps a mode far from the forcing frequency to a
+//! spurious complex pair with `|lambda| ~ 0.4 w` and a positive real part above 30 Hz, where the
+//! frozen linear system is stable. The eigenvalues are therefore taken with every power of
+//! `lambda` kept — perturbations `e^(lambda t) (dq_0 + dq_s sin wt + dq_c cos wt)`, i.e. Hill's
+//! method with one harmonic: `(J + sum_(j>=1) lambda^j P_j) v = 0` with
+//! `P_j = sum_(k>=j) C(k, j) w^(k-j) (A_k (x) I3)(I_n (x) D_(k-j))`, `P_1 = B`. Near `lambda = 0`
+//! both agree (the folds, where `det J = 0`, are the same), and for a frozen, linear system the
+//! eigenvalues are exactly its poles and its poles shifted by `-+ i w`.
+//!
+//! Only the slow eigenvalues, `|Im lambda| < w / 2`, decide: the mount's parameters depend on
+//! the amplitude of a cycle, which a modulation faster than half the forcing frequency does not
+//! have (and a Floquet exponent is defined modulo `i w`: its representative in that strip is the
+//! one to read). Faster ones are counted (`fast_unstable_pairs`) but not used; on system A at
+//! `X_max = 2 mm` the amplitude coupling gives the engine mode's mirror `p + i w` a small
+//! positive real part near 20 Hz, at `|Im lambda| ~ 1.4 w`.
+//!
+//! The leading coefficient is singular for these systems (the engine row has no third
+//! derivative, the mean component no first derivative in some rows), so the companion pencil
+//! has infinite eigenvalues. They are removed by a shift: with a real `sigma > 0`,
+//! `mu = 1 / (sigma - lambda)` are the eigenvalues of `(C_0 + sigma C_1)^{-1} C_1` (nalgebra's
+//! Schur form); `mu = 0` are the infinite `lambda` and are ignored, the others give
+//! `lambda = sigma - 1 / mu`.
+
+use crate::solve::continuation::Sweep;
+use crate::solve::hbm::{d_matrix, HbmProblem};
+use nalgebra::{Complex, DMatrix, DVector};
+use serde::Serialize;
+
+/// `|mu|` below this fraction of `|(C_0 + sigma C_1)^{-1} C_1|` counts as an infinite `lambda`.
+/// The infinite eigenvalues form Jordan chains (the leading coefficient has rank 1 or 2), so
+/// rounding moves them off zero by about `eps^(1/2)` to `eps^(1/3)` of the norm, far above
+/// `eps`; the finite ones lie at `|mu| = 1 / |sigma - lambda|`, a few orders above this.
+const INFINITE_EIGENVALUE: f64 = 1e-6;
+
+/// The slow-flow stability of one branch point.
+#[derive(Clone, Debug)]
+pub struct PointStability {
+    /// Finite eigenvalues `lambda` of the linearised perturbation equation, 1/s.
+    pub eigenvalues: Vec<Complex<f64>>,
+    /// Largest real part among the slow ones (`|Im lambda| < w / 2`), 1/s; minus infinity if
+    /// there is no slow one, NaN if no eigenvalue could be computed.
+    pub max_real_part: f64,
+    /// Slow real eigenvalues with a positive real part.
+    pub unstable_real: usize,
+    /// Slow complex pairs with a positive real part.
+    pub unstable_complex_pairs: usize,
+    /// Pairs with `|Im lambda| >= w / 2` and a positive real part: modulations faster than the
+    /// amplitude the describing function depends on is defined; reported, not used.
+    pub fast_unstable_pairs: usize,
+}
+
+impl PointStability {
+    pub fn stable(&self) -> bool {
+        self.max_real_part < 0.0
+    }
+}
+
+/// The coefficient of `lambda^j` in the perturbation equation, `j >= 1`:
+/// `sum_(k >= j) C(k, j) w^(k-j) (A_k(X) (x) I3)(I_n (x) D_(k-j))`, `X` the point's amplitude.
+/// `j = 1` is the slow-flow matrix `B`.
+pub fn perturbation_matrix(problem: &HbmProblem, xi: &DVector<f64>, w: f64, j: usize) -> DMatrix<f64> {
+    let n = problem.system.dim();
+    let (a, _) = problem.coefficient_matrices(problem.mount_amplitude_pp(xi));
+    let binomial = |k: usize, j: usize| (0..j).fold(1.0, |acc, i| acc * (k - i) as f64 / (i + 1) as f64);
+    let mut b = DMatrix::zeros(3 * n, 3 * n);
+    for (k, ak) in a.iter().enumerate().skip(j) {
+        let wk = binomial(k, j) * w.powi((k - j) as i32);
+        let dk = d_matrix(k - j);
+        for r in 0..n {
+            for c in 0..n {
+                let arc = ak[(r, c)] * wk;
+                if arc == 0.0 {
+                    continue;
+                }
+                for p in 0..3 {
+                    for q in 0..3 {
+                        b[(3 * r + p, 3 * c + q)] += arc * dk[p][q];
+                    }
+                }
+            }
+        }
+    }
+    b
+}
+
+/// `B(xi, w) = sum_k k w^(k-1) (A_k(X) (x) I3)(I_n (x) D_(k-1))`: the slow flow is
+/// `B xi' = -rho(xi, w)`.
+pub fn slow_flow_matrix(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> DMatrix<f64> {
+    perturbation_matrix(problem, xi, w, 1)
+}
+
+/// The finite eigenvalues of the matrix polynomial `P(lambda) = sum_j lambda^j P_j`
+/// (`coeffs = [P_0, P_1, ..]`), from a companion pencil `C_0 + lambda C_1` built on the column
+/// degrees (column `c` of degree `d_c` brings the states `v_c, lambda v_c, .., lambda^(d_c-1) v_c`,
+/// so a variable without a third derivative adds no spurious infinite chain), and a real shift
+/// `sigma ~ w`: `mu = 1 / (sigma - lambda)` are the eigenvalues of `(C_0 + sigma C_1)^{-1} C_1`,
+/// `mu = 0` the infinite ones. `None` if no shift makes `C_0 + sigma C_1` invertible.
+pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Complex<f64>>> {
+    let coeffs = equilibrated(coeffs, w);
+    let m = coeffs[0].nrows();
+    let degree = |c: usize| coeffs.iter().rposition(|p| p.column(c).iter().any(|v| *v != 0.0)).unwrap_or(0);
+    let degrees: Vec<usize> = (0..m).map(degree).collect();
+    // State (c, i) = lambda^i v_c for i < max(d_c, 1).
+    let mut first = Vec::with_capacity(m);
+    let mut size = 0;
+    for &d in &degrees {
+        first.push(size);
+        size += d.max(1);
+    }
+    let mut c0 = DMatrix::zeros(size, size);
+    let mut c1 = DMatrix::zeros(size, size);
+    // Chain rows: lambda (lambda^i v_c) - lambda^(i+1) v_c = 0; the last m rows are P(lambda) v.
+    let mut row = 0;
+    for (c, &d) in degrees.iter().enumerate() {
+        for i in 0..d.saturating_sub(1) {
+            c1[(row, first[c] + i)] = 1.0;
+            c0[(row, first[c] + i + 1)] = -1.0;
+            row += 1;
+        }
+    }
+    debug_assert_eq!(row, size - m);
+    for r in 0..m {
+        for (c, &d) in degrees.iter().enumerate() {
+            for (j, pj) in coeffs.iter().enumerate().take(d.max(1)) {
+                c0[(row + r, first[c] + j)] = pj[(r, c)];
+            }
+            if d > 0 {
+                c1[(row + r, first[c] + d - 1)] = coeffs[d][(r, c)];
+            }
+        }
+    }
+    for sigma in [w, 2.7183 * w, 0.3679 * w] {
+        let Some(shifted) = (&c0 + &c1 * sigma).lu().solve(&c1) else { continue };
+        if shifted.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        let mus = shifted.complex_eigenvalues();
+        let tiny = INFINITE_EIGENVALUE * mus.iter().map(|mu| mu.norm()).fold(0.0, f64::max);
+        return Some(mus.iter().filter(|mu| mu.norm() > tiny).map(|mu| Complex::new(sigma, 0.0) - mu.inv()).collect());
+    }
+    None
+}
+
+/// `R P_j C` with diagonal `R, C` that bring every row and column of `sum_j |P_j| w^j` to a
+/// largest entry of one (force rows in N against displacement columns in m differ by orders of
+/// magnitude); the eigenvalues do not change, their rounding errors shrink.
+fn equilibrated(coeffs: &[DMatrix<f64>], w: f64) -> Vec<DMatrix<f64>> {
+    let m = coeffs[0].nrows();
+    let size =
+        DMatrix::from_fn(m, m, |r, c| coeffs.iter().zip(0..).map(|(p, j)| p[(r, c)].abs() * w.powi(j)).sum::<f64>());
+    let inv = |v: f64| if v > 0.0 { 1.0 / v } else { 1.0 };
+    let rows: Vec<f64> = (0..m).map(|r| inv(size.row(r).max())).collect();
+    let cols: Vec<f64> = (0..m).map(|c| inv((0..m).map(|r| rows[r] * size[(r, c)]).fold(0.0, f64::max))).collect();
+    coeffs.iter().map(|p| DMatrix::from_fn(m, m, |r, c| rows[r] * p[(r, c)] * cols[c])).collect()
+}
+
+/// The stability of the converged point `(xi, w)`: the eigenvalues of
+/// `(J + sum_(j>=1) lambda^j P_j) v = 0`.
+pub fn point_stability(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> PointStability {
+    let mut coeffs = vec![problem.linearise(xi, w).d_xi];
+    coeffs.extend((1..=problem.system.order()).map(|j| perturbation_matrix(problem, xi, w, j)));
+    let eigenvalues = polynomial_eigenvalues(&coeffs, w).unwrap_or_default();
+    let slow = |l: &&Complex<f64>| l.im.abs() < 0.5 * w;
+    // No eigenvalue at all (no invertible shift) leaves the point undecided: NaN, not stable;
+    // no slow one means nothing slow can grow.
+    let max_real_part = match eigenvalues.is_empty() {
+        true => f64::NAN,
+        false => eigenvalues.iter().filter(slow).map(|l| l.re).fold(f64::NEG_INFINITY, f64::max),
+    };
+    // Complex eigenvalues come in conjugate pairs: count those with Im > 0.
+    let scale = eigenvalues.iter().map(|l| l.norm()).fold(w, f64::max);
+    let is_real = |l: &Complex<f64>| l.im.abs() <= 1e-9 * scale;
+    let unstable = |l: &&Complex<f64>| l.re > 0.0;
+    let unstable_real = eigenvalues.iter().filter(slow).filter(unstable).filter(|l| is_real(l)).count();
+    let unstable_complex_pairs =
+        eigenvalues.iter().filter(slow).filter(unstable).filter(|l| !is_real(l) && l.im > 0.0).count();
+    let fast_unstable_pairs = eigenvalues.iter().filter(|l| !slow(l) && l.re > 0.0 && l.im > 0.0).count();
+    PointStability { eigenvalues, max_real_part, unstable_real, unstable_complex_pairs, fast_unstable_pairs }
+}
+
+/// Where the stability of a branch changes, and how.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ChangeKind {
+    /// A real eigenvalue crosses zero at a turning point of the branch (saddle-node).
+    Fold,
+    /// A complex pair crosses the imaginary axis away from a fold: Hopf-like, the steady
+    /// response gives way to a modulated one.
+    HopfLike,
+    /// A real eigenvalue crosses zero away from a turning point (a branch point of the curve).
+    RealNotAtFold,
+}
+
+/// A change of stability between points `after_index` and `after_index + 1`.
+#[derive(Clone, Debug, Serialize)]
+pub struct StabilityChange {
+    pub after_index: usize,
+    pub freq_hz: f64,
+    pub x_pp_mm: f64,
+    pub kind: ChangeKind,
+    /// Unstable before, stable after.
+    pub becomes_stable: bool,
+}
+
+/// The stability of every point of a swept branch and where it changes.
+#[derive(Clone, Debug)]
+pub struct BranchStability {
+    pub points: Vec<PointStability>,
+    pub changes: Vec<StabilityChange>,
+}
+
+impl BranchStability {
+    pub fn stable(&self, i: usize) -> bool {
+        self.points[i].stable()
+    }
+
+    pub fn unstable_count(&self) -> usize {
+        self.points.iter().filter(|p| !p.stable()).count()
+    }
+}
+
+/// Stability along a sweep; every change of the count of unstable eigenvalues is classified as
+/// a fold (a turning point lies between the two points) or not.
+pub fn branch_stability(problem: &HbmProblem, sweep: &Sweep) -> BranchStability {
+    let points: Vec<PointStability> = sweep.points.iter().map(|p| point_stability(problem, &p.xi, p.w)).collect();
+    let mut changes = Vec::new();
+    for i in 0..points.len().saturating_sub(1) {
+        let (a, b) = (&points[i], &points[i + 1]);
+        let real_changed = a.unstable_real != b.unstable_real;
+        let pairs_changed = a.unstable_complex_pairs != b.unstable_complex_pairs;
+        if !(real_changed || pairs_changed || a.stable() != b.stable()) {
+            continue;
+        }
+        let fold = sweep.turning_points.iter().any(|t| t.after_index == i);
+        let kind = match (fold, pairs_changed) {
+            (true, _) if real_changed => ChangeKind::Fold,
+            (_, true) => ChangeKind::HopfLike,
+            _ => ChangeKind::RealNotAtFold,
+        };
+        let (p, q) = (&sweep.points[i], &sweep.points[i + 1]);
+        changes.push(StabilityChange {
+            after_index: i,
+            freq_hz: 0.5 * (p.freq_hz() + q.freq_hz()),
+            x_pp_mm: 0.5 * (p.x_pp_m + q.x_pp_m) * 1e3,
+            kind,
+            becomes_stable: !a.stable() && b.stable(),
+        });
+    }
+    BranchStability { points, changes }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::reference::duffing_like;
+    use crate::solve::continuation::{sweep, ContinuationSettings, NoObserver, TWO_PI};
+
+    const M: f64 = 1.0;
+    const K: f64 = 3947.841760435743; // (2 pi 10 Hz)^2
+    const C: f64 = 2.5132741228718345; // 2 % damping
+    const B: f64 = 1e5;
+    const F: f64 = 0.3;
+
+    /// `P(u, s) = u [(k (1 + 4 b u) - m s)^2 + c^2 s]` with `u = a^2`, `s = w^2`, and `dP/du`.
+    fn p(u: f64, s: f64) -> (f64, f64) {
+        let e = K * (1.0 + 4.0 * B * u) - M * s;
+        (u * (e * e + C * C * s), e * e + C * C * s + 8.0 * K * B * u * e)
+    }
+
+    /// The two fold frequencies (Hz) in closed form: at a fold `dP/du = 0`, a quadratic in `s`
+    /// for each `u`; `P = F^2` then fixes `u` (bisection in `u`).
+    fn fold_frequencies_hz() -> Vec<f64> {
+        let roots = |u: f64| {
+            // (k4 - m s)^2 + c^2 s + 8kbu (k4 - m s) = 0, k4 = k (1 + 4bu).
+            let k4 = K * (1.0 + 4.0 * B * u);
+            let g = 8.0 * K * B * u;
+            let (qa, qb, qc) = (M * M, -2.0 * k4 * M + C * C - g * M, k4 * k4 + g * k4);
+            let disc = qb * qb - 4.0 * qa * qc;
+            (disc >= 0.0).then(|| [(-qb - disc.sqrt()) / (2.0 * qa), (-qb + disc.sqrt()) / (2.0 * qa)])
+        };
+        let mut out = Vec::new();
+        for which in 0..2 {
+            let level = |u: f64| roots(u).map(|r| p(u, r[which]).0 - F * F);
+            // Scan u upward from where the folds exist, then bisect the sign change.
+            let us: Vec<f64> = (1..4000).map(|i| 1e-9 * 1.004f64.powi(i)).collect();
+            let mut prev: Option<(f64, f64)> = None;
+            for &u in &us {
+                let Some(v) = level(u) else { continue };
+                if let Some((u0, v0)) = prev {
+                    if v0.signum() != v.signum() {
+                        let (mut lo, mut hi) = (u0, u);
+                        for _ in 0..200 {
+                            let mid = 0.5 * (lo + hi);
+                            if level(mid).unwrap().signum() == v0.signum() {
+                                lo = mid;
+                            } else {
+                                hi = mid;
+                            }
+                        }
+                        out.push(roots(lo).unwrap()[which].sqrt() / TWO_PI);
+                        break;
+                    }
+                }
+                prev = Some((u, v));
+            }
+        }
+        out.sort_by(f64::total_cmp);
+        out
+    }
+
+    #[test]
+    fn slow_flow_matrix_matches_the_product_rule() {
+        // For a single mass B = c I3 + 2 w m D_1.
+        let sys = duffing_like(M, C, K, B);
+        let problem = HbmProblem::new(&sys, F);
+        let xi = DVector::from_vec(vec![0.0, 1e-3, -2e-3]);
+        let w = 70.0;
+        let b = slow_flow_matrix(&problem, &xi, w);
+        let d1 = d_matrix(1);
+        for r in 0..3 {
+            for c in 0..3 {
+                let expected = if r == c { C } else { 0.0 } + 2.0 * w * M * d1[r][c];
+                assert!((b[(r, c)] - expected).abs() < 1e-12, "B[{r},{c}] = {} vs {expected}", b[(r, c)]);
+            }
+        }
+    }
+
+    #[test]
+    fn a_linear_oscillator_has_its_poles_shifted_by_the_forcing_frequency() {
+        let sys = duffing_like(M, C, K, 0.0);
+        let problem = HbmProblem::new(&sys, F);
+        let w = 123.0;
+        let xi = DVector::from_vec(vec![0.0, 1e-3, -2e-3]);
+        let st = point_stability(&problem, &xi, w);
+        let (re, im) = (-C / (2.0 * M), (K / M - (C / (2.0 * M)).powi(2)).sqrt());
+        let mut expected = vec![Complex::new(re, im), Complex::new(re, -im)];
+        for pole in expected.clone() {
+            expected.push(pole - Complex::new(0.0, w));
+            expected.push(pole + Complex::new(0.0, w));
+        }
+        assert_eq!(st.eigenvalues.len(), 6, "{:?}", st.eigenvalues);
+        for e in &expected {
+            let near = st.eigenvalues.iter().map(|l| (l - e).norm()).fold(f64::INFINITY, f64::min);
+            assert!(near < 1e-8 * w, "{e} not among {:?}", st.eigenvalues);
+        }
+        assert!(st.stable());
+    }
+
+    #[test]
+    fn duffing_like_folds_and_unstable_middle_branch_match_the_closed_form() {
+        let sys = duffing_like(M, C, K, B);
+        let problem = HbmProblem::new(&sys, F);
+        let settings = ContinuationSettings { freq_from_hz: 5.0, freq_to_hz: 25.0, ..Default::default() };
+        let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+        assert!(s.stop.is_completed(), "{:?}", s.stop);
+        let folds = fold_frequencies_hz();
+        assert_eq!(folds.len(), 2, "closed form: {folds:?}");
+        assert_eq!(s.turning_points.len(), 2);
+        let mut found: Vec<f64> = s.turning_points.iter().map(|t| t.freq_hz).collect();
+        found.sort_by(f64::total_cmp);
+        for (a, b) in found.iter().zip(&folds) {
+            assert!((a - b).abs() < 1e-6 * b, "fold at {a} Hz, closed form {b} Hz");
+        }
+        let st = branch_stability(&problem, &s);
+        // Stable exactly where dP/du > 0 (the classical criterion), except at the folds.
+        for (i, pt) in s.points.iter().enumerate() {
+            let a = 0.5 * pt.x_pp_m;
+            let (_, dp) = p(a * a, pt.w * pt.w);
+            let scale = p(a * a, pt.w * pt.w).0 / (a * a);
+            if dp.abs() > 1e-6 * scale {
+                assert_eq!(st.stable(i), dp > 0.0, "point {i} at {} Hz: dP/du = {dp}", pt.freq_hz());
+            }
+        }
+        let (i1, i2) = (s.turning_points[0].after_index, s.turning_points[1].after_index);
+        for i in 0..s.points.len() {
+            assert_eq!(st.stable(i), i <= i1 || i > i2, "point {i} ({} Hz)", s.points[i].freq_hz());
+        }
+        assert_eq!(st.changes.len(), 2);
+        assert!(st.changes.iter().all(|c| c.kind == ChangeKind::Fold));
+        assert!(!st.changes[0].becomes_stable && st.changes[1].becomes_stable);
+    }
+}

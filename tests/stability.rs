@@ -1,0 +1,79 @@
+//! Slow-flow stability on every paper case: it changes exactly at the folds the continuation
+//! finds (between the two points that bracket each turning point), and wherever a frequency
+//! has three responses on the connected branch, the middle one is the unstable one.
+
+mod common;
+
+use common::{paper_cases, settings};
+use mountfrf::analysis::{force_for_x_max, AnalysisError};
+use mountfrf::solve::continuation::Sweep;
+use mountfrf::solve::hbm::HbmProblem;
+use mountfrf::solve::stability::{branch_stability, BranchStability, ChangeKind};
+
+/// Every crossing of frequency `f` by the branch: `(x_pp_m, stable)`, stability from the nearer
+/// of the two bracketing points (segments where it changes are skipped: the fold is there).
+fn crossings(s: &Sweep, st: &BranchStability, f: f64) -> Option<Vec<(f64, bool)>> {
+    let mut out = Vec::new();
+    for i in 0..s.points.len() - 1 {
+        let (a, b) = (&s.points[i], &s.points[i + 1]);
+        let (fa, fb) = (a.freq_hz(), b.freq_hz());
+        if (fa <= f && f < fb) || (fb <= f && f < fa) {
+            if st.stable(i) != st.stable(i + 1) {
+                return None;
+            }
+            let t = (f - fa) / (fb - fa);
+            out.push((a.x_pp_m + t * (b.x_pp_m - a.x_pp_m), st.stable(i)));
+        }
+    }
+    Some(out)
+}
+
+#[test]
+fn stability_changes_at_the_folds_and_the_middle_response_is_unstable_on_every_paper_case() {
+    let (mut cases, mut unstable, mut points, mut folds, mut triples, mut fast) = (0, 0, 0, 0, 0, 0);
+    for (name, sys, targets) in paper_cases() {
+        for x in targets {
+            let r = match force_for_x_max(&sys, x * 1e-3, &settings()) {
+                Ok(r) => r,
+                Err(AnalysisError::Unreachable { .. }) => continue,
+                Err(e) => panic!("{name} X_max {x}: {e}"),
+            };
+            let s = &r.sweep;
+            let problem = HbmProblem::new(&sys, r.force);
+            let st = branch_stability(&problem, s);
+            let odd: Vec<_> = st.changes.iter().filter(|c| c.kind != ChangeKind::Fold).collect();
+            assert!(odd.is_empty(), "{name} X_max {x}: stability changes away from a fold: {odd:?}");
+            assert!(st.stable(0), "{name} X_max {x}: the start is unstable");
+            let count = st.points[0].eigenvalues.len();
+            assert!(
+                st.points.iter().all(|p| p.eigenvalues.len() == count),
+                "{name} X_max {x}: the number of finite eigenvalues changes along the branch"
+            );
+            // One change per fold, each between the two points that bracket it.
+            assert_eq!(st.changes.len(), s.turning_points.len(), "{name} X_max {x}: {:?}", st.changes);
+            for (c, t) in st.changes.iter().zip(&s.turning_points) {
+                assert_eq!(c.after_index, t.after_index, "{name} X_max {x}: change {c:?} vs fold {t:?}");
+            }
+            for w in s.points.windows(2) {
+                let f = 0.5 * (w[0].freq_hz() + w[1].freq_hz());
+                let Some(c) = crossings(s, &st, f) else { continue };
+                if c.len() == 3 {
+                    let mut c = c;
+                    c.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    assert!(c[0].1 && !c[1].1 && c[2].1, "{name} X_max {x} at {f} Hz: {c:?}");
+                    triples += 1;
+                }
+            }
+            unstable += st.unstable_count();
+            fast += st.points.iter().filter(|p| p.fast_unstable_pairs > 0).count();
+            points += s.points.len();
+            folds += s.turning_points.len();
+            cases += 1;
+        }
+    }
+    assert!(cases >= 30, "only {cases} cases");
+    assert!(folds > 0 && triples > 0, "no folds ({folds}) or no three-response frequencies ({triples})");
+    eprintln!(
+        "{cases} cases: {unstable} of {points} branch points unstable, {folds} folds, {triples} three-response checks, {fast} points with a fast (|Im| >= w/2) growing pair"
+    );
+}
