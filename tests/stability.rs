@@ -77,3 +77,29 @@ fn stability_changes_at_the_folds_and_the_middle_response_is_unstable_on_every_p
         "{cases} cases: {unstable} of {points} branch points unstable, {folds} folds, {triples} three-response checks, {fast} points with a fast (|Im| >= w/2) growing pair"
     );
 }
+
+#[test]
+fn system_a_at_2_5_mm_jumps_up_and_down_between_its_folds() {
+    use mountfrf::analysis::report::{analyse, Forcing};
+    use mountfrf::analysis::stepped::SweepDirection;
+    let sys = mountfrf::model::reference::system_a(3);
+    let case = analyse(&sys, Forcing::XMaxPpMm(2.5), &settings(), None, serde_json::Value::Null).unwrap();
+    let r = &case.report;
+    assert_eq!(r.jumps.len(), 2, "{:?}", r.jumps);
+    let (up, down) = (&r.jumps[0], &r.jumps[1]);
+    assert_eq!((up.sweep, down.sweep), (SweepDirection::Up, SweepDirection::Down));
+    // Hysteresis: the down-sweep jumps at the lower fold, the up-sweep at the upper one.
+    assert!(down.freq_hz < up.freq_hz && (18.0..22.0).contains(&down.freq_hz) && (18.0..22.0).contains(&up.freq_hz));
+    let folds: Vec<f64> = r.turning_points.iter().map(|t| t.freq_hz).collect();
+    assert!(
+        folds.iter().any(|f| (f - up.freq_hz).abs() < 1e-12) && folds.iter().any(|f| (f - down.freq_hz).abs() < 1e-12)
+    );
+    let points = &r.branches[0].points;
+    assert!(points.iter().all(|p| p["stable"].is_boolean()));
+    assert!(points.iter().any(|p| p["stable"] == false));
+    let json = serde_json::to_value(r).unwrap();
+    assert!(
+        json["stepped"]["up"].as_array().unwrap().len() > 50 && json["stepped"]["down"].as_array().unwrap().len() > 50
+    );
+    assert_eq!(json["jumps"][0]["sweep"], "up");
+}

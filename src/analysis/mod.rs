@@ -5,6 +5,7 @@
 
 pub mod isolated;
 pub mod report;
+pub mod stepped;
 
 pub use isolated::{validate_isolated_branches, BranchNote};
 

@@ -2,6 +2,7 @@
 //! (the continuation's connected branch and the level set's isolated ones), turning points, how
 //! the sweep ended, and how well the two methods agree. Serialised as the `--json` output.
 
+use crate::analysis::stepped::{stepped_sine, Jump, Stepped};
 use crate::analysis::{
     compare_methods, force_for_x_max, isolated_branches, linear_modes_hz, nearest_mode, peaks_of, sweep_x_max,
     Agreement, AnalysisError, IsolatedBranch, Peak,
@@ -10,6 +11,7 @@ use crate::model::system::System;
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver, Sweep, SweepStats};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{BranchKind, GridSettings, LevelGrid};
+use crate::solve::stability::{branch_stability, BranchStability, StabilityChange};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -71,12 +73,23 @@ pub struct CaseReport {
     pub stats: SweepStats,
     /// Sweeps the inverse problem ran.
     pub sweeps_run: usize,
+    /// Where the slow-flow stability of the connected branch changes (folds, or flagged
+    /// Hopf-like and other changes away from a fold).
+    pub stability_changes: Vec<StabilityChange>,
+    /// The jumps of an upward and a downward stepped-sine sweep at this force.
+    pub jumps: Vec<Jump>,
+    /// The responses those sweeps record.
+    pub stepped: Stepped,
+    /// Folds whose jump lands on no stable part of the connected branch.
+    pub stepped_notes: Vec<String>,
 }
 
 /// Everything computed for one case, kept for sinks that need more than the report.
 pub struct Case {
     pub report: CaseReport,
     pub sweep: Sweep,
+    /// The slow-flow stability of every point of `sweep`.
+    pub stability: BranchStability,
     pub isolated: Vec<IsolatedBranch>,
 }
 
@@ -132,7 +145,9 @@ pub fn analyse(
         .map(|c| compare_methods(&problem, &sweep_result, c, settings));
     let mut isolated = isolated_branches(system, force, &level, x_max);
     crate::analysis::trace_isolated_branches(system, force, settings, &mut isolated);
-    let mut branches = vec![connected_entry(&problem, &sweep_result, x_max, x_max_freq_hz)];
+    let stability = branch_stability(&problem, &sweep_result);
+    let stepped = stepped_sine(&problem, &sweep_result, &stability, settings);
+    let mut branches = vec![connected_entry(&problem, &sweep_result, &stability, (x_max, x_max_freq_hz))];
     for b in &isolated {
         branches.push(isolated_entry(system, force, b));
     }
@@ -156,8 +171,12 @@ pub fn analyse(
         agreement,
         stats: sweep_result.stats.clone(),
         sweeps_run: runs,
+        stability_changes: stability.changes.clone(),
+        jumps: stepped.jumps,
+        stepped: stepped.stepped,
+        stepped_notes: stepped.notes,
     };
-    Ok(Case { report, sweep: sweep_result, isolated })
+    Ok(Case { report, sweep: sweep_result, stability, isolated })
 }
 
 /// The force of a case, the sweep of its connected branch, and how many sweeps that took.
@@ -179,8 +198,13 @@ fn connected_sweep(
 }
 
 /// The connected branch, by continuation, with its largest amplitude `x_max` (m p-p) at
-/// `x_max_freq_hz`.
-fn connected_entry(problem: &HbmProblem, sweep_result: &Sweep, x_max: f64, x_max_freq_hz: f64) -> BranchEntry {
+/// `x_max_freq_hz`; each point says whether it is stable.
+fn connected_entry(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    stability: &BranchStability,
+    (x_max, x_max_freq_hz): (f64, f64),
+) -> BranchEntry {
     let system = problem.system;
     let responses_at = |xi: &nalgebra::DVector<f64>| -> Vec<(String, f64)> {
         system.responses.iter().map(|r| (r.name.clone(), problem.amplitude_pp(xi, &r.selector))).collect()
@@ -194,7 +218,16 @@ fn connected_entry(problem: &HbmProblem, sweep_result: &Sweep, x_max: f64, x_max
         exceeds_x_max: false,
         beyond_data_range: false,
         reaches_amplitude_limit: !sweep_result.stop.is_completed(),
-        points: sweep_result.points.iter().map(|p| point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi))).collect(),
+        points: sweep_result
+            .points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let mut m = point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi));
+                m.insert("stable".into(), Value::from(stability.stable(i)));
+                m
+            })
+            .collect(),
     }
 }
 

@@ -86,6 +86,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     print_summary(r, started.elapsed());
     print_maxima(r);
     print_branches(r);
+    print_jumps(r);
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&r)?;
         std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
@@ -216,5 +217,34 @@ fn print_branches(r: &CaseReport) {
             "  continuation vs level set: |G - F|/F <= {:.1e}, |dX|/X <= {:.1e} over {} vertices, X_max differs by {:.1e}",
             a.max_level_residual, a.max_relative_x_difference, a.vertices_compared, a.x_max_relative_difference
         );
+    }
+}
+
+/// Where the slow-flow stability changes away from a fold, and the stepped-sine jumps.
+fn print_jumps(r: &CaseReport) {
+    let unstable = r.branches.first().map_or(0, |b| b.points.iter().filter(|p| p["stable"] == false).count());
+    outln!("  stability: {unstable} of {} points of the connected branch unstable", r.stats.points);
+    for c in r.stability_changes.iter().filter(|c| c.kind != mountfrf::solve::stability::ChangeKind::Fold) {
+        outln!(
+            "  stability changes away from a fold ({:?}) near {:.3} Hz, X = {:.4} mm p-p",
+            c.kind,
+            c.freq_hz,
+            c.x_pp_mm
+        );
+    }
+    if r.jumps.is_empty() {
+        outln!("  stepped sine: no jumps (up and down sweeps record the same response)");
+    }
+    for j in &r.jumps {
+        outln!(
+            "  stepped sine {:>4}: jump at {:.4} Hz from {:.4} to {:.4} mm p-p",
+            format!("{:?}", j.sweep).to_lowercase(),
+            j.freq_hz,
+            j.from_x_pp_mm,
+            j.to_x_pp_mm
+        );
+    }
+    for n in &r.stepped_notes {
+        outln!("  stepped sine: {n}");
     }
 }

@@ -1,0 +1,223 @@
+//! What a shaker rig records in a stepped-sine test at constant force: an upward and a downward
+//! sweep that settle on a stable response, follow it, and at each fold jump to the other stable
+//! response at that frequency (hysteresis between the two directions).
+//!
+//! The stepped curves are the connected branch's own points where they are stable and the
+//! sweep's frequency moves the rig's way, with the folds and the jump targets added. A jump's
+//! target is the stable part of the branch that crosses the fold's frequency moving the rig's
+//! way; its state is refined by Newton at the fixed fold frequency (any system, several mounts
+//! included), and for a system with one mount its amplitude is checked on the level set
+//! `G(w, X) = F` there.
+
+use crate::solve::continuation::{ContinuationSettings, Sweep, Tracer, TWO_PI};
+use crate::solve::hbm::HbmProblem;
+use crate::solve::levelset::amplitude_on_level;
+use crate::solve::stability::BranchStability;
+use serde::Serialize;
+
+/// Which way the rig steps the frequency.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SweepDirection {
+    Up,
+    Down,
+}
+
+/// One jump of the recorded response at a fold.
+#[derive(Clone, Debug, Serialize)]
+pub struct Jump {
+    pub sweep: SweepDirection,
+    pub freq_hz: f64,
+    pub from_x_pp_mm: f64,
+    pub to_x_pp_mm: f64,
+}
+
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct SteppedPoint {
+    pub freq_hz: f64,
+    pub x_pp_mm: f64,
+}
+
+/// The recorded responses of both sweeps.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Stepped {
+    pub up: Vec<SteppedPoint>,
+    pub down: Vec<SteppedPoint>,
+}
+
+/// Both stepped sweeps, their jumps, and what could not be followed.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct SteppedSine {
+    pub jumps: Vec<Jump>,
+    pub stepped: Stepped,
+    /// A fold whose jump lands on no stable part of the connected branch (an isolated branch,
+    /// or beyond the band): the stepped sweep ends there, and the note says where.
+    pub notes: Vec<String>,
+}
+
+/// One point of the branch as the rig sees it.
+struct Node {
+    index: usize,
+    freq_hz: f64,
+    x_pp_m: f64,
+    stable: bool,
+}
+
+/// The stepped-sine responses of the connected branch `sweep` at its force.
+pub fn stepped_sine(
+    problem: &HbmProblem,
+    sweep: &Sweep,
+    stability: &BranchStability,
+    settings: &ContinuationSettings,
+) -> SteppedSine {
+    let mut out = SteppedSine::default();
+    for dir in [SweepDirection::Up, SweepDirection::Down] {
+        let (curve, jumps, note) = follow(problem, sweep, stability, settings, dir);
+        match dir {
+            SweepDirection::Up => out.stepped.up = curve,
+            SweepDirection::Down => out.stepped.down = curve,
+        }
+        out.jumps.extend(jumps);
+        out.notes.extend(note);
+    }
+    out
+}
+
+/// One stepped sweep: the branch's nodes in the rig's order, followed while the frequency moves
+/// the rig's way; at a fold, a jump to the stable crossing of the fold frequency.
+fn follow(
+    problem: &HbmProblem,
+    sweep: &Sweep,
+    stability: &BranchStability,
+    settings: &ContinuationSettings,
+    dir: SweepDirection,
+) -> (Vec<SteppedPoint>, Vec<Jump>, Option<String>) {
+    let mut nodes: Vec<Node> = sweep
+        .points
+        .iter()
+        .enumerate()
+        .map(|(index, p)| Node { index, freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m, stable: stability.stable(index) })
+        .collect();
+    let ascending = nodes.first().map(|n| n.freq_hz) <= nodes.last().map(|n| n.freq_hz);
+    if ascending != (dir == SweepDirection::Up) {
+        nodes.reverse();
+    }
+    let sign = if dir == SweepDirection::Up { 1.0 } else { -1.0 };
+    let ahead = |a: &Node, b: &Node| (b.freq_hz - a.freq_hz) * sign > 0.0;
+    let mut curve = Vec::new();
+    let mut jumps = Vec::new();
+    let mut k = 0;
+    let push = |c: &mut Vec<SteppedPoint>, f: f64, x: f64| c.push(SteppedPoint { freq_hz: f, x_pp_mm: x * 1e3 });
+    while k < nodes.len() {
+        push(&mut curve, nodes[k].freq_hz, nodes[k].x_pp_m);
+        let Some(next) = nodes.get(k + 1) else { break };
+        if ahead(&nodes[k], next) && (next.stable || !nodes[k].stable) {
+            k += 1;
+            continue;
+        }
+        // A fold between k and k + 1: where the branch turns back (or loses stability).
+        let (fold_f, fold_x) = fold_between(sweep, &nodes[k], next);
+        if (fold_f, fold_x) != (nodes[k].freq_hz, nodes[k].x_pp_m) {
+            push(&mut curve, fold_f, fold_x);
+        }
+        let Some((j, to_x)) = landing(problem, sweep, settings, &nodes, k, fold_f, sign) else {
+            let note =
+                format!("{dir:?} sweep: the jump at {fold_f:.3} Hz (X = {:.4} mm p-p) lands on no stable part of the connected branch; the stepped sweep ends there", fold_x * 1e3);
+            return (curve, jumps, Some(note));
+        };
+        jumps.push(Jump { sweep: dir, freq_hz: fold_f, from_x_pp_mm: fold_x * 1e3, to_x_pp_mm: to_x * 1e3 });
+        push(&mut curve, fold_f, to_x);
+        k = j;
+    }
+    (curve, jumps, None)
+}
+
+/// The turning point the continuation located between two nodes, or the later node.
+fn fold_between(sweep: &Sweep, a: &Node, b: &Node) -> (f64, f64) {
+    let after = a.index.min(b.index);
+    sweep
+        .turning_points
+        .iter()
+        .find(|t| t.after_index == after)
+        .map_or((a.freq_hz, a.x_pp_m), |t| (t.freq_hz, t.x_pp_mm * 1e-3))
+}
+
+/// Where the rig lands after the fold at `fold_f` reached from node `k`: a segment
+/// `(j - 1, j)` of stable nodes, ahead of `k`, that crosses `fold_f` moving the rig's way; the
+/// nearest in amplitude to the fold if several. Returns the node to continue from and the
+/// refined amplitude (m p-p).
+fn landing(
+    problem: &HbmProblem,
+    sweep: &Sweep,
+    settings: &ContinuationSettings,
+    nodes: &[Node],
+    k: usize,
+    fold_f: f64,
+    sign: f64,
+) -> Option<(usize, f64)> {
+    let fold_x = nodes[k].x_pp_m;
+    let tracer = Tracer::new(problem, sweep.scales.clone(), settings.clone());
+    let mut best: Option<(usize, f64)> = None;
+    for j in 1..nodes.len() {
+        let (a, b) = (&nodes[j - 1], &nodes[j]);
+        let crosses = (a.freq_hz - fold_f) * sign <= 0.0 && (b.freq_hz - fold_f) * sign > 0.0;
+        if !crosses || !(a.stable && b.stable) || j <= k + 1 {
+            continue;
+        }
+        let t = (fold_f - a.freq_hz) / (b.freq_hz - a.freq_hz);
+        let (pa, pb) = (&sweep.points[a.index], &sweep.points[b.index]);
+        let guess = &pa.xi + (&pb.xi - &pa.xi) * t;
+        let w = TWO_PI * fold_f;
+        let x = match tracer.newton_at_fixed_w(&guess, w) {
+            Some((xi, _)) => problem.mount_amplitude_pp(&xi),
+            None => a.x_pp_m + t * (b.x_pp_m - a.x_pp_m),
+        };
+        // One mount: the level set has the exact amplitude at that frequency.
+        let x = amplitude_on_level(problem.system, problem.force, fold_f, x).unwrap_or(x);
+        if best.is_none_or(|(_, bx)| (x - fold_x).abs() < (bx - fold_x).abs()) {
+            best = Some((j, x));
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::reference::duffing_like;
+    use crate::solve::continuation::{sweep, NoObserver};
+    use crate::solve::stability::branch_stability;
+
+    #[test]
+    fn duffing_like_sweeps_jump_at_the_folds_and_agree_where_one_response_is_stable() {
+        let sys = duffing_like(1.0, 2.5132741228718345, 3947.841760435743, 1e5);
+        let problem = HbmProblem::new(&sys, 0.3);
+        let settings = ContinuationSettings { freq_from_hz: 5.0, freq_to_hz: 25.0, ..Default::default() };
+        let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+        let st = branch_stability(&problem, &s);
+        let r = stepped_sine(&problem, &s, &st, &settings);
+        assert!(r.notes.is_empty(), "{:?}", r.notes);
+        let (lo, hi) = (s.turning_points[1].freq_hz, s.turning_points[0].freq_hz);
+        assert!(lo < hi);
+        assert_eq!(r.jumps.len(), 2, "{:?}", r.jumps);
+        let (up, down) = (&r.jumps[0], &r.jumps[1]);
+        assert_eq!((up.sweep, down.sweep), (SweepDirection::Up, SweepDirection::Down));
+        assert!((up.freq_hz - hi).abs() < 1e-12 && up.from_x_pp_mm > up.to_x_pp_mm, "{up:?}");
+        assert!((down.freq_hz - lo).abs() < 1e-12 && down.from_x_pp_mm < down.to_x_pp_mm, "{down:?}");
+        // The landing amplitude lies on the level set G(w, X) = F.
+        for j in &r.jumps {
+            let g = crate::solve::linear::level_function(&sys, TWO_PI * j.freq_hz, j.to_x_pp_mm * 1e-3);
+            assert!((g / 0.3 - 1.0).abs() < 1e-9, "{j:?}: G = {g}");
+        }
+        // Outside [lo, hi] one response is stable: both sweeps record the branch there.
+        let monotone =
+            |c: &[SteppedPoint], sign: f64| c.windows(2).all(|w| (w[1].freq_hz - w[0].freq_hz) * sign >= 0.0);
+        assert!(monotone(&r.stepped.up, 1.0) && monotone(&r.stepped.down, -1.0));
+        let at = |c: &[SteppedPoint], f: f64| c.iter().find(|p| (p.freq_hz - f).abs() < 1e-12).map(|p| p.x_pp_mm);
+        for p in s.points.iter().filter(|p| p.freq_hz() < lo || p.freq_hz() > hi) {
+            let x = p.x_pp_m * 1e3;
+            assert_eq!(at(&r.stepped.up, p.freq_hz()), Some(x), "up at {} Hz", p.freq_hz());
+            assert_eq!(at(&r.stepped.down, p.freq_hz()), Some(x), "down at {} Hz", p.freq_hz());
+        }
+    }
+}
