@@ -19,6 +19,13 @@ pub enum SeriesRole {
     Nonlinear,
     /// Nonlinear response on an isolated branch (level set): drawn distinctly.
     Isolated,
+    /// The slow-flow unstable segments of a nonlinear curve, drawn over it, lighter and finely
+    /// dashed (a rig cannot hold them).
+    Unstable,
+    /// A stepped-sine record (up or down sweep), drawn over its faint continuation branch.
+    Stepped,
+    /// A jump of a stepped-sine record at a fold (a vertical arrow).
+    Jump,
     /// Linear FRF with parameters frozen at one amplitude.
     Linear,
     /// Ad hoc spectral K(w) model.

@@ -229,8 +229,13 @@ impl RecordingSink {
         series: &Series,
     ) -> Result<(), rerun::RecordingStreamError> {
         let rgb = viewer_colour(series.colour);
-        let isolated = series.role == SeriesRole::Isolated;
-        let rgba = if isolated { [rgb[0], rgb[1], rgb[2], 150] } else { [rgb[0], rgb[1], rgb[2], 255] };
+        // Unstable segments: halfway to white and wider, over their curve (the viewer has no dashes).
+        let light = |v: u8| ((v as u16 + 255) / 2) as u8;
+        let rgba = match series.role {
+            SeriesRole::Isolated => [rgb[0], rgb[1], rgb[2], 150],
+            SeriesRole::Unstable => [light(rgb[0]), light(rgb[1]), light(rgb[2]), 255],
+            _ => [rgb[0], rgb[1], rgb[2], 255],
+        };
         let color = rerun::Color::from_unmultiplied_rgba(rgba[0], rgba[1], rgba[2], rgba[3]);
         let label = format!("{} ({})", series.label, series.style.glyph());
         let timeline = timeline_of(panel);
@@ -255,6 +260,7 @@ impl RecordingSink {
             } else {
                 let width = match series.role {
                     SeriesRole::Isolated => 1.0,
+                    SeriesRole::Unstable => 3.5,
                     SeriesRole::Linear | SeriesRole::KOmega | SeriesRole::KelvinVoigt | SeriesRole::Classical => 1.5,
                     _ => 2.0,
                 };

@@ -14,6 +14,7 @@ use crate::figure::{monotone_pieces, LevelSetLevel, LevelSetPicture, LineStyle, 
 use crate::solve::continuation::{local_maxima, Maximum, TWO_PI};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::linear::receptance;
+use crate::solve::stability::{branch_stability, BranchStability};
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 use std::sync::Arc;
@@ -111,6 +112,20 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
     let pts = sweep_curve(system, sol, &st.selector, st.quantity);
     let s = Series::new(format!("level_{level}"), lab.clone(), SeriesRole::Nonlinear, i, monotone_pieces(&pts));
     st.builder.push(s, cx);
+    let problem = HbmProblem::new(system, sol.force);
+    let stability = branch_stability(&problem, &sol.sweep);
+    let unstable = unstable_pieces(&pts, &stability);
+    if !unstable.is_empty() {
+        let s = Series {
+            name: format!("level_{level}_unstable"),
+            label: format!("{lab}, unstable"),
+            role: SeriesRole::Unstable,
+            style: LineStyle::FineDashed,
+            colour: i,
+            pieces: unstable,
+        };
+        st.builder.push(s, cx);
+    }
     if !sol.sweep.stop.is_completed() {
         let w = format!("{} {lab}: {}", cx.title, sol.sweep.stop.describe());
         cx.warn(&mut st.out, w);
@@ -118,7 +133,6 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
     if cx.spec.isolated {
         push_isolated(cx, st, i, level, &lab, sol, isolated);
     }
-    let problem = HbmProblem::new(system, sol.force);
     let maxima = local_maxima(&problem, &sol.sweep, &st.selector, &cx.settings);
     if cx.spec.maxima && st.quantity != Quantity::Phase {
         push_maxima(cx, st, i, level, &lab, sol, &maxima);
@@ -246,4 +260,27 @@ fn record_level(st: &mut Levels, i: usize, lab: &str, sol: &Solution, maxima: &[
         colour: i,
         branches,
     });
+}
+
+/// The runs of slow-flow unstable points of a curve, each widened to the midpoints towards its
+/// stable neighbours (where the fold lies, to the step), split so that each runs one way in `x`.
+pub(super) fn unstable_pieces(pts: &[[f64; 2]], stability: &BranchStability) -> Vec<Vec<[f64; 2]>> {
+    let mid = |a: [f64; 2], b: [f64; 2]| [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+    let mut out = Vec::new();
+    let mut run: Vec<[f64; 2]> = Vec::new();
+    for (i, &p) in pts.iter().enumerate() {
+        if !stability.stable(i) {
+            if run.is_empty() && i > 0 {
+                run.push(mid(pts[i - 1], p));
+            }
+            run.push(p);
+        } else if !run.is_empty() {
+            run.push(mid(pts[i - 1], p));
+            out.extend(monotone_pieces(&std::mem::take(&mut run)));
+        }
+    }
+    if !run.is_empty() {
+        out.extend(monotone_pieces(&run));
+    }
+    out
 }

@@ -120,7 +120,7 @@ fn dash_pattern(style: LineStyle) -> &'static [f64] {
 fn line_width(role: SeriesRole) -> u32 {
     match role {
         SeriesRole::Isolated => 2,
-        SeriesRole::Nonlinear | SeriesRole::Backbone => 3,
+        SeriesRole::Nonlinear | SeriesRole::Backbone | SeriesRole::Unstable | SeriesRole::Stepped => 3,
         _ => 2,
     }
 }
@@ -226,12 +226,18 @@ fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
         out: Vec::new(),
         any_maxima: false,
         any_isolated: false,
+        any_unstable: false,
         pair_words: None,
         any_paired: false,
     };
     for s in &panel.series {
         if s.role.is_markers() {
             legend.add_markers(s);
+        } else if s.role == SeriesRole::Unstable
+            && panel.series.iter().any(|o| o.role == SeriesRole::Nonlinear && o.colour == s.colour)
+        {
+            // One generic key says "unstable"; the colour says which level.
+            legend.any_unstable = true;
         } else if s.role == SeriesRole::Isolated
             && panel
                 .series
@@ -254,6 +260,7 @@ struct LegendBuilder<'a> {
     out: Vec<LegendEntry>,
     any_maxima: bool,
     any_isolated: bool,
+    any_unstable: bool,
     /// The words that tell data points from their line (`measured`, `model`); empty when the
     /// pairs disagree.
     pair_words: Option<(String, String)>,
@@ -355,6 +362,16 @@ impl<'a> LegendBuilder<'a> {
                 colour: KEY_GREY,
                 style: Some(LineStyle::Solid),
                 role: SeriesRole::Isolated,
+                circle: false,
+                dot: false,
+            });
+        }
+        if self.any_unstable {
+            out.push(LegendEntry {
+                text: "unstable (slow flow; lighter, fine dashes)".into(),
+                colour: KEY_GREY,
+                style: Some(LineStyle::FineDashed),
+                role: SeriesRole::Unstable,
                 circle: false,
                 dot: false,
             });
@@ -757,6 +774,15 @@ fn to_int(points: &[(f64, f64)]) -> Vec<(i32, i32)> {
 /// Ops of a line sample (legend) or a whole line in pixels.
 fn line_ops(runs: &[Vec<(f64, f64)>], style: LineStyle, role: SeriesRole, colour: RGBColor, out: &mut Vec<Op>) {
     let width = line_width(role);
+    // Unstable segments: the curve under them is covered in white, then drawn lighter.
+    let colour = if role == SeriesRole::Unstable {
+        for run in runs.iter().filter(|r| r.len() >= 2) {
+            out.push(Op::Path { points: to_int(run), colour: WHITE, width: width + 2 });
+        }
+        lighter(colour)
+    } else {
+        colour
+    };
     for run in runs {
         for d in dash(run, dash_pattern(style)) {
             if d.len() >= 2 {
@@ -769,6 +795,12 @@ fn line_ops(runs: &[Vec<(f64, f64)>], style: LineStyle, role: SeriesRole, colour
             }
         }
     }
+}
+
+/// A colour halfway to white.
+fn lighter(c: RGBColor) -> RGBColor {
+    let half = |v: u8| ((v as u16 + 255) / 2) as u8;
+    RGBColor(half(c.0), half(c.1), half(c.2))
 }
 
 fn marker_op(p: (f64, f64), role: SeriesRole, colour: RGBColor) -> Op {
