@@ -22,7 +22,7 @@ fn every_nonlinear_curve_of_the_paper_agrees_with_the_level_set() {
         let fig = compute_figure(&scenario, &mut ws, &mut NoRunObserver).unwrap();
         let has_nonlinear = scenario.panels.iter().any(|p| {
             use mountfrf::app::scenario::PanelKind::*;
-            matches!(p.kind, Nonlinear | AdHoc | Backbone | Convergence)
+            matches!(p.kind, Nonlinear | AdHoc | Backbone | Convergence | Stepped)
         });
         assert_eq!(has_nonlinear, !fig.checks.is_empty(), "{}: checks {}", fig.id, fig.checks.len());
         for c in &fig.checks {

@@ -310,6 +310,8 @@ fn check_svg(fig: &Figure) {
         for s in &panel.series {
             if s.role == SeriesRole::Isolated {
                 assert!(texts.contains("isolated"), "isolated branches said so in the legend of {}", fig.id);
+            } else if s.role == SeriesRole::Jump {
+                // Arrows on their stepped record; the caption says what they are.
             } else if s.role == SeriesRole::Unstable {
                 assert!(texts.contains("unstable"), "unstable segments said so in the legend of {}", fig.id);
             } else if !s.role.is_markers() {

@@ -175,7 +175,8 @@ fn check_levels(
     model_spec: &ModelSpec,
     fig: &mut Figure,
 ) -> Result<(), FigureError> {
-    if spec.x_max_pp_mm.is_empty() || !matches!(spec.kind, PanelKind::Nonlinear | PanelKind::AdHoc) {
+    if spec.x_max_pp_mm.is_empty() || !matches!(spec.kind, PanelKind::Nonlinear | PanelKind::AdHoc | PanelKind::Stepped)
+    {
         return Ok(());
     }
     let model = ws.model(scenario, model_spec, &format!("panel {}", spec.id))?;

@@ -7,7 +7,7 @@ macro_rules! scenario {
 }
 
 /// `(path, TOML text)` of each shipped scenario.
-pub const SCENARIOS: [(&str, &str); 16] = [
+pub const SCENARIOS: [(&str, &str); 17] = [
     scenario!("fig3.toml"),
     scenario!("fig4.toml"),
     scenario!("fig5.toml"),
@@ -24,4 +24,5 @@ pub const SCENARIOS: [(&str, &str); 16] = [
     scenario!("fig15.toml"),
     scenario!("fig16.toml"),
     scenario!("sec3_7.toml"),
+    scenario!("stepped.toml"),
 ];

@@ -82,6 +82,9 @@ pub enum PanelKind {
     Nonlinear,
     /// Fig. 6: nonlinear against K(w) and Kelvin-Voigt at one X_max.
     AdHoc,
+    /// What a shaker rig records: stepped-sine sweeps up and down with their jumps, over the
+    /// faint continuation branch, for each X_max (or force).
+    Stepped,
     /// Fig. 16: backbones against Duffing and asymmetric backbones.
     Backbone,
     /// Section 3.7: largest force at which a sweep converges, per polynomial order.
@@ -310,7 +313,7 @@ impl Scenario {
             PanelKind::LinearFrf if p.frozen_x_pp_mm.is_empty() => {
                 return Err(self.invalid(at("frozen_x_pp_mm"), "a linear-frf panel needs the amplitudes to freeze at"))
             }
-            PanelKind::Nonlinear if p.x_max_pp_mm.is_empty() == p.force_n.is_empty() => {
+            PanelKind::Nonlinear | PanelKind::Stepped if p.x_max_pp_mm.is_empty() == p.force_n.is_empty() => {
                 return Err(self.invalid(at("x_max_pp_mm"), "give either x_max_pp_mm or force_n (one list)"))
             }
             PanelKind::AdHoc if p.x_max_pp_mm.len() != 1 => {

@@ -26,6 +26,8 @@ pub enum SeriesRole {
     Stepped,
     /// A jump of a stepped-sine record at a fold (a vertical arrow).
     Jump,
+    /// A continuation branch drawn faint behind stepped-sine records.
+    Branch,
     /// Linear FRF with parameters frozen at one amplitude.
     Linear,
     /// Ad hoc spectral K(w) model.

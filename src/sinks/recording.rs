@@ -234,6 +234,7 @@ impl RecordingSink {
         let rgba = match series.role {
             SeriesRole::Isolated => [rgb[0], rgb[1], rgb[2], 150],
             SeriesRole::Unstable => [light(rgb[0]), light(rgb[1]), light(rgb[2]), 255],
+            SeriesRole::Branch => [rgb[0], rgb[1], rgb[2], 90],
             _ => [rgb[0], rgb[1], rgb[2], 255],
         };
         let color = rerun::Color::from_unmultiplied_rgba(rgba[0], rgba[1], rgba[2], rgba[3]);

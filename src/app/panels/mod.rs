@@ -10,6 +10,7 @@ pub mod fit_table;
 pub mod ku_fit;
 pub mod linear;
 pub mod nonlinear;
+pub mod stepped;
 pub mod stiffness;
 
 use super::scenario::{ModelSpec, PanelKind, PanelSpec, Quantity, Scenario};
@@ -116,6 +117,7 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         PanelKind::LinearFrf => linear::build(cx),
         PanelKind::Nonlinear => nonlinear::build(cx),
         PanelKind::AdHoc => adhoc::build(cx),
+        PanelKind::Stepped => stepped::build(cx),
     }
 }
 

@@ -119,7 +119,8 @@ fn dash_pattern(style: LineStyle) -> &'static [f64] {
 
 fn line_width(role: SeriesRole) -> u32 {
     match role {
-        SeriesRole::Isolated => 2,
+        SeriesRole::Isolated | SeriesRole::Jump => 2,
+        SeriesRole::Branch => 1,
         SeriesRole::Nonlinear | SeriesRole::Backbone | SeriesRole::Unstable | SeriesRole::Stepped => 3,
         _ => 2,
     }
@@ -233,8 +234,15 @@ fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
     for s in &panel.series {
         if s.role.is_markers() {
             legend.add_markers(s);
+        } else if s.role == SeriesRole::Jump
+            && panel.series.iter().any(|o| o.role == SeriesRole::Stepped && o.colour == s.colour)
+        {
+            // The arrows of a stepped record: the caption says what they are.
         } else if s.role == SeriesRole::Unstable
-            && panel.series.iter().any(|o| o.role == SeriesRole::Nonlinear && o.colour == s.colour)
+            && panel
+                .series
+                .iter()
+                .any(|o| matches!(o.role, SeriesRole::Nonlinear | SeriesRole::Branch) && o.colour == s.colour)
         {
             // One generic key says "unstable"; the colour says which level.
             legend.any_unstable = true;
@@ -780,6 +788,8 @@ fn line_ops(runs: &[Vec<(f64, f64)>], style: LineStyle, role: SeriesRole, colour
             out.push(Op::Path { points: to_int(run), colour: WHITE, width: width + 2 });
         }
         lighter(colour)
+    } else if role == SeriesRole::Branch {
+        lighter(lighter(colour))
     } else {
         colour
     };
@@ -794,6 +804,21 @@ fn line_ops(runs: &[Vec<(f64, f64)>], style: LineStyle, role: SeriesRole, colour
                 out.push(Op::Square { centre: (m.0.round() as i32, m.1.round() as i32), half: 4, colour });
             }
         }
+    }
+}
+
+/// An arrowhead at the end of each run (a jump of a stepped-sine record points where it lands).
+fn arrow_heads(runs: &[Vec<(f64, f64)>], colour: RGBColor, out: &mut Vec<Op>) {
+    for run in runs.iter().filter(|r| r.len() >= 2) {
+        let (a, b) = (run[run.len() - 2], run[run.len() - 1]);
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len = dx.hypot(dy);
+        if len < 1e-9 {
+            continue;
+        }
+        let (ux, uy) = (dx / len, dy / len);
+        let wing = |s: f64| (b.0 - 11.0 * ux + s * 5.0 * uy, b.1 - 11.0 * uy - s * 5.0 * ux);
+        out.push(Op::Path { points: to_int(&[wing(1.0), b, wing(-1.0)]), colour, width: 2 });
     }
 }
 
@@ -1232,6 +1257,9 @@ fn series_layer(panel: &Panel, series: &Series, mapper: &Mapper) -> Layer {
             let pix: Vec<Option<(f64, f64)>> = piece.iter().map(|&p| mapper.map(p)).collect();
             let runs = clip_polyline(&pix, mapper.rect);
             line_ops(&runs, series.style, series.role, colour, &mut ops);
+            if series.role == SeriesRole::Jump {
+                arrow_heads(&runs, colour, &mut ops);
+            }
         }
     }
     Layer {
