@@ -357,3 +357,37 @@ fn a_viewer_that_goes_away_mid_stream_leaves_a_saved_recording() {
     drop(server);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_recording_plays_the_stepped_sine_up_then_down_on_its_own_timeline() {
+    let dir = temp_dir("stepped");
+    let out = Command::new(bin())
+        .arg("run")
+        .arg("data/scenarios/stepped.toml")
+        .arg("--out")
+        .arg(&dir)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (logged, _, _) = read_recording(&dir.join("stepped.rrd"));
+    let rig = |dir: &str| {
+        let (path, series) = logged
+            .iter()
+            .find(|(p, _)| {
+                p.contains("_rig/x_pp_mm/") && p.ends_with(&format!("stepped_0_{dir}")) && p.contains("/a_rig")
+            })
+            .unwrap_or_else(|| panic!("a {dir} rig record in {:?}", logged.keys().collect::<Vec<_>>()));
+        let (_, steps, xs) = series.iter().find(|(t, _, _)| t == "stepped_sine_step").expect("on the rig timeline");
+        (path.clone(), steps.clone(), xs.clone())
+    };
+    let (_, up_steps, up) = rig("up");
+    let (_, down_steps, down) = rig("down");
+    assert_eq!(up_steps[0], 0);
+    assert_eq!(down_steps[0], up_steps.last().unwrap() + 1, "the down-sweep follows the up-sweep");
+    // Each record jumps once, by more than 0.3 mm between two steps at one frequency.
+    for xs in [&up, &down] {
+        let jumps = xs.windows(2).filter(|w| (w[1] - w[0]).abs() > 0.3).count();
+        assert_eq!(jumps, 1, "{xs:?}");
+    }
+}

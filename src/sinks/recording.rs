@@ -23,6 +23,8 @@ pub const FREQUENCY_TIMELINE: &str = "frequency_hz";
 pub const AMPLITUDE_TIMELINE: &str = "amplitude_mm_pp";
 pub const ORDER_TIMELINE: &str = "polynomial_order";
 pub const STEP_TIMELINE: &str = "continuation_step";
+/// The rig's steps of a stepped-sine panel: the up-sweep, then the down-sweep.
+pub const RIG_TIMELINE: &str = "stepped_sine_step";
 
 /// Which timeline a panel's x axis is on, and its value in seconds for an x.
 pub fn timeline_of(panel: &Panel) -> &'static str {
@@ -82,6 +84,8 @@ pub struct RecordingSink {
     errors: Vec<String>,
     /// Tab shown when the recording opens (a figure title such as `Fig. 8`).
     pub active_tab: Option<String>,
+    /// Steps the rig has played per stepped-sine panel (the down-sweep continues the up-sweep).
+    rig_steps: std::collections::HashMap<String, i64>,
 }
 
 const ABOUT: &str = "# mountfrf recording\n\nNonlinear frequency responses of quarter-vehicle models with \
@@ -99,7 +103,9 @@ in mm peak-to-peak; phases in degrees. The figures' SVG/PNG files show magnitude
 each run one way; isolated branches (found by the level set, not reachable by the sweep) are separate, \
 thinner series labelled *isolated branch*.\n\
 * Each figure's tab holds its notes (forces for each X_max, peaks, ad hoc errors) and a 2D picture of \
-every branch of G(w, X) = F: x = frequency, y = X (up), isolated branches thinner.\n";
+every branch of G(w, X) = F: x = frequency, y = X (up), isolated branches thinner.\n\
+* Stepped-sine panels also play the rig's record step by step on the timeline `stepped_sine_step` \
+(the up-sweep, then the down-sweep): scrub it to see the response jump at the folds.\n";
 
 impl RecordingSink {
     pub fn new(rec: RecordingStream) -> Self {
@@ -134,6 +140,7 @@ impl RecordingSink {
             figures: Vec::new(),
             errors: Vec::new(),
             active_tab: None,
+            rig_steps: std::collections::HashMap::new(),
         }
     }
 
@@ -290,6 +297,30 @@ impl RecordingSink {
             if timeline != FREQUENCY_TIMELINE {
                 times.push(TimeColumn::new_duration_secs(FREQUENCY_TIMELINE, secs));
             }
+            self.rec.send_columns(path, times, rerun::Scalars::new(ys).columns_of_unit_batches()?)?;
+        }
+        Ok(())
+    }
+
+    /// A stepped-sine record played step by step on [`RIG_TIMELINE`]: the rig's frequency and
+    /// the mount amplitude it reads, so that scrubbing shows the response jump.
+    fn log_rig(&mut self, figure_id: &str, panel: &Panel, series: &Series) -> Result<(), rerun::RecordingStreamError> {
+        let base = format!("{}_rig", panel_path(figure_id, &panel.id));
+        let start = *self.rig_steps.get(&base).unwrap_or(&0);
+        let points: Vec<[f64; 2]> = series.pieces.iter().flatten().copied().collect();
+        let rgb = viewer_colour(series.colour);
+        let color = rerun::Color::from_rgb(rgb[0], rgb[1], rgb[2]);
+        let steps: Vec<i64> = (start..start + points.len() as i64).collect();
+        self.rig_steps.insert(base.clone(), start + points.len() as i64);
+        for (k, (name, unit)) in [("x_pp_mm", "X (mm p-p)"), ("freq_hz", "frequency (Hz)")].into_iter().enumerate() {
+            let path = format!("{base}/{name}/{}", series.name);
+            let label = format!("{}: {unit}", series.label);
+            self.rec.log_static(
+                path.clone(),
+                &rerun::SeriesLines::new().with_colors([color]).with_names([label]).with_widths([2.0]),
+            )?;
+            let ys: Vec<f64> = points.iter().map(|p| p[1 - k]).collect();
+            let times = [TimeColumn::new_sequence(RIG_TIMELINE, steps.clone())];
             self.rec.send_columns(path, times, rerun::Scalars::new(ys).columns_of_unit_batches()?)?;
         }
         Ok(())
@@ -497,6 +528,10 @@ impl RunObserver for RecordingSink {
         self.flush_steps();
         let r = self.log_series(figure_id, panel, series);
         self.check(r);
+        if series.role == SeriesRole::Stepped {
+            let r = self.log_rig(figure_id, panel, series);
+            self.check(r);
+        }
     }
 
     fn note(&mut self, _figure_id: &str, text: &str) {
@@ -545,6 +580,23 @@ impl RunObserver for RecordingSink {
                 legend_bottom_left: false,
                 bounds_2d: None,
             }));
+        }
+        for p in figure.panels.iter().filter(|p| p.series.iter().any(|s| s.role == SeriesRole::Stepped)) {
+            for (name, what) in [("x_pp_mm", "mount amplitude X (mm p-p)"), ("freq_hz", "frequency (Hz)")] {
+                views.push(Node::View(ViewSpec {
+                    class: "TimeSeries",
+                    name: format!(
+                        "{}: the rig's {what} per step, up then down (select the {RIG_TIMELINE} timeline)",
+                        view_name(p)
+                    ),
+                    origin: format!("/{}_rig/{name}", panel_path(&figure.id, &p.id)),
+                    contents: vec!["$origin/**".into()],
+                    x_range_ns: None,
+                    y_range: None,
+                    legend_bottom_left: false,
+                    bounds_2d: None,
+                }));
+            }
         }
         for (k, pic) in figure.level_sets.iter().enumerate() {
             match self.log_level_set(&figure.id, k, pic) {
