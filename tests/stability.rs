@@ -5,6 +5,7 @@
 mod common;
 
 use common::{paper_cases, settings};
+use mountfrf::analysis::stepped::stepped_sine;
 use mountfrf::analysis::{force_for_x_max, AnalysisError};
 use mountfrf::solve::continuation::Sweep;
 use mountfrf::solve::hbm::HbmProblem;
@@ -30,7 +31,7 @@ fn crossings(s: &Sweep, st: &BranchStability, f: f64) -> Option<Vec<(f64, bool)>
 
 #[test]
 fn stability_changes_at_the_folds_and_the_middle_response_is_unstable_on_every_paper_case() {
-    let (mut cases, mut unstable, mut points, mut folds, mut triples, mut fast) = (0, 0, 0, 0, 0, 0);
+    let (mut cases, mut unstable, mut points, mut folds, mut triples, mut fast, mut jumps) = (0, 0, 0, 0, 0, 0, 0);
     for (name, sys, targets) in paper_cases() {
         for x in targets {
             let r = match force_for_x_max(&sys, x * 1e-3, &settings()) {
@@ -64,6 +65,18 @@ fn stability_changes_at_the_folds_and_the_middle_response_is_unstable_on_every_p
                     triples += 1;
                 }
             }
+            // The rig jumps once at every fold (each fold ends the stable part one direction
+            // follows), lands on the branch, and records stable points only.
+            let rig = stepped_sine(&problem, s, &st, &settings());
+            assert!(rig.notes.is_empty(), "{name} X_max {x}: {:?}", rig.notes);
+            assert_eq!(rig.jumps.len(), s.turning_points.len(), "{name} X_max {x}: {:?}", rig.jumps);
+            for j in &rig.jumps {
+                assert!(s
+                    .turning_points
+                    .iter()
+                    .any(|t| t.freq_hz == j.freq_hz && (t.x_pp_mm - j.from_x_pp_mm).abs() < 1e-12));
+            }
+            jumps += rig.jumps.len();
             unstable += st.unstable_count();
             fast += st.points.iter().filter(|p| p.fast_unstable_pairs > 0).count();
             points += s.points.len();
@@ -74,7 +87,7 @@ fn stability_changes_at_the_folds_and_the_middle_response_is_unstable_on_every_p
     assert!(cases >= 30, "only {cases} cases");
     assert!(folds > 0 && triples > 0, "no folds ({folds}) or no three-response frequencies ({triples})");
     eprintln!(
-        "{cases} cases: {unstable} of {points} branch points unstable, {folds} folds, {triples} three-response checks, {fast} points with a fast (|Im| >= w/2) growing pair"
+        "{cases} cases: {unstable} of {points} branch points unstable, {folds} folds, {triples} three-response checks, {jumps} stepped-sine jumps, {fast} points with a fast (|Im| >= w/2) growing pair"
     );
 }
 

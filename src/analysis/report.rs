@@ -76,6 +76,10 @@ pub struct CaseReport {
     /// Where the slow-flow stability of the connected branch changes (folds, or flagged
     /// Hopf-like and other changes away from a fold).
     pub stability_changes: Vec<StabilityChange>,
+    /// Points of the connected branch with a growing eigenvalue pair outside the slow band
+    /// (`|Im lambda| >= w / 2`), where the describing function has no amplitude to follow: reported,
+    /// not counted as unstable.
+    pub fast_growing_points: usize,
     /// The jumps of an upward and a downward stepped-sine sweep at this force.
     pub jumps: Vec<Jump>,
     /// The responses those sweeps record.
@@ -172,6 +176,7 @@ pub fn analyse(
         stats: sweep_result.stats.clone(),
         sweeps_run: runs,
         stability_changes: stability.changes.clone(),
+        fast_growing_points: stability.points.iter().filter(|p| p.fast_unstable_pairs > 0).count(),
         jumps: stepped.jumps,
         stepped: stepped.stepped,
         stepped_notes: stepped.notes,

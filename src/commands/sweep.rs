@@ -224,6 +224,12 @@ fn print_branches(r: &CaseReport) {
 fn print_jumps(r: &CaseReport) {
     let unstable = r.branches.first().map_or(0, |b| b.points.iter().filter(|p| p["stable"] == false).count());
     outln!("  stability: {unstable} of {} points of the connected branch unstable", r.stats.points);
+    if r.fast_growing_points > 0 {
+        outln!(
+            "    ({} points have a growing pair with |Im| >= w/2, outside the slow-flow criterion: not counted)",
+            r.fast_growing_points
+        );
+    }
     for c in r.stability_changes.iter().filter(|c| c.kind != mountfrf::solve::stability::ChangeKind::Fold) {
         outln!(
             "  stability changes away from a fold ({:?}) near {:.3} Hz, X = {:.4} mm p-p",
