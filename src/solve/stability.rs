@@ -404,6 +404,14 @@ mod tests {
         }
         assert_eq!(st.changes.len(), 2);
         assert!(st.changes.iter().all(|c| c.kind == ChangeKind::Fold));
+        // The peak lies on the damped one-term backbone: dP/ds = 0, i.e.
+        // m w^2 = k (1 + 4 b a^2) - c^2 / (2 m).
+        let peaks = crate::solve::continuation::local_maxima(&problem, &s, &[1.0], &settings);
+        assert_eq!(peaks.len(), 1);
+        let a = 0.5 * peaks[0].amplitude_pp_m;
+        let w = TWO_PI * peaks[0].freq_hz;
+        let backbone = (K * (1.0 + 4.0 * B * a * a) - C * C / (2.0 * M)) / M;
+        assert!((w * w / backbone - 1.0).abs() < 1e-8, "peak at {} Hz off the backbone", peaks[0].freq_hz);
         assert!(!st.changes[0].becomes_stable && st.changes[1].becomes_stable);
     }
 }
