@@ -2,6 +2,7 @@
 //! (the continuation's connected branch and the level set's isolated ones), turning points, how
 //! the sweep ended, and how well the two methods agree. Serialised as the `--json` output.
 
+use crate::analysis::stepped::{stepped_sine, Jump, Stepped};
 use crate::analysis::{
     compare_methods, force_for_x_max, isolated_branches, linear_modes_hz, nearest_mode, peaks_of, sweep_x_max_checked,
     validate_isolated_branches, Agreement, AnalysisError, IsolatedBranch, Peak,
@@ -10,6 +11,7 @@ use crate::model::system::{System, VariableKind};
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver, Sweep, SweepStats};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{BranchKind, GridSettings, LevelGrid};
+use crate::solve::stability::{branch_stability, BranchStability, StabilityChange};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -91,6 +93,19 @@ pub struct CaseReport {
     /// What was not done, for example the isolated-branch search of a several-mount model.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
+    /// Where the slow-flow stability of the connected branch changes (folds, or flagged
+    /// Hopf-like and other changes away from a fold).
+    pub stability_changes: Vec<StabilityChange>,
+    /// Points of the connected branch with a growing eigenvalue pair outside the slow band
+    /// (`|Im lambda| >= w / 2`), where the describing function has no amplitude to follow: reported,
+    /// not counted as unstable.
+    pub fast_growing_points: usize,
+    /// The jumps of an upward and a downward stepped-sine sweep at this force.
+    pub jumps: Vec<Jump>,
+    /// The responses those sweeps record.
+    pub stepped: Stepped,
+    /// Folds whose jump lands on no stable part of the connected branch.
+    pub stepped_notes: Vec<String>,
 }
 
 /// The note of a several-mount model, whose level set is not defined.
@@ -100,6 +115,8 @@ pub const NO_ISOLATED_SEARCH: &str = "isolated branches were not searched: the l
 pub struct Case {
     pub report: CaseReport,
     pub sweep: Sweep,
+    /// The slow-flow stability of every point of `sweep`.
+    pub stability: BranchStability,
     pub isolated: Vec<IsolatedBranch>,
 }
 
@@ -166,6 +183,11 @@ pub fn analyse(
         let side = level_set_side(&problem, &sweep_result, settings, grid, (x_max, x_max_freq_hz, xm.refined));
         (side.0, side.1, side.2, Vec::new(), side.3)
     };
+    let (mut branches, stability) = (branches, branch_stability(&problem, &sweep_result));
+    for (i, p) in branches[0].points.iter_mut().enumerate() {
+        p.insert("stable".into(), Value::from(stability.stable(i)));
+    }
+    let stepped = stepped_sine(&problem, &sweep_result, &stability, settings);
     let report = CaseReport {
         system: system.name.clone(),
         inputs,
@@ -190,8 +212,13 @@ pub fn analyse(
         sweeps_run: runs,
         force_scale: None,
         notes,
+        stability_changes: stability.changes.clone(),
+        fast_growing_points: stability.points.iter().filter(|p| p.fast_unstable_pairs > 0).count(),
+        jumps: stepped.jumps,
+        stepped: stepped.stepped,
+        stepped_notes: stepped.notes,
     };
-    Ok(Case { report, sweep: sweep_result, isolated })
+    Ok(Case { report, sweep: sweep_result, stability, isolated })
 }
 
 /// The single-mount checks: the level set at the case's force, its agreement with the connected

@@ -96,6 +96,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     print_summary(r, started.elapsed());
     print_maxima(r);
     print_branches(r);
+    print_jumps(r);
     write_json(r, args.json.as_deref())?;
     if !r.stop.is_completed() {
         // Say how far a sweep over this band can go.
@@ -358,5 +359,40 @@ fn print_branches(r: &CaseReport) {
                 outln!("  frozen-mount check{}", if a.within_tolerance { ": within the tolerance" } else { " — OUTSIDE the tolerance" });
             }
         }
+    }
+}
+
+/// Where the slow-flow stability changes away from a fold, and the stepped-sine jumps.
+fn print_jumps(r: &CaseReport) {
+    let unstable = r.branches.first().map_or(0, |b| b.points.iter().filter(|p| p["stable"] == false).count());
+    outln!("  stability: {unstable} of {} points of the connected branch unstable", r.stats.points);
+    if r.fast_growing_points > 0 {
+        outln!(
+            "    ({} points have a growing pair with |Im| >= w/2, outside the slow-flow criterion: not counted)",
+            r.fast_growing_points
+        );
+    }
+    for c in r.stability_changes.iter().filter(|c| c.kind != mountfrf::solve::stability::ChangeKind::Fold) {
+        outln!(
+            "  stability changes away from a fold ({:?}) near {:.3} Hz, X = {:.4} mm p-p",
+            c.kind,
+            c.freq_hz,
+            c.x_pp_mm
+        );
+    }
+    if r.jumps.is_empty() {
+        outln!("  stepped sine: no jumps (up and down sweeps record the same response)");
+    }
+    for j in &r.jumps {
+        outln!(
+            "  stepped sine {:>4}: jump at {:.4} Hz from {:.4} to {:.4} mm p-p",
+            format!("{:?}", j.sweep).to_lowercase(),
+            j.freq_hz,
+            j.from_x_pp_mm,
+            j.to_x_pp_mm
+        );
+    }
+    for n in &r.stepped_notes {
+        outln!("  stepped sine: {n}");
     }
 }

@@ -119,8 +119,9 @@ fn dash_pattern(style: LineStyle) -> &'static [f64] {
 
 fn line_width(role: SeriesRole) -> u32 {
     match role {
-        SeriesRole::Isolated => 2,
-        SeriesRole::Nonlinear | SeriesRole::Backbone => 3,
+        SeriesRole::Isolated | SeriesRole::Jump => 2,
+        SeriesRole::Branch => 1,
+        SeriesRole::Nonlinear | SeriesRole::Backbone | SeriesRole::Unstable | SeriesRole::Stepped => 3,
         _ => 2,
     }
 }
@@ -226,12 +227,25 @@ fn legend_entries(panel: &Panel) -> Vec<LegendEntry> {
         out: Vec::new(),
         any_maxima: false,
         any_isolated: false,
+        any_unstable: false,
         pair_words: None,
         any_paired: false,
     };
     for s in &panel.series {
         if s.role.is_markers() {
             legend.add_markers(s);
+        } else if s.role == SeriesRole::Jump
+            && panel.series.iter().any(|o| o.role == SeriesRole::Stepped && o.colour == s.colour)
+        {
+            // The arrows of a stepped record: the caption says what they are.
+        } else if s.role == SeriesRole::Unstable
+            && panel
+                .series
+                .iter()
+                .any(|o| matches!(o.role, SeriesRole::Nonlinear | SeriesRole::Branch) && o.colour == s.colour)
+        {
+            // One generic key says "unstable"; the colour says which level.
+            legend.any_unstable = true;
         } else if s.role == SeriesRole::Isolated
             && panel
                 .series
@@ -254,6 +268,7 @@ struct LegendBuilder<'a> {
     out: Vec<LegendEntry>,
     any_maxima: bool,
     any_isolated: bool,
+    any_unstable: bool,
     /// The words that tell data points from their line (`measured`, `model`); empty when the
     /// pairs disagree.
     pair_words: Option<(String, String)>,
@@ -355,6 +370,16 @@ impl<'a> LegendBuilder<'a> {
                 colour: KEY_GREY,
                 style: Some(LineStyle::Solid),
                 role: SeriesRole::Isolated,
+                circle: false,
+                dot: false,
+            });
+        }
+        if self.any_unstable {
+            out.push(LegendEntry {
+                text: "unstable (slow flow; lighter, fine dashes)".into(),
+                colour: KEY_GREY,
+                style: Some(LineStyle::FineDashed),
+                role: SeriesRole::Unstable,
                 circle: false,
                 dot: false,
             });
@@ -757,6 +782,17 @@ fn to_int(points: &[(f64, f64)]) -> Vec<(i32, i32)> {
 /// Ops of a line sample (legend) or a whole line in pixels.
 fn line_ops(runs: &[Vec<(f64, f64)>], style: LineStyle, role: SeriesRole, colour: RGBColor, out: &mut Vec<Op>) {
     let width = line_width(role);
+    // Unstable segments: the curve under them is covered in white, then drawn lighter.
+    let colour = if role == SeriesRole::Unstable {
+        for run in runs.iter().filter(|r| r.len() >= 2) {
+            out.push(Op::Path { points: to_int(run), colour: WHITE, width: width + 2 });
+        }
+        lighter(colour)
+    } else if role == SeriesRole::Branch {
+        lighter(lighter(colour))
+    } else {
+        colour
+    };
     for run in runs {
         for d in dash(run, dash_pattern(style)) {
             if d.len() >= 2 {
@@ -769,6 +805,27 @@ fn line_ops(runs: &[Vec<(f64, f64)>], style: LineStyle, role: SeriesRole, colour
             }
         }
     }
+}
+
+/// An arrowhead at the end of each run (a jump of a stepped-sine record points where it lands).
+fn arrow_heads(runs: &[Vec<(f64, f64)>], colour: RGBColor, out: &mut Vec<Op>) {
+    for run in runs.iter().filter(|r| r.len() >= 2) {
+        let (a, b) = (run[run.len() - 2], run[run.len() - 1]);
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len = dx.hypot(dy);
+        if len < 1e-9 {
+            continue;
+        }
+        let (ux, uy) = (dx / len, dy / len);
+        let wing = |s: f64| (b.0 - 11.0 * ux + s * 5.0 * uy, b.1 - 11.0 * uy - s * 5.0 * ux);
+        out.push(Op::Path { points: to_int(&[wing(1.0), b, wing(-1.0)]), colour, width: 2 });
+    }
+}
+
+/// A colour halfway to white.
+fn lighter(c: RGBColor) -> RGBColor {
+    let half = |v: u8| ((v as u16 + 255) / 2) as u8;
+    RGBColor(half(c.0), half(c.1), half(c.2))
 }
 
 fn marker_op(p: (f64, f64), role: SeriesRole, colour: RGBColor) -> Op {
@@ -1200,6 +1257,9 @@ fn series_layer(panel: &Panel, series: &Series, mapper: &Mapper) -> Layer {
             let pix: Vec<Option<(f64, f64)>> = piece.iter().map(|&p| mapper.map(p)).collect();
             let runs = clip_polyline(&pix, mapper.rect);
             line_ops(&runs, series.style, series.role, colour, &mut ops);
+            if series.role == SeriesRole::Jump {
+                arrow_heads(&runs, colour, &mut ops);
+            }
         }
     }
     Layer {
