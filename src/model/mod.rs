@@ -7,6 +7,7 @@
 pub mod file;
 pub mod mount;
 pub mod poly;
+pub mod random;
 pub mod reference;
 pub mod system;
 pub mod table;
