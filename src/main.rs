@@ -37,6 +37,9 @@ enum Command {
     /// The whole paper: every figure and table, saved as one recording (out/paper.rrd) and as
     /// SVG, PNG, CSV, JSON and markdown in out/.
     Paper(commands::run::PaperArgs),
+    /// A design study: one model varied over named fields (a grid for several), every case solved
+    /// like `sweep` (force, X_max, maxima with modes, turning points, agreement with the level set).
+    Study(commands::study::StudyArgs),
     /// Measure the speed figures: one system-B sweep, its level set, the whole paper; peak memory.
     Bench(commands::bench::BenchArgs),
 }
@@ -49,6 +52,7 @@ fn main() -> ExitCode {
         Command::Estimate(args) => commands::estimate::run(args),
         Command::Run(args) => commands::run::run(args),
         Command::Paper(args) => commands::run::paper(args),
+        Command::Study(args) => commands::study::run(args),
         Command::Bench(args) => commands::bench::run(args),
     };
     if let Some(e) = commands::stdout_error() {

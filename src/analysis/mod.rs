@@ -5,6 +5,7 @@
 
 pub mod isolated;
 pub mod report;
+pub mod study;
 
 pub use isolated::{validate_isolated_branches, BranchNote};
 

@@ -21,6 +21,9 @@ pub struct BenchArgs {
     /// Repetitions of the whole-paper measurements.
     #[arg(long, default_value_t = 3)]
     pub paper_repeat: usize,
+    /// Only the 1000-case study.
+    #[arg(long)]
+    pub study_only: bool,
 }
 
 fn median(mut v: Vec<Duration>) -> Duration {
@@ -43,7 +46,11 @@ pub fn peak_memory_mib() -> Option<f64> {
 pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
     let repeat = args.repeat.max(1);
     outln!("mountfrf bench ({} threads available)", std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if args.study_only {
+        return bench_study().map(|()| 0);
+    }
     bench_one_case(repeat)?;
+    bench_study()?;
     let scenarios: Vec<Scenario> = mountfrf::app::paper::SCENARIOS
         .iter()
         .map(|(p, text)| Scenario::from_toml_str(text, Path::new(p)).expect("shipped scenarios parse"))
@@ -82,6 +89,50 @@ fn bench_one_case(repeat: usize) -> Result<(), Failure> {
     outln!("  continuation sweep: median {:.3} ms (best {:.3} ms) over {repeat} runs; {points} points, {:.2} us per point  [target <= 2 ms]", ms(m), ms(best), ms(m) * 1e3 / points as f64);
     bench_level_set(&system, inverse.force, repeat);
     outln!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
+    Ok(())
+}
+
+/// A 1000-case system-B study at a given force (engine mass times chassis stiffness, 40 x 25),
+/// 0.5-50 Hz, on all cores, with the cheap check of every case (`--check residual`); then 100
+/// cases with the full level-set check (`--check level-set`), whose grid costs most of a case.
+fn bench_study() -> Result<(), Failure> {
+    use mountfrf::analysis::report::Forcing;
+    use mountfrf::analysis::study::{Check, Study, StudyBase, Vary};
+    let threads = rayon::current_num_threads();
+    outln!("\nstudies of system B (F = 200 N, engine mass x chassis stiffness, 0.5-50 Hz) on {threads} threads:");
+    let runs = [
+        (Check::Residual, "m_e_kg=100:160:40", "residual ", true),
+        (Check::LevelSet, "m_e_kg=100:160:4", "level-set", false),
+    ];
+    for (check, m_e, name, target) in runs {
+        let vary = [m_e, "k_c_n_per_m=15e3:25e3:25"];
+        let vary = vary.iter().map(|v| Vary::parse(v)).collect::<Result<Vec<_>, _>>().map_err(anyhow::Error::from)?;
+        let base = StudyBase {
+            system: mountfrf::model::system::SystemKind::B,
+            table: mountfrf::model::table::paper_table(mountfrf::model::table::MountKind::InertiaTrack),
+            table_name: "data/inertia_track.toml".into(),
+            order: 3,
+            force_on: ForceOn::Engine,
+            bodies: Default::default(),
+            forcing: Forcing::ForceN(200.0),
+            settings: ContinuationSettings::default(),
+            check,
+        };
+        let study = Study::new(base, vary).map_err(anyhow::Error::from)?;
+        let t = Instant::now();
+        let r = study.run(&|_| {});
+        let elapsed = t.elapsed();
+        let ok =
+            r.cases.iter().filter(|c| c.completed && c.agreement.as_ref().is_some_and(|a| a.within_tolerance)).count();
+        let n = r.cases.len();
+        outln!(
+            "  {n:>4} cases, check {name}: {:.0} ms ({:.2} ms per case per thread; {:.1} s per 1000 cases), {ok} complete and checked{}",
+            ms(elapsed),
+            ms(elapsed) * threads as f64 / n as f64,
+            elapsed.as_secs_f64() * 1000.0 / n as f64,
+            if target { "  [target: 1000 cases <= 2000 ms]" } else { "" }
+        );
+    }
     Ok(())
 }
 

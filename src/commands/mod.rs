@@ -22,6 +22,7 @@ pub mod bench;
 pub mod estimate;
 pub mod fit;
 pub mod run;
+pub mod study;
 pub mod sweep;
 
 use clap::ValueEnum;

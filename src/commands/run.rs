@@ -88,7 +88,10 @@ fn viewer_reachable(url: &str) -> bool {
 }
 
 /// Opens the recording as asked; a viewer that is not there falls back to a saved file.
-fn open_recording(out: &OutputArgs, default_name: &str) -> Result<(rerun::RecordingStream, String), Failure> {
+pub(super) fn open_recording(
+    out: &OutputArgs,
+    default_name: &str,
+) -> Result<(rerun::RecordingStream, String), Failure> {
     let builder = || rerun::RecordingStreamBuilder::new("mountfrf");
     let save_to = |path: &Path| -> Result<(rerun::RecordingStream, String), Failure> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

@@ -21,41 +21,49 @@ pub enum ForceOnArg {
     Chassis,
 }
 
+/// The model and forcing flags `sweep` and `study` share.
 #[derive(clap::Args)]
 #[command(group(clap::ArgGroup::new("level").required(true).args(["x_max", "force"])))]
-pub struct SweepArgs {
+pub struct SystemFlags {
     /// Quarter-vehicle model of Fig. 1: a (engine on a rigid base) or b (engine-mount-chassis).
     #[arg(long, value_enum)]
-    system: SystemArg,
+    pub system: SystemArg,
     #[arg(long, value_enum, default_value = "inertia-track")]
-    mount: MountArg,
+    pub mount: MountArg,
     /// Polynomial order of k_u(X) (the free decoupler fits all its parameters with this order).
     #[arg(long, default_value_t = 3)]
-    order: usize,
+    pub order: usize,
     /// Where the force F cos wt acts (system A: always the engine).
     #[arg(long, value_enum, default_value = "engine")]
-    force_on: ForceOnArg,
+    pub force_on: ForceOnArg,
     /// Target largest mount amplitude on the connected branch, mm p-p (the force is solved for).
     #[arg(long)]
-    x_max: Option<f64>,
+    pub x_max: Option<f64>,
     /// Force amplitude, N (0-p).
     #[arg(long)]
-    force: Option<f64>,
+    pub force: Option<f64>,
     /// Start of the sweep, Hz (a start above --to sweeps downward).
     #[arg(long, default_value_t = 0.5)]
-    from: f64,
+    pub from: f64,
     /// End of the sweep, Hz.
     #[arg(long, default_value_t = 50.0)]
-    to: f64,
+    pub to: f64,
     /// A mount table of your own (TOML, as written by `mountfrf estimate`).
     #[arg(long)]
-    table: Option<PathBuf>,
+    pub table: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub struct SweepArgs {
+    #[command(flatten)]
+    pub flags: SystemFlags,
     /// Write the full result as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
 }
 
-pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
+pub fn run(sweep_args: &SweepArgs) -> Result<u8, Failure> {
+    let args = &sweep_args.flags;
     let kind = args.mount.into();
     let (table, name) = load_table(kind, args.table.as_deref())?;
     let mount = build_mount(&table, args.order, &name)?;
@@ -87,7 +95,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     print_summary(r, started.elapsed());
     print_maxima(r);
     print_branches(r);
-    if let Some(path) = &args.json {
+    if let Some(path) = &sweep_args.json {
         let text = serde_json::to_string_pretty(&r)?;
         std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         outln!("  wrote {}", path.display());
@@ -114,7 +122,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
 }
 
 /// The system and where the force acts; system A has no chassis to push on.
-fn placement(args: &SweepArgs) -> Result<(SystemKind, ForceOn), Failure> {
+pub fn placement(args: &SystemFlags) -> Result<(SystemKind, ForceOn), Failure> {
     let system_kind = match args.system {
         SystemArg::A => SystemKind::A,
         SystemArg::B => SystemKind::B,
@@ -129,7 +137,7 @@ fn placement(args: &SweepArgs) -> Result<(SystemKind, ForceOn), Failure> {
     Ok((system_kind, force_on))
 }
 
-fn check_band(args: &SweepArgs) -> Result<(), Failure> {
+pub fn check_band(args: &SystemFlags) -> Result<(), Failure> {
     for (flag, v) in [("--from", args.from), ("--to", args.to)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(bad_input(anyhow::anyhow!("{flag} {v}: frequencies must be positive, in Hz")));
@@ -141,7 +149,7 @@ fn check_band(args: &SweepArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-fn forcing(args: &SweepArgs) -> Result<Forcing, Failure> {
+pub fn forcing(args: &SystemFlags) -> Result<Forcing, Failure> {
     Ok(match (args.x_max, args.force) {
         (Some(x), None) if x.is_finite() && x > 0.0 => Forcing::XMaxPpMm(x),
         (None, Some(f)) if f.is_finite() && f > 0.0 => Forcing::ForceN(f),
@@ -153,7 +161,7 @@ fn forcing(args: &SweepArgs) -> Result<Forcing, Failure> {
 
 /// A target where the fit is non-physical is the input's fault, as in a scenario; one that no
 /// force reaches for other reasons is found out only by solving (exit code 3).
-fn check_target(system: &System, args: &SweepArgs) -> Result<(), Failure> {
+pub fn check_target(system: &System, args: &SystemFlags) -> Result<(), Failure> {
     let Some(x) = args.x_max else { return Ok(()) };
     if let Some((name, _)) = system.violated_constraint(x * 1e-3) {
         let limit = system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);

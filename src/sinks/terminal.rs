@@ -120,3 +120,69 @@ impl RunObserver for TerminalProgress {
         });
     }
 }
+
+/// Progress of a study on stderr: cases done / total, rate and time left. Called from every
+/// worker thread; on a terminal one line is rewritten at most every 0.1 s, in a log a line is
+/// written every 2 s.
+pub struct StudyProgress {
+    total: usize,
+    quiet: bool,
+    tty: bool,
+    started: Instant,
+    last: std::sync::Mutex<Option<Instant>>,
+}
+
+impl StudyProgress {
+    pub fn new(total: usize, quiet: bool) -> Self {
+        use std::io::IsTerminal;
+        StudyProgress {
+            total,
+            quiet,
+            tty: std::io::stderr().is_terminal(),
+            started: Instant::now(),
+            last: std::sync::Mutex::new(None),
+        }
+    }
+
+    /// `412/1000 cases, 530 cases/s, 1.1 s left`
+    pub fn line(&self, done: usize) -> String {
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let rate = done as f64 / elapsed.max(1e-9);
+        let left = (self.total - done.min(self.total)) as f64 / rate.max(1e-9);
+        format!("  study: {done}/{} cases, {rate:.0} cases/s, {left:.1} s left", self.total)
+    }
+
+    /// `done` cases finished (any thread).
+    pub fn done(&self, done: usize) {
+        if self.quiet {
+            return;
+        }
+        let every = if self.tty { 0.1 } else { 2.0 };
+        let mut last = self.last.lock().unwrap_or_else(|e| e.into_inner());
+        if last.is_some_and(|t| t.elapsed().as_secs_f64() < every) && done < self.total {
+            return;
+        }
+        *last = Some(Instant::now());
+        let mut err = std::io::stderr().lock();
+        let _ =
+            if self.tty { write!(err, "\r{}\x1b[K", self.line(done)) } else { writeln!(err, "{}", self.line(done)) };
+    }
+
+    /// Ends the progress line with the total time.
+    pub fn finish(&self) {
+        if self.quiet {
+            return;
+        }
+        let mut err = std::io::stderr().lock();
+        if self.tty {
+            let _ = write!(err, "\r\x1b[K");
+        }
+        let _ = writeln!(
+            err,
+            "  study: {} cases in {:.2} s ({:.0} cases/s)",
+            self.total,
+            self.started.elapsed().as_secs_f64(),
+            self.total as f64 / self.started.elapsed().as_secs_f64().max(1e-9)
+        );
+    }
+}

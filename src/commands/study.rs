@@ -1,0 +1,163 @@
+//! `mountfrf study`: one model varied over named fields (`--vary m_e_kg=100:160:7`, several for
+//! a grid), every case solved like `sweep`, a table on the terminal, progress on stderr and
+//! everything as JSON.
+
+use super::sweep::{check_band, check_target, forcing, placement, SystemFlags};
+use super::{bad_input, build_mount, load_table, Failure};
+use mountfrf::analysis::study::{Check, Study, StudyBase, StudyCase, StudyResult, Vary};
+use mountfrf::model::system::{quarter_vehicle, Bodies};
+use mountfrf::sinks::terminal::StudyProgress;
+use mountfrf::solve::continuation::ContinuationSettings;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum CheckArg {
+    /// The full check of `sweep`: the level set on its grid, vertex by vertex.
+    LevelSet,
+    /// Only |G - F| / F at the continuation points (no grid): about ten times cheaper.
+    Residual,
+}
+
+#[derive(clap::Args)]
+pub struct StudyArgs {
+    #[command(flatten)]
+    pub flags: SystemFlags,
+    /// A varied field and its values: FIELD=v1,v2,... | FIELD=FROM:TO:STEPS | FIELD=log:FROM:TO:STEPS.
+    /// Fields: m_e_kg, m_c_kg, k_c_n_per_m, c_c_n_s_per_m, x_max_pp_mm (with --x-max), force_n
+    /// (with --force), a mount coefficient such as k_u.a1 (table units of X in mm), or a table
+    /// entry such as table.k_u_n_per_mm[2]. Several --vary make a grid.
+    #[arg(long, required = true, value_name = "FIELD=VALUES")]
+    pub vary: Vec<String>,
+    /// How each case is checked against the level set.
+    #[arg(long, value_enum, default_value = "level-set")]
+    pub check: CheckArg,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Write every case as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// No progress on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// The study the flags describe, checked; errors name the flag and value.
+pub fn build_study(args: &StudyArgs) -> Result<Study, Failure> {
+    let f = &args.flags;
+    let kind = f.mount.into();
+    let (table, table_name) = load_table(kind, f.table.as_deref())?;
+    let mount = build_mount(&table, f.order, &table_name)?;
+    let (system, force_on) = placement(f)?;
+    check_band(f)?;
+    let forcing = forcing(f)?;
+    check_target(&quarter_vehicle(system, &mount, &Bodies::default(), force_on), f)?;
+    let vary = args
+        .vary
+        .iter()
+        .map(|v| Vary::parse(v).map_err(|e| bad_input(anyhow::anyhow!("--vary {e}"))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let base = StudyBase {
+        system,
+        table,
+        table_name,
+        order: f.order,
+        force_on,
+        bodies: Bodies::default(),
+        forcing,
+        settings: ContinuationSettings { freq_from_hz: f.from, freq_to_hz: f.to, ..Default::default() },
+        check: match args.check {
+            CheckArg::LevelSet => Check::LevelSet,
+            CheckArg::Residual => Check::Residual,
+        },
+    };
+    Study::new(base, vary).map_err(|e| bad_input(anyhow::anyhow!("--vary {e}")))
+}
+
+pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
+    let study = build_study(args)?;
+    if args.threads == Some(0) {
+        return Err(bad_input(anyhow::anyhow!("--threads 0: give at least one thread")));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start the worker threads: {e}"))?;
+    let progress = StudyProgress::new(study.len(), args.quiet);
+    let result = pool.install(|| study.run(&|done| progress.done(done)));
+    progress.finish();
+    print_table(&study, &result);
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&result)?;
+        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        outln!("  wrote {}", path.display());
+    }
+    Ok(exit_code(&result))
+}
+
+/// 3 when a case has no complete result, 5 when one fails its check, else 0.
+fn exit_code(r: &StudyResult) -> u8 {
+    let incomplete = r.cases.iter().filter(|c| c.error.is_some() || !c.completed).count();
+    let unchecked = r.cases.iter().filter(|c| !c.agreement.as_ref().is_some_and(|a| a.within_tolerance)).count();
+    if incomplete > 0 {
+        eprintln!("{incomplete} of {} cases have no complete result (see the table)", r.cases.len());
+        3
+    } else if unchecked > 0 {
+        eprintln!("{unchecked} of {} cases failed their check against the level set", r.cases.len());
+        5
+    } else {
+        0
+    }
+}
+
+/// One line per case (the first and last 15 of a long study), the varied values first.
+fn print_table(study: &Study, r: &StudyResult) {
+    let head: Vec<String> = study.vary.iter().map(|v| format!("{:>12}", v.name)).collect();
+    outln!("{}", study.base.table_name);
+    outln!(
+        "{}  {:>10}  {:>9}  maxima of X (Hz: mm p-p, mode)  turning points  check",
+        head.join(" "),
+        "F (N)",
+        "X_max"
+    );
+    let n = r.cases.len();
+    for c in &r.cases {
+        if n > 30 && c.index == 15 {
+            outln!("  ... {} more cases (all in --json)", n - 30);
+        }
+        if n > 30 && (15..n - 15).contains(&c.index) {
+            continue;
+        }
+        outln!("{}", case_line(c));
+    }
+}
+
+fn case_line(c: &StudyCase) -> String {
+    let values: Vec<String> =
+        c.values.values().map(|v| format!("{:>12}", v.as_f64().map_or("?".into(), |x| x.to_string()))).collect();
+    if let Some(e) = &c.error {
+        return format!("{}  no result: {e}", values.join(" "));
+    }
+    let maxima: Vec<String> = c
+        .maxima
+        .iter()
+        .map(|m| format!("{:.3}: {:.4} ({})", m.freq_hz, m.x_pp_mm, m.mode.map_or("-".into(), |k| k.to_string())))
+        .collect();
+    let check = match &c.agreement {
+        Some(a) if a.within_tolerance => {
+            format!("ok ({:.0e})", a.max_level_residual.max(a.max_relative_x_difference.max(0.0)))
+        }
+        Some(_) => "OUTSIDE".to_string(),
+        None => "no level-set branch".to_string(),
+    };
+    format!(
+        "{}  {:>10.4}  {:>9.4}  {}  {}  {}{}",
+        values.join(" "),
+        c.force_n,
+        c.x_max_pp_mm,
+        maxima.join(", "),
+        c.turning_points.len(),
+        check,
+        if c.completed { String::new() } else { format!("  ({})", c.stop) }
+    )
+}

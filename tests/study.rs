@@ -1,0 +1,160 @@
+//! Design studies: the engine mode softens with a heavier engine, a one-value study is the plain
+//! sweep, malformed fields say what is wrong, and the thread count does not change the result.
+
+use mountfrf::analysis::report::{analyse, Forcing};
+use mountfrf::analysis::study::{Check, Study, StudyBase, StudyError, Vary};
+use mountfrf::model::system::{Bodies, ForceOn, SystemKind};
+use mountfrf::model::table::{paper_table, MountKind};
+use mountfrf::solve::continuation::ContinuationSettings;
+
+fn base(forcing: Forcing, check: Check) -> StudyBase {
+    StudyBase {
+        system: SystemKind::B,
+        table: paper_table(MountKind::InertiaTrack),
+        table_name: "data/inertia_track.toml".into(),
+        order: 3,
+        force_on: ForceOn::Engine,
+        bodies: Bodies::default(),
+        forcing,
+        settings: ContinuationSettings::default(),
+        check,
+    }
+}
+
+fn study(forcing: Forcing, check: Check, vary: &[&str]) -> Result<Study, StudyError> {
+    let vary = vary.iter().map(|v| Vary::parse(v)).collect::<Result<Vec<_>, _>>()?;
+    Study::new(base(forcing, check), vary)
+}
+
+#[test]
+fn a_heavier_engine_lowers_the_engine_mode_peak() {
+    // At a small fixed force: the mount softens with amplitude, and at larger forces the lighter
+    // engine's larger amplitude (softer mount) outweighs its smaller mass.
+    let s = study(Forcing::ForceN(60.0), Check::LevelSet, &["m_e_kg=100:160:7"]).unwrap();
+    let r = s.run(&|_| {});
+    // The engine bouncing on the mount is the highest mode of system B.
+    let peaks: Vec<f64> = r
+        .cases
+        .iter()
+        .map(|c| {
+            assert!(c.error.is_none() && c.completed, "{c:?}");
+            assert!(c.agreement.as_ref().is_some_and(|a| a.within_tolerance), "{:?}", c.agreement);
+            c.maxima.iter().map(|m| m.freq_hz).fold(0.0, f64::max)
+        })
+        .collect();
+    eprintln!("engine mode peak frequencies (Hz) for m_e = 100..160 kg: {peaks:?}");
+    assert!(peaks.windows(2).all(|w| w[1] < w[0]), "{peaks:?}");
+    // Less than sqrt(100/160) = 0.79: the mount's dynamic stiffness rises with frequency.
+    assert!(peaks[6] / peaks[0] < 0.98 && peaks[6] / peaks[0] > 0.79, "{peaks:?}");
+}
+
+#[test]
+fn a_one_value_study_is_the_plain_sweep() {
+    for forcing in [Forcing::XMaxPpMm(1.5), Forcing::ForceN(282.79)] {
+        let s = study(forcing, Check::LevelSet, &["m_e_kg=120"]).unwrap();
+        let r = s.run(&|_| {});
+        let case = serde_json::to_value(&r.cases[0]).unwrap();
+        let system = mountfrf::model::reference::system_b(3, ForceOn::Engine);
+        let plain = analyse(&system, forcing, &ContinuationSettings::default(), None, serde_json::Value::Null).unwrap();
+        let plain = serde_json::to_value(&plain.report).unwrap();
+        for key in ["force_n", "x_max_pp_mm", "x_max_freq_hz", "maxima", "turning_points", "agreement"] {
+            assert_eq!(case[key], plain[key], "{forcing:?}: {key}");
+        }
+        assert_eq!(case["values"], serde_json::json!({"m_e_kg": 120.0}));
+    }
+}
+
+#[test]
+fn malformed_study_fields_get_clear_errors() {
+    let f = Forcing::ForceN(282.79);
+    let msg = |forcing, v: &[&str]| study(forcing, Check::Residual, v).unwrap_err().to_string();
+    for (forcing, vary, needle) in [
+        (f, vec!["m_x_kg=1:2:3"], "unknown field `m_x_kg`"),
+        (f, vec!["m_e_kg=100:160:0"], "zero steps"),
+        (f, vec!["m_e_kg=-5,100"], "a mass must be positive"),
+        (f, vec!["x_max_pp_mm=1,2"], "the force is given"),
+        (Forcing::XMaxPpMm(1.5), vec!["force_n=1,2"], "X_max is the target"),
+        (f, vec!["m_e_kg=100", "m_e_kg=120"], "varied twice"),
+        (f, vec!["k_r.a1=1"], "coefficients a0 to a0"),
+        (f, vec!["c_de.a0=1"], "no c_de"),
+        (f, vec!["table.k_u_n_per_mm[9]=1"], "index 0 to"),
+        (f, vec!["table.k_u_n_per_mm[0]=-1"], "not physical"),
+    ] {
+        let m = msg(forcing, &vary);
+        assert!(m.contains(needle), "{vary:?}: {m}");
+    }
+}
+
+#[test]
+fn one_thread_and_many_give_the_same_json() {
+    let s = study(Forcing::ForceN(282.79), Check::LevelSet, &["m_e_kg=100:160:4", "k_u.a1=-700:-600:3"]).unwrap();
+    assert_eq!(s.len(), 12);
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| s.run(&|_| {}));
+    let many = rayon::ThreadPoolBuilder::new().build().unwrap().install(|| s.run(&|_| {}));
+    let (a, b) = (serde_json::to_string(&one).unwrap(), serde_json::to_string(&many).unwrap());
+    assert_eq!(a, b);
+    assert_eq!(
+        one.cases[4].values,
+        serde_json::from_str::<serde_json::Map<_, _>>(r#"{"m_e_kg":120.0,"k_u.a1":-650.0}"#).unwrap()
+    );
+}
+
+#[test]
+fn mount_coefficients_and_table_entries_change_the_response() {
+    let s = study(Forcing::ForceN(282.79), Check::Residual, &["table.k_u_n_per_mm[0]=700,760"]).unwrap();
+    let r = s.run(&|_| {});
+    assert!(r.cases.iter().all(|c| c.error.is_none() && c.agreement.as_ref().unwrap().within_tolerance));
+    assert_ne!(r.cases[0].x_max_pp_mm, r.cases[1].x_max_pp_mm);
+}
+
+fn mountfrf(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_mountfrf")).args(args).output().unwrap()
+}
+
+#[test]
+fn the_cli_names_the_flag_and_value_of_a_malformed_vary() {
+    for (vary, needle) in [
+        ("m_q_kg=1:2:3", "unknown field `m_q_kg`"),
+        ("m_e_kg=100:160:0", "zero steps"),
+        ("m_e_kg=1:x:3", "TO `x` is not a number"),
+        ("m_c_kg=-270", "a mass must be positive"),
+        ("x_max_pp_mm=1,2", "the force is given"),
+    ] {
+        let out = mountfrf(&["study", "--system", "b", "--force", "282.79", "--vary", vary, "--quiet"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{vary}: {err}");
+        assert!(err.contains(&format!("--vary `{vary}`")) && err.contains(needle), "{vary}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn the_cli_writes_every_case_as_json() {
+    let path = std::env::temp_dir().join(format!("mountfrf-study-{}.json", std::process::id()));
+    let out = mountfrf(&[
+        "study",
+        "--system",
+        "b",
+        "--force",
+        "60",
+        "--vary",
+        "m_e_kg=100,160",
+        "--vary",
+        "k_c_n_per_m=log:1e4:4e4:2",
+        "--json",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("4/4 cases"));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 4);
+    assert_eq!(cases[1]["values"], serde_json::json!({"m_e_kg": 100.0, "k_c_n_per_m": 4e4}));
+    for c in cases {
+        for key in ["force_n", "x_max_pp_mm", "maxima", "turning_points", "agreement"] {
+            assert!(!c[key].is_null(), "{key}: {c}");
+        }
+        assert!(c["maxima"][0]["freq_hz"].is_f64() && c["maxima"][0]["mode"].is_u64());
+    }
+    let _ = std::fs::remove_file(path);
+}
