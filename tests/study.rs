@@ -158,3 +158,37 @@ fn the_cli_writes_every_case_as_json() {
     }
     let _ = std::fs::remove_file(path);
 }
+
+#[test]
+fn the_cli_draws_the_family_with_a_colour_bar_and_records_the_study() {
+    let dir = std::env::temp_dir().join(format!("mountfrf-study-fig-{}", std::process::id()));
+    let rrd = dir.join("study.rrd");
+    let out = mountfrf(&[
+        "study",
+        "--system",
+        "b",
+        "--force",
+        "60",
+        "--vary",
+        "m_e_kg=100:160:7",
+        "--check",
+        "residual",
+        "--quiet",
+        "--figures",
+        dir.to_str().unwrap(),
+        "--save",
+        rrd.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let svg = std::fs::read_to_string(dir.join("study.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    assert!(doc.descendants().any(|n| n.has_tag_name("linearGradient")), "a colour bar");
+    let strokes: std::collections::BTreeSet<&str> =
+        doc.descendants().filter(|n| n.has_tag_name("polyline")).filter_map(|n| n.attribute("stroke")).collect();
+    assert!(strokes.len() >= 7 + 3, "one colour per case and per mode: {strokes:?}");
+    assert!(svg.contains("peak frequency (Hz)") && svg.contains("m_e_kg"));
+    let png = std::fs::read(dir.join("study.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000);
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -4,7 +4,9 @@
 
 use super::sweep::{check_band, check_target, forcing, placement, SystemFlags};
 use super::{bad_input, build_mount, load_table, Failure};
+use mountfrf::analysis::report::Forcing;
 use mountfrf::analysis::study::{Check, Study, StudyBase, StudyCase, StudyResult, Vary};
+use mountfrf::figure::study::StudyFigure;
 use mountfrf::model::system::{quarter_vehicle, Bodies};
 use mountfrf::sinks::terminal::StudyProgress;
 use mountfrf::solve::continuation::ContinuationSettings;
@@ -40,6 +42,20 @@ pub struct StudyArgs {
     /// No progress on stderr.
     #[arg(long)]
     pub quiet: bool,
+    /// Write the study's figure here as study.svg and study.png (the family of curves coloured
+    /// along the first varied field, and the maxima against it).
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+    /// Save a Rerun recording of the study (timeline `study_step`, one case per step).
+    #[arg(long, value_name = "FILE.rrd", conflicts_with_all = ["connect", "spawn"])]
+    pub save: Option<PathBuf>,
+    /// Stream the recording to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
+    /// (also saved to study.rrd).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::run::DEFAULT_URL, conflicts_with = "spawn")]
+    pub connect: Option<String>,
+    /// Start a Rerun viewer and stream the recording to it (also saved to study.rrd).
+    #[arg(long)]
+    pub spawn: bool,
 }
 
 /// The study the flags describe, checked; errors name the flag and value.
@@ -92,7 +108,58 @@ pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
         std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         outln!("  wrote {}", path.display());
     }
+    write_outputs(args, &study, &result)?;
     Ok(exit_code(&result))
+}
+
+/// The figure files and the recording, where asked for.
+fn write_outputs(args: &StudyArgs, study: &Study, result: &StudyResult) -> Result<(), Failure> {
+    let fig = StudyFigure::new("study", &format!("Study: {}", study.base.table_name), result);
+    let fig = StudyFigure { title: title_of(study), ..fig };
+    if let Some(dir) = &args.figures {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| bad_input(anyhow::anyhow!("--figures {}: cannot create the folder: {e}", dir.display())))?;
+        for p in mountfrf::sinks::files::study_plot::write_files(&fig, dir)? {
+            outln!("  wrote {}", p.display());
+        }
+    }
+    if args.save.is_none() && args.connect.is_none() && !args.spawn {
+        return Ok(());
+    }
+    let out = super::run::OutputArgs {
+        out: args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
+        save: args.save.clone(),
+        connect: args.connect.clone(),
+        spawn: args.spawn,
+        no_files: true,
+        quiet: args.quiet,
+        report_memory: false,
+        open_tab: None,
+    };
+    let (rec, destination) = super::run::open_recording(&out, "study")?;
+    mountfrf::sinks::study_recording::record_study(&rec, &fig, result)
+        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    outln!("  recording {destination}");
+    Ok(())
+}
+
+/// `System B, inertia track n = 3, F = 200 N: m_e_kg 100 to 160 (7 values)`
+fn title_of(study: &Study) -> String {
+    let b = &study.base;
+    let forcing = match b.forcing {
+        Forcing::ForceN(f) => format!("F = {f} N"),
+        Forcing::XMaxPpMm(x) => format!("X_max = {x} mm p-p"),
+    };
+    let varied: Vec<String> = study
+        .vary
+        .iter()
+        .map(|v| {
+            let (lo, hi) = (v.values.first().copied().unwrap_or(0.0), v.values.last().copied().unwrap_or(0.0));
+            format!("{} {lo} to {hi} ({} values)", v.name, v.values.len())
+        })
+        .collect();
+    format!("System {:?}, {} n = {}, {}: {}", b.system, b.table.mount.label(), b.order, forcing, varied.join(" x "))
 }
 
 /// 3 when a case has no complete result, 5 when one fails its check, else 0.

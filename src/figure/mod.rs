@@ -6,10 +6,11 @@
 use serde::Serialize;
 
 pub mod observer;
+pub mod study;
 pub mod style;
 
 pub use observer::{FigureStart, NoRunObserver, RunObserver};
-pub use style::{colour, LineStyle, PALETTE};
+pub use style::{colour, colour_along, LineStyle, PALETTE};
 
 /// What a series is, so that sinks can draw it distinctly.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

@@ -7,6 +7,8 @@ pub mod blueprint;
 pub mod files;
 #[cfg(feature = "recording")]
 pub mod recording;
+#[cfg(feature = "recording")]
+pub mod study_recording;
 pub mod terminal;
 
 /// An entity-path-safe name: letters, digits and `_`.

@@ -3,3 +3,4 @@
 
 pub mod export;
 pub mod plot;
+pub mod study_plot;

@@ -1587,3 +1587,23 @@ mod tests {
         assert!(e[0].dot && e[1].dot && !e[2].dot);
     }
 }
+
+/// Any SVG document of the given size as PNG file contents, rendered like the figures (resvg,
+/// the bundled font, opaque white); `path_for_errors` names the file in errors.
+pub fn svg_to_png_bytes(svg: &str, (w, h): (u32, u32), path_for_errors: &Path) -> Result<Vec<u8>, PlotError> {
+    let err = |m: String| PlotError::Encode { path: path_for_errors.to_path_buf(), message: m };
+    let tree = resvg::usvg::Tree::from_str(svg, font_options()).map_err(|e| err(e.to_string()))?;
+    let mut pixmap = resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| err(format!("bad image size {w}x{h}")))?;
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    resvg::render(&tree, resvg::tiny_skia::Transform::default(), &mut pixmap.as_mut());
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Rgba);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut writer = enc.write_header().map_err(|e| err(e.to_string()))?;
+        writer.write_image_data(pixmap.data()).map_err(|e| err(e.to_string()))?;
+        writer.finish().map_err(|e| err(e.to_string()))?;
+    }
+    Ok(out)
+}

@@ -1,0 +1,114 @@
+//! A study as plain data for every sink: the family of mount-amplitude curves, each with its
+//! position along the parameter (for the colour), and every case's maxima against the varied
+//! value, one series per mode (and per combination of the other varied fields of a grid).
+
+use crate::analysis::study::StudyResult;
+use serde::Serialize;
+
+/// One case's curve.
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyCurve {
+    pub index: usize,
+    /// The value of the colour parameter (the first varied field).
+    pub value: f64,
+    /// Position along the colour bar, 0 to 1 (log-spaced values on a log scale).
+    pub t: f64,
+    /// `X` (mm p-p) against frequency (Hz), in pieces that run one way in frequency.
+    pub pieces: Vec<Vec<[f64; 2]>>,
+    /// Maxima of `X`: `[freq_hz, x_pp_mm]`.
+    pub maxima: Vec<[f64; 2]>,
+    /// `m_e_kg = 120, k_c_n_per_m = 20000`
+    pub label: String,
+}
+
+/// Maxima of one mode against the parameter: `[value, freq_hz, x_pp_mm]`.
+#[derive(Clone, Debug, Serialize)]
+pub struct MaximaSeries {
+    pub mode: Option<usize>,
+    /// The other varied fields of a grid (`k_c_n_per_m = 20000`), empty for one field.
+    pub others: String,
+    pub points: Vec<[f64; 3]>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyFigure {
+    pub id: String,
+    pub title: String,
+    /// The colour and abscissa parameter: the first varied field.
+    pub parameter: String,
+    pub value_range: [f64; 2],
+    /// The values are log-spaced (colour bar and abscissa on a log scale).
+    pub log: bool,
+    pub freq_range_hz: [f64; 2],
+    pub x_range_pp_mm: [f64; 2],
+    pub curves: Vec<StudyCurve>,
+    pub maxima: Vec<MaximaSeries>,
+}
+
+impl StudyFigure {
+    /// The figure of a solved study; `title` names the model.
+    pub fn new(id: &str, title: &str, r: &StudyResult) -> StudyFigure {
+        let first = &r.vary[0];
+        let (lo, hi) = first.values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| (a.0.min(v), a.1.max(v)));
+        let log = lo > 0.0 && first.values.len() > 2 && is_log_spaced(&first.values);
+        let t_of = |v: f64| {
+            if hi <= lo {
+                0.5
+            } else if log {
+                (v / lo).ln() / (hi / lo).ln()
+            } else {
+                (v - lo) / (hi - lo)
+            }
+        };
+        let mut curves = Vec::new();
+        let mut maxima: Vec<MaximaSeries> = Vec::new();
+        let (mut f_lo, mut f_hi, mut x_hi) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+        for c in r.cases.iter().filter(|c| c.error.is_none()) {
+            let value = c.values.get(&first.name).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+            for p in &c.curve {
+                (f_lo, f_hi, x_hi) = (f_lo.min(p[0]), f_hi.max(p[0]), x_hi.max(p[1]));
+            }
+            let label: Vec<String> = c.values.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            let others: Vec<String> = c.values.iter().skip(1).map(|(k, v)| format!("{k} = {v}")).collect();
+            let others = others.join(", ");
+            curves.push(StudyCurve {
+                index: c.index,
+                value,
+                t: t_of(value),
+                pieces: super::monotone_pieces(&c.curve),
+                maxima: c.maxima.iter().map(|m| [m.freq_hz, m.x_pp_mm]).collect(),
+                label: label.join(", "),
+            });
+            for m in &c.maxima {
+                let point = [value, m.freq_hz, m.x_pp_mm];
+                match maxima.iter_mut().find(|s| s.mode == m.mode && s.others == others) {
+                    Some(s) => s.points.push(point),
+                    None => maxima.push(MaximaSeries { mode: m.mode, others: others.clone(), points: vec![point] }),
+                }
+            }
+        }
+        maxima.sort_by(|a, b| a.mode.cmp(&b.mode).then(a.others.cmp(&b.others)));
+        StudyFigure {
+            id: id.to_string(),
+            title: title.to_string(),
+            parameter: first.name.clone(),
+            value_range: [lo, hi],
+            log,
+            freq_range_hz: if f_lo < f_hi { [f_lo, f_hi] } else { [0.0, 1.0] },
+            x_range_pp_mm: [0.0, if x_hi > 0.0 { x_hi * 1.05 } else { 1.0 }],
+            curves,
+            maxima,
+        }
+    }
+}
+
+/// Equal ratios between neighbours (a `log:` range) rather than equal steps.
+fn is_log_spaced(values: &[f64]) -> bool {
+    let steps: Vec<f64> = values.windows(2).map(|w| w[1] - w[0]).collect();
+    let ratios: Vec<f64> = values.windows(2).map(|w| w[1] / w[0]).collect();
+    let spread = |v: &[f64]| {
+        let (a, b) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
+        (b - a).abs() / a.abs().max(1e-300)
+    };
+    spread(&ratios) < 1e-9 && spread(&steps) > 1e-6
+}
