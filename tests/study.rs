@@ -192,3 +192,11 @@ fn the_cli_draws_the_family_with_a_colour_bar_and_records_the_study() {
     assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn a_force_study_shares_one_level_set_grid_and_gets_the_same_cases() {
+    let s = study(Forcing::ForceN(100.0), Check::LevelSet, &["force_n=100:280:4"]).unwrap();
+    let shared = serde_json::to_value(s.run(&|_| {}).cases).unwrap();
+    let alone: Vec<_> = s.grid().iter().enumerate().map(|(i, v)| s.solve_case(i, v)).collect();
+    assert_eq!(shared, serde_json::to_value(alone).unwrap());
+}

@@ -94,18 +94,20 @@ fn bench_one_case(repeat: usize) -> Result<(), Failure> {
 
 /// A 1000-case system-B study at a given force (engine mass times chassis stiffness, 40 x 25),
 /// 0.5-50 Hz, on all cores, with the cheap check of every case (`--check residual`); then 100
-/// cases with the full level-set check (`--check level-set`), whose grid costs most of a case.
+/// cases with the full level-set check (`--check level-set`), whose grid costs most of a case;
+/// then 1000 forces with the full check, where one grid serves every case.
 fn bench_study() -> Result<(), Failure> {
     use mountfrf::analysis::report::Forcing;
     use mountfrf::analysis::study::{Check, Study, StudyBase, Vary};
     let threads = rayon::current_num_threads();
-    outln!("\nstudies of system B (F = 200 N, engine mass x chassis stiffness, 0.5-50 Hz) on {threads} threads:");
+    outln!("\nstudies of system B (inertia track n = 3, F = 200 N unless varied, 0.5-50 Hz) on {threads} threads:");
+    let grid = ["m_e_kg=100:160:40", "k_c_n_per_m=15e3:25e3:25"];
     let runs = [
-        (Check::Residual, "m_e_kg=100:160:40", "residual ", true),
-        (Check::LevelSet, "m_e_kg=100:160:4", "level-set", false),
+        (Check::Residual, grid.to_vec(), "m_e x k_c, check residual ", true),
+        (Check::LevelSet, vec!["m_e_kg=100:160:4", "k_c_n_per_m=15e3:25e3:25"], "m_e x k_c, check level-set", false),
+        (Check::LevelSet, vec!["force_n=100:250:200"], "force alone, check level-set (one grid)", false),
     ];
-    for (check, m_e, name, target) in runs {
-        let vary = [m_e, "k_c_n_per_m=15e3:25e3:25"];
+    for (check, vary, name, target) in runs {
         let vary = vary.iter().map(|v| Vary::parse(v)).collect::<Result<Vec<_>, _>>().map_err(anyhow::Error::from)?;
         let base = StudyBase {
             system: mountfrf::model::system::SystemKind::B,
@@ -126,7 +128,7 @@ fn bench_study() -> Result<(), Failure> {
             r.cases.iter().filter(|c| c.completed && c.agreement.as_ref().is_some_and(|a| a.within_tolerance)).count();
         let n = r.cases.len();
         outln!(
-            "  {n:>4} cases, check {name}: {:.0} ms ({:.2} ms per case per thread; {:.1} s per 1000 cases), {ok} complete and checked{}",
+            "  {n:>4} cases, {name}: {:.0} ms ({:.2} ms per case per thread; {:.1} s per 1000 cases), {ok} complete and checked{}",
             ms(elapsed),
             ms(elapsed) * threads as f64 / n as f64,
             elapsed.as_secs_f64() * 1000.0 / n as f64,

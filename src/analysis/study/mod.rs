@@ -18,7 +18,7 @@ use crate::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind}
 use crate::model::table::MountTable;
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::BranchKind;
+use crate::solve::levelset::{BranchKind, LevelGrid};
 use crate::solve::linear::level_function;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -194,11 +194,17 @@ impl Study {
     pub fn run(&self, progress: &(dyn Fn(usize) + Sync)) -> StudyResult {
         let grid = self.grid();
         let done = AtomicUsize::new(0);
+        // A study of the force or X_max alone keeps the system: one level-set grid serves all.
+        let shared = (self.base.check == Check::LevelSet
+            && self.vary.iter().all(|v| matches!(v.field, Field::Force | Field::XMax)))
+        .then(|| self.case_model(&grid[0]).ok())
+        .flatten()
+        .map(|(system, _)| level_grid_for(&system, &self.base.settings));
         let cases = grid
             .par_iter()
             .enumerate()
             .map(|(index, values)| {
-                let case = self.solve_case(index, values);
+                let case = self.solve_case_on(index, values, shared.as_ref());
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1);
                 case
             })
@@ -208,10 +214,15 @@ impl Study {
 
     /// One case, or a case that says why it has no result.
     pub fn solve_case(&self, index: usize, values: &[f64]) -> StudyCase {
+        self.solve_case_on(index, values, None)
+    }
+
+    /// [`Study::solve_case`] with the level-set grid of the case's system, where known.
+    fn solve_case_on(&self, index: usize, values: &[f64], grid: Option<&LevelGrid>) -> StudyCase {
         let named: Map<String, Value> =
             self.vary.iter().zip(values).map(|(v, &x)| (v.name.clone(), Value::from(x))).collect();
         let outcome = self.case_model(values).map_err(|e| e.to_string()).and_then(|(system, forcing)| {
-            solve(&system, forcing, &self.base.settings, self.base.check).map_err(|e| e.to_string())
+            solve(&system, forcing, &self.base.settings, self.base.check, grid).map_err(|e| e.to_string())
         });
         match outcome {
             Ok(mut case) => {
@@ -314,12 +325,14 @@ fn set_coefficient(mount: &mut QuasiLinearMount, parameter: &str, power: usize, 
     Ok(())
 }
 
-/// One case solved as `sweep` solves it (the same force, maxima, modes and agreement).
+/// One case solved as `sweep` solves it (the same force, maxima, modes and agreement); `grid`
+/// is the level-set grid of `system` over the band where it is already computed.
 pub fn solve(
     system: &System,
     forcing: Forcing,
     settings: &ContinuationSettings,
     check: Check,
+    grid: Option<&LevelGrid>,
 ) -> Result<StudyCase, AnalysisError> {
     let (force, s, sweeps_run) = match forcing {
         Forcing::ForceN(f) => (f, sweep(&HbmProblem::new(system, f), settings, &mut NoObserver)?, 1),
@@ -341,7 +354,8 @@ pub fn solve(
         })
         .collect();
     let agreement = match check {
-        Check::LevelSet => level_grid_for(system, settings)
+        Check::LevelSet => grid
+            .map_or_else(|| std::borrow::Cow::Owned(level_grid_for(system, settings)), std::borrow::Cow::Borrowed)
             .branches(system, force)
             .iter()
             .find(|b| b.kind == BranchKind::Connected)
