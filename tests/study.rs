@@ -200,3 +200,53 @@ fn a_force_study_shares_one_level_set_grid_and_gets_the_same_cases() {
     let alone: Vec<_> = s.grid().iter().enumerate().map(|(i, v)| s.solve_case(i, v)).collect();
     assert_eq!(shared, serde_json::to_value(alone).unwrap());
 }
+
+#[test]
+fn the_recording_puts_one_case_per_study_step() {
+    use rerun::dataframe::external::re_chunk_store::{ChunkStore, ChunkStoreConfig};
+    use rerun::external::re_log_types::StoreKind;
+    let dir = std::env::temp_dir().join(format!("mountfrf-study-rrd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rrd = dir.join("s.rrd");
+    let out = mountfrf(&[
+        "study",
+        "--system",
+        "b",
+        "--force",
+        "60",
+        "--vary",
+        "m_e_kg=100:160:4",
+        "--check",
+        "residual",
+        "--quiet",
+        "--save",
+        rrd.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let stores = ChunkStore::handle_from_rrd_reader(&ChunkStoreConfig::DEFAULT, std::fs::File::open(&rrd).unwrap())
+        .expect("a valid .rrd");
+    let mut steps: std::collections::BTreeMap<String, Vec<i64>> = Default::default();
+    let mut has_blueprint = false;
+    for (id, store) in stores {
+        if id.kind() == StoreKind::Blueprint {
+            has_blueprint = true;
+            continue;
+        }
+        for chunk in store.read().iter_physical_chunks() {
+            let entity = chunk.entity_path().to_string();
+            let times =
+                chunk.timelines().iter().find(|(n, _)| n.as_str() == "study_step").map(|(_, c)| c.times_raw().to_vec());
+            steps.entry(entity).or_default().extend(times.unwrap_or_default());
+        }
+    }
+    assert!(has_blueprint);
+    for e in ["/study/case/current", "/study/case/maxima", "/study/values", "/study/peak_freq/current"] {
+        let mut t = steps.get(e).cloned().unwrap_or_else(|| panic!("{e} missing: {:?}", steps.keys()));
+        t.sort();
+        assert_eq!(t, vec![0, 1, 2, 3], "{e}");
+    }
+    for e in ["/study/family/case_0000/piece0", "/study/case/all/case_0003", "/study/peak_x/mode_3"] {
+        assert!(steps.contains_key(e), "{e} missing: {:?}", steps.keys());
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -47,13 +47,18 @@ pub struct XMax {
 /// points of the branch); a maximum whose refinement failed counts with its largest computed
 /// point and says so.
 pub fn sweep_x_max_checked(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings) -> XMax {
+    x_max_of(s, &local_maxima(problem, s, &problem.system.amplitude, settings))
+}
+
+/// [`sweep_x_max_checked`] from the sweep's local maxima of the mount amplitude, already found.
+pub fn x_max_of(s: &Sweep, mount_maxima: &[Maximum]) -> XMax {
     let mut best = XMax { freq_hz: f64::NAN, x_pp_m: 0.0, refined: true };
     for p in [s.points.first(), s.points.last()].into_iter().flatten() {
         if p.x_pp_m > best.x_pp_m {
             best = XMax { freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m, refined: true };
         }
     }
-    for m in local_maxima(problem, s, &problem.system.amplitude, settings) {
+    for m in mount_maxima {
         if m.x_pp_m > best.x_pp_m {
             best = XMax { freq_hz: m.freq_hz, x_pp_m: m.x_pp_m, refined: m.refined };
         }

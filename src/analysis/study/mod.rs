@@ -10,7 +10,7 @@ pub use vary::{Field, Vary, VaryError};
 
 use crate::analysis::report::{Forcing, MaximumEntry, TurningEntry};
 use crate::analysis::{
-    compare_methods, force_for_x_max, level_grid_for, linear_modes_hz, nearest_mode, sweep_x_max_checked, Agreement,
+    compare_methods, force_for_x_max, level_grid_for, linear_modes_hz, nearest_mode, x_max_of, Agreement,
     AnalysisError, AGREEMENT_TOLERANCE,
 };
 use crate::model::mount::QuasiLinearMount;
@@ -342,9 +342,10 @@ pub fn solve(
         }
     };
     let problem = HbmProblem::new(system, force);
-    let xm = sweep_x_max_checked(&problem, &s, settings);
+    let mount_maxima = local_maxima(&problem, &s, &system.amplitude, settings);
+    let xm = x_max_of(&s, &mount_maxima);
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
-    let maxima = local_maxima(&problem, &s, &system.amplitude, settings)
+    let maxima = mount_maxima
         .iter()
         .map(|m| MaximumEntry {
             freq_hz: m.freq_hz,
