@@ -35,6 +35,16 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
+/// CPU time of this process so far (user + system, Linux `/proc/self/stat`), in seconds: with
+/// other work on the machine, wall time over CPU time says how much of the cores the bench got.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let after = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 /// Peak resident memory of this process (Linux `VmHWM`), in MiB.
 pub fn peak_memory_mib() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
@@ -121,15 +131,17 @@ fn bench_study() -> Result<(), Failure> {
             check,
         };
         let study = Study::new(base, vary).map_err(anyhow::Error::from)?;
-        let t = Instant::now();
+        let (t, cpu0) = (Instant::now(), cpu_seconds());
         let r = study.run(&|_| {});
         let elapsed = t.elapsed();
+        let cpu = cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
         let ok =
             r.cases.iter().filter(|c| c.completed && c.agreement.as_ref().is_some_and(|a| a.within_tolerance)).count();
         let n = r.cases.len();
         outln!(
-            "  {n:>4} cases, {name}: {:.0} ms ({:.2} ms per case per thread; {:.1} s per 1000 cases), {ok} complete and checked{}",
+            "  {n:>4} cases, {name}: {:.0} ms wall, {} ({:.2} ms per case per thread; {:.1} s per 1000 cases), {ok} complete and checked{}",
             ms(elapsed),
+            cpu.map_or("CPU ?".into(), |c| format!("CPU {:.0} ms = {:.0} % of {threads} cores", c * 1e3, 100.0 * c / (elapsed.as_secs_f64() * threads as f64))),
             ms(elapsed) * threads as f64 / n as f64,
             elapsed.as_secs_f64() * 1000.0 / n as f64,
             if target { "  [target: 1000 cases <= 2000 ms]" } else { "" }
