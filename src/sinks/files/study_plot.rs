@@ -45,7 +45,14 @@ pub fn ticks(range: [f64; 2]) -> Vec<f64> {
     (first..=last).map(|k| k as f64 * step).collect()
 }
 
+/// A value with at most four significant digits (`47568.285` -> `47570`).
 fn label(v: f64) -> String {
+    let v = if v == 0.0 {
+        0.0
+    } else {
+        let scale = 10f64.powi(3 - v.abs().log10().floor() as i32);
+        (v * scale).round() / scale
+    };
     if v != 0.0 && (v.abs() >= 1e5 || v.abs() < 1e-2) {
         format!("{v:.1e}")
     } else {
@@ -169,13 +176,16 @@ fn family(svg: &mut String, fig: &StudyFigure) {
             label(v)
         );
     }
-    let (cx, cy) = (l + w + 80.0, t + h / 2.0);
+    let (cx, cy) = (l + w + 100.0, t + h / 2.0);
     let _ = writeln!(
         svg,
         r#"<text x="{cx}" y="{cy}" font-size="17" text-anchor="middle" transform="rotate(-90 {cx} {cy})">{}</text>"#,
         fig.parameter
     );
 }
+
+/// Dash patterns of the maxima lines of a grid's combinations of the other fields.
+const DASHES: [&str; 5] = ["none", "7 4", "2 3", "9 3 2 3", "12 6"];
 
 /// Peak frequency and amplitude of every mode against the parameter.
 fn maxima(svg: &mut String, fig: &StudyFigure) {
@@ -190,6 +200,10 @@ fn maxima(svg: &mut String, fig: &StudyFigure) {
     let xr = if fig.value_range[1] > fig.value_range[0] { fig.value_range } else { pad(fig.value_range) };
     let x_ticks: Vec<f64> =
         if fig.log { (0..=3).map(|k| xr[0] * (xr[1] / xr[0]).powf(k as f64 / 3.0)).collect() } else { ticks(xr) };
+    // A grid's other fields: one dash pattern per combination, keyed below the modes.
+    let mut others: Vec<&str> = fig.maxima.iter().map(|s| s.others.as_str()).collect();
+    others.sort();
+    others.dedup();
     let panels = [
         (1, [1080.0, 70.0, 1470.0, 290.0], "peak frequency (Hz)", ""),
         (2, [1080.0, 370.0, 1470.0, 560.0], "peak X (mm p-p)", fig.parameter.as_str()),
@@ -204,7 +218,8 @@ fn maxima(svg: &mut String, fig: &StudyFigure) {
             let stroke = rgb(colour(s.mode.unwrap_or(0).saturating_sub(1)));
             let mut pts: Vec<(f64, f64)> = s.points.iter().map(|p| (p[0], p[k])).collect();
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            polyline(svg, &f, pts.iter().copied(), &stroke, 1.2);
+            let dash = DASHES[others.iter().position(|o| *o == s.others).unwrap_or(0) % DASHES.len()];
+            polyline(svg, &f, pts.iter().copied(), &format!("{stroke}\" stroke-dasharray=\"{dash}"), 1.2);
             for (x, y) in pts {
                 let (x, y) = f.to(x, y);
                 let _ = writeln!(svg, r#"<circle cx="{x:.1}" cy="{y:.1}" r="3.5" fill="{stroke}"/>"#);
@@ -223,6 +238,19 @@ fn maxima(svg: &mut String, fig: &StudyFigure) {
             r#"<circle cx="{x}" cy="318" r="4" fill="{stroke}"/><text x="{}" y="323" font-size="15">{name}</text>"#,
             x + 9.0
         );
+    }
+    if others.len() > 1 {
+        for (i, o) in others.iter().enumerate().take(DASHES.len()) {
+            let x = 1090.0 + 190.0 * i as f64;
+            let _ = writeln!(
+                svg,
+                r#"<line x1="{x}" y1="343" x2="{}" y2="343" stroke="black" stroke-dasharray="{}"/><text x="{}" y="348" font-size="14">{}</text>"#,
+                x + 28.0,
+                DASHES[i],
+                x + 33.0,
+                xml_escape(o)
+            );
+        }
     }
 }
 
