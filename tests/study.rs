@@ -250,3 +250,15 @@ fn the_recording_puts_one_case_per_study_step() {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn an_interrupted_study_keeps_every_case_in_its_place() {
+    let s = study(Forcing::ForceN(60.0), Check::Residual, &["m_e_kg=100:160:3"]).unwrap();
+    let r = s.run_until(&|_| {}, &|| true);
+    assert_eq!(r.interrupted, 3);
+    assert!(r
+        .cases
+        .iter()
+        .enumerate()
+        .all(|(i, c)| c.index == i && c.error.as_deref() == Some(mountfrf::analysis::study::NOT_SOLVED)));
+}

@@ -13,7 +13,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Set by Ctrl-C: the run stops between curves, keeps what it has and flushes the recording.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
-fn install_interrupt_handler() {
+/// Whether Ctrl-C was pressed.
+pub(super) fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
+}
+
+pub(super) fn install_interrupt_handler() {
     let _ = ctrlc::set_handler(|| {
         if INTERRUPTED.swap(true, Ordering::SeqCst) {
             // A second Ctrl-C: leave at once.

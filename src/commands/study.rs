@@ -100,8 +100,9 @@ pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
         .build()
         .map_err(|e| anyhow::anyhow!("cannot start the worker threads: {e}"))?;
     let progress = StudyProgress::new(study.len(), args.quiet);
-    let result = pool.install(|| study.run(&|done| progress.done(done)));
-    progress.finish();
+    super::run::install_interrupt_handler();
+    let result = pool.install(|| study.run_until(&|done| progress.done(done), &super::run::interrupted));
+    progress.finish(result.cases.len() - result.interrupted);
     print_table(&study, &result);
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&result)?;
@@ -109,6 +110,10 @@ pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
         outln!("  wrote {}", path.display());
     }
     write_outputs(args, &study, &result)?;
+    if result.interrupted > 0 {
+        eprintln!("interrupted: {} of {} cases not solved (the others are written)", result.interrupted, study.len());
+        return Ok(130);
+    }
     Ok(exit_code(&result))
 }
 

@@ -168,8 +168,8 @@ impl StudyProgress {
             if self.tty { write!(err, "\r{}\x1b[K", self.line(done)) } else { writeln!(err, "{}", self.line(done)) };
     }
 
-    /// Ends the progress line with the total time.
-    pub fn finish(&self) {
+    /// Ends the progress line with the cases solved and the total time.
+    pub fn finish(&self, solved: usize) {
         if self.quiet {
             return;
         }
@@ -179,10 +179,10 @@ impl StudyProgress {
         }
         let _ = writeln!(
             err,
-            "  study: {} cases in {:.2} s ({:.0} cases/s)",
+            "  study: {solved} of {} cases in {:.2} s ({:.0} cases/s)",
             self.total,
             self.started.elapsed().as_secs_f64(),
-            self.total as f64 / self.started.elapsed().as_secs_f64().max(1e-9)
+            solved as f64 / self.started.elapsed().as_secs_f64().max(1e-9)
         );
     }
 }

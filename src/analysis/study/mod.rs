@@ -102,7 +102,12 @@ pub struct StudyCase {
 pub struct StudyResult {
     pub vary: Vec<Vary>,
     pub cases: Vec<StudyCase>,
+    /// Cases not solved because the study was interrupted (each says so in `error`).
+    pub interrupted: usize,
 }
+
+/// The `error` of a case the study was interrupted before.
+pub const NOT_SOLVED: &str = "not solved: the study was interrupted";
 
 impl Study {
     /// Checks that the varied fields fit the base model: no field twice, chassis fields only on
@@ -192,6 +197,12 @@ impl Study {
     /// Solves every case, in parallel on rayon's current pool, calling `progress` with the number
     /// of cases done after each. The result is in case order whatever the pool's size.
     pub fn run(&self, progress: &(dyn Fn(usize) + Sync)) -> StudyResult {
+        self.run_until(progress, &|| false)
+    }
+
+    /// [`Study::run`] that stops starting cases once `cancelled` says so; the cases not solved
+    /// keep their place, with [`NOT_SOLVED`] as their error.
+    pub fn run_until(&self, progress: &(dyn Fn(usize) + Sync), cancelled: &(dyn Fn() -> bool + Sync)) -> StudyResult {
         let grid = self.grid();
         let done = AtomicUsize::new(0);
         // A study of the force or X_max alone keeps the system: one level-set grid serves all.
@@ -204,17 +215,42 @@ impl Study {
             .par_iter()
             .enumerate()
             .map(|(index, values)| {
+                if cancelled() {
+                    return self.failed_case(index, values, NOT_SOLVED.into());
+                }
                 let case = self.solve_case_on(index, values, shared.as_ref());
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1);
                 case
             })
-            .collect();
-        StudyResult { vary: self.vary.clone(), cases }
+            .collect::<Vec<_>>();
+        let interrupted = cases.iter().filter(|c| c.error.as_deref() == Some(NOT_SOLVED)).count();
+        StudyResult { vary: self.vary.clone(), cases, interrupted }
     }
 
     /// One case, or a case that says why it has no result.
     pub fn solve_case(&self, index: usize, values: &[f64]) -> StudyCase {
         self.solve_case_on(index, values, None)
+    }
+
+    /// A case without a result, saying why.
+    fn failed_case(&self, index: usize, values: &[f64], error: String) -> StudyCase {
+        StudyCase {
+            index,
+            values: self.vary.iter().zip(values).map(|(v, &x)| (v.name.clone(), Value::from(x))).collect(),
+            force_n: f64::NAN,
+            x_max_pp_mm: f64::NAN,
+            x_max_freq_hz: f64::NAN,
+            maxima: Vec::new(),
+            turning_points: Vec::new(),
+            check: self.base.check,
+            agreement: None,
+            stop: String::new(),
+            completed: false,
+            error: Some(error),
+            sweeps_run: 0,
+            curve: Vec::new(),
+            turning_after: Vec::new(),
+        }
     }
 
     /// [`Study::solve_case`] with the level-set grid of the case's system, where known.
@@ -230,23 +266,7 @@ impl Study {
                 case.values = named;
                 case
             }
-            Err(error) => StudyCase {
-                index,
-                values: named,
-                force_n: f64::NAN,
-                x_max_pp_mm: f64::NAN,
-                x_max_freq_hz: f64::NAN,
-                maxima: Vec::new(),
-                turning_points: Vec::new(),
-                check: self.base.check,
-                agreement: None,
-                stop: String::new(),
-                completed: false,
-                error: Some(error),
-                sweeps_run: 0,
-                curve: Vec::new(),
-                turning_after: Vec::new(),
-            },
+            Err(error) => self.failed_case(index, values, error),
         }
     }
 }
