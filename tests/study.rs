@@ -147,6 +147,7 @@ fn the_cli_writes_every_case_as_json() {
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("4/4 cases"));
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(v["inputs"]["vary"], serde_json::json!(["m_e_kg=100,160", "k_c_n_per_m=log:1e4:4e4:2"]));
     let cases = v["cases"].as_array().unwrap();
     assert_eq!(cases.len(), 4);
     assert_eq!(cases[1]["values"], serde_json::json!({"m_e_kg": 100.0, "k_c_n_per_m": 4e4}));

@@ -105,7 +105,9 @@ pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
     progress.finish(result.cases.len() - result.interrupted);
     print_table(&study, &result);
     if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&result)?;
+        let mut doc = serde_json::to_value(&result)?;
+        doc["inputs"] = inputs(args, &study);
+        let text = serde_json::to_string_pretty(&doc)?;
         std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         outln!("  wrote {}", path.display());
     }
@@ -165,6 +167,24 @@ fn title_of(study: &Study) -> String {
         })
         .collect();
     format!("System {:?}, {} n = {}, {}: {}", b.system, b.table.mount.label(), b.order, forcing, varied.join(" x "))
+}
+
+/// What the study was asked, as `sweep`'s JSON writes `inputs`.
+fn inputs(args: &StudyArgs, study: &Study) -> serde_json::Value {
+    let f = &args.flags;
+    serde_json::json!({
+        "system": format!("{:?}", f.system).to_lowercase(),
+        "mount": study.base.table.mount.label(),
+        "order": f.order,
+        "force_on": study.base.force_on.label(),
+        "x_max_pp_mm": f.x_max,
+        "force_n": f.force,
+        "from_hz": f.from,
+        "to_hz": f.to,
+        "table": study.base.table_name,
+        "vary": args.vary,
+        "check": study.base.check,
+    })
 }
 
 /// 3 when a case has no complete result, 5 when one fails its check, else 0.

@@ -262,11 +262,11 @@ fn send_layout(rec: &RecordingStream, fig: &StudyFigure, curves: &Canvas) -> R {
     x.bounds_2d = canvas_bounds;
     let mut family = view(
         "TimeSeries",
-        "Study: every case, X (mm p-p) vs frequency".into(),
+        "Study: every case, X (mm p-p) vs frequency (on the frequency_hz timeline: select it)".into(),
         "study/family",
         vec!["study/family/**".into()],
     );
-    family.x_range_ns = Some(((curves.x[0] * 1e9) as i64, (curves.x[1] * 1e9) as i64));
+    // No time range: the view's axis is the selected timeline, `study_step` at first.
     family.y_range = Some(curves.y);
     let values = view("TextDocument", "Study: case values".into(), "study/values", vec!["study/values".into()]);
     let grid = Node::Grid(
