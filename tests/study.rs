@@ -241,7 +241,13 @@ fn the_recording_puts_one_case_per_study_step() {
         }
     }
     assert!(has_blueprint);
-    for e in ["/study/case/current", "/study/case/maxima", "/study/values", "/study/peak_freq/current"] {
+    for e in [
+        "/study/case/current",
+        "/study/case/maxima",
+        "/study/case/backbone",
+        "/study/values",
+        "/study/peak_freq/current",
+    ] {
         let mut t = steps.get(e).cloned().unwrap_or_else(|| panic!("{e} missing: {:?}", steps.keys()));
         t.sort();
         assert_eq!(t, vec![0, 1, 2, 3], "{e}");

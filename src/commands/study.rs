@@ -144,6 +144,8 @@ fn write_outputs(args: &StudyArgs, study: &Study, result: &StudyResult) -> Resul
         open_tab: None,
     };
     let (rec, destination) = super::run::open_recording(&out, "study")?;
+    let mut fig = fig;
+    fig.add_backbones(study, 40);
     mountfrf::sinks::study_recording::record_study(&rec, &fig, result)
         .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;

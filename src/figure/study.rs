@@ -2,7 +2,8 @@
 //! position along the parameter (for the colour), and every case's maxima against the varied
 //! value, one series per mode (and per combination of the other varied fields of a grid).
 
-use crate::analysis::study::StudyResult;
+use crate::analysis::study::{Study, StudyResult};
+use crate::analysis::{backbone_direct, linear_modes_hz};
 use serde::Serialize;
 
 /// One case's curve.
@@ -19,6 +20,9 @@ pub struct StudyCurve {
     pub maxima: Vec<[f64; 2]>,
     /// `m_e_kg = 120, k_c_n_per_m = 20000`
     pub label: String,
+    /// The case's backbones (`dG/dw = 0`), one `[freq_hz, x_pp_mm]` strip per mode, where
+    /// [`StudyFigure::add_backbones`] computed them.
+    pub backbones: Vec<Vec<[f64; 2]>>,
 }
 
 /// Maxima of one mode against the parameter: `[value, freq_hz, x_pp_mm]`.
@@ -78,6 +82,7 @@ impl StudyFigure {
                 pieces: super::monotone_pieces(&c.curve),
                 maxima: c.maxima.iter().map(|m| [m.freq_hz, m.x_pp_mm]).collect(),
                 label: label.join(", "),
+                backbones: Vec::new(),
             });
             for m in &c.maxima {
                 let point = [value, m.freq_hz, m.x_pp_mm];
@@ -99,6 +104,34 @@ impl StudyFigure {
             curves,
             maxima,
         }
+    }
+}
+
+impl StudyFigure {
+    /// Computes every curve's backbones (`analysis::backbone_direct`, `count` amplitudes from 5 %
+    /// of the case's largest `X` to it), in parallel: for the recording, which logs them per case.
+    pub fn add_backbones(&mut self, study: &Study, count: usize) {
+        use rayon::prelude::*;
+        let grid = study.grid();
+        let band = (study.base.settings.freq_from_hz, study.base.settings.freq_to_hz);
+        let (f_lo, f_hi) = (band.0.min(band.1), band.0.max(band.1));
+        self.curves.par_iter_mut().for_each(|c| {
+            let Ok((system, _)) = study.case_model(&grid[c.index]) else { return };
+            let x_hi = c.pieces.iter().flatten().map(|p| p[1]).fold(0.0, f64::max) * 1e-3;
+            if x_hi <= 0.0 {
+                return;
+            }
+            let modes = linear_modes_hz(&system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
+            let points = backbone_direct(&system, 0.05 * x_hi, x_hi, count, f_lo, f_hi, &modes);
+            let mut by_mode: Vec<(Option<usize>, Vec<[f64; 2]>)> = Vec::new();
+            for p in points {
+                match by_mode.iter_mut().find(|(m, _)| *m == p.mode) {
+                    Some((_, v)) => v.push([p.freq_hz, p.x_pp_mm]),
+                    None => by_mode.push((p.mode, vec![[p.freq_hz, p.x_pp_mm]])),
+                }
+            }
+            c.backbones = by_mode.into_iter().map(|(_, v)| v).filter(|v| v.len() > 1).collect();
+        });
     }
 }
 

@@ -1,5 +1,5 @@
 //! A study in a Rerun recording. The timeline `study_step` counts the cases: scrubbing it shows
-//! one case's curve and maxima over every case's curves drawn faint, marks the case on the plots
+//! one case's curve, maxima and backbones over every case's curves drawn faint, marks the case on the plots
 //! of peak frequency and peak amplitude against the varied value, and shows its values in a text
 //! panel. The family is also a time series on the `frequency_hz` timeline (1 s stands for 1 Hz),
 //! coloured along the parameter as in the SVG/PNG.
@@ -131,6 +131,14 @@ pub fn record_study(rec: &RecordingStream, fig: &StudyFigure, result: &StudyResu
         rec.log(
             "study/case/current",
             &rerun::LineStrips2D::new(strips).with_colors([c]).with_radii([Radius::new_ui_points(2.0)]),
+        )?;
+        let backbones: Vec<Vec<[f32; 2]>> =
+            curve.backbones.iter().map(|b| b.iter().map(|q| curves.to(q[0], q[1])).collect()).collect();
+        rec.log(
+            "study/case/backbone",
+            &rerun::LineStrips2D::new(backbones)
+                .with_colors([Color::from_rgb(200, 200, 200)])
+                .with_radii([Radius::new_ui_points(0.8)]),
         )?;
         let labels: Vec<String> =
             case.maxima.iter().map(|m| format!("{:.3} Hz, {:.4} mm", m.freq_hz, m.x_pp_mm)).collect();
