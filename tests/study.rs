@@ -79,6 +79,7 @@ fn malformed_study_fields_get_clear_errors() {
         (f, vec!["c_de.a0=1"], "no c_de"),
         (f, vec!["table.k_u_n_per_mm[9]=1"], "index 0 to"),
         (f, vec!["table.k_u_n_per_mm[0]=-1"], "not physical"),
+        (f, vec!["m_e_kg=100:160:1000", "k_c_n_per_m=1e4:3e4:1001"], "more than 1000000 cases"),
     ] {
         let m = msg(forcing, &vary);
         assert!(m.contains(needle), "{vary:?}: {m}");

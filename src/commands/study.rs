@@ -16,7 +16,7 @@ use std::path::PathBuf;
 pub enum CheckArg {
     /// The full check of `sweep`: the level set on its grid, vertex by vertex.
     LevelSet,
-    /// Only |G - F| / F at the continuation points (no grid): about ten times cheaper.
+    /// Only |G - F| / F at the continuation points (no grid): 10 to 20 times cheaper.
     Residual,
 }
 

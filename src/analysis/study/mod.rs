@@ -25,6 +25,9 @@ use serde::Serialize;
 use serde_json::{Map, Value};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+/// The most cases a study may have.
+pub const MAX_CASES: usize = 1_000_000;
+
 /// How each case is checked against the level set.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -112,7 +115,8 @@ pub const NOT_SOLVED: &str = "not solved: the study was interrupted";
 impl Study {
     /// Checks that the varied fields fit the base model: no field twice, chassis fields only on
     /// system B, `X_max` or force only when the base sets the force that way, coefficients and
-    /// table entries that exist; every case's model is built once to find bad values early.
+    /// table entries that exist, at most [`MAX_CASES`] cases; every value is tried on the base
+    /// model to find bad values before anything is solved.
     pub fn new(base: StudyBase, vary: Vec<Vary>) -> Result<Study, StudyError> {
         if vary.is_empty() {
             return Err(StudyError::Invalid("a study needs at least one varied field".into()));
@@ -124,8 +128,20 @@ impl Study {
             check_applies(&base, v)?;
         }
         let study = Study { base, vary };
-        for values in study.grid() {
-            study.case_model(&values)?;
+        if study.vary.iter().try_fold(1usize, |n, v| n.checked_mul(v.values.len())).is_none_or(|n| n > MAX_CASES) {
+            return Err(StudyError::Invalid(format!(
+                "the grid has more than {MAX_CASES} cases: vary fewer fields or fewer values"
+            )));
+        }
+        // Every value of every field on the base model; a combination that fails only together
+        // (two table entries) is reported by its case.
+        let base_values: Vec<f64> = study.grid().first().cloned().unwrap_or_default();
+        for (i, v) in study.vary.iter().enumerate() {
+            for &x in &v.values {
+                let mut values = base_values.clone();
+                values[i] = x;
+                study.case_model(&values)?;
+            }
         }
         Ok(study)
     }

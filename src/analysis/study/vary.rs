@@ -37,6 +37,9 @@ pub const TABLE_COLUMNS: [&str; 6] =
 /// The names a study knows besides coefficients and table entries.
 pub const BODY_FIELDS: [&str; 6] = ["m_e_kg", "m_c_kg", "k_c_n_per_m", "c_c_n_s_per_m", "x_max_pp_mm", "force_n"];
 
+/// The most values one field may take.
+pub const MAX_STEPS: usize = 100_000;
+
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 #[error("`{spec}`: {why}")]
 pub struct VaryError {
@@ -133,7 +136,11 @@ fn parse_values(text: &str) -> Result<Vec<f64>, String> {
         None => (false, text),
     };
     if !log && !range.contains(':') {
-        return text.split(',').map(|v| number(v, "value")).collect();
+        let values: Vec<f64> = text.split(',').map(|v| number(v, "value")).collect::<Result<_, _>>()?;
+        if values.len() > MAX_STEPS {
+            return Err(format!("{} values: at most {MAX_STEPS} per field", values.len()));
+        }
+        return Ok(values);
     }
     let parts: Vec<&str> = range.split(':').collect();
     let [from, to, steps] = parts[..] else {
@@ -142,6 +149,7 @@ fn parse_values(text: &str) -> Result<Vec<f64>, String> {
     let (from, to) = (number(from, "FROM")?, number(to, "TO")?);
     let steps: usize = steps.trim().parse().map_err(|_| format!("STEPS `{steps}` is not a whole number"))?;
     match steps {
+        n if n > MAX_STEPS => return Err(format!("{n} steps: at most {MAX_STEPS} per field")),
         0 => return Err("zero steps: a range needs STEPS >= 1 (1 only when FROM = TO)".into()),
         1 if from != to => return Err(format!("one step cannot span {from} to {to}: give STEPS >= 2")),
         _ => {}
@@ -220,6 +228,7 @@ mod tests {
             ("table.k_u[1]=3", "unknown table column `k_u`"),
             ("m_e_kg=100:160:1", "one step cannot span"),
             ("m_e_kg=", "no values"),
+            ("m_e_kg=1:2:1000000", "at most 100000 per field"),
         ] {
             let m = msg(spec);
             assert!(m.contains(needle) && m.contains(spec), "{spec}: {m}");
