@@ -22,7 +22,9 @@ pub mod bench;
 pub mod estimate;
 pub mod fit;
 pub mod run;
+pub mod study;
 pub mod sweep;
+pub mod system_flags;
 
 use clap::ValueEnum;
 use mountfrf::model::mount::QuasiLinearMount;

@@ -13,7 +13,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Set by Ctrl-C: the run stops between curves, keeps what it has and flushes the recording.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
-fn install_interrupt_handler() {
+/// Whether Ctrl-C was pressed.
+pub(super) fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
+}
+
+pub(super) fn install_interrupt_handler() {
     let _ = ctrlc::set_handler(|| {
         if INTERRUPTED.swap(true, Ordering::SeqCst) {
             // A second Ctrl-C: leave at once.
@@ -88,7 +93,10 @@ fn viewer_reachable(url: &str) -> bool {
 }
 
 /// Opens the recording as asked; a viewer that is not there falls back to a saved file.
-fn open_recording(out: &OutputArgs, default_name: &str) -> Result<(rerun::RecordingStream, String), Failure> {
+pub(super) fn open_recording(
+    out: &OutputArgs,
+    default_name: &str,
+) -> Result<(rerun::RecordingStream, String), Failure> {
     let builder = || rerun::RecordingStreamBuilder::new("mountfrf");
     let save_to = |path: &Path| -> Result<(rerun::RecordingStream, String), Failure> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

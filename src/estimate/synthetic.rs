@@ -5,7 +5,6 @@ use super::*;
 
 pub use crate::model::random::SplitMix64;
 
-
 /// Noise on generated spectra: `K_noisy = K (1 + relative (n1 + i n2))` with `n1, n2`
 /// independent standard normals, one [`SplitMix64::normal_pair`] per point in output order.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,0 +1,257 @@
+//! `mountfrf study`: one model varied over named fields (`--vary m_e_kg=100:160:7`, several for
+//! a grid), every case solved like `sweep`, a table on the terminal, progress on stderr and
+//! everything as JSON.
+
+use super::system_flags::{check_band, check_target, forcing, placement, SystemFlags};
+use super::{bad_input, build_mount, load_table, Failure};
+use mountfrf::analysis::report::Forcing;
+use mountfrf::analysis::study::{Check, Study, StudyBase, StudyCase, StudyResult, Vary};
+use mountfrf::figure::study::StudyFigure;
+use mountfrf::model::system::{quarter_vehicle, Bodies};
+use mountfrf::sinks::terminal::StudyProgress;
+use mountfrf::solve::continuation::ContinuationSettings;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum CheckArg {
+    /// The full check of `sweep`: the level set on its grid, vertex by vertex.
+    LevelSet,
+    /// Only |G - F| / F at the continuation points (no grid): 10 to 20 times cheaper.
+    Residual,
+}
+
+#[derive(clap::Args)]
+pub struct StudyArgs {
+    #[command(flatten)]
+    pub flags: SystemFlags,
+    /// A varied field and its values: FIELD=v1,v2,... | FIELD=FROM:TO:STEPS | FIELD=log:FROM:TO:STEPS.
+    /// Fields: m_e_kg, m_c_kg, k_c_n_per_m, c_c_n_s_per_m, x_max_pp_mm (with --x-max), force_n
+    /// (with --force), a mount coefficient such as k_u.a1 (table units of X in mm), or a table
+    /// entry such as table.k_u_n_per_mm[2]. Several --vary make a grid.
+    #[arg(long, required = true, value_name = "FIELD=VALUES")]
+    pub vary: Vec<String>,
+    /// How each case is checked against the level set.
+    #[arg(long, value_enum, default_value = "level-set")]
+    pub check: CheckArg,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Write every case as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// No progress on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Write the study's figure here as study.svg and study.png (the family of curves coloured
+    /// along the first varied field, and the maxima against it).
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+    /// Save a Rerun recording of the study (timeline `study_step`, one case per step).
+    #[arg(long, value_name = "FILE.rrd", conflicts_with_all = ["connect", "spawn"])]
+    pub save: Option<PathBuf>,
+    /// Stream the recording to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
+    /// (also saved to study.rrd).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::run::DEFAULT_URL, conflicts_with = "spawn")]
+    pub connect: Option<String>,
+    /// Start a Rerun viewer and stream the recording to it (also saved to study.rrd).
+    #[arg(long)]
+    pub spawn: bool,
+}
+
+/// The study the flags describe, checked; errors name the flag and value.
+pub fn build_study(args: &StudyArgs) -> Result<Study, Failure> {
+    let f = &args.flags;
+    let kind = f.mount.into();
+    let (table, table_name) = load_table(kind, f.table.as_deref())?;
+    let mount = build_mount(&table, f.order, &table_name)?;
+    let (system, force_on) = placement(f)?;
+    check_band(f)?;
+    let forcing = forcing(f)?;
+    check_target(&quarter_vehicle(system, &mount, &Bodies::default(), force_on), f)?;
+    let vary = args
+        .vary
+        .iter()
+        .map(|v| Vary::parse(v).map_err(|e| bad_input(anyhow::anyhow!("--vary {e}"))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let base = StudyBase {
+        system,
+        table,
+        table_name,
+        order: f.order,
+        force_on,
+        bodies: Bodies::default(),
+        forcing,
+        settings: ContinuationSettings { freq_from_hz: f.from, freq_to_hz: f.to, ..Default::default() },
+        check: match args.check {
+            CheckArg::LevelSet => Check::LevelSet,
+            CheckArg::Residual => Check::Residual,
+        },
+    };
+    Study::new(base, vary).map_err(|e| bad_input(anyhow::anyhow!("--vary {e}")))
+}
+
+pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
+    let study = build_study(args)?;
+    if args.threads == Some(0) {
+        return Err(bad_input(anyhow::anyhow!("--threads 0: give at least one thread")));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start the worker threads: {e}"))?;
+    let progress = StudyProgress::new(study.len(), args.quiet);
+    super::run::install_interrupt_handler();
+    let result = pool.install(|| study.run_until(&|done| progress.done(done), &super::run::interrupted));
+    progress.finish(result.cases.len() - result.interrupted);
+    print_table(&study, &result);
+    if let Some(path) = &args.json {
+        let mut doc = serde_json::to_value(&result)?;
+        doc["inputs"] = inputs(args, &study);
+        let text = serde_json::to_string_pretty(&doc)?;
+        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        outln!("  wrote {}", path.display());
+    }
+    write_outputs(args, &study, &result)?;
+    if result.interrupted > 0 {
+        eprintln!("interrupted: {} of {} cases not solved (the others are written)", result.interrupted, study.len());
+        return Ok(130);
+    }
+    Ok(exit_code(&result))
+}
+
+/// The figure files and the recording, where asked for.
+fn write_outputs(args: &StudyArgs, study: &Study, result: &StudyResult) -> Result<(), Failure> {
+    let fig = StudyFigure::new("study", &format!("Study: {}", study.base.table_name), result);
+    let fig = StudyFigure { title: title_of(study), ..fig };
+    if let Some(dir) = &args.figures {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| bad_input(anyhow::anyhow!("--figures {}: cannot create the folder: {e}", dir.display())))?;
+        for p in mountfrf::sinks::files::study_plot::write_files(&fig, dir)? {
+            outln!("  wrote {}", p.display());
+        }
+    }
+    if args.save.is_none() && args.connect.is_none() && !args.spawn {
+        return Ok(());
+    }
+    let out = super::run::OutputArgs {
+        out: args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
+        save: args.save.clone(),
+        connect: args.connect.clone(),
+        spawn: args.spawn,
+        no_files: true,
+        quiet: args.quiet,
+        report_memory: false,
+        open_tab: None,
+    };
+    let (rec, destination) = super::run::open_recording(&out, "study")?;
+    let mut fig = fig;
+    fig.add_backbones(study, 40);
+    mountfrf::sinks::study_recording::record_study(&rec, &fig, result)
+        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    outln!("  recording {destination}");
+    Ok(())
+}
+
+/// `System B, inertia track n = 3, F = 200 N: m_e_kg 100 to 160 (7 values)`
+fn title_of(study: &Study) -> String {
+    let b = &study.base;
+    let forcing = match b.forcing {
+        Forcing::ForceN(f) => format!("F = {f} N"),
+        Forcing::XMaxPpMm(x) => format!("X_max = {x} mm p-p"),
+    };
+    let varied: Vec<String> = study
+        .vary
+        .iter()
+        .map(|v| {
+            let (lo, hi) = (v.values.first().copied().unwrap_or(0.0), v.values.last().copied().unwrap_or(0.0));
+            format!("{} {lo} to {hi} ({} values)", v.name, v.values.len())
+        })
+        .collect();
+    format!("System {:?}, {} n = {}, {}: {}", b.system, b.table.mount.label(), b.order, forcing, varied.join(" x "))
+}
+
+/// What the study was asked, as `sweep`'s JSON writes `inputs`.
+fn inputs(args: &StudyArgs, study: &Study) -> serde_json::Value {
+    let f = &args.flags;
+    serde_json::json!({
+        "system": format!("{:?}", f.system).to_lowercase(),
+        "mount": study.base.table.mount.label(),
+        "order": f.order,
+        "force_on": study.base.force_on.label(),
+        "x_max_pp_mm": f.x_max,
+        "force_n": f.force,
+        "from_hz": f.from,
+        "to_hz": f.to,
+        "table": study.base.table_name,
+        "vary": args.vary,
+        "check": study.base.check,
+    })
+}
+
+/// 3 when a case has no complete result, 5 when one fails its check, else 0.
+fn exit_code(r: &StudyResult) -> u8 {
+    let incomplete = r.cases.iter().filter(|c| c.error.is_some() || !c.completed).count();
+    let unchecked = r.cases.iter().filter(|c| !c.agreement.as_ref().is_some_and(|a| a.within_tolerance)).count();
+    if incomplete > 0 {
+        eprintln!("{incomplete} of {} cases have no complete result (see the table)", r.cases.len());
+        3
+    } else if unchecked > 0 {
+        eprintln!("{unchecked} of {} cases failed their check against the level set", r.cases.len());
+        5
+    } else {
+        0
+    }
+}
+
+/// One line per case (the first and last 15 of a long study), the varied values first.
+fn print_table(study: &Study, r: &StudyResult) {
+    let head: Vec<String> = study.vary.iter().map(|v| format!("{:>12}", v.name)).collect();
+    outln!("{}", study.base.table_name);
+    outln!(
+        "{}  {:>10}  {:>9}  maxima of X (Hz: mm p-p, mode)  turning points  check",
+        head.join(" "),
+        "F (N)",
+        "X_max"
+    );
+    let n = r.cases.len();
+    for c in &r.cases {
+        if n > 30 && c.index == 15 {
+            outln!("  ... {} more cases (all in --json)", n - 30);
+        }
+        if n > 30 && (15..n - 15).contains(&c.index) {
+            continue;
+        }
+        outln!("{}", case_line(c));
+    }
+}
+
+fn case_line(c: &StudyCase) -> String {
+    let values: Vec<String> =
+        c.values.values().map(|v| format!("{:>12}", v.as_f64().map_or("?".into(), |x| x.to_string()))).collect();
+    if let Some(e) = &c.error {
+        return format!("{}  no result: {e}", values.join(" "));
+    }
+    let maxima: Vec<String> = c
+        .maxima
+        .iter()
+        .map(|m| format!("{:.3}: {:.4} ({})", m.freq_hz, m.x_pp_mm, m.mode.map_or("-".into(), |k| k.to_string())))
+        .collect();
+    let check = match &c.agreement {
+        Some(a) if a.within_tolerance => {
+            format!("ok ({:.0e})", a.max_level_residual.max(a.max_relative_x_difference.max(0.0)))
+        }
+        Some(_) => "OUTSIDE".to_string(),
+        None => "no level-set branch".to_string(),
+    };
+    format!(
+        "{}  {:>10.4}  {:>9.4}  {}  {}  {}{}",
+        values.join(" "),
+        c.force_n,
+        c.x_max_pp_mm,
+        maxima.join(", "),
+        c.turning_points.len(),
+        check,
+        if c.completed { String::new() } else { format!("  ({})", c.stop) }
+    )
+}

@@ -1,0 +1,92 @@
+//! The system flags `study` shares with the paper's systems (`--system a|b`, mount, order,
+//! force location, `--x-max | --force`, band, table), with their checks.
+
+use super::sweep::{ForceOnArg, SystemArg};
+use super::{bad_input, Failure, MountArg};
+use mountfrf::analysis::report::Forcing;
+use mountfrf::model::system::{ForceOn, System, SystemKind};
+use std::path::PathBuf;
+
+/// The model and forcing flags `sweep` and `study` share.
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("level").required(true).args(["x_max", "force"])))]
+pub struct SystemFlags {
+    /// Quarter-vehicle model of Fig. 1: a (engine on a rigid base) or b (engine-mount-chassis).
+    #[arg(long, value_enum)]
+    pub system: SystemArg,
+    #[arg(long, value_enum, default_value = "inertia-track")]
+    pub mount: MountArg,
+    /// Polynomial order of k_u(X) (the free decoupler fits all its parameters with this order).
+    #[arg(long, default_value_t = 3)]
+    pub order: usize,
+    /// Where the force F cos wt acts (system A: always the engine).
+    #[arg(long, value_enum, default_value = "engine")]
+    pub force_on: ForceOnArg,
+    /// Target largest mount amplitude on the connected branch, mm p-p (the force is solved for).
+    #[arg(long)]
+    pub x_max: Option<f64>,
+    /// Force amplitude, N (0-p).
+    #[arg(long)]
+    pub force: Option<f64>,
+    /// Start of the sweep, Hz (a start above --to sweeps downward).
+    #[arg(long, default_value_t = 0.5)]
+    pub from: f64,
+    /// End of the sweep, Hz.
+    #[arg(long, default_value_t = 50.0)]
+    pub to: f64,
+    /// A mount table of your own (TOML, as written by `mountfrf estimate`).
+    #[arg(long)]
+    pub table: Option<PathBuf>,
+}
+
+/// The system and where the force acts; system A has no chassis to push on.
+pub fn placement(args: &SystemFlags) -> Result<(SystemKind, ForceOn), Failure> {
+    let system_kind = match args.system {
+        SystemArg::A => SystemKind::A,
+        SystemArg::B => SystemKind::B,
+    };
+    let force_on = match args.force_on {
+        ForceOnArg::Engine => ForceOn::Engine,
+        ForceOnArg::Chassis => ForceOn::Chassis,
+    };
+    if matches!(system_kind, SystemKind::A) && matches!(force_on, ForceOn::Chassis) {
+        return Err(bad_input(anyhow::anyhow!("--force-on chassis: system A has no chassis; use --system b")));
+    }
+    Ok((system_kind, force_on))
+}
+
+pub fn check_band(args: &SystemFlags) -> Result<(), Failure> {
+    for (flag, v) in [("--from", args.from), ("--to", args.to)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(bad_input(anyhow::anyhow!("{flag} {v}: frequencies must be positive, in Hz")));
+        }
+    }
+    if args.from == args.to {
+        return Err(bad_input(anyhow::anyhow!("--from and --to are both {} Hz: give a band", args.from)));
+    }
+    Ok(())
+}
+
+pub fn forcing(args: &SystemFlags) -> Result<Forcing, Failure> {
+    Ok(match (args.x_max, args.force) {
+        (Some(x), None) if x.is_finite() && x > 0.0 => Forcing::XMaxPpMm(x),
+        (None, Some(f)) if f.is_finite() && f > 0.0 => Forcing::ForceN(f),
+        (Some(x), None) => return Err(bad_input(anyhow::anyhow!("--x-max {x}: give a positive amplitude in mm p-p"))),
+        (None, Some(f)) => return Err(bad_input(anyhow::anyhow!("--force {f}: give a positive force in N (0-p)"))),
+        _ => unreachable!("clap enforces exactly one of --x-max and --force"),
+    })
+}
+
+/// A target where the fit is non-physical is the input's fault, as in a scenario; one that no
+/// force reaches for other reasons is found out only by solving (exit code 3).
+pub fn check_target(system: &System, args: &SystemFlags) -> Result<(), Failure> {
+    let Some(x) = args.x_max else { return Ok(()) };
+    if let Some((name, _)) = system.violated_constraint(x * 1e-3) {
+        let limit = system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);
+        return Err(bad_input(anyhow::anyhow!(
+            "--x-max {x}: X_max = {x} mm p-p lies where {name} <= 0 (the order-{} fit is positive only below {limit:.3} mm p-p): lower the target or change --order",
+            args.order
+        )));
+    }
+    Ok(())
+}
