@@ -106,6 +106,7 @@ fn random_table(rng: &mut Rng, kind: MountKind) -> MountTable {
         c_ie_n_s_per_m: col(1900.0, 0.1),
         m_ie_kg: col(46.0, 0.05),
         c_de_n_s_per_m: (kind == MountKind::FreeDecoupler).then(|| col(11000.0, 0.4)),
+        ln_covariance: None,
     }
 }
 

@@ -7,6 +7,7 @@ pub mod isolated;
 pub mod report;
 pub mod stepped;
 pub mod study;
+pub mod uncertainty;
 
 pub use isolated::{validate_isolated_branches, BranchNote};
 

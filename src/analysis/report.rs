@@ -106,6 +106,9 @@ pub struct CaseReport {
     pub stepped: Stepped,
     /// Folds whose jump lands on no stable part of the connected branch.
     pub stepped_notes: Vec<String>,
+    /// `--uncertainty`: the parametric bootstrap of the mount data at this force.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<crate::analysis::uncertainty::UncertaintyReport>,
 }
 
 /// The note of a several-mount model, whose level set is not defined.
@@ -217,6 +220,7 @@ pub fn analyse(
         jumps: stepped.jumps,
         stepped: stepped.stepped,
         stepped_notes: stepped.notes,
+        uncertainty: None,
     };
     Ok(Case { report, sweep: sweep_result, stability, isolated })
 }

@@ -6,7 +6,9 @@ use clap::ValueEnum;
 use mountfrf::analysis::report::{analyse, CaseReport, Forcing};
 use mountfrf::analysis::AnalysisError;
 use mountfrf::app::model_file::load_model;
+use mountfrf::model::mount::QuasiLinearMount;
 use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
+use mountfrf::model::table::MountTable;
 use mountfrf::solve::continuation::ContinuationSettings;
 use std::path::PathBuf;
 
@@ -61,6 +63,13 @@ pub struct SweepArgs {
     /// A mount table of your own (TOML, as written by `mountfrf estimate`).
     #[arg(long)]
     table: Option<PathBuf>,
+    /// Parametric bootstrap with N samples of the table's per-amplitude parameters (drawn from
+    /// the estimate's covariance, `ln_covariance`, refitted, one sweep each at the nominal force).
+    #[arg(long, value_name = "N", requires = "table")]
+    uncertainty: Option<usize>,
+    /// Seed of the bootstrap (the same seed gives the same result).
+    #[arg(long, default_value_t = 1, requires = "uncertainty")]
+    seed: u64,
     /// Write the full result as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -91,12 +100,17 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         "table": name,
     });
     let started = std::time::Instant::now();
-    let case = analyse(&system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
+    let mut case = analyse(&system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
+    if let Some(n) = args.uncertainty {
+        case.report.uncertainty =
+            Some(bootstrap_case(args, (&table, &name), (system_kind, force_on), case.report.force_n, &settings, n)?);
+    }
     let r = &case.report;
     print_summary(r, started.elapsed());
     print_maxima(r);
     print_branches(r);
     print_jumps(r);
+    print_uncertainty(r);
     write_json(r, args.json.as_deref())?;
     if !r.stop.is_completed() {
         // Say how far a sweep over this band can go.
@@ -394,5 +408,57 @@ fn print_jumps(r: &CaseReport) {
     }
     for n in &r.stepped_notes {
         outln!("  stepped sine: {n}");
+    }
+}
+
+/// `--uncertainty N`: the bootstrap of the table at the case's force.
+fn bootstrap_case(
+    args: &SweepArgs,
+    (table, name): (&MountTable, &str),
+    (system_kind, force_on): (SystemKind, ForceOn),
+    force: f64,
+    settings: &ContinuationSettings,
+    samples: usize,
+) -> Result<mountfrf::analysis::uncertainty::UncertaintyReport, Failure> {
+    use mountfrf::analysis::uncertainty::{bootstrap, Bootstrap};
+    if table.ln_covariance.is_none() {
+        return Err(bad_input(anyhow::anyhow!(
+            "--uncertainty: {name} has no `ln_covariance` (the estimate's covariance per amplitude): write the table with `mountfrf estimate --out`"
+        )));
+    }
+    let order = args.order;
+    let build = |t: &MountTable| -> Result<System, String> {
+        let mount = QuasiLinearMount::from_table(t, order, name).map_err(|e| e.to_string())?;
+        let system = quarter_vehicle(system_kind, &mount, &Bodies::default(), force_on);
+        let hi = t.x_pp_mm.iter().cloned().fold(0.0, f64::max) * 1e-3;
+        match system.violated_constraint(hi) {
+            Some((p, _)) => Err(format!("{p} <= 0 within the data's amplitudes (up to {:.3} mm p-p)", hi * 1e3)),
+            None => Ok(system),
+        }
+    };
+    eprintln!("uncertainty: {samples} bootstrap samples (seed {}) ...", args.seed);
+    bootstrap(table, &build, force, settings, &Bootstrap { samples, seed: args.seed, grid_points: 400 })
+        .map_err(|e| bad_input(anyhow::anyhow!("--uncertainty: {e}")))
+}
+
+/// The bootstrap's peaks and what was left out.
+fn print_uncertainty(r: &CaseReport) {
+    let Some(u) = &r.uncertainty else { return };
+    outln!(
+        "  uncertainty ({} samples, seed {}): {} complete, {} non-physical refits, {} sweeps that did not complete",
+        u.samples,
+        u.seed,
+        u.completed,
+        u.non_physical,
+        u.failed
+    );
+    for p in &u.peaks {
+        outln!(
+            "    mode {}: {:.3} [{:.3} .. {:.3}] Hz, X = {:.4} [{:.4} .. {:.4}] mm p-p  (median [5 % .. 95 %], {} samples)",
+            p.mode, p.freq_hz.p50, p.freq_hz.p05, p.freq_hz.p95, p.x_pp_mm.p50, p.x_pp_mm.p05, p.x_pp_mm.p95, p.samples
+        );
+    }
+    for n in &u.notes {
+        outln!("    note: {n}");
     }
 }

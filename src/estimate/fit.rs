@@ -15,6 +15,9 @@ pub struct AmplitudeEstimate {
     pub std_error: ParamSet<Option<f64>>,
     /// 95 % intervals `[low, high]`, symmetric in `ln p` (so both ends are positive).
     pub ci95: ParamSet<Option<[f64; 2]>>,
+    /// `s^2 (J^T J)^-1`: the covariance of the logarithms of the parameters, in
+    /// [`ESTIMATED_PARAMETERS`] order (`None` if `J` is singular).
+    pub ln_covariance: Option<Vec<Vec<f64>>>,
     /// `sqrt(mean |K_model - K_measured|^2 / |K_measured|^2)`.
     pub rms_relative_residual: f64,
     pub max_relative_residual: f64,
@@ -160,6 +163,11 @@ fn estimate_amplitude(
     let max = rel.iter().cloned().fold(0.0, f64::max);
     let dof = 2 * data.len() - np;
     let (std_error, ci95) = uncertainties(&fit, &j, dof, g.x_pp_mm, names, warnings);
+    let s2 = fit.cost / dof as f64;
+    let ln_covariance = (j.transpose() * &j)
+        .try_inverse()
+        .map(|c| (0..np).map(|r| (0..np).map(|k| s2 * c[(r, k)]).collect()).collect::<Vec<Vec<f64>>>())
+        .filter(|c: &Vec<Vec<f64>>| c.iter().flatten().all(|v| v.is_finite()));
     if !fit.converged {
         warnings.push(format!(
             "X = {} mm p-p: Levenberg-Marquardt stopped after {} iterations without converging",
@@ -184,6 +192,7 @@ fn estimate_amplitude(
         values: ParamSet::from_vec((0..np).map(|i| to_table_units(names, i, fit.p[i])).collect()),
         std_error: ParamSet::from_vec(std_error),
         ci95: ParamSet::from_vec(ci95),
+        ln_covariance,
         rms_relative_residual: rms,
         max_relative_residual: max,
         residual_correlation: correlation,
@@ -313,6 +322,7 @@ impl Estimate {
             m_ie_kg: col(&|v| v.m_ie),
             c_de_n_s_per_m: (self.mount == MountKind::FreeDecoupler)
                 .then(|| self.amplitudes.iter().map(|a| a.values.c_de.unwrap()).collect()),
+            ln_covariance: self.amplitudes.iter().map(|a| a.ln_covariance.clone()).collect(),
         }
     }
 }

@@ -203,6 +203,7 @@ mod tests {
                 c_ie_n_s_per_m: two(&paper.c_ie_n_s_per_m),
                 m_ie_kg: two(&paper.m_ie_kg),
                 c_de_n_s_per_m: paper.c_de_n_s_per_m.as_ref().map(two),
+                ln_covariance: None,
             };
             let mount = QuasiLinearMount::from_table(&table, 1, "t").unwrap();
             let p = table_column_si(&paper, c);

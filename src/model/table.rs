@@ -38,6 +38,11 @@ pub struct MountTable {
     pub m_ie_kg: Vec<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub c_de_n_s_per_m: Option<Vec<f64>>,
+    /// Per column, the covariance of the logarithms of the estimated parameters (`ln k_r, ln c_r,
+    /// ln k_u, ln m_ie, ln c_ie`, and `ln c_de` for the free decoupler), as `mountfrf estimate`
+    /// writes it: what `--uncertainty` samples from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ln_covariance: Option<Vec<Vec<Vec<f64>>>>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -53,6 +58,43 @@ pub enum TableError {
 }
 
 impl MountTable {
+    /// The number of estimated parameters per column (5, or 6 with the free decoupler's `c_de`).
+    pub fn parameter_count(&self) -> usize {
+        if self.mount == MountKind::FreeDecoupler {
+            6
+        } else {
+            5
+        }
+    }
+
+    fn validate_covariance(&self, path: &str) -> Result<(), TableError> {
+        let Some(cov) = &self.ln_covariance else { return Ok(()) };
+        let (n, np) = (self.x_pp_mm.len(), self.parameter_count());
+        let bad = |message: String| TableError::Invalid { path: path.into(), message };
+        if cov.len() != n {
+            return Err(bad(format!(
+                "`ln_covariance` has {} matrices but `x_pp_mm` has {n} columns: give one per column",
+                cov.len()
+            )));
+        }
+        for (column, m) in cov.iter().enumerate() {
+            if m.len() != np || m.iter().any(|row| row.len() != np) {
+                return Err(bad(format!(
+                    "`ln_covariance[{column}]` must be {np} x {np} (ln of k_r, c_r, k_u, m_ie, c_ie{})",
+                    if np == 6 { ", c_de" } else { "" }
+                )));
+            }
+            for i in 0..np {
+                if !(m[i][i] >= 0.0) || m.iter().flatten().any(|v| !v.is_finite()) {
+                    return Err(bad(format!(
+                        "`ln_covariance[{column}]`: the variances must be finite and non-negative"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Parses and validates TOML text; `path` names the source in error messages.
     pub fn from_toml_str(text: &str, path: &str) -> Result<Self, TableError> {
         let table: MountTable =
@@ -81,6 +123,7 @@ impl MountTable {
     }
 
     pub fn validate(&self, path: &str) -> Result<(), TableError> {
+        self.validate_covariance(path)?;
         let n = self.x_pp_mm.len();
         if n == 0 {
             return Err(TableError::Invalid {

@@ -1,0 +1,146 @@
+//! The uncertainty of a result from the supplier's data: a parametric bootstrap of the
+//! per-amplitude parameters within the estimate's covariance. The band contains the nominal
+//! curve, narrows when the spectra are less noisy, is reproducible from its seed, and counts
+//! what it leaves out.
+
+use mountfrf::analysis::uncertainty::{bootstrap, Bootstrap, UncertaintyReport};
+use mountfrf::estimate::{estimate, paper_synthetic_frequencies_hz, synthetic_spectra, NoiseModel};
+use mountfrf::model::mount::QuasiLinearMount;
+use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
+use mountfrf::model::table::{paper_table, MountKind, MountTable};
+use mountfrf::solve::continuation::{sweep, ContinuationSettings, NoObserver};
+use mountfrf::solve::hbm::HbmProblem;
+
+const FORCE: f64 = 200.0;
+
+fn estimated(relative: f64) -> MountTable {
+    let kind = MountKind::InertiaTrack;
+    let spectra = synthetic_spectra(
+        &paper_table(kind),
+        &paper_synthetic_frequencies_hz(),
+        NoiseModel { relative, seed: 7 },
+        "synthetic",
+    );
+    estimate(&spectra, kind, 3).unwrap().to_table()
+}
+
+fn system_of(t: &MountTable) -> Result<System, String> {
+    let mount = QuasiLinearMount::from_table(t, 3, "t").map_err(|e| e.to_string())?;
+    Ok(quarter_vehicle(SystemKind::A, &mount, &Bodies::default(), ForceOn::Engine))
+}
+
+fn run(table: &MountTable, samples: usize, seed: u64) -> UncertaintyReport {
+    let b = Bootstrap { samples, seed, grid_points: 200 };
+    bootstrap(table, &system_of, FORCE, &ContinuationSettings::default(), &b).unwrap()
+}
+
+/// The nominal curve's mount amplitude (mm p-p) at `f`: its largest over the segments there.
+fn nominal_at(table: &MountTable, f: f64) -> f64 {
+    let system = system_of(table).unwrap();
+    let s = sweep(&HbmProblem::new(&system, FORCE), &ContinuationSettings::default(), &mut NoObserver).unwrap();
+    s.points
+        .windows(2)
+        .filter(|w| (f - w[0].freq_hz()) * (f - w[1].freq_hz()) <= 0.0 && w[0].freq_hz() != w[1].freq_hz())
+        .map(|w| {
+            let t = (f - w[0].freq_hz()) / (w[1].freq_hz() - w[0].freq_hz());
+            (w[0].x_pp_m + t * (w[1].x_pp_m - w[0].x_pp_m)) * 1e3
+        })
+        .fold(f64::NAN, f64::max)
+}
+
+fn mean_relative_width(u: &UncertaintyReport) -> f64 {
+    let w: Vec<f64> = (0..u.band.freq_hz.len()).map(|k| (u.band.p95[k] - u.band.p05[k]) / u.band.p50[k]).collect();
+    w.iter().sum::<f64>() / w.len() as f64
+}
+
+#[test]
+fn the_band_contains_the_nominal_curve_and_narrows_with_less_noise() {
+    let (t1, t5) = (estimated(0.01), estimated(0.05));
+    assert!(t1.ln_covariance.is_some() && t5.ln_covariance.is_some(), "estimate writes the covariance");
+    let (u1, u5) = (run(&t1, 60, 3), run(&t5, 60, 3));
+    for (t, u) in [(&t1, &u1), (&t5, &u5)] {
+        assert_eq!((u.completed, u.non_physical, u.failed), (60, 0, 0), "{:?}", u.notes);
+        let inside = (0..u.band.freq_hz.len())
+            .filter(|&k| {
+                let x = nominal_at(t, u.band.freq_hz[k]);
+                x >= u.band.p05[k] * (1.0 - 1e-9) && x <= u.band.p95[k] * (1.0 + 1e-9)
+            })
+            .count();
+        // The nominal estimate is one draw of the same distribution: inside the 5-95 % band at
+        // (nearly) every frequency.
+        assert!(inside as f64 >= 0.95 * u.band.freq_hz.len() as f64, "{inside} of {}", u.band.freq_hz.len());
+        assert_eq!(u.peaks.len(), 2, "system A's two modes");
+    }
+    let (w1, w5) = (mean_relative_width(&u1), mean_relative_width(&u5));
+    assert!(w5 > 3.0 * w1, "5 % noise: band {w5:.4}, 1 %: {w1:.4}");
+    let (p1, p5) = (&u1.peaks[0].freq_hz, &u5.peaks[0].freq_hz);
+    assert!(p5.p95 - p5.p05 > 3.0 * (p1.p95 - p1.p05), "first peak: {p1:?} vs {p5:?}");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_result_and_another_seed_another() {
+    let t = estimated(0.05);
+    let (a, b, c) = (run(&t, 12, 11), run(&t, 12, 11), run(&t, 12, 12));
+    assert_eq!(a, b);
+    assert_ne!(a.band.p50, c.band.p50);
+}
+
+#[test]
+fn a_table_without_covariance_and_non_physical_samples_are_said() {
+    let paper = paper_table(MountKind::InertiaTrack);
+    let b = Bootstrap { samples: 4, seed: 1, grid_points: 50 };
+    let e = bootstrap(&paper, &system_of, FORCE, &ContinuationSettings::default(), &b).unwrap_err();
+    assert!(e.to_string().contains("no `ln_covariance`"), "{e}");
+    // A refit that says every sample is non-physical: counted, with a note, none dropped silently.
+    let t = estimated(0.01);
+    let refuse = |_: &MountTable| -> Result<System, String> { Err("k_u <= 0 at 3 mm p-p".into()) };
+    let nominal_ok = |m: &MountTable| if m == &t { system_of(m) } else { refuse(m) };
+    let u = bootstrap(&t, &nominal_ok, FORCE, &ContinuationSettings::default(), &b).unwrap();
+    assert_eq!((u.completed, u.non_physical), (0, 4));
+    assert!(u.notes.iter().all(|n| n.contains("non-physical refit")), "{:?}", u.notes);
+}
+
+#[test]
+fn sweep_uncertainty_writes_its_json_and_refuses_a_table_without_covariance() {
+    let dir = std::env::temp_dir().join(format!("mountfrf-unc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let table = dir.join("est.toml");
+    std::fs::write(&table, estimated(0.02).to_toml_string()).unwrap();
+    let json = dir.join("u.json");
+    let bin = env!("CARGO_BIN_EXE_mountfrf");
+    let out = std::process::Command::new(bin)
+        .args(["sweep", "--system", "a", "--force", "200", "--uncertainty", "20", "--seed", "5"])
+        .arg("--table")
+        .arg(&table)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let u = &j["uncertainty"];
+    assert_eq!(u["samples"], 20);
+    assert_eq!(u["non_physical"], 0);
+    let peak = &u["peaks"][0];
+    assert_eq!(peak["mode"], 1);
+    let f = &peak["freq_hz"];
+    assert!(
+        f["p05"].as_f64().unwrap() <= f["p50"].as_f64().unwrap()
+            && f["p50"].as_f64().unwrap() <= f["p95"].as_f64().unwrap()
+    );
+    for key in ["freq_hz", "p05", "p50", "p95"] {
+        assert_eq!(u["band"][key].as_array().unwrap().len(), 400, "{key}");
+    }
+    // The paper's table has no covariance: a clear error, exit 2.
+    let paper = dir.join("paper.toml");
+    std::fs::write(&paper, paper_table(MountKind::InertiaTrack).to_toml_string()).unwrap();
+    let out = std::process::Command::new(bin)
+        .args(["sweep", "--system", "a", "--force", "200", "--uncertainty", "5"])
+        .arg("--table")
+        .arg(&paper)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("ln_covariance"));
+    let _ = std::fs::remove_dir_all(dir);
+}
