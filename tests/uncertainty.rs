@@ -144,3 +144,23 @@ fn sweep_uncertainty_writes_its_json_and_refuses_a_table_without_covariance() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("ln_covariance"));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn a_scenario_draws_the_band_and_refuses_it_where_it_means_nothing() {
+    use mountfrf::app::scenario::Scenario;
+    use mountfrf::app::{compute_figure, Workspace};
+    use mountfrf::figure::{NoRunObserver, SeriesRole};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/uncertainty.toml");
+    let fig =
+        compute_figure(&Scenario::from_file(&path).unwrap(), &mut Workspace::default(), &mut NoRunObserver).unwrap();
+    let bands: Vec<_> = fig.panels[0].series.iter().filter(|s| s.role == SeriesRole::Band).collect();
+    assert_eq!(bands.len(), 3, "one band per force level");
+    for b in &bands {
+        assert_eq!(b.pieces.len(), 2, "lower and upper bound");
+        assert!(b.pieces[0].iter().zip(&b.pieces[1]).all(|(lo, hi)| lo[0] == hi[0] && lo[1] <= hi[1]));
+    }
+    assert!(fig.markdown.contains("Uncertainty at F = 200 N"), "{}", fig.markdown);
+    let text = std::fs::read_to_string(&path).unwrap().replace("quantity = \"amplitude\"", "quantity = \"magnitude\"");
+    let e = Scenario::from_toml_str(&text, &path).unwrap_err().to_string();
+    assert!(e.contains("uncertainty") && e.contains("mount amplitude"), "{e}");
+}

@@ -180,6 +180,12 @@ pub struct PanelSpec {
     pub classical: bool,
     /// Convergence panels: largest force tried, N.
     pub force_cap_n: Option<f64>,
+    /// Nonlinear panels of the mount amplitude: a band from this many parametric-bootstrap
+    /// samples of the table's per-amplitude parameters (the table must carry `ln_covariance`,
+    /// as `mountfrf estimate` writes it).
+    pub uncertainty: Option<usize>,
+    /// The bootstrap's seed (default 1).
+    pub seed: Option<u64>,
 }
 
 fn yes() -> bool {
@@ -364,6 +370,15 @@ impl Scenario {
                     at("force_n"),
                     "a backbone needs at least 3 force levels (force_n, or X_max targets in x_max_pp_mm)",
                 ))
+            }
+            _ if p.uncertainty.is_some() && !(p.kind == PanelKind::Nonlinear && p.quantity == Some(Quantity::Amplitude)) => {
+                return Err(self.invalid(
+                    at("uncertainty"),
+                    "an uncertainty band is drawn on a nonlinear panel of the mount amplitude (quantity = \"amplitude\")",
+                ))
+            }
+            _ if p.uncertainty == Some(0) => {
+                return Err(self.invalid(at("uncertainty"), "give the number of bootstrap samples (at least 1)"))
             }
             PanelKind::LinearFrf | PanelKind::Nonlinear | PanelKind::AdHoc if p.response.is_none() => {
                 return Err(self.invalid(at("response"), "which response: `xe`, `xc` or `x`"))

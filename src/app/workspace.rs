@@ -162,6 +162,18 @@ fn isolated_from(
     IsolatedSearch { branches: iso, notes }
 }
 
+/// The quarter vehicle a resolved model spec describes, on `mount` (a refitted sample's, say).
+pub fn system_of(spec: &ModelSpec, mount: &QuasiLinearMount) -> System {
+    let d = Bodies::default();
+    let bodies = Bodies {
+        m_e_kg: spec.m_e_kg.unwrap_or(d.m_e_kg),
+        m_c_kg: spec.m_c_kg.unwrap_or(d.m_c_kg),
+        k_c_n_per_m: spec.k_c_n_per_m.unwrap_or(d.k_c_n_per_m),
+        c_c_n_s_per_m: spec.c_c_n_s_per_m.unwrap_or(d.c_c_n_s_per_m),
+    };
+    quarter_vehicle(spec.system.unwrap_or(SystemKind::A), mount, &bodies, spec.force_on.unwrap_or(ForceOn::Engine))
+}
+
 impl Workspace {
     pub fn model(&mut self, scenario: &Scenario, spec: &ModelSpec, field: &str) -> Result<Arc<Model>, FigureError> {
         let path = scenario.source.display().to_string();

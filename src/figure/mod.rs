@@ -29,6 +29,9 @@ pub enum SeriesRole {
     Jump,
     /// A continuation branch drawn faint behind stepped-sine records.
     Branch,
+    /// An uncertainty band: two pieces, its lower and its upper bound on one frequency grid,
+    /// shaded between in the files and logged as two bounding series in the viewer.
+    Band,
     /// Linear FRF with parameters frozen at one amplitude.
     Linear,
     /// Ad hoc spectral K(w) model.

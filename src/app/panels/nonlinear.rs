@@ -29,6 +29,8 @@ struct Levels {
     rows: Vec<Value>,
     picture: LevelSetPicture,
     out: PanelOutput,
+    /// The uncertainty bands' numbers, after the panel's table.
+    band_notes: String,
 }
 
 pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
@@ -70,13 +72,15 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         x_range_pp_mm: [0.0, 0.0],
     };
     let builder = PanelBuilder::new(cx, freq_axis(cx.scenario), y, true);
-    let mut st = Levels { model, quantity, selector, modes, builder, rows: Vec::new(), picture, out };
+    let mut st =
+        Levels { model, quantity, selector, modes, builder, rows: Vec::new(), picture, out, band_notes: String::new() };
     for (i, &level) in levels.iter().enumerate() {
         if cx.observer.cancelled() {
             break;
         }
         one_level(cx, &mut st, i, level, is_force)?;
     }
+    st.out.markdown.push_str(&st.band_notes);
     st.out.summary.insert("levels".into(), Value::Array(st.rows));
     st.out.summary.insert("linear_modes_hz".into(), json!(st.modes));
     // Several mounts: no level set, so no picture of it.
@@ -145,6 +149,9 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
     let maxima = local_maxima(&problem, &sol.sweep, &st.selector, &cx.settings);
     if cx.spec.maxima && st.quantity != Quantity::Phase {
         push_maxima(cx, st, i, level, &lab, sol, &maxima);
+    }
+    if let Some(samples) = cx.spec.uncertainty {
+        push_band(cx, st, (i, &lab), sol, samples)?;
     }
     let agreement = cx.check(&mut st.out, context, sol);
     record_level(st, i, &lab, sol, &maxima, isolated);
@@ -298,4 +305,83 @@ pub(super) fn unstable_pieces(pts: &[[f64; 2]], stability: &BranchStability) -> 
         out.extend(monotone_pieces(&run));
     }
     out
+}
+
+/// The uncertainty band of a level: `samples` parametric-bootstrap draws of the model's table,
+/// refitted, swept at the level's force; drawn as a shaded band, with its numbers in the notes.
+fn push_band(
+    cx: &mut PanelContext,
+    st: &mut Levels,
+    (i, lab): (usize, &str),
+    sol: &Solution,
+    samples: usize,
+) -> Result<(), FigureError> {
+    use crate::analysis::uncertainty::{bootstrap, Bootstrap};
+    let model = st.model.clone();
+    let field = || format!("panel {} uncertainty", cx.spec.id);
+    let mount_x = st.selector == model.system.amplitude;
+    if !mount_x || model.spec.file.is_some() {
+        return Err(FigureError::Model {
+            path: cx.path(),
+            field: field(),
+            message: "the band is of the mount amplitude: use `response = \"x\"` (system A: `xe`) of system a or b"
+                .into(),
+        });
+    }
+    let spec = model.spec.clone();
+    let build = |t: &crate::model::table::MountTable| -> Result<crate::model::system::System, String> {
+        let mount = crate::model::mount::QuasiLinearMount::from_table(t, model.mount.order, "sample")
+            .map_err(|e| e.to_string())?;
+        let system = crate::app::workspace::system_of(&spec, &mount);
+        let hi = t.x_pp_mm.iter().cloned().fold(0.0, f64::max) * 1e-3;
+        match system.violated_constraint(hi) {
+            Some((p, _)) => Err(format!("{p} <= 0 within the data's amplitudes")),
+            None => Ok(system),
+        }
+    };
+    let b = Bootstrap { samples, seed: cx.spec.seed.unwrap_or(1), grid_points: 400 };
+    let u = bootstrap(&model.table, &build, sol.force, &cx.settings, &b).map_err(|e| FigureError::Model {
+        path: cx.path(),
+        field: field(),
+        message: e.to_string(),
+    })?;
+    let lower: Vec<[f64; 2]> =
+        u.band.freq_hz.iter().zip(&u.band.p05).map(|(&f, &x)| [f, x]).filter(|p| p[1].is_finite()).collect();
+    let upper: Vec<[f64; 2]> =
+        u.band.freq_hz.iter().zip(&u.band.p95).map(|(&f, &x)| [f, x]).filter(|p| p[1].is_finite()).collect();
+    let label = format!("{lab}, 5-95 % band ({} samples)", u.completed);
+    let s = Series {
+        name: format!("level_{i}_band"),
+        label,
+        role: SeriesRole::Band,
+        style: LineStyle::Solid,
+        colour: i,
+        pieces: vec![lower, upper],
+    };
+    st.builder.push(s, cx);
+    let _ = writeln!(
+        st.band_notes,
+        "\nUncertainty at {lab} (F = {:.3} N, {} samples, seed {}): {} complete, {} non-physical refits, {} failed sweeps.\n",
+        sol.force, u.samples, u.seed, u.completed, u.non_physical, u.failed
+    );
+    for p in &u.peaks {
+        let _ = writeln!(
+            st.band_notes,
+            "- mode {}: {:.3} [{:.3} .. {:.3}] Hz, X = {:.4} [{:.4} .. {:.4}] mm p-p (median [5 % .. 95 %])",
+            p.mode, p.freq_hz.p50, p.freq_hz.p05, p.freq_hz.p95, p.x_pp_mm.p50, p.x_pp_mm.p05, p.x_pp_mm.p95
+        );
+    }
+    if u.non_physical + u.failed > 0 {
+        let w = format!(
+            "{} {lab}: {} of {} bootstrap samples left out ({} non-physical refits, {} failed sweeps)",
+            cx.title,
+            u.non_physical + u.failed,
+            u.samples,
+            u.non_physical,
+            u.failed
+        );
+        cx.warn(&mut st.out, w);
+    }
+    st.out.summary.insert(format!("uncertainty_{i}"), serde_json::to_value(&u).expect("plain numbers"));
+    Ok(())
 }

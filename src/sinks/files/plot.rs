@@ -598,6 +598,7 @@ pub fn image_size(fig: &Figure) -> (u32, u32) {
 
 enum Op {
     Path { points: Vec<(i32, i32)>, colour: RGBColor, width: u32 },
+    Polygon { points: Vec<(i32, i32)>, colour: RGBColor },
     Circle { centre: (i32, i32), radius: u32, colour: RGBColor, width: u32, filled: bool },
     Square { centre: (i32, i32), half: i32, colour: RGBColor },
     Text { text: String, pos: (i32, i32), size: f64, colour: RGBColor, anchor: Pos },
@@ -614,6 +615,9 @@ fn draw_ops<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, ops: &[Op]) -> Re
         let r = match op {
             Op::Path { points, colour, width } => {
                 root.draw(&PathElement::new(points.clone(), ShapeStyle::from(colour).stroke_width(*width)))
+            }
+            Op::Polygon { points, colour } => {
+                root.draw(&Polygon::new(points.clone(), ShapeStyle::from(colour).filled()))
             }
             Op::Circle { centre, radius, colour, width, filled } => {
                 let mut st = ShapeStyle::from(colour).stroke_width(*width);
@@ -1238,10 +1242,27 @@ impl Mapper {
     }
 }
 
+/// The shaded area between a band's lower and upper piece, in its colour a quarter strong.
+fn band_ops(series: &Series, mapper: &Mapper, colour: RGBColor) -> Vec<Op> {
+    let (Some(lower), Some(upper)) = (series.pieces.first(), series.pieces.get(1)) else { return Vec::new() };
+    let [l, r, t, b] = mapper.rect;
+    let clip = |q: (f64, f64)| ((q.0.clamp(l, r)).round() as i32, (q.1.clamp(t, b)).round() as i32);
+    let mut points: Vec<(i32, i32)> = lower.iter().filter_map(|&p| mapper.map(p)).map(clip).collect();
+    points.extend(upper.iter().rev().filter_map(|&p| mapper.map(p)).map(clip));
+    let light = |c: u8| (c as f64 * 0.25 + 255.0 * 0.75).round() as u8;
+    let shade = RGBColor(light(colour.0), light(colour.1), light(colour.2));
+    if points.len() < 3 {
+        return Vec::new();
+    }
+    vec![Op::Polygon { points, colour: shade }]
+}
+
 fn series_layer(panel: &Panel, series: &Series, mapper: &Mapper) -> Layer {
     let colour = palette(series.colour);
     let mut ops = Vec::new();
-    if series.role.is_markers() {
+    if series.role == SeriesRole::Band {
+        ops = band_ops(series, mapper, colour);
+    } else if series.role.is_markers() {
         let [l, r, t, b] = mapper.rect;
         for piece in &series.pieces {
             for &p in piece {
@@ -1341,9 +1362,13 @@ fn draw_frame<DB: DrawingBackend>(
             root.draw_text("no data", &st, c).map_err(|e| err(&what, e.to_string()))?;
         }
         let mapper = Mapper::new(fig, panel, &plot);
-        // Lines first, isolated branches over them (they often run along another level's
-        // curve), markers on top.
-        for s in panel.series.iter().filter(|s| !s.role.is_markers() && s.role != SeriesRole::Isolated) {
+        // Bands under everything, lines, isolated branches over them (they often run along
+        // another level's curve), markers on top.
+        for s in panel.series.iter().filter(|s| s.role == SeriesRole::Band) {
+            layers.push(series_layer(panel, s, &mapper));
+        }
+        let line = |s: &&Series| !s.role.is_markers() && !matches!(s.role, SeriesRole::Isolated | SeriesRole::Band);
+        for s in panel.series.iter().filter(line) {
             layers.push(series_layer(panel, s, &mapper));
         }
         for s in panel.series.iter().filter(|s| s.role == SeriesRole::Isolated) {
