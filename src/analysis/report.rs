@@ -34,6 +34,18 @@ pub struct MaximumEntry {
     pub refined: bool,
 }
 
+impl MaximumEntry {
+    /// A maximum of the mount amplitude, with the linear mode it is nearest to.
+    pub fn of(m: &crate::solve::continuation::Maximum, modes_hz: &[f64]) -> MaximumEntry {
+        MaximumEntry {
+            freq_hz: m.freq_hz,
+            x_pp_mm: m.x_pp_m * 1e3,
+            mode: nearest_mode(m.freq_hz, modes_hz),
+            refined: m.refined,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct TurningEntry {
     pub freq_hz: f64,
@@ -169,12 +181,7 @@ pub fn analyse(
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
     let maxima = local_maxima(&problem, &sweep_result, &system.amplitude, settings)
         .iter()
-        .map(|m| MaximumEntry {
-            freq_hz: m.freq_hz,
-            x_pp_mm: m.x_pp_m * 1e3,
-            mode: nearest_mode(m.freq_hz, &modes),
-            refined: m.refined,
-        })
+        .map(|m| MaximumEntry::of(m, &modes))
         .collect();
     let response_maxima = peaks_of(&problem, &sweep_result, settings, &modes);
     let (branches, agreement, isolated, notes, isolated_notes) = if system.is_multi_mount() {

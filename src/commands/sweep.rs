@@ -239,25 +239,11 @@ fn placement(args: &SweepArgs) -> Result<(SystemKind, ForceOn), Failure> {
 }
 
 fn check_band(args: &SweepArgs) -> Result<(), Failure> {
-    for (flag, v) in [("--from", args.from), ("--to", args.to)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(bad_input(anyhow::anyhow!("{flag} {v}: frequencies must be positive, in Hz")));
-        }
-    }
-    if args.from == args.to {
-        return Err(bad_input(anyhow::anyhow!("--from and --to are both {} Hz: give a band", args.from)));
-    }
-    Ok(())
+    super::system_flags::check_band_hz(args.from, args.to)
 }
 
 fn forcing(args: &SweepArgs) -> Result<Forcing, Failure> {
-    Ok(match (args.x_max, args.force) {
-        (Some(x), None) if x.is_finite() && x > 0.0 => Forcing::XMaxPpMm(x),
-        (None, Some(f)) if f.is_finite() && f > 0.0 => Forcing::ForceN(f),
-        (Some(x), None) => return Err(bad_input(anyhow::anyhow!("--x-max {x}: give a positive amplitude in mm p-p"))),
-        (None, Some(f)) => return Err(bad_input(anyhow::anyhow!("--force {f}: give a positive force in N (0-p)"))),
-        _ => unreachable!("clap enforces exactly one of --x-max and --force"),
-    })
+    super::system_flags::forcing_of(args.x_max, args.force)
 }
 
 /// A target where the fit is non-physical is the input's fault, as in a scenario; one that no

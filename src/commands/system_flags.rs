@@ -56,19 +56,29 @@ pub fn placement(args: &SystemFlags) -> Result<(SystemKind, ForceOn), Failure> {
 }
 
 pub fn check_band(args: &SystemFlags) -> Result<(), Failure> {
-    for (flag, v) in [("--from", args.from), ("--to", args.to)] {
+    check_band_hz(args.from, args.to)
+}
+
+/// `--from` and `--to`: two different positive frequencies.
+pub fn check_band_hz(from: f64, to: f64) -> Result<(), Failure> {
+    for (flag, v) in [("--from", from), ("--to", to)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(bad_input(anyhow::anyhow!("{flag} {v}: frequencies must be positive, in Hz")));
         }
     }
-    if args.from == args.to {
-        return Err(bad_input(anyhow::anyhow!("--from and --to are both {} Hz: give a band", args.from)));
+    if from == to {
+        return Err(bad_input(anyhow::anyhow!("--from and --to are both {from} Hz: give a band")));
     }
     Ok(())
 }
 
 pub fn forcing(args: &SystemFlags) -> Result<Forcing, Failure> {
-    Ok(match (args.x_max, args.force) {
+    forcing_of(args.x_max, args.force)
+}
+
+/// `--x-max` or `--force` (clap allows exactly one), checked.
+pub fn forcing_of(x_max: Option<f64>, force: Option<f64>) -> Result<Forcing, Failure> {
+    Ok(match (x_max, force) {
         (Some(x), None) if x.is_finite() && x > 0.0 => Forcing::XMaxPpMm(x),
         (None, Some(f)) if f.is_finite() && f > 0.0 => Forcing::ForceN(f),
         (Some(x), None) => return Err(bad_input(anyhow::anyhow!("--x-max {x}: give a positive amplitude in mm p-p"))),

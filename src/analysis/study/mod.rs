@@ -10,8 +10,8 @@ pub use vary::{Field, Vary, VaryError};
 
 use crate::analysis::report::{Forcing, MaximumEntry, TurningEntry};
 use crate::analysis::{
-    compare_methods, force_for_x_max, level_grid_for, linear_modes_hz, nearest_mode, x_max_of, Agreement,
-    AnalysisError, AGREEMENT_TOLERANCE,
+    compare_methods, force_for_x_max, level_grid_for, linear_modes_hz, x_max_of, Agreement, AnalysisError,
+    AGREEMENT_TOLERANCE,
 };
 use crate::model::mount::QuasiLinearMount;
 use crate::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
@@ -381,15 +381,7 @@ pub fn solve(
     let mount_maxima = local_maxima(&problem, &s, &system.amplitude, settings);
     let xm = x_max_of(&s, &mount_maxima);
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
-    let maxima = mount_maxima
-        .iter()
-        .map(|m| MaximumEntry {
-            freq_hz: m.freq_hz,
-            x_pp_mm: m.x_pp_m * 1e3,
-            mode: nearest_mode(m.freq_hz, &modes),
-            refined: m.refined,
-        })
-        .collect();
+    let maxima = mount_maxima.iter().map(|m| MaximumEntry::of(m, &modes)).collect();
     let agreement = match check {
         Check::LevelSet => grid
             .map_or_else(|| std::borrow::Cow::Owned(level_grid_for(system, settings)), std::borrow::Cow::Borrowed)
