@@ -150,7 +150,7 @@ fn a_scenario_draws_the_band_and_refuses_it_where_it_means_nothing() {
     use mountfrf::app::scenario::Scenario;
     use mountfrf::app::{compute_figure, Workspace};
     use mountfrf::figure::{NoRunObserver, SeriesRole};
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/uncertainty.toml");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/beyond/uncertainty.toml");
     let fig =
         compute_figure(&Scenario::from_file(&path).unwrap(), &mut Workspace::default(), &mut NoRunObserver).unwrap();
     let bands: Vec<_> = fig.panels[0].series.iter().filter(|s| s.role == SeriesRole::Band).collect();

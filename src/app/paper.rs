@@ -7,7 +7,7 @@ macro_rules! scenario {
 }
 
 /// `(path, TOML text)` of each shipped scenario.
-pub const SCENARIOS: [(&str, &str); 18] = [
+pub const SCENARIOS: [(&str, &str); 17] = [
     scenario!("fig3.toml"),
     scenario!("fig4.toml"),
     scenario!("fig5.toml"),
@@ -25,5 +25,4 @@ pub const SCENARIOS: [(&str, &str); 18] = [
     scenario!("fig16.toml"),
     scenario!("sec3_7.toml"),
     scenario!("stepped.toml"),
-    scenario!("uncertainty.toml"),
 ];
