@@ -270,3 +270,55 @@ fn an_interrupted_study_keeps_every_case_in_its_place() {
         .enumerate()
         .all(|(i, c)| c.index == i && c.error.as_deref() == Some(mountfrf::analysis::study::NOT_SOLVED)));
 }
+
+#[test]
+fn a_scenario_with_a_study_section_runs_the_study() {
+    let dir = std::env::temp_dir().join(format!("mountfrf-scenario-study-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let scenario =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/beyond/study_engine_mass.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+        .arg("run")
+        .arg(&scenario)
+        .args(["--quiet", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["study_engine_mass.json", "study_engine_mass.svg", "study_engine_mass.png", "study_engine_mass_study.rrd"]
+    {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("study_engine_mass.json")).unwrap()).unwrap();
+    let cases = j["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 21, "7 engine masses x 3 chassis springs");
+    // At 60 N the engine mode's peak (mode 3) falls as the engine gets heavier, for every spring.
+    for k_c in [15e3, 20e3, 25e3] {
+        let f: Vec<f64> = cases
+            .iter()
+            .filter(|c| c["values"]["k_c_n_per_m"].as_f64() == Some(k_c))
+            .map(|c| {
+                c["maxima"].as_array().unwrap().iter().find(|m| m["mode"] == 3).unwrap()["freq_hz"].as_f64().unwrap()
+            })
+            .collect();
+        assert_eq!(f.len(), 7);
+        assert!(f.windows(2).all(|w| w[1] < w[0]), "k_c = {k_c}: {f:?}");
+    }
+    // A [study] without anything to vary: the file and the field are named, exit 2.
+    let bad = dir.join("bad.toml");
+    let text = std::fs::read_to_string(&scenario).unwrap();
+    let cut = text.find("[[study.vary]]").unwrap();
+    std::fs::write(&bad, &text[..cut]).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+        .arg("run")
+        .arg(&bad)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml") && err.contains("study.vary"), "{err}");
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -205,8 +205,11 @@ pub struct Scenario {
     pub model: ModelSpec,
     #[serde(default)]
     pub band: Band,
-    #[serde(rename = "panel")]
+    #[serde(rename = "panel", default)]
     pub panels: Vec<PanelSpec>,
+    /// A design study of the model instead of panels: the fields it varies and the forcing.
+    #[serde(default)]
+    pub study: Option<StudySpec>,
     /// Show the (w, X) level-set picture of the nonlinear panels (default true).
     #[serde(default = "yes")]
     pub level_set: bool,
@@ -223,6 +226,75 @@ pub enum ScenarioError {
     Parse { path: String, message: String },
     #[error("{path}: {field}: {message}")]
     Invalid { path: String, field: String, message: String },
+}
+
+/// `[study]`: one model varied over named fields (`[[study.vary]]`, several make a grid), every
+/// case solved at one forcing, as `mountfrf study` does.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StudySpec {
+    #[serde(default)]
+    pub vary: Vec<StudyVary>,
+    /// The force of every case, N 0-p; or
+    pub force_n: Option<f64>,
+    /// the `X_max` target of every case, mm p-p.
+    pub x_max_pp_mm: Option<f64>,
+    /// `level-set` (default: the full check of `sweep`) or `residual` (|G - F|/F only).
+    pub check: Option<String>,
+}
+
+/// A varied field: `values = [...]`, or `from`, `to`, `steps` (and `log = true`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StudyVary {
+    /// `m_e_kg`, `m_c_kg`, `k_c_n_per_m`, `c_c_n_s_per_m`, `x_max_pp_mm`, `force_n`, `k_u.a1`,
+    /// `table.k_u_n_per_mm[2]` ... (as `mountfrf study --vary`).
+    pub field: String,
+    pub values: Option<Vec<f64>>,
+    pub from: Option<f64>,
+    pub to: Option<f64>,
+    pub steps: Option<usize>,
+    #[serde(default)]
+    pub log: bool,
+}
+
+impl StudyVary {
+    /// The `FIELD=VALUES` text of `--vary` this entry stands for.
+    pub fn as_vary_text(&self) -> Result<String, String> {
+        match (&self.values, self.from, self.to, self.steps) {
+            (Some(v), None, None, None) if !v.is_empty() => {
+                Ok(format!("{}={}", self.field, v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",")))
+            }
+            (None, Some(a), Some(b), Some(n)) => {
+                Ok(format!("{}={}{a}:{b}:{n}", self.field, if self.log { "log:" } else { "" }))
+            }
+            _ => Err("give `values = [...]`, or `from`, `to` and `steps`".into()),
+        }
+    }
+}
+
+impl Scenario {
+    fn validate_study(&self, st: &StudySpec) -> Result<(), ScenarioError> {
+        if st.vary.is_empty() {
+            return Err(self.invalid("study.vary", "a study needs at least one [[study.vary]]"));
+        }
+        for (i, v) in st.vary.iter().enumerate() {
+            v.as_vary_text().map_err(|why| self.invalid(format!("study.vary[{i}] ({})", v.field), why))?;
+        }
+        if st.force_n.is_some() == st.x_max_pp_mm.is_some() {
+            return Err(self.invalid("study", "give either force_n or x_max_pp_mm (the forcing of every case)"));
+        }
+        if !matches!(st.check.as_deref(), None | Some("level-set") | Some("residual")) {
+            return Err(self.invalid("study.check", "`level-set` or `residual`"));
+        }
+        if self.model.file.is_some() {
+            return Err(self.invalid(
+                "model.file",
+                "studies of model files are not supported yet: use `system`, `mount` and `table`",
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Scenario {
@@ -252,8 +324,11 @@ impl Scenario {
             );
         }
         self.validate_band()?;
-        if self.panels.is_empty() {
-            return Err(self.invalid("panel", "no [[panel]]: a scenario computes at least one panel"));
+        if self.panels.is_empty() && self.study.is_none() {
+            return Err(self.invalid("panel", "no [[panel]] and no [study]: a scenario computes at least one panel"));
+        }
+        if let Some(st) = &self.study {
+            self.validate_study(st)?;
         }
         self.validate_model("model", &self.model)?;
         let mut seen = std::collections::HashSet::new();

@@ -201,7 +201,8 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     let mut recording = RecordingSink::new(rec);
     recording.active_tab = out.open_tab.clone();
     // The layout goes first, so that a live viewer is readable from the first curve.
-    let planned: Vec<FigureStart> = scenarios.iter().map(mountfrf::app::figure_start).collect();
+    let planned: Vec<FigureStart> =
+        scenarios.iter().filter(|s| s.study.is_none()).map(mountfrf::app::figure_start).collect();
     recording.plan(&planned);
     let mut terminal = TerminalProgress::new(out.quiet);
     let outcome = compute_all(&scenarios, out, &mut terminal, &mut recording);
@@ -245,6 +246,24 @@ fn compute_all(
     let mut workspace = Workspace::default();
     let mut writers = Vec::new();
     for scenario in scenarios {
+        if scenario.study.is_some() {
+            // A study has its own figure and recording (timeline `study_step`).
+            match super::study::run_scenario_study(scenario, &out.out, out.quiet) {
+                Ok((files, 0)) => outcome.written += files,
+                Ok((files, code)) => {
+                    outcome.written += files;
+                    outcome
+                        .failures
+                        .push(format!("{}: the study ended with exit code {code} (see its table)", scenario.id));
+                }
+                Err(e) => {
+                    eprintln!("\rerror: {:#}", e.error);
+                    outcome.input_error |= e.code == 2;
+                    outcome.failures.push(format!("{:#}", e.error));
+                }
+            }
+            continue;
+        }
         let mut sinks = Sinks { terminal: &mut *terminal, recording: &mut *recording };
         match compute_figure(scenario, &mut workspace, &mut sinks) {
             Ok(figure) => {

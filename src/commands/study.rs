@@ -255,3 +255,86 @@ fn case_line(c: &StudyCase) -> String {
         if c.completed { String::new() } else { format!("  ({})", c.stop) }
     )
 }
+
+/// A scenario's `[study]`: the study of the scenario's model, written into `out_dir` as
+/// `<id>.json`, `<id>.svg` / `<id>.png` and the recording `<id>_study.rrd` (apart from the run's). Returns the number of
+/// files written and the study's exit code (as `mountfrf study`).
+pub fn run_scenario_study(
+    scenario: &mountfrf::app::scenario::Scenario,
+    out_dir: &std::path::Path,
+    quiet: bool,
+) -> Result<(usize, u8), Failure> {
+    use mountfrf::model::system::{ForceOn, SystemKind};
+    use mountfrf::model::table::MountKind;
+    let st = scenario.study.as_ref().expect("a study scenario");
+    let path = scenario.source.display().to_string();
+    let bad = |field: &str, e: String| bad_input(anyhow::anyhow!("{path}: {field}: {e}"));
+    let m = &scenario.model;
+    let kind = m.mount.unwrap_or(MountKind::InertiaTrack);
+    let order = m.order.unwrap_or(if kind == MountKind::InertiaTrack { 3 } else { 2 });
+    let table_path = m.table.as_ref().map(|p| scenario.resolve(p));
+    let (table, table_name) = load_table(kind, table_path.as_deref())?;
+    build_mount(&table, order, &table_name)?;
+    let d = Bodies::default();
+    let bodies = Bodies {
+        m_e_kg: m.m_e_kg.unwrap_or(d.m_e_kg),
+        m_c_kg: m.m_c_kg.unwrap_or(d.m_c_kg),
+        k_c_n_per_m: m.k_c_n_per_m.unwrap_or(d.k_c_n_per_m),
+        c_c_n_s_per_m: m.c_c_n_s_per_m.unwrap_or(d.c_c_n_s_per_m),
+    };
+    let vary = st
+        .vary
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let text = v.as_vary_text().map_err(|e| bad(&format!("study.vary[{i}]"), e))?;
+            Vary::parse(&text).map_err(|e| bad(&format!("study.vary[{i}]"), e.to_string()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let base = StudyBase {
+        system: m.system.unwrap_or(SystemKind::A),
+        table,
+        table_name,
+        order,
+        force_on: m.force_on.unwrap_or(ForceOn::Engine),
+        bodies,
+        forcing: match (st.force_n, st.x_max_pp_mm) {
+            (Some(f), _) => Forcing::ForceN(f),
+            (None, Some(x)) => Forcing::XMaxPpMm(x),
+            _ => unreachable!("validated: one of force_n and x_max_pp_mm"),
+        },
+        settings: ContinuationSettings {
+            freq_from_hz: scenario.band.from_hz,
+            freq_to_hz: scenario.band.to_hz,
+            ..Default::default()
+        },
+        check: if st.check.as_deref() == Some("residual") { Check::Residual } else { Check::LevelSet },
+    };
+    let study = Study::new(base, vary).map_err(|e| bad("study", e.to_string()))?;
+    let progress = StudyProgress::new(study.len(), quiet);
+    let result = study.run_until(&|done| progress.done(done), &super::run::interrupted);
+    progress.finish(result.cases.len() - result.interrupted);
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| bad_input(anyhow::anyhow!("cannot create {}: {e}", out_dir.display())))?;
+    let mut doc = serde_json::to_value(&result)?;
+    doc["inputs"] = serde_json::json!({ "scenario": path, "study": st });
+    let json = out_dir.join(format!("{}.json", scenario.id));
+    std::fs::write(&json, serde_json::to_string_pretty(&doc)?)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", json.display()))?;
+    let fig = StudyFigure { title: scenario.title.clone(), ..StudyFigure::new(&scenario.id, &scenario.title, &result) };
+    let mut files = mountfrf::sinks::files::study_plot::write_files(&fig, out_dir)?.len() + 1;
+    let rrd = out_dir.join(format!("{}_study.rrd", scenario.id));
+    let rec = rerun::RecordingStreamBuilder::new("mountfrf")
+        .save(&rrd)
+        .map_err(|e| bad_input(anyhow::anyhow!("cannot write the recording {}: {e}", rrd.display())))?;
+    let mut fig = fig;
+    fig.add_backbones(&study, 40);
+    mountfrf::sinks::study_recording::record_study(&rec, &fig, &result)
+        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    files += 1;
+    if !quiet {
+        print_table(&study, &result);
+    }
+    Ok((files, if result.interrupted > 0 { 130 } else { exit_code(&result) }))
+}

@@ -73,7 +73,8 @@ impl StudyFigure {
                 (f_lo, f_hi, x_hi) = (f_lo.min(p[0]), f_hi.max(p[0]), x_hi.max(p[1]));
             }
             let label: Vec<String> = c.values.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-            let others: Vec<String> = c.values.iter().skip(1).map(|(k, v)| format!("{k} = {v}")).collect();
+            let others: Vec<String> =
+                c.values.iter().filter(|(k, _)| **k != first.name).map(|(k, v)| format!("{k} = {v}")).collect();
             let others = others.join(", ");
             curves.push(StudyCurve {
                 index: c.index,

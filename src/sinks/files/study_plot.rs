@@ -241,7 +241,7 @@ fn maxima(svg: &mut String, fig: &StudyFigure) {
     }
     if others.len() > 1 {
         for (i, o) in others.iter().enumerate().take(DASHES.len()) {
-            let x = 1090.0 + 190.0 * i as f64;
+            let x = 1090.0 + 250.0 * i as f64;
             let _ = writeln!(
                 svg,
                 r#"<line x1="{x}" y1="343" x2="{}" y2="343" stroke="black" stroke-dasharray="{}"/><text x="{}" y="348" font-size="14">{}</text>"#,
