@@ -2,7 +2,7 @@
 //! every figure of the paper is one such file in `data/scenarios/`. Parsing is strict (unknown
 //! keys are errors) and every error names the file and the field, with what to do.
 
-use crate::model::system::{ForceOn, SystemKind};
+use crate::model::system::{Bodies, ForceOn, SystemKind};
 use crate::model::table::MountKind;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -45,6 +45,17 @@ fn positive_all(sc: &Scenario, at: &dyn Fn(&str) -> String, p: &PanelSpec) -> Re
 }
 
 impl ModelSpec {
+    /// The bodies of systems A and B: the fields given, the paper's values for the others.
+    pub fn bodies(&self) -> Bodies {
+        let d = Bodies::default();
+        Bodies {
+            m_e_kg: self.m_e_kg.unwrap_or(d.m_e_kg),
+            m_c_kg: self.m_c_kg.unwrap_or(d.m_c_kg),
+            k_c_n_per_m: self.k_c_n_per_m.unwrap_or(d.k_c_n_per_m),
+            c_c_n_s_per_m: self.c_c_n_s_per_m.unwrap_or(d.c_c_n_s_per_m),
+        }
+    }
+
     /// `self` with the unset fields taken from `base`.
     pub fn over(&self, base: &ModelSpec) -> ModelSpec {
         ModelSpec {

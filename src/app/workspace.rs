@@ -12,7 +12,7 @@ use crate::analysis::{
 };
 use crate::figure::RunObserver;
 use crate::model::mount::QuasiLinearMount;
-use crate::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
+use crate::model::system::{quarter_vehicle, ForceOn, System, SystemKind};
 use crate::model::table::{paper_table, MountKind, MountTable};
 use crate::solve::continuation::{sweep, ContinuationSettings, Observer, StepRecord, Sweep};
 use crate::solve::hbm::HbmProblem;
@@ -164,13 +164,7 @@ fn isolated_from(
 
 /// The quarter vehicle a resolved model spec describes, on `mount` (a refitted sample's, say).
 pub fn system_of(spec: &ModelSpec, mount: &QuasiLinearMount) -> System {
-    let d = Bodies::default();
-    let bodies = Bodies {
-        m_e_kg: spec.m_e_kg.unwrap_or(d.m_e_kg),
-        m_c_kg: spec.m_c_kg.unwrap_or(d.m_c_kg),
-        k_c_n_per_m: spec.k_c_n_per_m.unwrap_or(d.k_c_n_per_m),
-        c_c_n_s_per_m: spec.c_c_n_s_per_m.unwrap_or(d.c_c_n_s_per_m),
-    };
+    let bodies = spec.bodies();
     quarter_vehicle(spec.system.unwrap_or(SystemKind::A), mount, &bodies, spec.force_on.unwrap_or(ForceOn::Engine))
 }
 
@@ -189,13 +183,7 @@ impl Workspace {
         let system_kind = spec.system.unwrap_or(SystemKind::A);
         let force_on = spec.force_on.unwrap_or(ForceOn::Engine);
         let table_path = spec.table.as_ref().map(|p| scenario.resolve(p));
-        let defaults = Bodies::default();
-        let bodies = Bodies {
-            m_e_kg: spec.m_e_kg.unwrap_or(defaults.m_e_kg),
-            m_c_kg: spec.m_c_kg.unwrap_or(defaults.m_c_kg),
-            k_c_n_per_m: spec.k_c_n_per_m.unwrap_or(defaults.k_c_n_per_m),
-            c_c_n_s_per_m: spec.c_c_n_s_per_m.unwrap_or(defaults.c_c_n_s_per_m),
-        };
+        let bodies = spec.bodies();
         let key = format!("{system_kind:?}|{kind:?}|{order}|{force_on:?}|{table_path:?}|{bodies:?}");
         if let Some(m) = self.models.get(&key) {
             return Ok(m.clone());

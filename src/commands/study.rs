@@ -275,13 +275,7 @@ pub fn run_scenario_study(
     let table_path = m.table.as_ref().map(|p| scenario.resolve(p));
     let (table, table_name) = load_table(kind, table_path.as_deref())?;
     build_mount(&table, order, &table_name)?;
-    let d = Bodies::default();
-    let bodies = Bodies {
-        m_e_kg: m.m_e_kg.unwrap_or(d.m_e_kg),
-        m_c_kg: m.m_c_kg.unwrap_or(d.m_c_kg),
-        k_c_n_per_m: m.k_c_n_per_m.unwrap_or(d.k_c_n_per_m),
-        c_c_n_s_per_m: m.c_c_n_s_per_m.unwrap_or(d.c_c_n_s_per_m),
-    };
+    let bodies = m.bodies();
     let vary = st
         .vary
         .iter()

@@ -4,12 +4,12 @@
 //! nonlinear ones.
 
 use super::{force_letter, freq_axis, response_label, sweep_curve, y_axis, PanelBuilder, PanelContext, PanelOutput};
-use crate::app::scenario::{ModelSpec, Quantity};
+use crate::app::scenario::Quantity;
 use crate::app::workspace::Model;
 use crate::app::FigureError;
 use crate::figure::{monotone_pieces, LineStyle, Series, SeriesRole};
 use crate::model::mount::Transfer;
-use crate::model::system::{system_a, system_b, Bodies, ForceOn, System, SystemKind};
+use crate::model::system::{system_a, system_b, ForceOn, System, SystemKind};
 use crate::solve::continuation::{local_maxima, TWO_PI};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::linear::{linear_frf, linspace};
@@ -78,19 +78,9 @@ fn kelvin_voigt_system(model: &Model, k: f64, c: f64) -> System {
     let kv_mount = Transfer::kelvin_voigt(k, c);
     match model.spec.system {
         Some(SystemKind::B) => {
-            system_b(&kv_mount, Vec::new(), &bodies_of(&model.spec), model.spec.force_on.unwrap_or(ForceOn::Engine))
+            system_b(&kv_mount, Vec::new(), &model.spec.bodies(), model.spec.force_on.unwrap_or(ForceOn::Engine))
         }
         _ => system_a(&kv_mount, Vec::new(), model.spec.m_e_kg.unwrap_or(120.0)),
-    }
-}
-
-fn bodies_of(spec: &ModelSpec) -> Bodies {
-    let d = Bodies::default();
-    Bodies {
-        m_e_kg: spec.m_e_kg.unwrap_or(d.m_e_kg),
-        m_c_kg: spec.m_c_kg.unwrap_or(d.m_c_kg),
-        k_c_n_per_m: spec.k_c_n_per_m.unwrap_or(d.k_c_n_per_m),
-        c_c_n_s_per_m: spec.c_c_n_s_per_m.unwrap_or(d.c_c_n_s_per_m),
     }
 }
 
