@@ -196,6 +196,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     );
     print_maxima(r);
     print_branches(r);
+    print_jumps(r);
     for note in &r.notes {
         outln!("  note: {note}");
     }
