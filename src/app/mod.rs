@@ -5,6 +5,7 @@
 
 pub mod estimate_figure;
 pub mod model_file;
+pub mod model_study;
 pub mod panels;
 pub mod paper;
 pub mod scenario;

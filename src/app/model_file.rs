@@ -7,12 +7,22 @@ use std::path::Path;
 /// Reads, parses and builds the model file at `path`, following mount `target` (default: the
 /// first). Every error names the file and the field.
 pub fn load_model(path: &Path, target: Option<&str>) -> Result<Model, ModelFileError> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ModelFileError::Parse {
-        path: name.clone(),
+    model_from_text(&read_model_text(path)?, path, target)
+}
+
+/// The text of the model file at `path`.
+pub fn read_model_text(path: &Path) -> Result<String, ModelFileError> {
+    std::fs::read_to_string(path).map_err(|e| ModelFileError::Parse {
+        path: path.display().to_string(),
         message: format!("cannot read the model file: {e}"),
-    })?;
-    let file = ModelFile::from_toml_str(&text, &name)?;
+    })
+}
+
+/// A model file's text (as read, or changed) built as the file at `path`: its tables are read
+/// relative to that file's folder, and errors name it.
+pub fn model_from_text(text: &str, path: &Path, target: Option<&str>) -> Result<Model, ModelFileError> {
+    let name = path.display().to_string();
+    let file = ModelFile::from_toml_str(text, &name)?;
     let folder = path.parent().unwrap_or(Path::new("."));
     let resolve = |table: &str| -> Result<(String, String), String> {
         let p = folder.join(table);

@@ -1,16 +1,18 @@
 //! `mountfrf study`: one model varied over named fields (`--vary m_e_kg=100:160:7`, several for
-//! a grid), every case solved like `sweep`, a table on the terminal, progress on stderr and
-//! everything as JSON.
+//! a grid; or a model file's numbers by path, `--model FILE.toml --vary body.engine.mass_kg=...`),
+//! every case solved like `sweep`, a table on the terminal, progress on stderr and everything as
+//! JSON.
 
 use super::system_flags::{check_band, check_target, forcing, placement, SystemFlags};
-use super::{bad_input, build_mount, load_table, Failure};
+use super::{bad_input, build_mount, load_table, Failure, MountArg};
 use mountfrf::analysis::report::Forcing;
 use mountfrf::analysis::study::{Check, Study, StudyBase, StudyCase, StudyResult, Vary};
+use mountfrf::app::model_study::{ModelForcing, ModelStudy};
 use mountfrf::figure::study::StudyFigure;
 use mountfrf::model::system::{quarter_vehicle, Bodies};
 use mountfrf::sinks::terminal::StudyProgress;
 use mountfrf::solve::continuation::ContinuationSettings;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub enum CheckArg {
@@ -27,7 +29,10 @@ pub struct StudyArgs {
     /// A varied field and its values: FIELD=v1,v2,... | FIELD=FROM:TO:STEPS | FIELD=log:FROM:TO:STEPS.
     /// Fields: m_e_kg, m_c_kg, k_c_n_per_m, c_c_n_s_per_m, x_max_pp_mm (with --x-max), force_n
     /// (with --force), a mount coefficient such as k_u.a1 (table units of X in mm), or a table
-    /// entry such as table.k_u_n_per_mm[2]. Several --vary make a grid.
+    /// entry such as table.k_u_n_per_mm[2]. With --model: a number of the file by path
+    /// (body.engine.mass_kg, body[0].inertia_kg_m2, spring[0].k_n_per_m, force[0].amplitude_n),
+    /// force_scale (with --force-scale), force_n (with --force) or x_max_pp_mm (with --x-max).
+    /// Several --vary make a grid.
     #[arg(long, required = true, value_name = "FIELD=VALUES")]
     pub vary: Vec<String>,
     /// How each case is checked against the level set.
@@ -91,19 +96,16 @@ pub fn build_study(args: &StudyArgs) -> Result<Study, Failure> {
 }
 
 pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
-    let study = build_study(args)?;
-    if args.threads == Some(0) {
-        return Err(bad_input(anyhow::anyhow!("--threads 0: give at least one thread")));
+    if let Some(path) = &args.flags.model {
+        return run_model(args, path);
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| anyhow::anyhow!("cannot start the worker threads: {e}"))?;
+    let study = build_study(args)?;
+    let pool = worker_pool(args)?;
     let progress = StudyProgress::new(study.len(), args.quiet);
     super::run::install_interrupt_handler();
     let result = pool.install(|| study.run_until(&|done| progress.done(done), &super::run::interrupted));
     progress.finish(result.cases.len() - result.interrupted);
-    print_table(&study, &result);
+    print_table(&study.base.table_name, &study.vary, &result);
     if let Some(path) = &args.json {
         let mut doc = serde_json::to_value(&result)?;
         doc["inputs"] = inputs(args, &study);
@@ -112,6 +114,94 @@ pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
         outln!("  wrote {}", path.display());
     }
     write_outputs(args, &study, &result)?;
+    if result.interrupted > 0 {
+        eprintln!("interrupted: {} of {} cases not solved (the others are written)", result.interrupted, study.len());
+        return Ok(130);
+    }
+    Ok(exit_code(&result))
+}
+
+/// The pool of `--threads` workers.
+fn worker_pool(args: &StudyArgs) -> Result<rayon::ThreadPool, Failure> {
+    if args.threads == Some(0) {
+        return Err(bad_input(anyhow::anyhow!("--threads 0: give at least one thread")));
+    }
+    Ok(rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start the worker threads: {e}"))?)
+}
+
+/// The study of a model file, checked; errors name the flag, the field and the file.
+pub fn build_model_study(args: &StudyArgs, path: &Path) -> Result<ModelStudy, Failure> {
+    let f = &args.flags;
+    if f.order != 3 || f.mount != MountArg::InertiaTrack || f.table.is_some() {
+        return Err(bad_input(anyhow::anyhow!(
+            "--mount, --order and --table belong to --system: a model file names each mount's table and order"
+        )));
+    }
+    check_band(f)?;
+    let forcing = match f.force_scale {
+        Some(s) if s.is_finite() && s > 0.0 => ModelForcing::Scale(s),
+        Some(s) => return Err(bad_input(anyhow::anyhow!("--force-scale {s}: give a positive factor"))),
+        None => match forcing(f)? {
+            Forcing::ForceN(force) => ModelForcing::ForceN(force),
+            Forcing::XMaxPpMm(x) => ModelForcing::XMaxPpMm(x),
+        },
+    };
+    let check = match args.check {
+        CheckArg::LevelSet => Check::LevelSet,
+        CheckArg::Residual => Check::Residual,
+    };
+    let settings = ContinuationSettings { freq_from_hz: f.from, freq_to_hz: f.to, ..Default::default() };
+    ModelStudy::new(path, f.target_mount.as_deref(), forcing, &args.vary, settings, check).map_err(|e| {
+        // Errors of an entry start with the entry; the others are the file's own.
+        bad_input(anyhow::anyhow!("{}{e}", if e.starts_with('`') { "--vary " } else { "" }))
+    })
+}
+
+/// `study --model FILE.toml`: every case the file with its varied numbers, solved as
+/// `sweep --model` solves it.
+fn run_model(args: &StudyArgs, path: &Path) -> Result<u8, Failure> {
+    if args.save.is_some() || args.connect.is_some() || args.spawn {
+        return Err(bad_input(anyhow::anyhow!(
+            "--save, --connect and --spawn: a study of a model file has no recording yet (use --json and --figures)"
+        )));
+    }
+    let study = build_model_study(args, path)?;
+    let pool = worker_pool(args)?;
+    let progress = StudyProgress::new(study.len(), args.quiet);
+    super::run::install_interrupt_handler();
+    let result = pool.install(|| study.run_until(&|done| progress.done(done), &super::run::interrupted));
+    progress.finish(result.cases.len() - result.interrupted);
+    print_table(&path.display().to_string(), &study.vary, &result);
+    if let Some(json) = &args.json {
+        let mut doc = serde_json::to_value(&result)?;
+        let f = &args.flags;
+        doc["inputs"] = serde_json::json!({
+            "model": path.display().to_string(),
+            "target_mount": f.target_mount,
+            "x_max_pp_mm": f.x_max,
+            "force_n": f.force,
+            "force_scale": f.force_scale,
+            "from_hz": f.from,
+            "to_hz": f.to,
+            "vary": args.vary,
+            "check": study.check,
+        });
+        std::fs::write(json, serde_json::to_string_pretty(&doc)?)
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", json.display()))?;
+        outln!("  wrote {}", json.display());
+    }
+    if let Some(dir) = &args.figures {
+        let title = format!("Study: {}", path.display());
+        let fig = StudyFigure::new("study", &title, &result);
+        std::fs::create_dir_all(dir)
+            .map_err(|e| bad_input(anyhow::anyhow!("--figures {}: cannot create the folder: {e}", dir.display())))?;
+        for p in mountfrf::sinks::files::study_plot::write_files(&fig, dir)? {
+            outln!("  wrote {}", p.display());
+        }
+    }
     if result.interrupted > 0 {
         eprintln!("interrupted: {} of {} cases not solved (the others are written)", result.interrupted, study.len());
         return Ok(130);
@@ -175,7 +265,7 @@ fn title_of(study: &Study) -> String {
 fn inputs(args: &StudyArgs, study: &Study) -> serde_json::Value {
     let f = &args.flags;
     serde_json::json!({
-        "system": format!("{:?}", f.system).to_lowercase(),
+        "system": f.system.map(|s| format!("{s:?}").to_lowercase()),
         "mount": study.base.table.mount.label(),
         "order": f.order,
         "force_on": study.base.force_on.label(),
@@ -205,9 +295,9 @@ fn exit_code(r: &StudyResult) -> u8 {
 }
 
 /// One line per case (the first and last 15 of a long study), the varied values first.
-fn print_table(study: &Study, r: &StudyResult) {
-    let head: Vec<String> = study.vary.iter().map(|v| format!("{:>12}", v.name)).collect();
-    outln!("{}", study.base.table_name);
+fn print_table(title: &str, vary: &[Vary], r: &StudyResult) {
+    let head: Vec<String> = vary.iter().map(|v| format!("{:>12}", v.name)).collect();
+    outln!("{title}");
     outln!(
         "{}  {:>10}  {:>9}  maxima of X (Hz: mm p-p, mode)  turning points  check",
         head.join(" "),
@@ -334,7 +424,7 @@ pub fn run_scenario_study(
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     files += 1;
     if !quiet {
-        print_table(&study, &result);
+        print_table(&study.base.table_name, &study.vary, &result);
     }
     Ok((files, if result.interrupted > 0 { 130 } else { exit_code(&result) }))
 }

@@ -9,11 +9,22 @@ use std::path::PathBuf;
 
 /// The model and forcing flags `sweep` and `study` share.
 #[derive(clap::Args)]
-#[command(group(clap::ArgGroup::new("level").required(true).args(["x_max", "force"])))]
+#[command(group(clap::ArgGroup::new("level").required(true).args(["x_max", "force", "force_scale"])))]
+#[command(group(clap::ArgGroup::new("which").required(true).args(["system", "model"])))]
 pub struct SystemFlags {
     /// Quarter-vehicle model of Fig. 1: a (engine on a rigid base) or b (engine-mount-chassis).
     #[arg(long, value_enum)]
-    pub system: SystemArg,
+    pub system: Option<SystemArg>,
+    /// A model file (TOML: bodies, springs, mounts, forces; see data/models/): --vary then
+    /// names its numbers by path (body.engine.mass_kg, spring[0].k_n_per_m, force[0].amplitude_n).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// With --model: the mount whose largest X is --x-max [default: the first].
+    #[arg(long, requires = "model")]
+    pub target_mount: Option<String>,
+    /// With --model: a factor on the file's forces (instead of --x-max or --force).
+    #[arg(long, requires = "model")]
+    pub force_scale: Option<f64>,
     #[arg(long, value_enum, default_value = "inertia-track")]
     pub mount: MountArg,
     /// Polynomial order of k_u(X) (the free decoupler fits all its parameters with this order).
@@ -42,8 +53,8 @@ pub struct SystemFlags {
 /// The system and where the force acts; system A has no chassis to push on.
 pub fn placement(args: &SystemFlags) -> Result<(SystemKind, ForceOn), Failure> {
     let system_kind = match args.system {
-        SystemArg::A => SystemKind::A,
-        SystemArg::B => SystemKind::B,
+        Some(SystemArg::A) | None => SystemKind::A,
+        Some(SystemArg::B) => SystemKind::B,
     };
     let force_on = match args.force_on {
         ForceOnArg::Engine => ForceOn::Engine,

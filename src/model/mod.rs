@@ -4,6 +4,7 @@
 //! matrices) for the one HBM engine; `reference` holds the paper's systems A and B, shared by
 //! unit tests, integration tests, examples and `bench`.
 
+pub mod field_path;
 pub mod file;
 pub mod mount;
 pub mod poly;

@@ -38,6 +38,9 @@ pub enum Check {
     /// Only `|G(w, X) - F| / F` at every continuation point: the level-set equation itself,
     /// without the grid (about a tenth of the cost of a case).
     Residual,
+    /// Several mounts have no level set: every mount frozen at its amplitude, as `sweep --model`
+    /// checks them (`analysis::frozen_mount_check`).
+    FrozenMounts,
 }
 
 /// The model every case starts from.
@@ -157,16 +160,7 @@ impl Study {
 
     /// The values of every case, in case order (the last entry varies fastest).
     pub fn grid(&self) -> Vec<Vec<f64>> {
-        (0..self.len())
-            .map(|mut k| {
-                let mut values = vec![0.0; self.vary.len()];
-                for (i, v) in self.vary.iter().enumerate().rev() {
-                    values[i] = v.values[k % v.values.len()];
-                    k /= v.values.len();
-                }
-                values
-            })
-            .collect()
+        grid_of(&self.vary)
     }
 
     /// The system and forcing of one case.
@@ -183,6 +177,9 @@ impl Study {
                 Field::XMax => forcing = Forcing::XMaxPpMm(value),
                 Field::Force => forcing = Forcing::ForceN(value),
                 Field::Coefficient { parameter, power } => coefficients.push((v, *parameter, *power, value)),
+                Field::ModelPath(_) | Field::ForceScale => {
+                    return Err(VaryError { spec: v.spec.clone(), why: "only in a study of a model file".into() }.into())
+                }
                 Field::TableEntry { column, index } => {
                     let t = table.get_or_insert_with(|| b.table.clone());
                     column_mut(t, column).expect("checked in Study::new")[*index] = value;
@@ -250,23 +247,7 @@ impl Study {
 
     /// A case without a result, saying why.
     fn failed_case(&self, index: usize, values: &[f64], error: String) -> StudyCase {
-        StudyCase {
-            index,
-            values: self.vary.iter().zip(values).map(|(v, &x)| (v.name.clone(), Value::from(x))).collect(),
-            force_n: f64::NAN,
-            x_max_pp_mm: f64::NAN,
-            x_max_freq_hz: f64::NAN,
-            maxima: Vec::new(),
-            turning_points: Vec::new(),
-            check: self.base.check,
-            agreement: None,
-            stop: String::new(),
-            completed: false,
-            error: Some(error),
-            sweeps_run: 0,
-            curve: Vec::new(),
-            turning_after: Vec::new(),
-        }
+        failed_case(&self.vary, self.base.check, index, values, error)
     }
 
     /// [`Study::solve_case`] with the level-set grid of the case's system, where known.
@@ -284,6 +265,42 @@ impl Study {
             }
             Err(error) => self.failed_case(index, values, error),
         }
+    }
+}
+
+/// The values of every case of a grid of `vary`, in case order (the last entry varies fastest).
+pub fn grid_of(vary: &[Vary]) -> Vec<Vec<f64>> {
+    let n: usize = vary.iter().map(|v| v.values.len()).product();
+    (0..n)
+        .map(|mut k| {
+            let mut values = vec![0.0; vary.len()];
+            for (i, v) in vary.iter().enumerate().rev() {
+                values[i] = v.values[k % v.values.len()];
+                k /= v.values.len();
+            }
+            values
+        })
+        .collect()
+}
+
+/// A case of a grid of `vary` without a result, saying why.
+pub fn failed_case(vary: &[Vary], check: Check, index: usize, values: &[f64], error: String) -> StudyCase {
+    StudyCase {
+        index,
+        values: vary.iter().zip(values).map(|(v, &x)| (v.name.clone(), Value::from(x))).collect(),
+        force_n: f64::NAN,
+        x_max_pp_mm: f64::NAN,
+        x_max_freq_hz: f64::NAN,
+        maxima: Vec::new(),
+        turning_points: Vec::new(),
+        check,
+        agreement: None,
+        stop: String::new(),
+        completed: false,
+        error: Some(error),
+        sweeps_run: 0,
+        curve: Vec::new(),
+        turning_after: Vec::new(),
     }
 }
 
@@ -390,6 +407,9 @@ pub fn solve(
             .find(|b| b.kind == BranchKind::Connected)
             .map(|c| compare_methods(&problem, &s, c, settings)),
         Check::Residual => Some(residual_agreement(system, force, &s, xm.x_pp_m)),
+        Check::FrozenMounts => {
+            Some(Agreement::frozen_only(&crate::analysis::frozen_mount_check(&problem, &s), xm.x_pp_m * 1e3))
+        }
     };
     Ok(StudyCase {
         index: 0,

@@ -25,6 +25,10 @@ pub enum Field {
     Coefficient { parameter: &'static str, power: usize },
     /// One entry of the mount table (a column at one amplitude, 0-based), refitted.
     TableEntry { column: &'static str, index: usize },
+    /// A number of a model file by its path (`body.engine.mass_kg`): only in a model study.
+    ModelPath(String),
+    /// The factor on a model file's forces: only in a model study.
+    ForceScale,
 }
 
 /// The mount parameters by name, as the fits and `k_u.a1` write them.
@@ -127,7 +131,8 @@ fn number(text: &str, what: &str) -> Result<f64, String> {
     Ok(v)
 }
 
-fn parse_values(text: &str) -> Result<Vec<f64>, String> {
+/// The values of `v1,v2,...`, `FROM:TO:STEPS` or `log:FROM:TO:STEPS`.
+pub fn parse_values(text: &str) -> Result<Vec<f64>, String> {
     if text.is_empty() {
         return Err("no values: give a list v1,v2,... or FROM:TO:STEPS or log:FROM:TO:STEPS".into());
     }
@@ -170,15 +175,18 @@ fn parse_values(text: &str) -> Result<Vec<f64>, String> {
 }
 
 /// Values the physics excludes, named with the field.
-fn check_value(field: &Field, name: &str, v: f64) -> Result<(), String> {
+pub fn check_value(field: &Field, name: &str, v: f64) -> Result<(), String> {
     let why = match field {
         Field::EngineMass | Field::ChassisMass => "a mass must be positive",
         Field::ChassisStiffness => "a stiffness must be positive",
         Field::XMax => "X_max must be a positive amplitude (mm p-p)",
         Field::Force => "a force amplitude must be positive",
+        Field::ForceScale => "a force scale must be positive",
         Field::ChassisDamping if v < 0.0 => return Err(format!("{name} = {v}: a damping must not be negative")),
         // A coefficient may have any sign; a refitted table says itself what is wrong.
         Field::ChassisDamping | Field::Coefficient { .. } | Field::TableEntry { .. } => return Ok(()),
+        // The model file says itself what is wrong.
+        Field::ModelPath(_) => return Ok(()),
     };
     if v <= 0.0 {
         return Err(format!("{name} = {v}: {why}"));
