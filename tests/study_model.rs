@@ -108,17 +108,27 @@ fn the_cli_exits_2_naming_a_bad_path_and_writes_the_study() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--vary") && err.contains("spring[0].k_n_per_mm") && err.contains("k_n_per_m"), "{err}");
-    let json = std::env::temp_dir().join(format!("study_model_{}.json", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("study_model_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("study.json");
+
     let out = Command::new(env!("CARGO_BIN_EXE_mountfrf"))
         .args(["study", "--quiet", "--model"])
         .arg(&file)
-        .args(["--force-scale", "1", "--vary", "body.engine.mass_kg=160:200:3", "--json"])
+        .args(["--force-scale", "1", "--vary", "body.engine.mass_kg=160:200:3", "--figures"])
+        .arg(&dir)
+        .arg("--json")
         .arg(&json)
+        .arg("--save")
+        .arg(dir.join("study.rrd"))
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    std::fs::remove_file(&json).ok();
+    for f in ["study.svg", "study.png", "study.rrd"] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
     let cases = doc["cases"].as_array().unwrap();
     assert_eq!(cases.len(), 3);
     for c in cases {

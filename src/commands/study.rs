@@ -163,11 +163,6 @@ pub fn build_model_study(args: &StudyArgs, path: &Path) -> Result<ModelStudy, Fa
 /// `study --model FILE.toml`: every case the file with its varied numbers, solved as
 /// `sweep --model` solves it.
 fn run_model(args: &StudyArgs, path: &Path) -> Result<u8, Failure> {
-    if args.save.is_some() || args.connect.is_some() || args.spawn {
-        return Err(bad_input(anyhow::anyhow!(
-            "--save, --connect and --spawn: a study of a model file has no recording yet (use --json and --figures)"
-        )));
-    }
     let study = build_model_study(args, path)?;
     let pool = worker_pool(args)?;
     let progress = StudyProgress::new(study.len(), args.quiet);
@@ -193,15 +188,18 @@ fn run_model(args: &StudyArgs, path: &Path) -> Result<u8, Failure> {
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", json.display()))?;
         outln!("  wrote {}", json.display());
     }
-    if let Some(dir) = &args.figures {
-        let title = format!("Study: {}", path.display());
-        let fig = StudyFigure::new("study", &title, &result);
-        std::fs::create_dir_all(dir)
-            .map_err(|e| bad_input(anyhow::anyhow!("--figures {}: cannot create the folder: {e}", dir.display())))?;
-        for p in mountfrf::sinks::files::study_plot::write_files(&fig, dir)? {
-            outln!("  wrote {}", p.display());
-        }
-    }
+    let title = format!("Study of {}: {}", path.display(), args.vary.join(" x "));
+    let fig = StudyFigure::new("study", &title, &result);
+    let grid = mountfrf::analysis::study::grid_of(&study.vary);
+    // Backbones come from the level function: one mount only.
+    let system_of = |index: usize| study.case_model(&grid[index]).ok().map(|m| m.0).filter(|s| !s.is_multi_mount());
+    let band = (study.settings.freq_from_hz, study.settings.freq_to_hz);
+    write_figure_and_recording(
+        args,
+        fig,
+        &|fig: &mut StudyFigure| fig.add_backbones_of(band, 40, &system_of),
+        &result,
+    )?;
     if result.interrupted > 0 {
         eprintln!("interrupted: {} of {} cases not solved (the others are written)", result.interrupted, study.len());
         return Ok(130);
@@ -213,6 +211,16 @@ fn run_model(args: &StudyArgs, path: &Path) -> Result<u8, Failure> {
 fn write_outputs(args: &StudyArgs, study: &Study, result: &StudyResult) -> Result<(), Failure> {
     let fig = StudyFigure::new("study", &format!("Study: {}", study.base.table_name), result);
     let fig = StudyFigure { title: title_of(study), ..fig };
+    write_figure_and_recording(args, fig, &|fig: &mut StudyFigure| fig.add_backbones(study, 40), result)
+}
+
+/// `--figures` and the recording of a study's figure; `backbones` adds them for the recording.
+fn write_figure_and_recording(
+    args: &StudyArgs,
+    fig: StudyFigure,
+    backbones: &dyn Fn(&mut StudyFigure),
+    result: &StudyResult,
+) -> Result<(), Failure> {
     if let Some(dir) = &args.figures {
         std::fs::create_dir_all(dir)
             .map_err(|e| bad_input(anyhow::anyhow!("--figures {}: cannot create the folder: {e}", dir.display())))?;
@@ -235,7 +243,7 @@ fn write_outputs(args: &StudyArgs, study: &Study, result: &StudyResult) -> Resul
     };
     let (rec, destination) = super::run::open_recording(&out, "study")?;
     let mut fig = fig;
-    fig.add_backbones(study, 40);
+    backbones(&mut fig);
     mountfrf::sinks::study_recording::record_study(&rec, &fig, result)
         .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;

@@ -4,6 +4,7 @@
 
 use crate::analysis::study::{Study, StudyResult};
 use crate::analysis::{backbone_direct, linear_modes_hz};
+use crate::model::system::System;
 use serde::Serialize;
 
 /// One case's curve.
@@ -112,12 +113,23 @@ impl StudyFigure {
     /// Computes every curve's backbones (`analysis::backbone_direct`, `count` amplitudes from 5 %
     /// of the case's largest `X` to it), in parallel: for the recording, which logs them per case.
     pub fn add_backbones(&mut self, study: &Study, count: usize) {
-        use rayon::prelude::*;
         let grid = study.grid();
         let band = (study.base.settings.freq_from_hz, study.base.settings.freq_to_hz);
+        self.add_backbones_of(band, count, &|index| study.case_model(&grid[index]).ok().map(|(system, _)| system));
+    }
+
+    /// [`StudyFigure::add_backbones`] for the system of each case `index` as `system_of` gives it
+    /// (`None`: no backbones for that case), over the band `(from_hz, to_hz)`.
+    pub fn add_backbones_of(
+        &mut self,
+        band: (f64, f64),
+        count: usize,
+        system_of: &(dyn Fn(usize) -> Option<System> + Sync),
+    ) {
+        use rayon::prelude::*;
         let (f_lo, f_hi) = (band.0.min(band.1), band.0.max(band.1));
         self.curves.par_iter_mut().for_each(|c| {
-            let Ok((system, _)) = study.case_model(&grid[c.index]) else { return };
+            let Some(system) = system_of(c.index) else { return };
             let x_hi = c.pieces.iter().flatten().map(|p| p[1]).fold(0.0, f64::max) * 1e-3;
             if x_hi <= 0.0 {
                 return;
