@@ -139,3 +139,35 @@ fn the_cli_exits_2_naming_a_bad_path_and_writes_the_study() {
     }
     assert_eq!(doc["inputs"]["model"].as_str(), Some(file.display().to_string().as_str()));
 }
+
+#[test]
+fn a_scenario_study_of_a_model_file_runs_its_cases() {
+    let dir = std::env::temp_dir().join(format!("mountfrf-scenario-model-study-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let scenario =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/beyond/study_powertrain_mass.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+        .arg("run")
+        .arg(&scenario)
+        .args(["--quiet", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("study_powertrain_mass.json")).unwrap()).unwrap();
+    let cases = j["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 3);
+    let first_peak: Vec<f64> = cases
+        .iter()
+        .map(|c| {
+            assert_eq!(c["check"], "frozen_mounts");
+            assert_eq!(c["agreement"]["within_tolerance"], true);
+            c["maxima"][0]["freq_hz"].as_f64().unwrap()
+        })
+        .collect();
+    // A heavier engine: a lower first (bounce) mode.
+    assert!(first_peak.windows(2).all(|w| w[1] < w[0]), "{first_peak:?}");
+    assert!(dir.join("study_powertrain_mass_study.rrd").exists() && dir.join("study_powertrain_mass.png").exists());
+    let _ = std::fs::remove_dir_all(dir);
+}

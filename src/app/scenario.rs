@@ -298,12 +298,6 @@ impl Scenario {
         if !matches!(st.check.as_deref(), None | Some("level-set") | Some("residual")) {
             return Err(self.invalid("study.check", "`level-set` or `residual`"));
         }
-        if self.model.file.is_some() {
-            return Err(self.invalid(
-                "model.file",
-                "studies of model files are not supported yet: use `system`, `mount` and `table`",
-            ));
-        }
         Ok(())
     }
 }

@@ -354,14 +354,66 @@ fn case_line(c: &StudyCase) -> String {
     )
 }
 
-/// A scenario's `[study]`: the study of the scenario's model, written into `out_dir` as
-/// `<id>.json`, `<id>.svg` / `<id>.png` and the recording `<id>_study.rrd` (apart from the run's). Returns the number of
-/// files written and the study's exit code (as `mountfrf study`).
+/// A scenario's `[study]`: the study of the scenario's model (systems A and B, or a model file),
+/// written into `out_dir` as `<id>.json`, `<id>.svg` / `<id>.png` and the recording
+/// `<id>_study.rrd` (apart from the run's). Returns the number of files written and the
+/// study's exit code (as `mountfrf study`).
 pub fn run_scenario_study(
     scenario: &mountfrf::app::scenario::Scenario,
     out_dir: &std::path::Path,
     quiet: bool,
 ) -> Result<(usize, u8), Failure> {
+    let st = scenario.study.as_ref().expect("a study scenario");
+    let path = scenario.source.display().to_string();
+    let vary_texts = st
+        .vary
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v.as_vary_text().map_err(|e| bad_input(anyhow::anyhow!("{path}: study.vary[{i}]: {e}"))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let settings = ContinuationSettings {
+        freq_from_hz: scenario.band.from_hz,
+        freq_to_hz: scenario.band.to_hz,
+        ..Default::default()
+    };
+    let check = if st.check.as_deref() == Some("residual") { Check::Residual } else { Check::LevelSet };
+    let (result, fig, table_name, vary) = match &scenario.model.file {
+        Some(file) => scenario_model_study(scenario, &scenario.resolve(file), &vary_texts, settings, check, quiet)?,
+        None => scenario_system_study(scenario, &vary_texts, settings, check, quiet)?,
+    };
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| bad_input(anyhow::anyhow!("cannot create {}: {e}", out_dir.display())))?;
+    let mut doc = serde_json::to_value(&result)?;
+    doc["inputs"] = serde_json::json!({ "scenario": path, "study": st });
+    let json = out_dir.join(format!("{}.json", scenario.id));
+    std::fs::write(&json, serde_json::to_string_pretty(&doc)?)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", json.display()))?;
+    let mut files = mountfrf::sinks::files::study_plot::write_files(&fig, out_dir)?.len() + 1;
+    let rrd = out_dir.join(format!("{}_study.rrd", scenario.id));
+    let rec = rerun::RecordingStreamBuilder::new("mountfrf")
+        .save(&rrd)
+        .map_err(|e| bad_input(anyhow::anyhow!("cannot write the recording {}: {e}", rrd.display())))?;
+    mountfrf::sinks::study_recording::record_study(&rec, &fig, &result)
+        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    files += 1;
+    if !quiet {
+        print_table(&table_name, &vary, &result);
+    }
+    Ok((files, if result.interrupted > 0 { 130 } else { exit_code(&result) }))
+}
+
+/// What a scenario study computed: the result, its figure, the table's name and what varied.
+type ScenarioStudy = (StudyResult, StudyFigure, String, Vec<Vary>);
+
+/// A scenario study of system A or B (`[model] system`, `mount`, `table`, bodies).
+fn scenario_system_study(
+    scenario: &mountfrf::app::scenario::Scenario,
+    vary_texts: &[String],
+    settings: ContinuationSettings,
+    check: Check,
+    quiet: bool,
+) -> Result<ScenarioStudy, Failure> {
     use mountfrf::model::system::{ForceOn, SystemKind};
     use mountfrf::model::table::MountKind;
     let st = scenario.study.as_ref().expect("a study scenario");
@@ -373,60 +425,58 @@ pub fn run_scenario_study(
     let table_path = m.table.as_ref().map(|p| scenario.resolve(p));
     let (table, table_name) = load_table(kind, table_path.as_deref())?;
     build_mount(&table, order, &table_name)?;
-    let bodies = m.bodies();
-    let vary = st
-        .vary
+    let vary = vary_texts
         .iter()
         .enumerate()
-        .map(|(i, v)| {
-            let text = v.as_vary_text().map_err(|e| bad(&format!("study.vary[{i}]"), e))?;
-            Vary::parse(&text).map_err(|e| bad(&format!("study.vary[{i}]"), e.to_string()))
-        })
+        .map(|(i, t)| Vary::parse(t).map_err(|e| bad(&format!("study.vary[{i}]"), e.to_string())))
         .collect::<Result<Vec<_>, _>>()?;
     let base = StudyBase {
         system: m.system.unwrap_or(SystemKind::A),
         table,
-        table_name,
+        table_name: table_name.clone(),
         order,
         force_on: m.force_on.unwrap_or(ForceOn::Engine),
-        bodies,
+        bodies: m.bodies(),
         forcing: match (st.force_n, st.x_max_pp_mm) {
             (Some(f), _) => Forcing::ForceN(f),
             (None, Some(x)) => Forcing::XMaxPpMm(x),
             _ => unreachable!("validated: one of force_n and x_max_pp_mm"),
         },
-        settings: ContinuationSettings {
-            freq_from_hz: scenario.band.from_hz,
-            freq_to_hz: scenario.band.to_hz,
-            ..Default::default()
-        },
-        check: if st.check.as_deref() == Some("residual") { Check::Residual } else { Check::LevelSet },
+        settings,
+        check,
     };
     let study = Study::new(base, vary).map_err(|e| bad("study", e.to_string()))?;
     let progress = StudyProgress::new(study.len(), quiet);
     let result = study.run_until(&|done| progress.done(done), &super::run::interrupted);
     progress.finish(result.cases.len() - result.interrupted);
-    std::fs::create_dir_all(out_dir)
-        .map_err(|e| bad_input(anyhow::anyhow!("cannot create {}: {e}", out_dir.display())))?;
-    let mut doc = serde_json::to_value(&result)?;
-    doc["inputs"] = serde_json::json!({ "scenario": path, "study": st });
-    let json = out_dir.join(format!("{}.json", scenario.id));
-    std::fs::write(&json, serde_json::to_string_pretty(&doc)?)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", json.display()))?;
-    let fig = StudyFigure { title: scenario.title.clone(), ..StudyFigure::new(&scenario.id, &scenario.title, &result) };
-    let mut files = mountfrf::sinks::files::study_plot::write_files(&fig, out_dir)?.len() + 1;
-    let rrd = out_dir.join(format!("{}_study.rrd", scenario.id));
-    let rec = rerun::RecordingStreamBuilder::new("mountfrf")
-        .save(&rrd)
-        .map_err(|e| bad_input(anyhow::anyhow!("cannot write the recording {}: {e}", rrd.display())))?;
-    let mut fig = fig;
+    let mut fig =
+        StudyFigure { title: scenario.title.clone(), ..StudyFigure::new(&scenario.id, &scenario.title, &result) };
     fig.add_backbones(&study, 40);
-    mountfrf::sinks::study_recording::record_study(&rec, &fig, &result)
-        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
-    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
-    files += 1;
-    if !quiet {
-        print_table(&study.base.table_name, &study.vary, &result);
-    }
-    Ok((files, if result.interrupted > 0 { 130 } else { exit_code(&result) }))
+    Ok((result, fig, table_name, study.vary))
+}
+
+/// A scenario study of a model file (`[model] file`, `target_mount`): fields named by path.
+fn scenario_model_study(
+    scenario: &mountfrf::app::scenario::Scenario,
+    file: &std::path::Path,
+    vary_texts: &[String],
+    settings: ContinuationSettings,
+    check: Check,
+    quiet: bool,
+) -> Result<ScenarioStudy, Failure> {
+    let st = scenario.study.as_ref().expect("a study scenario");
+    let path = scenario.source.display().to_string();
+    let forcing = match (st.force_n, st.x_max_pp_mm) {
+        (Some(f), _) => ModelForcing::ForceN(f),
+        (None, Some(x)) => ModelForcing::XMaxPpMm(x),
+        _ => unreachable!("validated: one of force_n and x_max_pp_mm"),
+    };
+    let target = scenario.model.target_mount.as_deref();
+    let study = ModelStudy::new(file, target, forcing, vary_texts, settings, check)
+        .map_err(|e| bad_input(anyhow::anyhow!("{path}: study: {e}")))?;
+    let progress = StudyProgress::new(study.len(), quiet);
+    let result = study.run_until(&|done| progress.done(done), &super::run::interrupted);
+    progress.finish(result.cases.len() - result.interrupted);
+    let fig = StudyFigure { title: scenario.title.clone(), ..StudyFigure::new(&scenario.id, &scenario.title, &result) };
+    Ok((result, fig, file.display().to_string(), study.vary.clone()))
 }
