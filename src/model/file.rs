@@ -73,8 +73,36 @@ pub struct MountSpec {
     pub between: [Endpoint; 2],
     pub table: Option<String>,
     pub order: Option<usize>,
-    pub k_n_per_m: Option<f64>,
-    pub c_n_s_per_m: Option<f64>,
+    pub k_n_per_m: Option<KelvinVoigtValue>,
+    pub c_n_s_per_m: Option<KelvinVoigtValue>,
+}
+
+/// A Kelvin-Voigt mount's stiffness or damping: a constant, or a polynomial in the mount's own
+/// amplitude `[a0, a1, ...]`, X in mm p-p as in the tables (`k(X) = a0 + a1 X + ...`).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum KelvinVoigtValue {
+    Constant(f64),
+    Polynomial(Vec<f64>),
+}
+
+impl KelvinVoigtValue {
+    /// The polynomial in X (m p-p), SI coefficients.
+    fn poly(&self) -> Poly {
+        match self {
+            KelvinVoigtValue::Constant(v) => Poly::constant(*v),
+            KelvinVoigtValue::Polynomial(a) => {
+                Poly::new(a.iter().enumerate().map(|(i, c)| c * 1e3f64.powi(i as i32)).collect())
+            }
+        }
+    }
+
+    fn values(&self) -> Vec<f64> {
+        match self {
+            KelvinVoigtValue::Constant(v) => vec![*v],
+            KelvinVoigtValue::Polynomial(a) => a.clone(),
+        }
+    }
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -112,6 +140,9 @@ pub struct FileMount {
     pub name: String,
     /// `None` for a Kelvin-Voigt mount.
     pub model: Option<(QuasiLinearMount, MountTable)>,
+    /// A Kelvin-Voigt mount's amplitude-dependent `k(X)` and `c(X)`, which must stay positive
+    /// (non-negative for `c`) where the branch goes: the constraints a table mount's fits give.
+    pub kelvin_voigt_constraints: Vec<(String, Poly)>,
 }
 
 /// A mount table's text and the name to show in messages, for the path written in the file.
@@ -152,8 +183,13 @@ impl ModelFile {
         let mut mounts = Vec::new();
         for (i, m) in self.mount.iter().enumerate() {
             let (t, model) = mount_transfer(m, i, resolve, &bad)?;
+            let kelvin_voigt_constraints = if model.is_none() && t.is_amplitude_dependent() {
+                vec![("k(X)".to_string(), t.num[0].clone()), ("c(X)".to_string(), t.num[1].clone())]
+            } else {
+                Vec::new()
+            };
             transfers.push(t);
-            mounts.push(FileMount { name: m.name.clone(), model });
+            mounts.push(FileMount { name: m.name.clone(), model, kelvin_voigt_constraints });
         }
         let n = nc + self.mount.len();
         let orders = transfers.iter().map(|t| t.num.len().max(t.den.len())).max().unwrap_or(0).max(3);
@@ -315,7 +351,9 @@ impl ModelFile {
         let mut row_mount = vec![0; n];
         let mut amplitudes = Vec::new();
         let several = mounts.len() > 1;
-        for (i, (FileMount { name, model }, selector)) in mounts.iter().zip(&selectors).enumerate() {
+        for (i, (FileMount { name, model, kelvin_voigt_constraints }, selector)) in
+            mounts.iter().zip(&selectors).enumerate()
+        {
             let model = model.as_ref().map(|(m, _)| m);
             variables.push(Variable { name: format!("{name}.f"), kind: VariableKind::Force });
             responses.push(Response { name: name.clone(), label: format!("X {name}"), selector: selector.clone() });
@@ -325,6 +363,10 @@ impl ModelFile {
                     let label = if several { format!("{name}: {}", c.name) } else { c.name };
                     constraints.push(Constraint { name: label, poly: c.poly, mount: i });
                 }
+            }
+            for (what, poly) in kelvin_voigt_constraints {
+                let label = if several { format!("{name}: {what}") } else { what.clone() };
+                constraints.push(Constraint { name: label, poly: poly.clone(), mount: i });
             }
             amplitudes.push(MountAmplitude {
                 name: name.clone(),
@@ -441,7 +483,7 @@ fn mount_transfer(
     bad: &dyn Fn(String, String) -> ModelFileError,
 ) -> Result<(Transfer, Option<(QuasiLinearMount, MountTable)>), ModelFileError> {
     let field = |f: &str| format!("mount[{}].{f}", i + 1);
-    match (&m.table, m.k_n_per_m) {
+    match (&m.table, m.k_n_per_m.as_ref()) {
         (Some(path), None) => {
             if m.c_n_s_per_m.is_some() {
                 return Err(bad(field("c_n_s_per_m"), "a table mount takes its damping from the table".into()));
@@ -454,13 +496,24 @@ fn mount_transfer(
             Ok((mount.transfer(), Some((mount, table))))
         }
         (None, Some(k)) => {
-            let c = m.c_n_s_per_m.unwrap_or(0.0);
-            check_nonnegative(k, &field("k_n_per_m"), bad)?;
-            check_nonnegative(c, &field("c_n_s_per_m"), bad)?;
+            let c = m.c_n_s_per_m.clone().unwrap_or(KelvinVoigtValue::Constant(0.0));
+            // At X = 0 (the constant term) both must be physical; the polynomials' other
+            // amplitudes are the constraints the sweep checks.
+            for (v, name) in [(k, "k_n_per_m"), (&c, "c_n_s_per_m")] {
+                let values = v.values();
+                if values.is_empty() || values.iter().any(|x| !x.is_finite()) {
+                    return Err(bad(
+                        field(name),
+                        "give a number, or polynomial coefficients [a0, a1, ...] in X (mm p-p)".into(),
+                    ));
+                }
+                check_nonnegative(values[0], &field(name), bad)?;
+            }
             if m.order.is_some() {
                 return Err(bad(field("order"), "`order` belongs to a table mount".into()));
             }
-            Ok((Transfer::kelvin_voigt(k, c), None))
+            let t = Transfer { num: vec![k.poly(), c.poly()], den: vec![Poly::constant(1.0)] };
+            Ok((t, None))
         }
         (Some(_), Some(_)) => {
             Err(bad(field("k_n_per_m"), "give a `table` or a Kelvin-Voigt `k_n_per_m`, not both".into()))
