@@ -7,15 +7,23 @@
 use crate::analysis::report::Forcing;
 use crate::analysis::study::vary::{check_value, parse_values};
 use crate::analysis::study::{
-    failed_case, grid_of, solve, Check, Field, StudyCase, StudyResult, Vary, MAX_CASES, NOT_SOLVED,
+    failed_case, grid_of, run_cases, solve, Check, Field, StudyCase, StudyResult, Vary, MAX_CASES,
 };
 use crate::app::model_file::{model_from_text, read_model_text};
 use crate::model::field_path::set_number;
 use crate::model::system::System;
 use crate::solve::continuation::ContinuationSettings;
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+
+impl From<Forcing> for ModelForcing {
+    /// A force or `X_max` target of a study of systems A/B, on a model file.
+    fn from(f: Forcing) -> Self {
+        match f {
+            Forcing::ForceN(force) => ModelForcing::ForceN(force),
+            Forcing::XMaxPpMm(x) => ModelForcing::XMaxPpMm(x),
+        }
+    }
+}
 
 /// How the base case sets the force on the file's model.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -126,21 +134,8 @@ impl ModelStudy {
     /// Solves every case in parallel, calling `progress` with the number done after each, and
     /// stops starting cases once `cancelled` says so (those keep their place with [`NOT_SOLVED`]).
     pub fn run_until(&self, progress: &(dyn Fn(usize) + Sync), cancelled: &(dyn Fn() -> bool + Sync)) -> StudyResult {
-        let done = AtomicUsize::new(0);
-        let cases = grid_of(&self.vary)
-            .par_iter()
-            .enumerate()
-            .map(|(index, values)| {
-                if cancelled() {
-                    return failed_case(&self.vary, self.check, index, values, NOT_SOLVED.into());
-                }
-                let case = self.solve_case(index, values);
-                progress(done.fetch_add(1, Ordering::Relaxed) + 1);
-                case
-            })
-            .collect::<Vec<_>>();
-        let interrupted = cases.iter().filter(|c| c.error.as_deref() == Some(NOT_SOLVED)).count();
-        StudyResult { vary: self.vary.clone(), cases, interrupted }
+        let solve = |index: usize, values: &[f64]| self.solve_case(index, values);
+        run_cases(&self.vary, &grid_of(&self.vary), self.check, (progress, cancelled), &solve)
     }
 
     /// One case, or a case that says why it has no result.

@@ -269,6 +269,18 @@ pub struct StudyVary {
     pub log: bool,
 }
 
+impl StudySpec {
+    /// The forcing of every case (validated: exactly one of `force_n` and `x_max_pp_mm`).
+    pub fn forcing(&self) -> crate::analysis::report::Forcing {
+        use crate::analysis::report::Forcing;
+        match (self.force_n, self.x_max_pp_mm) {
+            (Some(f), _) => Forcing::ForceN(f),
+            (None, Some(x)) => Forcing::XMaxPpMm(x),
+            (None, None) => unreachable!("a validated study has force_n or x_max_pp_mm"),
+        }
+    }
+}
+
 impl StudyVary {
     /// The `FIELD=VALUES` text of `--vary` this entry stands for.
     pub fn as_vary_text(&self) -> Result<String, String> {

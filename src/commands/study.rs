@@ -144,10 +144,7 @@ pub fn build_model_study(args: &StudyArgs, path: &Path) -> Result<ModelStudy, Fa
     let forcing = match f.force_scale {
         Some(s) if s.is_finite() && s > 0.0 => ModelForcing::Scale(s),
         Some(s) => return Err(bad_input(anyhow::anyhow!("--force-scale {s}: give a positive factor"))),
-        None => match forcing(f)? {
-            Forcing::ForceN(force) => ModelForcing::ForceN(force),
-            Forcing::XMaxPpMm(x) => ModelForcing::XMaxPpMm(x),
-        },
+        None => ModelForcing::from(forcing(f)?),
     };
     let check = match args.check {
         CheckArg::LevelSet => Check::LevelSet,
@@ -437,11 +434,7 @@ fn scenario_system_study(
         order,
         force_on: m.force_on.unwrap_or(ForceOn::Engine),
         bodies: m.bodies(),
-        forcing: match (st.force_n, st.x_max_pp_mm) {
-            (Some(f), _) => Forcing::ForceN(f),
-            (None, Some(x)) => Forcing::XMaxPpMm(x),
-            _ => unreachable!("validated: one of force_n and x_max_pp_mm"),
-        },
+        forcing: st.forcing(),
         settings,
         check,
     };
@@ -466,11 +459,7 @@ fn scenario_model_study(
 ) -> Result<ScenarioStudy, Failure> {
     let st = scenario.study.as_ref().expect("a study scenario");
     let path = scenario.source.display().to_string();
-    let forcing = match (st.force_n, st.x_max_pp_mm) {
-        (Some(f), _) => ModelForcing::ForceN(f),
-        (None, Some(x)) => ModelForcing::XMaxPpMm(x),
-        _ => unreachable!("validated: one of force_n and x_max_pp_mm"),
-    };
+    let forcing = ModelForcing::from(st.forcing());
     let target = scenario.model.target_mount.as_deref();
     let study = ModelStudy::new(file, target, forcing, vary_texts, settings, check)
         .map_err(|e| bad_input(anyhow::anyhow!("{path}: study: {e}")))?;

@@ -217,27 +217,14 @@ impl Study {
     /// keep their place, with [`NOT_SOLVED`] as their error.
     pub fn run_until(&self, progress: &(dyn Fn(usize) + Sync), cancelled: &(dyn Fn() -> bool + Sync)) -> StudyResult {
         let grid = self.grid();
-        let done = AtomicUsize::new(0);
         // A study of the force or X_max alone keeps the system: one level-set grid serves all.
         let shared = (self.base.check == Check::LevelSet
             && self.vary.iter().all(|v| matches!(v.field, Field::Force | Field::XMax)))
         .then(|| self.case_model(&grid[0]).ok())
         .flatten()
         .map(|(system, _)| level_grid_for(&system, &self.base.settings));
-        let cases = grid
-            .par_iter()
-            .enumerate()
-            .map(|(index, values)| {
-                if cancelled() {
-                    return self.failed_case(index, values, NOT_SOLVED.into());
-                }
-                let case = self.solve_case_on(index, values, shared.as_ref());
-                progress(done.fetch_add(1, Ordering::Relaxed) + 1);
-                case
-            })
-            .collect::<Vec<_>>();
-        let interrupted = cases.iter().filter(|c| c.error.as_deref() == Some(NOT_SOLVED)).count();
-        StudyResult { vary: self.vary.clone(), cases, interrupted }
+        let solve = |index: usize, values: &[f64]| self.solve_case_on(index, values, shared.as_ref());
+        run_cases(&self.vary, &grid, self.base.check, (progress, cancelled), &solve)
     }
 
     /// One case, or a case that says why it has no result.
@@ -376,6 +363,34 @@ fn set_coefficient(mount: &mut QuasiLinearMount, parameter: &str, power: usize, 
     };
     poly.coeffs[power] = value * si / 1e-3f64.powi(power as i32);
     Ok(())
+}
+
+/// Solves the cases of `grid` (values of `vary`, in case order) in parallel on rayon's current
+/// pool and keeps that order whatever the pool's size; `progress` hears the number done after
+/// each, and once `cancelled` says so no case starts (those keep their place with
+/// [`NOT_SOLVED`]). Studies of systems A/B and of model files share it.
+pub fn run_cases(
+    vary: &[Vary],
+    grid: &[Vec<f64>],
+    check: Check,
+    (progress, cancelled): (&(dyn Fn(usize) + Sync), &(dyn Fn() -> bool + Sync)),
+    solve_case: &(dyn Fn(usize, &[f64]) -> StudyCase + Sync),
+) -> StudyResult {
+    let done = AtomicUsize::new(0);
+    let cases = grid
+        .par_iter()
+        .enumerate()
+        .map(|(index, values)| {
+            if cancelled() {
+                return failed_case(vary, check, index, values, NOT_SOLVED.into());
+            }
+            let case = solve_case(index, values);
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+            case
+        })
+        .collect::<Vec<_>>();
+    let interrupted = cases.iter().filter(|c| c.error.as_deref() == Some(NOT_SOLVED)).count();
+    StudyResult { vary: vary.to_vec(), cases, interrupted }
 }
 
 /// One case solved as `sweep` solves it (the same force, maxima, modes and agreement); `grid`
