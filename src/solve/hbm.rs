@@ -25,6 +25,8 @@ pub struct HbmProblem<'a> {
     pub system: &'a System,
     pub force: f64,
     d: Vec<[[f64; 3]; 3]>,
+    /// The nonzero entries `(r, c, D_k[r][c])` of each `D_k`.
+    d_nonzero: Vec<Vec<(usize, usize, f64)>>,
     phi: DVector<f64>,
     /// The entries `(k, i, j)` of the `A_k` that are not identically zero, by `k`, then column,
     /// then row (the order in which the dense loops met them, so that sums are the same to the
@@ -42,6 +44,32 @@ pub struct Linearisation {
     pub d_w: DVector<f64>,
 }
 
+impl Linearisation {
+    /// Zeros for a problem of `m` unknowns: a buffer for [`HbmProblem::linearise_into`].
+    pub fn zeros(m: usize) -> Self {
+        Linearisation { residual: DVector::zeros(m), d_xi: DMatrix::zeros(m, m), d_w: DVector::zeros(m) }
+    }
+}
+
+/// The buffers [`HbmProblem::linearise_into`] reuses: the mounts' amplitudes, the coefficients
+/// at them and `sum_k w^k (A_k' ⊗ D_k) xi`.
+#[derive(Default)]
+pub struct HbmScratch {
+    amplitudes: Vec<f64>,
+    /// Each mount's sine and cosine components and their `hypot`.
+    harmonics: Vec<(f64, f64, f64)>,
+    coefficients: SparseCoefficients,
+    v: Vec<f64>,
+    /// `w^k` and `k w^(k-1)` by `k`.
+    powers: Vec<(f64, f64)>,
+}
+
+/// `(w^k, k w^(k-1))` for `k = 0..=order`, each exactly as `powi` gives it.
+fn powers_into(w: f64, order: usize, out: &mut Vec<(f64, f64)>) {
+    out.clear();
+    out.extend((0..=order).map(|k| (w.powi(k as i32), if k == 0 { 0.0 } else { k as f64 * w.powi(k as i32 - 1) })));
+}
+
 impl<'a> HbmProblem<'a> {
     pub fn new(system: &'a System, force: f64) -> Self {
         let n = system.dim();
@@ -54,7 +82,11 @@ impl<'a> HbmProblem<'a> {
                 phi[3 * i + 1] = f * force;
             }
         }
-        let d = (0..=system.order()).map(d_matrix).collect();
+        let d: Vec<[[f64; 3]; 3]> = (0..=system.order()).map(d_matrix).collect();
+        let d_nonzero = d
+            .iter()
+            .map(|dk| (0..9).map(|e| (e / 3, e % 3, dk[e / 3][e % 3])).filter(|&(_, _, v)| v != 0.0).collect())
+            .collect();
         let mut pattern = Vec::new();
         for (k, ak) in system.coeffs.iter().enumerate() {
             for j in 0..n {
@@ -65,7 +97,7 @@ impl<'a> HbmProblem<'a> {
                 }
             }
         }
-        HbmProblem { system, force, d, phi, pattern }
+        HbmProblem { system, force, d, d_nonzero, phi, pattern }
     }
 
     pub fn dim(&self) -> usize {
@@ -168,16 +200,20 @@ impl<'a> HbmProblem<'a> {
     }
 
     /// The three products [`linearise`](Self::linearise) needs in one pass over the entries:
-    /// `sum_k w^k (A_k ⊗ D_k) xi`, its `w`-derivative and `sum_k w^k (A_k' ⊗ D_k) xi`. Each
-    /// receives the same additions in the same order as from [`apply_sparse`](Self::apply_sparse).
-    fn apply_all(&self, a: &SparseCoefficients, xi: &DVector<f64>, w: f64) -> [DVector<f64>; 3] {
-        let n = self.system.dim();
-        let mut y = DVector::zeros(3 * n);
-        let mut y_w = DVector::zeros(3 * n);
-        let mut y_da = DVector::zeros(3 * n);
+    /// `y = sum_k w^k (A_k ⊗ D_k) xi`, its `w`-derivative `y_w` and
+    /// `y_da = sum_k w^k (A_k' ⊗ D_k) xi`, written over the buffers given. Each receives the
+    /// same additions in the same order as from [`apply_sparse`](Self::apply_sparse).
+    fn apply_all_into(
+        &self,
+        a: &SparseCoefficients,
+        (xi, powers): (&DVector<f64>, &[(f64, f64)]),
+        (y, y_w, y_da): (&mut [f64], &mut [f64], &mut [f64]),
+    ) {
+        y.fill(0.0);
+        y_w.fill(0.0);
+        y_da.fill(0.0);
         for &(k, i, j, v, dv) in a {
-            let wk = w.powi(k as i32);
-            let wk_w = if k == 0 { 0.0 } else { k as f64 * w.powi(k as i32 - 1) };
+            let (wk, wk_w) = powers[k];
             let dk = &self.d[k];
             let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
             if a0 == 0.0 && a_w == 0.0 && a_d == 0.0 {
@@ -197,19 +233,22 @@ impl<'a> HbmProblem<'a> {
                 }
             }
         }
-        [y, y_w, y_da]
     }
 
     /// The nonzero entries of `A_k` and `dA_k/dX_i`, row `i` at its own mount's amplitude.
     fn sparse_coefficients(&self, x_pp_m: &[f64]) -> SparseCoefficients {
+        let mut out = Vec::with_capacity(self.pattern.len());
+        self.sparse_coefficients_into(x_pp_m, &mut out);
+        out
+    }
+
+    fn sparse_coefficients_into(&self, x_pp_m: &[f64], out: &mut SparseCoefficients) {
         let n = self.system.dim();
-        self.pattern
-            .iter()
-            .map(|&(k, i, j)| {
-                let (v, d) = self.system.coeffs[k][i * n + j].eval_with_derivative(x_pp_m[self.system.row_mount[i]]);
-                (k, i, j, v, d)
-            })
-            .collect()
+        out.clear();
+        out.extend(self.pattern.iter().map(|&(k, i, j)| {
+            let (v, d) = self.system.coeffs[k][i * n + j].eval_with_derivative(x_pp_m[self.system.row_mount[i]]);
+            (k, i, j, v, d)
+        }));
     }
 
     /// `A_k(X)` and `dA_k/dX` evaluated with every mount at `x_pp_m`.
@@ -249,29 +288,48 @@ impl<'a> HbmProblem<'a> {
     /// (each row with its own mount `i`) with `v = sum_k w^k (A_k' ⊗ D_k) xi`, and
     /// `d rho/d w = sum_k k w^(k-1) (A_k ⊗ D_k) xi`.
     pub fn linearise(&self, xi: &DVector<f64>, w: f64) -> Linearisation {
+        let mut out = Linearisation::zeros(self.dim());
+        self.linearise_into(xi, w, &mut out, &mut HbmScratch::default());
+        out
+    }
+
+    /// [`linearise`](Self::linearise) over buffers of the right size, allocating nothing once
+    /// `scratch` has served one call.
+    pub fn linearise_into(&self, xi: &DVector<f64>, w: f64, out: &mut Linearisation, scratch: &mut HbmScratch) {
         let n = self.system.dim();
-        let xs = self.mount_amplitudes_pp(xi);
-        let a = self.sparse_coefficients(&xs);
-        let [y, d_w, v] = self.apply_all(&a, xi, w);
-        let residual = y - &self.phi;
-        let mut d_xi = DMatrix::zeros(3 * n, 3 * n);
-        for &(k, i, j, v, _) in &a {
-            let aij = v * w.powi(k as i32);
+        scratch.amplitudes.clear();
+        scratch.harmonics.clear();
+        for m in &self.system.mounts {
+            let (s, c) = self.harmonic(xi, &m.selector);
+            let h = s.hypot(c);
+            scratch.harmonics.push((s, c, h));
+            scratch.amplitudes.push(2.0 * h);
+        }
+        self.sparse_coefficients_into(&scratch.amplitudes, &mut scratch.coefficients);
+        powers_into(w, self.d.len() - 1, &mut scratch.powers);
+        let (a, powers) = (&scratch.coefficients, &scratch.powers);
+        scratch.v.resize(3 * n, 0.0);
+        let v = &mut scratch.v;
+        self.apply_all_into(a, (xi, powers), (out.residual.as_mut_slice(), out.d_w.as_mut_slice(), v));
+        out.residual -= &self.phi;
+        let d_xi = &mut out.d_xi;
+        let rows = 3 * n;
+        let flat = d_xi.as_mut_slice();
+        flat.fill(0.0);
+        for &(k, i, j, v, _) in a {
+            let aij = v * powers[k].0;
             if aij == 0.0 {
                 continue;
             }
-            let dk = &self.d[k];
-            for r in 0..3 {
-                for c in 0..3 {
-                    d_xi[(3 * i + r, 3 * j + c)] += aij * dk[r][c];
-                }
+            // Only D_k's nonzero entries: the others would add zeros.
+            for &(r, c, dkrc) in &self.d_nonzero[k] {
+                flat[(3 * j + c) * rows + 3 * i + r] += aij * dkrc;
             }
         }
         // Amplitude dependence: X_i = 2 sqrt(s^2 + c^2), s = b_i . q_s, c = b_i . q_c, for the
         // rows of mount i only.
         for (mi, mount) in self.system.mounts.iter().enumerate() {
-            let (s, c) = self.harmonic(xi, &mount.selector);
-            let h = s.hypot(c);
+            let (s, c, h) = scratch.harmonics[mi];
             if h <= 0.0 {
                 continue;
             }
@@ -289,7 +347,6 @@ impl<'a> HbmProblem<'a> {
                 }
             }
         }
-        Linearisation { residual, d_xi, d_w }
     }
 
     /// The one-term HBM state for the linear response at a frozen amplitude: `q = Re(Z e^{iwt})`

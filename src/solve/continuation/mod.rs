@@ -431,14 +431,13 @@ impl Follow<'_, '_, '_> {
         if let Some(name) = problem.violated_constraint(&xi_pred) {
             return Attempt::Rejected { why: Rejection::NonPhysical, nonphysical: Some(name) };
         }
-        let Some((u, iters, j)) = tracer.correct(pred) else {
+        let Some((u, iters, t)) = tracer.correct(pred, t_last) else {
             return Attempt::Rejected { why: Rejection::CorrectorFailed, nonphysical: None };
         };
         let (xi, _) = tracer.from_scaled(&u);
         if let Some(name) = problem.violated_constraint(&xi) {
             return Attempt::Rejected { why: Rejection::NonPhysical, nonphysical: Some(name) };
         }
-        let t = Tracer::tangent(&j, t_last);
         self.stats.newton_iterations += iters;
         // Below a small step the curve is resolved anyway (near-cusps where branches meet).
         let turn_ok = t.dot(t_last) >= self.cos_max || h <= 1e-4;

@@ -4,9 +4,11 @@
 
 use super::BranchPoint;
 use super::ContinuationSettings;
-use crate::solve::hbm::HbmProblem;
+use crate::solve::dense::TallQr;
+use crate::solve::hbm::{HbmProblem, HbmScratch, Linearisation};
 use crate::solve::linear::unit_response;
 use nalgebra::{DMatrix, DVector};
+use std::cell::RefCell;
 
 /// Variable and row scales of a sweep.
 #[derive(Clone, Debug)]
@@ -22,6 +24,28 @@ pub struct Tracer<'p, 'a> {
     pub scales: Scales,
     pub settings: ContinuationSettings,
     jacobians: std::cell::Cell<usize>,
+    /// The corrector's buffers, reused from iteration to iteration.
+    work: RefCell<Workspace>,
+}
+
+/// What one corrector iteration writes: the linearisation, the scaled residual, `J^T`'s QR and
+/// the step.
+struct Workspace {
+    xi: DVector<f64>,
+    lin: Linearisation,
+    scratch: HbmScratch,
+    res: DVector<f64>,
+    qr: TallQr,
+    du: DVector<f64>,
+}
+
+/// `t` flipped, if need be, so that `t . orient > 0`.
+fn oriented(t: DVector<f64>, orient: &DVector<f64>) -> DVector<f64> {
+    if t.dot(orient) < 0.0 {
+        -t
+    } else {
+        t
+    }
 }
 
 fn nonfinite(v: &DVector<f64>) -> bool {
@@ -30,7 +54,16 @@ fn nonfinite(v: &DVector<f64>) -> bool {
 
 impl<'p, 'a> Tracer<'p, 'a> {
     pub fn new(problem: &'p HbmProblem<'a>, scales: Scales, settings: ContinuationSettings) -> Self {
-        Tracer { problem, scales, settings, jacobians: std::cell::Cell::new(0) }
+        let m = problem.dim();
+        let work = Workspace {
+            xi: DVector::zeros(m),
+            lin: Linearisation::zeros(m),
+            scratch: HbmScratch::default(),
+            res: DVector::zeros(m),
+            qr: TallQr::new(m),
+            du: DVector::zeros(m + 1),
+        };
+        Tracer { problem, scales, settings, jacobians: std::cell::Cell::new(0), work: RefCell::new(work) }
     }
 
     /// Scales for a sweep: each variable's largest amplitude over the band in the linear
@@ -100,19 +133,13 @@ impl<'p, 'a> Tracer<'p, 'a> {
         (res, j)
     }
 
-    /// The tangent: last column of `Q` in the QR factorisation of `J^T` (padded to square),
-    /// oriented so that `t . orient > 0`.
+    /// The tangent: the last column of `Q` in the QR factorisation of `J^T`, oriented so that
+    /// `t . orient > 0`.
     pub(super) fn tangent(j: &DMatrix<f64>, orient: &DVector<f64>) -> DVector<f64> {
-        let m = j.nrows();
-        let mut jt = DMatrix::zeros(m + 1, m + 1);
-        jt.view_mut((0, 0), (m + 1, m)).copy_from(&j.transpose());
-        let q = jt.qr().q();
-        let mut t: DVector<f64> = q.column(m).into_owned();
-        t /= t.norm();
-        if t.dot(orient) < 0.0 {
-            t = -t;
-        }
-        t
+        let mut qr = TallQr::new(j.nrows());
+        qr.set_transpose_of(j);
+        qr.factorise();
+        oriented(qr.null_vector(), orient)
     }
 
     pub fn tangent_at(&self, u: &DVector<f64>, orient: &DVector<f64>) -> DVector<f64> {
@@ -120,30 +147,58 @@ impl<'p, 'a> Tracer<'p, 'a> {
         Self::tangent(&j, orient)
     }
 
-    /// Moore-Penrose corrector (Eq. 25): `u <- u - J^+ rho` with `J^+ = J^T (J J^T)^-1`.
-    pub(super) fn correct(&self, mut u: DVector<f64>) -> Option<(DVector<f64>, usize, DMatrix<f64>)> {
+    /// Moore-Penrose corrector (Eq. 25): `u <- u - J^+ rho`, `J^+ rho = Q_1 R^-T rho` from the
+    /// QR of `J^T`. On convergence it also returns the tangent (oriented along `orient`) from
+    /// the QR of the last iterate's Jacobian: the last update is below the tolerance, so
+    /// re-evaluating the Jacobian would change the tangent by as little.
+    pub(super) fn correct(
+        &self,
+        mut u: DVector<f64>,
+        orient: &DVector<f64>,
+    ) -> Option<(DVector<f64>, usize, DVector<f64>)> {
         let mut last = f64::INFINITY;
+        let mut guard = self.work.borrow_mut();
+        let work = &mut *guard;
         for it in 1..=self.settings.max_newton_iters {
-            let (res, j) = self.scaled_system(&u);
-            if nonfinite(&res) {
+            self.scaled_system_into(&u, work);
+            if nonfinite(&work.res) {
                 return None;
             }
-            let jjt = &j * j.transpose();
-            let z = jjt.lu().solve(&res)?;
-            let du = j.transpose() * z;
-            let size = du.amax();
+            work.qr.factorise();
+            work.qr.min_norm_solve(&work.res, &mut work.du)?;
+            let size = work.du.amax();
             if !size.is_finite() || (it > 3 && size > 0.5 * last) {
                 return None;
             }
-            u -= du;
+            u -= &work.du;
             last = size;
             if size < self.settings.newton_tol {
-                // The Jacobian of this iterate serves for the tangent: the last update is below
-                // the tolerance, so re-evaluating it would change the tangent by as little.
-                return Some((u, it, j));
+                return Some((u, it, oriented(work.qr.null_vector(), orient)));
             }
         }
         None
+    }
+
+    /// The scaled residual into `work.res` and `J^T` (rows scaled) into `work.qr.a`.
+    fn scaled_system_into(&self, u: &DVector<f64>, work: &mut Workspace) {
+        self.jacobians.set(self.jacobians.get() + 1);
+        let m = u.len() - 1;
+        for i in 0..m {
+            work.xi[i] = u[i] * self.scales.xi[i];
+        }
+        let w = u[m] * self.scales.w;
+        self.problem.linearise_into(&work.xi, w, &mut work.lin, &mut work.scratch);
+        let (sx, sw) = (self.scales.xi.as_slice(), self.scales.w);
+        let d_xi = work.lin.d_xi.as_slice();
+        // Column r of J^T is row r of J: d_xi's row r (stride m) scaled.
+        for (r, a_r) in work.qr.a.as_mut_slice().chunks_exact_mut(m + 1).enumerate() {
+            let rs = self.scales.rows[r];
+            for (c, (a, s)) in a_r[..m].iter_mut().zip(sx).enumerate() {
+                *a = d_xi[c * m + r] * s * rs;
+            }
+            a_r[m] = work.lin.d_w[r] * sw * rs;
+            work.res[r] = work.lin.residual[r] * rs;
+        }
     }
 
     /// Bordered corrector at arc length `h` from `u0` along `t0`: solves `rho = 0`,
