@@ -4,6 +4,7 @@
 //! analytic Jacobians in `xi` and in `w`. Each row's coefficients take the amplitude of the
 //! mount the row belongs to (`System::row_mount`), so several mounts each see their own `X_i`.
 
+use crate::model::poly::Poly;
 use crate::model::system::System;
 use nalgebra::{DMatrix, DVector};
 
@@ -32,6 +33,8 @@ pub struct HbmProblem<'a> {
     /// then row (the order in which the dense loops met them, so that sums are the same to the
     /// bit).
     pattern: Vec<(usize, usize, usize)>,
+    /// Each pattern entry's polynomial and the mount whose amplitude it takes.
+    entries: Vec<(&'a Poly, usize)>,
 }
 
 /// `A_k` and `dA_k/dX` at the nonzero entries of the pattern: `(k, i, j, value, derivative)`.
@@ -97,7 +100,8 @@ impl<'a> HbmProblem<'a> {
                 }
             }
         }
-        HbmProblem { system, force, d, d_nonzero, phi, pattern }
+        let entries = pattern.iter().map(|&(k, i, j)| (&system.coeffs[k][i * n + j], system.row_mount[i])).collect();
+        HbmProblem { system, force, d, d_nonzero, phi, pattern, entries }
     }
 
     pub fn dim(&self) -> usize {
@@ -214,22 +218,21 @@ impl<'a> HbmProblem<'a> {
         y_da.fill(0.0);
         for &(k, i, j, v, dv) in a {
             let (wk, wk_w) = powers[k];
-            let dk = &self.d[k];
             let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
             if a0 == 0.0 && a_w == 0.0 && a_d == 0.0 {
                 continue;
             }
-            let q = [xi[3 * j], xi[3 * j + 1], xi[3 * j + 2]];
-            for c in 0..3 {
-                let dq = dk[c][0] * q[0] + dk[c][1] * q[1] + dk[c][2] * q[2];
+            // D_k has one nonzero per row at most: the row's product is that entry's.
+            for &(r, c, dkrc) in &self.d_nonzero[k] {
+                let dq = dkrc * xi[3 * j + c];
                 if a0 != 0.0 {
-                    y[3 * i + c] += a0 * dq;
+                    y[3 * i + r] += a0 * dq;
                 }
                 if k > 0 && a_w != 0.0 {
-                    y_w[3 * i + c] += a_w * dq;
+                    y_w[3 * i + r] += a_w * dq;
                 }
                 if a_d != 0.0 {
-                    y_da[3 * i + c] += a_d * dq;
+                    y_da[3 * i + r] += a_d * dq;
                 }
             }
         }
@@ -243,10 +246,9 @@ impl<'a> HbmProblem<'a> {
     }
 
     fn sparse_coefficients_into(&self, x_pp_m: &[f64], out: &mut SparseCoefficients) {
-        let n = self.system.dim();
         out.clear();
-        out.extend(self.pattern.iter().map(|&(k, i, j)| {
-            let (v, d) = self.system.coeffs[k][i * n + j].eval_with_derivative(x_pp_m[self.system.row_mount[i]]);
+        out.extend(self.pattern.iter().zip(&self.entries).map(|(&(k, i, j), &(poly, mount))| {
+            let (v, d) = poly.eval_with_derivative(x_pp_m[mount]);
             (k, i, j, v, d)
         }));
     }
@@ -367,6 +369,34 @@ mod tests {
     use crate::model::reference::paper_system;
     use crate::model::system::{ForceOn, SystemKind};
     use crate::model::table::MountKind;
+
+    #[test]
+    fn each_row_of_every_d_k_has_one_nonzero_entry_at_most() {
+        // apply_all_into relies on it: a row's product is its one entry's.
+        for k in 0..12 {
+            for row in d_matrix(k) {
+                assert!(row.iter().filter(|v| **v != 0.0).count() <= 1, "D_{k}: {row:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn linearise_into_on_reused_buffers_equals_a_fresh_linearisation() {
+        for system in systems() {
+            let p = HbmProblem::new(&system, 150.0);
+            let (mut out, mut scratch) = (Linearisation::zeros(p.dim()), HbmScratch::default());
+            for (w, x) in [(40.0, 1e-4), (90.0, 3e-4), (12.0, 2e-5)] {
+                let xi = DVector::from_fn(p.dim(), |i, _| x * (1.0 + i as f64).cos());
+                p.linearise_into(&xi, w, &mut out, &mut scratch);
+                let fresh = p.linearise(&xi, w);
+                assert_eq!(out.residual, fresh.residual);
+                assert_eq!(out.d_xi, fresh.d_xi);
+                assert_eq!(out.d_w, fresh.d_w);
+                let r = p.residual(&xi, w);
+                assert!((&r - &fresh.residual).amax() <= 1e-15 * r.amax());
+            }
+        }
+    }
 
     fn systems() -> Vec<System> {
         let mut v = Vec::new();

@@ -6,7 +6,7 @@ use super::BranchPoint;
 use super::ContinuationSettings;
 use crate::solve::dense::TallQr;
 use crate::solve::hbm::{HbmProblem, HbmScratch, Linearisation};
-use crate::solve::linear::unit_response;
+use crate::solve::linear::Frozen;
 use nalgebra::{DMatrix, DVector};
 use std::cell::RefCell;
 
@@ -77,9 +77,10 @@ impl<'p, 'a> Tracer<'p, 'a> {
             amp[j] = xi[3 * j + 1].hypot(xi[3 * j + 2]);
         }
         let (w_lo, w_hi) = (band.0.min(band.1), band.0.max(band.1));
+        let frozen = Frozen::new(problem.system, x0);
         for k in 0..=200 {
             let wk = w_lo * (w_hi / w_lo).powf(k as f64 / 200.0);
-            if let Some(z) = unit_response(problem.system, wk, x0) {
+            if let Some(z) = frozen.unit_response(wk) {
                 for j in 0..n {
                     amp[j] = amp[j].max(z[j].norm() * problem.force);
                 }
