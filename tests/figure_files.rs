@@ -20,7 +20,7 @@ const AMPLITUDES_MM: [f64; 5] = [0.5, 1.0, 1.5, 2.0, 2.5];
 fn out_dir(name: &str) -> PathBuf {
     let base = std::env::var_os("MOUNTFRF_FIGURE_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join("mountfrf_figure_files"));
+        .unwrap_or_else(|| std::env::temp_dir().join(format!("mountfrf_figure_files_{}", std::process::id())));
     let dir = base.join(name);
     let _ = std::fs::remove_dir_all(&dir);
     dir

@@ -164,3 +164,75 @@ fn a_scenario_draws_the_band_and_refuses_it_where_it_means_nothing() {
     let e = Scenario::from_toml_str(&text, &path).unwrap_err().to_string();
     assert!(e.contains("uncertainty") && e.contains("mount amplitude"), "{e}");
 }
+
+/// `sweep --model` with `--uncertainty`: a one-mount model file of system A on a table with
+/// covariance gives the bootstrap of `sweep --system a --table` sample for sample; with a second
+/// mount whose table has no covariance, that mount is kept nominal and the notes say so.
+#[test]
+fn model_file_uncertainty_equals_system_a_and_says_which_mounts_are_kept() {
+    let dir = std::env::temp_dir().join(format!("mountfrf-unc-model-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let table = dir.join("est.toml");
+    std::fs::write(&table, estimated(0.02).to_toml_string()).unwrap();
+    let paper = dir.join("paper.toml");
+    std::fs::write(&paper, paper_table(MountKind::InertiaTrack).to_toml_string()).unwrap();
+    let one = dir.join("one.toml");
+    std::fs::write(
+        &one,
+        "name = \"A\"\n[[body]]\nname = \"engine\"\nmass_kg = 120.0\n[[mount]]\nname = \"m\"\nbetween = [\"engine\", \"ground\"]\ntable = \"est.toml\"\norder = 3\n[[force]]\non = \"engine\"\namplitude_n = 1.0\n",
+    )
+    .unwrap();
+    let bin = env!("CARGO_BIN_EXE_mountfrf");
+    let run = |args: &[&str], json: &std::path::Path| -> serde_json::Value {
+        let out = std::process::Command::new(bin).args(args).arg("--json").arg(json).output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
+    };
+    let common = ["--force", "200", "--uncertainty", "12", "--seed", "3"];
+    let a = run(
+        &[&["sweep", "--system", "a", "--table", table.to_str().unwrap()][..], &common[..]].concat(),
+        &dir.join("a.json"),
+    );
+    let m = run(&[&["sweep", "--model", one.to_str().unwrap()][..], &common[..]].concat(), &dir.join("m.json"));
+    let (ua, um) = (&a["uncertainty"], &m["uncertainty"]);
+    assert_eq!(um["completed"], 12);
+    for (pa, pm) in ua["peaks"].as_array().unwrap().iter().zip(um["peaks"].as_array().unwrap()) {
+        for q in ["freq_hz", "x_pp_mm"] {
+            for p in ["p05", "p50", "p95"] {
+                let (x, y) = (pa[q][p].as_f64().unwrap(), pm[q][p].as_f64().unwrap());
+                assert!((x - y).abs() <= 1e-9 * x.abs(), "{q}.{p}: {x} vs {y}");
+            }
+        }
+    }
+    assert_eq!(ua["peaks"].as_array().unwrap().len(), um["peaks"].as_array().unwrap().len());
+    // Two mounts in parallel: the second on the paper's table, which has no covariance.
+    let two = dir.join("two.toml");
+    std::fs::write(
+        &two,
+        "name = \"two\"\n[[body]]\nname = \"engine\"\nmass_kg = 240.0\n[[mount]]\nname = \"sampled\"\nbetween = [\"engine\", \"ground\"]\ntable = \"est.toml\"\norder = 3\n[[mount]]\nname = \"kept\"\nbetween = [\"engine\", \"ground\"]\ntable = \"paper.toml\"\norder = 3\n[[force]]\non = \"engine\"\namplitude_n = 1.0\n",
+    )
+    .unwrap();
+    let t = run(&[&["sweep", "--model", two.to_str().unwrap()][..], &common[..]].concat(), &dir.join("t.json"));
+    let notes: Vec<&str> = t["notes"].as_array().unwrap().iter().filter_map(|n| n.as_str()).collect();
+    assert!(notes.iter().any(|n| n.contains("`kept`") && n.contains("ln_covariance")), "{notes:?}");
+    let band = &t["uncertainty"]["band"];
+    let width: f64 = band["p95"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(band["p05"].as_array().unwrap())
+        .filter_map(|(h, l)| Some(h.as_f64()? - l.as_f64()?))
+        .fold(0.0, f64::max);
+    assert!(width > 0.0, "the sampled mount spreads the response");
+    // No mount with covariance: a clear error, exit 2.
+    let none = dir.join("none.toml");
+    std::fs::write(&none, std::fs::read_to_string(&two).unwrap().replace("est.toml", "paper.toml")).unwrap();
+    let out = std::process::Command::new(bin)
+        .args(["sweep", "--model", none.to_str().unwrap(), "--force", "200", "--uncertainty", "4"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("none.toml") && err.contains("ln_covariance"), "{err}");
+    let _ = std::fs::remove_dir_all(dir);
+}

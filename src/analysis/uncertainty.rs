@@ -152,11 +152,24 @@ enum SampleFailure {
     Failed(String),
 }
 
-/// Runs the bootstrap: `build` turns a sampled table into the system (refitting its
-/// polynomials) or says why it is non-physical.
+/// Runs the bootstrap of one table: `build` turns a sampled table into the system (refitting
+/// its polynomials) or says why it is non-physical.
 pub fn bootstrap(
     table: &MountTable,
     build: &(dyn Fn(&MountTable) -> Result<System, String> + Sync),
+    force: f64,
+    settings: &ContinuationSettings,
+    b: &Bootstrap,
+) -> Result<UncertaintyReport, AnalysisError> {
+    bootstrap_tables(std::slice::from_ref(table), &|t: &[MountTable]| build(&t[0]), force, settings, b)
+}
+
+/// The bootstrap of several mounts' tables at once (a model with several table mounts): each
+/// sample draws every table, independently and in the order given, and `build` turns the
+/// sampled tables into the system. With one table it is [`bootstrap`], sample for sample.
+pub fn bootstrap_tables(
+    tables: &[MountTable],
+    build: &(dyn Fn(&[MountTable]) -> Result<System, String> + Sync),
     force: f64,
     settings: &ContinuationSettings,
     b: &Bootstrap,
@@ -165,12 +178,12 @@ pub fn bootstrap(
     if b.samples == 0 {
         return Err(AnalysisError::Invalid("--uncertainty needs at least one sample".into()));
     }
-    if table.ln_covariance.is_none() {
+    if tables.is_empty() || tables.iter().any(|t| t.ln_covariance.is_none()) {
         return Err(AnalysisError::Invalid(
             "the table has no `ln_covariance` (the estimate's covariance per amplitude): write it with `mountfrf estimate`".into(),
         ));
     }
-    let nominal = build(table).map_err(AnalysisError::Invalid)?;
+    let nominal = build(tables).map_err(AnalysisError::Invalid)?;
     let modes = linear_modes_hz(&nominal, nominal.data_range_pp_m.map_or(1e-3, |r| r.0));
     let grid = linspace(
         settings.freq_from_hz.min(settings.freq_to_hz),
@@ -181,7 +194,11 @@ pub fn bootstrap(
         .into_par_iter()
         .map(|i| {
             let mut rng = SplitMix64::new(b.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (i as u64 + 1));
-            let sampled = sample_table(table, &mut rng).map_err(|e| SampleFailure::Failed(e.to_string()))?;
+            let sampled = tables
+                .iter()
+                .map(|t| sample_table(t, &mut rng))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| SampleFailure::Failed(e.to_string()))?;
             let system = build(&sampled).map_err(SampleFailure::NonPhysical)?;
             let problem = HbmProblem::new(&system, force);
             let s = sweep(&problem, settings, &mut NoObserver).map_err(|e| SampleFailure::Failed(e.to_string()))?;

@@ -2,6 +2,7 @@
 //! a model file's tables are read relative to the file's own folder, as its users write them.
 
 use crate::model::file::{Model, ModelFile, ModelFileError};
+use crate::model::table::MountTable;
 use std::path::Path;
 
 /// Reads, parses and builds the model file at `path`, following mount `target` (default: the
@@ -21,6 +22,16 @@ pub fn read_model_text(path: &Path) -> Result<String, ModelFileError> {
 /// A model file's text (as read, or changed) built as the file at `path`: its tables are read
 /// relative to that file's folder, and errors name it.
 pub fn model_from_text(text: &str, path: &Path, target: Option<&str>) -> Result<Model, ModelFileError> {
+    model_with_tables(text, path, target, &[])
+}
+
+/// [`model_from_text`] with mount `i`'s table replaced by `tables[i]` where given.
+pub fn model_with_tables(
+    text: &str,
+    path: &Path,
+    target: Option<&str>,
+    tables: &[Option<MountTable>],
+) -> Result<Model, ModelFileError> {
     let name = path.display().to_string();
     let file = ModelFile::from_toml_str(text, &name)?;
     let folder = path.parent().unwrap_or(Path::new("."));
@@ -29,5 +40,5 @@ pub fn model_from_text(text: &str, path: &Path, target: Option<&str>) -> Result<
         let shown = p.display().to_string();
         std::fs::read_to_string(&p).map(|t| (t, shown.clone())).map_err(|e| format!("{shown}: {e}"))
     };
-    file.build(&name, target, &resolve)
+    file.build_with_tables(&name, target, &resolve, tables)
 }

@@ -27,6 +27,7 @@ pub enum ForceOnArg {
 #[derive(clap::Args)]
 #[command(group(clap::ArgGroup::new("level").required(true).args(["x_max", "force", "force_scale"])))]
 #[command(group(clap::ArgGroup::new("which").required(true).args(["system", "model"])))]
+#[command(group(clap::ArgGroup::new("data").multiple(true).args(["table", "model"])))]
 pub struct SweepArgs {
     /// Quarter-vehicle model of Fig. 1: a (engine on a rigid base) or b (engine-mount-chassis).
     #[arg(long, value_enum)]
@@ -65,7 +66,8 @@ pub struct SweepArgs {
     table: Option<PathBuf>,
     /// Parametric bootstrap with N samples of the table's per-amplitude parameters (drawn from
     /// the estimate's covariance, `ln_covariance`, refitted, one sweep each at the nominal force).
-    #[arg(long, value_name = "N", requires = "table")]
+    /// With --model: every table mount whose table has `ln_covariance`, drawn independently.
+    #[arg(long, value_name = "N", requires = "data")]
     uncertainty: Option<usize>,
     /// Seed of the bootstrap (the same seed gives the same result).
     #[arg(long, default_value_t = 1, requires = "uncertainty")]
@@ -182,6 +184,11 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     let started = std::time::Instant::now();
     let mut case = analyse(system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
     case.report.force_scale = Some(case.report.force_n / model.first_force_n);
+    if let Some(n) = args.uncertainty {
+        let (report, notes) = bootstrap_model(args, (path, &model), case.report.force_n, &settings, n)?;
+        case.report.uncertainty = Some(report);
+        case.report.notes.extend(notes);
+    }
     if let Some(a) = case.report.agreement.as_mut().filter(|a| a.frozen_mounts.is_none()) {
         // One mount: the level set checked the sweep; the frozen-mount check is reported too.
         let problem = mountfrf::solve::hbm::HbmProblem::new(system, case.report.force_n);
@@ -197,6 +204,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     print_maxima(r);
     print_branches(r);
     print_jumps(r);
+    print_uncertainty(r);
     for note in &r.notes {
         outln!("  note: {note}");
     }
@@ -426,6 +434,65 @@ fn bootstrap_case(
     eprintln!("uncertainty: {samples} bootstrap samples (seed {}) ...", args.seed);
     bootstrap(table, &build, force, settings, &Bootstrap { samples, seed: args.seed, grid_points: 400 })
         .map_err(|e| bad_input(anyhow::anyhow!("--uncertainty: {e}")))
+}
+
+/// `sweep --model F --uncertainty N`: the bootstrap of every table mount whose table has
+/// `ln_covariance` (drawn independently, in file order), the others kept at their nominal fits,
+/// which the notes say.
+fn bootstrap_model(
+    args: &SweepArgs,
+    (path, model): (&std::path::Path, &mountfrf::model::file::Model),
+    force: f64,
+    settings: &ContinuationSettings,
+    samples: usize,
+) -> Result<(mountfrf::analysis::uncertainty::UncertaintyReport, Vec<String>), Failure> {
+    use mountfrf::analysis::uncertainty::{bootstrap_tables, Bootstrap};
+    use mountfrf::app::model_file::{model_with_tables, read_model_text};
+    let mut drawn = Vec::new();
+    let mut notes = Vec::new();
+    for (i, m) in model.mounts.iter().enumerate() {
+        match &m.model {
+            Some((_, table)) if table.ln_covariance.is_some() => drawn.push((i, table.clone())),
+            Some(_) => notes.push(format!(
+                "uncertainty: mount `{}`'s table has no `ln_covariance`: it is kept at its nominal fit in every sample",
+                m.name
+            )),
+            None => notes.push(format!("uncertainty: mount `{}` is Kelvin-Voigt: it is not sampled", m.name)),
+        }
+    }
+    if drawn.is_empty() {
+        return Err(bad_input(anyhow::anyhow!(
+            "--uncertainty: no mount of {} has a table with `ln_covariance` (the estimate's covariance per amplitude): write the tables with `mountfrf estimate --out`",
+            path.display()
+        )));
+    }
+    let text = read_model_text(path).map_err(bad_input)?;
+    let mounts = model.mounts.len();
+    let target = args.target_mount.as_deref();
+    let build = |sampled: &[MountTable]| -> Result<System, String> {
+        let mut tables = vec![None; mounts];
+        for ((i, _), t) in drawn.iter().zip(sampled) {
+            tables[*i] = Some(t.clone());
+        }
+        let built = model_with_tables(&text, path, target, &tables).map_err(|e| e.to_string())?;
+        let system = built.system;
+        // Each table mount at the largest amplitude of its own data; Kelvin-Voigt mounts at
+        // the largest of all.
+        let table_hi = |t: &MountTable| t.x_pp_mm.iter().cloned().fold(0.0, f64::max) * 1e-3;
+        let all_hi = built.mounts.iter().filter_map(|m| m.model.as_ref()).map(|(_, t)| table_hi(t)).fold(0.0, f64::max);
+        let his: Vec<f64> =
+            built.mounts.iter().map(|m| m.model.as_ref().map_or(all_hi, |(_, t)| table_hi(t))).collect();
+        match system.violated_constraint_at(&his) {
+            Some((p, _)) => Err(format!("{p} <= 0 within the data's amplitudes")),
+            None => Ok(system),
+        }
+    };
+    let nominal: Vec<MountTable> = drawn.iter().map(|(_, t)| t.clone()).collect();
+    let names: Vec<&str> = drawn.iter().map(|(i, _)| model.mounts[*i].name.as_str()).collect();
+    eprintln!("uncertainty: {samples} bootstrap samples (seed {}) of mount(s) {} ...", args.seed, names.join(", "));
+    let report = bootstrap_tables(&nominal, &build, force, settings, &Bootstrap { samples, seed: args.seed, grid_points: 400 })
+        .map_err(|e| bad_input(anyhow::anyhow!("--uncertainty: {e}")))?;
+    Ok((report, notes))
 }
 
 /// The bootstrap's peaks and what was left out.

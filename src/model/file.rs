@@ -173,6 +173,18 @@ impl ModelFile {
 
     /// The system of this file, with the force on mount `target` (`None`: the first) followed.
     pub fn build(&self, path: &str, target: Option<&str>, resolve: &TableResolver) -> Result<Model, ModelFileError> {
+        self.build_with_tables(path, target, resolve, &[])
+    }
+
+    /// [`build`](Self::build) with mount `i`'s table replaced by `tables[i]` where that is
+    /// given (a bootstrap sample of it); the other table mounts read theirs through `resolve`.
+    pub fn build_with_tables(
+        &self,
+        path: &str,
+        target: Option<&str>,
+        resolve: &TableResolver,
+        tables: &[Option<MountTable>],
+    ) -> Result<Model, ModelFileError> {
         let bad = |field: String, message: String| ModelFileError::Invalid { path: path.into(), field, message };
         let layout = self.layout(&bad)?;
         if self.mount.is_empty() {
@@ -182,7 +194,8 @@ impl ModelFile {
         let mut transfers = Vec::new();
         let mut mounts = Vec::new();
         for (i, m) in self.mount.iter().enumerate() {
-            let (t, model) = mount_transfer(m, i, resolve, &bad)?;
+            let given = tables.get(i).and_then(Option::as_ref);
+            let (t, model) = mount_transfer(m, (i, given), resolve, &bad)?;
             let kelvin_voigt_constraints = if model.is_none() && t.is_amplitude_dependent() {
                 vec![("k(X)".to_string(), t.num[0].clone()), ("c(X)".to_string(), t.num[1].clone())]
             } else {
@@ -478,7 +491,7 @@ fn check_nonnegative(
 /// A mount's transfer `K(s, X)` and its quasi-linear model (table) or `None` (Kelvin-Voigt).
 fn mount_transfer(
     m: &MountSpec,
-    i: usize,
+    (i, given): (usize, Option<&MountTable>),
     resolve: &TableResolver,
     bad: &dyn Fn(String, String) -> ModelFileError,
 ) -> Result<(Transfer, Option<(QuasiLinearMount, MountTable)>), ModelFileError> {
@@ -488,9 +501,14 @@ fn mount_transfer(
             if m.c_n_s_per_m.is_some() {
                 return Err(bad(field("c_n_s_per_m"), "a table mount takes its damping from the table".into()));
             }
-            let (text, name) =
-                resolve(path).map_err(|e| bad(field("table"), format!("cannot read the mount table `{path}`: {e}")))?;
-            let table = MountTable::from_toml_str(&text, &name).map_err(|e| bad(field("table"), e.to_string()))?;
+            let (table, name) = match given {
+                Some(t) => (t.clone(), path.clone()),
+                None => {
+                    let (text, name) = resolve(path)
+                        .map_err(|e| bad(field("table"), format!("cannot read the mount table `{path}`: {e}")))?;
+                    (MountTable::from_toml_str(&text, &name).map_err(|e| bad(field("table"), e.to_string()))?, name)
+                }
+            };
             let mount = QuasiLinearMount::from_table(&table, m.order.unwrap_or(3), &name)
                 .map_err(|e| bad(field("order"), e.to_string()))?;
             Ok((mount.transfer(), Some((mount, table))))
