@@ -68,6 +68,32 @@ pub fn x_max_of(s: &Sweep, mount_maxima: &[Maximum]) -> XMax {
     best
 }
 
+/// Every mount's largest amplitude on a sweep (in `System::mounts` order): its refined local
+/// maxima and the end points, as [`sweep_x_max_checked`] does for the target mount.
+pub fn mount_x_maxima(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings) -> Vec<XMax> {
+    let ends: Vec<_> = [s.points.first(), s.points.last()].into_iter().flatten().collect();
+    problem
+        .system
+        .mounts
+        .iter()
+        .map(|m| {
+            let mut best = XMax { freq_hz: f64::NAN, x_pp_m: 0.0, refined: true };
+            for p in &ends {
+                let x = problem.amplitude_pp(&p.xi, &m.selector);
+                if x > best.x_pp_m {
+                    best = XMax { freq_hz: p.freq_hz(), x_pp_m: x, refined: true };
+                }
+            }
+            for mx in local_maxima(problem, s, &m.selector, settings) {
+                if mx.amplitude_pp_m > best.x_pp_m {
+                    best = XMax { freq_hz: mx.freq_hz, x_pp_m: mx.amplitude_pp_m, refined: mx.refined };
+                }
+            }
+            best
+        })
+        .collect()
+}
+
 /// The largest mount amplitude on a sweep (refined maxima and the end points), with its
 /// frequency: `(freq_hz, x_pp_m)` of [`sweep_x_max_checked`].
 pub fn sweep_x_max(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings) -> (f64, f64) {
@@ -282,6 +308,26 @@ pub fn nearest_mode(freq_hz: f64, modes_hz: &[f64]) -> Option<usize> {
 /// Damped natural frequencies of the system frozen at `x_pp_m`, for labelling modes.
 pub fn linear_modes_hz(system: &System, x_pp_m: f64) -> Vec<f64> {
     crate::solve::linear::modes(system, x_pp_m).iter().map(|m| m.freq_hz).collect()
+}
+
+/// The resonances a response shows: the peaks of its linear FRF over `[from_hz, to_hz]`
+/// (`points` frequencies) with every mount frozen at `x_pp_m`. Unlike [`linear_modes_hz`] it
+/// leaves out modes the force does not excite or the response does not see (two identical
+/// mounts in parallel: their fluid columns swinging against each other), so that "mode 2" of
+/// a response means its second peak.
+pub fn response_modes_hz(
+    system: &System,
+    selector: &[f64],
+    x_pp_m: f64,
+    band_hz: (f64, f64),
+    points: usize,
+) -> Vec<f64> {
+    let freqs = linspace(band_hz.0, band_hz.1, points.max(3));
+    let frf = crate::solve::linear::linear_frf(system, selector, &freqs, x_pp_m);
+    frf.windows(3)
+        .filter(|w| w[1].magnitude_m_per_n > w[0].magnitude_m_per_n && w[1].magnitude_m_per_n >= w[2].magnitude_m_per_n)
+        .map(|w| w[1].freq_hz)
+        .collect()
 }
 
 /// An isolated branch at the analysed force, with its largest mount amplitude.

@@ -148,6 +148,35 @@ impl System {
         self.mounts.iter().position(|m| m.selector == self.amplitude).unwrap_or(0)
     }
 
+    /// The row of mount `i`: its internal force variable's, `D_i f_i = N_i b_i . q` (the
+    /// `i`th variable of kind `Force`, as every builder lays them out).
+    pub fn mount_row(&self, i: usize) -> Option<usize> {
+        self.variables.iter().enumerate().filter(|(_, v)| v.kind == VariableKind::Force).nth(i).map(|(r, _)| r)
+    }
+
+    /// The same system with mount `i`'s transfer replaced by `transfer` (a Kelvin–Voigt element
+    /// for the ad hoc shortcut, say): its row becomes `D f_i = N b_i . q` and its positivity
+    /// constraints go (the new element brings none). `None` if the system has no such mount.
+    pub fn with_mount_transfer(&self, i: usize, transfer: &Transfer) -> Option<System> {
+        let f = self.mount_row(i)?;
+        let n = self.dim();
+        let b = &self.mounts.get(i)?.selector;
+        let mut out = self.clone();
+        let orders = out.coeffs.len().max(transfer.num.len()).max(transfer.den.len());
+        out.coeffs.resize(orders, vec![Poly::zero(); n * n]);
+        for (k, ak) in out.coeffs.iter_mut().enumerate() {
+            for (j, &bj) in b.iter().enumerate() {
+                ak[f * n + j] = match transfer.num.get(k) {
+                    Some(p) if bj != 0.0 => p.scale(-bj),
+                    _ => Poly::zero(),
+                };
+            }
+            ak[f * n + f] = transfer.den.get(k).cloned().unwrap_or_else(Poly::zero);
+        }
+        out.constraints.retain(|c| c.mount != i);
+        Some(out)
+    }
+
     /// Smallest amplitude in `(0, hi]` at which a constraint of the target mount fails.
     pub fn amplitude_limit(&self, hi_pp_m: f64) -> Option<(f64, String)> {
         let target = self.target_mount();
@@ -190,24 +219,40 @@ impl System {
             .iter()
             .map(|c| Constraint { name: c.name.clone(), poly: c.poly.rescaled(1.0, length_scale), mount: c.mount })
             .collect();
+        // A mount's relative displacement is a length: `b' . q' = length_scale b . q`, which
+        // changes the weights of pitch angles (unscaled) and leaves those of translations.
+        let length = |b: &[f64]| -> Vec<f64> {
+            b.iter()
+                .zip(&var_scale)
+                .map(|(&bj, &s)| if s == length_scale { bj } else { bj * length_scale / s })
+                .collect()
+        };
         System {
             name: format!("{} [x{force_scale} N, x{length_scale} m]", self.name),
             variables: self.variables.clone(),
             coeffs,
-            amplitude: self.amplitude.clone(),
+            amplitude: length(&self.amplitude),
             mounts: self
                 .mounts
                 .iter()
                 .map(|m| MountAmplitude {
                     name: m.name.clone(),
-                    selector: m.selector.clone(),
+                    selector: length(&m.selector),
                     data_range_pp_m: m.data_range_pp_m.map(|(a, b)| (a * length_scale, b * length_scale)),
                 })
                 .collect(),
             row_mount: self.row_mount.clone(),
             forcing: self.forcing.clone(),
             forcing_sin: self.forcing_sin.clone(),
-            responses: self.responses.clone(),
+            // A mount's X as a response is a length too; coordinates are read as they are.
+            responses: self
+                .responses
+                .iter()
+                .map(|r| match self.mounts.iter().any(|m| m.name == r.name && m.selector == r.selector) {
+                    true => Response { selector: length(&r.selector), ..r.clone() },
+                    false => r.clone(),
+                })
+                .collect(),
             constraints,
             data_range_pp_m: self.data_range_pp_m.map(|(a, b)| (a * length_scale, b * length_scale)),
         }

@@ -162,9 +162,14 @@ pub struct FrfPoint {
 /// Linear FRF of a response over frequencies (Hz) with the parameters frozen at `x_pp_m`.
 /// The phase is unwrapped along the frequency axis.
 pub fn linear_frf(system: &System, selector: &[f64], freqs_hz: &[f64], x_pp_m: f64) -> Vec<FrfPoint> {
+    frozen_frf(&Frozen::new(system, x_pp_m), selector, freqs_hz)
+}
+
+/// Linear FRF of a response over frequencies (Hz) of a system frozen as `frozen` is (every
+/// mount at its own amplitude, say: [`Frozen::at_amplitudes`]). The phase is unwrapped.
+pub fn frozen_frf(frozen: &Frozen, selector: &[f64], freqs_hz: &[f64]) -> Vec<FrfPoint> {
     let mut out: Vec<FrfPoint> = Vec::with_capacity(freqs_hz.len());
     let mut prev: Option<f64> = None;
-    let frozen = Frozen::new(system, x_pp_m);
     for &f in freqs_hz {
         let w = 2.0 * std::f64::consts::PI * f;
         let Some(h) = frozen.receptance(selector, w) else { continue };

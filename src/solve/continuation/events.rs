@@ -34,6 +34,9 @@ pub struct Maximum {
     /// Mount amplitude there, m p-p.
     pub x_pp_m: f64,
     pub index: usize,
+    /// Every mount's amplitude there, m p-p (systems A and B: the one `x_pp_m`).
+    #[serde(skip)]
+    pub mount_x_pp_m: Vec<f64>,
     /// Placed exactly on the arc; `false` where the event could not be located and the larger
     /// of the two computed points that bracket it stands in.
     pub refined: bool,
@@ -67,6 +70,7 @@ pub fn local_maxima(
                 freq_hz: p.freq_hz(),
                 amplitude_pp_m: problem.amplitude_pp(&p.xi, selector),
                 x_pp_m: p.x_pp_m,
+                mount_x_pp_m: problem.mount_amplitudes_pp(&p.xi),
                 index: i,
                 refined,
             });
