@@ -10,6 +10,18 @@ pub fn load_model(path: &Path, target: Option<&str>) -> Result<Model, ModelFileE
     model_from_text(&read_model_text(path)?, path, target)
 }
 
+/// [`load_model`] with every table mount's polynomial order set to `order` (a scenario's
+/// `[model] order`, the convergence panel's orders); Kelvin–Voigt mounts are left as they are.
+pub fn load_model_of_order(path: &Path, target: Option<&str>, order: Option<usize>) -> Result<Model, ModelFileError> {
+    let Some(order) = order else { return load_model(path, target) };
+    let name = path.display().to_string();
+    let mut file = ModelFile::from_toml_str(&read_model_text(path)?, &name)?;
+    for m in file.mount.iter_mut().filter(|m| m.table.is_some()) {
+        m.order = Some(order);
+    }
+    build_beside(&file, path, target)
+}
+
 /// The text of the model file at `path`.
 pub fn read_model_text(path: &Path) -> Result<String, ModelFileError> {
     std::fs::read_to_string(path).map_err(|e| ModelFileError::Parse {
@@ -22,7 +34,12 @@ pub fn read_model_text(path: &Path) -> Result<String, ModelFileError> {
 /// relative to that file's folder, and errors name it.
 pub fn model_from_text(text: &str, path: &Path, target: Option<&str>) -> Result<Model, ModelFileError> {
     let name = path.display().to_string();
-    let file = ModelFile::from_toml_str(text, &name)?;
+    build_beside(&ModelFile::from_toml_str(text, &name)?, path, target)
+}
+
+/// Builds a parsed model file with its tables read relative to `path`'s folder.
+fn build_beside(file: &ModelFile, path: &Path, target: Option<&str>) -> Result<Model, ModelFileError> {
+    let name = path.display().to_string();
     let folder = path.parent().unwrap_or(Path::new("."));
     let resolve = |table: &str| -> Result<(String, String), String> {
         let p = folder.join(table);

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 #[serde(deny_unknown_fields)]
 pub struct ModelSpec {
     /// A model file (path relative to the scenario file) instead of `system`, `mount` and the
-    /// bodies; nonlinear and linear-frf panels take it.
+    /// bodies; every panel kind takes it (with it, `order` sets every table mount's order).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub file: Option<PathBuf>,
     /// With `file`: the mount whose X the panel's `x_max_pp_mm` sets (default: the first).
@@ -385,18 +385,13 @@ impl Scenario {
         self.validate_model(&at("model"), &p.model)?;
         if m.file.is_some() {
             // The responses are the model file's coordinates and mounts, checked once it is read.
-            if !matches!(p.kind, PanelKind::Nonlinear | PanelKind::LinearFrf | PanelKind::Stiffness | PanelKind::KuFit)
+            if p.response.is_none() && matches!(p.kind, PanelKind::Nonlinear | PanelKind::LinearFrf | PanelKind::AdHoc)
             {
-                return Err(self.invalid(
-                    at("kind"),
-                    "a model file takes nonlinear, linear-frf, stiffness and ku-fit panels (so far)",
-                ));
-            }
-            if p.response.is_none() && matches!(p.kind, PanelKind::Nonlinear | PanelKind::LinearFrf) {
                 return Err(self.invalid(at("response"), "which response: a coordinate or a mount of the model file"));
             }
             positive_all(self, &at, p)?;
-            return self.validate_panel_kind(p, &at);
+            self.validate_panel_kind(p, &at)?;
+            return self.validate_backbones(p, &m, &at);
         }
         if let Some(r) = &p.response {
             let known = match m.system {
@@ -429,11 +424,28 @@ impl Scenario {
             return Err(self.invalid(at("mount"), "no mount: set `mount = \"inertia-track\"` or `\"free-decoupler\"`"));
         }
         self.validate_panel_kind(p, &at)?;
+        self.validate_backbones(p, &m, &at)
+    }
+
+    /// The backbones of a backbone panel: each a system and a mount, or a model file (whose
+    /// responses are checked once it is read); modes count from 1.
+    fn validate_backbones(
+        &self,
+        p: &PanelSpec,
+        m: &ModelSpec,
+        at: &dyn Fn(&str) -> String,
+    ) -> Result<(), ScenarioError> {
         for (k, bb) in p.backbones.iter().enumerate() {
-            let bm = bb.model.over(&m);
+            let bm = bb.model.over(m);
             self.validate_model(&at(&format!("backbones[{k}]")), &bb.model)?;
-            if bm.system.is_none() || bm.mount.is_none() {
-                return Err(self.invalid(at(&format!("backbones[{k}]")), "needs a system and a mount"));
+            if bm.file.is_some() && (bb.model.system.is_some() || bb.model.mount.is_some()) {
+                return Err(self.invalid(
+                    at(&format!("backbones[{k}]")),
+                    "this backbone sets `system`/`mount` but a model file applies to it (the file would win): give the file only in the backbones that use it",
+                ));
+            }
+            if bm.file.is_none() && (bm.system.is_none() || bm.mount.is_none()) {
+                return Err(self.invalid(at(&format!("backbones[{k}]")), "needs a system and a mount, or a model file"));
             }
             if bb.mode == 0 {
                 return Err(self.invalid(at(&format!("backbones[{k}].mode")), "modes count from 1"));

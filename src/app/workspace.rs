@@ -11,6 +11,7 @@ use crate::analysis::{
     Agreement, AnalysisError, BranchNote, IsolatedBranch,
 };
 use crate::figure::RunObserver;
+use crate::model::file::FileMount;
 use crate::model::mount::QuasiLinearMount;
 use crate::model::system::{quarter_vehicle, ForceOn, System, SystemKind};
 use crate::model::table::{paper_table, MountKind, MountTable};
@@ -22,12 +23,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::Arc;
 
-/// A resolved model: the system and its mount, shared by the panels that use it.
+/// A resolved model: the system and its (target) mount, shared by the panels that use it.
 pub struct Model {
     pub key: String,
     pub system: System,
+    /// The target mount's model and table (systems A and B: their one mount).
     pub mount: QuasiLinearMount,
     pub table: MountTable,
+    /// Every mount by name, in `System::mounts` order, with its model and table where it has
+    /// one (`None`: a Kelvin–Voigt mount of a model file).
+    pub mounts: Vec<FileMount>,
     pub spec: ModelSpec,
 }
 
@@ -215,7 +220,12 @@ impl Workspace {
             k_c_n_per_m: Some(bodies.k_c_n_per_m),
             c_c_n_s_per_m: Some(bodies.c_c_n_s_per_m),
         };
-        let m = Arc::new(Model { key: key.clone(), system, mount, table, spec: resolved });
+        let mounts = vec![FileMount {
+            name: system.mounts[0].name.clone(),
+            model: Some((mount.clone(), table.clone())),
+            kelvin_voigt_constraints: Vec::new(),
+        }];
+        let m = Arc::new(Model { key: key.clone(), system, mount, table, mounts, spec: resolved });
         self.models.insert(key, m.clone());
         Ok(m)
     }
@@ -227,22 +237,30 @@ impl Workspace {
         spec: &ModelSpec,
         err: &dyn Fn(String) -> FigureError,
     ) -> Result<Arc<Model>, FigureError> {
-        let key = format!("file|{}|{:?}", path.display(), spec.target_mount);
+        let key = format!("file|{}|{:?}|{:?}", path.display(), spec.target_mount, spec.order);
         if let Some(m) = self.models.get(&key) {
             return Ok(m.clone());
         }
-        let built =
-            crate::app::model_file::load_model(path, spec.target_mount.as_deref()).map_err(|e| err(e.to_string()))?;
+        let built = crate::app::model_file::load_model_of_order(path, spec.target_mount.as_deref(), spec.order)
+            .map_err(|e| err(e.to_string()))?;
         let target = built.system.target_mount();
         let Some((mount, table)) = built.mounts[target].model.clone() else {
+            let tables: Vec<&str> =
+                built.mounts.iter().filter(|m| m.model.is_some()).map(|m| m.name.as_str()).collect();
+            let what = if tables.is_empty() {
+                "the model has no table mount, and its panels read a table mount's fits".to_string()
+            } else {
+                format!("set target_mount to a table mount ({})", tables.join(", "))
+            };
             return Err(err(format!(
-                "{}: the target mount `{}` is a Kelvin-Voigt mount; a scenario follows a table mount (set target_mount)",
+                "{}: the target mount `{}` is a Kelvin-Voigt mount (k, c given in the file, no table): {what}",
                 path.display(),
                 built.mounts[target].name
             )));
         };
         let resolved = ModelSpec { file: Some(path.to_path_buf()), ..spec.clone() };
-        let m = Arc::new(Model { key: key.clone(), system: built.system, mount, table, spec: resolved });
+        let (system, mounts) = (built.system, built.mounts);
+        let m = Arc::new(Model { key: key.clone(), system, mount, table, mounts, spec: resolved });
         self.models.insert(key, m.clone());
         Ok(m)
     }

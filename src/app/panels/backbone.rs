@@ -2,7 +2,7 @@
 //! of systems A and B, with Duffing (Eq. 32) and asymmetric (Eq. 33) backbones fitted to them.
 
 use super::{finite_range, freq_axis, PanelBuilder, PanelContext, PanelOutput};
-use crate::analysis::{fit_classical_backbones, linear_modes_hz, nearest_mode, ClassicalBackbone};
+use crate::analysis::{fit_classical_backbones, linear_modes_hz, nearest_mode, response_modes_hz, ClassicalBackbone};
 use crate::app::scenario::BackboneSpec;
 use crate::app::FigureError;
 use crate::figure::{monotone_pieces, Axis, LineStyle, Series, SeriesRole};
@@ -13,14 +13,20 @@ use serde_json::{json, Value};
 use std::fmt::Write as _;
 
 pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
-    let y = Axis { label: "Amplitude".into(), unit: "mm p-p".into(), range: [0.0, 0.0], log: false };
-    let mut b = PanelBuilder::new(cx, freq_axis(cx.scenario), y, true);
+    let mut b = PanelBuilder::new(cx, freq_axis(cx.scenario), b_axis(), true);
     let mut out = PanelOutput::default();
     let mut all = Vec::new();
     out.markdown.push_str("| backbone | points | frequency range (Hz) | fit | beta (1/mm 0-p, or 1/mm^2) | w_n (Hz) | r |\n|---|---|---|---|---|---|---|\n");
     let backbones = cx.spec.backbones.clone();
+    let mut notes = String::new();
+    let mut angles = Vec::new();
     for (k, bb) in backbones.iter().enumerate() {
-        let pts = backbone_points(cx, &mut out, k, bb)?;
+        let Traced { pts, of_file, modes_hz, angle } = backbone_points(cx, &mut out, k, bb)?;
+        angles.push(angle);
+        if pts.is_empty() {
+            let w = format!("{} {}: no local maximum of the response near mode {} at any level (the modes it labels by are at {} Hz): the backbone is empty", cx.title, bb.label, bb.mode, modes_text(&modes_hz));
+            cx.warn(&mut out, w);
+        }
         let series =
             Series::new(format!("backbone_{k}"), bb.label.clone(), SeriesRole::Backbone, k, monotone_pieces(&pts));
         b.push(series, cx);
@@ -35,15 +41,28 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         if let Some(s) = &slope {
             let _ = writeln!(
                 out.markdown,
-                "| {} | straight-line fit: slope {:.4} mm/Hz, r = {:.4} | | | | | |",
+                "| {} | straight-line fit: slope {:.4} {}/Hz, r = {:.4} | | | | | |",
                 bb.label,
                 slope_of(s),
+                if angle { "mrad" } else { "mm" },
                 s.r
             );
         }
-        all.push(json!({"label": bb.label, "points": pts, "classical": fits, "line_slope_mm_per_hz": slope.as_ref().map(slope_of), "line_r": slope.as_ref().map(|s| s.r)}));
+        let mut entry = json!({"label": bb.label, "points": pts, "classical": fits, "line_slope_mm_per_hz": slope.as_ref().map(slope_of), "line_r": slope.as_ref().map(|s| s.r)});
+        if of_file {
+            // A model file: say how the backbone was made (systems A and B keep their keys).
+            let _ = writeln!(notes, "\n{}: {METHOD}; mode {}: the response's resonances, the peaks of its linear FRF with every mount frozen at the target mount's smallest table amplitude, are at {} Hz; X_max is the target mount's.", bb.label, bb.mode, modes_text(&modes_hz));
+            entry["method"] = json!(METHOD);
+            entry["mode"] = json!(bb.mode);
+            entry["response_modes_hz"] = json!(modes_hz);
+        }
+        all.push(entry);
     }
+    out.markdown.push_str(&notes);
     out.summary.insert("backbones".into(), Value::Array(all));
+    if !angles.is_empty() && angles.iter().all(|&a| a) {
+        b.panel.y.unit = "mrad p-p".into();
+    }
     let mut panel = b.finish();
     // The backbones occupy part of the band: show that part (with some room for the fits).
     let xs = panel
@@ -61,6 +80,24 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     Ok(out)
 }
 
+/// How the backbones of a model file are made (several mounts have no single level set).
+const METHOD: &str =
+    "continuation sweeps at every level of the panel, the local maxima of the response near the mode at each";
+
+/// One backbone's points and what its notes say of it.
+struct Traced {
+    /// `[freq_hz, amplitude]`, mm p-p (mrad p-p for a pitch), sorted by frequency.
+    pts: Vec<[f64; 2]>,
+    of_file: bool,
+    modes_hz: Vec<f64>,
+    /// The response is a pitch angle.
+    angle: bool,
+}
+
+fn modes_text(modes_hz: &[f64]) -> String {
+    modes_hz.iter().map(|f| format!("{f:.3}")).collect::<Vec<_>>().join(", ")
+}
+
 /// The local maxima of backbone `bb`'s mode over the panel's levels, sorted by frequency. A
 /// level whose sweep fails or stops early is left out with a warning.
 fn backbone_points(
@@ -68,7 +105,7 @@ fn backbone_points(
     out: &mut PanelOutput,
     k: usize,
     bb: &BackboneSpec,
-) -> Result<Vec<[f64; 2]>, FigureError> {
+) -> Result<Traced, FigureError> {
     let mspec = bb.model.over(&cx.model_spec);
     let model = cx.workspace.model(cx.scenario, &mspec, &format!("panel {} backbones[{k}]", cx.spec.id))?;
     let sel = model.system.response(&bb.response).map(|r| r.selector.clone()).ok_or_else(|| FigureError::Model {
@@ -76,7 +113,15 @@ fn backbone_points(
         field: format!("panel {} backbones[{k}].response", cx.spec.id),
         message: format!("`{}` is not a response of {}", bb.response, model.system.name),
     })?;
-    let modes = linear_modes_hz(&model.system, model.system.data_range_pp_m.map_or(1e-3, |r| r.0));
+    let of_file = model.spec.file.is_some();
+    let x_lo = model.system.data_range_pp_m.map_or(1e-3, |r| r.0);
+    let modes = if of_file {
+        // A model file's extra mounts bring modes a response may not show: count its peaks.
+        let band = &cx.scenario.band;
+        response_modes_hz(&model.system, &sel, x_lo, (band.from_hz, band.to_hz), band.points)
+    } else {
+        linear_modes_hz(&model.system, x_lo)
+    };
     let (levels, is_force) =
         if cx.spec.force_n.is_empty() { (cx.spec.x_max_pp_mm.clone(), false) } else { (cx.spec.force_n.clone(), true) };
     cx.workspace.prefetch(&model, &cx.settings, &levels, is_force, false);
@@ -111,7 +156,13 @@ fn backbone_points(
         }
     }
     pts.sort_by(|a, c| a[0].total_cmp(&c[0]));
-    Ok(pts)
+    let angle = super::angle_units(b_axis(), &model.system, &sel).unit != b_axis().unit;
+    Ok(Traced { pts, of_file, modes_hz: modes, angle })
+}
+
+/// The backbone panel's amplitude axis.
+fn b_axis() -> Axis {
+    Axis { label: "Amplitude".into(), unit: "mm p-p".into(), range: [0.0, 0.0], log: false }
 }
 
 /// Duffing and asymmetric backbones fitted (in 0-p amplitude, the classical formulas' X) to the

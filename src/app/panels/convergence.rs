@@ -2,8 +2,11 @@
 //! converges, order by order), and the same case swept down instead of up and in mN and mm.
 
 use super::{PanelBuilder, PanelContext, PanelOutput};
-use crate::analysis::{compare_methods, largest_converging_force, level_grid_for, sweep_x_max, Agreement};
+use crate::analysis::{
+    compare_methods, frozen_mount_check, largest_converging_force, level_grid_for, sweep_x_max, Agreement,
+};
 use crate::app::scenario::ModelSpec;
+use crate::app::workspace::Model;
 use crate::app::FigureError;
 use crate::figure::{Axis, LineStyle, Series, SeriesRole};
 use crate::model::system::System;
@@ -16,8 +19,10 @@ use std::fmt::Write as _;
 pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let orders = if cx.spec.orders.is_empty() { vec![1, 2, 3, 4] } else { cx.spec.orders.clone() };
     let cap = cx.spec.force_cap_n.unwrap_or(5000.0);
+    let of_file = cx.model_spec.file.is_some();
     let x = Axis {
-        label: "Polynomial order n of k_u(X)".into(),
+        label: if of_file { "Polynomial order n of every table mount's fits" } else { "Polynomial order n of k_u(X)" }
+            .into(),
         unit: String::new(),
         range: [0.5, orders.len() as f64 + 0.5],
         log: false,
@@ -25,19 +30,21 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let y = Axis { label: "Largest force that converges".into(), unit: "N".into(), range: [0.0, 0.0], log: false };
     let mut b = PanelBuilder::new(cx, x, y, false);
     let mut out = PanelOutput::default();
-    let md = &mut out.markdown;
     let _ = write!(
-        md,
+        out.markdown,
         "Sweep {} → {} Hz; largest force tried {cap} N.\n\n",
         cx.settings.freq_from_hz, cx.settings.freq_to_hz
-    );
-    md.push_str(
-        "| order n | largest force that converges (N) | X_max there (mm p-p) | beyond it |\n|---|---|---|---|\n",
     );
     let models = orders
         .iter()
         .map(|&n| cx.workspace.model(cx.scenario, &ModelSpec { order: Some(n), ..cx.model_spec.clone() }, &cx.field))
         .collect::<Result<Vec<_>, _>>()?;
+    if of_file {
+        file_notes(cx, &mut out, &models[0]);
+    }
+    out.markdown.push_str(
+        "| order n | largest force that converges (N) | X_max there (mm p-p) | beyond it |\n|---|---|---|---|\n",
+    );
     let computed: Vec<_> = {
         use rayon::prelude::*;
         let settings = &cx.settings;
@@ -83,7 +90,13 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
 /// Section 3.7's direction and units check: F = 100 N, n = 3, swept up, down, and in mN and mm.
 /// A sweep that fails is a warning, and the check is left out.
 fn direction_and_units(cx: &mut PanelContext, out: &mut PanelOutput) -> Result<(), FigureError> {
-    let m = cx.workspace.model(cx.scenario, &ModelSpec { order: Some(3), ..cx.model_spec.clone() }, &cx.field)?;
+    // The paper's n = 3; a model file's own orders (or the scenario's, if it sets one).
+    let (order, n_text) = match (&cx.model_spec.file, cx.model_spec.order) {
+        (None, _) => (Some(3), "n = 3".to_string()),
+        (Some(_), Some(o)) => (Some(o), format!("n = {o}")),
+        (Some(_), None) => (None, "the file's orders".to_string()),
+    };
+    let m = cx.workspace.model(cx.scenario, &ModelSpec { order, ..cx.model_spec.clone() }, &cx.field)?;
     let settings = cx.settings.clone();
     let force = 100.0;
     let up = sweep(&HbmProblem::new(&m.system, force), &settings, &mut NoObserver);
@@ -109,7 +122,7 @@ fn direction_and_units(cx: &mut PanelContext, out: &mut PanelOutput) -> Result<(
     // The swept-up curve against the level set; the other two are the same curve, compared
     // with it below (the level-set grid is laid out in SI, so the mN/mm system is not gridded).
     let a = level_set_agreement(&m.system, force, &u, &settings);
-    let v = cx.check_agreement(out, format!("{} F = {force} N, n = 3, swept up", cx.title), &a);
+    let v = cx.check_agreement(out, format!("{} F = {force} N, {n_text}, swept up", cx.title), &a);
     out.summary.insert("agreement_up".into(), v);
     let xm =
         |sys: &System, sw: &Sweep, st: &ContinuationSettings, f: f64| sweep_x_max(&HbmProblem::new(sys, f), sw, st);
@@ -118,16 +131,44 @@ fn direction_and_units(cx: &mut PanelContext, out: &mut PanelOutput) -> Result<(
     let c = xm(&scaled, &s, &settings, force * 1e3);
     let _ = writeln!(
         out.markdown,
-        "\nF = {force} N, n = 3: X_max = {:.10} mm p-p at {:.6} Hz sweeping up; {:.10} mm at {:.6} Hz sweeping down (relative difference {:.1e}); {:.10} mm at {:.6} Hz in mN and mm (relative difference {:.1e}).",
+        "\nF = {force} N, {n_text}: X_max = {:.10} mm p-p at {:.6} Hz sweeping up; {:.10} mm at {:.6} Hz sweeping down (relative difference {:.1e}); {:.10} mm at {:.6} Hz in mN and mm (relative difference {:.1e}).",
         a.1 * 1e3, a.0, bd.1 * 1e3, bd.0, (bd.1 / a.1 - 1.0).abs(), c.1, c.0, (c.1 * 1e-3 / a.1 - 1.0).abs()
     );
     out.summary.insert("direction_and_units".into(), json!({"force_n": force, "up": a, "down": bd, "scaled_mm": c}));
     Ok(())
 }
 
+/// What the rows mean for a model file: every table mount takes the row's order, the forces
+/// are the first force's amplitude, `X_max` the target mount's; its Kelvin–Voigt mounts have
+/// no order (a warning: they are the same in every row).
+fn file_notes(cx: &mut PanelContext, out: &mut PanelOutput, model: &Model) {
+    let target = &model.system.mounts[model.system.target_mount()].name;
+    let tables: Vec<&str> = model.mounts.iter().filter(|m| m.model.is_some()).map(|m| m.name.as_str()).collect();
+    let _ = writeln!(
+        out.markdown,
+        "Model file: each row sets the order of every table mount ({}); F is the first force's amplitude (every force scaled with it), X_max mount `{target}`'s.\n",
+        tables.join(", ")
+    );
+    let kv: Vec<&str> = model.mounts.iter().filter(|m| m.model.is_none()).map(|m| m.name.as_str()).collect();
+    if !kv.is_empty() {
+        let w = format!(
+            "{}: the Kelvin–Voigt mount(s) {} have no polynomial fit to vary; they are the same in every order",
+            cx.title,
+            kv.join(", ")
+        );
+        cx.warn(out, w);
+    }
+}
+
 /// A sweep against the level set of its own system and band (a fresh grid: the scaled system
-/// of the units check is not a model of the run).
+/// of the units check is not a model of the run); with several mounts, against every mount
+/// frozen at its X_i (there is no level set).
 fn level_set_agreement(system: &System, force: f64, sweep: &Sweep, settings: &ContinuationSettings) -> Agreement {
+    if system.is_multi_mount() {
+        let problem = HbmProblem::new(system, force);
+        let x_max = sweep_x_max(&problem, sweep, settings).1;
+        return Agreement::frozen_only(&frozen_mount_check(&problem, sweep), x_max * 1e3);
+    }
     let branches = level_grid_for(system, settings).branches(system, force);
     match branches.iter().find(|b| b.kind == BranchKind::Connected) {
         Some(connected) => compare_methods(&HbmProblem::new(system, force), sweep, connected, settings),

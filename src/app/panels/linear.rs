@@ -15,7 +15,8 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let response = cx.spec.response.as_deref().unwrap_or("xe");
     let sel = &system.response(response).expect("validated response").selector;
     let label = format!("{}/{}", response_label(response), force_letter(system));
-    let mut b = PanelBuilder::new(cx, freq_axis(cx.scenario), y_axis(quantity, label), true);
+    let y = super::angle_units(y_axis(quantity, label), system, sel);
+    let mut b = PanelBuilder::new(cx, freq_axis(cx.scenario), y, true);
     let band = &cx.scenario.band;
     let freqs = linspace(band.from_hz, band.to_hz, band.points);
     let it = model.mount.kind == MountKind::InertiaTrack;

@@ -18,7 +18,7 @@ use super::workspace::{Model, Solution, Workspace};
 use super::FigureError;
 use crate::analysis::{Agreement, AnalysisError};
 use crate::figure::{Axis, CurveCheck, LevelSetPicture, Panel, RunObserver, Series};
-use crate::model::system::System;
+use crate::model::system::{System, VariableKind};
 use crate::solve::continuation::ContinuationSettings;
 use crate::solve::hbm::HbmProblem;
 use nalgebra::Complex;
@@ -125,12 +125,27 @@ pub fn settings_for(scenario: &Scenario) -> ContinuationSettings {
     ContinuationSettings { freq_from_hz: scenario.band.from_hz, freq_to_hz: scenario.band.to_hz, ..Default::default() }
 }
 
+/// `Fe` or `Fc` for systems A and B; `F` (the file's forces) for a model file.
 pub(super) fn force_letter(system: &System) -> &'static str {
-    if system.forcing[0] == 1.0 && system.dim() == 3 {
-        "Fc"
-    } else {
-        "Fe"
+    match system.variables.first().map(|v| v.name.as_str()) {
+        Some("x_c") if system.forcing[0] == 1.0 => "Fc",
+        Some("x_c" | "x_e") => "Fe",
+        _ => "F",
     }
+}
+
+/// An axis of a response that is a pitch angle (a model file's `body.pitch`) in rad: `m/N`
+/// becomes `rad/N` and `mm p-p` becomes `mrad p-p` (the values are the same numbers).
+pub(super) fn angle_units(mut axis: Axis, system: &System, selector: &[f64]) -> Axis {
+    let picks = |kind: VariableKind| system.variables.iter().zip(selector).any(|(v, &b)| b != 0.0 && v.kind == kind);
+    if picks(VariableKind::Rotation) && !picks(VariableKind::Displacement) {
+        axis.unit = match axis.unit.as_str() {
+            "m/N" => "rad/N".into(),
+            "mm p-p" => "mrad p-p".into(),
+            other => other.into(),
+        };
+    }
+    axis
 }
 
 /// The paper's labels for its responses; a model file's coordinate or mount by its name.

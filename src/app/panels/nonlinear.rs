@@ -45,6 +45,7 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     } else {
         y_axis(quantity, label)
     };
+    let y = super::angle_units(y, system, &selector);
     let (levels, is_force) = if cx.spec.x_max_pp_mm.is_empty() {
         (cx.spec.force_n.clone(), true)
     } else {

@@ -28,7 +28,12 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     out.markdown.push_str(
         "| level | F (N, 0-p) | sweep | jump at (Hz) | from X (mm p-p) | to X (mm p-p) |\n|---|---|---|---|---|---|\n",
     );
-    let y = Axis { label: "X (mount)".into(), unit: "mm p-p".into(), range: [0.0, 0.0], log: false };
+    // A model file's rig records the target mount's X (the one X_max sets): name it.
+    let label = match model.spec.file {
+        Some(_) => format!("X {} (target mount)", model.system.mounts[model.system.target_mount()].name),
+        None => "X (mount)".into(),
+    };
+    let y = Axis { label, unit: "mm p-p".into(), range: [0.0, 0.0], log: false };
     let mut builder = PanelBuilder::new(cx, freq_axis(cx.scenario), y, true);
     let mut rows = Vec::new();
     for (i, &level) in levels.iter().enumerate() {
