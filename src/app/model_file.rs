@@ -20,7 +20,7 @@ pub fn load_model_of_order(path: &Path, target: Option<&str>, order: Option<usiz
     for m in file.mount.iter_mut().filter(|m| m.table.is_some()) {
         m.order = Some(order);
     }
-    build_beside(&file, path, target)
+    build_beside(&file, path, target, &[])
 }
 
 /// The text of the model file at `path`.
@@ -45,11 +45,17 @@ pub fn model_with_tables(
     tables: &[Option<MountTable>],
 ) -> Result<Model, ModelFileError> {
     let name = path.display().to_string();
-    build_beside(&ModelFile::from_toml_str(text, &name)?, path, target)
+    build_beside(&ModelFile::from_toml_str(text, &name)?, path, target, tables)
 }
 
-/// Builds a parsed model file with its tables read relative to `path`'s folder.
-fn build_beside(file: &ModelFile, path: &Path, target: Option<&str>) -> Result<Model, ModelFileError> {
+/// Builds a parsed model file with its tables read relative to `path`'s folder (mount `i`'s
+/// replaced by `tables[i]` where given).
+fn build_beside(
+    file: &ModelFile,
+    path: &Path,
+    target: Option<&str>,
+    tables: &[Option<MountTable>],
+) -> Result<Model, ModelFileError> {
     let name = path.display().to_string();
     let folder = path.parent().unwrap_or(Path::new("."));
     let resolve = |table: &str| -> Result<(String, String), String> {
