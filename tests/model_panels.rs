@@ -182,6 +182,23 @@ fn powertrain_mounts_get_their_own_kelvin_voigt_constants() {
     let x = |key: &str| du[key][1].as_f64().unwrap();
     close(x("scaled_mm") * 1e-3, x("up"), 1e-9, "X_max in mN and mm");
     close(x("down"), x("up"), 1e-9, "X_max swept down");
+    // Order 3 of the free decoupler goes non-physical at small X: no force converges, which is a
+    // warning and no point at 0 N in the plot.
+    let rows = h["convergence"].as_array().unwrap();
+    let third = rows.iter().find(|r| r["order"] == 3).unwrap();
+    assert_eq!(num(third, "largest_force_n"), 0.0);
+    let md = std::fs::read_to_string(out.join("powertrain_bounce_pitch.md")).unwrap();
+    let warnings = &md[md.find("## Warnings").expect("a warnings section")..];
+    assert!(warnings.contains("order 3: no force converges"), "{warnings}");
+    assert!(md.contains("## Checked with every mount frozen") && !md.contains("| NaN |"), "{md}");
+    let figure: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("powertrain_bounce_pitch.json")).unwrap()).unwrap();
+    let drawn = figure["panels"].as_array().unwrap().iter().find(|p| p["id"] == "h").unwrap();
+    let drawn_points: u64 = drawn["series"].as_array().unwrap().iter().map(|s| s["points"].as_u64().unwrap()).sum();
+    assert_eq!(drawn_points, 2, "orders 1 and 2 only");
+    for series in drawn["series"].as_array().unwrap() {
+        assert!(series["y_extent"][0].as_f64().unwrap() > 0.0, "{series}");
+    }
     let fits = panel(&out, "powertrain_bounce_pitch", "fits");
     let kinds: Vec<&str> = fits["mounts"].as_array().unwrap().iter().map(|m| m["kind"].as_str().unwrap()).collect();
     assert_eq!(kinds, ["inertia-track", "free-decoupler"]);

@@ -691,6 +691,10 @@ pub struct ConvergenceRow {
     pub x_max_pp_mm: f64,
     /// Why a sweep at a slightly larger force stops (or `None` if none failed below the cap).
     pub failure: Option<String>,
+    /// The first force tried (N); `largest_force_n` is 0 where even it fails (not in the JSON:
+    /// the row's `failure` says why).
+    #[serde(skip)]
+    pub smallest_force_tried_n: f64,
 }
 
 /// Bisects on the force for the largest that still completes a sweep (up to `force_cap`).
@@ -712,7 +716,9 @@ pub fn largest_converging_force(
     let mut lo = 20.0_f64.min(force_cap);
     let mut lo_x = match ok(lo) {
         Ok((_, x)) => x,
-        Err(e) => return ConvergenceRow { order, largest_force_n: 0.0, x_max_pp_mm: 0.0, failure: Some(e) },
+        Err(e) => {
+            return ConvergenceRow { order, largest_force_n: 0.0, x_max_pp_mm: 0.0, failure: Some(e), smallest_force_tried_n: lo }
+        }
     };
     let mut hi = None;
     let mut failure = None;
@@ -744,7 +750,7 @@ pub fn largest_converging_force(
             }
         }
     }
-    ConvergenceRow { order, largest_force_n: lo, x_max_pp_mm: lo_x * 1e3, failure }
+    ConvergenceRow { order, largest_force_n: lo, x_max_pp_mm: lo_x * 1e3, failure, smallest_force_tried_n: 20.0_f64.min(force_cap) }
 }
 
 /// Runs one sweep with an observer (for callers that watch progress).

@@ -143,32 +143,58 @@ pub fn compute_figure(
     Ok(fig)
 }
 
-/// Every nonlinear curve against the level set, one line each.
+/// Every nonlinear curve against the second solver, one line each: the level set for
+/// one-mount models, every mount frozen at its X_i for models with several (no level set:
+/// one force, several amplitudes).
 fn checks_markdown(checks: &[crate::figure::CurveCheck]) -> String {
-    let bad = checks.iter().filter(|c| !c.within_tolerance).count();
-    let mut md = format!(
-        "## Checked against the level set\n\nEvery nonlinear curve against the independent fixed-amplitude level set G(w, X) = F at its force (tolerance {:.0e}): {} of {} within it.\n\n",
-        crate::analysis::AGREEMENT_TOLERANCE,
-        checks.len() - bad,
-        checks.len()
-    );
-    if checks.iter().any(|c| c.max_level_residual.is_nan()) {
-        md.push_str("Curves of models with several mounts have no level set (one force, several amplitudes): for them the third column is the largest relative mismatch of every mount's X_i with every mount frozen at its X_i, and the level-set columns are NaN.\n\n");
-    }
-    md.push_str("| curve | max abs(G - F)/F | max abs(dX)/X at the level-set vertices | X_max continuation (mm p-p) | X_max level set (mm p-p) | |\n|---|---|---|---|---|---|\n");
-    for c in checks {
-        let _ = writeln!(
+    let (frozen, level): (Vec<_>, Vec<_>) = checks.iter().partition(|c| c.max_level_residual.is_nan());
+    let tolerance = crate::analysis::AGREEMENT_TOLERANCE;
+    let verdict = |ok: bool| if ok { "ok" } else { "**outside**" };
+    let mut md = String::new();
+    if !level.is_empty() {
+        let bad = level.iter().filter(|c| !c.within_tolerance).count();
+        let _ = write!(
             md,
-            "| {} | {:.1e} | {:.1e} | {:.6} | {:.6} | {} |",
-            c.curve,
-            c.max_level_residual,
-            c.max_relative_x_difference,
-            c.x_max_continuation_pp_mm,
-            c.x_max_level_set_pp_mm,
-            if c.within_tolerance { "ok" } else { "**outside**" }
+            "## Checked against the level set\n\nEvery nonlinear curve against the independent fixed-amplitude level set G(w, X) = F at its force (tolerance {tolerance:.0e}): {} of {} within it.\n\n",
+            level.len() - bad,
+            level.len()
         );
+        md.push_str("| curve | max abs(G - F)/F | max abs(dX)/X at the level-set vertices | X_max continuation (mm p-p) | X_max level set (mm p-p) | |\n|---|---|---|---|---|---|\n");
+        for c in &level {
+            let _ = writeln!(
+                md,
+                "| {} | {:.1e} | {:.1e} | {:.6} | {:.6} | {} |",
+                c.curve,
+                c.max_level_residual,
+                c.max_relative_x_difference,
+                c.x_max_continuation_pp_mm,
+                c.x_max_level_set_pp_mm,
+                verdict(c.within_tolerance)
+            );
+        }
+        md.push('\n');
     }
-    md.push('\n');
+    if !frozen.is_empty() {
+        let bad = frozen.iter().filter(|c| !c.within_tolerance).count();
+        let _ = write!(
+            md,
+            "## Checked with every mount frozen\n\nModels with several mounts have no level set (one force, several amplitudes). At every converged point each mount is frozen at its own X_i and the linear system solved; it must give every X_i back (tolerance {tolerance:.0e}): {} of {} curves within it.\n\n",
+            frozen.len() - bad,
+            frozen.len()
+        );
+        md.push_str("| curve | largest relative mismatch of any X_i | X_max (mm p-p) | |\n|---|---|---|---|\n");
+        for c in &frozen {
+            let _ = writeln!(
+                md,
+                "| {} | {:.1e} | {:.6} | {} |",
+                c.curve,
+                c.max_relative_x_difference,
+                c.x_max_continuation_pp_mm,
+                verdict(c.within_tolerance)
+            );
+        }
+        md.push('\n');
+    }
     md
 }
 

@@ -59,8 +59,15 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     for (row, &n) in computed.into_iter().zip(&orders) {
         cx.observer.note(&cx.scenario.id, &format!("order {n}: largest converging force {:.2} N", row.largest_force_n));
         let beyond = row.failure.clone().unwrap_or_else(|| format!("no failure up to {cap} N"));
-        let _ = writeln!(out.markdown, "| {n} | {:.3} | {:.4} | {beyond} |", row.largest_force_n, row.x_max_pp_mm);
-        pts.push([n as f64, row.largest_force_n]);
+        if row.largest_force_n > 0.0 {
+            let _ = writeln!(out.markdown, "| {n} | {:.3} | {:.4} | {beyond} |", row.largest_force_n, row.x_max_pp_mm);
+            pts.push([n as f64, row.largest_force_n]);
+        } else {
+            // Not even the smallest force tried converges: there is no limit to draw.
+            let _ = writeln!(out.markdown, "| {n} | none | | {beyond} |");
+            let why = format!("{}: order {n}: no force converges (not even {:.0} N), left out of the plot: {beyond}", cx.title, row.smallest_force_tried_n);
+            cx.warn(&mut out, why);
+        }
         rows.push(serde_json::to_value(&row).unwrap());
     }
     direction_and_units(cx, &mut out)?;
