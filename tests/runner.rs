@@ -379,12 +379,17 @@ fn the_recording_plays_the_stepped_sine_up_then_down_on_its_own_timeline() {
             })
             .unwrap_or_else(|| panic!("a {dir} rig record in {:?}", logged.keys().collect::<Vec<_>>()));
         let (_, steps, xs) = series.iter().find(|(t, _, _)| t == "stepped_sine_step").expect("on the rig timeline");
+        // And on the frequency timeline the recording opens on (one step per second), so that
+        // its views are not empty there.
+        let (_, on_freq, _) = series.iter().find(|(t, _, _)| t == "frequency_hz").expect("on the frequency timeline");
+        assert_eq!(on_freq.len(), steps.len());
         (path.clone(), steps.clone(), xs.clone())
     };
     let (_, up_steps, up) = rig("up");
     let (_, down_steps, down) = rig("down");
+    // One second (1e9 ns) per step.
     assert_eq!(up_steps[0], 0);
-    assert_eq!(down_steps[0], up_steps.last().unwrap() + 1, "the down-sweep follows the up-sweep");
+    assert_eq!(down_steps[0], up_steps.last().unwrap() + 1_000_000_000, "the down-sweep follows the up-sweep");
     // Each record jumps once, by more than 0.3 mm between two steps at one frequency.
     for xs in [&up, &down] {
         let jumps = xs.windows(2).filter(|w| (w[1] - w[0]).abs() > 0.3).count();

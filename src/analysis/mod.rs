@@ -717,7 +717,13 @@ pub fn largest_converging_force(
     let mut lo_x = match ok(lo) {
         Ok((_, x)) => x,
         Err(e) => {
-            return ConvergenceRow { order, largest_force_n: 0.0, x_max_pp_mm: 0.0, failure: Some(e), smallest_force_tried_n: lo }
+            return ConvergenceRow {
+                order,
+                largest_force_n: 0.0,
+                x_max_pp_mm: 0.0,
+                failure: Some(e),
+                smallest_force_tried_n: lo,
+            }
         }
     };
     let mut hi = None;
@@ -750,7 +756,13 @@ pub fn largest_converging_force(
             }
         }
     }
-    ConvergenceRow { order, largest_force_n: lo, x_max_pp_mm: lo_x * 1e3, failure, smallest_force_tried_n: 20.0_f64.min(force_cap) }
+    ConvergenceRow {
+        order,
+        largest_force_n: lo,
+        x_max_pp_mm: lo_x * 1e3,
+        failure,
+        smallest_force_tried_n: 20.0_f64.min(force_cap),
+    }
 }
 
 /// Runs one sweep with an observer (for callers that watch progress).

@@ -37,10 +37,12 @@ impl FigureError {
     }
 }
 
-/// `Fig. 8(b) Xc/Fe` for a panel lettered like the paper's; `Table 2: ...` for a named one.
+/// `Fig. 8(b) Xc/Fe` for a panel lettered like the paper's (`Quarter car (b) wheel` where the
+/// figure's title is not numbered); `Table 2: ...` for a named one.
 pub fn panel_title(scenario: &Scenario, spec: &PanelSpec) -> String {
     if spec.id.chars().count() <= 2 {
-        format!("{}({}) {}", scenario.title, spec.id, spec.title)
+        let numbered = scenario.title.ends_with(|c: char| c.is_ascii_digit());
+        format!("{}{}({}) {}", scenario.title, if numbered { "" } else { " " }, spec.id, spec.title)
     } else if scenario.title == spec.id {
         format!("{}: {}", spec.id, spec.title)
     } else {

@@ -490,8 +490,9 @@ fn bootstrap_model(
     let nominal: Vec<MountTable> = drawn.iter().map(|(_, t)| t.clone()).collect();
     let names: Vec<&str> = drawn.iter().map(|(i, _)| model.mounts[*i].name.as_str()).collect();
     eprintln!("uncertainty: {samples} bootstrap samples (seed {}) of mount(s) {} ...", args.seed, names.join(", "));
-    let report = bootstrap_tables(&nominal, &build, force, settings, &Bootstrap { samples, seed: args.seed, grid_points: 400 })
-        .map_err(|e| bad_input(anyhow::anyhow!("--uncertainty: {e}")))?;
+    let report =
+        bootstrap_tables(&nominal, &build, force, settings, &Bootstrap { samples, seed: args.seed, grid_points: 400 })
+            .map_err(|e| bad_input(anyhow::anyhow!("--uncertainty: {e}")))?;
     Ok((report, notes))
 }
 

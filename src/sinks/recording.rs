@@ -320,7 +320,14 @@ impl RecordingSink {
                 &rerun::SeriesLines::new().with_colors([color]).with_names([label]).with_widths([2.0]),
             )?;
             let ys: Vec<f64> = points.iter().map(|p| p[1 - k]).collect();
-            let times = [TimeColumn::new_sequence(RIG_TIMELINE, steps.clone())];
+            // One second per step, on the rig's timeline and on the frequency timeline the
+            // recording opens on (as the other panels whose x is not a frequency): one axis range
+            // serves both.
+            let secs: Vec<f64> = steps.iter().map(|&n| n as f64).collect();
+            let times = [
+                TimeColumn::new_duration_secs(RIG_TIMELINE, secs.clone()),
+                TimeColumn::new_duration_secs(FREQUENCY_TIMELINE, secs),
+            ];
             self.rec.send_columns(path, times, rerun::Scalars::new(ys).columns_of_unit_batches()?)?;
         }
         Ok(())
@@ -581,23 +588,7 @@ impl RunObserver for RecordingSink {
                 bounds_2d: None,
             }));
         }
-        for p in figure.panels.iter().filter(|p| p.series.iter().any(|s| s.role == SeriesRole::Stepped)) {
-            for (name, what) in [("x_pp_mm", "mount amplitude X (mm p-p)"), ("freq_hz", "frequency (Hz)")] {
-                views.push(Node::View(ViewSpec {
-                    class: "TimeSeries",
-                    name: format!(
-                        "{}: the rig's {what} per step, up then down (select the {RIG_TIMELINE} timeline)",
-                        view_name(p)
-                    ),
-                    origin: format!("/{}_rig/{name}", panel_path(&figure.id, &p.id)),
-                    contents: vec!["$origin/**".into()],
-                    x_range_ns: None,
-                    y_range: None,
-                    legend_bottom_left: false,
-                    bounds_2d: None,
-                }));
-            }
-        }
+        views.extend(rig_views(figure));
         for (k, pic) in figure.level_sets.iter().enumerate() {
             match self.log_level_set(&figure.id, k, pic) {
                 Ok(base) => views.push(Node::View(ViewSpec {
@@ -626,6 +617,37 @@ impl RunObserver for RecordingSink {
             self.errors.push(e.to_string());
         }
     }
+}
+
+/// The views of each stepped-sine panel's rig record: X and the frequency per step, one second
+/// per step on the rig's timeline and on the frequency timeline.
+fn rig_views(figure: &Figure) -> Vec<Node> {
+    let mut views = Vec::new();
+    for p in figure.panels.iter().filter(|p| p.series.iter().any(|s| s.role == SeriesRole::Stepped)) {
+        // Every step of the records, up then down, on the frequency timeline's seconds.
+        let steps: usize = p
+            .series
+            .iter()
+            .filter(|s| s.role == SeriesRole::Stepped)
+            .map(|s| s.pieces.iter().map(Vec::len).sum::<usize>())
+            .sum();
+        for (name, what) in [("x_pp_mm", "mount amplitude X (mm p-p)"), ("freq_hz", "frequency (Hz)")] {
+            views.push(Node::View(ViewSpec {
+                class: "TimeSeries",
+                name: format!(
+                    "the rig's {what} per step, up then down (1 s on the time axis stands for 1 step; scrub the {RIG_TIMELINE} timeline): {}",
+                    view_name(p)
+                ),
+                origin: format!("/{}_rig/{name}", panel_path(&figure.id, &p.id)),
+                contents: vec!["$origin/**".into()],
+                x_range_ns: Some((0, steps.saturating_sub(1) as i64 * 1_000_000_000)),
+                y_range: None,
+                legend_bottom_left: false,
+                bounds_2d: None,
+            }));
+        }
+    }
+    views
 }
 
 /// A figure's markdown notes as a view.

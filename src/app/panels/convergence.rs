@@ -65,7 +65,10 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         } else {
             // Not even the smallest force tried converges: there is no limit to draw.
             let _ = writeln!(out.markdown, "| {n} | none | | {beyond} |");
-            let why = format!("{}: order {n}: no force converges (not even {:.0} N), left out of the plot: {beyond}", cx.title, row.smallest_force_tried_n);
+            let why = format!(
+                "{}: order {n}: no force converges (not even {:.0} N), left out of the plot: {beyond}",
+                cx.title, row.smallest_force_tried_n
+            );
             cx.warn(&mut out, why);
         }
         rows.push(serde_json::to_value(&row).unwrap());
