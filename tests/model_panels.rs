@@ -191,6 +191,8 @@ fn powertrain_mounts_get_their_own_kelvin_voigt_constants() {
     let warnings = &md[md.find("## Warnings").expect("a warnings section")..];
     assert!(warnings.contains("order 3: no force converges"), "{warnings}");
     assert!(md.contains("## Checked with every mount frozen") && !md.contains("| NaN |"), "{md}");
+    // The pitch backbones' classical fits are in 1/mrad.
+    assert!(md.contains("beta (1/mrad 0-p, or 1/mrad^2)"), "{md}");
     let figure: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("powertrain_bounce_pitch.json")).unwrap()).unwrap();
     let drawn = figure["panels"].as_array().unwrap().iter().find(|p| p["id"] == "h").unwrap();

@@ -16,7 +16,8 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let mut b = PanelBuilder::new(cx, freq_axis(cx.scenario), b_axis(), true);
     let mut out = PanelOutput::default();
     let mut all = Vec::new();
-    out.markdown.push_str("| backbone | points | frequency range (Hz) | fit | beta (1/mm 0-p, or 1/mm^2) | w_n (Hz) | r |\n|---|---|---|---|---|---|---|\n");
+    // The table's header goes in front once the backbones say their unit (mm, or mrad for a pitch).
+    let header_at = out.markdown.len();
     let backbones = cx.spec.backbones.clone();
     let mut notes = String::new();
     let mut angles = Vec::new();
@@ -58,6 +59,11 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         }
         all.push(entry);
     }
+    let unit = if angles.iter().all(|a| !a) { "mm" } else if angles.iter().all(|a| *a) { "mrad" } else { "mm or mrad" };
+    out.markdown.insert_str(
+        header_at,
+        &format!("| backbone | points | frequency range (Hz) | fit | beta (1/{unit} 0-p, or 1/{unit}^2) | w_n (Hz) | r |\n|---|---|---|---|---|---|---|\n"),
+    );
     out.markdown.push_str(&notes);
     out.summary.insert("backbones".into(), Value::Array(all));
     if !angles.is_empty() && angles.iter().all(|&a| a) {
