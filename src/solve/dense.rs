@@ -5,8 +5,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
-/// `A = J^T = Q R` by Householder reflections `H_k = I - tau_k v_k v_k^T`, in place: `R` on
-/// and above the diagonal of `a`, each `v_k` (with `v_k[k] = 1` implied) below it.
+/// `A = J^T = Q R` by Householder reflections `H_k = I - tau_k v_k v_k^T`, in place: `R`
+/// above the diagonal of `a` (its diagonal apart, in `diag`), each `v_k` on and below it.
 #[derive(Clone, Debug)]
 pub struct TallQr {
     /// `(m+1) x m`: filled by the caller with `J^T`, then factorised in place.
@@ -54,12 +54,12 @@ impl TallQr {
                 self.diag[k] = 0.0;
                 continue;
             }
-            // alpha = -sign(x0) |x|: v = x - alpha e_k cannot cancel.
+            // alpha = -sign(x0) |x|: v = x - alpha e_k cannot cancel. v is kept unscaled (no
+            // division per entry): v . v = -2 alpha v0, so tau = 2 / (v . v) = -1 / (alpha v0).
             let alpha = if x0 >= 0.0 { -norm } else { norm };
             let v0 = x0 - alpha;
-            col[1..].iter_mut().for_each(|x| *x /= v0);
-            col[0] = 1.0;
-            let tau = -v0 / alpha;
+            col[0] = v0;
+            let tau = -1.0 / (alpha * v0);
             self.tau[k] = tau;
             self.diag[k] = alpha;
             for other in rest.chunks_exact_mut(rows) {
@@ -79,7 +79,7 @@ impl TallQr {
             if tau == 0.0 {
                 continue;
             }
-            // v_k[k] = 1 is stored in place.
+            // v_k from row k down, as stored.
             let v = &data[k * rows + k..(k + 1) * rows];
             let y = &mut y[k..];
             let s = tau * v.iter().zip(y.iter()).map(|(v, y)| v * y).sum::<f64>();
