@@ -94,10 +94,11 @@ impl TallQr {
         y.iter_mut().for_each(|v| *v = 0.0);
         y[rows - 1] = 1.0;
         self.apply_q(&mut y);
-        let t = DVector::from_column_slice(&y);
+        let mut t = DVector::from_column_slice(&y);
         self.work = y;
         let norm = t.norm();
-        t / norm
+        t /= norm;
+        t
     }
 
     /// The minimum-norm solution of `J du = rho`: `du = Q_1 R^-T rho`; `None` where `R` is

@@ -134,6 +134,16 @@ impl<'a> HbmProblem<'a> {
         if self.system.constraints.is_empty() {
             return None;
         }
+        // On the stack for the usual few mounts: this runs at every predicted and corrected point.
+        const FEW: usize = 8;
+        let mounts = &self.system.mounts;
+        if mounts.len() <= FEW {
+            let mut xs = [0.0; FEW];
+            for (x, m) in xs.iter_mut().zip(mounts) {
+                *x = self.amplitude_pp(xi, &m.selector);
+            }
+            return self.system.violated_constraint_at(&xs[..mounts.len()]).map(|(name, _)| name.to_string());
+        }
         let xs = self.mount_amplitudes_pp(xi);
         self.system.violated_constraint_at(&xs).map(|(name, _)| name.to_string())
     }

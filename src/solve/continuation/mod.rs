@@ -421,21 +421,21 @@ fn follow(
 impl Follow<'_, '_, '_> {
     /// Predicts along the last tangent by `h` and corrects.
     fn attempt(&mut self) -> Attempt {
-        let (tracer, problem) = (self.tracer, self.tracer.problem);
+        let tracer = self.tracer;
         let last = self.points.last().unwrap();
         let u_last = tracer.scaled_of(last);
         let t_last = &last.tangent;
         let h = self.h;
-        let pred = &u_last + t_last * h;
-        let (xi_pred, _) = tracer.from_scaled(&pred);
-        if let Some(name) = problem.violated_constraint(&xi_pred) {
+        // u_last + h t_last, in place (the same sums as `&u_last + t_last * h`).
+        let mut pred = u_last.clone();
+        pred.axpy(h, t_last, 1.0);
+        if let Some(name) = tracer.violated_constraint(&pred) {
             return Attempt::Rejected { why: Rejection::NonPhysical, nonphysical: Some(name) };
         }
         let Some((u, iters, t)) = tracer.correct(pred, t_last) else {
             return Attempt::Rejected { why: Rejection::CorrectorFailed, nonphysical: None };
         };
-        let (xi, _) = tracer.from_scaled(&u);
-        if let Some(name) = problem.violated_constraint(&xi) {
+        if let Some(name) = tracer.violated_constraint(&u) {
             return Attempt::Rejected { why: Rejection::NonPhysical, nonphysical: Some(name) };
         }
         self.stats.newton_iterations += iters;

@@ -111,6 +111,16 @@ impl<'p, 'a> Tracer<'p, 'a> {
         DVector::from_fn(m + 1, |i, _| if i < m { xi[i] / self.scales.xi[i] } else { w / self.scales.w })
     }
 
+    /// [`from_scaled`](Self::from_scaled) into a buffer: the state into `xi`, the frequency
+    /// returned.
+    fn unscale_into(&self, u: &DVector<f64>, xi: &mut DVector<f64>) -> f64 {
+        let m = u.len() - 1;
+        for i in 0..m {
+            xi[i] = u[i] * self.scales.xi[i];
+        }
+        u[m] * self.scales.w
+    }
+
     pub(super) fn from_scaled(&self, u: &DVector<f64>) -> (DVector<f64>, f64) {
         let m = u.len() - 1;
         (DVector::from_fn(m, |i, _| u[i] * self.scales.xi[i]), u[m] * self.scales.w)
@@ -180,14 +190,19 @@ impl<'p, 'a> Tracer<'p, 'a> {
         None
     }
 
+    /// The first positivity constraint violated at the scaled point `u` (its state unscaled
+    /// into the workspace, not a new vector).
+    pub(super) fn violated_constraint(&self, u: &DVector<f64>) -> Option<String> {
+        let mut work = self.work.borrow_mut();
+        self.unscale_into(u, &mut work.xi);
+        self.problem.violated_constraint(&work.xi)
+    }
+
     /// The scaled residual into `work.res` and `J^T` (rows scaled) into `work.qr.a`.
     fn scaled_system_into(&self, u: &DVector<f64>, work: &mut Workspace) {
         self.jacobians.set(self.jacobians.get() + 1);
         let m = u.len() - 1;
-        for i in 0..m {
-            work.xi[i] = u[i] * self.scales.xi[i];
-        }
-        let w = u[m] * self.scales.w;
+        let w = self.unscale_into(u, &mut work.xi);
         self.problem.linearise_into(&work.xi, w, &mut work.lin, &mut work.scratch);
         let (sx, sw) = (self.scales.xi.as_slice(), self.scales.w);
         let d_xi = work.lin.d_xi.as_slice();
