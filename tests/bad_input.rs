@@ -107,6 +107,11 @@ fn scenario_cases() -> Vec<(&'static str, String, Vec<&'static str>)> {
         ("bad id", r("id = \"case\"", "id = \"ca/se\""), vec!["id"]),
         ("missing table file", r("order = 3", "order = 3\ntable = \"no_such.toml\""), vec!["no_such.toml"]),
         ("linear panel without amplitudes", r("frozen_x_pp_mm = [1.0]", "frozen_x_pp_mm = []"), vec!["frozen_x_pp_mm"]),
+        (
+            "stepped sine of another response",
+            r("kind = \"nonlinear\"\nresponse = \"x\"", "kind = \"stepped\"\nresponse = \"xe\""),
+            vec!["response", "stepped-sine", "`x`"],
+        ),
     ]
 }
 

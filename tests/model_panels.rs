@@ -268,3 +268,25 @@ fn a_kelvin_voigt_mount_has_no_fit_table() {
     assert_eq!(a["kelvin_voigt_mounts"].as_array().unwrap().len(), 1);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A stepped-sine panel records the target mount's X: another response is a clear error naming
+/// the scenario, the field and the mount to give.
+#[test]
+fn a_stepped_panel_of_a_model_file_records_the_target_mount() {
+    let dir = temp("stepped_response");
+    let model = root().join("data/models/powertrain_bounce_pitch.toml");
+    let scenario = dir.join("stepped_rear.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "id = \"s\"\ntitle = \"S\"\n[model]\nfile = \"{}\"\n[band]\nfrom_hz = 0.5\nto_hz = 50.0\npoints = 200\n[[panel]]\nid = \"a\"\ntitle = \"rear\"\nkind = \"stepped\"\nresponse = \"rear\"\nx_max_pp_mm = [1.0]\n",
+            model.display()
+        ),
+    )
+    .unwrap();
+    let o = run(&[scenario.clone()], &dir.join("out"));
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("stepped_rear.toml") && err.contains("response") && err.contains("`front`"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -218,6 +218,14 @@ fn check_file_response(
             message: format!("`{response}`: the model's coordinates and mounts are {}", names.join(", ")),
         });
     }
+    let target = &model.system.mounts[model.system.target_mount()].name;
+    if spec.kind == PanelKind::Stepped && response != target {
+        return Err(FigureError::Model {
+            path: scenario.source.display().to_string(),
+            field: format!("panel[{index}] ({}).response", spec.id),
+            message: format!("`{response}`: a stepped-sine panel records the amplitude X of the mount the sweep follows, `{target}` (the target mount): give that, or leave `response` out"),
+        });
+    }
     Ok(())
 }
 

@@ -401,6 +401,12 @@ impl Scenario {
             if !known.contains(&r.as_str()) {
                 return Err(self.invalid(at("response"), format!("`{r}`: one of {}", known.join(", "))));
             }
+            if p.kind == PanelKind::Stepped && r != "x" {
+                return Err(self.invalid(
+                    at("response"),
+                    format!("`{r}`: a stepped-sine panel records the mount amplitude X the sweep follows: give `x`, or leave `response` out"),
+                ));
+            }
         }
         let positive = |field: &str, v: &[f64]| -> Result<(), ScenarioError> {
             for &x in v {
