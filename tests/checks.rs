@@ -65,15 +65,14 @@ fn a_curve_off_the_level_set_is_marked() {
     let force = 150.0;
     let mut s = sweep(&HbmProblem::new(&system, force), &settings, &mut NoObserver).unwrap();
     let branches = level_grid_for(&system, &settings).branches(&system, force);
-    let connected = branches.iter().find(|b| b.kind == BranchKind::Connected).unwrap();
-    let good = compare_methods(&HbmProblem::new(&system, force), &s, connected, &settings);
+    let good = compare_methods(&HbmProblem::new(&system, force), &s, &branches, &settings).unwrap();
     assert!(good.within_tolerance, "{}", good.describe());
     // The same branch with every amplitude 1 % too large: no longer on G = F.
     for p in &mut s.points {
         p.xi *= 1.01;
         p.x_pp_m *= 1.01;
     }
-    let bad = compare_methods(&HbmProblem::new(&system, force), &s, connected, &settings);
+    let bad = compare_methods(&HbmProblem::new(&system, force), &s, &branches, &settings).unwrap();
     assert!(!bad.within_tolerance);
     assert!(bad.max_level_residual > 5e-3, "{}", bad.describe());
     assert!(bad.describe().contains("OUTSIDE the tolerance"));
@@ -143,8 +142,7 @@ fn wide_bands_are_swept_to_their_end_at_physical_frequencies() {
                 "{to} Hz: X_max {x} at {f} vs {x_n} at {f_n}"
             );
             let branches = level_grid_for(&system, &settings).branches(&system, 100.0);
-            let connected = branches.iter().find(|b| b.kind == BranchKind::Connected).unwrap();
-            let a = compare_methods(&problem, &s, connected, &settings);
+            let a = compare_methods(&problem, &s, &branches, &settings).unwrap();
             assert!(a.within_tolerance, "{} to {to} Hz: {}", system.name, a.describe());
         }
     }
@@ -219,4 +217,48 @@ fn left_out_fits_and_backbone_levels_are_warnings_not_silence() {
         "{:?}",
         fig.warnings
     );
+}
+
+/// The Duffing-like mass (closed form: `a^2 [(K(a) - m w^2)^2 + (c w)^2] = F^2` with
+/// `K(a) = k (1 + 4 b a^2)` is largest in `a` where its `w`-derivative vanishes,
+/// `K(a) - m w^2 = c^2 / (2 m)`): the level set agrees with continuation at a sharp fold tip that falls
+/// between two grid amplitudes, and beyond the default grid's 8 mm p-p (a taller grid is made),
+/// and both give the closed form's X_max.
+#[test]
+fn fold_tips_and_amplitudes_beyond_the_default_grid_agree_with_the_closed_form() {
+    use mountfrf::analysis::level_grid_taller;
+    let (m, c, k, b) = (1.0, 2.5132741228718345, 3947.841760435743, 1e5);
+    let system = reference::duffing_like(m, c, k, b);
+    // 0.3 N: the fold tip at 2.83 mm p-p near 13 Hz; 3 N: beyond 8 mm p-p near 29 Hz.
+    for (force, to_hz) in [(0.3, 25.0), (3.0, 40.0)] {
+        let settings = ContinuationSettings { freq_from_hz: 5.0, freq_to_hz: to_hz, ..Default::default() };
+        // Closed form: bisect a^2 [(c^2 / 2m)^2 + c^2 w^2] = F^2, m w^2 = K(a) - c^2 / 2m, for a (0-p).
+        let g = |a: f64| {
+            let d = c * c / (2.0 * m);
+            let w2 = (k * (1.0 + 4.0 * b * a * a) - d) / m;
+            a * a * (d * d + c * c * w2) - force * force
+        };
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if g(mid) > 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let x_closed = 2.0 * 0.5 * (lo + hi);
+        assert!(force < 1.0 || x_closed > 8e-3, "the second case reaches beyond the default grid");
+        let problem = HbmProblem::new(&system, force);
+        let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+        let grid = level_grid_for(&system, &settings);
+        let taller = level_grid_taller(&system, &settings, &grid, x_closed);
+        assert_eq!(taller.is_some(), x_closed > 8e-3, "F = {force}: X = {x_closed}");
+        let branches = taller.as_ref().unwrap_or(&grid).branches(&system, force);
+        let a = compare_methods(&problem, &s, &branches, &settings).unwrap();
+        assert!(a.within_tolerance, "F = {force} N: {}", a.describe());
+        for (what, x) in [("continuation", a.x_max_continuation_pp_mm), ("level set", a.x_max_level_set_pp_mm)] {
+            assert!((x * 1e-3 / x_closed - 1.0).abs() < 1e-7, "F = {force} N, {what}: {x} mm vs {} mm", x_closed * 1e3);
+        }
+    }
 }

@@ -290,3 +290,39 @@ fn a_stepped_panel_of_a_model_file_records_the_target_mount() {
     assert!(err.contains("stepped_rear.toml") && err.contains("response") && err.contains("`front`"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A model with one Kelvin–Voigt (rubber) mount whose stiffness is a polynomial in X, and no
+/// table: the panels that need no table run, each curve agrees with the level set (a fold tip
+/// between grid amplitudes and X beyond 8 mm p-p included), the stepped sine jumps both ways;
+/// a panel that reads a table mount's fits is a clear error.
+#[test]
+fn a_rubber_mount_model_without_tables_runs_every_panel_that_needs_none() {
+    let out = temp("rubber");
+    let o = run(&[root().join("data/models/scenarios/rubber_mount_hardening.toml")], &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("rubber_mount_hardening.json")).unwrap()).unwrap();
+    let checks = v["agreement"].as_array().unwrap();
+    assert!(checks.len() >= 9, "{checks:?}");
+    assert!(checks.iter().all(|c| c["within_tolerance"] == true), "{checks:?}");
+    let x_max = checks.iter().map(|c| c["x_max_level_set_pp_mm"].as_f64().unwrap()).fold(0.0, f64::max);
+    assert!(x_max > 8.0, "the 3 N curve reaches beyond the default grid: {x_max}");
+    let b = panel(&out, "rubber_mount_hardening", "b");
+    let jumps = b["levels"][0]["jumps"].as_array().unwrap();
+    assert!(jumps.iter().any(|j| j["sweep"] == "up") && jumps.iter().any(|j| j["sweep"] == "down"), "{jumps:?}");
+    // Stiffness reads the target mount's table: there is none.
+    let dir = temp("rubber_stiffness");
+    let scenario = dir.join("stiffness.toml");
+    let model = root().join("data/models/rubber_mount_hardening.toml");
+    std::fs::write(
+        &scenario,
+        format!("id = \"k\"\ntitle = \"K\"\n[model]\nfile = \"{}\"\n[[panel]]\nid = \"a\"\ntitle = \"K\"\nkind = \"stiffness\"\n", model.display()),
+    )
+    .unwrap();
+    let o = run(&[scenario], &dir.join("out"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("stiffness.toml") && err.contains("Kelvin-Voigt") && err.contains("no table mount"), "{err}");
+    std::fs::remove_dir_all(&out).ok();
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -258,11 +258,9 @@ fn level_set_side(
             &owned_grid
         }
     };
-    let level = grid.branches(system, force);
-    let agreement = level
-        .iter()
-        .find(|b| b.kind == BranchKind::Connected)
-        .map(|c| compare_methods(problem, sweep_result, c, settings));
+    let taller = super::level_grid_taller(system, settings, grid, x_max);
+    let level = taller.as_ref().unwrap_or(grid).branches(system, force);
+    let agreement = compare_methods(problem, sweep_result, &level, settings);
     let mut isolated = isolated_branches(system, force, &level, x_max);
     let notes = validate_isolated_branches(system, force, settings, sweep_result, &mut isolated);
     let isolated_notes = notes

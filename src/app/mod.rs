@@ -251,8 +251,8 @@ fn check_levels(
                 path: scenario.source.display().to_string(),
                 field: format!("panel[{index}] ({}).x_max_pp_mm", spec.id),
                 message: format!(
-                    "X_max = {x} mm p-p lies where {name} <= 0 (the order-{} fit is positive only below {limit:.3} mm p-p): lower the target or change the order",
-                    model.mount.order
+                    "X_max = {x} mm p-p lies where {name} <= 0 (the {} is positive only below {limit:.3} mm p-p): lower the target or change the order",
+                    model.target.as_ref().map_or("Kelvin-Voigt polynomial".to_string(), |(m, _)| format!("order-{} fit", m.order))
                 ),
             });
         }

@@ -27,13 +27,33 @@ use std::sync::Arc;
 pub struct Model {
     pub key: String,
     pub system: System,
-    /// The target mount's model and table (systems A and B: their one mount).
-    pub mount: QuasiLinearMount,
-    pub table: MountTable,
+    /// The target mount's model and table (systems A and B: their one mount); `None` where
+    /// a model file's target mount is Kelvin–Voigt (the panels that read fits say so).
+    pub target: Option<(QuasiLinearMount, MountTable)>,
     /// Every mount by name, in `System::mounts` order, with its model and table where it has
     /// one (`None`: a Kelvin–Voigt mount of a model file).
     pub mounts: Vec<FileMount>,
     pub spec: ModelSpec,
+}
+
+impl Model {
+    /// Why a panel that reads the target mount's fits cannot: its target mount is Kelvin–Voigt
+    /// (`None` where it has a table).
+    pub fn no_target_table(&self) -> Option<String> {
+        if self.target.is_some() {
+            return None;
+        }
+        let name = &self.system.mounts[self.system.target_mount()].name;
+        let tables: Vec<&str> = self.mounts.iter().filter(|m| m.model.is_some()).map(|m| m.name.as_str()).collect();
+        let what = if tables.is_empty() {
+            "the model has no table mount".to_string()
+        } else {
+            format!("set target_mount to a table mount ({})", tables.join(", "))
+        };
+        Some(format!(
+            "the target mount `{name}` is a Kelvin-Voigt mount (k, c given in the file, no table), and this panel reads a table mount's fits: {what}"
+        ))
+    }
 }
 
 /// One solved nonlinear case.
@@ -140,9 +160,12 @@ fn check_case(
         sol.agreement = Agreement::frozen_only(&check, sol.x_max_pp_m * 1e3);
         return with_isolated.then(IsolatedSearch::default);
     }
-    let branches = grid.branches(system, sol.force);
+    let taller = crate::analysis::level_grid_taller(system, settings, grid, sol.x_max_pp_m);
+    let branches = taller.as_ref().unwrap_or(grid).branches(system, sol.force);
+    if let Some(agreement) = compare_methods(&problem, &sol.sweep, &branches, settings) {
+        sol.agreement = agreement;
+    }
     if let Some(connected) = branches.iter().find(|b| b.kind == BranchKind::Connected) {
-        sol.agreement = compare_methods(&problem, &sol.sweep, connected, settings);
         sol.level_set_connected = connected.points.clone();
     }
     with_isolated.then(|| isolated_from(system, settings, &branches, sol))
@@ -225,12 +248,12 @@ impl Workspace {
             model: Some((mount.clone(), table.clone())),
             kelvin_voigt_constraints: Vec::new(),
         }];
-        let m = Arc::new(Model { key: key.clone(), system, mount, table, mounts, spec: resolved });
+        let m = Arc::new(Model { key: key.clone(), system, target: Some((mount, table)), mounts, spec: resolved });
         self.models.insert(key, m.clone());
         Ok(m)
     }
 
-    /// A model file's system; its target mount must be a table mount (the panels read its fits).
+    /// A model file's system (its target mount may be Kelvin–Voigt: then `target` is `None`).
     fn file_model(
         &mut self,
         path: &std::path::Path,
@@ -243,24 +266,10 @@ impl Workspace {
         }
         let built = crate::app::model_file::load_model_of_order(path, spec.target_mount.as_deref(), spec.order)
             .map_err(|e| err(e.to_string()))?;
-        let target = built.system.target_mount();
-        let Some((mount, table)) = built.mounts[target].model.clone() else {
-            let tables: Vec<&str> =
-                built.mounts.iter().filter(|m| m.model.is_some()).map(|m| m.name.as_str()).collect();
-            let what = if tables.is_empty() {
-                "the model has no table mount, and its panels read a table mount's fits".to_string()
-            } else {
-                format!("set target_mount to a table mount ({})", tables.join(", "))
-            };
-            return Err(err(format!(
-                "{}: the target mount `{}` is a Kelvin-Voigt mount (k, c given in the file, no table): {what}",
-                path.display(),
-                built.mounts[target].name
-            )));
-        };
+        let target = built.mounts[built.system.target_mount()].model.clone();
         let resolved = ModelSpec { file: Some(path.to_path_buf()), ..spec.clone() };
         let (system, mounts) = (built.system, built.mounts);
-        let m = Arc::new(Model { key: key.clone(), system, mount, table, mounts, spec: resolved });
+        let m = Arc::new(Model { key: key.clone(), system, target, mounts, spec: resolved });
         self.models.insert(key, m.clone());
         Ok(m)
     }

@@ -445,6 +445,43 @@ pub fn refine_mount_peak(system: &System, force: f64, freq_hz: f64, x_pp_m: f64,
     Some(LevelPoint { freq_hz: q[0], x_pp_m: q[1].exp() })
 }
 
+/// The largest mount amplitude on `G = force` at a fold tip near `(freq_hz, x_pp_m)`, exactly:
+/// there the level curve runs along `w` (its gradient points along `X`), so the tip solves
+/// `ln G = ln F` and `d(ln G)/df = 0`, by Newton with central differences. `None` if Newton
+/// does not converge within a few steps or wanders off.
+pub fn refine_fold_tip(system: &System, force: f64, freq_hz: f64, x_pp_m: f64) -> Option<LevelPoint> {
+    let h = |q: [f64; 2]| (level_function(system, TWO_PI * q[0], q[1].exp()) / force).ln();
+    let (ef, el) = (1e-5 * freq_hz.abs().max(1e-3), 1e-5);
+    let h_f = |q: [f64; 2]| (h([q[0] + ef, q[1]]) - h([q[0] - ef, q[1]])) / (2.0 * ef);
+    let mut q = [freq_hz, x_pp_m.ln()];
+    for _ in 0..30 {
+        let r = [h(q), h_f(q)];
+        if !(r[0].is_finite() && r[1].is_finite()) {
+            return None;
+        }
+        let d = |f: &dyn Fn([f64; 2]) -> f64| {
+            [
+                (f([q[0] + ef, q[1]]) - f([q[0] - ef, q[1]])) / (2.0 * ef),
+                (f([q[0], q[1] + el]) - f([q[0], q[1] - el])) / (2.0 * el),
+            ]
+        };
+        let (j0, j1) = (d(&h), d(&h_f));
+        let det = j0[0] * j1[1] - j0[1] * j1[0];
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let step = [(r[0] * j1[1] - r[1] * j0[1]) / det, (j0[0] * r[1] - j1[0] * r[0]) / det];
+        q = [q[0] - step[0], q[1] - step[1]];
+        if (step[0] / freq_hz).abs().max(step[1].abs()) > 0.2 {
+            return None;
+        }
+        if (step[0] / freq_hz).abs() < 1e-13 && step[1].abs() < 1e-13 {
+            return (h(q).abs() < 1e-11).then(|| LevelPoint { freq_hz: q[0], x_pp_m: q[1].exp() });
+        }
+    }
+    None
+}
+
 /// How far along the curve (in `(f Hz, ln X)`) a vertex peak's refinement may look: the
 /// distance to its neighbours, at least one grid step.
 fn peak_reach(branch: &LevelBranch, before: &LevelPoint, at: &LevelPoint, after: &LevelPoint) -> f64 {

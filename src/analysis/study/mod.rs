@@ -18,7 +18,7 @@ use crate::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind}
 use crate::model::table::MountTable;
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::{BranchKind, LevelGrid};
+use crate::solve::levelset::LevelGrid;
 use crate::solve::linear::level_function;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -415,12 +415,11 @@ pub fn solve(
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
     let maxima = mount_maxima.iter().map(|m| MaximumEntry::of(m, &modes)).collect();
     let agreement = match check {
-        Check::LevelSet => grid
-            .map_or_else(|| std::borrow::Cow::Owned(level_grid_for(system, settings)), std::borrow::Cow::Borrowed)
-            .branches(system, force)
-            .iter()
-            .find(|b| b.kind == BranchKind::Connected)
-            .map(|c| compare_methods(&problem, &s, c, settings)),
+        Check::LevelSet => {
+            let grid = grid
+                .map_or_else(|| std::borrow::Cow::Owned(level_grid_for(system, settings)), std::borrow::Cow::Borrowed);
+            compare_methods(&problem, &s, &grid.branches(system, force), settings)
+        }
         Check::Residual => Some(residual_agreement(system, force, &s, xm.x_pp_m)),
         Check::FrozenMounts => {
             Some(Agreement::frozen_only(&crate::analysis::frozen_mount_check(&problem, &s), xm.x_pp_m * 1e3))

@@ -90,16 +90,23 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let kv_label = if file { "Kelvin–Voigt, k and c per mount at w*" } else { "Kelvin–Voigt model" };
     b.push(line("kelvin_voigt", kv_label, SeriesRole::KelvinVoigt, LineStyle::DashDot, 2, vec![kvp.clone()]), cx);
     let nl: Vec<(f64, f64)> = nl_max.iter().map(|m| (m.freq_hz, 0.5 * m.amplitude_pp_m / sol.force)).collect();
-    let target = &mounts[system.target_mount()];
-    let (k, c) = target.kelvin_voigt.expect("the target mount has a table");
+    // Systems A and B: the one mount's k, c; a model file: the target mount's, where it has a
+    // table (every mount's are in `kelvin_voigt_mounts`).
+    let target_kv = mounts[system.target_mount()].kelvin_voigt;
     if file {
         mounts_markdown(&mut out.markdown, sol.force, x, f_star, &mounts);
-    } else {
+    } else if let Some((k, c)) = target_kv {
         let _ = writeln!(out.markdown, "X_max = {x} mm p-p: F = {:.3} N. Kelvin–Voigt constants from K(w*, X_max) at the nonlinear peak w* = {f_star:.3} Hz: k = {:.1} N/mm, c = {:.1} N s/m.\n", sol.force, k * 1e-3, c);
+    }
+    if mounts.iter().all(|m| m.kelvin_voigt.is_none()) {
+        let w = format!("{}: every mount is Kelvin–Voigt already (k, c in the model file): both shortcuts freeze them at their X, so K(w) and Kelvin–Voigt are the same curve", cx.title);
+        cx.warn(&mut out, w);
     }
     let rows = peak_table(&mut out.markdown, &nl, &[("K(w)", &kw), ("Kelvin–Voigt", &kvp)]);
     out.summary.insert("force_n".into(), json!(sol.force));
-    out.summary.insert("kelvin_voigt".into(), json!({"freq_hz": f_star, "k_n_per_mm": k * 1e-3, "c_n_s_per_m": c}));
+    if let Some((k, c)) = target_kv {
+        out.summary.insert("kelvin_voigt".into(), json!({"freq_hz": f_star, "k_n_per_mm": k * 1e-3, "c_n_s_per_m": c}));
+    }
     if file {
         mounts_json(&mut out, f_star, &mounts);
     }

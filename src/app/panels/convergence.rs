@@ -12,7 +12,6 @@ use crate::figure::{Axis, LineStyle, Series, SeriesRole};
 use crate::model::system::System;
 use crate::solve::continuation::{sweep, ContinuationSettings, NoObserver, Sweep};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::BranchKind;
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 
@@ -180,8 +179,5 @@ fn level_set_agreement(system: &System, force: f64, sweep: &Sweep, settings: &Co
         return Agreement::frozen_only(&frozen_mount_check(&problem, sweep), x_max * 1e3);
     }
     let branches = level_grid_for(system, settings).branches(system, force);
-    match branches.iter().find(|b| b.kind == BranchKind::Connected) {
-        Some(connected) => compare_methods(&HbmProblem::new(system, force), sweep, connected, settings),
-        None => Agreement::no_level_branch(),
-    }
+    compare_methods(&HbmProblem::new(system, force), sweep, &branches, settings).unwrap_or_else(Agreement::no_level_branch)
 }

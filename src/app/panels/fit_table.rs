@@ -25,6 +25,13 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         out.summary.insert("fits".into(), Value::Array(rows));
         return Ok(out);
     }
+    if m0.mounts.iter().all(|m| m.model.is_none()) {
+        return Err(FigureError::Model {
+            path: cx.path(),
+            field: cx.field.clone(),
+            message: "every mount of the model is Kelvin-Voigt (k, c given in the file): there is no table mount whose fits a fit table could show".into(),
+        });
+    }
     let mut mounts = Vec::new();
     for (i, m) in m0.mounts.iter().enumerate() {
         let Some((_, table)) = &m.model else {

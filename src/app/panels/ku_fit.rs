@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 
 pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let model = cx.model()?;
-    let t = &model.table;
+    let (_, t) = cx.target_table(&model)?;
     let axis = |label: &str, unit: &str| Axis { label: label.into(), unit: unit.into(), range: [0.0, 0.0], log: false };
     let mut b = PanelBuilder::new(cx, axis("X", "mm p-p"), axis("k_u", "N/mm"), false);
     let pts: Vec<[f64; 2]> = t.x_pp_mm.iter().zip(&t.k_u_n_per_mm).map(|(&x, &k)| [x, k]).collect();

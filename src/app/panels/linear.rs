@@ -19,7 +19,7 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let mut b = PanelBuilder::new(cx, freq_axis(cx.scenario), y, true);
     let band = &cx.scenario.band;
     let freqs = linspace(band.from_hz, band.to_hz, band.points);
-    let it = model.mount.kind == MountKind::InertiaTrack;
+    let it = model.target.as_ref().is_some_and(|(m, _)| m.kind == MountKind::InertiaTrack);
     for (i, &x) in cx.spec.frozen_x_pp_mm.iter().enumerate() {
         let frf = linear_frf(system, sel, &freqs, x * 1e-3);
         let pts = frf

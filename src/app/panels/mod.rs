@@ -65,6 +65,19 @@ impl PanelContext<'_> {
         self.workspace.model(self.scenario, &self.model_spec, &self.field)
     }
 
+    /// The target mount's model and table, for the panels that read its fits; an input error
+    /// naming the scenario and the panel where the target mount is Kelvin–Voigt.
+    pub fn target_table<'m>(
+        &self,
+        model: &'m Model,
+    ) -> Result<&'m (crate::model::mount::QuasiLinearMount, crate::model::table::MountTable), FigureError> {
+        model.target.as_ref().ok_or_else(|| FigureError::Model {
+            path: self.path(),
+            field: self.field.clone(),
+            message: model.no_target_table().unwrap_or_default(),
+        })
+    }
+
     /// A solver's error as the panel's (an interrupted solve is the run's Ctrl-C).
     pub fn analysis_error(&self, error: AnalysisError) -> FigureError {
         match error {

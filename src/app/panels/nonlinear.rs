@@ -330,8 +330,10 @@ fn push_band(
         });
     }
     let spec = model.spec.clone();
+    let (target_mount, target_table) = cx.target_table(&model)?;
+    let order = target_mount.order;
     let build = |t: &crate::model::table::MountTable| -> Result<crate::model::system::System, String> {
-        let mount = crate::model::mount::QuasiLinearMount::from_table(t, model.mount.order, "sample")
+        let mount = crate::model::mount::QuasiLinearMount::from_table(t, order, "sample")
             .map_err(|e| e.to_string())?;
         let system = crate::app::workspace::system_of(&spec, &mount);
         let hi = t.x_pp_mm.iter().cloned().fold(0.0, f64::max) * 1e-3;
@@ -341,7 +343,7 @@ fn push_band(
         }
     };
     let b = Bootstrap { samples, seed: cx.spec.seed.unwrap_or(1), grid_points: 400 };
-    let u = bootstrap(&model.table, &build, sol.force, &cx.settings, &b).map_err(|e| FigureError::Model {
+    let u = bootstrap(target_table, &build, sol.force, &cx.settings, &b).map_err(|e| FigureError::Model {
         path: cx.path(),
         field: field(),
         message: e.to_string(),

@@ -23,11 +23,11 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let mut b = PanelBuilder::new(cx, freq_axis(cx.scenario), y, true);
     let band = &cx.scenario.band;
     let freqs = linspace(band.from_hz, band.to_hz, band.points);
-    let t = &model.table;
+    let (target_mount, t) = cx.target_table(&model)?;
     for (k, &x) in t.x_pp_mm.iter().enumerate() {
         // Eq. (9) with the table's column at X (averages for the inertia track's other
         // parameters, as in Fig. 3b), or Eq. (27) with the column (Fig. 11b).
-        let column = column_mount(t, k, &model.mount);
+        let column = column_mount(t, k, target_mount);
         let pts: Vec<[f64; 2]> = freqs
             .iter()
             .map(|&f| {
