@@ -262,3 +262,25 @@ fn fold_tips_and_amplitudes_beyond_the_default_grid_agree_with_the_closed_form()
         }
     }
 }
+
+/// A hardening resonance cut by the band's end (the fold lies beyond 25 Hz): near the end the
+/// upper and middle branches run within a grid cell of each other and the default grid joins
+/// them wrongly; the check takes the level set once more on a finer grid, says so, and agrees.
+#[test]
+fn branches_a_cell_apart_are_separated_by_the_finer_grid() {
+    use mountfrf::analysis::check_against_level_set;
+    let system = reference::duffing_like(1.0, 2.5132741228718345, 3947.841760435743, 1e5);
+    let settings = ContinuationSettings { freq_from_hz: 5.0, freq_to_hz: 25.0, ..Default::default() };
+    let problem = HbmProblem::new(&system, 2.0);
+    let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+    let grid = level_grid_for(&system, &settings);
+    let first = compare_methods(&problem, &s, &grid.branches(&system, 2.0), &settings).unwrap();
+    assert!(!first.within_tolerance, "the default grid joins the branches: {}", first.describe());
+    let x_max = s.points.iter().map(|p| p.x_pp_m).fold(0.0, f64::max);
+    let (a, _) = check_against_level_set(&problem, &s, &grid, &settings, x_max);
+    let a = a.unwrap();
+    assert!(a.within_tolerance, "{}", a.describe());
+    assert_eq!(a.refined_grid, Some([800, 720]));
+    assert!(a.describe().contains("finer level-set grid"));
+    assert!((a.x_max_level_set_pp_mm / a.x_max_continuation_pp_mm - 1.0).abs() < 1e-9);
+}

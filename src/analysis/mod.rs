@@ -387,6 +387,10 @@ pub struct Agreement {
     /// fields are then `null`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frozen_mounts: Option<FrozenCheck>,
+    /// The level set was taken once more on a finer grid (the first grid's disagreed): its
+    /// cells, `[frequencies, amplitudes]`. Absent where the first grid agreed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refined_grid: Option<[usize; 2]>,
 }
 
 impl Agreement {
@@ -403,6 +407,7 @@ impl Agreement {
             within_tolerance: false,
             tolerance: AGREEMENT_TOLERANCE,
             frozen_mounts: None,
+            refined_grid: None,
         }
     }
 
@@ -419,8 +424,8 @@ impl Agreement {
                 String::new()
             } else {
                 format!(" — OUTSIDE the tolerance {:.0e}", self.tolerance)
-            }
-        )
+            },
+        ) + &self.refined_grid.map_or(String::new(), |[nf, nx]| format!(" (on a finer level-set grid, {nf} x {nx}: the first disagreed)"))
     }
 }
 
@@ -479,6 +484,7 @@ impl Agreement {
             within_tolerance: check.points_compared > 0 && check.max_relative_mismatch <= AGREEMENT_TOLERANCE,
             tolerance: AGREEMENT_TOLERANCE,
             frozen_mounts: Some(check.clone()),
+            refined_grid: None,
         }
     }
 }
@@ -551,6 +557,7 @@ pub fn compare_methods(
             && x_max_relative_difference <= tol,
         tolerance: tol,
         frozen_mounts: None,
+        refined_grid: None,
     })
 }
 
@@ -858,6 +865,47 @@ pub fn level_grid_taller(system: &System, settings: &ContinuationSettings, grid:
         ..Default::default()
     };
     Some(LevelGrid::new(system, &gs))
+}
+
+/// The level-set check of a sweep at its force on `grid` (a taller one where the sweep's
+/// `X_max` lies above it), with the branches it used. Where it disagrees, the level set is
+/// taken once more on a grid four times finer in X and twice in frequency: where two branches
+/// run within a cell of each other (the two sides of a fold near a band end, say) the first
+/// grid can join them wrongly, and the finer one separates them. The result says so
+/// (`refined_grid`); a disagreement on the finer grid is reported as it is.
+pub fn check_against_level_set(
+    problem: &HbmProblem,
+    s: &Sweep,
+    grid: &LevelGrid,
+    settings: &ContinuationSettings,
+    x_max_pp_m: f64,
+) -> (Option<Agreement>, Vec<LevelBranch>) {
+    let (system, force) = (problem.system, problem.force);
+    let taller = level_grid_taller(system, settings, grid, x_max_pp_m);
+    let grid = taller.as_ref().unwrap_or(grid);
+    let branches = grid.branches(system, force);
+    let agreement = compare_methods(problem, s, &branches, settings);
+    if agreement.as_ref().is_none_or(|a| a.within_tolerance) {
+        return (agreement, branches);
+    }
+    let (nf, nx) = (2 * grid.freqs_hz.len().min(400), 4 * grid.xs_pp_m.len());
+    let gs = crate::solve::levelset::GridSettings {
+        freq_from_hz: settings.freq_from_hz,
+        freq_to_hz: settings.freq_to_hz,
+        freq_count: nf,
+        x_from_pp_m: grid.xs_pp_m[0],
+        x_to_pp_m: *grid.xs_pp_m.last().expect("a grid has amplitudes"),
+        x_count: nx,
+    };
+    let finer = LevelGrid::new(system, &gs);
+    let fine_branches = finer.branches(system, force);
+    match compare_methods(problem, s, &fine_branches, settings) {
+        Some(mut a) => {
+            a.refined_grid = Some([finer.freqs_hz.len(), finer.xs_pp_m.len()]);
+            (Some(a), fine_branches)
+        }
+        None => (agreement, branches),
+    }
 }
 
 /// The level-set grid of [`compare_methods`] for a sweep's band (amplitudes up to 8 mm p-p, or

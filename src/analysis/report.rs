@@ -4,7 +4,7 @@
 
 use crate::analysis::stepped::{stepped_sine, Jump, Stepped};
 use crate::analysis::{
-    compare_methods, force_for_x_max, isolated_branches, linear_modes_hz, nearest_mode, peaks_of, sweep_x_max_checked,
+    force_for_x_max, isolated_branches, linear_modes_hz, nearest_mode, peaks_of, sweep_x_max_checked,
     validate_isolated_branches, Agreement, AnalysisError, IsolatedBranch, Peak,
 };
 use crate::model::system::{System, VariableKind};
@@ -258,9 +258,7 @@ fn level_set_side(
             &owned_grid
         }
     };
-    let taller = super::level_grid_taller(system, settings, grid, x_max);
-    let level = taller.as_ref().unwrap_or(grid).branches(system, force);
-    let agreement = compare_methods(problem, sweep_result, &level, settings);
+    let (agreement, level) = super::check_against_level_set(problem, sweep_result, grid, settings, x_max);
     let mut isolated = isolated_branches(system, force, &level, x_max);
     let notes = validate_isolated_branches(system, force, settings, sweep_result, &mut isolated);
     let isolated_notes = notes

@@ -163,9 +163,10 @@ fn checks_markdown(checks: &[crate::figure::CurveCheck]) -> String {
         );
         md.push_str("| curve | max abs(G - F)/F | max abs(dX)/X at the level-set vertices | X_max continuation (mm p-p) | X_max level set (mm p-p) | |\n|---|---|---|---|---|---|\n");
         for c in &level {
+            let finer = c.refined_grid.map_or(String::new(), |[nf, nx]| format!(" (finer grid, {nf} x {nx})"));
             let _ = writeln!(
                 md,
-                "| {} | {:.1e} | {:.1e} | {:.6} | {:.6} | {} |",
+                "| {} | {:.1e} | {:.1e} | {:.6} | {:.6} | {}{finer} |",
                 c.curve,
                 c.max_level_residual,
                 c.max_relative_x_difference,
@@ -173,6 +174,9 @@ fn checks_markdown(checks: &[crate::figure::CurveCheck]) -> String {
                 c.x_max_level_set_pp_mm,
                 verdict(c.within_tolerance)
             );
+        }
+        if level.iter().any(|c| c.refined_grid.is_some()) {
+            md.push_str("\n*Finer grid*: on the first level-set grid this curve disagreed (two branches within a cell of each other, joined wrongly); the level set was taken once more on a grid finer in X and frequency, which the row gives.\n");
         }
         md.push('\n');
     }

@@ -7,7 +7,7 @@
 use super::scenario::{ModelSpec, Scenario};
 use super::FigureError;
 use crate::analysis::{
-    compare_methods, force_for_x_max_observed, isolated_branches, sweep_x_max_checked, validate_isolated_branches,
+    force_for_x_max_observed, isolated_branches, sweep_x_max_checked, validate_isolated_branches,
     Agreement, AnalysisError, BranchNote, IsolatedBranch,
 };
 use crate::figure::RunObserver;
@@ -160,9 +160,9 @@ fn check_case(
         sol.agreement = Agreement::frozen_only(&check, sol.x_max_pp_m * 1e3);
         return with_isolated.then(IsolatedSearch::default);
     }
-    let taller = crate::analysis::level_grid_taller(system, settings, grid, sol.x_max_pp_m);
-    let branches = taller.as_ref().unwrap_or(grid).branches(system, sol.force);
-    if let Some(agreement) = compare_methods(&problem, &sol.sweep, &branches, settings) {
+    let (agreement, branches) =
+        crate::analysis::check_against_level_set(&problem, &sol.sweep, grid, settings, sol.x_max_pp_m);
+    if let Some(agreement) = agreement {
         sol.agreement = agreement;
     }
     if let Some(connected) = branches.iter().find(|b| b.kind == BranchKind::Connected) {

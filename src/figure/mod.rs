@@ -164,6 +164,10 @@ pub struct CurveCheck {
     pub x_max_continuation_pp_mm: f64,
     pub x_max_level_set_pp_mm: f64,
     pub within_tolerance: bool,
+    /// The level set's grid was refined for this curve (`[frequencies, amplitudes]`): the
+    /// first grid disagreed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refined_grid: Option<[usize; 2]>,
 }
 
 /// Splits a curve into pieces that each run one way in `x` (at every reversal the shared point

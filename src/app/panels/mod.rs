@@ -108,6 +108,7 @@ impl PanelContext<'_> {
             x_max_continuation_pp_mm: a.x_max_continuation_pp_mm,
             x_max_level_set_pp_mm: a.x_max_level_set_pp_mm,
             within_tolerance: a.within_tolerance,
+            refined_grid: a.refined_grid,
         });
         serde_json::to_value(a).expect("plain numbers")
     }
