@@ -236,3 +236,50 @@ fn model_file_uncertainty_equals_system_a_and_says_which_mounts_are_kept() {
     assert!(err.contains("none.toml") && err.contains("ln_covariance"), "{err}");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// A scenario's uncertainty band on a model file: the table mounts with covariance are drawn,
+/// the others kept (a warning names them); the band brackets the nominal curve's X_max, and a
+/// band of a response other than the target mount's X (the other mount's) is refused, naming
+/// the mount to give.
+#[test]
+fn a_scenario_band_on_a_model_file_draws_its_table_mounts() {
+    use mountfrf::app::scenario::Scenario;
+    use mountfrf::app::{compute_figure, Workspace};
+    use mountfrf::figure::{NoRunObserver, SeriesRole};
+    let dir = std::env::temp_dir().join(format!("mountfrf-unc-scenario-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("est.toml"), estimated(0.02).to_toml_string()).unwrap();
+    std::fs::write(dir.join("paper.toml"), paper_table(MountKind::InertiaTrack).to_toml_string()).unwrap();
+    std::fs::write(
+        dir.join("two.toml"),
+        "name = \"two\"\n[[body]]\nname = \"engine\"\nmass_kg = 240.0\n[[body]]\nname = \"base\"\nmass_kg = 60.0\n[[spring]]\nbetween = [\"base\", \"ground\"]\nk_n_per_m = 4e5\nc_n_s_per_m = 800.0\n[[mount]]\nname = \"sampled\"\nbetween = [\"engine\", \"ground\"]\ntable = \"est.toml\"\norder = 3\n[[mount]]\nname = \"kept\"\nbetween = [\"engine\", \"base\"]\ntable = \"paper.toml\"\norder = 3\n[[force]]\non = \"engine\"\namplitude_n = 1.0\n",
+    )
+    .unwrap();
+    let scenario = |response: &str| {
+        format!("id = \"u\"\ntitle = \"U\"\n[model]\nfile = \"two.toml\"\n[[panel]]\nid = \"a\"\ntitle = \"X\"\nkind = \"nonlinear\"\nresponse = \"{response}\"\nquantity = \"amplitude\"\nx_max_pp_mm = [1.5]\nuncertainty = 12\n")
+    };
+    let path = dir.join("u.toml");
+    let fig = compute_figure(
+        &Scenario::from_toml_str(&scenario("sampled"), &path).unwrap(),
+        &mut Workspace::default(),
+        &mut NoRunObserver,
+    )
+    .unwrap();
+    let bands: Vec<_> = fig.panels[0].series.iter().filter(|s| s.role == SeriesRole::Band).collect();
+    assert_eq!(bands.len(), 1);
+    assert!(fig.warnings.iter().any(|w| w.contains("`kept`") && w.contains("ln_covariance")), "{:?}", fig.warnings);
+    let u = &fig.summary["panels"][0]["uncertainty_0"];
+    assert_eq!(u["completed"], 12, "{u}");
+    let x = &u["peaks"][0]["x_pp_mm"];
+    assert!(x["p05"].as_f64().unwrap() <= 1.5 && 1.5 <= x["p95"].as_f64().unwrap(), "{x}");
+    let e = compute_figure(
+        &Scenario::from_toml_str(&scenario("kept"), &path).unwrap(),
+        &mut Workspace::default(),
+        &mut NoRunObserver,
+    )
+    .err()
+    .expect("a band of the other mount is refused")
+    .to_string();
+    assert!(e.contains("uncertainty") && e.contains("`sampled`"), "{e}");
+    let _ = std::fs::remove_dir_all(dir);
+}

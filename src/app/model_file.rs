@@ -1,7 +1,7 @@
 //! Model files from disk: the model layer parses and builds (pure, with a table resolver); here
 //! a model file's tables are read relative to the file's own folder, as its users write them.
 
-use crate::model::file::{Model, ModelFile, ModelFileError};
+use crate::model::file::{FileMount, Model, ModelFile, ModelFileError};
 use crate::model::table::MountTable;
 use std::path::Path;
 
@@ -64,4 +64,82 @@ fn build_beside(
         std::fs::read_to_string(&p).map(|t| (t, shown.clone())).map_err(|e| format!("{shown}: {e}"))
     };
     file.build_with_tables(&name, target, &resolve, tables)
+}
+
+/// The parametric bootstrap of a model file's mounts: every table mount whose table has
+/// `ln_covariance` is drawn (in file order); the others stay at their nominal fits, which
+/// `notes` say. [`SampledMounts::system`] builds the file with a sample's tables.
+pub struct SampledMounts {
+    /// `(mount index, nominal table)` of the mounts drawn.
+    pub drawn: Vec<(usize, MountTable)>,
+    pub notes: Vec<String>,
+    file: ModelFile,
+    path: std::path::PathBuf,
+    target: Option<String>,
+    mounts: usize,
+}
+
+impl SampledMounts {
+    /// The mounts of the model file at `path` (built with `mounts`, mount `target` followed,
+    /// every table mount at `order` where given) that a bootstrap draws; an error naming the
+    /// file if none has a table with `ln_covariance`.
+    pub fn of(
+        path: &Path,
+        mounts: &[FileMount],
+        target: Option<&str>,
+        order: Option<usize>,
+    ) -> Result<SampledMounts, ModelFileError> {
+        let name = path.display().to_string();
+        let mut drawn = Vec::new();
+        let mut notes = Vec::new();
+        for (i, m) in mounts.iter().enumerate() {
+            match &m.model {
+                Some((_, table)) if table.ln_covariance.is_some() => drawn.push((i, table.clone())),
+                Some(_) => notes.push(format!(
+                    "uncertainty: mount `{}`'s table has no `ln_covariance`: it is kept at its nominal fit in every sample",
+                    m.name
+                )),
+                None => notes.push(format!("uncertainty: mount `{}` is Kelvin-Voigt: it is not sampled", m.name)),
+            }
+        }
+        if drawn.is_empty() {
+            return Err(ModelFileError::Invalid {
+                path: name,
+                field: "mount".into(),
+                message: "no mount has a table with `ln_covariance` (the estimate's covariance per amplitude): write the tables with `mountfrf estimate --out`".into(),
+            });
+        }
+        let mut file = ModelFile::from_toml_str(&read_model_text(path)?, &name)?;
+        if let Some(order) = order {
+            for m in file.mount.iter_mut().filter(|m| m.table.is_some()) {
+                m.order = Some(order);
+            }
+        }
+        let (path, target, mounts) = (path.to_path_buf(), target.map(str::to_string), mounts.len());
+        Ok(SampledMounts { drawn, notes, file, path, target, mounts })
+    }
+
+    /// The nominal tables of the mounts drawn, in order.
+    pub fn nominal(&self) -> Vec<MountTable> {
+        self.drawn.iter().map(|(_, t)| t.clone()).collect()
+    }
+
+    /// The system with the drawn mounts on `sampled` (in the order of `drawn`), or why it is
+    /// non-physical: a positivity constraint failing within a table mount's own data (a
+    /// Kelvin-Voigt mount: within the largest of any table's).
+    pub fn system(&self, sampled: &[MountTable]) -> Result<crate::model::system::System, String> {
+        let mut tables = vec![None; self.mounts];
+        for ((i, _), t) in self.drawn.iter().zip(sampled) {
+            tables[*i] = Some(t.clone());
+        }
+        let built = build_beside(&self.file, &self.path, self.target.as_deref(), &tables).map_err(|e| e.to_string())?;
+        let table_hi = |t: &MountTable| t.x_pp_mm.iter().cloned().fold(0.0, f64::max) * 1e-3;
+        let all_hi =
+            built.mounts.iter().filter_map(|m| m.model.as_ref()).map(|(_, t)| table_hi(t)).fold(0.0, f64::max);
+        let his: Vec<f64> = built.mounts.iter().map(|m| m.model.as_ref().map_or(all_hi, |(_, t)| table_hi(t))).collect();
+        match built.system.violated_constraint_at(&his) {
+            Some((p, _)) => Err(format!("{p} <= 0 within the data's amplitudes")),
+            None => Ok(built.system),
+        }
+    }
 }

@@ -447,53 +447,17 @@ fn bootstrap_model(
     samples: usize,
 ) -> Result<(mountfrf::analysis::uncertainty::UncertaintyReport, Vec<String>), Failure> {
     use mountfrf::analysis::uncertainty::{bootstrap_tables, Bootstrap};
-    use mountfrf::app::model_file::{model_with_tables, read_model_text};
-    let mut drawn = Vec::new();
-    let mut notes = Vec::new();
-    for (i, m) in model.mounts.iter().enumerate() {
-        match &m.model {
-            Some((_, table)) if table.ln_covariance.is_some() => drawn.push((i, table.clone())),
-            Some(_) => notes.push(format!(
-                "uncertainty: mount `{}`'s table has no `ln_covariance`: it is kept at its nominal fit in every sample",
-                m.name
-            )),
-            None => notes.push(format!("uncertainty: mount `{}` is Kelvin-Voigt: it is not sampled", m.name)),
-        }
-    }
-    if drawn.is_empty() {
-        return Err(bad_input(anyhow::anyhow!(
-            "--uncertainty: no mount of {} has a table with `ln_covariance` (the estimate's covariance per amplitude): write the tables with `mountfrf estimate --out`",
-            path.display()
-        )));
-    }
-    let text = read_model_text(path).map_err(bad_input)?;
-    let mounts = model.mounts.len();
-    let target = args.target_mount.as_deref();
-    let build = |sampled: &[MountTable]| -> Result<System, String> {
-        let mut tables = vec![None; mounts];
-        for ((i, _), t) in drawn.iter().zip(sampled) {
-            tables[*i] = Some(t.clone());
-        }
-        let built = model_with_tables(&text, path, target, &tables).map_err(|e| e.to_string())?;
-        let system = built.system;
-        // Each table mount at the largest amplitude of its own data; Kelvin-Voigt mounts at
-        // the largest of all.
-        let table_hi = |t: &MountTable| t.x_pp_mm.iter().cloned().fold(0.0, f64::max) * 1e-3;
-        let all_hi = built.mounts.iter().filter_map(|m| m.model.as_ref()).map(|(_, t)| table_hi(t)).fold(0.0, f64::max);
-        let his: Vec<f64> =
-            built.mounts.iter().map(|m| m.model.as_ref().map_or(all_hi, |(_, t)| table_hi(t))).collect();
-        match system.violated_constraint_at(&his) {
-            Some((p, _)) => Err(format!("{p} <= 0 within the data's amplitudes")),
-            None => Ok(system),
-        }
-    };
-    let nominal: Vec<MountTable> = drawn.iter().map(|(_, t)| t.clone()).collect();
-    let names: Vec<&str> = drawn.iter().map(|(i, _)| model.mounts[*i].name.as_str()).collect();
+    use mountfrf::app::model_file::SampledMounts;
+    let sampled = SampledMounts::of(path, &model.mounts, args.target_mount.as_deref(), None)
+        .map_err(|e| bad_input(anyhow::anyhow!("--uncertainty: {e}")))?;
+    let build = |tables: &[MountTable]| sampled.system(tables);
+    let nominal = sampled.nominal();
+    let names: Vec<&str> = sampled.drawn.iter().map(|(i, _)| model.mounts[*i].name.as_str()).collect();
     eprintln!("uncertainty: {samples} bootstrap samples (seed {}) of mount(s) {} ...", args.seed, names.join(", "));
     let report =
         bootstrap_tables(&nominal, &build, force, settings, &Bootstrap { samples, seed: args.seed, grid_points: 400 })
             .map_err(|e| bad_input(anyhow::anyhow!("--uncertainty: {e}")))?;
-    Ok((report, notes))
+    Ok((report, sampled.notes))
 }
 
 /// The bootstrap's peaks and what was left out.

@@ -9,7 +9,10 @@ use super::{
 use crate::analysis::{linear_modes_hz, nearest_mode, AnalysisError, IsolatedBranch};
 use crate::app::scenario::Quantity;
 use crate::app::workspace::{IsolatedSearch, Model, Solution};
+use crate::analysis::uncertainty::{bootstrap, bootstrap_tables, Bootstrap, UncertaintyReport};
+use crate::app::model_file::SampledMounts;
 use crate::app::FigureError;
+use crate::model::table::MountTable;
 use crate::figure::{monotone_pieces, LevelSetLevel, LevelSetPicture, LineStyle, Series, SeriesRole};
 use crate::solve::continuation::{local_maxima, Maximum, TWO_PI};
 use crate::solve::hbm::HbmProblem;
@@ -308,33 +311,25 @@ pub(super) fn unstable_pieces(pts: &[[f64; 2]], stability: &BranchStability) -> 
     out
 }
 
-/// The uncertainty band of a level: `samples` parametric-bootstrap draws of the model's table,
-/// refitted, swept at the level's force; drawn as a shaded band, with its numbers in the notes.
-fn push_band(
-    cx: &mut PanelContext,
-    st: &mut Levels,
-    (i, lab): (usize, &str),
-    sol: &Solution,
-    samples: usize,
-) -> Result<(), FigureError> {
-    use crate::analysis::uncertainty::{bootstrap, Bootstrap};
-    let model = st.model.clone();
-    let field = || format!("panel {} uncertainty", cx.spec.id);
-    let mount_x = st.selector == model.system.amplitude;
-    if !mount_x || model.spec.file.is_some() {
-        return Err(FigureError::Model {
-            path: cx.path(),
-            field: field(),
-            message: "the band is of the mount amplitude: use `response = \"x\"` (system A: `xe`) of system a or b"
-                .into(),
-        });
-    }
-    let spec = model.spec.clone();
-    let (target_mount, target_table) = cx.target_table(&model)?;
-    let order = target_mount.order;
-    let build = |t: &crate::model::table::MountTable| -> Result<crate::model::system::System, String> {
-        let mount = crate::model::mount::QuasiLinearMount::from_table(t, order, "sample")
+/// The bootstrap of a panel's model at `force`: systems A and B draw their one table; a model
+/// file draws every table mount with `ln_covariance` (the notes say which are kept nominal).
+fn band_bootstrap(
+    cx: &PanelContext,
+    model: &Model,
+    force: f64,
+    b: &Bootstrap,
+) -> Result<(UncertaintyReport, Vec<String>), String> {
+    if let Some(path) = &model.spec.file {
+        let sampled = SampledMounts::of(path, &model.mounts, model.spec.target_mount.as_deref(), model.spec.order)
             .map_err(|e| e.to_string())?;
+        let build = |tables: &[MountTable]| sampled.system(tables);
+        let u = bootstrap_tables(&sampled.nominal(), &build, force, &cx.settings, b).map_err(|e| e.to_string())?;
+        return Ok((u, sampled.notes.clone()));
+    }
+    let (target_mount, target_table) = cx.target_table(model).map_err(|e| e.to_string())?;
+    let (spec, order) = (model.spec.clone(), target_mount.order);
+    let build = |t: &MountTable| -> Result<crate::model::system::System, String> {
+        let mount = crate::model::mount::QuasiLinearMount::from_table(t, order, "sample").map_err(|e| e.to_string())?;
         let system = crate::app::workspace::system_of(&spec, &mount);
         let hi = t.x_pp_mm.iter().cloned().fold(0.0, f64::max) * 1e-3;
         match system.violated_constraint(hi) {
@@ -342,12 +337,39 @@ fn push_band(
             None => Ok(system),
         }
     };
+    let u = bootstrap(target_table, &build, force, &cx.settings, b).map_err(|e| e.to_string())?;
+    Ok((u, Vec::new()))
+}
+
+/// The uncertainty band of a level: `samples` parametric-bootstrap draws of the model's
+/// table(s), refitted, swept at the level's force; drawn as a shaded band, with its numbers in
+/// the notes.
+fn push_band(
+    cx: &mut PanelContext,
+    st: &mut Levels,
+    (i, lab): (usize, &str),
+    sol: &Solution,
+    samples: usize,
+) -> Result<(), FigureError> {
+    let model = st.model.clone();
+    let field = || format!("panel {} uncertainty", cx.spec.id);
+    if st.selector != model.system.amplitude {
+        let what = match &model.spec.file {
+            Some(_) => format!("the target mount `{}`", model.system.mounts[model.system.target_mount()].name),
+            None => "`x` (system A: `xe`)".to_string(),
+        };
+        return Err(FigureError::Model {
+            path: cx.path(),
+            field: field(),
+            message: format!("the band is of the mount amplitude the sweep follows: give `response` = {what}"),
+        });
+    }
     let b = Bootstrap { samples, seed: cx.spec.seed.unwrap_or(1), grid_points: 400 };
-    let u = bootstrap(target_table, &build, sol.force, &cx.settings, &b).map_err(|e| FigureError::Model {
-        path: cx.path(),
-        field: field(),
-        message: e.to_string(),
-    })?;
+    let (u, notes) = band_bootstrap(cx, &model, sol.force, &b)
+        .map_err(|message| FigureError::Model { path: cx.path(), field: field(), message })?;
+    for n in notes {
+        cx.warn(&mut st.out, format!("{} {lab}: {n}", cx.title));
+    }
     let lower: Vec<[f64; 2]> =
         u.band.freq_hz.iter().zip(&u.band.p05).map(|(&f, &x)| [f, x]).filter(|p| p[1].is_finite()).collect();
     let upper: Vec<[f64; 2]> =
