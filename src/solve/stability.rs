@@ -249,7 +249,10 @@ impl BranchStability {
 /// Stability along a sweep; every change of the count of unstable eigenvalues is classified as
 /// a fold (a turning point lies between the two points) or not.
 pub fn branch_stability(problem: &HbmProblem, sweep: &Sweep) -> BranchStability {
-    let points: Vec<PointStability> = sweep.points.iter().map(|p| point_stability(problem, &p.xi, p.w)).collect();
+    // Each point's eigenvalues on their own (a Schur form each, most of a figure's time): in
+    // parallel, collected in order, so the result does not depend on the threads.
+    use rayon::prelude::*;
+    let points: Vec<PointStability> = sweep.points.par_iter().map(|p| point_stability(problem, &p.xi, p.w)).collect();
     let mut changes = Vec::new();
     for i in 0..points.len().saturating_sub(1) {
         let (a, b) = (&points[i], &points[i + 1]);
