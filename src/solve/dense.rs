@@ -62,7 +62,24 @@ impl TallQr {
             let tau = -1.0 / (alpha * v0);
             self.tau[k] = tau;
             self.diag[k] = alpha;
-            for other in rest.chunks_exact_mut(rows) {
+            // Two columns at a time: their sums are independent chains that overlap, each
+            // added in the same order as alone (the same bits).
+            let mut pairs = rest.chunks_exact_mut(2 * rows);
+            for pair in &mut pairs {
+                let (a, b) = pair.split_at_mut(rows);
+                let (a, b) = (&mut a[k..], &mut b[k..]);
+                let (mut sa, mut sb) = (0.0, 0.0);
+                for ((v, x), y) in col.iter().zip(a.iter()).zip(b.iter()) {
+                    sa += v * x;
+                    sb += v * y;
+                }
+                let (sa, sb) = (tau * sa, tau * sb);
+                for ((v, x), y) in col.iter().zip(a.iter_mut()).zip(b.iter_mut()) {
+                    *x -= sa * v;
+                    *y -= sb * v;
+                }
+            }
+            for other in pairs.into_remainder().chunks_exact_mut(rows) {
                 let other = &mut other[k..];
                 let s = tau * col.iter().zip(other.iter()).map(|(v, x)| v * x).sum::<f64>();
                 other.iter_mut().zip(col.iter()).for_each(|(x, v)| *x -= s * v);

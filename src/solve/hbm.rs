@@ -351,10 +351,12 @@ impl<'a> HbmProblem<'a> {
                 }
                 let dx_ds = 2.0 * s / h * b;
                 let dx_dc = 2.0 * c / h * b;
+                // Columns 3j + 1 and 3j + 2 of the column-major d_xi.
+                let (c_s, c_c) = ((3 * j + 1) * rows, (3 * j + 2) * rows);
                 for i in (0..n).filter(|&i| self.system.row_mount[i] == mi) {
                     for r in 3 * i..3 * i + 3 {
-                        d_xi[(r, 3 * j + 1)] += v[r] * dx_ds;
-                        d_xi[(r, 3 * j + 2)] += v[r] * dx_dc;
+                        flat[c_s + r] += v[r] * dx_ds;
+                        flat[c_c + r] += v[r] * dx_dc;
                     }
                 }
             }
