@@ -326,3 +326,27 @@ fn a_rubber_mount_model_without_tables_runs_every_panel_that_needs_none() {
     std::fs::remove_dir_all(&out).ok();
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A study of the rubber mount at X_max = 10 mm p-p (beyond the default level-set grid): every
+/// case passes the full level-set check (before the taller grid, every case was "OUTSIDE").
+#[test]
+fn a_study_beyond_the_default_grid_checks_every_case() {
+    let dir = temp("rubber_study");
+    let json = dir.join("study.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+        .args(["study", "--model"])
+        .arg(root().join("data/models/rubber_mount_hardening.toml"))
+        .args(["--x-max", "10", "--vary", "body.mass.mass_kg=0.8,1.0,1.2", "--from", "5", "--to", "40", "--quiet", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 3);
+    for c in cases {
+        assert_eq!(c["agreement"]["within_tolerance"], true, "{c}");
+        assert!((c["x_max_pp_mm"].as_f64().unwrap() - 10.0).abs() < 1e-6, "{c}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -10,7 +10,7 @@ pub use vary::{Field, Vary, VaryError};
 
 use crate::analysis::report::{Forcing, MaximumEntry, TurningEntry};
 use crate::analysis::{
-    compare_methods, force_for_x_max, level_grid_for, linear_modes_hz, x_max_of, Agreement, AnalysisError,
+    check_against_level_set, force_for_x_max, level_grid_for, linear_modes_hz, x_max_of, Agreement, AnalysisError,
     AGREEMENT_TOLERANCE,
 };
 use crate::model::mount::QuasiLinearMount;
@@ -418,7 +418,7 @@ pub fn solve(
         Check::LevelSet => {
             let grid = grid
                 .map_or_else(|| std::borrow::Cow::Owned(level_grid_for(system, settings)), std::borrow::Cow::Borrowed);
-            compare_methods(&problem, &s, &grid.branches(system, force), settings)
+            check_against_level_set(&problem, &s, &grid, settings, xm.x_pp_m).0
         }
         Check::Residual => Some(residual_agreement(system, force, &s, xm.x_pp_m)),
         Check::FrozenMounts => {

@@ -3,7 +3,7 @@
 
 use super::{PanelBuilder, PanelContext, PanelOutput};
 use crate::analysis::{
-    compare_methods, frozen_mount_check, largest_converging_force, level_grid_for, sweep_x_max, Agreement,
+    check_against_level_set, frozen_mount_check, largest_converging_force, level_grid_for, sweep_x_max, Agreement,
 };
 use crate::app::scenario::ModelSpec;
 use crate::app::workspace::Model;
@@ -178,6 +178,9 @@ fn level_set_agreement(system: &System, force: f64, sweep: &Sweep, settings: &Co
         let x_max = sweep_x_max(&problem, sweep, settings).1;
         return Agreement::frozen_only(&frozen_mount_check(&problem, sweep), x_max * 1e3);
     }
-    let branches = level_grid_for(system, settings).branches(system, force);
-    compare_methods(&HbmProblem::new(system, force), sweep, &branches, settings).unwrap_or_else(Agreement::no_level_branch)
+    let problem = HbmProblem::new(system, force);
+    let x_max = sweep_x_max(&problem, sweep, settings).1;
+    check_against_level_set(&problem, sweep, &level_grid_for(system, settings), settings, x_max)
+        .0
+        .unwrap_or_else(Agreement::no_level_branch)
 }
