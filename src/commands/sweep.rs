@@ -25,6 +25,8 @@ pub enum ForceOnArg {
 }
 
 #[derive(clap::Args)]
+// Negative numbers are values (and get the flag's own message), not unknown flags.
+#[command(allow_negative_numbers = true)]
 #[command(group(clap::ArgGroup::new("level").required(true).args(["x_max", "force", "force_scale"])))]
 #[command(group(clap::ArgGroup::new("which").required(true).args(["system", "model"])))]
 #[command(group(clap::ArgGroup::new("data").multiple(true).args(["table", "model"])))]
