@@ -165,6 +165,13 @@ fn a_scenario_draws_the_band_and_refuses_it_where_it_means_nothing() {
     assert!(e.contains("uncertainty") && e.contains("mount amplitude"), "{e}");
 }
 
+/// `mountfrf ARGS --json JSON`, which must succeed, and the JSON it wrote.
+fn sweep_json(args: &[&str], json: &std::path::Path) -> serde_json::Value {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mountfrf")).args(args).arg("--json").arg(json).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
+}
+
 /// `sweep --model` with `--uncertainty`: a one-mount model file of system A on a table with
 /// covariance gives the bootstrap of `sweep --system a --table` sample for sample; with a second
 /// mount whose table has no covariance, that mount is kept nominal and the notes say so.
@@ -183,11 +190,7 @@ fn model_file_uncertainty_equals_system_a_and_says_which_mounts_are_kept() {
     )
     .unwrap();
     let bin = env!("CARGO_BIN_EXE_mountfrf");
-    let run = |args: &[&str], json: &std::path::Path| -> serde_json::Value {
-        let out = std::process::Command::new(bin).args(args).arg("--json").arg(json).output().unwrap();
-        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
-        serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
-    };
+    let run = sweep_json;
     let common = ["--force", "200", "--uncertainty", "12", "--seed", "3"];
     let a = run(
         &[&["sweep", "--system", "a", "--table", table.to_str().unwrap()][..], &common[..]].concat(),
@@ -281,5 +284,46 @@ fn a_scenario_band_on_a_model_file_draws_its_table_mounts() {
     .expect("a band of the other mount is refused")
     .to_string();
     assert!(e.contains("uncertainty") && e.contains("`sampled`"), "{e}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Two mounts on one estimated table share each sample (one supplier estimate): the 240 kg
+/// engine on two such mounts at twice system A's force gives system A's bootstrap percentiles,
+/// sample for sample.
+#[test]
+fn mounts_on_one_table_share_each_sample() {
+    let dir = std::env::temp_dir().join(format!("mountfrf-unc-shared-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("est.toml"), estimated(0.02).to_toml_string()).unwrap();
+    let two = dir.join("two.toml");
+    std::fs::write(
+        &two,
+        "name = \"two\"\n[[body]]\nname = \"engine\"\nmass_kg = 240.0\n[[mount]]\nname = \"left\"\nbetween = [\"engine\", \"ground\"]\ntable = \"est.toml\"\norder = 3\n[[mount]]\nname = \"right\"\nbetween = [\"engine\", \"ground\"]\ntable = \"est.toml\"\norder = 3\n[[force]]\non = \"engine\"\namplitude_n = 1.0\n",
+    )
+    .unwrap();
+    let run = sweep_json;
+    let table = dir.join("est.toml");
+    let a = run(
+        &["sweep", "--system", "a", "--table", table.to_str().unwrap(), "--force", "150", "--uncertainty", "10", "--seed", "7"],
+        &dir.join("a.json"),
+    );
+    let m = run(
+        &["sweep", "--model", two.to_str().unwrap(), "--force", "300", "--uncertainty", "10", "--seed", "7"],
+        &dir.join("m.json"),
+    );
+    let (pa, pm) = (a["uncertainty"]["peaks"].as_array().unwrap(), m["uncertainty"]["peaks"].as_array().unwrap());
+    assert!(!pa.is_empty());
+    // The peaks of system A's modes 1 and 2 are the two-mount engine's 1 and 3 (its mode 2 is the
+    // fluid columns swinging against each other, which the force does not excite).
+    let pm: Vec<&serde_json::Value> = pm.iter().filter(|p| p["mode"] != 2).collect();
+    assert_eq!(pa.len(), pm.len(), "{pa:?} vs {pm:?}");
+    for (x, y) in pa.iter().zip(pm) {
+        for q in ["freq_hz", "x_pp_mm"] {
+            for p in ["p05", "p50", "p95"] {
+                let (u, v) = (x[q][p].as_f64().unwrap(), y[q][p].as_f64().unwrap());
+                assert!((u - v).abs() <= 1e-9 * u.abs(), "{q}.{p}: {u} vs {v}");
+            }
+        }
+    }
     let _ = std::fs::remove_dir_all(dir);
 }

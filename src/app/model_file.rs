@@ -66,12 +66,14 @@ fn build_beside(
     file.build_with_tables(&name, target, &resolve, tables)
 }
 
-/// The parametric bootstrap of a model file's mounts: every table mount whose table has
-/// `ln_covariance` is drawn (in file order); the others stay at their nominal fits, which
-/// `notes` say. [`SampledMounts::system`] builds the file with a sample's tables.
+/// The parametric bootstrap of a model file's mounts: every table whose table mounts have
+/// `ln_covariance` is drawn (in file order). Mounts on the same table (one supplier estimate
+/// of one mount type) share each sample: the estimate is uncertain, not each mount apart. The
+/// other mounts stay at their nominal fits, which `notes` say. [`SampledMounts::system`]
+/// builds the file with a sample's tables.
 pub struct SampledMounts {
-    /// `(mount index, nominal table)` of the mounts drawn.
-    pub drawn: Vec<(usize, MountTable)>,
+    /// `(indices of the mounts on it, nominal table)` of each table drawn.
+    pub drawn: Vec<(Vec<usize>, MountTable)>,
     pub notes: Vec<String>,
     file: ModelFile,
     path: std::path::PathBuf,
@@ -94,7 +96,13 @@ impl SampledMounts {
         let mut notes = Vec::new();
         for (i, m) in mounts.iter().enumerate() {
             match &m.model {
-                Some((_, table)) if table.ln_covariance.is_some() => drawn.push((i, table.clone())),
+                Some((_, table)) if table.ln_covariance.is_some() => {
+                    let same = |(_, t): &&mut (Vec<usize>, MountTable)| t.to_toml_string() == table.to_toml_string();
+                    match drawn.iter_mut().find(same) {
+                        Some((mounts, _)) => mounts.push(i),
+                        None => drawn.push((vec![i], table.clone())),
+                    }
+                }
                 Some(_) => notes.push(format!(
                     "uncertainty: mount `{}`'s table has no `ln_covariance`: it is kept at its nominal fit in every sample",
                     m.name
@@ -119,18 +127,21 @@ impl SampledMounts {
         Ok(SampledMounts { drawn, notes, file, path, target, mounts })
     }
 
-    /// The nominal tables of the mounts drawn, in order.
+    /// The nominal tables drawn, in order.
     pub fn nominal(&self) -> Vec<MountTable> {
         self.drawn.iter().map(|(_, t)| t.clone()).collect()
     }
 
-    /// The system with the drawn mounts on `sampled` (in the order of `drawn`), or why it is
+    /// The system with the drawn tables replaced by `sampled` (in the order of `drawn`, each on
+    /// every mount of its group), or why it is
     /// non-physical: a positivity constraint failing within a table mount's own data (a
     /// Kelvin-Voigt mount: within the largest of any table's).
     pub fn system(&self, sampled: &[MountTable]) -> Result<crate::model::system::System, String> {
         let mut tables = vec![None; self.mounts];
-        for ((i, _), t) in self.drawn.iter().zip(sampled) {
-            tables[*i] = Some(t.clone());
+        for ((group, _), t) in self.drawn.iter().zip(sampled) {
+            for &i in group {
+                tables[i] = Some(t.clone());
+            }
         }
         let built = build_beside(&self.file, &self.path, self.target.as_deref(), &tables).map_err(|e| e.to_string())?;
         let table_hi = |t: &MountTable| t.x_pp_mm.iter().cloned().fold(0.0, f64::max) * 1e-3;

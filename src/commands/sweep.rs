@@ -68,7 +68,7 @@ pub struct SweepArgs {
     table: Option<PathBuf>,
     /// Parametric bootstrap with N samples of the table's per-amplitude parameters (drawn from
     /// the estimate's covariance, `ln_covariance`, refitted, one sweep each at the nominal force).
-    /// With --model: every table mount whose table has `ln_covariance`, drawn independently.
+    /// With --model: every table with `ln_covariance` (mounts on the same table share each sample).
     #[arg(long, value_name = "N", requires = "data")]
     uncertainty: Option<usize>,
     /// Seed of the bootstrap (the same seed gives the same result).
@@ -439,7 +439,7 @@ fn bootstrap_case(
 }
 
 /// `sweep --model F --uncertainty N`: the bootstrap of every table mount whose table has
-/// `ln_covariance` (drawn independently, in file order), the others kept at their nominal fits,
+/// `ln_covariance` (one draw per table, shared by the mounts on it), the others kept at their nominal fits,
 /// which the notes say.
 fn bootstrap_model(
     args: &SweepArgs,
@@ -454,7 +454,11 @@ fn bootstrap_model(
         .map_err(|e| bad_input(anyhow::anyhow!("--uncertainty: {e}")))?;
     let build = |tables: &[MountTable]| sampled.system(tables);
     let nominal = sampled.nominal();
-    let names: Vec<&str> = sampled.drawn.iter().map(|(i, _)| model.mounts[*i].name.as_str()).collect();
+    let names: Vec<String> = sampled
+        .drawn
+        .iter()
+        .map(|(group, _)| group.iter().map(|&i| model.mounts[i].name.as_str()).collect::<Vec<_>>().join(" + "))
+        .collect();
     eprintln!("uncertainty: {samples} bootstrap samples (seed {}) of mount(s) {} ...", args.seed, names.join(", "));
     let report =
         bootstrap_tables(&nominal, &build, force, settings, &Bootstrap { samples, seed: args.seed, grid_points: 400 })
