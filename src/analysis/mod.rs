@@ -616,7 +616,9 @@ impl<'p, 'a> VertexProjection<'p, 'a> {
             newton_iters: 0,
         });
         let scaled = &self.scaled;
-        let k = (0..scaled.len()).min_by(|&a, &b| (&scaled[a] - &u_v).norm().total_cmp(&(&scaled[b] - &u_v).norm()))?;
+        // The nearest point (squared distances, no vector per candidate).
+        let d2 = |a: &nalgebra::DVector<f64>| a.iter().zip(u_v.iter()).map(|(p, q)| (p - q) * (p - q)).sum::<f64>();
+        let k = (0..scaled.len()).map(|a| (a, d2(&scaled[a]))).min_by(|x, y| x.1.total_cmp(&y.1))?.0;
         let t = &self.sweep.points[k].tangent;
         let h = t.dot(&(&u_v - &scaled[k]));
         let u = self.tracer.correct_on_arc(&scaled[k], t, h)?;
