@@ -573,7 +573,14 @@ fn end_peaks(system: &System, force: f64, b: &LevelBranch, s: &Sweep) -> Vec<Lev
         .flatten()
         .map(|end| {
             use crate::solve::levelset::{refine_fold_tip, refine_mount_peak};
-            let inside = |r: &LevelPoint| r.x_pp_m >= end.x_pp_m && r.freq_hz >= lo && r.freq_hz <= hi;
+            // Higher than the end, inside the band, and where the mount is physical (a branch
+            // the grid cut at the amplitude limit must not climb beyond it).
+            let inside = |r: &LevelPoint| {
+                r.x_pp_m >= end.x_pp_m
+                    && r.freq_hz >= lo
+                    && r.freq_hz <= hi
+                    && system.violated_constraint(r.x_pp_m).is_none()
+            };
             let near = refine_mount_peak(system, force, end.freq_hz, end.x_pp_m, 10.0 * b.grid_step_hz)
                 .filter(inside)
                 .unwrap_or_else(|| end.clone());
