@@ -352,3 +352,50 @@ fn every_paper_case_as_a_model_file_gives_the_same_numbers() {
         }
     }
 }
+
+/// Isolated branches of a model with two mounts, on the two-mount level set (the other mount's
+/// X solved at every node): the 240 kg engine on two mounts at twice system A's force has
+/// system A's isolated branch (an open one, up to where k_u turns non-physical), vertex for
+/// vertex; the bounce-pitch powertrain, where the rear mount has several consistent amplitudes
+/// at some nodes, says that the search would not be sound there.
+#[test]
+fn two_mount_models_are_searched_for_isolated_branches() {
+    let dir = std::env::temp_dir().join(format!("mountfrf_two_mount_iso_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sweep = |args: &[&str], name: &str| -> (String, serde_json::Value) {
+        let json = dir.join(name);
+        let out = Command::new(env!("CARGO_BIN_EXE_mountfrf")).args(args).arg("--json").arg(&json).output().unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+        assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+        (stdout, serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap())
+    };
+    let (_, a) = sweep(&["sweep", "--system", "a", "--force", "165.4383"], "a.json");
+    let two = models().join("engine_two_mounts.toml");
+    let (stdout, m) = sweep(&["sweep", "--model", two.to_str().unwrap(), "--force", "330.8766"], "two.json");
+    assert!(stdout.contains("searched on the two-mount level set"), "{stdout}");
+    let isolated = |v: &serde_json::Value| -> Vec<serde_json::Value> {
+        v["branches"].as_array().unwrap().iter().filter(|b| b["connected"] == false).cloned().collect()
+    };
+    let (ia, im) = (isolated(&a), isolated(&m));
+    assert_eq!(ia.len(), 1, "system A has one isolated branch at this force");
+    assert_eq!(ia.len(), im.len());
+    for (x, y) in ia.iter().zip(&im) {
+        assert_eq!(x["kind"], y["kind"]);
+        for key in ["max_x_pp_mm", "max_freq_hz"] {
+            let (u, v) = (x[key].as_f64().unwrap(), y[key].as_f64().unwrap());
+            assert!((u - v).abs() <= 1e-9 * u.abs(), "{key}: {u} vs {v}");
+        }
+        let (pa, pm) = (x["points"].as_array().unwrap(), y["points"].as_array().unwrap());
+        assert_eq!(pa.len(), pm.len());
+        for (p, q) in pa.iter().zip(pm) {
+            for key in ["freq_hz", "x_pp_mm"] {
+                let (u, v) = (p[key].as_f64().unwrap(), q[key].as_f64().unwrap());
+                assert!((u - v).abs() <= 1e-7 * u.abs(), "vertex {key}: {u} vs {v}");
+            }
+        }
+    }
+    let pt = models().join("powertrain_bounce_pitch.toml");
+    let (stdout, _) = sweep(&["sweep", "--model", pt.to_str().unwrap(), "--x-max", "1"], "pt.json");
+    assert!(stdout.contains("not searched") && stdout.contains("several amplitudes") && stdout.contains("`rear`"), "{stdout}");
+    std::fs::remove_dir_all(&dir).ok();
+}

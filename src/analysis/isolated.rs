@@ -8,9 +8,10 @@
 
 use super::IsolatedBranch;
 use crate::model::system::System;
-use crate::solve::continuation::{local_maxima, trace_isolated, ContinuationSettings, StopReason, Sweep};
+use crate::solve::continuation::{local_maxima, trace_isolated_from, ContinuationSettings, StopReason, Sweep};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{BranchKind, LevelPoint};
+use crate::solve::two_mounts::TwoMountLevel;
 
 /// Two points lie on one branch when closer than this in frequency (Hz) and in `ln X`.
 const SAME_POINT_HZ: f64 = 0.05;
@@ -34,6 +35,20 @@ pub fn validate_isolated_branches(
     connected: &Sweep,
     branches: &mut Vec<IsolatedBranch>,
 ) -> Vec<BranchNote> {
+    let mounts = system.mounts.len().max(1);
+    let every_mount_at = |_: f64, x: f64| Some(vec![x; mounts]);
+    validate_isolated_branches_from(system, (force, settings), connected, branches, &every_mount_at)
+}
+
+/// [`validate_isolated_branches`] with each trace started from the linear response with every
+/// mount frozen at `start(freq_hz, X)` (a two-mount level set knows the other mount's X).
+pub fn validate_isolated_branches_from(
+    system: &System,
+    (force, settings): (f64, &ContinuationSettings),
+    connected: &Sweep,
+    branches: &mut Vec<IsolatedBranch>,
+    start: &dyn Fn(f64, f64) -> Option<Vec<f64>>,
+) -> Vec<BranchNote> {
     let problem = HbmProblem::new(system, force);
     branches.sort_by(|a, b| b.max_x_pp_mm.total_cmp(&a.max_x_pp_mm));
     let mut traced: Vec<Vec<LevelPoint>> = Vec::new();
@@ -49,7 +64,10 @@ pub fn validate_isolated_branches(
         }
         let Some(top) = b.points.iter().max_by(|p, q| p.x_pp_m.total_cmp(&q.x_pp_m)).cloned() else { continue };
         let at = |text: String| BranchNote { freq_hz: top.freq_hz, x_pp_mm: top.x_pp_m * 1e3, text };
-        let trace = match trace_isolated(&problem, settings, top.freq_hz, top.x_pp_m) {
+        let traced_from = start(top.freq_hz, top.x_pp_m)
+            .ok_or_else(|| "no amplitude of the other mount is consistent there".to_string())
+            .and_then(|xs| trace_isolated_from(&problem, settings, top.freq_hz, &xs).map_err(|e| e.to_string()));
+        let trace = match traced_from {
             Ok(t) => t,
             Err(e) => {
                 b.continuation_stop = Some(format!("no trace: {e}"));
@@ -134,4 +152,54 @@ fn lies_on(pts: &[LevelPoint], on: &[LevelPoint], hz: f64, ln_x: f64) -> bool {
     pts.iter().all(|v| {
         on.iter().any(|q| ((q.freq_hz - v.freq_hz) / hz).powi(2) + ((q.x_pp_m / v.x_pp_m).ln() / ln_x).powi(2) < 1.0)
     })
+}
+
+/// The isolated-branch search of a model with two mounts (see [`TwoMountLevel`]): its grid's
+/// closed and open pieces besides the connected branch, each traced by continuation from the
+/// point with both mounts' consistent amplitudes, and what was dropped.
+pub struct TwoMountSearch {
+    pub isolated: Vec<IsolatedBranch>,
+    pub notes: Vec<BranchNote>,
+    /// `(frequencies, amplitudes)` of the grid.
+    pub grid: [usize; 2],
+}
+
+/// Searches a two-mount model for isolated branches at `force`; `Err` with the reason where the
+/// search would not be sound (not two mounts, or a node where the other mount has several
+/// consistent amplitudes).
+pub fn search_two_mounts(
+    system: &System,
+    (force, settings): (f64, &ContinuationSettings),
+    connected: &Sweep,
+    x_max_pp_m: f64,
+) -> Result<TwoMountSearch, String> {
+    use crate::solve::levelset::{GridSettings, LevelGrid};
+    let top = system.amplitude_limit(8e-3).map_or(8e-3, |(limit, _)| limit * (1.0 - 1e-9)).max(2.0 * x_max_pp_m.min(4e-3));
+    let level = TwoMountLevel::new(system, 2.0 * top).ok_or("the search is made for models with two mounts")?;
+    let gs = GridSettings {
+        freq_from_hz: settings.freq_from_hz,
+        freq_to_hz: settings.freq_to_hz,
+        ..Default::default()
+    };
+    let g = |w: f64, x: f64| level.level(w, x);
+    let grid = LevelGrid::from_level(&gs, top, &g);
+    if let Some((f, x)) = level.several_roots() {
+        let other = &system.mounts[1 - system.target_mount()].name;
+        return Err(format!(
+            "at {f:.3} Hz, X = {:.4} mm p-p, mount `{other}` has several amplitudes consistent with it: a search over one of them would not be sound",
+            x * 1e3
+        ));
+    }
+    let mut isolated: Vec<IsolatedBranch> = grid
+        .branches_with(&g, force)
+        .into_iter()
+        .filter(|b| b.kind != BranchKind::Connected && b.points.len() >= 3)
+        .map(|b| {
+            let top = b.max_x().cloned().expect("a branch has points");
+            super::isolated_branch_of(system, &b, &top, x_max_pp_m)
+        })
+        .collect();
+    let start = |f: f64, x: f64| level.mount_amplitudes(f, x);
+    let notes = validate_isolated_branches_from(system, (force, settings), connected, &mut isolated, &start);
+    Ok(TwoMountSearch { isolated, notes, grid: [grid.freqs_hz.len(), grid.xs_pp_m.len()] })
 }

@@ -648,25 +648,30 @@ pub fn isolated_branches(
             let maxima = branch_mount_maxima(system, force, b);
             let top =
                 maxima.into_iter().chain(b.max_x().cloned()).max_by(|a, c| a.x_pp_m.total_cmp(&c.x_pp_m)).unwrap();
-            IsolatedBranch {
-                kind: b.kind,
-                points: b.points.clone(),
-                max_freq_hz: top.freq_hz,
-                max_x_pp_mm: top.x_pp_m * 1e3,
-                exceeds_x_max: top.x_pp_m > x_max_pp_m * (1.0 + 1e-9),
-                reaches_amplitude_limit: b.reaches_amplitude_limit,
-                beyond_data_range: system.data_range_pp_m.is_some_and(|(_, hi)| top.x_pp_m > hi * (1.0 + 1e-9)),
-                continuation_points: None,
-                continuation_max_x_pp_mm: None,
-                continuation_stop: None,
-                method: "level_set",
-                max_refined: false,
-                turning_points: Vec::new(),
-                connected_x_max_pp_m: x_max_pp_m,
-                vertices: b.points.clone(),
-            }
+            isolated_branch_of(system, b, &top, x_max_pp_m)
         })
         .collect()
+}
+
+/// A level-set branch as an isolated branch with its highest point `top` (not traced yet).
+pub(crate) fn isolated_branch_of(system: &System, b: &LevelBranch, top: &LevelPoint, x_max_pp_m: f64) -> IsolatedBranch {
+    IsolatedBranch {
+        kind: b.kind,
+        points: b.points.clone(),
+        max_freq_hz: top.freq_hz,
+        max_x_pp_mm: top.x_pp_m * 1e3,
+        exceeds_x_max: top.x_pp_m > x_max_pp_m * (1.0 + 1e-9),
+        reaches_amplitude_limit: b.reaches_amplitude_limit,
+        beyond_data_range: system.data_range_pp_m.is_some_and(|(_, hi)| top.x_pp_m > hi * (1.0 + 1e-9)),
+        continuation_points: None,
+        continuation_max_x_pp_mm: None,
+        continuation_stop: None,
+        method: "level_set",
+        max_refined: false,
+        turning_points: Vec::new(),
+        connected_x_max_pp_m: x_max_pp_m,
+        vertices: b.points.clone(),
+    }
 }
 
 /// One point of a backbone.

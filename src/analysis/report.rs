@@ -186,9 +186,9 @@ pub fn analyse(
     let response_maxima = peaks_of(&problem, &sweep_result, settings, &modes);
     let (branches, agreement, isolated, notes, isolated_notes) = if system.is_multi_mount() {
         let check = crate::analysis::frozen_mount_check(&problem, &sweep_result);
-        let branches = vec![connected_entry(&problem, &sweep_result, x_max, x_max_freq_hz, xm.refined)];
         let agreement = Some(Agreement::frozen_only(&check, x_max * 1e3));
-        (branches, agreement, Vec::new(), vec![NO_ISOLATED_SEARCH.to_string()], Vec::new())
+        let side = two_mount_side(&problem, &sweep_result, settings, (x_max, x_max_freq_hz, xm.refined));
+        (side.0, agreement, side.1, side.2, side.3)
     } else {
         let side = level_set_side(&problem, &sweep_result, settings, grid, (x_max, x_max_freq_hz, xm.refined));
         (side.0, side.1, side.2, Vec::new(), side.3)
@@ -232,6 +232,42 @@ pub fn analyse(
     Ok(Case { report, sweep: sweep_result, stability, isolated })
 }
 
+/// The isolated branches of a model with several mounts: searched on the two-mount level set
+/// where there are two mounts (and the search is sound), each traced by continuation; otherwise
+/// a note says they were not searched, and why.
+fn two_mount_side(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    settings: &ContinuationSettings,
+    (x_max, x_max_freq_hz, refined): (f64, f64, bool),
+) -> (Vec<BranchEntry>, Vec<IsolatedBranch>, Vec<String>, Vec<String>) {
+    let (system, force) = (problem.system, problem.force);
+    let mut branches = vec![connected_entry(problem, sweep_result, x_max, x_max_freq_hz, refined)];
+    if system.mounts.len() != 2 {
+        return (branches, Vec::new(), vec![NO_ISOLATED_SEARCH.to_string()], Vec::new());
+    }
+    match super::isolated::search_two_mounts(system, (force, settings), sweep_result, x_max) {
+        Ok(search) => {
+            let level = crate::solve::two_mounts::TwoMountLevel::new(system, 1.0);
+            let amplitudes = |f: f64, x: f64| level.as_ref().and_then(|l| l.mount_amplitudes(f, x));
+            for b in &search.isolated {
+                branches.push(isolated_entry(system, force, b, &amplitudes));
+            }
+            let note = format!(
+                "isolated branches searched on the two-mount level set: a {} x {} grid of (frequency, X of the target mount), the other mount's X solved at each node (unique at every node), each loop traced by continuation",
+                search.grid[0], search.grid[1]
+            );
+            let isolated_notes = search
+                .notes
+                .iter()
+                .map(|n| format!("level-set loop at {:.3} Hz, X = {:.4} mm p-p: {}", n.freq_hz, n.x_pp_mm, n.text))
+                .collect();
+            (branches, search.isolated, vec![note], isolated_notes)
+        }
+        Err(why) => (branches, Vec::new(), vec![format!("isolated branches were not searched: {why}")], Vec::new()),
+    }
+}
+
 /// The single-mount checks: the level set at the case's force, its agreement with the connected
 /// branch, and its isolated branches (traced by continuation).
 fn level_set_side(
@@ -266,8 +302,9 @@ fn level_set_side(
         .map(|n| format!("level-set loop at {:.3} Hz, X = {:.4} mm p-p: {}", n.freq_hz, n.x_pp_mm, n.text))
         .collect();
     let mut branches = vec![connected_entry(problem, sweep_result, x_max, x_max_freq_hz, refined)];
+    let every_mount_at = |_: f64, x: f64| Some(vec![x; system.mounts.len().max(1)]);
     for b in &isolated {
-        branches.push(isolated_entry(system, force, b));
+        branches.push(isolated_entry(system, force, b, &every_mount_at));
     }
     (branches, agreement, isolated, isolated_notes)
 }
@@ -335,7 +372,12 @@ fn connected_entry(
 }
 
 /// An isolated branch at `force`: the level set's, traced by continuation where that closed.
-fn isolated_entry(system: &System, force: f64, b: &IsolatedBranch) -> BranchEntry {
+fn isolated_entry(
+    system: &System,
+    force: f64,
+    b: &IsolatedBranch,
+    amplitudes: &dyn Fn(f64, f64) -> Option<Vec<f64>>,
+) -> BranchEntry {
     BranchEntry {
         connected: false,
         method: b.method,
@@ -360,7 +402,10 @@ fn isolated_entry(system: &System, force: f64, b: &IsolatedBranch) -> BranchEntr
                     .responses
                     .iter()
                     .map(|r| {
-                        (r.name.clone(), crate::solve::levelset::response_amplitude_pp(system, &r.selector, force, p))
+                        let frozen = amplitudes(p.freq_hz, p.x_pp_m)
+                            .map(|xs| crate::solve::linear::Frozen::at_amplitudes(system, &xs));
+                        let h = frozen.and_then(|fz| fz.receptance(&r.selector, crate::solve::continuation::TWO_PI * p.freq_hz));
+                        (r.name.clone(), h.map_or(f64::NAN, |h| 2.0 * force * h.norm()))
                     })
                     .collect();
                 point_map(p.freq_hz, p.x_pp_m, &r)

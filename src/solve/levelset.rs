@@ -128,19 +128,42 @@ impl LevelGrid {
         LevelGrid { freqs_hz, xs_pp_m, g }
     }
 
+    /// A grid of any level function `G(w, X)` (several mounts: the target mount's `X`, the
+    /// others' solved for at each node), on `settings`' frequencies and amplitudes up to
+    /// `x_hi_pp_m`; the rows in parallel.
+    pub fn from_level(settings: &GridSettings, x_hi_pp_m: f64, level: &(dyn Fn(f64, f64) -> f64 + Sync)) -> LevelGrid {
+        let (f_lo, f_hi) = (settings.freq_from_hz.min(settings.freq_to_hz), settings.freq_from_hz.max(settings.freq_to_hz));
+        let x_lo = settings.x_from_pp_m.min(0.5 * x_hi_pp_m);
+        let nx = settings.x_count.max(2);
+        let freqs_hz = grid_frequencies(f_lo, f_hi, settings.freq_count.max(2));
+        let xs_pp_m: Vec<f64> = (0..nx).map(|j| x_lo * (x_hi_pp_m / x_lo).powf(j as f64 / (nx - 1) as f64)).collect();
+        use rayon::prelude::*;
+        let g = freqs_hz
+            .par_iter()
+            .flat_map_iter(|&f| xs_pp_m.iter().map(move |&x| level(TWO_PI * f, x)).collect::<Vec<_>>())
+            .collect();
+        LevelGrid { freqs_hz, xs_pp_m, g }
+    }
+
     fn at(&self, i: usize, j: usize) -> f64 {
         self.g[i * self.xs_pp_m.len() + j]
     }
 
     /// All branches of `G = force` on the grid.
     pub fn branches(&self, system: &System, force: f64) -> Vec<LevelBranch> {
+        self.branches_with(&|w, x| level_function(system, w, x), force)
+    }
+
+    /// [`branches`](Self::branches) of any level function `G(w, X)` (N 0-p at `w` rad/s and
+    /// `X` m p-p): the one the grid was filled with.
+    pub fn branches_with(&self, level: &dyn Fn(f64, f64) -> f64, force: f64) -> Vec<LevelBranch> {
         let nx = self.xs_pp_m.len();
         let (segments, adjacency) = self.crossing_segments(force);
         let chains = chain_segments(&segments, &adjacency);
         // Place every vertex exactly on its edge.
         let mut cache: HashMap<usize, LevelPoint> = HashMap::new();
         let mut vertex =
-            |e: usize| -> LevelPoint { cache.entry(e).or_insert_with(|| self.edge_point(system, force, e)).clone() };
+            |e: usize| -> LevelPoint { cache.entry(e).or_insert_with(|| self.edge_point(level, force, e)).clone() };
         let on_x_top = |e: usize| e % 2 == 1 && (e / 2) % nx == nx - 2 || e % 2 == 0 && (e / 2) % nx == nx - 1;
         let mut out: Vec<LevelBranch> = chains
             .into_iter()
@@ -206,7 +229,7 @@ impl LevelGrid {
     }
 
     /// The point of `G = force` on edge `e`, found on the edge from its nodes' values.
-    fn edge_point(&self, system: &System, force: f64, e: usize) -> LevelPoint {
+    fn edge_point(&self, level: &dyn Fn(f64, f64) -> f64, force: f64, e: usize) -> LevelPoint {
         let nx = self.xs_pp_m.len();
         let node = e / 2;
         let (i, j) = (node / nx, node % nx);
@@ -220,7 +243,7 @@ impl LevelGrid {
         let g = |t: f64| {
             let f = f_a + (f_b - f_a) * t;
             let x = x_a * (x_b / x_a).powf(t);
-            (level_function(system, TWO_PI * f, x) / force).ln()
+            (level(TWO_PI * f, x) / force).ln()
         };
         let (ga, gb) = if e % 2 == 0 { (self.at(i, j), self.at(i + 1, j)) } else { (self.at(i, j), self.at(i, j + 1)) };
         let t = root_with_ends(&g, 0.0, 1.0, (ga / force).ln(), (gb / force).ln());

@@ -13,7 +13,9 @@ pub struct Frozen<'a> {
     pub a: Vec<Vec<f64>>,
 }
 
-const STACK_DIM: usize = 4;
+/// Systems up to this size are solved on the stack (a body with pitch, a second body and two
+/// mounts make 5 unknowns).
+const STACK_DIM: usize = 8;
 
 impl<'a> Frozen<'a> {
     pub fn new(system: &'a System, x_pp_m: f64) -> Self {

@@ -8,3 +8,4 @@ pub mod hbm;
 pub mod levelset;
 pub mod linear;
 pub mod stability;
+pub mod two_mounts;

@@ -605,10 +605,23 @@ pub fn trace_isolated(
     freq_hz: f64,
     x_pp_m: f64,
 ) -> Result<Sweep, ContinuationError> {
+    trace_isolated_from(problem, settings, freq_hz, &vec![x_pp_m; problem.system.mounts.len().max(1)])
+}
+
+/// [`trace_isolated`] from the linear response with each mount frozen at its own amplitude
+/// (`x_pp_m[i]` for mount `i`: a point of a two-mount level set).
+pub fn trace_isolated_from(
+    problem: &HbmProblem,
+    settings: &ContinuationSettings,
+    freq_hz: f64,
+    x_pp_m: &[f64],
+) -> Result<Sweep, ContinuationError> {
     let w = TWO_PI * freq_hz;
     let band = (TWO_PI * settings.freq_from_hz, TWO_PI * settings.freq_to_hz);
     let no_start = |why: &str| ContinuationError::NoStart { freq_hz, force_n: problem.force, why: why.into() };
-    let z = unit_response(problem.system, w, x_pp_m).ok_or_else(|| no_start("the linear system is singular"))?;
+    let z = crate::solve::linear::Frozen::at_amplitudes(problem.system, x_pp_m)
+        .unit_response(w)
+        .ok_or_else(|| no_start("the linear system is singular"))?;
     let zf: Vec<_> = z.iter().map(|v| v * problem.force).collect();
     let guess = problem.state_from_complex(&zf);
     let tracer = Tracer::new(problem, Tracer::scales_for(problem, &guess, w, band), settings.clone());

@@ -1,0 +1,136 @@
+//! The fixed-amplitude level set of a model with two mounts. With both mounts frozen at
+//! `(X_t, X_o)` the system is linear, and its response gives the two amplitudes in the ratio of
+//! their receptances whatever the force: `X_o |H_t| = X_t |H_o|`. At each frequency and target
+//! amplitude `X_t` that fixes the other mount's `X_o` (found on a scan of its amplitudes and
+//! refined), and the force is again a function of one amplitude, `G(w, X_t) = X_t / (2 |H_t|)`,
+//! which the level-set grid contours as for one mount. The search is sound (to the grid's
+//! resolution) where `X_o` is unique; where a node has several consistent `X_o` (several
+//! sheets), the caller is told and should not claim a search.
+
+use crate::model::system::System;
+use crate::solve::levelset::root_with_ends;
+use crate::solve::linear::Frozen;
+use std::sync::Mutex;
+
+/// The other mount's amplitudes scanned per node, log-spaced.
+const SCAN_POINTS: usize = 28;
+
+/// The level function of a two-mount model, target mount `target` (its `X` is the level set's).
+pub struct TwoMountLevel<'a> {
+    system: &'a System,
+    target: usize,
+    other: usize,
+    scan_pp_m: Vec<f64>,
+    /// The lowest node (frequency, then X) with several consistent amplitudes of the other mount.
+    several: Mutex<Option<(f64, f64)>>,
+}
+
+impl<'a> TwoMountLevel<'a> {
+    /// `None` unless the system has exactly two mounts. The other mount's amplitude is looked
+    /// for in `[1e-7, x_hi_pp_m]` m p-p, lowered to where its own fit turns non-physical.
+    pub fn new(system: &'a System, x_hi_pp_m: f64) -> Option<Self> {
+        if system.mounts.len() != 2 {
+            return None;
+        }
+        let target = system.target_mount();
+        let other = 1 - target;
+        let limit = system
+            .constraints
+            .iter()
+            .filter(|c| c.mount == other)
+            .filter_map(|c| c.poly.first_nonpositive(0.0, x_hi_pp_m))
+            .fold(x_hi_pp_m, f64::min);
+        // A little beyond the other mount's limit: where both mounts reach theirs together
+        // (identical mounts), the consistent amplitude sits at the scan's end.
+        let (lo, hi) = (1e-7_f64, limit * 1.001);
+        let scan_pp_m = (0..SCAN_POINTS).map(|k| lo * (hi / lo).powf(k as f64 / (SCAN_POINTS - 1) as f64)).collect();
+        Some(TwoMountLevel { system, target, other, scan_pp_m, several: Mutex::new(None) })
+    }
+
+    fn amplitudes(&self, x_t: f64, x_o: f64) -> Vec<f64> {
+        let mut xs = vec![0.0; 2];
+        xs[self.target] = x_t;
+        xs[self.other] = x_o;
+        xs
+    }
+
+    /// `ln(X_o |H_t| / (X_t |H_o|))` at `(w, X_t, X_o)` (zero where consistent), and `|H_t|`.
+    fn ratio(&self, w: f64, x_t: f64, x_o: f64) -> Option<(f64, f64)> {
+        let frozen = Frozen::at_amplitudes(self.system, &self.amplitudes(x_t, x_o));
+        let h_t = frozen.receptance(&self.system.mounts[self.target].selector, w)?.norm();
+        let h_o = frozen.receptance(&self.system.mounts[self.other].selector, w)?.norm();
+        let r = (x_o * h_t / (x_t * h_o)).ln();
+        r.is_finite().then_some((r, h_t))
+    }
+
+    /// The other mount's amplitude consistent with `X_t` at `w`, where there is exactly one in
+    /// the scanned range (several: noted, and the nearest to `X_t` in `ln X` returned).
+    pub fn other_amplitude(&self, w: f64, x_t: f64) -> Option<f64> {
+        let values: Vec<Option<f64>> = self.scan_pp_m.iter().map(|&x| self.ratio(w, x_t, x).map(|r| r.0)).collect();
+        let mut roots = Vec::new();
+        for k in 1..self.scan_pp_m.len() {
+            let (Some(a), Some(b)) = (values[k - 1], values[k]) else { continue };
+            if a == 0.0 {
+                roots.push(self.scan_pp_m[k - 1]);
+            } else if a.signum() != b.signum() && b != 0.0 {
+                let (la, lb) = (self.scan_pp_m[k - 1].ln(), self.scan_pp_m[k].ln());
+                let g = |l: f64| self.ratio(w, x_t, l.exp()).map_or(f64::NAN, |r| r.0);
+                roots.push(root_with_ends(&g, la, lb, a, b).exp());
+            }
+        }
+        if roots.len() > 1 {
+            // The lowest such node (by frequency, then X), whatever order the nodes run in.
+            let here = (w / std::f64::consts::TAU, x_t);
+            let mut several = self.several.lock().expect("not poisoned");
+            if several.is_none_or(|s| (here.0, here.1) < (s.0, s.1)) {
+                *several = Some(here);
+            }
+        }
+        roots.into_iter().min_by(|a, b| (a / x_t).ln().abs().total_cmp(&(b / x_t).ln().abs()))
+    }
+
+    /// `G(w, X_t)`, N 0-p: the force at which the target mount has `X_t` at `w`; infinite where
+    /// no amplitude of the other mount is consistent.
+    pub fn level(&self, w: f64, x_t: f64) -> f64 {
+        self.other_amplitude(w, x_t)
+            .and_then(|x_o| self.ratio(w, x_t, x_o))
+            .map_or(f64::INFINITY, |(_, h_t)| if h_t > 0.0 { 0.5 * x_t / h_t } else { f64::INFINITY })
+    }
+
+    /// Both mounts' amplitudes at a point of the level set (for a continuation start there).
+    pub fn mount_amplitudes(&self, freq_hz: f64, x_t: f64) -> Option<Vec<f64>> {
+        let x_o = self.other_amplitude(std::f64::consts::TAU * freq_hz, x_t)?;
+        Some(self.amplitudes(x_t, x_o))
+    }
+
+    /// Where (Hz, target X m p-p) a node had several consistent amplitudes of the other mount:
+    /// the search is not sound there.
+    pub fn several_roots(&self) -> Option<(f64, f64)> {
+        *self.several.lock().expect("not poisoned")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::file::ModelFile;
+    use crate::solve::linear::level_function;
+
+    /// Two identical mounts in parallel: the other mount's X is the target's, and the level is
+    /// the one of every mount frozen at X.
+    #[test]
+    fn identical_parallel_mounts_share_their_amplitude() {
+        let table = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/inertia_track.toml")).unwrap();
+        let text = "name = \"two\"\n[[body]]\nname = \"engine\"\nmass_kg = 240.0\n[[mount]]\nname = \"l\"\nbetween = [\"engine\", \"ground\"]\ntable = \"t\"\norder = 3\n[[mount]]\nname = \"r\"\nbetween = [\"engine\", \"ground\"]\ntable = \"t\"\norder = 3\n[[force]]\non = \"engine\"\namplitude_n = 1.0\n";
+        let model = ModelFile::from_toml_str(text, "two").unwrap().build("two", None, &|_| Ok((table.clone(), "t".into()))).unwrap();
+        let level = TwoMountLevel::new(&model.system, 8e-3).unwrap();
+        for (f, x) in [(5.0, 1e-3), (8.2, 2e-3), (24.0, 3e-4), (40.0, 1e-5)] {
+            let w = std::f64::consts::TAU * f;
+            let x_o = level.other_amplitude(w, x).unwrap();
+            assert!((x_o / x - 1.0).abs() < 1e-10, "{f} Hz: {x_o} vs {x}");
+            let (g, g_all) = (level.level(w, x), level_function(&model.system, w, x));
+            assert!((g / g_all - 1.0).abs() < 1e-9, "{f} Hz: {g} vs {g_all}");
+        }
+        assert!(level.several_roots().is_none());
+    }
+}
