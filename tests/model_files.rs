@@ -286,7 +286,12 @@ fn the_model_scenarios_run_and_check_every_curve() {
             assert!(c["max_relative_x_difference"].as_f64().unwrap() < 1e-9, "{id}: {c}");
         }
         let md = std::fs::read_to_string(out_dir.join(format!("{id}.md"))).unwrap();
-        assert_eq!(md.contains("not searched (several mounts)"), id != "quarter_car_tyre", "{id}");
+        // One mount: the level set; two: the two-mount level set, sound for the engine on two
+        // mounts; the powertrain's rear mount has several consistent amplitudes somewhere.
+        assert_eq!(md.contains("not searched (several mounts)"), id == "powertrain_bounce_pitch", "{id}");
+        if id == "engine_two_mounts" {
+            assert!(md.contains("searched on the two-mount level set") && md.contains("max 4.0153 mm"), "{md}");
+        }
     }
     std::fs::remove_dir_all(&out_dir).ok();
 }

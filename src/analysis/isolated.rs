@@ -10,7 +10,7 @@ use super::IsolatedBranch;
 use crate::model::system::System;
 use crate::solve::continuation::{local_maxima, trace_isolated_from, ContinuationSettings, StopReason, Sweep};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::{BranchKind, LevelPoint};
+use crate::solve::levelset::{BranchKind, GridSettings, LevelGrid, LevelPoint};
 use crate::solve::two_mounts::TwoMountLevel;
 
 /// Two points lie on one branch when closer than this in frequency (Hz) and in `ln X`.
@@ -164,25 +164,17 @@ pub struct TwoMountSearch {
     pub grid: [usize; 2],
 }
 
-/// Searches a two-mount model for isolated branches at `force`; `Err` with the reason where the
-/// search would not be sound (not two mounts, or a node where the other mount has several
-/// consistent amplitudes).
-pub fn search_two_mounts(
+/// The two-mount level set of a model over a band (force-independent: one serves every
+/// level), or why a search on it would not be sound (not two mounts, or a node where the other
+/// mount has several consistent amplitudes).
+pub fn two_mount_level_set(
     system: &System,
-    (force, settings): (f64, &ContinuationSettings),
-    connected: &Sweep,
-    x_max_pp_m: f64,
-) -> Result<TwoMountSearch, String> {
-    use crate::solve::levelset::{GridSettings, LevelGrid};
-    let top = system.amplitude_limit(8e-3).map_or(8e-3, |(limit, _)| limit * (1.0 - 1e-9)).max(2.0 * x_max_pp_m.min(4e-3));
+    settings: &ContinuationSettings,
+) -> Result<(TwoMountLevel, LevelGrid), String> {
+    let top = system.amplitude_limit(8e-3).map_or(8e-3, |(limit, _)| limit * (1.0 - 1e-9));
     let level = TwoMountLevel::new(system, 2.0 * top).ok_or("the search is made for models with two mounts")?;
-    let gs = GridSettings {
-        freq_from_hz: settings.freq_from_hz,
-        freq_to_hz: settings.freq_to_hz,
-        ..Default::default()
-    };
-    let g = |w: f64, x: f64| level.level(w, x);
-    let grid = LevelGrid::from_level(&gs, top, &g);
+    let gs = GridSettings { freq_from_hz: settings.freq_from_hz, freq_to_hz: settings.freq_to_hz, ..Default::default() };
+    let grid = LevelGrid::from_level(&gs, top, &|w, x| level.level(w, x));
     if let Some((f, x)) = level.several_roots() {
         let other = &system.mounts[1 - system.target_mount()].name;
         return Err(format!(
@@ -190,8 +182,20 @@ pub fn search_two_mounts(
             x * 1e3
         ));
     }
+    Ok((level, grid))
+}
+
+/// Searches a two-mount model for isolated branches at `force` on its level set `(level, grid)`
+/// (from [`two_mount_level_set`]).
+pub fn search_two_mounts(
+    system: &System,
+    (force, settings): (f64, &ContinuationSettings),
+    (level, grid): (&TwoMountLevel, &LevelGrid),
+    connected: &Sweep,
+    x_max_pp_m: f64,
+) -> TwoMountSearch {
     let mut isolated: Vec<IsolatedBranch> = grid
-        .branches_with(&g, force)
+        .branches_with(&|w, x| level.level(w, x), force)
         .into_iter()
         .filter(|b| b.kind != BranchKind::Connected && b.points.len() >= 3)
         .map(|b| {
@@ -201,5 +205,5 @@ pub fn search_two_mounts(
         .collect();
     let start = |f: f64, x: f64| level.mount_amplitudes(f, x);
     let notes = validate_isolated_branches_from(system, (force, settings), connected, &mut isolated, &start);
-    Ok(TwoMountSearch { isolated, notes, grid: [grid.freqs_hz.len(), grid.xs_pp_m.len()] })
+    TwoMountSearch { isolated, notes, grid: [grid.freqs_hz.len(), grid.xs_pp_m.len()] }
 }

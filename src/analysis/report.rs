@@ -246,10 +246,11 @@ fn two_mount_side(
     if system.mounts.len() != 2 {
         return (branches, Vec::new(), vec![NO_ISOLATED_SEARCH.to_string()], Vec::new());
     }
-    match super::isolated::search_two_mounts(system, (force, settings), sweep_result, x_max) {
-        Ok(search) => {
-            let level = crate::solve::two_mounts::TwoMountLevel::new(system, 1.0);
-            let amplitudes = |f: f64, x: f64| level.as_ref().and_then(|l| l.mount_amplitudes(f, x));
+    match super::isolated::two_mount_level_set(system, settings) {
+        Ok((level, grid)) => {
+            let search =
+                super::isolated::search_two_mounts(system, (force, settings), (&level, &grid), sweep_result, x_max);
+            let amplitudes = |f: f64, x: f64| level.mount_amplitudes(f, x);
             for b in &search.isolated {
                 branches.push(isolated_entry(system, force, b, &amplitudes));
             }

@@ -17,6 +17,7 @@ use crate::model::system::{quarter_vehicle, ForceOn, System, SystemKind};
 use crate::model::table::{paper_table, MountKind, MountTable};
 use crate::solve::continuation::{sweep, ContinuationSettings, Observer, StepRecord, Sweep};
 use crate::solve::hbm::HbmProblem;
+use crate::solve::two_mounts::TwoMountLevel;
 use crate::solve::levelset::{BranchKind, GridSettings, LevelBranch, LevelGrid, LevelPoint};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -75,6 +76,8 @@ pub struct Solution {
 pub struct Workspace {
     models: HashMap<String, Arc<Model>>,
     grids: HashMap<String, Arc<LevelGrid>>,
+    /// Two-mount models: their level set over a band, or why a search on it is not sound.
+    two_mount_sets: HashMap<String, Arc<TwoMountSet>>,
     solutions: HashMap<String, Arc<Result<Solution, AnalysisError>>>,
     isolated: HashMap<String, Arc<IsolatedSearch>>,
     /// Cases being solved in the background, each delivering its steps as they happen and then
@@ -149,16 +152,21 @@ fn solve_case(
 fn check_case(
     system: &System,
     settings: &ContinuationSettings,
-    grid: &LevelGrid,
+    (grid, two_mounts): (&LevelGrid, Option<&TwoMountSet>),
     sol: &mut Solution,
     with_isolated: bool,
 ) -> Option<IsolatedSearch> {
     let problem = HbmProblem::new(system, sol.force);
     if system.is_multi_mount() {
-        // No level set for several amplitudes: every mount frozen at its X_i checks the sweep.
+        // No level set G(w, X) = F of one amplitude: every mount frozen at its X_i checks the
+        // sweep; a two-mount model's own level set finds the isolated branches.
         let check = crate::analysis::frozen_mount_check(&problem, &sol.sweep);
         sol.agreement = Agreement::frozen_only(&check, sol.x_max_pp_m * 1e3);
-        return with_isolated.then(IsolatedSearch::default);
+        return with_isolated.then(|| {
+            let (search, connected) = isolated_of_mounts(system, settings, two_mounts, sol);
+            sol.level_set_connected = connected;
+            search
+        });
     }
     let (agreement, branches) =
         crate::analysis::check_against_level_set(&problem, &sol.sweep, grid, settings, sol.x_max_pp_m);
@@ -177,6 +185,45 @@ fn check_case(
 pub struct IsolatedSearch {
     pub branches: Vec<IsolatedBranch>,
     pub notes: Vec<BranchNote>,
+    /// Why there was no search (a model with several mounts where it would not be sound).
+    pub not_searched: Option<String>,
+}
+
+/// A two-mount model's level set over a band, or why a search on it would not be sound.
+pub type TwoMountSet = Result<(TwoMountLevel, LevelGrid), String>;
+
+/// The isolated-branch search of a model with several mounts: on its two-mount level set where
+/// it has two (and that is sound), else none, with the reason; with that level set's connected
+/// branch (for the level-set picture).
+fn isolated_of_mounts(
+    system: &System,
+    settings: &ContinuationSettings,
+    set: Option<&TwoMountSet>,
+    sol: &Solution,
+) -> (IsolatedSearch, Vec<crate::solve::levelset::LevelPoint>) {
+    match set {
+        Some(Ok((level, grid))) => {
+            let branches = grid.branches_with(&|w, x| level.level(w, x), sol.force);
+            let connected =
+                branches.iter().find(|b| b.kind == BranchKind::Connected).map(|c| c.points.clone()).unwrap_or_default();
+            let search = crate::analysis::isolated::search_two_mounts(
+                system,
+                (sol.force, settings),
+                (level, grid),
+                &sol.sweep,
+                sol.x_max_pp_m,
+            );
+            (IsolatedSearch { branches: search.isolated, notes: search.notes, not_searched: None }, connected)
+        }
+        Some(Err(why)) => (IsolatedSearch { not_searched: Some(why.clone()), ..Default::default() }, Vec::new()),
+        None => (
+            IsolatedSearch {
+                not_searched: Some(crate::analysis::report::NO_ISOLATED_SEARCH.to_string()),
+                ..Default::default()
+            },
+            Vec::new(),
+        ),
+    }
 }
 
 fn isolated_from(
@@ -187,7 +234,7 @@ fn isolated_from(
 ) -> IsolatedSearch {
     let mut iso = isolated_branches(system, sol.force, branches, sol.x_max_pp_m);
     let notes = validate_isolated_branches(system, sol.force, settings, &sol.sweep, &mut iso);
-    IsolatedSearch { branches: iso, notes }
+    IsolatedSearch { branches: iso, notes, not_searched: None }
 }
 
 /// The quarter vehicle a resolved model spec describes, on `mount` (a refitted sample's, say).
@@ -291,6 +338,15 @@ impl Workspace {
             .clone()
     }
 
+    /// A two-mount model's level set over the band (force-independent: every level shares it).
+    fn two_mount_set(&mut self, model: &Model, settings: &ContinuationSettings) -> Arc<TwoMountSet> {
+        let key = format!("{}|{}|{}", model.key, settings.freq_from_hz, settings.freq_to_hz);
+        self.two_mount_sets
+            .entry(key)
+            .or_insert_with(|| Arc::new(crate::analysis::isolated::two_mount_level_set(&model.system, settings)))
+            .clone()
+    }
+
     /// Starts solving the cases not solved yet, in parallel and in the background (with their
     /// isolated branches if `with_isolated`); [`Workspace::solve`] takes each as it is needed,
     /// so a panel's curves go out one by one while the later ones are still being computed.
@@ -313,6 +369,7 @@ impl Workspace {
             return;
         }
         let grid = self.grid(model, settings);
+        let two_mounts = (with_isolated && model.system.mounts.len() == 2).then(|| self.two_mount_set(model, settings));
         let mut jobs = Vec::new();
         for (l, k) in missing {
             let (tx, rx) = channel();
@@ -325,7 +382,8 @@ impl Workspace {
                 let mut forward = Forward { tx: tx.clone(), cancel: cancel.clone() };
                 let mut r = solve_case(&model.system, &settings, l, target_is_force, &mut forward);
                 let iso = r.as_mut().ok().and_then(|sol| {
-                    let iso = check_case(&model.system, &settings, &grid, sol, with_isolated)?;
+                    let sets = (grid.as_ref(), two_mounts.as_deref());
+                    let iso = check_case(&model.system, &settings, sets, sol, with_isolated)?;
                     Some((isolated_key(&model, &settings, sol.force), iso))
                 });
                 let _ = tx.send(Message::Done(Box::new((r, iso))));
@@ -381,7 +439,10 @@ impl Workspace {
             return v.clone();
         }
         if model.system.is_multi_mount() {
-            return Arc::new(IsolatedSearch::default());
+            let set = (model.system.mounts.len() == 2).then(|| self.two_mount_set(model, settings));
+            let v = Arc::new(isolated_of_mounts(&model.system, settings, set.as_deref(), sol).0);
+            self.isolated.insert(key, v.clone());
+            return v;
         }
         let grid = self.grid(model, settings);
         let iso = isolated_from(&model.system, settings, &grid.branches(&model.system, sol.force), sol);

@@ -16,8 +16,8 @@ use std::sync::Mutex;
 const SCAN_POINTS: usize = 28;
 
 /// The level function of a two-mount model, target mount `target` (its `X` is the level set's).
-pub struct TwoMountLevel<'a> {
-    system: &'a System,
+pub struct TwoMountLevel {
+    system: System,
     target: usize,
     other: usize,
     scan_pp_m: Vec<f64>,
@@ -25,10 +25,10 @@ pub struct TwoMountLevel<'a> {
     several: Mutex<Option<(f64, f64)>>,
 }
 
-impl<'a> TwoMountLevel<'a> {
+impl TwoMountLevel {
     /// `None` unless the system has exactly two mounts. The other mount's amplitude is looked
     /// for in `[1e-7, x_hi_pp_m]` m p-p, lowered to where its own fit turns non-physical.
-    pub fn new(system: &'a System, x_hi_pp_m: f64) -> Option<Self> {
+    pub fn new(system: &System, x_hi_pp_m: f64) -> Option<Self> {
         if system.mounts.len() != 2 {
             return None;
         }
@@ -44,7 +44,7 @@ impl<'a> TwoMountLevel<'a> {
         // (identical mounts), the consistent amplitude sits at the scan's end.
         let (lo, hi) = (1e-7_f64, limit * 1.001);
         let scan_pp_m = (0..SCAN_POINTS).map(|k| lo * (hi / lo).powf(k as f64 / (SCAN_POINTS - 1) as f64)).collect();
-        Some(TwoMountLevel { system, target, other, scan_pp_m, several: Mutex::new(None) })
+        Some(TwoMountLevel { system: system.clone(), target, other, scan_pp_m, several: Mutex::new(None) })
     }
 
     fn amplitudes(&self, x_t: f64, x_o: f64) -> Vec<f64> {
@@ -56,7 +56,7 @@ impl<'a> TwoMountLevel<'a> {
 
     /// `ln(X_o |H_t| / (X_t |H_o|))` at `(w, X_t, X_o)` (zero where consistent), and `|H_t|`.
     fn ratio(&self, w: f64, x_t: f64, x_o: f64) -> Option<(f64, f64)> {
-        let frozen = Frozen::at_amplitudes(self.system, &self.amplitudes(x_t, x_o));
+        let frozen = Frozen::at_amplitudes(&self.system, &self.amplitudes(x_t, x_o));
         let h_t = frozen.receptance(&self.system.mounts[self.target].selector, w)?.norm();
         let h_o = frozen.receptance(&self.system.mounts[self.other].selector, w)?.norm();
         let r = (x_o * h_t / (x_t * h_o)).ln();

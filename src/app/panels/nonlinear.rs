@@ -34,6 +34,8 @@ struct Levels {
     out: PanelOutput,
     /// The uncertainty bands' numbers, after the panel's table.
     band_notes: String,
+    /// Whether the warning that isolated branches were not searched was given.
+    not_searched_said: bool,
 }
 
 pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
@@ -55,15 +57,22 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         (cx.spec.x_max_pp_mm.clone(), false)
     };
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
-    let with_isolated = (cx.spec.isolated || cx.scenario.level_set) && !system.is_multi_mount();
+    // Two mounts: their own level set; more: no search (the note says so).
+    let with_isolated = (cx.spec.isolated || cx.scenario.level_set) && system.mounts.len() <= 2;
     cx.workspace.prefetch(&model, &cx.settings, &levels, is_force, with_isolated);
     let mut out = PanelOutput::default();
     let _ = writeln!(out.markdown, "System: {}; response {}.\n", system.name, response_label(&response));
-    if system.is_multi_mount() {
+    if system.mounts.len() > 2 {
         let _ = writeln!(
             out.markdown,
             "{}; X_max is mount `{}`'s.\n",
             crate::analysis::report::NO_ISOLATED_SEARCH,
+            system.mounts[system.target_mount()].name
+        );
+    } else if system.is_multi_mount() {
+        let _ = writeln!(
+            out.markdown,
+            "X_max is mount `{}`'s. Isolated branches are searched on the two-mount level set: at each (frequency, X) of that mount the other mount's X is the one consistent with it (unique at every node, or the search is off and the notes say why), and each loop is traced by continuation; every point is checked with both mounts frozen at their X.\n",
             system.mounts[system.target_mount()].name
         );
     }
@@ -77,7 +86,7 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     };
     let builder = PanelBuilder::new(cx, freq_axis(cx.scenario), y, true);
     let mut st =
-        Levels { model, quantity, selector, modes, builder, rows: Vec::new(), picture, out, band_notes: String::new() };
+        Levels { model, quantity, selector, modes, builder, rows: Vec::new(), picture, out, band_notes: String::new(), not_searched_said: false };
     for (i, &level) in levels.iter().enumerate() {
         if cx.observer.cancelled() {
             break;
@@ -125,6 +134,13 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
         let w = format!("{context}: level-set loop at {:.3} Hz, X = {:.4} mm p-p: {}", n.freq_hz, n.x_pp_mm, n.text);
         cx.warn(&mut st.out, w);
     }
+    if let Some(why) = &isolated.not_searched {
+        if !st.not_searched_said {
+            cx.warn(&mut st.out, format!("{}: isolated branches were not searched: {why}", cx.title));
+            st.not_searched_said = true;
+        }
+    }
+    let not_searched = isolated.not_searched.is_some() || system.mounts.len() > 2;
     let isolated = &isolated.branches;
     let pts = sweep_curve(system, sol, &st.selector, st.quantity);
     let s = Series::new(format!("level_{level}"), lab.clone(), SeriesRole::Nonlinear, i, monotone_pieces(&pts));
@@ -158,7 +174,7 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
         push_band(cx, st, (i, &lab), sol, samples)?;
     }
     let agreement = cx.check(&mut st.out, context, sol);
-    record_level(st, i, &lab, sol, &maxima, isolated);
+    record_level(st, i, &lab, (sol, not_searched), &maxima, isolated);
     if let Some(Value::Object(row)) = st.rows.last_mut() {
         row.insert("agreement".into(), agreement);
         row.insert("x_max_refined".into(), json!(sol.x_max_refined));
@@ -222,7 +238,14 @@ fn push_maxima(
 }
 
 /// The level's markdown row, JSON row and level-set entry.
-fn record_level(st: &mut Levels, i: usize, lab: &str, sol: &Solution, maxima: &[Maximum], isolated: &[IsolatedBranch]) {
+fn record_level(
+    st: &mut Levels,
+    i: usize,
+    lab: &str,
+    (sol, not_searched): (&Solution, bool),
+    maxima: &[Maximum],
+    isolated: &[IsolatedBranch],
+) {
     let modes = &st.modes;
     let mode_of = |f: f64| nearest_mode(f, modes);
     let peaks: Vec<String> = maxima
@@ -253,7 +276,7 @@ fn record_level(st: &mut Levels, i: usize, lab: &str, sol: &Solution, maxima: &[
         peaks.join("; "),
         sol.sweep.points.len(),
         sol.sweep.stop.describe(),
-        if st.model.system.is_multi_mount() {
+        if not_searched {
             "not searched (several mounts)".into()
         } else if iso_text.is_empty() {
             "none".into()
