@@ -10,7 +10,6 @@ use mountfrf::model::reference;
 use mountfrf::model::system::ForceOn;
 use mountfrf::solve::continuation::{sweep, ContinuationSettings, NoObserver};
 use mountfrf::solve::hbm::HbmProblem;
-use mountfrf::solve::levelset::BranchKind;
 use std::path::Path;
 
 #[test]
