@@ -205,5 +205,11 @@ pub fn search_two_mounts(
         .collect();
     let start = |f: f64, x: f64| level.mount_amplitudes(f, x);
     let notes = validate_isolated_branches_from(system, (force, settings), connected, &mut isolated, &start);
+    // Each point's other-mount amplitude, for the responses drawn and written along the branch
+    // (NaN where none is consistent: no response there).
+    for b in &mut isolated {
+        b.mount_x_pp_m =
+            b.points.iter().map(|p| start(p.freq_hz, p.x_pp_m).unwrap_or_else(|| vec![f64::NAN; 2])).collect();
+    }
     TwoMountSearch { isolated, notes, grid: [grid.freqs_hz.len(), grid.xs_pp_m.len()] }
 }

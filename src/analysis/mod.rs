@@ -358,6 +358,20 @@ pub struct IsolatedBranch {
     pub connected_x_max_pp_m: f64,
     /// The level set's own vertices of the branch (kept when `points` become the trace's).
     pub vertices: Vec<LevelPoint>,
+    /// Each point's amplitude of every mount (m p-p) where they differ (a two-mount level set);
+    /// empty: every mount at the point's `X`.
+    #[serde(skip)]
+    pub mount_x_pp_m: Vec<Vec<f64>>,
+}
+
+impl IsolatedBranch {
+    /// The receptance of `selector` at point `k` of `points`: the linear response with every
+    /// mount frozen at its amplitude there (m/N, complex).
+    pub fn receptance_at(&self, system: &System, k: usize, selector: &[f64]) -> Option<nalgebra::Complex<f64>> {
+        let p = &self.points[k];
+        let xs = self.mount_x_pp_m.get(k).cloned().unwrap_or_else(|| vec![p.x_pp_m; system.mounts.len().max(1)]);
+        crate::solve::linear::Frozen::at_amplitudes(system, &xs).receptance(selector, TWO_PI * p.freq_hz)
+    }
 }
 
 /// The largest relative disagreement of continuation and level set that a result may have and
@@ -671,6 +685,7 @@ pub(crate) fn isolated_branch_of(system: &System, b: &LevelBranch, top: &LevelPo
         turning_points: Vec::new(),
         connected_x_max_pp_m: x_max_pp_m,
         vertices: b.points.clone(),
+        mount_x_pp_m: Vec::new(),
     }
 }
 

@@ -250,9 +250,8 @@ fn two_mount_side(
         Ok((level, grid)) => {
             let search =
                 super::isolated::search_two_mounts(system, (force, settings), (&level, &grid), sweep_result, x_max);
-            let amplitudes = |f: f64, x: f64| level.mount_amplitudes(f, x);
             for b in &search.isolated {
-                branches.push(isolated_entry(system, force, b, &amplitudes));
+                branches.push(isolated_entry(system, force, b));
             }
             let note = format!(
                 "isolated branches searched on the two-mount level set: a {} x {} grid of (frequency, X of the target mount), the other mount's X solved at each node (unique at every node), each loop traced by continuation",
@@ -303,9 +302,8 @@ fn level_set_side(
         .map(|n| format!("level-set loop at {:.3} Hz, X = {:.4} mm p-p: {}", n.freq_hz, n.x_pp_mm, n.text))
         .collect();
     let mut branches = vec![connected_entry(problem, sweep_result, x_max, x_max_freq_hz, refined)];
-    let every_mount_at = |_: f64, x: f64| Some(vec![x; system.mounts.len().max(1)]);
     for b in &isolated {
-        branches.push(isolated_entry(system, force, b, &every_mount_at));
+        branches.push(isolated_entry(system, force, b));
     }
     (branches, agreement, isolated, isolated_notes)
 }
@@ -373,12 +371,7 @@ fn connected_entry(
 }
 
 /// An isolated branch at `force`: the level set's, traced by continuation where that closed.
-fn isolated_entry(
-    system: &System,
-    force: f64,
-    b: &IsolatedBranch,
-    amplitudes: &dyn Fn(f64, f64) -> Option<Vec<f64>>,
-) -> BranchEntry {
+fn isolated_entry(system: &System, force: f64, b: &IsolatedBranch) -> BranchEntry {
     BranchEntry {
         connected: false,
         method: b.method,
@@ -398,14 +391,13 @@ fn isolated_entry(
         points: b
             .points
             .iter()
-            .map(|p| {
+            .enumerate()
+            .map(|(k, p)| {
                 let r: Vec<(String, f64)> = system
                     .responses
                     .iter()
                     .map(|r| {
-                        let frozen = amplitudes(p.freq_hz, p.x_pp_m)
-                            .map(|xs| crate::solve::linear::Frozen::at_amplitudes(system, &xs));
-                        let h = frozen.and_then(|fz| fz.receptance(&r.selector, crate::solve::continuation::TWO_PI * p.freq_hz));
+                        let h = b.receptance_at(system, k, &r.selector);
                         (r.name.clone(), h.map_or(f64::NAN, |h| 2.0 * force * h.norm()))
                     })
                     .collect();

@@ -14,9 +14,8 @@ use crate::app::model_file::SampledMounts;
 use crate::app::FigureError;
 use crate::model::table::MountTable;
 use crate::figure::{monotone_pieces, LevelSetLevel, LevelSetPicture, LineStyle, Series, SeriesRole};
-use crate::solve::continuation::{local_maxima, Maximum, TWO_PI};
+use crate::solve::continuation::{local_maxima, Maximum};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::linear::receptance;
 use crate::solve::stability::{branch_stability, BranchStability};
 use serde_json::{json, Value};
 use std::fmt::Write as _;
@@ -197,12 +196,11 @@ fn push_isolated(
     let model = st.model.clone();
     let system = &model.system;
     for (k, iso) in isolated.iter().enumerate().filter(|(_, b)| !b.beyond_data_range) {
-        let ipts: Vec<[f64; 2]> = iso
-            .points
-            .iter()
-            .filter_map(|p| {
-                let z = receptance(system, &st.selector, TWO_PI * p.freq_hz, p.x_pp_m)?;
-                Some([p.freq_hz, response_value(st.quantity, z, sol.force)])
+        // Each point with every mount at its own amplitude there (two mounts: their level set's).
+        let ipts: Vec<[f64; 2]> = (0..iso.points.len())
+            .filter_map(|j| {
+                let z = iso.receptance_at(system, j, &st.selector)?;
+                Some([iso.points[j].freq_hz, response_value(st.quantity, z, sol.force)])
             })
             .collect();
         let flags = if iso.exceeds_x_max { " (exceeds X_max)" } else { "" };
