@@ -174,8 +174,14 @@ fn bad_cli_values_are_clear_errors() {
         // Negative numbers reach the flag's own check (not clap's "unexpected argument").
         (vec!["sweep", "--system", "a", "--x-max", "-1"], "--x-max -1: give a positive amplitude"),
         (vec!["sweep", "--system", "a", "--force", "-5"], "--force -5: give a positive force"),
-        (vec!["sweep", "--model", "data/models/engine_two_mounts.toml", "--force-scale", "-1"], "--force-scale -1: give a positive factor"),
-        (vec!["study", "--system", "a", "--force", "-5", "--vary", "m_e_kg=100,120"], "--force -5: give a positive force"),
+        (
+            vec!["sweep", "--model", "data/models/engine_two_mounts.toml", "--force-scale", "-1"],
+            "--force-scale -1: give a positive factor",
+        ),
+        (
+            vec!["study", "--system", "a", "--force", "-5", "--vary", "m_e_kg=100,120"],
+            "--force -5: give a positive force",
+        ),
         (vec!["sweep", "--system", "a", "--x-max", "1", "--from", "-3"], "--from -3"),
         (vec!["sweep", "--system", "a", "--force", "nan"], "--force"),
         (vec!["sweep", "--system", "a", "--x-max", "1", "--from", "0"], "--from"),

@@ -401,6 +401,9 @@ fn two_mount_models_are_searched_for_isolated_branches() {
     }
     let pt = models().join("powertrain_bounce_pitch.toml");
     let (stdout, _) = sweep(&["sweep", "--model", pt.to_str().unwrap(), "--x-max", "1"], "pt.json");
-    assert!(stdout.contains("not searched") && stdout.contains("several amplitudes") && stdout.contains("`rear`"), "{stdout}");
+    assert!(
+        stdout.contains("not searched") && stdout.contains("several amplitudes") && stdout.contains("`rear`"),
+        "{stdout}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -336,7 +336,18 @@ fn a_study_beyond_the_default_grid_checks_every_case() {
     let o = Command::new(env!("CARGO_BIN_EXE_mountfrf"))
         .args(["study", "--model"])
         .arg(root().join("data/models/rubber_mount_hardening.toml"))
-        .args(["--x-max", "10", "--vary", "body.mass.mass_kg=0.8,1.0,1.2", "--from", "5", "--to", "40", "--quiet", "--json"])
+        .args([
+            "--x-max",
+            "10",
+            "--vary",
+            "body.mass.mass_kg=0.8,1.0,1.2",
+            "--from",
+            "5",
+            "--to",
+            "40",
+            "--quiet",
+            "--json",
+        ])
         .arg(&json)
         .output()
         .unwrap();

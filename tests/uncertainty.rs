@@ -167,7 +167,8 @@ fn a_scenario_draws_the_band_and_refuses_it_where_it_means_nothing() {
 
 /// `mountfrf ARGS --json JSON`, which must succeed, and the JSON it wrote.
 fn sweep_json(args: &[&str], json: &std::path::Path) -> serde_json::Value {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mountfrf")).args(args).arg("--json").arg(json).output().unwrap();
+    let out =
+        std::process::Command::new(env!("CARGO_BIN_EXE_mountfrf")).args(args).arg("--json").arg(json).output().unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
 }
@@ -304,7 +305,19 @@ fn mounts_on_one_table_share_each_sample() {
     let run = sweep_json;
     let table = dir.join("est.toml");
     let a = run(
-        &["sweep", "--system", "a", "--table", table.to_str().unwrap(), "--force", "150", "--uncertainty", "10", "--seed", "7"],
+        &[
+            "sweep",
+            "--system",
+            "a",
+            "--table",
+            table.to_str().unwrap(),
+            "--force",
+            "150",
+            "--uncertainty",
+            "10",
+            "--seed",
+            "7",
+        ],
         &dir.join("a.json"),
     );
     let m = run(

@@ -173,7 +173,8 @@ pub fn two_mount_level_set(
 ) -> Result<(TwoMountLevel, LevelGrid), String> {
     let top = system.amplitude_limit(8e-3).map_or(8e-3, |(limit, _)| limit * (1.0 - 1e-9));
     let level = TwoMountLevel::new(system, 2.0 * top).ok_or("the search is made for models with two mounts")?;
-    let gs = GridSettings { freq_from_hz: settings.freq_from_hz, freq_to_hz: settings.freq_to_hz, ..Default::default() };
+    let gs =
+        GridSettings { freq_from_hz: settings.freq_from_hz, freq_to_hz: settings.freq_to_hz, ..Default::default() };
     let grid = LevelGrid::from_level(&gs, top, &|w, x| level.level(w, x));
     if let Some((f, x)) = level.several_roots() {
         let other = &system.mounts[1 - system.target_mount()].name;

@@ -439,7 +439,9 @@ impl Agreement {
             } else {
                 format!(" — OUTSIDE the tolerance {:.0e}", self.tolerance)
             },
-        ) + &self.refined_grid.map_or(String::new(), |[nf, nx]| format!(" (on a finer level-set grid, {nf} x {nx}: the first disagreed)"))
+        ) + &self
+            .refined_grid
+            .map_or(String::new(), |[nf, nx]| format!(" (on a finer level-set grid, {nf} x {nx}: the first disagreed)"))
     }
 }
 
@@ -579,9 +581,10 @@ pub fn compare_methods(
 /// tip between two grid amplitudes): the largest X along the curve within a few grid steps of
 /// the end, inside the sweep's band.
 fn end_peaks(system: &System, force: f64, b: &LevelBranch, s: &Sweep) -> Vec<LevelPoint> {
-    let (lo, hi) = s.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-        (lo.min(p.freq_hz()), hi.max(p.freq_hz()))
-    });
+    let (lo, hi) = s
+        .points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.freq_hz()), hi.max(p.freq_hz())));
     let ends = [b.points.first(), b.points.last()];
     ends.into_iter()
         .flatten()
@@ -600,7 +603,9 @@ fn end_peaks(system: &System, force: f64, b: &LevelBranch, s: &Sweep) -> Vec<Lev
                 .unwrap_or_else(|| end.clone());
             // The search along the curve ends close to the tip; Newton on the tip's equations
             // places it exactly.
-            refine_fold_tip(system, force, near.freq_hz, near.x_pp_m).filter(|r| inside(r) && r.x_pp_m >= near.x_pp_m).unwrap_or(near)
+            refine_fold_tip(system, force, near.freq_hz, near.x_pp_m)
+                .filter(|r| inside(r) && r.x_pp_m >= near.x_pp_m)
+                .unwrap_or(near)
         })
         .collect()
 }
@@ -668,7 +673,12 @@ pub fn isolated_branches(
 }
 
 /// A level-set branch as an isolated branch with its highest point `top` (not traced yet).
-pub(crate) fn isolated_branch_of(system: &System, b: &LevelBranch, top: &LevelPoint, x_max_pp_m: f64) -> IsolatedBranch {
+pub(crate) fn isolated_branch_of(
+    system: &System,
+    b: &LevelBranch,
+    top: &LevelPoint,
+    x_max_pp_m: f64,
+) -> IsolatedBranch {
     IsolatedBranch {
         kind: b.kind,
         points: b.points.clone(),
@@ -878,7 +888,12 @@ pub fn sweep_observed(
 /// top (a model whose mounts stay physical beyond the default 8 mm p-p): without it the level
 /// set would stop short of the continuation's maximum. `None` where `grid` reaches high enough
 /// (or stops where a constraint fails anyway).
-pub fn level_grid_taller(system: &System, settings: &ContinuationSettings, grid: &LevelGrid, x_max_pp_m: f64) -> Option<LevelGrid> {
+pub fn level_grid_taller(
+    system: &System,
+    settings: &ContinuationSettings,
+    grid: &LevelGrid,
+    x_max_pp_m: f64,
+) -> Option<LevelGrid> {
     let top = *grid.xs_pp_m.last()?;
     if x_max_pp_m <= top * (1.0 - 1e-9) {
         return None;

@@ -145,9 +145,9 @@ impl SampledMounts {
         }
         let built = build_beside(&self.file, &self.path, self.target.as_deref(), &tables).map_err(|e| e.to_string())?;
         let table_hi = |t: &MountTable| t.x_pp_mm.iter().cloned().fold(0.0, f64::max) * 1e-3;
-        let all_hi =
-            built.mounts.iter().filter_map(|m| m.model.as_ref()).map(|(_, t)| table_hi(t)).fold(0.0, f64::max);
-        let his: Vec<f64> = built.mounts.iter().map(|m| m.model.as_ref().map_or(all_hi, |(_, t)| table_hi(t))).collect();
+        let all_hi = built.mounts.iter().filter_map(|m| m.model.as_ref()).map(|(_, t)| table_hi(t)).fold(0.0, f64::max);
+        let his: Vec<f64> =
+            built.mounts.iter().map(|m| m.model.as_ref().map_or(all_hi, |(_, t)| table_hi(t))).collect();
         match built.system.violated_constraint_at(&his) {
             Some((p, _)) => Err(format!("{p} <= 0 within the data's amplitudes")),
             None => Ok(built.system),

@@ -7,8 +7,8 @@
 use super::scenario::{ModelSpec, Scenario};
 use super::FigureError;
 use crate::analysis::{
-    force_for_x_max_observed, isolated_branches, sweep_x_max_checked, validate_isolated_branches,
-    Agreement, AnalysisError, BranchNote, IsolatedBranch,
+    force_for_x_max_observed, isolated_branches, sweep_x_max_checked, validate_isolated_branches, Agreement,
+    AnalysisError, BranchNote, IsolatedBranch,
 };
 use crate::figure::RunObserver;
 use crate::model::file::FileMount;
@@ -17,8 +17,8 @@ use crate::model::system::{quarter_vehicle, ForceOn, System, SystemKind};
 use crate::model::table::{paper_table, MountKind, MountTable};
 use crate::solve::continuation::{sweep, ContinuationSettings, Observer, StepRecord, Sweep};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::two_mounts::TwoMountLevel;
 use crate::solve::levelset::{BranchKind, GridSettings, LevelBranch, LevelGrid, LevelPoint};
+use crate::solve::two_mounts::TwoMountLevel;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};

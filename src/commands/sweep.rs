@@ -290,7 +290,8 @@ fn print_summary(r: &CaseReport, elapsed: std::time::Duration) {
 fn print_maxima(r: &CaseReport) {
     // What the mode numbers below count: every mode of the system, excited or not (two
     // identical mounts in parallel bring a mode no force on the body excites).
-    let modes: Vec<String> = r.linear_modes_hz.iter().enumerate().map(|(k, f)| format!("{}: {f:.3} Hz", k + 1)).collect();
+    let modes: Vec<String> =
+        r.linear_modes_hz.iter().enumerate().map(|(k, f)| format!("{}: {f:.3} Hz", k + 1)).collect();
     outln!("  modes of the system frozen at the data's smallest amplitude: {}", modes.join(", "));
     outln!("  local maxima of X (mount amplitude):");
     for m in &r.maxima {

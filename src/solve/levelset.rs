@@ -132,7 +132,8 @@ impl LevelGrid {
     /// others' solved for at each node), on `settings`' frequencies and amplitudes up to
     /// `x_hi_pp_m`; the rows in parallel.
     pub fn from_level(settings: &GridSettings, x_hi_pp_m: f64, level: &(dyn Fn(f64, f64) -> f64 + Sync)) -> LevelGrid {
-        let (f_lo, f_hi) = (settings.freq_from_hz.min(settings.freq_to_hz), settings.freq_from_hz.max(settings.freq_to_hz));
+        let (f_lo, f_hi) =
+            (settings.freq_from_hz.min(settings.freq_to_hz), settings.freq_from_hz.max(settings.freq_to_hz));
         let x_lo = settings.x_from_pp_m.min(0.5 * x_hi_pp_m);
         let nx = settings.x_count.max(2);
         let freqs_hz = grid_frequencies(f_lo, f_hi, settings.freq_count.max(2));

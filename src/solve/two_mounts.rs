@@ -92,9 +92,13 @@ impl TwoMountLevel {
     /// `G(w, X_t)`, N 0-p: the force at which the target mount has `X_t` at `w`; infinite where
     /// no amplitude of the other mount is consistent.
     pub fn level(&self, w: f64, x_t: f64) -> f64 {
-        self.other_amplitude(w, x_t)
-            .and_then(|x_o| self.ratio(w, x_t, x_o))
-            .map_or(f64::INFINITY, |(_, h_t)| if h_t > 0.0 { 0.5 * x_t / h_t } else { f64::INFINITY })
+        self.other_amplitude(w, x_t).and_then(|x_o| self.ratio(w, x_t, x_o)).map_or(f64::INFINITY, |(_, h_t)| {
+            if h_t > 0.0 {
+                0.5 * x_t / h_t
+            } else {
+                f64::INFINITY
+            }
+        })
     }
 
     /// Both mounts' amplitudes at a point of the level set (for a continuation start there).
@@ -122,7 +126,10 @@ mod tests {
     fn identical_parallel_mounts_share_their_amplitude() {
         let table = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/inertia_track.toml")).unwrap();
         let text = "name = \"two\"\n[[body]]\nname = \"engine\"\nmass_kg = 240.0\n[[mount]]\nname = \"l\"\nbetween = [\"engine\", \"ground\"]\ntable = \"t\"\norder = 3\n[[mount]]\nname = \"r\"\nbetween = [\"engine\", \"ground\"]\ntable = \"t\"\norder = 3\n[[force]]\non = \"engine\"\namplitude_n = 1.0\n";
-        let model = ModelFile::from_toml_str(text, "two").unwrap().build("two", None, &|_| Ok((table.clone(), "t".into()))).unwrap();
+        let model = ModelFile::from_toml_str(text, "two")
+            .unwrap()
+            .build("two", None, &|_| Ok((table.clone(), "t".into())))
+            .unwrap();
         let level = TwoMountLevel::new(&model.system, 8e-3).unwrap();
         for (f, x) in [(5.0, 1e-3), (8.2, 2e-3), (24.0, 3e-4), (40.0, 1e-5)] {
             let w = std::f64::consts::TAU * f;

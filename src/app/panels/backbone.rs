@@ -59,7 +59,13 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         }
         all.push(entry);
     }
-    let unit = if angles.iter().all(|a| !a) { "mm" } else if angles.iter().all(|a| *a) { "mrad" } else { "mm or mrad" };
+    let unit = if angles.iter().all(|a| !a) {
+        "mm"
+    } else if angles.iter().all(|a| *a) {
+        "mrad"
+    } else {
+        "mm or mrad"
+    };
     out.markdown.insert_str(
         header_at,
         &format!("| backbone | points | frequency range (Hz) | fit | beta (1/{unit} 0-p, or 1/{unit}^2) | w_n (Hz) | r |\n|---|---|---|---|---|---|---|\n"),

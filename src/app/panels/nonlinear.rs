@@ -6,14 +6,14 @@ use super::{
     finite_range, force_letter, freq_axis, level_label, response_label, response_value, sweep_curve, y_axis,
     PanelBuilder, PanelContext, PanelOutput,
 };
+use crate::analysis::uncertainty::{bootstrap, bootstrap_tables, Bootstrap, UncertaintyReport};
 use crate::analysis::{linear_modes_hz, nearest_mode, AnalysisError, IsolatedBranch};
+use crate::app::model_file::SampledMounts;
 use crate::app::scenario::Quantity;
 use crate::app::workspace::{IsolatedSearch, Model, Solution};
-use crate::analysis::uncertainty::{bootstrap, bootstrap_tables, Bootstrap, UncertaintyReport};
-use crate::app::model_file::SampledMounts;
 use crate::app::FigureError;
-use crate::model::table::MountTable;
 use crate::figure::{monotone_pieces, LevelSetLevel, LevelSetPicture, LineStyle, Series, SeriesRole};
+use crate::model::table::MountTable;
 use crate::solve::continuation::{local_maxima, Maximum};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::stability::{branch_stability, BranchStability};
@@ -84,8 +84,18 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         x_range_pp_mm: [0.0, 0.0],
     };
     let builder = PanelBuilder::new(cx, freq_axis(cx.scenario), y, true);
-    let mut st =
-        Levels { model, quantity, selector, modes, builder, rows: Vec::new(), picture, out, band_notes: String::new(), not_searched_said: false };
+    let mut st = Levels {
+        model,
+        quantity,
+        selector,
+        modes,
+        builder,
+        rows: Vec::new(),
+        picture,
+        out,
+        band_notes: String::new(),
+        not_searched_said: false,
+    };
     for (i, &level) in levels.iter().enumerate() {
         if cx.observer.cancelled() {
             break;
@@ -386,8 +396,11 @@ fn push_band(
         });
     }
     let b = Bootstrap { samples, seed: cx.spec.seed.unwrap_or(1), grid_points: 400 };
-    let (u, notes) = band_bootstrap(cx, &model, sol.force, &b)
-        .map_err(|message| FigureError::Model { path: cx.path(), field: field(), message })?;
+    let (u, notes) = band_bootstrap(cx, &model, sol.force, &b).map_err(|message| FigureError::Model {
+        path: cx.path(),
+        field: field(),
+        message,
+    })?;
     for n in notes {
         cx.warn(&mut st.out, format!("{} {lab}: {n}", cx.title));
     }
