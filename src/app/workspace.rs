@@ -147,27 +147,42 @@ fn solve_case(
     })
 }
 
+/// The key of what a model has over a band, whatever the force (its level-set grids).
+fn band_key(model: &Model, settings: &ContinuationSettings) -> String {
+    format!("{}|{}|{}", model.key, settings.freq_from_hz, settings.freq_to_hz)
+}
+
+/// The level set a model's cases are checked on: one mount's grid, or with several mounts the
+/// two-mount level set where there are two and isolated branches are asked for.
+enum LevelSets {
+    OneMount(Arc<LevelGrid>),
+    Mounts(Option<Arc<TwoMountSet>>),
+}
+
 /// Checks a solved case against the level set at its force (its connected branch), and finds
 /// the isolated branches there when asked.
 fn check_case(
     system: &System,
     settings: &ContinuationSettings,
-    (grid, two_mounts): (&LevelGrid, Option<&TwoMountSet>),
+    sets: &LevelSets,
     sol: &mut Solution,
     with_isolated: bool,
 ) -> Option<IsolatedSearch> {
     let problem = HbmProblem::new(system, sol.force);
-    if system.is_multi_mount() {
-        // No level set G(w, X) = F of one amplitude: every mount frozen at its X_i checks the
-        // sweep; a two-mount model's own level set finds the isolated branches.
-        let check = crate::analysis::frozen_mount_check(&problem, &sol.sweep);
-        sol.agreement = Agreement::frozen_only(&check, sol.x_max_pp_m * 1e3);
-        return with_isolated.then(|| {
-            let (search, connected) = isolated_of_mounts(system, settings, two_mounts, sol);
-            sol.level_set_connected = connected;
-            search
-        });
-    }
+    let grid = match sets {
+        LevelSets::OneMount(grid) => grid,
+        LevelSets::Mounts(two_mounts) => {
+            // No level set G(w, X) = F of one amplitude: every mount frozen at its X_i checks
+            // the sweep; a two-mount model's own level set finds the isolated branches.
+            let check = crate::analysis::frozen_mount_check(&problem, &sol.sweep);
+            sol.agreement = Agreement::frozen_only(&check, sol.x_max_pp_m * 1e3);
+            return with_isolated.then(|| {
+                let (search, connected) = isolated_of_mounts(system, settings, two_mounts.as_deref(), sol);
+                sol.level_set_connected = connected;
+                search
+            });
+        }
+    };
     let (agreement, branches) =
         crate::analysis::check_against_level_set(&problem, &sol.sweep, grid, settings, sol.x_max_pp_m);
     if let Some(agreement) = agreement {
@@ -322,7 +337,7 @@ impl Workspace {
     }
 
     fn grid(&mut self, model: &Model, settings: &ContinuationSettings) -> Arc<LevelGrid> {
-        let key = format!("{}|{}|{}", model.key, settings.freq_from_hz, settings.freq_to_hz);
+        let key = band_key(model, settings);
         self.grids
             .entry(key)
             .or_insert_with(|| {
@@ -340,7 +355,7 @@ impl Workspace {
 
     /// A two-mount model's level set over the band (force-independent: every level shares it).
     fn two_mount_set(&mut self, model: &Model, settings: &ContinuationSettings) -> Arc<TwoMountSet> {
-        let key = format!("{}|{}|{}", model.key, settings.freq_from_hz, settings.freq_to_hz);
+        let key = band_key(model, settings);
         self.two_mount_sets
             .entry(key)
             .or_insert_with(|| Arc::new(crate::analysis::isolated::two_mount_level_set(&model.system, settings)))
@@ -368,8 +383,15 @@ impl Workspace {
         if missing.is_empty() {
             return;
         }
-        let grid = self.grid(model, settings);
-        let two_mounts = (with_isolated && model.system.mounts.len() == 2).then(|| self.two_mount_set(model, settings));
+        // The grid of one mount's level set is force-independent, and so is the two-mount one;
+        // a model with several mounts has no use for the first.
+        let sets = if model.system.is_multi_mount() {
+            LevelSets::Mounts(
+                (with_isolated && model.system.mounts.len() == 2).then(|| self.two_mount_set(model, settings)),
+            )
+        } else {
+            LevelSets::OneMount(self.grid(model, settings))
+        };
         let mut jobs = Vec::new();
         for (l, k) in missing {
             let (tx, rx) = channel();
@@ -382,8 +404,7 @@ impl Workspace {
                 let mut forward = Forward { tx: tx.clone(), cancel: cancel.clone() };
                 let mut r = solve_case(&model.system, &settings, l, target_is_force, &mut forward);
                 let iso = r.as_mut().ok().and_then(|sol| {
-                    let sets = (grid.as_ref(), two_mounts.as_deref());
-                    let iso = check_case(&model.system, &settings, sets, sol, with_isolated)?;
+                    let iso = check_case(&model.system, &settings, &sets, sol, with_isolated)?;
                     Some((isolated_key(&model, &settings, sol.force), iso))
                 });
                 let _ = tx.send(Message::Done(Box::new((r, iso))));
