@@ -128,34 +128,18 @@ impl<'p, 'a> Tracer<'p, 'a> {
 
     /// Scaled residual and augmented Jacobian `J = [rho_xi S, rho_w s_w]` (rows scaled).
     pub(super) fn scaled_system(&self, u: &DVector<f64>) -> (DVector<f64>, DMatrix<f64>) {
-        self.jacobians.set(self.jacobians.get() + 1);
-        let (xi, w) = self.from_scaled(u);
-        let lin = self.problem.linearise(&xi, w);
-        let m = xi.len();
-        let mut j = DMatrix::zeros(m, m + 1);
-        for r in 0..m {
-            let rs = self.scales.rows[r];
-            for c in 0..m {
-                j[(r, c)] = lin.d_xi[(r, c)] * self.scales.xi[c] * rs;
-            }
-            j[(r, m)] = lin.d_w[r] * self.scales.w * rs;
-        }
-        let res = lin.residual.component_mul(&self.scales.rows);
-        (res, j)
+        let mut work = self.work.borrow_mut();
+        self.scaled_system_into(u, &mut work);
+        (work.res.clone(), work.qr.a.transpose())
     }
 
-    /// The tangent: the last column of `Q` in the QR factorisation of `J^T`, oriented so that
-    /// `t . orient > 0`.
-    pub(super) fn tangent(j: &DMatrix<f64>, orient: &DVector<f64>) -> DVector<f64> {
-        let mut qr = TallQr::new(j.nrows());
-        qr.set_transpose_of(j);
-        qr.factorise();
-        oriented(qr.null_vector(), orient)
-    }
-
+    /// The tangent at `u`: the last column of `Q` in the QR factorisation of `J^T`, oriented so
+    /// that `t . orient > 0`.
     pub fn tangent_at(&self, u: &DVector<f64>, orient: &DVector<f64>) -> DVector<f64> {
-        let (_, j) = self.scaled_system(u);
-        Self::tangent(&j, orient)
+        let mut work = self.work.borrow_mut();
+        self.scaled_system_into(u, &mut work);
+        work.qr.factorise();
+        oriented(work.qr.null_vector(), orient)
     }
 
     /// Moore-Penrose corrector (Eq. 25): `u <- u - J^+ rho`, `J^+ rho = Q_1 R^-T rho` from the
