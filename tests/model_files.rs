@@ -88,7 +88,9 @@ fn twice_system_a_force_on_two_mounts_gives_system_a() {
 #[test]
 fn new_models_pass_the_frozen_mount_check() {
     let settings = common::settings();
-    for file in ["quarter_car_tyre.toml", "engine_two_mounts.toml", "powertrain_bounce_pitch.toml"] {
+    for file in
+        ["quarter_car_tyre.toml", "engine_two_mounts.toml", "powertrain_bounce_pitch.toml", "powertrain_3d.toml"]
+    {
         let m = model(file);
         let r = force_for_x_max(&m.system, 1e-3, &settings).unwrap_or_else(|e| panic!("{file}: {e}"));
         assert!((r.x_max_pp_m - 1e-3).abs() < 1e-9, "{file}");
@@ -101,7 +103,9 @@ fn new_models_pass_the_frozen_mount_check() {
 
 #[test]
 fn several_mount_jacobians_match_finite_differences() {
-    for file in ["quarter_car_tyre.toml", "engine_two_mounts.toml", "powertrain_bounce_pitch.toml"] {
+    for file in
+        ["quarter_car_tyre.toml", "engine_two_mounts.toml", "powertrain_bounce_pitch.toml", "powertrain_3d.toml"]
+    {
         let sys = model(file).system;
         let p = HbmProblem::new(&sys, 150.0);
         let m = p.dim();

@@ -3,6 +3,7 @@
 //! the level set), the agreement of both methods, backbones, the Duffing and asymmetric
 //! comparisons (Eqs. 34-35), and the convergence study of Section 3.7.
 
+pub mod decoupling;
 pub mod isolated;
 pub mod report;
 pub mod stepped;

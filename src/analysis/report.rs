@@ -118,6 +118,13 @@ pub struct CaseReport {
     pub stepped: Stepped,
     /// Folds whose jump lands on no stable part of the connected branch.
     pub stepped_notes: Vec<String>,
+    /// Model files: the undamped modes with every mount at its static stiffness, and each
+    /// mode's kinetic-energy fraction per coordinate (the decoupling table).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub modes: Vec<crate::analysis::decoupling::ModeEntry>,
+    /// Where `modes` froze the mounts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub modes_at: Option<String>,
     /// `--uncertainty`: the parametric bootstrap of the mount data at this force.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub uncertainty: Option<crate::analysis::uncertainty::UncertaintyReport>,
@@ -147,13 +154,23 @@ fn point_map(freq_hz: f64, x_pp_m: f64, responses: &[(String, f64)]) -> Map<Stri
     m
 }
 
-/// `mounts_pp_mm` (every mount's X by name) and `coordinates_pp` (mm p-p for translations,
-/// mrad p-p for pitch) of one point.
-fn add_mounts_and_coordinates(problem: &HbmProblem, xi: &nalgebra::DVector<f64>, m: &mut Map<String, Value>) {
+/// `mounts_pp_mm` (every mount's, or mount axis's, X by name), `transmitted_force_n` (the 0-p
+/// amplitude of the force `K(iw, X) d` each passes) and `coordinates_pp` (mm p-p for
+/// translations, mrad p-p for rotations) of one point at `w` (rad/s).
+fn add_mounts_and_coordinates(problem: &HbmProblem, xi: &nalgebra::DVector<f64>, w: f64, m: &mut Map<String, Value>) {
     let system = problem.system;
     let mut mounts = Map::new();
-    for (mount, x) in system.mounts.iter().zip(problem.mount_amplitudes_pp(xi)) {
+    let mut forces = Map::new();
+    for (i, (mount, x)) in system.mounts.iter().zip(problem.mount_amplitudes_pp(xi)).enumerate() {
         mounts.insert(mount.name.clone(), Value::from(x * 1e3));
+        if let Some(f) = system.mount_row(i) {
+            forces.insert(mount.name.clone(), Value::from(xi[3 * f + 1].hypot(xi[3 * f + 2])));
+        }
+    }
+    for axis in &system.linear_axes {
+        let x = problem.amplitude_pp(xi, &axis.selector);
+        mounts.insert(axis.name.clone(), Value::from(x * 1e3));
+        forces.insert(axis.name.clone(), Value::from(0.5 * x * axis.k_n_per_m.hypot(w * axis.c_n_s_per_m)));
     }
     let mut coordinates = Map::new();
     for (j, v) in system.variables.iter().enumerate() {
@@ -162,6 +179,9 @@ fn add_mounts_and_coordinates(problem: &HbmProblem, xi: &nalgebra::DVector<f64>,
         }
     }
     m.insert("mounts_pp_mm".into(), Value::Object(mounts));
+    if !forces.is_empty() {
+        m.insert("transmitted_force_n".into(), Value::Object(forces));
+    }
     m.insert("coordinates_pp".into(), Value::Object(coordinates));
 }
 
@@ -227,6 +247,8 @@ pub fn analyse(
         jumps: stepped.jumps,
         stepped: stepped.stepped,
         stepped_notes: stepped.notes,
+        modes: Vec::new(),
+        modes_at: None,
         uncertainty: None,
     };
     Ok(Case { report, sweep: sweep_result, stability, isolated })
@@ -337,8 +359,12 @@ fn connected_entry(
 ) -> BranchEntry {
     let system = problem.system;
     let responses_at = |xi: &nalgebra::DVector<f64>| -> Vec<(String, f64)> {
-        // Mounts and pitch go to `mounts_pp_mm` and `coordinates_pp` (pitch is not in mm).
-        let own_key = |name: &str| name.ends_with(".pitch") || system.mounts.iter().any(|m| m.name == name);
+        // Mounts and rotations go to `mounts_pp_mm` and `coordinates_pp` (rotations are not in mm).
+        let own_key = |name: &str| {
+            system.variables.iter().any(|v| v.name == name && v.kind == VariableKind::Rotation)
+                || system.mounts.iter().any(|m| m.name == name)
+                || system.linear_axes.iter().any(|a| a.name == name)
+        };
         system
             .responses
             .iter()
@@ -363,7 +389,7 @@ fn connected_entry(
             .iter()
             .map(|p| {
                 let mut m = point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi));
-                add_mounts_and_coordinates(problem, &p.xi, &mut m);
+                add_mounts_and_coordinates(problem, &p.xi, p.w, &mut m);
                 m
             })
             .collect(),

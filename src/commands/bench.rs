@@ -59,7 +59,8 @@ pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
     if args.study_only {
         return bench_study().map(|()| 0);
     }
-    bench_one_case(repeat)?;
+    let per_point_b = bench_one_case(repeat)?;
+    bench_space(repeat, per_point_b)?;
     bench_study()?;
     let scenarios: Vec<Scenario> = mountfrf::app::paper::SCENARIOS
         .iter()
@@ -75,7 +76,7 @@ pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
 }
 
 /// System B, inertia track n = 3, X_max = 1.5 mm p-p: the sweep, the level set, the inverse problem.
-fn bench_one_case(repeat: usize) -> Result<(), Failure> {
+fn bench_one_case(repeat: usize) -> Result<f64, Failure> {
     let system = mountfrf::model::reference::system_b(3, ForceOn::Engine);
     let settings = ContinuationSettings::default();
     let t = Instant::now();
@@ -99,6 +100,39 @@ fn bench_one_case(repeat: usize) -> Result<(), Failure> {
     outln!("  continuation sweep: median {:.3} ms (best {:.3} ms) over {repeat} runs; {points} points, {:.2} us per point  [target <= 2 ms]", ms(m), ms(best), ms(m) * 1e3 / points as f64);
     bench_level_set(&system, inverse.force, repeat);
     outln!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
+    Ok(ms(m) * 1e3 / points as f64)
+}
+
+/// The shipped 6-DOF powertrain (`data/models/powertrain_3d.toml`), X_max = 1 mm p-p on its
+/// hydraulic axis, 0.5-50 Hz: a sweep per point beside system B's (`per_point_b_us`).
+fn bench_space(repeat: usize, per_point_b_us: f64) -> Result<(), Failure> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/models/powertrain_3d.toml");
+    let model = mountfrf::app::model_file::load_model(&path, None).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let system = &model.system;
+    let settings = ContinuationSettings::default();
+    let inverse = mountfrf::analysis::force_for_x_max(system, 1e-3, &settings)?;
+    let problem = HbmProblem::new(system, inverse.force);
+    let mut times = Vec::with_capacity(repeat);
+    let mut points = 0;
+    for _ in 0..repeat {
+        let t = Instant::now();
+        let s = sweep(&problem, &settings, &mut NoObserver)?;
+        times.push(t.elapsed());
+        points = s.points.len();
+    }
+    let m = median(times.clone());
+    let per_point = ms(m) * 1e3 / points as f64;
+    outln!(
+        "
+6-DOF powertrain (data/models/powertrain_3d.toml, {} unknowns per harmonic), X_max = 1 mm p-p on engine.w (force scale {:.4}), 0.5-50 Hz:",
+        system.dim(),
+        inverse.force / model.first_force_n
+    );
+    outln!(
+        "  continuation sweep: median {:.3} ms over {repeat} runs; {points} points, {per_point:.2} us per point = {:.2}x system B's  [target <= 3x]",
+        ms(m),
+        per_point / per_point_b_us
+    );
     Ok(())
 }
 

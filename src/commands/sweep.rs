@@ -186,6 +186,10 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     let started = std::time::Instant::now();
     let mut case = analyse(system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
     case.report.force_scale = Some(case.report.force_n / model.first_force_n);
+    if let Some(table) = mountfrf::analysis::decoupling::decoupling_table(system) {
+        case.report.modes_at = Some(table.modes_at.clone());
+        case.report.modes = table.modes;
+    }
     if let Some(n) = args.uncertainty {
         let (report, notes) = bootstrap_model(args, (path, &model), case.report.force_n, &settings, n)?;
         case.report.uncertainty = Some(report);
@@ -203,6 +207,8 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         r.force_scale.unwrap_or(f64::NAN),
         mounts_at_x_max(r)
     );
+    outln!("  force each mount passes near X_max (N 0-p): {}", at_x_max(r, "transmitted_force_n", "N"));
+    print_decoupling(r);
     print_maxima(r);
     print_branches(r);
     print_jumps(r);
@@ -211,11 +217,39 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         outln!("  note: {note}");
     }
     write_json(r, args.json.as_deref())?;
-    Ok(if r.stop.is_completed() { 0 } else { 3 })
+    let checked = r.agreement.as_ref().is_none_or(|a| a.within_tolerance);
+    Ok(match (r.stop.is_completed(), checked) {
+        (false, _) => 3,
+        (true, false) => {
+            eprintln!("the result failed its check against the second solver (see above)");
+            5
+        }
+        (true, true) => 0,
+    })
+}
+
+/// The undamped modes and their kinetic-energy distribution (the decoupling table).
+fn print_decoupling(r: &CaseReport) {
+    let Some(at) = &r.modes_at else { return };
+    outln!("  undamped modes ({at}); kinetic energy % per coordinate:");
+    for (k, m) in r.modes.iter().enumerate() {
+        let big: Vec<String> = m
+            .energy
+            .iter()
+            .filter(|(_, e)| e.as_f64().is_some_and(|e| e.abs() >= 0.05))
+            .map(|(c, e)| format!("{c} {:.1}", e.as_f64().unwrap_or(f64::NAN) * 100.0))
+            .collect();
+        outln!("    {:2}: {:8.3} Hz  {}", k + 1, m.freq_hz, big.join(", "));
+    }
 }
 
 /// Every mount's X (mm p-p) at the connected branch's point nearest `X_max`.
 fn mounts_at_x_max(r: &CaseReport) -> String {
+    at_x_max(r, "mounts_pp_mm", "mm")
+}
+
+/// The entries of a point's map `key` at the connected branch's point nearest `X_max`.
+fn at_x_max(r: &CaseReport, key: &str, unit: &str) -> String {
     let Some(branch) = r.branches.first() else { return "-".into() };
     let nearest = branch.points.iter().min_by(|a, b| {
         let d = |p: &serde_json::Map<String, serde_json::Value>| {
@@ -223,10 +257,10 @@ fn mounts_at_x_max(r: &CaseReport) -> String {
         };
         d(a).total_cmp(&d(b))
     });
-    match nearest.and_then(|p| p.get("mounts_pp_mm")).and_then(|m| m.as_object()) {
+    match nearest.and_then(|p| p.get(key)).and_then(|m| m.as_object()) {
         Some(m) => m
             .iter()
-            .map(|(k, v)| format!("{k} {:.4} mm", v.as_f64().unwrap_or(f64::NAN)))
+            .map(|(k, v)| format!("{k} {:.4} {unit}", v.as_f64().unwrap_or(f64::NAN)))
             .collect::<Vec<_>>()
             .join(", "),
         None => "-".into(),
@@ -309,7 +343,7 @@ fn print_maxima(r: &CaseReport) {
             p.response,
             p.freq_hz,
             p.x_pp_mm,
-            if p.response.ends_with(".pitch") { "mrad" } else { "mm" },
+            if mountfrf::model::space::is_rotation(&p.response) { "mrad" } else { "mm" },
             p.mount_x_pp_mm,
             p.mode.map_or("-".into(), |m| m.to_string())
         );

@@ -27,7 +27,11 @@ pub struct ModelFile {
     pub spring: Vec<SpringSpec>,
     #[serde(default)]
     pub mount: Vec<MountSpec>,
+    #[serde(default)]
     pub force: Vec<ForceSpec>,
+    /// Moments about an axis (6-DOF bodies only).
+    #[serde(default)]
+    pub moment: Vec<MomentSpec>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -35,8 +39,37 @@ pub struct ModelFile {
 pub struct BodySpec {
     pub name: String,
     pub mass_kg: f64,
-    /// Pitch inertia about the body's reference point; adds the coordinate `name.pitch`.
-    pub inertia_kg_m2: Option<f64>,
+    /// A number: the pitch inertia about the body's reference point, which adds the coordinate
+    /// `name.pitch`. A 3x3 tensor about the CG (vehicle frame): the body moves in six degrees
+    /// of freedom (`name.x .. name.rz`, see [`crate::model::space`]).
+    pub inertia_kg_m2: Option<Inertia>,
+    /// 6-DOF bodies: the centre of gravity in the vehicle frame at rest, m (default the origin).
+    pub cg_m: Option<Vec<f64>>,
+    /// 6-DOF bodies: the size of the box that draws the body, m (default: from the inertia).
+    pub size_m: Option<Vec<f64>>,
+}
+
+/// A body's inertia: a pitch inertia, or the tensor of a 6-DOF body.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum Inertia {
+    Pitch(f64),
+    Tensor(Vec<Vec<f64>>),
+}
+
+impl BodySpec {
+    /// The pitch inertia of a planar body.
+    pub fn pitch_inertia(&self) -> Option<f64> {
+        match self.inertia_kg_m2 {
+            Some(Inertia::Pitch(j)) => Some(j),
+            _ => None,
+        }
+    }
+
+    /// Whether the body moves in six degrees of freedom (its inertia is a tensor).
+    pub fn is_spatial(&self) -> bool {
+        matches!(self.inertia_kg_m2, Some(Inertia::Tensor(_)))
+    }
 }
 
 /// A body's translation (its name), `"ground"`, or a point along a body.
@@ -51,7 +84,10 @@ pub enum Endpoint {
 #[serde(deny_unknown_fields)]
 pub struct PointSpec {
     pub body: String,
-    pub x_m: f64,
+    /// Planar bodies: the position along the body, m.
+    pub x_m: Option<f64>,
+    /// 6-DOF bodies: the point in the vehicle frame at rest, m.
+    pub at_m: Option<Vec<f64>>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -75,6 +111,35 @@ pub struct MountSpec {
     pub order: Option<usize>,
     pub k_n_per_m: Option<KelvinVoigtValue>,
     pub c_n_s_per_m: Option<KelvinVoigtValue>,
+    /// 6-DOF models: the local axes u, v, w as rows (orthonormal, right-handed).
+    pub axes: Option<Vec<Vec<f64>>>,
+    /// 6-DOF models: the law along each local axis (an axis left out carries no force).
+    pub u: Option<AxisSpec>,
+    pub v: Option<AxisSpec>,
+    pub w: Option<AxisSpec>,
+}
+
+/// One axis of a 6-DOF model's mount: a table (`table`, `order`) or Kelvin-Voigt
+/// (`k_n_per_m`, `c_n_s_per_m`), in this axis's own amplitude `X`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisSpec {
+    pub table: Option<String>,
+    pub order: Option<usize>,
+    pub k_n_per_m: Option<KelvinVoigtValue>,
+    pub c_n_s_per_m: Option<KelvinVoigtValue>,
+}
+
+impl MountSpec {
+    /// The planar mount's law, as an axis's.
+    fn law(&self) -> AxisSpec {
+        AxisSpec {
+            table: self.table.clone(),
+            order: self.order,
+            k_n_per_m: self.k_n_per_m.clone(),
+            c_n_s_per_m: self.c_n_s_per_m.clone(),
+        }
+    }
 }
 
 /// A Kelvin-Voigt mount's stiffness or damping: a constant, or a polynomial in the mount's own
@@ -88,7 +153,7 @@ pub enum KelvinVoigtValue {
 
 impl KelvinVoigtValue {
     /// The polynomial in X (m p-p), SI coefficients.
-    fn poly(&self) -> Poly {
+    pub(crate) fn poly(&self) -> Poly {
         match self {
             KelvinVoigtValue::Constant(v) => Poly::constant(*v),
             KelvinVoigtValue::Polynomial(a) => {
@@ -109,8 +174,21 @@ impl KelvinVoigtValue {
 #[serde(deny_unknown_fields)]
 pub struct ForceSpec {
     pub on: Endpoint,
+    /// 6-DOF models: the force's direction (normalised by the program).
+    pub direction: Option<Vec<f64>>,
     /// 0-p, the force is `F cos(wt + phase)`.
     pub amplitude_n: f64,
+    #[serde(default)]
+    pub phase_deg: f64,
+}
+
+/// A moment `M cos(wt + phase)` about `axis` on a 6-DOF body.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MomentSpec {
+    pub on: String,
+    pub axis: Vec<f64>,
+    pub amplitude_n_m: f64,
     #[serde(default)]
     pub phase_deg: f64,
 }
@@ -130,8 +208,10 @@ pub struct Model {
     pub system: System,
     /// The first `[[force]]`'s amplitude, N 0-p: the force scale is `F / first_force_n`.
     pub first_force_n: f64,
-    /// Per mount, in file order.
+    /// Per mount, in file order (6-DOF models: per amplitude-sensitive axis, `MOUNT.AXIS`).
     pub mounts: Vec<FileMount>,
+    /// 6-DOF models: the bodies and mounts in space, for drawing.
+    pub geometry: Option<crate::model::space::Geometry>,
 }
 
 /// One mount of a model file: its name, and for a table mount its model and table.
@@ -186,6 +266,10 @@ impl ModelFile {
         tables: &[Option<MountTable>],
     ) -> Result<Model, ModelFileError> {
         let bad = |field: String, message: String| ModelFileError::Invalid { path: path.into(), field, message };
+        if self.body.iter().any(BodySpec::is_spatial) {
+            return crate::model::space::build(self, target, resolve, tables, &bad);
+        }
+        self.refuse_spatial_keys(&bad)?;
         let layout = self.layout(&bad)?;
         if self.mount.is_empty() {
             return Err(bad("mount".into(), "the model has no [[mount]]: give at least one".into()));
@@ -195,7 +279,7 @@ impl ModelFile {
         let mut mounts = Vec::new();
         for (i, m) in self.mount.iter().enumerate() {
             let given = tables.get(i).and_then(Option::as_ref);
-            let (t, model) = mount_transfer(m, (i, given), resolve, &bad)?;
+            let (t, model) = mount_transfer(&m.law(), (&format!("mount[{}]", i + 1), &m.name, given), resolve, &bad)?;
             let kelvin_voigt_constraints = if model.is_none() && t.is_amplitude_dependent() {
                 vec![("k(X)".to_string(), t.num[0].clone()), ("c(X)".to_string(), t.num[1].clone())]
             } else {
@@ -209,7 +293,7 @@ impl ModelFile {
         let mut a = matrices(n, orders);
         for (b, body) in self.body.iter().zip(&layout.bodies) {
             a[2][body.1 * n + body.1] = Poly::constant(b.mass_kg);
-            if let (Some(p), Some(inertia)) = (body.2, b.inertia_kg_m2) {
+            if let (Some(p), Some(inertia)) = (body.2, b.pitch_inertia()) {
                 a[2][p * n + p] = Poly::constant(inertia);
             }
         }
@@ -259,7 +343,34 @@ impl ModelFile {
         let parts = Parts { coeffs: a, selectors, forcing, forcing_sin, target: target_index };
         let system = self.assemble(&layout, parts, &mounts);
         check_held(&system, nc, &layout.names, &bad)?;
-        Ok(Model { system, first_force_n, mounts })
+        Ok(Model { system, first_force_n, mounts, geometry: None })
+    }
+
+    /// The keys of 6-DOF models in a planar one: an error that says what makes a body 6-DOF.
+    fn refuse_spatial_keys(&self, bad: &dyn Fn(String, String) -> ModelFileError) -> Result<(), ModelFileError> {
+        let spatial = "belongs to 6-DOF models: give every body a 3x3 `inertia_kg_m2` (the tensor about its CG) to make the model three-dimensional";
+        for (i, b) in self.body.iter().enumerate() {
+            for (key, given) in [("cg_m", b.cg_m.is_some()), ("size_m", b.size_m.is_some())] {
+                if given {
+                    return Err(bad(format!("body[{}].{key}", i + 1), format!("`{key}` {spatial}")));
+                }
+            }
+        }
+        for (i, m) in self.mount.iter().enumerate() {
+            let keys = [("axes", m.axes.is_some()), ("u", m.u.is_some()), ("v", m.v.is_some()), ("w", m.w.is_some())];
+            if let Some((key, _)) = keys.iter().find(|k| k.1) {
+                return Err(bad(format!("mount[{}].{key}", i + 1), format!("`{key}` {spatial}")));
+            }
+        }
+        for (i, f) in self.force.iter().enumerate() {
+            if f.direction.is_some() {
+                return Err(bad(format!("force[{}].direction", i + 1), format!("`direction` {spatial}")));
+            }
+        }
+        if !self.moment.is_empty() {
+            return Err(bad("moment".into(), format!("[[moment]] {spatial}")));
+        }
+        Ok(())
     }
 
     /// Coordinates and bodies, with the bodies' masses checked.
@@ -282,7 +393,7 @@ impl ModelFile {
                     format!("{} kg: the mass of `{}` must be positive", b.mass_kg, b.name),
                 ));
             }
-            if let Some(j) = b.inertia_kg_m2 {
+            if let Some(j) = b.pitch_inertia() {
                 if !(j.is_finite() && j > 0.0) {
                     return Err(bad(
                         format!("body[{}].inertia_kg_m2", i + 1),
@@ -292,7 +403,7 @@ impl ModelFile {
             }
             let z = names.len();
             names.push(b.name.clone());
-            let pitch = b.inertia_kg_m2.map(|_| {
+            let pitch = b.pitch_inertia().map(|_| {
                 names.push(format!("{}.pitch", b.name));
                 z + 1
             });
@@ -399,6 +510,7 @@ impl ModelFile {
             forcing_sin,
             responses,
             constraints,
+            linear_axes: Vec::new(),
         }
     }
 }
@@ -414,7 +526,16 @@ impl Layout {
         let (body, x_m) = match e {
             Endpoint::Name(name) if name == "ground" => return Ok(None),
             Endpoint::Name(name) => (name.as_str(), 0.0),
-            Endpoint::Point(p) => (p.body.as_str(), p.x_m),
+            Endpoint::Point(p) => match (p.x_m, &p.at_m) {
+                (Some(x), None) => (p.body.as_str(), x),
+                (_, Some(_)) => {
+                    return Err(bad(
+                        field.into(),
+                        format!("`at_m` is a point of a 6-DOF body: give `{}` a 3x3 inertia_kg_m2, or give a planar body's point as x_m", p.body),
+                    ))
+                }
+                (None, None) => return Err(bad(field.into(), format!("a point on `{}` needs its x_m (m along the body)", p.body))),
+            },
         };
         let Some(&(_, z, pitch)) = self.bodies.iter().find(|b| b.0 == body) else {
             let names: Vec<&str> = self.bodies.iter().map(|b| b.0.as_str()).collect();
@@ -472,11 +593,11 @@ impl Layout {
     }
 }
 
-fn add_to(p: &mut Poly, value: f64) {
+pub(crate) fn add_to(p: &mut Poly, value: f64) {
     *p = p.add(&Poly::constant(value));
 }
 
-fn check_nonnegative(
+pub(crate) fn check_nonnegative(
     v: f64,
     field: &str,
     bad: &dyn Fn(String, String) -> ModelFileError,
@@ -488,14 +609,15 @@ fn check_nonnegative(
     }
 }
 
-/// A mount's transfer `K(s, X)` and its quasi-linear model (table) or `None` (Kelvin-Voigt).
-fn mount_transfer(
-    m: &MountSpec,
-    (i, given): (usize, Option<&MountTable>),
+/// A mount's (or mount axis's) transfer `K(s, X)` and its quasi-linear model (table) or `None`
+/// (Kelvin-Voigt); `prefix` names it in messages (`mount[2]`, `mount[1].w`).
+pub(crate) fn mount_transfer(
+    m: &AxisSpec,
+    (prefix, name, given): (&str, &str, Option<&MountTable>),
     resolve: &TableResolver,
     bad: &dyn Fn(String, String) -> ModelFileError,
 ) -> Result<(Transfer, Option<(QuasiLinearMount, MountTable)>), ModelFileError> {
-    let field = |f: &str| format!("mount[{}].{f}", i + 1);
+    let field = |f: &str| format!("{prefix}.{f}");
     match (&m.table, m.k_n_per_m.as_ref()) {
         (Some(path), None) => {
             if m.c_n_s_per_m.is_some() {
@@ -538,14 +660,14 @@ fn mount_transfer(
         }
         (None, None) => Err(bad(
             field("table"),
-            format!("mount `{}` needs a `table` (and `order`) or `k_n_per_m` (and `c_n_s_per_m`)", m.name),
+            format!("mount `{name}` needs a `table` (and `order`) or `k_n_per_m` (and `c_n_s_per_m`)"),
         )),
     }
 }
 
 /// The static stiffness (every mount at the low end of its data) must hold every coordinate: a
 /// body with no path to ground, or a pitch no connection resists, makes it singular.
-fn check_held(
+pub(crate) fn check_held(
     system: &System,
     nc: usize,
     names: &[String],
@@ -576,7 +698,7 @@ fn check_held(
     if let Some((j, _)) = eig.eigenvalues.iter().enumerate().find(|(_, &v)| v.abs() <= 1e-9 * largest || v <= 0.0) {
         let vector = eig.eigenvectors.column(j);
         let worst = (0..nc).max_by(|&a, &b| vector[a].abs().total_cmp(&vector[b].abs())).unwrap_or(0);
-        let body = names[worst].trim_end_matches(".pitch");
+        let body = names[worst].split('.').next().unwrap_or_default();
         return Err(bad(
             "body".into(),
             format!(

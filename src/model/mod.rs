@@ -10,5 +10,6 @@ pub mod mount;
 pub mod poly;
 pub mod random;
 pub mod reference;
+pub mod space;
 pub mod system;
 pub mod table;

@@ -78,5 +78,6 @@ pub fn duffing_like(m_kg: f64, c_n_s_per_m: f64, k_n_per_m: f64, b_per_m2: f64) 
         responses: vec![Response { name: "x".into(), label: "X".into(), selector: vec![1.0] }],
         constraints: Vec::new(),
         data_range_pp_m: None,
+        linear_axes: Vec::new(),
     }
 }

@@ -81,6 +81,19 @@ pub struct MountAmplitude {
     pub data_range_pp_m: Option<(f64, f64)>,
 }
 
+/// A mount axis with a constant Kelvin-Voigt law, condensed into the coordinates' stiffness and
+/// damping (`k b b^T`, `c b b^T`) rather than given a force variable: it sets no amplitude, but
+/// a user reads its amplitude and the force it passes like a mount's.
+#[derive(Clone, Debug, Serialize)]
+pub struct LinearAxis {
+    /// `MOUNT.AXIS`, for example `engine.u`.
+    pub name: String,
+    /// Its relative displacement `b . q` over every variable.
+    pub selector: Vec<f64>,
+    pub k_n_per_m: f64,
+    pub c_n_s_per_m: f64,
+}
+
 /// `sum_k (d/dt)^k A_k(X) q = F (forcing cos wt + forcing_sin sin wt)`; row `i` of every `A_k`
 /// depends on `X_{row_mount[i]} = 2 |mounts[row_mount[i]].selector . q|` (peak-to-peak).
 #[derive(Clone, Debug, Serialize)]
@@ -105,6 +118,8 @@ pub struct System {
     pub constraints: Vec<Constraint>,
     /// Amplitudes (m p-p) covered by the mount data the fits came from, where known.
     pub data_range_pp_m: Option<(f64, f64)>,
+    /// Mount axes of constant Kelvin-Voigt law, already in `coeffs` (3-D model files).
+    pub linear_axes: Vec<LinearAxis>,
 }
 
 impl System {
@@ -255,6 +270,16 @@ impl System {
                 .collect(),
             constraints,
             data_range_pp_m: self.data_range_pp_m.map(|(a, b)| (a * length_scale, b * length_scale)),
+            linear_axes: self
+                .linear_axes
+                .iter()
+                .map(|a| LinearAxis {
+                    name: a.name.clone(),
+                    selector: length(&a.selector),
+                    k_n_per_m: a.k_n_per_m * force_scale / length_scale,
+                    c_n_s_per_m: a.c_n_s_per_m * force_scale / length_scale,
+                })
+                .collect(),
         }
     }
 }
@@ -295,6 +320,7 @@ pub fn system_a(mount: &Transfer, constraints: Vec<Constraint>, m_e_kg: f64) -> 
         responses: vec![Response { name: "xe".into(), label: "Xe".into(), selector: vec![1.0, 0.0] }],
         constraints,
         data_range_pp_m: None,
+        linear_axes: Vec::new(),
     }
 }
 
@@ -343,6 +369,7 @@ pub fn system_b(mount: &Transfer, constraints: Vec<Constraint>, bodies: &Bodies,
         ],
         constraints,
         data_range_pp_m: None,
+        linear_axes: Vec::new(),
     }
 }
 

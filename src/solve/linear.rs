@@ -198,18 +198,11 @@ pub fn linspace(from: f64, to: f64, count: usize) -> Vec<f64> {
     (0..count).map(|i| from + (to - from) * i as f64 / (count - 1) as f64).collect()
 }
 
-/// A mode of the system frozen at one amplitude: a root pair `s = -zeta wn +- i wd` of
-/// `det(sum_k s^k A_k(X)) = 0`.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
-pub struct Mode {
-    /// Damped natural frequency `Im(s) / 2 pi`, Hz.
-    pub freq_hz: f64,
-    /// Undamped natural frequency `|s| / 2 pi`, Hz.
-    pub natural_freq_hz: f64,
-    pub damping_ratio: f64,
-}
+pub use crate::solve::modes::Mode;
 
-/// The characteristic polynomial `det(sum_k s^k A_k(X))` in `s`, by cofactor expansion.
+/// The characteristic polynomial `det(sum_k s^k A_k(X))` in `s`, by cofactor expansion: a
+/// reference for tests on small systems only (its cost is factorial in the size; the modes
+/// come from [`crate::solve::modes::damped_modes`]).
 pub fn characteristic_polynomial(system: &System, x_pp_m: f64) -> crate::model::poly::Poly {
     use crate::model::poly::Poly;
     let n = system.dim();
@@ -236,35 +229,8 @@ pub fn characteristic_polynomial(system: &System, x_pp_m: f64) -> crate::model::
     det(&entries, n)
 }
 
-/// Oscillatory modes (complex root pairs) of the system frozen at `x_pp_m`, by frequency.
+/// Oscillatory modes (complex root pairs) of the system frozen at `x_pp_m`, by frequency
+/// ([`crate::solve::modes::damped_modes`]).
 pub fn modes(system: &System, x_pp_m: f64) -> Vec<Mode> {
-    let w_ref = 100.0; // rad/s: keeps the companion matrix well scaled
-    let p = characteristic_polynomial(system, x_pp_m).rescaled(1.0, 1.0 / w_ref);
-    let d = p.degree();
-    if d == 0 {
-        return Vec::new();
-    }
-    let lead = p.coeffs[d];
-    let mut companion = DMatrix::<f64>::zeros(d, d);
-    for i in 1..d {
-        companion[(i, i - 1)] = 1.0;
-    }
-    for i in 0..d {
-        companion[(i, d - 1)] = -p.coeffs[i] / lead;
-    }
-    let mut out: Vec<Mode> = companion
-        .complex_eigenvalues()
-        .iter()
-        .filter(|z| z.im > 1e-9)
-        .map(|z| {
-            let s = z * w_ref;
-            Mode {
-                freq_hz: s.im / (2.0 * std::f64::consts::PI),
-                natural_freq_hz: s.norm() / (2.0 * std::f64::consts::PI),
-                damping_ratio: -s.re / s.norm(),
-            }
-        })
-        .collect();
-    out.sort_by(|a, b| a.freq_hz.total_cmp(&b.freq_hz));
-    out
+    crate::solve::modes::damped_modes(&Frozen::new(system, x_pp_m).a, system.dim())
 }

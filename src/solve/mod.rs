@@ -7,5 +7,6 @@ pub mod dense;
 pub mod hbm;
 pub mod levelset;
 pub mod linear;
+pub mod modes;
 pub mod stability;
 pub mod two_mounts;

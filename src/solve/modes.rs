@@ -1,0 +1,229 @@
+//! Modes of a system frozen at its amplitudes, in time polynomial in its size.
+//!
+//! - [`damped_modes`]: the roots `s` of `det(sum_k s^k A_k) = 0`, as the finite eigenvalues of a
+//!   companion linearisation of the polynomial matrix (size `n K`), found by shift and invert:
+//!   `(A - sigma B)^-1 B v = v / (s - sigma)`. A mount row without the highest power of `s`
+//!   makes the pencil's `B` singular, and those infinite eigenvalues (`1 / (s - sigma) = 0`,
+//!   perturbed by rounding) are told from true roots by the residual `sigma_min(P(s))`, which
+//!   is at rounding level at a root and of the order of `1 / |s|` near infinity (and beyond
+//!   16 MHz an eigenvalue is taken as infinite).
+//! - [`undamped_modes`]: the pair `(K, M)` on the coordinates, with every mount at its static
+//!   stiffness `N_0 / D_0`, and each mode's kinetic-energy distribution over the coordinates
+//!   (the decoupling table of powertrain mounting).
+//!
+//! Both cost `O(n^3)`; the cofactor expansion of the characteristic polynomial they replace was
+//! factorial in `n` (47 s at 14 coordinates).
+
+use crate::model::system::{System, VariableKind};
+use nalgebra::{Complex, DMatrix};
+
+/// The largest system (variables) whose modes are computed: the companion matrix of a larger
+/// one (`n K` squared, dense) outgrows the time of a sweep by far.
+pub const MAX_MODES_DIM: usize = 1500;
+
+/// A mode of the system frozen at one amplitude: a root pair `s = -zeta wn +- i wd` of
+/// `det(sum_k s^k A_k(X)) = 0`.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Mode {
+    /// Damped natural frequency `Im(s) / 2 pi`, Hz.
+    pub freq_hz: f64,
+    /// Undamped natural frequency `|s| / 2 pi`, Hz.
+    pub natural_freq_hz: f64,
+    pub damping_ratio: f64,
+}
+
+/// Scale of `s` (rad/s) that keeps the linearisation's entries of one size.
+const W_REF: f64 = 100.0;
+
+/// Oscillatory modes (complex root pairs, `Im s > 0`) of the system whose coefficients are
+/// `a[k][i * n + j]` (`A_k` evaluated), by frequency. Systems larger than [`MAX_MODES_DIM`]
+/// give none.
+pub fn damped_modes(a: &[Vec<f64>], n: usize) -> Vec<Mode> {
+    if n == 0 || n > MAX_MODES_DIM {
+        return Vec::new();
+    }
+    // Scaled coefficients A_k w_ref^k, without trailing zero powers.
+    let mut scaled: Vec<Vec<f64>> =
+        a.iter().enumerate().map(|(k, ak)| ak.iter().map(|v| v * W_REF.powi(k as i32)).collect()).collect();
+    while scaled.len() > 1 && scaled.last().is_some_and(|ak| ak.iter().all(|&v| v == 0.0)) {
+        scaled.pop();
+    }
+    let order = scaled.len() - 1;
+    if order == 0 {
+        return Vec::new();
+    }
+    equilibrate(&mut scaled, n);
+    let size = n * order;
+    // First companion form: A v = s B v, v = [z, s z, .., s^(K-1) z].
+    let mut big_a = DMatrix::<f64>::zeros(size, size);
+    let mut big_b = DMatrix::<f64>::identity(size, size);
+    for blk in 0..order - 1 {
+        for i in 0..n {
+            big_a[(blk * n + i, (blk + 1) * n + i)] = 1.0;
+        }
+    }
+    let last = (order - 1) * n;
+    for (k, ak) in scaled.iter().enumerate().take(order) {
+        for i in 0..n {
+            for j in 0..n {
+                big_a[(last + i, k * n + j)] = -ak[i * n + j];
+            }
+        }
+    }
+    for i in 0..n {
+        for j in 0..n {
+            big_b[(last + i, last + j)] = scaled[order][i * n + j];
+        }
+    }
+    // A shift that is no root: the system's roots lie in the left half-plane or near the
+    // imaginary axis; two tries in case one lands on a root.
+    for sigma in [0.7319, -2.113] {
+        let lu = (&big_a - &big_b * sigma).lu();
+        let Some(c) = lu.solve(&big_b) else { continue };
+        let roots = c.complex_eigenvalues();
+        let mut out: Vec<Mode> = roots
+            .iter()
+            .filter(|mu| mu.norm() > 0.0)
+            .map(|mu| Complex::new(sigma, 0.0) + mu.inv())
+            .filter(|t| t.im > 1e-9 && t.re.is_finite() && t.im.is_finite())
+            .filter(|t| is_root(&scaled, n, *t))
+            .map(|t| {
+                let s = t * W_REF;
+                Mode {
+                    freq_hz: s.im / (2.0 * std::f64::consts::PI),
+                    natural_freq_hz: s.norm() / (2.0 * std::f64::consts::PI),
+                    damping_ratio: -s.re / s.norm(),
+                }
+            })
+            .collect();
+        out.sort_by(|a, b| a.freq_hz.total_cmp(&b.freq_hz));
+        return out;
+    }
+    Vec::new()
+}
+
+/// Rows and columns scaled to unit largest entry over every power (the roots do not change).
+fn equilibrate(a: &mut [Vec<f64>], n: usize) {
+    for _ in 0..2 {
+        for i in 0..n {
+            let m = a.iter().flat_map(|ak| (0..n).map(move |j| ak[i * n + j].abs())).fold(0.0, f64::max);
+            if m > 0.0 {
+                a.iter_mut().for_each(|ak| (0..n).for_each(|j| ak[i * n + j] /= m));
+            }
+        }
+        for j in 0..n {
+            let m = a.iter().flat_map(|ak| (0..n).map(move |i| ak[i * n + j].abs())).fold(0.0, f64::max);
+            if m > 0.0 {
+                a.iter_mut().for_each(|ak| (0..n).for_each(|i| ak[i * n + j] /= m));
+            }
+        }
+    }
+}
+
+/// Whether `t` (scaled by `W_REF`) is a root of `sum_k t^k A_k`: its backward error, the
+/// smallest singular value of `P(t)` against the size of the terms, is at rounding level at a
+/// root and of the order of `1 / |t|` at an infinite eigenvalue that rounding moved. Only large
+/// `|t|` can be such, and only those are tested (the test costs `O(n^3)`); beyond `1e6`
+/// (`|s| > 1e8` rad/s, 16 MHz) an eigenvalue is infinite to working precision.
+fn is_root(a: &[Vec<f64>], n: usize, t: Complex<f64>) -> bool {
+    if t.norm() < 50.0 {
+        return true;
+    }
+    if t.norm() > 1e6 {
+        return false;
+    }
+    let mut p = DMatrix::<Complex<f64>>::zeros(n, n);
+    let mut tk = Complex::new(1.0, 0.0);
+    let mut scale = 0.0;
+    for ak in a {
+        let norm = ak.iter().map(|v| v * v).sum::<f64>().sqrt();
+        scale += norm * tk.norm();
+        for i in 0..n {
+            for j in 0..n {
+                p[(i, j)] += tk * ak[i * n + j];
+            }
+        }
+        tk *= t;
+    }
+    let sv = p.singular_values();
+    let smallest = sv.iter().copied().fold(f64::INFINITY, f64::min);
+    smallest <= 1e-10 * scale
+}
+
+/// An undamped mode of `(K, M)` on the coordinates.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct UndampedMode {
+    pub freq_hz: f64,
+    /// Kinetic-energy fraction of each coordinate, `phi_j (M phi)_j / phi^T M phi` (sums to 1).
+    pub energy: Vec<f64>,
+    /// The mode shape over the coordinates, largest entry 1.
+    pub shape: Vec<f64>,
+}
+
+/// The coordinates' mass matrix `M` (the `s^2` coefficients) and static stiffness `K` with
+/// mount `i`'s force condensed at its amplitude `x_pp_m[i]` (`f = N_0 / D_0 b . q`), over the
+/// variables that are displacements or rotations (their indices are returned too).
+pub fn mass_and_static_stiffness(system: &System, x_pp_m: &[f64]) -> (DMatrix<f64>, DMatrix<f64>, Vec<usize>) {
+    let n = system.dim();
+    let coords: Vec<usize> = (0..n).filter(|&i| system.variables[i].kind != VariableKind::Force).collect();
+    let nc = coords.len();
+    let at = |k: usize, i: usize, j: usize, x: f64| system.coeffs.get(k).map_or(0.0, |ak| ak[i * n + j].eval(x));
+    let row_x = |i: usize| x_pp_m.get(system.row_mount[i]).copied().unwrap_or(0.0);
+    let mut m = DMatrix::<f64>::zeros(nc, nc);
+    let mut k = DMatrix::<f64>::zeros(nc, nc);
+    for (r, &i) in coords.iter().enumerate() {
+        for (c, &j) in coords.iter().enumerate() {
+            m[(r, c)] = at(2, i, j, row_x(i));
+            k[(r, c)] = at(0, i, j, row_x(i));
+        }
+    }
+    // Force variables: row f reads D_0 f + sum_j A_0[f, j] q_j = 0 (A_0[f, j] = -N_0 b_j), and
+    // enters coordinate rows through A_0[i, f].
+    for f in (0..n).filter(|&i| system.variables[i].kind == VariableKind::Force) {
+        let x = row_x(f);
+        let d0 = at(0, f, f, x);
+        if d0 == 0.0 {
+            continue;
+        }
+        for (r, &i) in coords.iter().enumerate() {
+            let into = at(0, i, f, x);
+            if into == 0.0 {
+                continue;
+            }
+            for (c, &j) in coords.iter().enumerate() {
+                k[(r, c)] -= into * at(0, f, j, x) / d0;
+            }
+        }
+    }
+    let k = (&k + k.transpose()) * 0.5;
+    let m = (&m + m.transpose()) * 0.5;
+    (m, k, coords)
+}
+
+/// Undamped modes of `(K, M)` with every mount at `x_pp_m[i]`, by frequency; `None` where `M` is
+/// not positive definite.
+pub fn undamped_modes(system: &System, x_pp_m: &[f64]) -> Option<Vec<UndampedMode>> {
+    let (m, k, _) = mass_and_static_stiffness(system, x_pp_m);
+    let nc = m.nrows();
+    let l = m.clone().cholesky()?.l();
+    let l_inv = l.clone().try_inverse()?;
+    let c = &l_inv * &k * l_inv.transpose();
+    let c = (&c + c.transpose()) * 0.5;
+    let eig = nalgebra::SymmetricEigen::new(c);
+    let mut order: Vec<usize> = (0..nc).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let modes = order
+        .into_iter()
+        .map(|r| {
+            let lambda = eig.eigenvalues[r];
+            let phi = l_inv.transpose() * eig.eigenvectors.column(r);
+            let m_phi = &m * &phi;
+            let total = phi.dot(&m_phi);
+            let energy = (0..nc).map(|j| phi[j] * m_phi[j] / total).collect();
+            let big = phi.iter().copied().fold(0.0_f64, |a, v| if v.abs() > a.abs() { v } else { a });
+            let shape = phi.iter().map(|v| if big != 0.0 { v / big } else { *v }).collect();
+            UndampedMode { freq_hz: lambda.max(0.0).sqrt() / (2.0 * std::f64::consts::PI), energy, shape }
+        })
+        .collect();
+    Some(modes)
+}

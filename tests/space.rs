@@ -1,0 +1,400 @@
+//! Powertrains in space (SPEC section 8) and the modes' solver: a planar powertrain written as a
+//! 3-D file gives the planar file's mount amplitudes; a 3-D model of constant Kelvin-Voigt axes
+//! gives its exact linear response and the forces `K d` each axis passes; the decoupling table
+//! sums to 1 and finds a decoupled mode whole; the damped modes agree with the roots of the
+//! characteristic polynomial (small systems) and with the undamped pair `(K, M)` (no damping),
+//! and a chain of 32 masses has its modes in polynomial time; bad 3-D files are named by field.
+
+mod common;
+
+use mountfrf::analysis::decoupling::decoupling_table;
+use mountfrf::analysis::report::{analyse, Forcing};
+use mountfrf::app::model_file::{load_model, model_from_text};
+use mountfrf::model::system::{ForceOn, SystemKind};
+use mountfrf::model::table::MountKind;
+use mountfrf::solve::linear::{characteristic_polynomial, modes, Frozen};
+use mountfrf::solve::modes::undamped_modes;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn models() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/models")
+}
+
+/// A planar engine in bounce and pitch on a hydraulic front mount and a Kelvin-Voigt rear one.
+const PLANAR: &str = r#"
+name = "planar"
+[[body]]
+name = "engine"
+mass_kg = 180.0
+inertia_kg_m2 = 9.0
+[[mount]]
+name = "front"
+between = [{ body = "engine", x_m = 0.30 }, "ground"]
+table = "../inertia_track.toml"
+[[mount]]
+name = "rear"
+between = [{ body = "engine", x_m = -0.45 }, "ground"]
+k_n_per_m = 3.0e5
+c_n_s_per_m = 400.0
+[[force]]
+on = { body = "engine", x_m = 0.10 }
+amplitude_n = 100.0
+"#;
+
+/// Its 3-D twin: the same mounts along z on the x axis, and four springs along x and y that
+/// hold x, y, roll and yaw without touching bounce or pitch (pitch = -ry).
+const TWIN: &str = r#"
+name = "twin"
+[[body]]
+name = "engine"
+mass_kg = 180.0
+cg_m = [0.0, 0.0, 0.0]
+inertia_kg_m2 = [[5.0, 0.0, 0.0], [0.0, 9.0, 0.0], [0.0, 0.0, 7.0]]
+[[mount]]
+name = "front"
+between = [{ body = "engine", at_m = [0.30, 0.0, 0.0] }, "ground"]
+w = { table = "../inertia_track.toml" }
+[[mount]]
+name = "rear"
+between = [{ body = "engine", at_m = [-0.45, 0.0, 0.0] }, "ground"]
+w = { k_n_per_m = 3.0e5, c_n_s_per_m = 400.0 }
+[[mount]]
+name = "left"
+between = [{ body = "engine", at_m = [0.0, 0.5, 0.0] }, "ground"]
+u = { k_n_per_m = 1.0e5, c_n_s_per_m = 50.0 }
+[[mount]]
+name = "right"
+between = [{ body = "engine", at_m = [0.0, -0.5, 0.0] }, "ground"]
+u = { k_n_per_m = 1.0e5, c_n_s_per_m = 50.0 }
+[[mount]]
+name = "top"
+between = [{ body = "engine", at_m = [0.0, 0.0, 0.5] }, "ground"]
+v = { k_n_per_m = 1.5e5, c_n_s_per_m = 50.0 }
+[[mount]]
+name = "bottom"
+between = [{ body = "engine", at_m = [0.0, 0.0, -0.5] }, "ground"]
+v = { k_n_per_m = 1.5e5, c_n_s_per_m = 50.0 }
+[[force]]
+on = { body = "engine", at_m = [0.10, 0.0, 0.0] }
+direction = [0, 0, 2]
+amplitude_n = 100.0
+"#;
+
+fn in_models(text: &str, name: &str) -> mountfrf::model::file::Model {
+    model_from_text(text, &models().join(name), None).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+#[test]
+fn a_planar_powertrain_as_a_3d_file_gives_the_planar_mount_amplitudes() {
+    let planar = in_models(PLANAR, "planar.toml");
+    let twin = in_models(TWIN, "twin.toml");
+    // One amplitude-sensitive axis: the twin is a one-mount system like the planar file... but
+    // the planar file's Kelvin-Voigt rear mount is a mount of its own, the twin's a linear axis.
+    assert_eq!(twin.system.mounts.len(), 1);
+    assert_eq!(twin.system.mounts[0].name, "front.w");
+    assert_eq!(twin.system.linear_axes.len(), 5);
+    // Frozen at one amplitude, every frequency: the same mount receptances.
+    let fp = Frozen::new(&planar.system, 1e-3);
+    let ft = Frozen::new(&twin.system, 1e-3);
+    let rear_twin = &twin.system.linear_axes[0].selector;
+    for f_hz in [0.7, 3.0, 8.5, 12.0, 17.3, 31.0, 49.0] {
+        let w = 2.0 * std::f64::consts::PI * f_hz;
+        for (a, b) in [
+            (&planar.system.mounts[0].selector, &twin.system.mounts[0].selector),
+            (&planar.system.mounts[1].selector, rear_twin),
+        ] {
+            let hp = fp.receptance(a, w).unwrap();
+            let ht = ft.receptance(b, w).unwrap();
+            assert!((hp - ht).norm() <= 1e-12 * hp.norm(), "{f_hz} Hz: {hp} vs {ht}");
+        }
+        // pitch = -ry
+        let pitch = fp.receptance(&planar.system.response("engine.pitch").unwrap().selector, w).unwrap();
+        let ry = ft.receptance(&twin.system.response("engine.ry").unwrap().selector, w).unwrap();
+        assert!((pitch + ry).norm() <= 1e-12 * pitch.norm(), "{f_hz} Hz: pitch {pitch} vs ry {ry}");
+    }
+    // The nonlinear response: X_max, the maxima and every point's amplitudes agree.
+    let settings = common::settings();
+    let p = analyse(&planar.system, Forcing::ForceN(150.0), &settings, None, serde_json::Value::Null).unwrap();
+    let t = analyse(&twin.system, Forcing::ForceN(150.0), &settings, None, serde_json::Value::Null).unwrap();
+    let rel = |a: f64, b: f64| (a - b).abs() / a.abs().max(b.abs());
+    assert!(
+        rel(p.report.x_max_pp_mm, t.report.x_max_pp_mm) < 1e-9,
+        "{} vs {}",
+        p.report.x_max_pp_mm,
+        t.report.x_max_pp_mm
+    );
+    assert_eq!(p.report.maxima.len(), t.report.maxima.len());
+    for (a, b) in p.report.maxima.iter().zip(&t.report.maxima) {
+        assert!(rel(a.freq_hz, b.freq_hz) < 1e-9 && rel(a.x_pp_mm, b.x_pp_mm) < 1e-9, "{a:?} vs {b:?}");
+    }
+    // Point by point, at the twin's frequencies, the planar sweep's mount amplitudes
+    // interpolate to the twin's: compare on the twin's own points by a linear solve of the
+    // planar system frozen at the twin's X (the rear mount is linear in both).
+    for pt in t.sweep.points.iter().step_by(7) {
+        let x = pt.x_pp_m;
+        let hp = Frozen::new(&planar.system, x).receptance(&planar.system.mounts[0].selector, pt.w).unwrap();
+        let planar_x = 2.0 * 150.0 * hp.norm();
+        assert!(rel(planar_x, x) < 1e-9, "{} Hz: planar {planar_x} vs twin {x}", pt.freq_hz());
+    }
+    let twin_json = &t.report.branches[0].points[10];
+    assert!(twin_json["mounts_pp_mm"]["rear.w"].as_f64().is_some(), "{twin_json:?}");
+    assert!(twin_json["transmitted_force_n"]["front.w"].as_f64().is_some(), "{twin_json:?}");
+    assert!(twin_json["coordinates_pp"]["engine.ry"].as_f64().is_some(), "{twin_json:?}");
+}
+
+/// Every axis a constant Kelvin-Voigt pair: the model is linear.
+const LINEAR: &str = r#"
+name = "linear"
+[[body]]
+name = "block"
+mass_kg = 40.0
+cg_m = [0.1, 0.0, 0.2]
+inertia_kg_m2 = [[1.2, 0.1, 0.0], [0.1, 1.6, -0.05], [0.0, -0.05, 1.1]]
+[[mount]]
+name = "a"
+between = [{ body = "block", at_m = [0.3, 0.2, 0.0] }, "ground"]
+axes = [[0.8, 0.6, 0.0], [-0.6, 0.8, 0.0], [0, 0, 1]]
+u = { k_n_per_m = 6e4, c_n_s_per_m = 60.0 }
+v = { k_n_per_m = 5e4, c_n_s_per_m = 40.0 }
+w = { k_n_per_m = 9e4, c_n_s_per_m = 80.0 }
+[[mount]]
+name = "b"
+between = [{ body = "block", at_m = [-0.2, 0.25, 0.05] }, "ground"]
+u = { k_n_per_m = 4e4, c_n_s_per_m = 30.0 }
+v = { k_n_per_m = 4e4, c_n_s_per_m = 30.0 }
+w = { k_n_per_m = 7e4, c_n_s_per_m = 60.0 }
+[[mount]]
+name = "c"
+between = [{ body = "block", at_m = [0.0, -0.3, 0.1] }, "ground"]
+u = { k_n_per_m = 5e4, c_n_s_per_m = 30.0 }
+v = { k_n_per_m = 3e4, c_n_s_per_m = 30.0 }
+w = { k_n_per_m = 8e4, c_n_s_per_m = 60.0 }
+[[force]]
+on = { body = "block", at_m = [0.2, 0.1, 0.3] }
+direction = [0.2, -0.3, 1.0]
+amplitude_n = 10.0
+[[moment]]
+on = "block"
+axis = [0, 1, 0]
+amplitude_n_m = 3.0
+phase_deg = 60.0
+"#;
+
+#[test]
+fn a_linear_3d_model_gives_its_exact_linear_response_and_each_axis_force() {
+    let model = in_models(LINEAR, "linear.toml");
+    let system = &model.system;
+    // No amplitude-sensitive axis: the first axis carries the force variable, the rest are linear.
+    assert_eq!(system.mounts.len(), 1);
+    assert_eq!(system.linear_axes.len(), 8);
+    let case = analyse(system, Forcing::ForceN(10.0), &common::settings(), None, serde_json::Value::Null).unwrap();
+    assert!(case.report.stop.is_completed());
+    let frozen = Frozen::new(system, 0.0);
+    let mut checked = 0;
+    for (pt, json) in case.sweep.points.iter().zip(&case.report.branches[0].points).step_by(5) {
+        let z = frozen.unit_response(pt.w).unwrap();
+        for axis in &system.linear_axes {
+            let d: nalgebra::Complex<f64> = axis.selector.iter().zip(z.iter()).map(|(b, z)| z * *b * 10.0).sum();
+            let x = json["mounts_pp_mm"][&axis.name].as_f64().unwrap() * 1e-3;
+            assert!((x - 2.0 * d.norm()).abs() <= 1e-9 * x, "{}: {x} vs {}", axis.name, 2.0 * d.norm());
+            let k = nalgebra::Complex::new(axis.k_n_per_m, pt.w * axis.c_n_s_per_m);
+            let f = json["transmitted_force_n"][&axis.name].as_f64().unwrap();
+            assert!((f - (k * d).norm()).abs() <= 1e-9 * f, "{}: {f} vs {}", axis.name, (k * d).norm());
+            checked += 1;
+        }
+        // The force-variable axis: its force is K d too.
+        let m = &system.mounts[0];
+        let d: nalgebra::Complex<f64> = m.selector.iter().zip(z.iter()).map(|(b, z)| z * *b * 10.0).sum();
+        let f = json["transmitted_force_n"][&m.name].as_f64().unwrap();
+        let k = nalgebra::Complex::new(6e4, pt.w * 60.0);
+        assert!((f - (k * d).norm()).abs() <= 1e-9 * f, "{}: {f} vs {}", m.name, (k * d).norm());
+        for (name, c) in json["coordinates_pp"].as_object().unwrap() {
+            let j = system.variables.iter().position(|v| &v.name == name).unwrap();
+            let exact = 2.0 * 10.0 * z[j].norm() * 1e3;
+            assert!((c.as_f64().unwrap() - exact).abs() <= 1e-9 * exact, "{name}");
+        }
+    }
+    assert!(checked > 50);
+    // The modes: undamped (K, M) beside the damped roots, and the energy table sums to 1.
+    let table = decoupling_table(system).unwrap();
+    assert_eq!(table.modes.len(), 6);
+    for row in &table.energy {
+        let sum: f64 = row.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-12, "{row:?}");
+    }
+    let damped = modes(system, 0.0);
+    assert_eq!(damped.len(), 6);
+    for (u, d) in table.modes.iter().zip(&damped) {
+        // light damping: the undamped and damped natural frequencies are close
+        assert!((u.freq_hz - d.natural_freq_hz).abs() < 0.02 * u.freq_hz, "{} vs {}", u.freq_hz, d.natural_freq_hz);
+    }
+}
+
+#[test]
+fn a_decoupled_mode_carries_all_its_energy_in_one_coordinate() {
+    // The twin's bounce-pitch block is decoupled from x, y, roll and yaw: x (springs along x at
+    // y = +-0.5 hold x and yaw, symmetric) is a pure mode.
+    let twin = in_models(TWIN, "twin.toml");
+    let table = decoupling_table(&twin.system).unwrap();
+    let x = table.coordinates.iter().position(|c| c == "engine.x").unwrap();
+    let pure = table.energy.iter().filter(|row| (row[x] - 1.0).abs() < 1e-12).count();
+    assert_eq!(pure, 1, "{:?}", table.energy);
+    // x mode: k = 2e5 on 180 kg
+    let f = (2e5f64 / 180.0).sqrt() / (2.0 * std::f64::consts::PI);
+    assert!(table.modes.iter().any(|m| (m.freq_hz - f).abs() < 1e-9 * f), "{f}");
+}
+
+#[test]
+fn damped_modes_are_the_roots_of_the_characteristic_polynomial() {
+    for (kind, mount) in [
+        (SystemKind::A, MountKind::InertiaTrack),
+        (SystemKind::B, MountKind::InertiaTrack),
+        (SystemKind::A, MountKind::FreeDecoupler),
+        (SystemKind::B, MountKind::FreeDecoupler),
+    ] {
+        let system = common::system(kind, mount, 3, ForceOn::Engine);
+        for x in [0.3e-3, 1.0e-3, 2.5e-3] {
+            let p = characteristic_polynomial(&system, x).rescaled(1.0, 1e-2);
+            let d = p.degree();
+            let mut c = nalgebra::DMatrix::<f64>::zeros(d, d);
+            for i in 1..d {
+                c[(i, i - 1)] = 1.0;
+            }
+            for i in 0..d {
+                c[(i, d - 1)] = -p.coeffs[i] / p.coeffs[d];
+            }
+            let mut roots: Vec<f64> = c
+                .complex_eigenvalues()
+                .iter()
+                .filter(|z| z.im > 1e-9)
+                .map(|z| z.im * 100.0 / (2.0 * std::f64::consts::PI))
+                .collect();
+            roots.sort_by(f64::total_cmp);
+            let found: Vec<f64> = modes(&system, x).iter().map(|m| m.freq_hz).collect();
+            assert_eq!(roots.len(), found.len(), "{kind:?} {mount:?} {x}: {roots:?} vs {found:?}");
+            for (a, b) in roots.iter().zip(&found) {
+                assert!((a - b).abs() <= 1e-8 * a, "{kind:?} {mount:?} {x}: {a} vs {b}");
+            }
+        }
+    }
+}
+
+/// A chain of `n` masses of 2 kg on `n` Kelvin-Voigt mounts, ground - m1 - m2 - ... - mn.
+fn chain(n: usize, damping: f64) -> String {
+    let mut s = String::from("name = \"chain\"\n");
+    for i in 0..n {
+        s += &format!("[[body]]\nname = \"m{i}\"\nmass_kg = 2.0\n");
+    }
+    for i in 0..n {
+        let lower = if i == 0 { "\"ground\"".to_string() } else { format!("\"m{}\"", i - 1) };
+        s += &format!(
+            "[[mount]]\nname = \"k{i}\"\nbetween = [\"m{i}\", {lower}]\nk_n_per_m = [{}, 0.0, 50.0]\nc_n_s_per_m = {damping}\n",
+            2e4 + 1e3 * i as f64
+        );
+    }
+    s += &format!("[[force]]\non = \"m{}\"\namplitude_n = 1.0\n", n - 1);
+    s
+}
+
+#[test]
+fn modes_of_a_long_chain_come_in_polynomial_time_and_match_the_undamped_pair() {
+    for n in [4, 16, 32] {
+        let model = in_models(&chain(n, 0.0), "chain.toml");
+        let started = std::time::Instant::now();
+        let damped = modes(&model.system, 0.0);
+        let elapsed = started.elapsed();
+        let xs = vec![0.0; model.system.mounts.len()];
+        let undamped = undamped_modes(&model.system, &xs).unwrap();
+        assert_eq!(damped.len(), n, "N = {n}");
+        for (d, u) in damped.iter().zip(&undamped) {
+            assert!((d.freq_hz - u.freq_hz).abs() <= 1e-8 * u.freq_hz, "N = {n}: {} vs {}", d.freq_hz, u.freq_hz);
+        }
+        // not a timing test: a bound far above the cost, far below the factorial one
+        assert!(elapsed.as_secs_f64() < 30.0, "N = {n}: {elapsed:?}");
+    }
+}
+
+#[test]
+fn the_shipped_3d_powertrain_builds_with_its_hydraulic_axis_as_the_one_mount() {
+    let model = load_model(&models().join("powertrain_3d.toml"), None).unwrap();
+    let s = &model.system;
+    assert_eq!(s.mounts.len(), 1);
+    assert_eq!(s.mounts[0].name, "engine.w");
+    assert_eq!(s.variables.len(), 7);
+    let table = decoupling_table(s).unwrap();
+    assert_eq!(table.modes.len(), 6);
+    for m in &table.modes {
+        assert!(m.freq_hz > 2.0 && m.freq_hz < 40.0, "{m:?}");
+    }
+    let by_name = load_model(&models().join("powertrain_3d.toml"), Some("engine")).unwrap();
+    assert_eq!(by_name.system.mounts[0].name, "engine.w");
+    let err = load_model(&models().join("powertrain_3d.toml"), Some("transmission")).unwrap_err().to_string();
+    assert!(err.contains("transmission.u") && err.contains("MOUNT.AXIS"), "{err}");
+    // A constant axis named as the target gets its force variable.
+    let rod = load_model(&models().join("powertrain_3d.toml"), Some("torque_rod.u")).unwrap();
+    assert_eq!(rod.system.mounts[rod.system.target_mount()].name, "torque_rod.u");
+}
+
+fn bad(text: &str) -> String {
+    match model_from_text(text, &models().join("bad.toml"), None) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_3d_files_are_named_by_field() {
+    let cases: Vec<(String, &str)> = vec![
+        (LINEAR.replace("[0.1, 1.6, -0.05]", "[0.2, 1.6, -0.05]"), "symmetric"),
+        (LINEAR.replace("[[1.2, 0.1, 0.0]", "[[-1.2, 0.1, 0.0]"), "positive definite"),
+        (LINEAR.replace("[-0.6, 0.8, 0.0]", "[0.6, 0.8, 0.0]"), "orthonormal"),
+        (LINEAR.replace("[0, 0, 1]]\nu = { k_n_per_m = 6e4", "[0, 0, -1]]\nu = { k_n_per_m = 6e4"), "left-handed"),
+        (LINEAR.replace("direction = [0.2, -0.3, 1.0]", "direction = [0, 0, 0]"), "force[1].direction"),
+        (LINEAR.replace("axis = [0, 1, 0]", "axis = [0, 0, 0]"), "moment[1].axis"),
+        (LINEAR.replace("at_m = [0.3, 0.2, 0.0]", "at_m = [0.3, 0.2]"), "mount[1].between[1].at_m"),
+        (LINEAR.replace("w = { k_n_per_m = 9e4", "x = { k_n_per_m = 9e4"), "unknown field `x`"),
+        (
+            LINEAR.replace("name = \"block\"\nmass_kg = 40.0", "name = \"block\"\nmass_kg = 40.0")
+                + "[[body]]\nname = \"flat\"\nmass_kg = 3.0\ninertia_kg_m2 = 1.0\n",
+            "body[2].inertia_kg_m2",
+        ),
+    ];
+    for (text, want) in cases {
+        let e = bad(&text);
+        assert!(e.contains(want) && e.contains("bad.toml"), "want `{want}` in: {e}");
+    }
+    // Planar files refuse the keys of 6-DOF models.
+    let e = bad(&PLANAR.replace("amplitude_n = 100.0", "amplitude_n = 100.0\ndirection = [0, 0, 1]"));
+    assert!(e.contains("force[1].direction") && e.contains("6-DOF"), "{e}");
+}
+
+#[test]
+fn sweep_of_the_shipped_3d_model_writes_the_new_keys() {
+    let dir = std::env::temp_dir().join(format!("mountfrf_space_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("p3d.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+        .args(["sweep", "--model"])
+        .arg(models().join("powertrain_3d.toml"))
+        .args(["--x-max", "1", "--target-mount", "engine.w", "--from", "3", "--to", "40", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("kinetic energy"), "{stdout}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!((v["x_max_pp_mm"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+    assert_eq!(v["modes"].as_array().unwrap().len(), 6);
+    assert!(v["modes_at"].as_str().unwrap().contains("engine.w"));
+    let p = &v["branches"][0]["points"][5];
+    for key in ["powertrain.x", "powertrain.rz"] {
+        assert!(p["coordinates_pp"][key].as_f64().is_some(), "{key}: {p}");
+    }
+    for key in ["engine.u", "engine.w", "transmission.v", "torque_rod.u"] {
+        assert!(p["mounts_pp_mm"][key].as_f64().is_some(), "{key}: {p}");
+        assert!(p["transmitted_force_n"][key].as_f64().unwrap() > 0.0, "{key}: {p}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
