@@ -17,9 +17,7 @@ pub fn load_model_of_order(path: &Path, target: Option<&str>, order: Option<usiz
     let Some(order) = order else { return load_model(path, target) };
     let name = path.display().to_string();
     let mut file = ModelFile::from_toml_str(&read_model_text(path)?, &name)?;
-    for m in file.mount.iter_mut().filter(|m| m.table.is_some()) {
-        m.order = Some(order);
-    }
+    file.set_table_orders(order);
     build_beside(&file, path, target, &[])
 }
 
@@ -119,9 +117,7 @@ impl SampledMounts {
         }
         let mut file = ModelFile::from_toml_str(&read_model_text(path)?, &name)?;
         if let Some(order) = order {
-            for m in file.mount.iter_mut().filter(|m| m.table.is_some()) {
-                m.order = Some(order);
-            }
+            file.set_table_orders(order);
         }
         let (path, target, mounts) = (path.to_path_buf(), target.map(str::to_string), mounts.len());
         Ok(SampledMounts { drawn, notes, file, path, target, mounts })

@@ -77,6 +77,19 @@ pub struct SweepArgs {
     /// Write the full result as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Model files: the decoupling table as decoupling.svg, .png and .csv in this folder.
+    #[arg(long, value_name = "DIR", requires = "model")]
+    figures: Option<PathBuf>,
+    /// 6-DOF model files: save a recording with the 3-D view (the operating deflection shape on
+    /// the frequency timeline, one cycle animated), the decoupling table and each axis's X.
+    #[arg(long, value_name = "FILE.rrd", requires = "model", conflicts_with_all = ["connect", "spawn"])]
+    save: Option<PathBuf>,
+    /// 6-DOF model files: stream that recording to a running viewer (also saved to powertrain_3d.rrd).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::run::DEFAULT_URL, requires = "model", conflicts_with = "spawn")]
+    connect: Option<String>,
+    /// 6-DOF model files: start a viewer and stream that recording to it.
+    #[arg(long, requires = "model")]
+    spawn: bool,
 }
 
 pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
@@ -186,9 +199,10 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     let started = std::time::Instant::now();
     let mut case = analyse(system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
     case.report.force_scale = Some(case.report.force_n / model.first_force_n);
-    if let Some(table) = mountfrf::analysis::decoupling::decoupling_table(system) {
+    let table = mountfrf::analysis::decoupling::decoupling_table(system);
+    if let Some(table) = &table {
         case.report.modes_at = Some(table.modes_at.clone());
-        case.report.modes = table.modes;
+        case.report.modes = table.modes.clone();
     }
     if let Some(n) = args.uncertainty {
         let (report, notes) = bootstrap_model(args, (path, &model), case.report.force_n, &settings, n)?;
@@ -217,6 +231,8 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         outln!("  note: {note}");
     }
     write_json(r, args.json.as_deref())?;
+    write_model_outputs(args, path, &model, &case, table)?;
+    let r = &case.report;
     let checked = r.agreement.as_ref().is_none_or(|a| a.within_tolerance);
     Ok(match (r.stop.is_completed(), checked) {
         (false, _) => 3,
@@ -226,6 +242,81 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         }
         (true, true) => 0,
     })
+}
+
+/// `--figures`: the decoupling table's files; `--save`/`--connect`/`--spawn`: the 3-D recording.
+fn write_model_outputs(
+    args: &SweepArgs,
+    path: &std::path::Path,
+    model: &mountfrf::model::file::Model,
+    case: &mountfrf::analysis::report::Case,
+    table: Option<mountfrf::analysis::decoupling::DecouplingTable>,
+) -> Result<(), Failure> {
+    let title = model.system.name.clone();
+    if let Some(dir) = &args.figures {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| bad_input(anyhow::anyhow!("--figures {}: cannot create the folder: {e}", dir.display())))?;
+        match &table {
+            Some(t) => {
+                for p in mountfrf::sinks::files::decoupling::write_files(&format!("{title}: decoupling table"), t, dir)?
+                {
+                    outln!("  wrote {}", p.display());
+                }
+            }
+            None => eprintln!("warning: --figures: no decoupling table (the mass matrix is not positive definite)"),
+        }
+    }
+    if args.save.is_none() && args.connect.is_none() && !args.spawn {
+        return Ok(());
+    }
+    let Some(geometry) = &model.geometry else {
+        return Err(bad_input(anyhow::anyhow!(
+            "--save/--connect/--spawn: the 3-D view needs a 6-DOF model (bodies with a 3x3 inertia_kg_m2); {} is planar: use `mountfrf run` with a scenario on it for its recording",
+            path.display()
+        )));
+    };
+    let fig = mountfrf::figure::space::SpaceFigure::new(&title, geometry, &model.system, &case.sweep, table);
+    let curves = axis_curves(&case.report);
+    let out = super::run::OutputArgs {
+        out: args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
+        save: args.save.clone(),
+        connect: args.connect.clone(),
+        spawn: args.spawn,
+        no_files: true,
+        quiet: true,
+        report_memory: false,
+        open_tab: None,
+    };
+    let name = path.file_stem().map_or("model".into(), |s| s.to_string_lossy().to_string());
+    let (rec, destination) = super::run::open_recording(&out, &name)?;
+    mountfrf::sinks::space_recording::record_space(&rec, &fig, &curves)
+        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    outln!("  recording {destination} (displacements magnified {}x in the 3-D view)", fig.magnification);
+    Ok(())
+}
+
+/// Each mount axis's X (mm p-p) along the connected branch, from the report's points.
+fn axis_curves(r: &CaseReport) -> Vec<(String, Vec<[f64; 2]>)> {
+    let Some(branch) = r.branches.first() else { return Vec::new() };
+    let names: Vec<String> = branch
+        .points
+        .first()
+        .and_then(|p| p.get("mounts_pp_mm"))
+        .and_then(|m| m.as_object())
+        .map(|m| m.keys().cloned().collect())
+        .unwrap_or_default();
+    names
+        .into_iter()
+        .map(|name| {
+            let pts = branch
+                .points
+                .iter()
+                .filter_map(|p| Some([p["freq_hz"].as_f64()?, p["mounts_pp_mm"][&name].as_f64()?]))
+                .collect();
+            (name, pts)
+        })
+        .collect()
 }
 
 /// The undamped modes and their kinetic-energy distribution (the decoupling table).

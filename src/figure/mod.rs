@@ -6,6 +6,7 @@
 use serde::Serialize;
 
 pub mod observer;
+pub mod space;
 pub mod study;
 pub mod style;
 

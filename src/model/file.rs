@@ -246,6 +246,20 @@ struct Layout {
 }
 
 impl ModelFile {
+    /// Every table mount (or 6-DOF mount axis with a table) at polynomial order `order`.
+    pub fn set_table_orders(&mut self, order: usize) {
+        for m in self.mount.iter_mut() {
+            if m.table.is_some() {
+                m.order = Some(order);
+            }
+            for axis in [&mut m.u, &mut m.v, &mut m.w].into_iter().flatten() {
+                if axis.table.is_some() {
+                    axis.order = Some(order);
+                }
+            }
+        }
+    }
+
     /// Parses TOML text strictly (unknown fields are errors); `path` names it in messages.
     pub fn from_toml_str(text: &str, path: &str) -> Result<Self, ModelFileError> {
         toml::from_str(text).map_err(|e| ModelFileError::Parse { path: path.into(), message: e.to_string() })
@@ -270,7 +284,18 @@ impl ModelFile {
             return crate::model::space::build(self, target, resolve, tables, &bad);
         }
         self.refuse_spatial_keys(&bad)?;
-        let layout = self.layout(&bad)?;
+        self.build_planar(target, resolve, tables, &bad)
+    }
+
+    /// The planar model of SPEC section 7 (bounce, and pitch with `inertia_kg_m2 = number`).
+    fn build_planar(
+        &self,
+        target: Option<&str>,
+        resolve: &TableResolver,
+        tables: &[Option<MountTable>],
+        bad: &dyn Fn(String, String) -> ModelFileError,
+    ) -> Result<Model, ModelFileError> {
+        let layout = self.layout(bad)?;
         if self.mount.is_empty() {
             return Err(bad("mount".into(), "the model has no [[mount]]: give at least one".into()));
         }
@@ -279,7 +304,7 @@ impl ModelFile {
         let mut mounts = Vec::new();
         for (i, m) in self.mount.iter().enumerate() {
             let given = tables.get(i).and_then(Option::as_ref);
-            let (t, model) = mount_transfer(&m.law(), (&format!("mount[{}]", i + 1), &m.name, given), resolve, &bad)?;
+            let (t, model) = mount_transfer(&m.law(), (&format!("mount[{}]", i + 1), &m.name, given), resolve, bad)?;
             let kelvin_voigt_constraints = if model.is_none() && t.is_amplitude_dependent() {
                 vec![("k(X)".to_string(), t.num[0].clone()), ("c(X)".to_string(), t.num[1].clone())]
             } else {
@@ -299,9 +324,9 @@ impl ModelFile {
         }
         for (i, s) in self.spring.iter().enumerate() {
             let field = |k: usize| format!("spring[{}].between[{k}]", i + 1);
-            let b = layout.relative(&s.between, &field, &bad, "a spring")?;
-            check_nonnegative(s.k_n_per_m, &format!("spring[{}].k_n_per_m", i + 1), &bad)?;
-            check_nonnegative(s.c_n_s_per_m, &format!("spring[{}].c_n_s_per_m", i + 1), &bad)?;
+            let b = layout.relative(&s.between, &field, bad, "a spring")?;
+            check_nonnegative(s.k_n_per_m, &format!("spring[{}].k_n_per_m", i + 1), bad)?;
+            check_nonnegative(s.c_n_s_per_m, &format!("spring[{}].c_n_s_per_m", i + 1), bad)?;
             for r in 0..nc {
                 for c in 0..nc {
                     let bb = b[r] * b[c];
@@ -315,7 +340,7 @@ impl ModelFile {
         let mut selectors = Vec::new();
         for (i, (m, t)) in self.mount.iter().zip(&transfers).enumerate() {
             let field = |k: usize| format!("mount[{}].between[{k}]", i + 1);
-            let b = layout.relative(&m.between, &field, &bad, "a mount")?;
+            let b = layout.relative(&m.between, &field, bad, "a mount")?;
             let f = nc + i;
             for (r, &br) in b.iter().enumerate() {
                 if br != 0.0 {
@@ -332,7 +357,7 @@ impl ModelFile {
             selector.resize(n, 0.0);
             selectors.push(selector);
         }
-        let (forcing, forcing_sin, first_force_n) = self.forcing(&layout, n, &bad)?;
+        let (forcing, forcing_sin, first_force_n) = self.forcing(&layout, n, bad)?;
         let target_index = match target {
             None => 0,
             Some(name) => self.mount.iter().position(|m| m.name == name).ok_or_else(|| {
@@ -342,7 +367,7 @@ impl ModelFile {
         };
         let parts = Parts { coeffs: a, selectors, forcing, forcing_sin, target: target_index };
         let system = self.assemble(&layout, parts, &mounts);
-        check_held(&system, nc, &layout.names, &bad)?;
+        check_held(&system, nc, &layout.names, bad)?;
         Ok(Model { system, first_force_n, mounts, geometry: None })
     }
 

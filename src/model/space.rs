@@ -318,7 +318,7 @@ impl Axis {
 
 /// The system of a 6-DOF model file, following axis `target` (`MOUNT.AXIS`, or a mount name
 /// with one amplitude-sensitive axis; `None`: the first amplitude-sensitive axis). `tables[i]`
-/// replaces the table of the `i`th amplitude-sensitive axis where given.
+/// replaces the table of the `i`th element (amplitude-sensitive axis, or the target axis) where given.
 pub fn build(
     file: &ModelFile,
     target: Option<&str>,
@@ -340,7 +340,8 @@ pub fn build(
     let mut names_seen: Vec<&str> = Vec::new();
     let mut all: Vec<Axis> = Vec::new();
     let mut placed = Vec::new();
-    let mut sensitive = 0;
+    // `tables[i]` belongs to the `i`th element: an amplitude-sensitive axis, or the target axis.
+    let mut elements_so_far = 0;
     for (i, m) in file.mount.iter().enumerate() {
         let prefix = format!("mount[{}]", i + 1);
         if names_seen.contains(&m.name.as_str()) || m.name.is_empty() {
@@ -372,12 +373,12 @@ pub fn build(
             let Some(spec) = spec else { continue };
             let name = format!("{}.{}", m.name, AXES[k]);
             let axis_prefix = format!("{prefix}.{}", AXES[k]);
-            let given = if spec.table.is_some() { tables.get(sensitive).and_then(Option::as_ref) } else { None };
+            let given = if spec.table.is_some() { tables.get(elements_so_far).and_then(Option::as_ref) } else { None };
             let (transfer, model) = mount_transfer(spec, (&axis_prefix, &name, given), resolve, bad)?;
             let selector = (0..layout.names.len()).map(|c| (0..3).map(|r| a[k][r] * d[r][c]).sum()).collect();
             let axis = Axis { name: name.clone(), prefix: axis_prefix, selector, transfer, model };
-            if axis.is_amplitude_sensitive() {
-                sensitive += 1;
+            if axis.is_amplitude_sensitive() || target == Some(name.as_str()) {
+                elements_so_far += 1;
             }
             axis_names.push(name);
             all.push(axis);
@@ -437,14 +438,11 @@ fn target_axis(
     }
 }
 
-fn assemble(
-    file: &ModelFile,
-    layout: &Layout,
-    all: Vec<Axis>,
-    elements: &[usize],
-    target: usize,
-    placed: Vec<SpaceMount>,
-) -> Result<Model, ModelFileError> {
+/// `A_k`: the bodies' masses and inertias, the constant axes condensed (returned as
+/// [`LinearAxis`]), and each element's row `D f = N b . q` with its selector.
+type Matrices = (Vec<Vec<Poly>>, Vec<LinearAxis>, Vec<Vec<f64>>);
+
+fn coefficients(layout: &Layout, all: &[Axis], elements: &[usize]) -> Result<Matrices, ModelFileError> {
     let bad = layout.bad;
     let nc = layout.names.len();
     let n = nc + elements.len();
@@ -497,9 +495,12 @@ fn assemble(
         selector.resize(n, 0.0);
         selectors.push(selector);
     }
-    let (forcing, forcing_sin, first_force_n) = forcing(file, layout, n)?;
-    let mut mounts = Vec::new();
-    let mut variables: Vec<Variable> = layout
+    Ok((a, linear_axes, selectors))
+}
+
+/// The coordinates as variables (`.rx .. .rz` rotations) and as responses, over `n` variables.
+fn coordinates(layout: &Layout, n: usize) -> (Vec<Variable>, Vec<Response>) {
+    let variables: Vec<Variable> = layout
         .names
         .iter()
         .enumerate()
@@ -508,7 +509,7 @@ fn assemble(
             kind: if j % 6 >= 3 { VariableKind::Rotation } else { VariableKind::Displacement },
         })
         .collect();
-    let mut responses: Vec<Response> = layout
+    let responses: Vec<Response> = layout
         .names
         .iter()
         .enumerate()
@@ -518,6 +519,23 @@ fn assemble(
             Response { name: name.clone(), label: name.clone(), selector }
         })
         .collect();
+    (variables, responses)
+}
+
+fn assemble(
+    file: &ModelFile,
+    layout: &Layout,
+    all: Vec<Axis>,
+    elements: &[usize],
+    target: usize,
+    placed: Vec<SpaceMount>,
+) -> Result<Model, ModelFileError> {
+    let nc = layout.names.len();
+    let n = nc + elements.len();
+    let (a, linear_axes, selectors) = coefficients(layout, &all, elements)?;
+    let (forcing, forcing_sin, first_force_n) = forcing(file, layout, n)?;
+    let mut mounts = Vec::new();
+    let (mut variables, mut responses) = coordinates(layout, n);
     let mut constraints = Vec::new();
     let mut row_mount = vec![0; n];
     let mut amplitudes = Vec::new();
@@ -570,7 +588,7 @@ fn assemble(
         constraints,
         linear_axes,
     };
-    check_held(&system, nc, &layout.names, bad)?;
+    check_held(&system, nc, &layout.names, layout.bad)?;
     let geometry = Geometry { bodies: layout.bodies.clone(), mounts: placed };
     Ok(Model { system, first_force_n, mounts, geometry: Some(geometry) })
 }

@@ -1,6 +1,7 @@
 //! Report files of a figure: SVG and PNG drawn with plotters and resvg (`plot`), CSV, JSON and
 //! markdown (`export`).
 
+pub mod decoupling;
 pub mod export;
 pub mod plot;
 pub mod study_plot;
