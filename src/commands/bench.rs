@@ -83,14 +83,7 @@ fn bench_one_case(repeat: usize) -> Result<f64, Failure> {
     let inverse = mountfrf::analysis::force_for_x_max(&system, 1.5e-3, &settings)?;
     let inverse_time = t.elapsed();
     let problem = HbmProblem::new(&system, inverse.force);
-    let mut times = Vec::with_capacity(repeat);
-    let mut points = 0;
-    for _ in 0..repeat {
-        let t = Instant::now();
-        let s = sweep(&problem, &settings, &mut NoObserver)?;
-        times.push(t.elapsed());
-        points = s.points.len();
-    }
+    let (times, points) = time_sweeps(&problem, &settings, repeat)?;
     let m = median(times.clone());
     let best = *times.iter().min().unwrap();
     outln!(
@@ -103,6 +96,23 @@ fn bench_one_case(repeat: usize) -> Result<f64, Failure> {
     Ok(ms(m) * 1e3 / points as f64)
 }
 
+/// `repeat` sweeps of `problem`: each one's time, and the points of a sweep.
+fn time_sweeps(
+    problem: &HbmProblem,
+    settings: &ContinuationSettings,
+    repeat: usize,
+) -> Result<(Vec<Duration>, usize), Failure> {
+    let mut times = Vec::with_capacity(repeat);
+    let mut points = 0;
+    for _ in 0..repeat {
+        let t = Instant::now();
+        let s = sweep(problem, settings, &mut NoObserver)?;
+        times.push(t.elapsed());
+        points = s.points.len();
+    }
+    Ok((times, points))
+}
+
 /// The shipped 6-DOF powertrain (`data/models/powertrain_3d.toml`), X_max = 1 mm p-p on its
 /// hydraulic axis, 0.5-50 Hz: a sweep per point beside system B's (`per_point_b_us`).
 fn bench_space(repeat: usize, per_point_b_us: f64) -> Result<(), Failure> {
@@ -112,15 +122,8 @@ fn bench_space(repeat: usize, per_point_b_us: f64) -> Result<(), Failure> {
     let settings = ContinuationSettings::default();
     let inverse = mountfrf::analysis::force_for_x_max(system, 1e-3, &settings)?;
     let problem = HbmProblem::new(system, inverse.force);
-    let mut times = Vec::with_capacity(repeat);
-    let mut points = 0;
-    for _ in 0..repeat {
-        let t = Instant::now();
-        let s = sweep(&problem, &settings, &mut NoObserver)?;
-        times.push(t.elapsed());
-        points = s.points.len();
-    }
-    let m = median(times.clone());
+    let (times, points) = time_sweeps(&problem, &settings, repeat)?;
+    let m = median(times);
     let per_point = ms(m) * 1e3 / points as f64;
     outln!(
         "

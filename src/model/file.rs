@@ -341,21 +341,7 @@ impl ModelFile {
         for (i, (m, t)) in self.mount.iter().zip(&transfers).enumerate() {
             let field = |k: usize| format!("mount[{}].between[{k}]", i + 1);
             let b = layout.relative(&m.between, &field, bad, "a mount")?;
-            let f = nc + i;
-            for (r, &br) in b.iter().enumerate() {
-                if br != 0.0 {
-                    add_to(&mut a[0][r * n + f], br);
-                    for (k, p) in t.num.iter().enumerate() {
-                        a[k][f * n + r] = p.scale(-br);
-                    }
-                }
-            }
-            for (k, p) in t.den.iter().enumerate() {
-                a[k][f * n + f] = p.clone();
-            }
-            let mut selector = b;
-            selector.resize(n, 0.0);
-            selectors.push(selector);
+            selectors.push(add_mount_row(&mut a, nc + i, &b, t));
         }
         let (forcing, forcing_sin, first_force_n) = self.forcing(&layout, n, bad)?;
         let target_index = match target {
@@ -616,6 +602,26 @@ impl Layout {
         }
         Ok(b)
     }
+}
+
+/// Mount `f`'s force variable: `+f` in the rows of its relative displacement `b . q` (over the
+/// coordinates), and its own row `D f - N b . q = 0`; returns `b` over all variables.
+pub(crate) fn add_mount_row(a: &mut [Vec<Poly>], f: usize, b: &[f64], t: &Transfer) -> Vec<f64> {
+    let n = (a[0].len() as f64).sqrt().round() as usize;
+    for (r, &br) in b.iter().enumerate() {
+        if br != 0.0 {
+            add_to(&mut a[0][r * n + f], br);
+            for (k, p) in t.num.iter().enumerate() {
+                a[k][f * n + r] = p.scale(-br);
+            }
+        }
+    }
+    for (k, p) in t.den.iter().enumerate() {
+        a[k][f * n + f] = p.clone();
+    }
+    let mut selector = b.to_vec();
+    selector.resize(n, 0.0);
+    selector
 }
 
 pub(crate) fn add_to(p: &mut Poly, value: f64) {

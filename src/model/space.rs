@@ -19,8 +19,8 @@
 //! `pitch` is `-ry` of its 3-D twin when its points lie along x.
 
 use crate::model::file::{
-    add_to, check_held, check_nonnegative, mount_transfer, Endpoint, FileMount, Inertia, Model, ModelFile,
-    ModelFileError, TableResolver,
+    add_mount_row, add_to, check_held, check_nonnegative, mount_transfer, Endpoint, FileMount, Inertia, Model,
+    ModelFile, ModelFileError, TableResolver,
 };
 use crate::model::mount::{Constraint, Transfer};
 use crate::model::poly::Poly;
@@ -478,22 +478,7 @@ fn coefficients(layout: &Layout, all: &[Axis], elements: &[usize]) -> Result<Mat
     }
     let mut selectors = Vec::new();
     for (e, &i) in elements.iter().enumerate() {
-        let (b, t) = (&all[i].selector, &all[i].transfer);
-        let f = nc + e;
-        for (r, &br) in b.iter().enumerate() {
-            if br != 0.0 {
-                add_to(&mut a[0][r * n + f], br);
-                for (k, p) in t.num.iter().enumerate() {
-                    a[k][f * n + r] = p.scale(-br);
-                }
-            }
-        }
-        for (k, p) in t.den.iter().enumerate() {
-            a[k][f * n + f] = p.clone();
-        }
-        let mut selector = b.clone();
-        selector.resize(n, 0.0);
-        selectors.push(selector);
+        selectors.push(add_mount_row(&mut a, nc + e, &all[i].selector, &all[i].transfer));
     }
     Ok((a, linear_axes, selectors))
 }
