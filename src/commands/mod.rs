@@ -21,6 +21,8 @@ macro_rules! out {
 pub mod bench;
 pub mod estimate;
 pub mod fit;
+pub mod interrupt;
+pub mod output;
 pub mod run;
 pub mod study;
 pub mod sweep;

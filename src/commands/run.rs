@@ -1,6 +1,8 @@
 //! `mountfrf run FILE...` and `mountfrf paper`: scenarios computed into figures, streamed to a
 //! Rerun viewer or saved as a `.rrd`, and written as SVG, PNG, CSV, JSON and markdown.
 
+use super::interrupt::{install_interrupt_handler, interrupted};
+use super::output::{open_recording, OutputArgs};
 use super::{bad_input, Failure};
 use mountfrf::app::scenario::Scenario;
 use mountfrf::app::{compute_figure, Workspace};
@@ -8,55 +10,6 @@ use mountfrf::figure::{FigureStart, RunObserver};
 use mountfrf::sinks::recording::RecordingSink;
 use mountfrf::sinks::terminal::TerminalProgress;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-
-/// Set by Ctrl-C: the run stops between curves, keeps what it has and flushes the recording.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-/// Whether Ctrl-C was pressed.
-pub(super) fn interrupted() -> bool {
-    INTERRUPTED.load(Ordering::SeqCst)
-}
-
-pub(super) fn install_interrupt_handler() {
-    let _ = ctrlc::set_handler(|| {
-        if INTERRUPTED.swap(true, Ordering::SeqCst) {
-            // A second Ctrl-C: leave at once.
-            std::process::exit(130);
-        }
-        eprintln!("\ninterrupted: finishing the current curve, saving what is computed (Ctrl-C again to quit at once)");
-    });
-}
-
-pub const DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
-
-#[derive(clap::Args, Clone)]
-pub struct OutputArgs {
-    /// Folder for everything a run writes (recording, SVG, PNG, CSV, JSON, markdown).
-    #[arg(long, default_value = "out")]
-    pub out: PathBuf,
-    /// Save the recording to this .rrd file [default when no viewer is asked for: OUT/<name>.rrd].
-    #[arg(long, value_name = "FILE.rrd", conflicts_with_all = ["connect", "spawn"])]
-    pub save: Option<PathBuf>,
-    /// Stream to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy].
-    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = DEFAULT_URL, conflicts_with = "spawn")]
-    pub connect: Option<String>,
-    /// Start a Rerun viewer and stream to it.
-    #[arg(long)]
-    pub spawn: bool,
-    /// Skip the SVG/PNG/CSV/JSON/markdown files (recording only).
-    #[arg(long)]
-    pub no_files: bool,
-    /// No progress lines on the terminal.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Print the peak memory of the run at the end.
-    #[arg(long)]
-    pub report_memory: bool,
-    /// The tab the recording opens on, by figure title (e.g. "Fig. 8") [default: About].
-    #[arg(long, value_name = "TITLE")]
-    pub open_tab: Option<String>,
-}
 
 #[derive(clap::Args)]
 pub struct RunArgs {
@@ -76,82 +29,6 @@ pub struct PaperArgs {
 /// The scenarios of the paper's figures and tables, in the paper's order, compiled in.
 pub fn paper_scenarios() -> Vec<(&'static str, &'static str)> {
     mountfrf::app::paper::SCENARIOS.to_vec()
-}
-
-/// `host:port` of a gRPC URL such as `rerun+http://127.0.0.1:9876/proxy`.
-fn host_port(url: &str) -> Option<String> {
-    let rest = url.split("://").nth(1)?;
-    let hp = rest.split('/').next()?;
-    Some(if hp.contains(':') { hp.to_string() } else { format!("{hp}:9876") })
-}
-
-fn viewer_reachable(url: &str) -> bool {
-    use std::net::ToSocketAddrs;
-    let Some(hp) = host_port(url) else { return false };
-    let Ok(mut addrs) = hp.to_socket_addrs() else { return false };
-    addrs.any(|a| std::net::TcpStream::connect_timeout(&a, std::time::Duration::from_millis(500)).is_ok())
-}
-
-/// Opens the recording as asked; a viewer that is not there falls back to a saved file.
-pub(super) fn open_recording(
-    out: &OutputArgs,
-    default_name: &str,
-) -> Result<(rerun::RecordingStream, String), Failure> {
-    let builder = || rerun::RecordingStreamBuilder::new("mountfrf");
-    let save_to = |path: &Path| -> Result<(rerun::RecordingStream, String), Failure> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                bad_input(anyhow::anyhow!("cannot create the folder {} for the recording: {e}", dir.display()))
-            })?;
-        }
-        let rec = builder().save(path).map_err(|e| {
-            bad_input(anyhow::anyhow!(
-                "cannot write the recording {}: {e} (choose another --save or --out)",
-                path.display()
-            ))
-        })?;
-        Ok((rec, format!("saved to {}", path.display())))
-    };
-    let default_path = out.out.join(format!("{default_name}.rrd"));
-    // Streaming to a viewer also saves the recording, so that nothing is lost if it goes away.
-    let stream_and_save = |url: &str, how: String| -> Result<(rerun::RecordingStream, String), Failure> {
-        let uri: rerun::external::re_uri::ProxyUri =
-            url.parse().map_err(|e| bad_input(anyhow::anyhow!("--connect {url}: not a Rerun URL ({e})")))?;
-        if let Some(dir) = default_path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                bad_input(anyhow::anyhow!("cannot create the folder {} for the recording: {e}", dir.display()))
-            })?;
-        }
-        let file = rerun::sink::FileSink::new(&default_path)
-            .map_err(|e| bad_input(anyhow::anyhow!("cannot write the recording {}: {e}", default_path.display())))?;
-        let rec = builder()
-            .set_sinks((rerun::sink::GrpcSink::new(uri), file))
-            .map_err(|e| anyhow::anyhow!("cannot open the recording stream: {e}"))?;
-        Ok((rec, format!("{how}, and saved to {}", default_path.display())))
-    };
-    if let Some(url) = &out.connect {
-        if viewer_reachable(url) {
-            return stream_and_save(url, format!("streamed to the viewer at {url}"));
-        }
-        eprintln!(
-            "no Rerun viewer answers at {url} (start one with `rerun`, or `pip install rerun-sdk==0.36.3`); saving the recording to {} instead",
-            default_path.display()
-        );
-        return save_to(&default_path);
-    }
-    if out.spawn {
-        match rerun::spawn(&rerun::SpawnOptions::default()) {
-            Ok(_) => return stream_and_save(DEFAULT_URL, "streamed to a spawned viewer".into()),
-            Err(e) => {
-                eprintln!(
-                    "could not start a Rerun viewer ({e}); install it with `pip install rerun-sdk==0.36.3`. Saving the recording to {} instead",
-                    default_path.display()
-                );
-                return save_to(&default_path);
-            }
-        }
-    }
-    save_to(out.save.as_deref().unwrap_or(&default_path))
 }
 
 /// Fans events out to the terminal and the recording.
@@ -182,7 +59,7 @@ impl RunObserver for Sinks<'_> {
         self.recording.figure_done(f);
     }
     fn cancelled(&self) -> bool {
-        INTERRUPTED.load(Ordering::SeqCst)
+        interrupted()
     }
 }
 
@@ -283,7 +160,7 @@ fn compute_all(
                 outcome.failures.push(e.to_string());
             }
         }
-        if INTERRUPTED.load(Ordering::SeqCst) {
+        if interrupted() {
             break;
         }
         // What is computed so far is on disk (or in the viewer) whatever happens next.
@@ -308,7 +185,7 @@ fn exit_code(outcome: &Outcome, sink_errors: &[String], destination: &str, disag
     for f in &outcome.failures {
         eprintln!("failed: {f}");
     }
-    if INTERRUPTED.load(Ordering::SeqCst) {
+    if interrupted() {
         eprintln!("interrupted: the recording {destination} holds what was computed before");
         130
     } else if outcome.input_error {

@@ -56,7 +56,7 @@ pub struct StudyArgs {
     pub save: Option<PathBuf>,
     /// Stream the recording to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
     /// (also saved to study.rrd).
-    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::run::DEFAULT_URL, conflicts_with = "spawn")]
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::output::DEFAULT_URL, conflicts_with = "spawn")]
     pub connect: Option<String>,
     /// Start a Rerun viewer and stream the recording to it (also saved to study.rrd).
     #[arg(long)]
@@ -102,8 +102,8 @@ pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
     let study = build_study(args)?;
     let pool = worker_pool(args)?;
     let progress = StudyProgress::new(study.len(), args.quiet);
-    super::run::install_interrupt_handler();
-    let result = pool.install(|| study.run_until(&|done| progress.done(done), &super::run::interrupted));
+    super::interrupt::install_interrupt_handler();
+    let result = pool.install(|| study.run_until(&|done| progress.done(done), &super::interrupt::interrupted));
     progress.finish(result.cases.len() - result.interrupted);
     print_table(&study.base.table_name, &study.vary, &result);
     if let Some(path) = &args.json {
@@ -163,8 +163,8 @@ fn run_model(args: &StudyArgs, path: &Path) -> Result<u8, Failure> {
     let study = build_model_study(args, path)?;
     let pool = worker_pool(args)?;
     let progress = StudyProgress::new(study.len(), args.quiet);
-    super::run::install_interrupt_handler();
-    let result = pool.install(|| study.run_until(&|done| progress.done(done), &super::run::interrupted));
+    super::interrupt::install_interrupt_handler();
+    let result = pool.install(|| study.run_until(&|done| progress.done(done), &super::interrupt::interrupted));
     progress.finish(result.cases.len() - result.interrupted);
     print_table(&path.display().to_string(), &study.vary, &result);
     if let Some(json) = &args.json {
@@ -228,7 +228,7 @@ fn write_figure_and_recording(
     if args.save.is_none() && args.connect.is_none() && !args.spawn {
         return Ok(());
     }
-    let out = super::run::OutputArgs {
+    let out = super::output::OutputArgs {
         out: args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
         save: args.save.clone(),
         connect: args.connect.clone(),
@@ -238,7 +238,7 @@ fn write_figure_and_recording(
         report_memory: false,
         open_tab: None,
     };
-    let (rec, destination) = super::run::open_recording(&out, "study")?;
+    let (rec, destination) = super::output::open_recording(&out, "study")?;
     let mut fig = fig;
     backbones(&mut fig);
     mountfrf::sinks::study_recording::record_study(&rec, &fig, result)
@@ -440,7 +440,7 @@ fn scenario_system_study(
     };
     let study = Study::new(base, vary).map_err(|e| bad("study", e.to_string()))?;
     let progress = StudyProgress::new(study.len(), quiet);
-    let result = study.run_until(&|done| progress.done(done), &super::run::interrupted);
+    let result = study.run_until(&|done| progress.done(done), &super::interrupt::interrupted);
     progress.finish(result.cases.len() - result.interrupted);
     let mut fig =
         StudyFigure { title: scenario.title.clone(), ..StudyFigure::new(&scenario.id, &scenario.title, &result) };
@@ -464,7 +464,7 @@ fn scenario_model_study(
     let study = ModelStudy::new(file, target, forcing, vary_texts, settings, check)
         .map_err(|e| bad_input(anyhow::anyhow!("{path}: study: {e}")))?;
     let progress = StudyProgress::new(study.len(), quiet);
-    let result = study.run_until(&|done| progress.done(done), &super::run::interrupted);
+    let result = study.run_until(&|done| progress.done(done), &super::interrupt::interrupted);
     progress.finish(result.cases.len() - result.interrupted);
     let fig = StudyFigure { title: scenario.title.clone(), ..StudyFigure::new(&scenario.id, &scenario.title, &result) };
     Ok((result, fig, file.display().to_string(), study.vary.clone()))

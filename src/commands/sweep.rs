@@ -1,8 +1,8 @@
 //! `mountfrf sweep`: one nonlinear frequency response, on the terminal and as JSON.
 
+use super::system_flags::{ForceOnArg, SystemArg};
 use super::{bad_input, incomplete, Failure};
 use super::{build_mount, load_table, MountArg};
-use clap::ValueEnum;
 use mountfrf::analysis::report::{analyse, CaseReport, Forcing};
 use mountfrf::analysis::AnalysisError;
 use mountfrf::app::model_file::load_model;
@@ -11,18 +11,6 @@ use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKi
 use mountfrf::model::table::MountTable;
 use mountfrf::solve::continuation::ContinuationSettings;
 use std::path::PathBuf;
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum SystemArg {
-    A,
-    B,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum ForceOnArg {
-    Engine,
-    Chassis,
-}
 
 #[derive(clap::Args)]
 // Negative numbers are values (and get the flag's own message), not unknown flags.

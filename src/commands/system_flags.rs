@@ -1,11 +1,25 @@
 //! The system flags `study` shares with the paper's systems (`--system a|b`, mount, order,
 //! force location, `--x-max | --force`, band, table), with their checks.
 
-use super::sweep::{ForceOnArg, SystemArg};
 use super::{bad_input, Failure, MountArg};
+use clap::ValueEnum;
 use mountfrf::analysis::report::Forcing;
 use mountfrf::model::system::{ForceOn, System, SystemKind};
 use std::path::PathBuf;
+
+/// `--system`: the quarter-vehicle models of Fig. 1.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum SystemArg {
+    A,
+    B,
+}
+
+/// `--force-on`: the body the force acts on.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ForceOnArg {
+    Engine,
+    Chassis,
+}
 
 /// The model and forcing flags `sweep` and `study` share.
 #[derive(clap::Args)]
