@@ -1,4 +1,5 @@
-//! Isolated branches checked by the first solver: a closed curve of the level set counts as an
+//! Isolated branches: the closed curves of the level set at the analysed force, each with its
+//! largest mount amplitude, checked by the first solver: a closed curve of the level set counts as an
 //! isolated branch only if continuation started on it closes on itself (or runs into the
 //! amplitudes where the fit turns non-physical) without reaching either end of the band. A loop
 //! that continuation follows to the band's end was not isolated (a coarse grid can join two
@@ -6,16 +7,103 @@
 //! kept as level-set-only and said so. Traced branches get their maxima and turning points
 //! refined on the arc, to the connected branch's tolerance.
 
-use super::IsolatedBranch;
 use crate::model::system::System;
-use crate::solve::continuation::{local_maxima, trace_isolated_from, ContinuationSettings, StopReason, Sweep};
+use crate::solve::continuation::{
+    local_maxima, trace_isolated_from, ContinuationSettings, StopReason, Sweep, TurningPoint, TWO_PI,
+};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::{BranchKind, GridSettings, LevelGrid, LevelPoint};
+use crate::solve::levelset::{branch_mount_maxima, BranchKind, GridSettings, LevelBranch, LevelGrid, LevelPoint};
 use crate::solve::two_mounts::TwoMountLevel;
+use serde::Serialize;
 
 /// Two points lie on one branch when closer than this in frequency (Hz) and in `ln X`.
 const SAME_POINT_HZ: f64 = 0.05;
 const SAME_POINT_LN_X: f64 = 0.01;
+
+/// An isolated branch at the analysed force, with its largest mount amplitude.
+#[derive(Clone, Debug, Serialize)]
+pub struct IsolatedBranch {
+    pub kind: BranchKind,
+    pub points: Vec<LevelPoint>,
+    pub max_freq_hz: f64,
+    pub max_x_pp_mm: f64,
+    /// Its maximum exceeds the connected branch's `X_max`: a steady state a sweep misses.
+    pub exceeds_x_max: bool,
+    pub reaches_amplitude_limit: bool,
+    /// Its maximum lies beyond the amplitudes of the mount data (an extrapolated fit).
+    pub beyond_data_range: bool,
+    /// Traced by continuation from a level-set point, where that worked (method check).
+    pub continuation_points: Option<usize>,
+    /// The largest mount amplitude of that continuation trace (refined), mm p-p.
+    pub continuation_max_x_pp_mm: Option<f64>,
+    /// How the continuation trace ended (`the isolated branch closed on itself` ...).
+    pub continuation_stop: Option<String>,
+    /// Which solver produced `points`: `level_set` (vertices), or `continuation` once traced.
+    pub method: &'static str,
+    /// The maximum is placed exactly on the arc (`false`: a level-set vertex or computed point).
+    pub max_refined: bool,
+    /// Turning points of the traced branch, placed on the arc.
+    pub turning_points: Vec<TurningPoint>,
+    /// The connected branch's `X_max` at the same force, m p-p (what `exceeds_x_max` compares).
+    pub connected_x_max_pp_m: f64,
+    /// The level set's own vertices of the branch (kept when `points` become the trace's).
+    pub vertices: Vec<LevelPoint>,
+    /// Each point's amplitude of every mount (m p-p) where they differ (a two-mount level set);
+    /// empty: every mount at the point's `X`.
+    #[serde(skip)]
+    pub mount_x_pp_m: Vec<Vec<f64>>,
+}
+
+impl IsolatedBranch {
+    /// The receptance of `selector` at point `k` of `points`: the linear response with every
+    /// mount frozen at its amplitude there (m/N, complex).
+    pub fn receptance_at(&self, system: &System, k: usize, selector: &[f64]) -> Option<nalgebra::Complex<f64>> {
+        let p = &self.points[k];
+        let xs = self.mount_x_pp_m.get(k).cloned().unwrap_or_else(|| vec![p.x_pp_m; system.mounts.len().max(1)]);
+        crate::solve::linear::Frozen::at_amplitudes(system, &xs).receptance(selector, TWO_PI * p.freq_hz)
+    }
+}
+
+/// Isolated branches of the level set at `force`, each with its maximum.
+pub fn isolated_branches(
+    system: &System,
+    force: f64,
+    branches: &[LevelBranch],
+    x_max_pp_m: f64,
+) -> Vec<IsolatedBranch> {
+    branches
+        .iter()
+        .filter(|b| b.kind != BranchKind::Connected && b.points.len() >= 3)
+        .map(|b| {
+            let maxima = branch_mount_maxima(system, force, b);
+            let top =
+                maxima.into_iter().chain(b.max_x().cloned()).max_by(|a, c| a.x_pp_m.total_cmp(&c.x_pp_m)).unwrap();
+            isolated_branch_of(system, b, &top, x_max_pp_m)
+        })
+        .collect()
+}
+
+/// A level-set branch as an isolated branch with its highest point `top` (not traced yet).
+fn isolated_branch_of(system: &System, b: &LevelBranch, top: &LevelPoint, x_max_pp_m: f64) -> IsolatedBranch {
+    IsolatedBranch {
+        kind: b.kind,
+        points: b.points.clone(),
+        max_freq_hz: top.freq_hz,
+        max_x_pp_mm: top.x_pp_m * 1e3,
+        exceeds_x_max: top.x_pp_m > x_max_pp_m * (1.0 + 1e-9),
+        reaches_amplitude_limit: b.reaches_amplitude_limit,
+        beyond_data_range: system.data_range_pp_m.is_some_and(|(_, hi)| top.x_pp_m > hi * (1.0 + 1e-9)),
+        continuation_points: None,
+        continuation_max_x_pp_mm: None,
+        continuation_stop: None,
+        method: "level_set",
+        max_refined: false,
+        turning_points: Vec::new(),
+        connected_x_max_pp_m: x_max_pp_m,
+        vertices: b.points.clone(),
+        mount_x_pp_m: Vec::new(),
+    }
+}
 
 /// What became of a level-set loop that is not reported as isolated, or whose trace failed.
 #[derive(Clone, Debug)]
@@ -201,7 +289,7 @@ pub fn search_two_mounts(
         .filter(|b| b.kind != BranchKind::Connected && b.points.len() >= 3)
         .map(|b| {
             let top = b.max_x().cloned().expect("a branch has points");
-            super::isolated_branch_of(system, &b, &top, x_max_pp_m)
+            isolated_branch_of(system, &b, &top, x_max_pp_m)
         })
         .collect();
     let start = |f: f64, x: f64| level.mount_amplitudes(f, x);

@@ -1,0 +1,239 @@
+//! The level-set check of a sweep: the level set's connected branch at the sweep's force on a
+//! grid matching its band (taller or finer where needed), its vertices projected on the
+//! continuation branch, and both `X_max` compared.
+
+use crate::analysis::agreement::{Agreement, AGREEMENT_TOLERANCE};
+use crate::analysis::x_max::sweep_x_max;
+use crate::model::system::System;
+use crate::solve::continuation::{ContinuationSettings, Sweep, Tracer, TWO_PI};
+use crate::solve::hbm::HbmProblem;
+use crate::solve::levelset::{branch_mount_maxima, BranchKind, LevelBranch, LevelGrid, LevelPoint};
+use crate::solve::linear::level_function;
+
+/// Compares a continuation sweep with the connected level-set branch at the same force
+/// (`None` where the level set has none). Pieces of the connected branch that the grid cut
+/// off as loops (a narrow fold tip between two grid amplitudes, say) count with it: a loop
+/// every vertex of which lies on the continuation branch (to the tolerance) is the same
+/// solutions, so its vertices are compared and its maxima taken for `X_max` too.
+pub fn compare_methods(
+    problem: &HbmProblem,
+    s: &Sweep,
+    branches: &[LevelBranch],
+    settings: &ContinuationSettings,
+) -> Option<Agreement> {
+    let connected = branches.iter().find(|b| b.kind == BranchKind::Connected)?;
+    let system = problem.system;
+    let force = problem.force;
+    let mut max_level_residual: f64 = 0.0;
+    for p in &s.points {
+        let g = level_function(system, p.w, p.x_pp_m);
+        max_level_residual = max_level_residual.max((g - force).abs() / force);
+    }
+    let project = VertexProjection::new(problem, s, settings);
+    let mut worst = (0.0, f64::NAN);
+    let mut compared = 0;
+    for v in &connected.points {
+        let Some(d) = project.relative_x_difference(v) else { continue };
+        compared += 1;
+        if d > worst.0 {
+            worst = (d, v.freq_hz);
+        }
+    }
+    let tol = AGREEMENT_TOLERANCE;
+    let mut pieces: Vec<&LevelBranch> = Vec::new();
+    for b in branches.iter().filter(|b| b.kind != BranchKind::Connected && !b.points.is_empty()) {
+        // Every vertex on the continuation branch, or the loop is not a piece of it (most
+        // loops fail at their first vertex).
+        let ds: Option<Vec<f64>> =
+            b.points.iter().map(|v| project.relative_x_difference(v).filter(|&d| d <= tol)).collect();
+        if let Some(ds) = ds {
+            for (d, v) in ds.iter().zip(&b.points) {
+                if *d > worst.0 {
+                    worst = (*d, v.freq_hz);
+                }
+            }
+            compared += ds.len();
+            pieces.push(b);
+        }
+    }
+    let (_, xm_cont) = sweep_x_max(problem, s, settings);
+    let xm_level = std::iter::once(connected)
+        .chain(pieces.iter().copied())
+        .flat_map(|b| branch_mount_maxima(system, force, b).into_iter().chain(end_peaks(system, force, b, s)))
+        .map(|p| p.x_pp_m)
+        .chain(pieces.iter().flat_map(|b| b.points.iter().map(|p| p.x_pp_m)))
+        .fold(0.0, f64::max);
+    let x_max_relative_difference = (xm_level - xm_cont).abs() / xm_cont;
+    Some(Agreement {
+        max_level_residual,
+        max_relative_x_difference: worst.0,
+        worst_freq_hz: worst.1,
+        x_max_relative_difference,
+        x_max_continuation_pp_mm: xm_cont * 1e3,
+        x_max_level_set_pp_mm: xm_level * 1e3,
+        vertices_compared: compared,
+        within_tolerance: compared > 0
+            && max_level_residual <= tol
+            && worst.0 <= tol
+            && x_max_relative_difference <= tol,
+        tolerance: tol,
+        frozen_mounts: None,
+        refined_grid: None,
+    })
+}
+
+/// A branch's ends, each refined where the grid cut the curve short of a peak (a narrow fold
+/// tip between two grid amplitudes): the largest X along the curve within a few grid steps of
+/// the end, inside the sweep's band.
+fn end_peaks(system: &System, force: f64, b: &LevelBranch, s: &Sweep) -> Vec<LevelPoint> {
+    let (lo, hi) = s
+        .points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.freq_hz()), hi.max(p.freq_hz())));
+    let ends = [b.points.first(), b.points.last()];
+    ends.into_iter()
+        .flatten()
+        .map(|end| {
+            use crate::solve::levelset::{refine_fold_tip, refine_mount_peak};
+            // Higher than the end, inside the band, and where the mount is physical (a branch
+            // the grid cut at the amplitude limit must not climb beyond it).
+            let inside = |r: &LevelPoint| {
+                r.x_pp_m >= end.x_pp_m
+                    && r.freq_hz >= lo
+                    && r.freq_hz <= hi
+                    && system.violated_constraint(r.x_pp_m).is_none()
+            };
+            let near = refine_mount_peak(system, force, end.freq_hz, end.x_pp_m, 10.0 * b.grid_step_hz)
+                .filter(inside)
+                .unwrap_or_else(|| end.clone());
+            // The search along the curve ends close to the tip; Newton on the tip's equations
+            // places it exactly.
+            refine_fold_tip(system, force, near.freq_hz, near.x_pp_m)
+                .filter(|r| inside(r) && r.x_pp_m >= near.x_pp_m)
+                .unwrap_or(near)
+        })
+        .collect()
+}
+
+/// A level-set vertex projected on a continuation branch: its exact HBM state (at a frozen
+/// amplitude the response is linear), corrected onto the branch along the nearest point's
+/// tangent.
+struct VertexProjection<'p, 'a> {
+    problem: &'p HbmProblem<'a>,
+    sweep: &'p Sweep,
+    tracer: Tracer<'p, 'a>,
+    scaled: Vec<nalgebra::DVector<f64>>,
+}
+
+impl<'p, 'a> VertexProjection<'p, 'a> {
+    fn new(problem: &'p HbmProblem<'a>, sweep: &'p Sweep, settings: &ContinuationSettings) -> Self {
+        let tracer = Tracer::new(problem, sweep.scales.clone(), settings.clone());
+        let scaled = sweep.points.iter().map(|p| tracer.scaled_of(p)).collect();
+        VertexProjection { problem, sweep, tracer, scaled }
+    }
+
+    /// `|X - X_v| / X_v` between the vertex and its projection; `None` where it has none.
+    fn relative_x_difference(&self, v: &LevelPoint) -> Option<f64> {
+        let w = TWO_PI * v.freq_hz;
+        let z = crate::solve::linear::unit_response(self.problem.system, w, v.x_pp_m)?;
+        let zf: Vec<_> = z.iter().map(|c| c * self.problem.force).collect();
+        let xi_v = self.problem.state_from_complex(&zf);
+        let u_v = self.tracer.scaled_of(&crate::solve::continuation::BranchPoint {
+            w,
+            xi: xi_v,
+            x_pp_m: v.x_pp_m,
+            tangent: nalgebra::DVector::zeros(0),
+            step: 0.0,
+            newton_iters: 0,
+        });
+        let scaled = &self.scaled;
+        // The nearest point (squared distances, no vector per candidate).
+        let d2 = |a: &nalgebra::DVector<f64>| a.iter().zip(u_v.iter()).map(|(p, q)| (p - q) * (p - q)).sum::<f64>();
+        let k = (0..scaled.len()).map(|a| (a, d2(&scaled[a]))).min_by(|x, y| x.1.total_cmp(&y.1))?.0;
+        let t = &self.sweep.points[k].tangent;
+        let h = t.dot(&(&u_v - &scaled[k]));
+        let u = self.tracer.correct_on_arc(&scaled[k], t, h)?;
+        let p = self.tracer.point(&u, t.clone(), h, 0);
+        Some((p.x_pp_m - v.x_pp_m).abs() / v.x_pp_m)
+    }
+}
+
+/// The level-set grid matching a sweep's band.
+/// A grid reaching twice `x_max_pp_m` where the sweep's largest amplitude lies above `grid`'s
+/// top (a model whose mounts stay physical beyond the default 8 mm p-p): without it the level
+/// set would stop short of the continuation's maximum. `None` where `grid` reaches high enough
+/// (or stops where a constraint fails anyway).
+pub fn level_grid_taller(
+    system: &System,
+    settings: &ContinuationSettings,
+    grid: &LevelGrid,
+    x_max_pp_m: f64,
+) -> Option<LevelGrid> {
+    let top = *grid.xs_pp_m.last()?;
+    if x_max_pp_m <= top * (1.0 - 1e-9) {
+        return None;
+    }
+    // The grid's top is where a constraint fails: a taller grid would stop there too.
+    if system.amplitude_limit(2.0 * x_max_pp_m).is_some_and(|(limit, _)| limit <= top * (1.0 + 1e-6)) {
+        return None;
+    }
+    let gs = crate::solve::levelset::GridSettings {
+        freq_from_hz: settings.freq_from_hz,
+        freq_to_hz: settings.freq_to_hz,
+        x_to_pp_m: 2.0 * x_max_pp_m,
+        ..Default::default()
+    };
+    Some(LevelGrid::new(system, &gs))
+}
+
+/// The level-set check of a sweep at its force on `grid` (a taller one where the sweep's
+/// `X_max` lies above it), with the branches it used. Where it disagrees, the level set is
+/// taken once more on a grid four times finer in X and twice in frequency: where two branches
+/// run within a cell of each other (the two sides of a fold near a band end, say) the first
+/// grid can join them wrongly, and the finer one separates them. The result says so
+/// (`refined_grid`); a disagreement on the finer grid is reported as it is.
+pub fn check_against_level_set(
+    problem: &HbmProblem,
+    s: &Sweep,
+    grid: &LevelGrid,
+    settings: &ContinuationSettings,
+    x_max_pp_m: f64,
+) -> (Option<Agreement>, Vec<LevelBranch>) {
+    let (system, force) = (problem.system, problem.force);
+    let taller = level_grid_taller(system, settings, grid, x_max_pp_m);
+    let grid = taller.as_ref().unwrap_or(grid);
+    let branches = grid.branches(system, force);
+    let agreement = compare_methods(problem, s, &branches, settings);
+    if agreement.as_ref().is_none_or(|a| a.within_tolerance) {
+        return (agreement, branches);
+    }
+    let (nf, nx) = (2 * grid.freqs_hz.len().min(400), 4 * grid.xs_pp_m.len());
+    let gs = crate::solve::levelset::GridSettings {
+        freq_from_hz: settings.freq_from_hz,
+        freq_to_hz: settings.freq_to_hz,
+        freq_count: nf,
+        x_from_pp_m: grid.xs_pp_m[0],
+        x_to_pp_m: *grid.xs_pp_m.last().expect("a grid has amplitudes"),
+        x_count: nx,
+    };
+    let finer = LevelGrid::new(system, &gs);
+    let fine_branches = finer.branches(system, force);
+    match compare_methods(problem, s, &fine_branches, settings) {
+        Some(mut a) => {
+            a.refined_grid = Some([finer.freqs_hz.len(), finer.xs_pp_m.len()]);
+            (Some(a), fine_branches)
+        }
+        None => (agreement, branches),
+    }
+}
+
+/// The level-set grid of [`compare_methods`] for a sweep's band (amplitudes up to 8 mm p-p, or
+/// where a constraint fails).
+pub fn level_grid_for(system: &System, settings: &ContinuationSettings) -> LevelGrid {
+    let gs = crate::solve::levelset::GridSettings {
+        freq_from_hz: settings.freq_from_hz,
+        freq_to_hz: settings.freq_to_hz,
+        ..Default::default()
+    };
+    LevelGrid::new(system, &gs)
+}

@@ -1,0 +1,75 @@
+//! Maxima of the responses and the modes they belong to: the peaks of a sweep, the linear
+//! modes of the system frozen at an amplitude, and the resonances a response shows.
+
+use crate::model::system::System;
+use crate::solve::continuation::{local_maxima, ContinuationSettings, Maximum, Sweep};
+use crate::solve::hbm::HbmProblem;
+use crate::solve::linear::linspace;
+use serde::Serialize;
+
+/// A local maximum of a response, for reports.
+#[derive(Clone, Debug, Serialize)]
+pub struct Peak {
+    pub response: String,
+    pub freq_hz: f64,
+    /// Response amplitude, mm p-p.
+    pub x_pp_mm: f64,
+    /// Mount amplitude there, mm p-p.
+    pub mount_x_pp_mm: f64,
+    /// Mode number (1, 2, 3 ...) by the nearest linear resonance, where known.
+    pub mode: Option<usize>,
+}
+
+/// Maxima of every response of a sweep.
+pub fn peaks_of(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings, modes_hz: &[f64]) -> Vec<Peak> {
+    let mut out = Vec::new();
+    for r in &problem.system.responses {
+        for m in local_maxima(problem, s, &r.selector, settings) {
+            out.push(peak_from(&r.name, &m, modes_hz));
+        }
+    }
+    out
+}
+
+fn peak_from(response: &str, m: &Maximum, modes_hz: &[f64]) -> Peak {
+    Peak {
+        response: response.to_string(),
+        freq_hz: m.freq_hz,
+        x_pp_mm: m.amplitude_pp_m * 1e3,
+        mount_x_pp_mm: m.x_pp_m * 1e3,
+        mode: nearest_mode(m.freq_hz, modes_hz),
+    }
+}
+
+pub fn nearest_mode(freq_hz: f64, modes_hz: &[f64]) -> Option<usize> {
+    modes_hz
+        .iter()
+        .enumerate()
+        .min_by(|a, b| (a.1.ln() - freq_hz.ln()).abs().total_cmp(&(b.1.ln() - freq_hz.ln()).abs()))
+        .map(|(i, _)| i + 1)
+}
+
+/// Damped natural frequencies of the system frozen at `x_pp_m`, for labelling modes.
+pub fn linear_modes_hz(system: &System, x_pp_m: f64) -> Vec<f64> {
+    crate::solve::linear::modes(system, x_pp_m).iter().map(|m| m.freq_hz).collect()
+}
+
+/// The resonances a response shows: the peaks of its linear FRF over `[from_hz, to_hz]`
+/// (`points` frequencies) with every mount frozen at `x_pp_m`. Unlike [`linear_modes_hz`] it
+/// leaves out modes the force does not excite or the response does not see (two identical
+/// mounts in parallel: their fluid columns swinging against each other), so that "mode 2" of
+/// a response means its second peak.
+pub fn response_modes_hz(
+    system: &System,
+    selector: &[f64],
+    x_pp_m: f64,
+    band_hz: (f64, f64),
+    points: usize,
+) -> Vec<f64> {
+    let freqs = linspace(band_hz.0, band_hz.1, points.max(3));
+    let frf = crate::solve::linear::linear_frf(system, selector, &freqs, x_pp_m);
+    frf.windows(3)
+        .filter(|w| w[1].magnitude_m_per_n > w[0].magnitude_m_per_n && w[1].magnitude_m_per_n >= w[2].magnitude_m_per_n)
+        .map(|w| w[1].freq_hz)
+        .collect()
+}
