@@ -1,6 +1,7 @@
 //! The architecture holds: every module imports only from its own layer or a lower one, the
-//! peer layers (analysis and estimate; app and sinks) do not import each other, `anyhow` stays
-//! in the binary's `commands/`, and no function runs past about 80 lines without saying why.
+//! peer layers (analysis and estimate; app and sinks) do not import each other, no files import
+//! each other (round a loop either), `anyhow` stays in the binary's `commands/`, no file runs past
+//! 900 lines, and no function past about 80 without saying why.
 
 use std::path::{Path, PathBuf};
 
@@ -162,4 +163,309 @@ fn the_length_scan_finds_a_long_function() {
         "fn short() {{\n}}\n\nfn long() {{\n{body}}}\n\n/// Long: a solver step.\nfn reasoned() {{\n{body}}}\n"
     );
     assert_eq!(long_functions(&text, 85), vec![(4, 92)]);
+}
+
+/// The longest a file of `src/` may be: a bigger topic is a folder with one job a file.
+const MAX_FILE_LINES: usize = 900;
+
+#[test]
+fn no_file_over_the_line_limit() {
+    let mut files = Vec::new();
+    rust_files(&src(), &mut files);
+    let mut long: Vec<String> = files
+        .iter()
+        .map(|f| (f, std::fs::read_to_string(f).unwrap().lines().count()))
+        .filter(|(_, n)| *n > MAX_FILE_LINES)
+        .map(|(f, n)| format!("{}: {n} lines", f.display()))
+        .collect();
+    long.sort();
+    assert!(
+        long.is_empty(),
+        "files over {MAX_FILE_LINES} lines (make a folder of files that each say what they do):\n{}",
+        long.join("\n")
+    );
+}
+
+/// The module path of a file: `src/solve/continuation/mod.rs` -> `solve::continuation`,
+/// `src/lib.rs` and `src/main.rs` -> the crate root.
+fn module_of(path: &Path) -> Vec<String> {
+    let rel = path.strip_prefix(src()).unwrap();
+    let mut segments: Vec<String> = rel.iter().map(|c| c.to_str().unwrap().to_string()).collect();
+    let last = segments.pop().unwrap();
+    let stem = last.trim_end_matches(".rs");
+    if !matches!(stem, "mod" | "lib" | "main") {
+        segments.push(stem.to_string());
+    }
+    segments
+}
+
+/// The file a module path points into: the longest prefix of `segments` that names a file of
+/// `src/` (`analysis::report::analyse` -> `src/analysis/report.rs`), or `root` (the crate's
+/// `lib.rs` or `main.rs`) when not even the first does.
+fn file_of(segments: &[String], root: &Path) -> PathBuf {
+    let (mut dir, mut file) = (src(), root.to_path_buf());
+    for s in segments {
+        let (flat, folder) = (dir.join(format!("{s}.rs")), dir.join(s).join("mod.rs"));
+        if flat.is_file() {
+            file = flat;
+        } else if folder.is_file() {
+            file = folder;
+        } else {
+            break;
+        }
+        dir = dir.join(s);
+    }
+    file
+}
+
+/// The code of a file without its comments, and for each line how many inline modules
+/// (`mod tests { ... }`) it stands in (a `super::` there first leaves those).
+fn code_lines(text: &str) -> Vec<(String, usize)> {
+    let mut open: Vec<String> = Vec::new();
+    let mut out = Vec::new();
+    for line in text.lines() {
+        let code = line.split("//").next().unwrap_or("").to_string();
+        let t = code.trim();
+        if open.last().is_some_and(|close| line == close) {
+            open.pop();
+        }
+        out.push((code.clone(), open.len()));
+        let words: Vec<&str> = t.split_whitespace().collect();
+        if t.ends_with('{') && (words.first() == Some(&"mod") || words.starts_with(&["pub", "mod"])) {
+            open.push(" ".repeat(line.len() - line.trim_start().len()) + "}");
+        }
+    }
+    out
+}
+
+/// Every path that code names from `crate::`, `super::` or `mountfrf::`, in `use` lines and in
+/// code alike, as its segments with the leading keyword, and the line it starts on (from 1); use
+/// trees are expanded, over several lines too (`use crate::a::{b, c::{d, e}}` names `a::b`,
+/// `a::c::d` and `a::c::e`).
+fn named_paths(code: &str) -> Vec<(usize, Vec<String>)> {
+    let chars: Vec<char> = code.chars().collect();
+    let is_ident = |c: char| c.is_alphanumeric() || c == '_';
+    let mut out = Vec::new();
+    let (mut i, mut line) = (0, 1);
+    while i < chars.len() {
+        let boundary = i == 0 || !is_ident(chars[i - 1]);
+        let rest: String = chars[i..chars.len().min(i + 12)].iter().collect();
+        let start = ["crate::", "super::", "mountfrf::"].iter().find(|k| rest.starts_with(**k));
+        match start {
+            Some(k) if boundary => {
+                let mut paths = Vec::new();
+                let end = use_tree(&chars, i, Vec::new(), &mut paths).max(i + k.len());
+                out.extend(paths.into_iter().map(|p| (line, p)));
+                line += chars[i..end.min(chars.len())].iter().filter(|c| **c == '\n').count();
+                i = end;
+            }
+            _ => {
+                line += usize::from(chars[i] == '\n');
+                i += 1;
+            }
+        }
+    }
+    out
+}
+
+/// Parses the use tree (or path) at `i` under `prefix` into `out`; returns where it ends.
+fn use_tree(chars: &[char], mut i: usize, mut prefix: Vec<String>, out: &mut Vec<Vec<String>>) -> usize {
+    let is_ident = |c: char| c.is_alphanumeric() || c == '_';
+    let skip_space = |mut i: usize| {
+        while i < chars.len() && chars[i].is_whitespace() {
+            i += 1;
+        }
+        i
+    };
+    loop {
+        i = skip_space(i);
+        if i < chars.len() && chars[i] == '{' {
+            i += 1;
+            loop {
+                i = skip_space(i);
+                if i >= chars.len() || chars[i] == '}' {
+                    return i + 1;
+                }
+                i = use_tree(chars, i, prefix.clone(), out);
+                i = skip_space(i);
+                // A renaming (`x as y`) ends the item.
+                while i < chars.len() && !matches!(chars[i], ',' | '}') {
+                    i += 1;
+                }
+                if i < chars.len() && chars[i] == ',' {
+                    i += 1;
+                }
+            }
+        }
+        let start = i;
+        while i < chars.len() && is_ident(chars[i]) {
+            i += 1;
+        }
+        let name: String = chars[start..i].iter().collect();
+        if !name.is_empty() && name != "self" {
+            prefix.push(name);
+        }
+        if chars.get(i) == Some(&':') && chars.get(i + 1) == Some(&':') {
+            i += 2;
+            continue;
+        }
+        out.push(prefix);
+        return i;
+    }
+}
+
+/// The import graph of the files of `src/`: `(from, line, to)` for every path a file names in
+/// another (paths from `crate::`, `super::` and `mountfrf::`, resolved to the file of the longest
+/// module prefix). A folder's `mod.rs` handing on its children's items (`pub use child::X`) is
+/// its face, not an import, and is not counted.
+fn import_edges(files: &[PathBuf]) -> Vec<(PathBuf, usize, PathBuf)> {
+    let mut edges = Vec::new();
+    for f in files {
+        let binary = f == &src().join("main.rs") || layer_of(f).as_deref() == Some("commands");
+        let crate_root = src().join(if binary { "main.rs" } else { "lib.rs" });
+        let module = module_of(f);
+        let lines = code_lines(&std::fs::read_to_string(f).unwrap());
+        let code: Vec<&str> = lines.iter().map(|(c, _)| c.as_str()).collect();
+        for (n, path) in named_paths(&code.join("\n")) {
+            let inline_depth = lines[n - 1].1;
+            let (to, rest): (Vec<String>, &[String]) = match path[0].as_str() {
+                "crate" | "mountfrf" => (Vec::new(), &path[1..]),
+                _ => {
+                    let ups = path.iter().take_while(|s| *s == "super").count();
+                    if ups <= inline_depth {
+                        continue; // `super::` of a `mod tests` inside the file: the file itself
+                    }
+                    let keep = module.len().saturating_sub(ups - inline_depth);
+                    (module[..keep].to_vec(), &path[ups..])
+                }
+            };
+            let root = if path[0] == "mountfrf" { src().join("lib.rs") } else { crate_root.clone() };
+            let target = file_of(&[to, rest.to_vec()].concat(), &root);
+            if &target != f {
+                edges.push((f.clone(), n, target));
+            }
+        }
+    }
+    edges
+}
+
+/// The strongly connected components of more than one file: files that import each other,
+/// directly or round a loop. Each sorted, and the list too.
+fn cycles(edges: &[(PathBuf, usize, PathBuf)]) -> Vec<Vec<PathBuf>> {
+    let mut nodes: Vec<&PathBuf> = edges.iter().flat_map(|(a, _, b)| [a, b]).collect();
+    nodes.sort();
+    nodes.dedup();
+    let reach_from = |start: &PathBuf| {
+        let mut seen = vec![start.clone()];
+        let mut todo = vec![start.clone()];
+        while let Some(a) = todo.pop() {
+            for (_, _, b) in edges.iter().filter(|(x, _, _)| *x == a) {
+                if !seen.contains(b) {
+                    seen.push(b.clone());
+                    todo.push(b.clone());
+                }
+            }
+        }
+        seen
+    };
+    let reach: Vec<Vec<PathBuf>> = nodes.iter().map(|n| reach_from(n)).collect();
+    let mut out: Vec<Vec<PathBuf>> = Vec::new();
+    for (i, a) in nodes.iter().enumerate() {
+        let mut component: Vec<PathBuf> = nodes
+            .iter()
+            .enumerate()
+            .filter(|(j, b)| reach[i].contains(b) && reach[*j].contains(a))
+            .map(|(_, b)| (*b).clone())
+            .collect();
+        component.sort();
+        if component.len() > 1 && !out.contains(&component) {
+            out.push(component);
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Import cycles that wait for their owner: each a list of files relative to `src/`. The test
+/// fails once one is gone, so that the list only shrinks.
+const KNOWN_CYCLES: &[&[&str]] = &[
+    // Issue 19, left to the owner of `model/`: file.rs names space::{Geometry, build}, and
+    // space.rs the model-file types (Model, ModelFile, FileMount ...).
+    &["model/file.rs", "model/space.rs"],
+];
+
+#[test]
+fn no_import_cycle_among_the_files() {
+    let mut files = Vec::new();
+    rust_files(&src(), &mut files);
+    let edges = import_edges(&files);
+    assert!(edges.len() > 200, "only {} imports between files found: is the scan reading the sources?", edges.len());
+    let rel = |p: &PathBuf| p.strip_prefix(src()).unwrap().to_str().unwrap().replace('\\', "/");
+    let mut report = Vec::new();
+    let mut known_seen = Vec::new();
+    for c in cycles(&edges) {
+        let names: Vec<String> = c.iter().map(rel).collect();
+        if let Some(k) = KNOWN_CYCLES.iter().find(|k| k.iter().map(|s| s.to_string()).collect::<Vec<_>>() == names) {
+            known_seen.push(*k);
+            continue;
+        }
+        let mut ties: Vec<(String, String, Vec<usize>)> = Vec::new();
+        for (a, line, b) in edges.iter().filter(|(a, _, b)| c.contains(a) && c.contains(b)) {
+            match ties.iter_mut().find(|(x, y, _)| *x == rel(a) && *y == rel(b)) {
+                Some((_, _, lines)) => lines.push(*line),
+                None => ties.push((rel(a), rel(b), vec![*line])),
+            }
+        }
+        let ties: Vec<String> = ties
+            .iter()
+            .map(|(a, b, lines)| {
+                let lines: Vec<String> = lines.iter().map(|n| n.to_string()).collect();
+                format!("  src/{a} imports src/{b} (lines {})", lines.join(", "))
+            })
+            .collect();
+        report.push(format!("a cycle of {} files: {}\n{}", c.len(), names.join(", "), ties.join("\n")));
+    }
+    let gone: Vec<String> = KNOWN_CYCLES.iter().filter(|k| !known_seen.contains(k)).map(|k| k.join(", ")).collect();
+    assert!(gone.is_empty(), "no longer a cycle, remove it from KNOWN_CYCLES: {}", gone.join("; "));
+    assert!(
+        report.is_empty(),
+        "files that import each other (move what they share to the module both use):\n{}",
+        report.join("\n")
+    );
+}
+
+#[test]
+fn the_cycle_scan_reads_use_trees_and_finds_a_loop() {
+    let code =
+        "use crate::solve::{\n    continuation::{sweep, Sweep},\n    hbm::HbmProblem as P,\n}; // crate::model\n\
+                let x = super::super::isolated::f(mountfrf::analysis::report::analyse);";
+    let code: Vec<String> = code_lines(code).into_iter().map(|(c, _)| c).collect();
+    let found: Vec<(usize, String)> =
+        named_paths(&code.join("\n")).into_iter().map(|(n, p)| (n, p.join("::"))).collect();
+    let at = |n: usize, p: &str| (n, p.to_string());
+    assert_eq!(
+        found,
+        [
+            at(1, "crate::solve::continuation::sweep"),
+            at(1, "crate::solve::continuation::Sweep"),
+            at(1, "crate::solve::hbm::HbmProblem"),
+            at(5, "super::super::isolated::f"),
+            at(5, "mountfrf::analysis::report::analyse"),
+        ]
+    );
+    let inline = code_lines("use super::x;\n#[cfg(test)]\nmod tests {\n    use super::*;\n}\nuse super::y;");
+    assert_eq!(inline.iter().map(|(_, d)| *d).collect::<Vec<_>>(), [0, 0, 0, 1, 0, 0]);
+    assert_eq!(
+        file_of(&["analysis".into(), "report".into(), "analyse".into()], &src().join("lib.rs")),
+        src().join("analysis").join("report.rs")
+    );
+    assert_eq!(module_of(&src().join("solve").join("continuation").join("mod.rs")), ["solve", "continuation"]);
+    let (a, b, c) = (PathBuf::from("a.rs"), PathBuf::from("b.rs"), PathBuf::from("c.rs"));
+    let edges = [
+        (a.clone(), 1, b.clone()),
+        (b.clone(), 2, c.clone()),
+        (c.clone(), 3, a.clone()),
+        (c.clone(), 4, PathBuf::from("d.rs")),
+    ];
+    assert_eq!(cycles(&edges), [vec![a, b, c]]);
 }
