@@ -388,11 +388,7 @@ fn cycles(edges: &[(PathBuf, usize, PathBuf)]) -> Vec<Vec<PathBuf>> {
 
 /// Import cycles that wait for their owner: each a list of files relative to `src/`. The test
 /// fails once one is gone, so that the list only shrinks.
-const KNOWN_CYCLES: &[&[&str]] = &[
-    // Issue 19, left to the owner of `model/`: file.rs names space::{Geometry, build}, and
-    // space.rs the model-file types (Model, ModelFile, FileMount ...).
-    &["model/file.rs", "model/space.rs"],
-];
+const KNOWN_CYCLES: &[&[&str]] = &[];
 
 #[test]
 fn no_import_cycle_among_the_files() {

@@ -73,7 +73,7 @@ pub struct SweepArgs {
     #[arg(long, value_name = "FILE.rrd", requires = "model", conflicts_with_all = ["connect", "spawn"])]
     save: Option<PathBuf>,
     /// 6-DOF model files: stream that recording to a running viewer (also saved to powertrain_3d.rrd).
-    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::run::DEFAULT_URL, requires = "model", conflicts_with = "spawn")]
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::output::DEFAULT_URL, requires = "model", conflicts_with = "spawn")]
     connect: Option<String>,
     /// 6-DOF model files: start a viewer and stream that recording to it.
     #[arg(long, requires = "model")]
@@ -265,7 +265,7 @@ fn write_model_outputs(
     };
     let fig = mountfrf::figure::space::SpaceFigure::new(&title, geometry, &model.system, &case.sweep, table);
     let curves = axis_curves(&case.report);
-    let out = super::run::OutputArgs {
+    let out = super::output::OutputArgs {
         out: args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
         save: args.save.clone(),
         connect: args.connect.clone(),
@@ -276,7 +276,7 @@ fn write_model_outputs(
         open_tab: None,
     };
     let name = path.file_stem().map_or("model".into(), |s| s.to_string_lossy().to_string());
-    let (rec, destination) = super::run::open_recording(&out, &name)?;
+    let (rec, destination) = super::output::open_recording(&out, &name)?;
     mountfrf::sinks::space_recording::record_space(&rec, &fig, &curves)
         .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;

@@ -4,7 +4,8 @@
 //! its largest — with the magnification the drawing uses, and the decoupling table.
 
 use crate::analysis::decoupling::DecouplingTable;
-use crate::model::space::{Geometry, COORDINATES};
+use crate::model::geometry::Geometry;
+use crate::model::space::COORDINATES;
 use crate::model::system::System;
 use crate::solve::continuation::Sweep;
 use serde::Serialize;

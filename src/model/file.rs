@@ -211,7 +211,7 @@ pub struct Model {
     /// Per mount, in file order (6-DOF models: per amplitude-sensitive axis, `MOUNT.AXIS`).
     pub mounts: Vec<FileMount>,
     /// 6-DOF models: the bodies and mounts in space, for drawing.
-    pub geometry: Option<crate::model::space::Geometry>,
+    pub geometry: Option<crate::model::geometry::Geometry>,
 }
 
 /// One mount of a model file: its name, and for a table mount its model and table.
@@ -265,30 +265,8 @@ impl ModelFile {
         toml::from_str(text).map_err(|e| ModelFileError::Parse { path: path.into(), message: e.to_string() })
     }
 
-    /// The system of this file, with the force on mount `target` (`None`: the first) followed.
-    pub fn build(&self, path: &str, target: Option<&str>, resolve: &TableResolver) -> Result<Model, ModelFileError> {
-        self.build_with_tables(path, target, resolve, &[])
-    }
-
-    /// [`build`](Self::build) with mount `i`'s table replaced by `tables[i]` where that is
-    /// given (a bootstrap sample of it); the other table mounts read theirs through `resolve`.
-    pub fn build_with_tables(
-        &self,
-        path: &str,
-        target: Option<&str>,
-        resolve: &TableResolver,
-        tables: &[Option<MountTable>],
-    ) -> Result<Model, ModelFileError> {
-        let bad = |field: String, message: String| ModelFileError::Invalid { path: path.into(), field, message };
-        if self.body.iter().any(BodySpec::is_spatial) {
-            return crate::model::space::build(self, target, resolve, tables, &bad);
-        }
-        self.refuse_spatial_keys(&bad)?;
-        self.build_planar(target, resolve, tables, &bad)
-    }
-
     /// The planar model of SPEC section 7 (bounce, and pitch with `inertia_kg_m2 = number`).
-    fn build_planar(
+    pub(crate) fn build_planar(
         &self,
         target: Option<&str>,
         resolve: &TableResolver,
@@ -358,7 +336,10 @@ impl ModelFile {
     }
 
     /// The keys of 6-DOF models in a planar one: an error that says what makes a body 6-DOF.
-    fn refuse_spatial_keys(&self, bad: &dyn Fn(String, String) -> ModelFileError) -> Result<(), ModelFileError> {
+    pub(crate) fn refuse_spatial_keys(
+        &self,
+        bad: &dyn Fn(String, String) -> ModelFileError,
+    ) -> Result<(), ModelFileError> {
         let spatial = "belongs to 6-DOF models: give every body a 3x3 `inertia_kg_m2` (the tensor about its CG) to make the model three-dimensional";
         for (i, b) in self.body.iter().enumerate() {
             for (key, given) in [("cg_m", b.cg_m.is_some()), ("size_m", b.size_m.is_some())] {

@@ -4,8 +4,10 @@
 //! matrices) for the one HBM engine; `reference` holds the paper's systems A and B, shared by
 //! unit tests, integration tests, examples and `bench`.
 
+pub mod build;
 pub mod field_path;
 pub mod file;
+pub mod geometry;
 pub mod mount;
 pub mod poly;
 pub mod random;

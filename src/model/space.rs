@@ -22,6 +22,7 @@ use crate::model::file::{
     add_mount_row, add_to, check_held, check_nonnegative, mount_transfer, Endpoint, FileMount, Inertia, Model,
     ModelFile, ModelFileError, TableResolver,
 };
+use crate::model::geometry::{Geometry, SpaceBody, SpaceMount};
 use crate::model::mount::{Constraint, Transfer};
 use crate::model::poly::Poly;
 use crate::model::system::{matrices, LinearAxis, MountAmplitude, Response, System, Variable, VariableKind};
@@ -37,38 +38,6 @@ pub const AXES: [&str; 3] = ["u", "v", "w"];
 /// Whether a coordinate's name is a rotation's (`.pitch` of a planar body, `.rx .. .rz`).
 pub fn is_rotation(name: &str) -> bool {
     [".pitch", ".rx", ".ry", ".rz"].iter().any(|s| name.ends_with(s))
-}
-
-/// A 6-DOF body as built: where its coordinates start, its CG and inertia.
-#[derive(Clone, Debug)]
-pub struct SpaceBody {
-    pub name: String,
-    /// Index of `NAME.x` in the coordinates (`.y` .. `.rz` follow).
-    pub first: usize,
-    pub cg_m: [f64; 3],
-    pub mass_kg: f64,
-    pub inertia_kg_m2: [[f64; 3]; 3],
-    /// The box that draws it (given, or the box of uniform density with its principal inertia).
-    pub size_m: [f64; 3],
-}
-
-/// A mount of a 6-DOF model as placed: its endpoints and axes, for drawing.
-#[derive(Clone, Debug)]
-pub struct SpaceMount {
-    pub name: String,
-    /// The first endpoint's point (vehicle frame at rest).
-    pub at_m: [f64; 3],
-    /// Rows: the local axes u, v, w.
-    pub axes: [[f64; 3]; 3],
-    /// The axes given (`MOUNT.u` ..), in order.
-    pub axis_names: Vec<String>,
-}
-
-/// What a 6-DOF model has beyond its [`System`]: the bodies and mounts in space.
-#[derive(Clone, Debug, Default)]
-pub struct Geometry {
-    pub bodies: Vec<SpaceBody>,
-    pub mounts: Vec<SpaceMount>,
 }
 
 fn vec3(v: &[f64], field: &str, what: &str, bad: &Bad) -> Result<[f64; 3], ModelFileError> {

@@ -58,15 +58,27 @@ pub fn display_text(text: &str) -> String {
         }
         word.clear();
     };
+    // A word after a `.` is part of a name (`engine.w`, a mount axis), not the symbol.
+    let mut after_dot = false;
     for c in text.chars() {
         if c.is_alphanumeric() || c == '_' {
             word.push(c);
         } else {
-            flush(&mut word, &mut out);
+            if after_dot {
+                out.push_str(&word);
+                word.clear();
+            } else {
+                flush(&mut word, &mut out);
+            }
+            after_dot = c == '.';
             out.push(c);
         }
     }
-    flush(&mut word, &mut out);
+    if after_dot {
+        out.push_str(&word);
+    } else {
+        flush(&mut word, &mut out);
+    }
     out
 }
 
@@ -118,5 +130,8 @@ mod tests {
     fn omega_only_where_it_stands_alone() {
         assert_eq!(display_text("f_e = Fe cos wt, G(w, X) = F, dG/dw = 0"), "f_e = Fe cos ωt, G(ω, X) = F, dG/dω = 0");
         assert_eq!(display_text("with the inertia track; wt%"), "with the inertia track; ωt%");
+        // a mount axis keeps its name
+        assert_eq!(display_text("X engine.w at w = 5"), "X engine.w at ω = 5");
+        assert_eq!(display_text("(a) X of mount.w"), "(a) X of mount.w");
     }
 }
