@@ -58,5 +58,5 @@ fn a_softening_polynomial_that_turns_negative_is_a_constraint() {
     assert!(model.system.violated_constraint(1.0e-3).is_none());
     // A negative constant term is refused, naming the field.
     let e = model_from_text(&file("[-1.0, 3.0]"), Path::new("kv.toml"), None).unwrap_err().to_string();
-    assert!(e.contains("mount[1].k_n_per_m"), "{e}");
+    assert!(e.contains("mount[0].k_n_per_m"), "{e}");
 }

@@ -178,17 +178,17 @@ fn bad_model_files_name_file_and_field() {
     let cases = [
         (
             BASE.replace(r#"between = ["chassis", "ground"]"#, r#"between = ["chasis", "ground"]"#),
-            "spring[1].between[1]",
+            "spring[0].between[0]",
             "unknown body `chasis`",
         ),
-        (BASE.replace("mass_kg = 270.0", "mass_kg = 0.0"), "body[2].mass_kg", "positive"),
-        (BASE.replace("mass_kg = 120.0", "mass_kg = -1.0"), "body[1].mass_kg", "positive"),
+        (BASE.replace("mass_kg = 270.0", "mass_kg = 0.0"), "body[1].mass_kg", "positive"),
+        (BASE.replace("mass_kg = 120.0", "mass_kg = -1.0"), "body[0].mass_kg", "positive"),
         (
             BASE.replace(r#"x_m = -0.3 }, "chassis"]"#, r#"x_m = -0.3 }, { body = "engine", x_m = 0.1 }]"#),
-            "mount[2].between",
+            "mount[1].between",
             "itself",
         ),
-        (BASE.replace(r#"table = "it.toml""#, r#"table = "missing.toml""#), "mount[1].table", "missing.toml"),
+        (BASE.replace(r#"table = "it.toml""#, r#"table = "missing.toml""#), "mount[0].table", "missing.toml"),
         (BASE.replace("k_n_per_m = 20e3", "k_n_per_m = 0.0"), "body", "no path to ground"),
         (
             BASE.replace("colour", "x").replace("mass_kg = 270.0", "mass_kg = 270.0\ncolour = 1"),
@@ -260,7 +260,7 @@ fn a_bad_model_file_is_bad_input_naming_file_and_field() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
-        stderr.contains("bad.toml") && stderr.contains("mount[1].table") && stderr.contains("nowhere.toml"),
+        stderr.contains("bad.toml") && stderr.contains("mount[0].table") && stderr.contains("nowhere.toml"),
         "{stderr}"
     );
 }
@@ -409,5 +409,78 @@ fn two_mount_models_are_searched_for_isolated_branches() {
         stdout.contains("not searched") && stdout.contains("several amplitudes") && stdout.contains("`rear`"),
         "{stdout}"
     );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Two Kelvin-Voigt mounts under a pitching engine: the base of the mistakes below.
+const TWO_MOUNTS: &str = r#"name = "two mounts"
+[[body]]
+name = "engine"
+mass_kg = 120.0
+inertia_kg_m2 = 5.0
+[[mount]]
+name = "front"
+between = [{ body = "engine", x_m = 0.3 }, "ground"]
+k_n_per_m = 1e5
+c_n_s_per_m = 100.0
+[[mount]]
+name = "rear"
+between = [{ body = "engine", x_m = -0.3 }, "ground"]
+k_n_per_m = 1e5
+c_n_s_per_m = 100.0
+[[force]]
+on = "engine"
+amplitude_n = 10.0
+"#;
+
+#[test]
+fn what_a_new_user_gets_wrong_in_a_model_file_is_bad_input_naming_the_field() {
+    let dir = std::env::temp_dir().join(format!("mountfrf_new_user_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = dir.join("base.toml");
+    std::fs::write(&base, TWO_MOUNTS).unwrap();
+    assert!(load_model(&base, None).is_ok(), "{:?}", load_model(&base, None).err());
+    let r = |from: &str, to: &str| {
+        assert!(TWO_MOUNTS.contains(from), "{from}");
+        TWO_MOUNTS.replacen(from, to, 1)
+    };
+    let cases = [
+        (r("name = \"rear\"", "name = \"front\""), "mount[1].name", "unique"),
+        (TWO_MOUNTS.to_string() + "[[body]]\nname = \"engine\"\nmass_kg = 10.0\n", "body[1].name", "unique"),
+        (r("x_m = -0.3 }, \"ground\"]", "x_m = -0.3 }, \"ground\", \"nosuch\"]"), "mount[1].between", "3 endpoints"),
+        (
+            TWO_MOUNTS.to_string() + "[[spring]]\nbetween = [\"engine\", \"ground\", \"engine\"]\nk_n_per_m = 1e3\n",
+            "spring[0].between",
+            "3 endpoints",
+        ),
+        (
+            r("between = [{ body = \"engine\", x_m = 0.3 }, \"ground\"]", "between = [\"engine\"]"),
+            "mount[0].between",
+            "1 endpoints",
+        ),
+        (r("amplitude_n = 10.0", "amplitude_n = 10.0\nphase_deg = nan"), "force[0].phase_deg", "finite phase"),
+        (
+            TWO_MOUNTS.to_string() + "[[force]]\non = \"engine\"\namplitude_n = 10.0\nphase_deg = 180.0\n",
+            "force",
+            "the forces cancel",
+        ),
+    ];
+    for (i, (text, field, what)) in cases.iter().enumerate() {
+        let path = dir.join(format!("mistake_{i}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+            .args(["sweep", "--model"])
+            .arg(&path)
+            .args(["--force", "10"])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{field}: {stderr}");
+        let named = format!("mistake_{i}.toml");
+        assert!(
+            stderr.contains(&named) && stderr.contains(field) && stderr.contains(what),
+            "{field}, {what}: {stderr}"
+        );
+    }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -350,14 +350,26 @@ fn bad_3d_files_are_named_by_field() {
         (LINEAR.replace("[[1.2, 0.1, 0.0]", "[[-1.2, 0.1, 0.0]"), "positive definite"),
         (LINEAR.replace("[-0.6, 0.8, 0.0]", "[0.6, 0.8, 0.0]"), "orthonormal"),
         (LINEAR.replace("[0, 0, 1]]\nu = { k_n_per_m = 6e4", "[0, 0, -1]]\nu = { k_n_per_m = 6e4"), "left-handed"),
-        (LINEAR.replace("direction = [0.2, -0.3, 1.0]", "direction = [0, 0, 0]"), "force[1].direction"),
-        (LINEAR.replace("axis = [0, 1, 0]", "axis = [0, 0, 0]"), "moment[1].axis"),
-        (LINEAR.replace("at_m = [0.3, 0.2, 0.0]", "at_m = [0.3, 0.2]"), "mount[1].between[1].at_m"),
+        (LINEAR.replace("direction = [0.2, -0.3, 1.0]", "direction = [0, 0, 0]"), "force[0].direction"),
+        (LINEAR.replace("axis = [0, 1, 0]", "axis = [0, 0, 0]"), "moment[0].axis"),
+        (LINEAR.replace("at_m = [0.3, 0.2, 0.0]", "at_m = [0.3, 0.2]"), "mount[0].between[0].at_m"),
         (LINEAR.replace("w = { k_n_per_m = 9e4", "x = { k_n_per_m = 9e4"), "unknown field `x`"),
+        // A third endpoint is no longer dropped in silence.
+        (
+            LINEAR.replace("at_m = [0.3, 0.2, 0.0] }, \"ground\"]", "at_m = [0.3, 0.2, 0.0] }, \"ground\", \"nosuch\"]"),
+            "mount[0].between",
+        ),
+        (LINEAR.replace("name = \"b\"", "name = \"a\""), "mount[1].name"),
+        // The moment cancelled by a second one half a turn behind, and no force left.
+        (
+            LINEAR.replace("[[force]]\non = { body = \"block\", at_m = [0.2, 0.1, 0.3] }\ndirection = [0.2, -0.3, 1.0]\namplitude_n = 10.0\n", "")
+                + "[[moment]]\non = \"block\"\naxis = [0, 1, 0]\namplitude_n_m = 3.0\nphase_deg = 240.0\n",
+            "the forces cancel",
+        ),
         (
             LINEAR.replace("name = \"block\"\nmass_kg = 40.0", "name = \"block\"\nmass_kg = 40.0")
                 + "[[body]]\nname = \"flat\"\nmass_kg = 3.0\ninertia_kg_m2 = 1.0\n",
-            "body[2].inertia_kg_m2",
+            "body[1].inertia_kg_m2",
         ),
     ];
     for (text, want) in cases {
@@ -366,7 +378,7 @@ fn bad_3d_files_are_named_by_field() {
     }
     // Planar files refuse the keys of 6-DOF models.
     let e = bad(&PLANAR.replace("amplitude_n = 100.0", "amplitude_n = 100.0\ndirection = [0, 0, 1]"));
-    assert!(e.contains("force[1].direction") && e.contains("6-DOF"), "{e}");
+    assert!(e.contains("force[0].direction") && e.contains("6-DOF"), "{e}");
 }
 
 #[test]

@@ -93,7 +93,9 @@ pub struct PointSpec {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpringSpec {
-    pub between: [Endpoint; 2],
+    /// Two endpoints (first minus second); read as a list so that a third is an error that
+    /// names the field rather than silently dropped.
+    pub between: Vec<Endpoint>,
     #[serde(default)]
     pub k_n_per_m: f64,
     #[serde(default)]
@@ -106,7 +108,8 @@ pub struct SpringSpec {
 #[serde(deny_unknown_fields)]
 pub struct MountSpec {
     pub name: String,
-    pub between: [Endpoint; 2],
+    /// Two endpoints, as a spring's.
+    pub between: Vec<Endpoint>,
     pub table: Option<String>,
     pub order: Option<usize>,
     pub k_n_per_m: Option<KelvinVoigtValue>,
@@ -278,8 +281,9 @@ impl ModelFile {
         let mut transfers = Vec::new();
         let mut mounts = Vec::new();
         for (i, m) in self.mount.iter().enumerate() {
+            check_mount_name(&self.mount, i, &bad)?;
             let given = tables.get(i).and_then(Option::as_ref);
-            let (t, model) = mount_transfer(&m.law(), (&format!("mount[{}]", i + 1), &m.name, given), resolve, &bad)?;
+            let (t, model) = mount_transfer(&m.law(), (&format!("mount[{i}]"), &m.name, given), resolve, &bad)?;
             let kelvin_voigt_constraints = if model.is_none() && t.is_amplitude_dependent() {
                 vec![("k(X)".to_string(), t.num[0].clone()), ("c(X)".to_string(), t.num[1].clone())]
             } else {
@@ -298,10 +302,9 @@ impl ModelFile {
             }
         }
         for (i, s) in self.spring.iter().enumerate() {
-            let field = |k: usize| format!("spring[{}].between[{k}]", i + 1);
-            let b = layout.relative(&s.between, &field, &bad, "a spring")?;
-            check_nonnegative(s.k_n_per_m, &format!("spring[{}].k_n_per_m", i + 1), &bad)?;
-            check_nonnegative(s.c_n_s_per_m, &format!("spring[{}].c_n_s_per_m", i + 1), &bad)?;
+            let b = layout.relative(&s.between, &format!("spring[{i}].between"), &bad, "a spring")?;
+            check_nonnegative(s.k_n_per_m, &format!("spring[{i}].k_n_per_m"), &bad)?;
+            check_nonnegative(s.c_n_s_per_m, &format!("spring[{i}].c_n_s_per_m"), &bad)?;
             for r in 0..nc {
                 for c in 0..nc {
                     let bb = b[r] * b[c];
@@ -314,8 +317,7 @@ impl ModelFile {
         }
         let mut selectors = Vec::new();
         for (i, (m, t)) in self.mount.iter().zip(&transfers).enumerate() {
-            let field = |k: usize| format!("mount[{}].between[{k}]", i + 1);
-            let b = layout.relative(&m.between, &field, &bad, "a mount")?;
+            let b = layout.relative(&m.between, &format!("mount[{i}].between"), &bad, "a mount")?;
             let f = nc + i;
             for (r, &br) in b.iter().enumerate() {
                 if br != 0.0 {
@@ -352,19 +354,19 @@ impl ModelFile {
         for (i, b) in self.body.iter().enumerate() {
             for (key, given) in [("cg_m", b.cg_m.is_some()), ("size_m", b.size_m.is_some())] {
                 if given {
-                    return Err(bad(format!("body[{}].{key}", i + 1), format!("`{key}` {spatial}")));
+                    return Err(bad(format!("body[{i}].{key}"), format!("`{key}` {spatial}")));
                 }
             }
         }
         for (i, m) in self.mount.iter().enumerate() {
             let keys = [("axes", m.axes.is_some()), ("u", m.u.is_some()), ("v", m.v.is_some()), ("w", m.w.is_some())];
             if let Some((key, _)) = keys.iter().find(|k| k.1) {
-                return Err(bad(format!("mount[{}].{key}", i + 1), format!("`{key}` {spatial}")));
+                return Err(bad(format!("mount[{i}].{key}"), format!("`{key}` {spatial}")));
             }
         }
         for (i, f) in self.force.iter().enumerate() {
             if f.direction.is_some() {
-                return Err(bad(format!("force[{}].direction", i + 1), format!("`direction` {spatial}")));
+                return Err(bad(format!("force[{i}].direction"), format!("`direction` {spatial}")));
             }
         }
         if !self.moment.is_empty() {
@@ -383,20 +385,20 @@ impl ModelFile {
         for (i, b) in self.body.iter().enumerate() {
             if b.name == "ground" || b.name.is_empty() || bodies.iter().any(|x| x.0 == b.name) {
                 return Err(bad(
-                    format!("body[{}].name", i + 1),
+                    format!("body[{i}].name"),
                     format!("`{}`: body names must be unique, not empty and not `ground`", b.name),
                 ));
             }
             if !(b.mass_kg.is_finite() && b.mass_kg > 0.0) {
                 return Err(bad(
-                    format!("body[{}].mass_kg", i + 1),
+                    format!("body[{i}].mass_kg"),
                     format!("{} kg: the mass of `{}` must be positive", b.mass_kg, b.name),
                 ));
             }
             if let Some(j) = b.pitch_inertia() {
                 if !(j.is_finite() && j > 0.0) {
                     return Err(bad(
-                        format!("body[{}].inertia_kg_m2", i + 1),
+                        format!("body[{i}].inertia_kg_m2"),
                         format!("{j} kg m^2: the inertia of `{}` must be positive (or leave it out)", b.name),
                     ));
                 }
@@ -424,17 +426,25 @@ impl ModelFile {
         };
         let mut cos = vec![0.0; n];
         let mut sin = vec![0.0; n];
+        let mut scale = 0.0;
         for (i, f) in self.force.iter().enumerate() {
             if !(f.amplitude_n.is_finite() && f.amplitude_n > 0.0) {
                 return Err(bad(
-                    format!("force[{}].amplitude_n", i + 1),
+                    format!("force[{i}].amplitude_n"),
                     format!("{} N: a force amplitude must be positive (0-p)", f.amplitude_n),
                 ));
             }
-            let e = layout.point(&f.on, &format!("force[{}].on", i + 1), bad)?;
-            let e = e.ok_or_else(|| bad(format!("force[{}].on", i + 1), "a force cannot act on the ground".into()))?;
+            let e = layout.point(&f.on, &format!("force[{i}].on"), bad)?;
+            let e = e.ok_or_else(|| bad(format!("force[{i}].on"), "a force cannot act on the ground".into()))?;
+            if !f.phase_deg.is_finite() {
+                return Err(bad(
+                    format!("force[{i}].phase_deg"),
+                    format!("{}: give a finite phase in degrees", f.phase_deg),
+                ));
+            }
             let ratio = f.amplitude_n / first.amplitude_n;
             let phase = f.phase_deg.to_radians();
+            scale += ratio * e.iter().map(|x| x.abs()).sum::<f64>();
             for (r, &er) in e.iter().enumerate() {
                 if er != 0.0 {
                     cos[r] += ratio * phase.cos() * er;
@@ -445,6 +455,7 @@ impl ModelFile {
                 }
             }
         }
+        check_forces_act(&cos, &sin, scale, bad)?;
         Ok((cos, sin, first.amplitude_n))
     }
 
@@ -565,11 +576,13 @@ impl Layout {
     /// First endpoint minus second; both on one body is an error.
     fn relative(
         &self,
-        between: &[Endpoint; 2],
-        field: &dyn Fn(usize) -> String,
+        between: &[Endpoint],
+        list: &str,
         bad: &dyn Fn(String, String) -> ModelFileError,
         what: &str,
     ) -> Result<Vec<f64>, ModelFileError> {
+        let between = two_endpoints(between, list, bad)?;
+        let field = |k: usize| format!("{list}[{k}]");
         let body_of = |e: &Endpoint| match e {
             Endpoint::Name(n) => n.clone(),
             Endpoint::Point(p) => p.body.clone(),
@@ -577,12 +590,12 @@ impl Layout {
         let (b1, b2) = (body_of(&between[0]), body_of(&between[1]));
         if b1 == b2 {
             return Err(bad(
-                field(2),
+                field(1),
                 format!("{what} between two points of `{b1}` connects the body to itself: connect two bodies, or a body and \"ground\""),
             ));
         }
-        let p1 = self.point(&between[0], &field(1), bad)?;
-        let p2 = self.point(&between[1], &field(2), bad)?;
+        let p1 = self.point(&between[0], &field(0), bad)?;
+        let p2 = self.point(&between[1], &field(1), bad)?;
         let mut b = p1.unwrap_or_else(|| vec![0.0; self.names.len()]);
         if let Some(p2) = p2 {
             for (x, y) in b.iter_mut().zip(p2) {
@@ -591,6 +604,56 @@ impl Layout {
         }
         Ok(b)
     }
+}
+
+/// A connection's two endpoints; `field` (`mount[0].between`) names the list in messages.
+pub(crate) fn two_endpoints<'e>(
+    between: &'e [Endpoint],
+    field: &str,
+    bad: &dyn Fn(String, String) -> ModelFileError,
+) -> Result<&'e [Endpoint; 2], ModelFileError> {
+    between.try_into().map_err(|_| {
+        bad(
+            field.into(),
+            format!(
+                "{} endpoints: a connection has two, `between = [first, second]` (first minus second)",
+                between.len()
+            ),
+        )
+    })
+}
+
+/// Mount `i`'s name: not empty and not that of an earlier mount (a second one would replace
+/// the first in every output keyed by name).
+pub(crate) fn check_mount_name(
+    mounts: &[MountSpec],
+    i: usize,
+    bad: &dyn Fn(String, String) -> ModelFileError,
+) -> Result<(), ModelFileError> {
+    let name = &mounts[i].name;
+    if name.is_empty() || mounts[..i].iter().any(|m| &m.name == name) {
+        return Err(bad(format!("mount[{i}].name"), format!("`{name}`: mount names must be unique and not empty")));
+    }
+    Ok(())
+}
+
+/// Forces that cancel leave nothing to respond to (and the normalisation by the first force's
+/// amplitude would pretend a 1 N excitation): `cos`, `sin` must not vanish against `scale`, the
+/// sum of the magnitudes that went into them.
+pub(crate) fn check_forces_act(
+    cos: &[f64],
+    sin: &[f64],
+    scale: f64,
+    bad: &dyn Fn(String, String) -> ModelFileError,
+) -> Result<(), ModelFileError> {
+    let largest = cos.iter().chain(sin).fold(0.0_f64, |a, v| a.max(v.abs()));
+    if largest <= 1e-12 * scale {
+        return Err(bad(
+            "force".into(),
+            "the forces cancel: their sum is zero on every coordinate (the forcing vector is zero), so nothing is excited; change an amplitude, a phase or where a force acts".into(),
+        ));
+    }
+    Ok(())
 }
 
 pub(crate) fn add_to(p: &mut Poly, value: f64) {
@@ -610,7 +673,7 @@ pub(crate) fn check_nonnegative(
 }
 
 /// A mount's (or mount axis's) transfer `K(s, X)` and its quasi-linear model (table) or `None`
-/// (Kelvin-Voigt); `prefix` names it in messages (`mount[2]`, `mount[1].w`).
+/// (Kelvin-Voigt); `prefix` names it in messages (`mount[1]`, `mount[0].w`).
 pub(crate) fn mount_transfer(
     m: &AxisSpec,
     (prefix, name, given): (&str, &str, Option<&MountTable>),

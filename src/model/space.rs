@@ -19,8 +19,8 @@
 //! `pitch` is `-ry` of its 3-D twin when its points lie along x.
 
 use crate::model::file::{
-    add_to, check_held, check_nonnegative, mount_transfer, Endpoint, FileMount, Inertia, Model, ModelFile,
-    ModelFileError, TableResolver,
+    add_to, check_forces_act, check_held, check_mount_name, check_nonnegative, mount_transfer, two_endpoints, Endpoint,
+    FileMount, Inertia, Model, ModelFile, ModelFileError, TableResolver,
 };
 use crate::model::mount::{Constraint, Transfer};
 use crate::model::poly::Poly;
@@ -199,7 +199,8 @@ impl Layout<'_> {
     }
 
     /// First endpoint minus second, 3 x nc, and the first endpoint's point.
-    fn relative(&self, between: &[Endpoint; 2], prefix: &str) -> Result<([Vec<f64>; 3], [f64; 3]), ModelFileError> {
+    fn relative(&self, between: &[Endpoint], prefix: &str) -> Result<([Vec<f64>; 3], [f64; 3]), ModelFileError> {
+        let between = two_endpoints(between, &format!("{prefix}.between"), self.bad)?;
         let body_of = |e: &Endpoint| match e {
             Endpoint::Name(n) => n.clone(),
             Endpoint::Point(p) => p.body.clone(),
@@ -210,8 +211,8 @@ impl Layout<'_> {
                 format!("both ends on `{}`: connect two bodies, or a body and \"ground\"", body_of(&between[0])),
             ));
         }
-        let p1 = self.point(&between[0], &format!("{prefix}.between[1]"))?;
-        let p2 = self.point(&between[1], &format!("{prefix}.between[2]"))?;
+        let p1 = self.point(&between[0], &format!("{prefix}.between[0]"))?;
+        let p2 = self.point(&between[1], &format!("{prefix}.between[1]"))?;
         let nc = self.names.len();
         let mut d: [Vec<f64>; 3] = p1.unwrap_or_else(|| std::array::from_fn(|_| vec![0.0; nc]));
         if let Some(p2) = p2 {
@@ -235,7 +236,7 @@ fn layout<'a>(file: &ModelFile, bad: &'a Bad<'a>) -> Result<Layout<'a>, ModelFil
     let mut bodies: Vec<SpaceBody> = Vec::new();
     let mut names = Vec::new();
     for (i, b) in file.body.iter().enumerate() {
-        let field = |f: &str| format!("body[{}].{f}", i + 1);
+        let field = |f: &str| format!("body[{i}].{f}");
         if b.name == "ground" || b.name.is_empty() || bodies.iter().any(|x| x.name == b.name) {
             return Err(bad(
                 field("name"),
@@ -329,7 +330,7 @@ pub fn build(
     let layout = layout(file, bad)?;
     if !file.spring.is_empty() {
         return Err(bad(
-            "spring[1]".into(),
+            "spring[0]".into(),
             "a [[spring]] has no direction in space: give it as a [[mount]] with `axes` and Kelvin-Voigt laws u, v, w"
                 .into(),
         ));
@@ -337,19 +338,12 @@ pub fn build(
     if file.mount.is_empty() {
         return Err(bad("mount".into(), "the model has no [[mount]]: give at least one".into()));
     }
-    let mut names_seen: Vec<&str> = Vec::new();
     let mut all: Vec<Axis> = Vec::new();
     let mut placed = Vec::new();
     let mut sensitive = 0;
     for (i, m) in file.mount.iter().enumerate() {
-        let prefix = format!("mount[{}]", i + 1);
-        if names_seen.contains(&m.name.as_str()) || m.name.is_empty() {
-            return Err(bad(
-                format!("{prefix}.name"),
-                format!("`{}`: mount names must be unique and not empty", m.name),
-            ));
-        }
-        names_seen.push(&m.name);
+        let prefix = format!("mount[{i}]");
+        check_mount_name(&file.mount, i, bad)?;
         for (key, given) in [
             ("table", m.table.is_some()),
             ("order", m.order.is_some()),
@@ -588,12 +582,14 @@ fn forcing(file: &ModelFile, layout: &Layout, n: usize) -> Result<(Vec<f64>, Vec
     };
     let mut cos = vec![0.0; n];
     let mut sin = vec![0.0; n];
+    let mut scale = 0.0;
     let mut add = |weights: &[f64], amplitude: f64, phase_deg: f64, field: &str| -> Result<(), ModelFileError> {
         if !phase_deg.is_finite() {
             return Err(bad(format!("{field}.phase_deg"), format!("{phase_deg}: give a finite phase in degrees")));
         }
         let ratio = amplitude / first;
         let phase = phase_deg.to_radians();
+        scale += ratio * weights.iter().map(|x| x.abs()).sum::<f64>();
         for (r, &er) in weights.iter().enumerate() {
             if er != 0.0 {
                 cos[r] += ratio * phase.cos() * er;
@@ -603,7 +599,7 @@ fn forcing(file: &ModelFile, layout: &Layout, n: usize) -> Result<(Vec<f64>, Vec
         Ok(())
     };
     for (i, f) in file.force.iter().enumerate() {
-        let field = format!("force[{}]", i + 1);
+        let field = format!("force[{i}]");
         if !(f.amplitude_n.is_finite() && f.amplitude_n > 0.0) {
             return Err(bad(
                 format!("{field}.amplitude_n"),
@@ -622,7 +618,7 @@ fn forcing(file: &ModelFile, layout: &Layout, n: usize) -> Result<(Vec<f64>, Vec
         add(&weights, f.amplitude_n, f.phase_deg, &field)?;
     }
     for (i, m) in file.moment.iter().enumerate() {
-        let field = format!("moment[{}]", i + 1);
+        let field = format!("moment[{i}]");
         if !(m.amplitude_n_m.is_finite() && m.amplitude_n_m > 0.0) {
             return Err(bad(
                 format!("{field}.amplitude_n_m"),
@@ -641,5 +637,6 @@ fn forcing(file: &ModelFile, layout: &Layout, n: usize) -> Result<(Vec<f64>, Vec
         weights[b.first + 3..b.first + 6].copy_from_slice(&axis);
         add(&weights, m.amplitude_n_m, m.phase_deg, &field)?;
     }
+    check_forces_act(&cos, &sin, scale, bad)?;
     Ok((cos, sin, first))
 }
