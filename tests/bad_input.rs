@@ -112,6 +112,23 @@ fn scenario_cases() -> Vec<(&'static str, String, Vec<&'static str>)> {
             r("kind = \"nonlinear\"\nresponse = \"x\"", "kind = \"stepped\"\nresponse = \"xe\""),
             vec!["response", "stepped-sine", "`x`"],
         ),
+        (
+            "a study beside panels",
+            format!("{BASE}[study]\nforce_n = 60.0\n[[study.vary]]\nfield = \"m_e_kg\"\nvalues = [100.0, 120.0]\n"),
+            vec!["study", "[[panel]]", "2 panel(s)"],
+        ),
+        (
+            "a model file beside system",
+            r("system = \"b\"", "system = \"b\"\nfile = \"engine.toml\""),
+            vec!["model.system", "engine.toml"],
+        ),
+        (
+            "a model file beside a panel's own bodies",
+            r("mount = \"inertia-track\"\norder = 3\nforce_on = \"engine\"\n", "file = \"engine.toml\"\n")
+                .replacen("system = \"b\"\n", "", 1)
+                .replacen("response = \"x\"", "response = \"x\"\nm_e_kg = 100.0", 1),
+            vec!["panel[0] (a).model.m_e_kg", "engine.toml"],
+        ),
     ]
 }
 

@@ -345,9 +345,19 @@ impl Scenario {
             return Err(self.invalid("panel", "no [[panel]] and no [study]: a scenario computes at least one panel"));
         }
         if let Some(st) = &self.study {
+            if !self.panels.is_empty() {
+                return Err(self.invalid(
+                    "study",
+                    format!(
+                        "a scenario is a [study] or [[panel]]s, and this one has both ({} panel(s) would be dropped): put the study in a scenario of its own",
+                        self.panels.len()
+                    ),
+                ));
+            }
             self.validate_study(st)?;
         }
         self.validate_model("model", &self.model)?;
+        self.refuse_beside_file("model", &self.model, &self.model)?;
         let mut seen = std::collections::HashSet::new();
         for (i, p) in self.panels.iter().enumerate() {
             if !seen.insert(p.id.clone()) {
@@ -383,6 +393,7 @@ impl Scenario {
         let at = |f: &str| format!("panel[{i}] ({}).{f}", p.id);
         let m = p.model.over(&self.model);
         self.validate_model(&at("model"), &p.model)?;
+        self.refuse_beside_file(&at("model"), &p.model, &m)?;
         if m.file.is_some() {
             // The responses are the model file's coordinates and mounts, checked once it is read.
             if p.response.is_none() && matches!(p.kind, PanelKind::Nonlinear | PanelKind::LinearFrf | PanelKind::AdHoc)
@@ -496,6 +507,32 @@ impl Scenario {
             _ => {}
         }
         Ok(())
+    }
+
+    /// The fields of systems A and B that `own` (one level of the scenario) sets where a model
+    /// file applies (`merged`): the file would silently win over them.
+    fn refuse_beside_file(&self, field: &str, own: &ModelSpec, merged: &ModelSpec) -> Result<(), ScenarioError> {
+        let Some(file) = &merged.file else { return Ok(()) };
+        let given = [
+            ("system", own.system.is_some()),
+            ("mount", own.mount.is_some()),
+            ("force_on", own.force_on.is_some()),
+            ("table", own.table.is_some()),
+            ("m_e_kg", own.m_e_kg.is_some()),
+            ("m_c_kg", own.m_c_kg.is_some()),
+            ("k_c_n_per_m", own.k_c_n_per_m.is_some()),
+            ("c_c_n_s_per_m", own.c_c_n_s_per_m.is_some()),
+        ];
+        match given.iter().find(|g| g.1) {
+            Some((key, _)) => Err(self.invalid(
+                format!("{field}.{key}"),
+                format!(
+                    "`{key}` belongs to systems A and B, but the model file {} applies here and would be used instead: leave `{key}` out (the file gives the bodies, mounts, tables and forces), or drop `file` for system A or B",
+                    file.display()
+                ),
+            )),
+            None => Ok(()),
+        }
     }
 
     fn validate_model(&self, field: &str, m: &ModelSpec) -> Result<(), ScenarioError> {
