@@ -322,3 +322,32 @@ fn a_scenario_with_a_study_section_runs_the_study() {
     assert!(err.contains("bad.toml") && err.contains("study.vary"), "{err}");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn the_table_prints_each_value_under_its_own_heading() {
+    // Given in the order opposite to the alphabetical one of the names.
+    let out = mountfrf(&[
+        "study",
+        "--system",
+        "b",
+        "--force",
+        "150",
+        "--vary",
+        "m_e_kg=100,140",
+        "--vary",
+        "c_c_n_s_per_m=1300",
+        "--check",
+        "residual",
+        "--quiet",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let lines: Vec<&str> = stdout.lines().collect();
+    let head = lines.iter().position(|l| l.contains("m_e_kg")).unwrap_or_else(|| panic!("no heading: {stdout}"));
+    let headings: Vec<&str> = lines[head].split_whitespace().take(2).collect();
+    assert_eq!(headings, ["m_e_kg", "c_c_n_s_per_m"], "{stdout}");
+    for (row, m_e) in lines[head + 1..head + 3].iter().zip(["100", "140"]) {
+        let values: Vec<&str> = row.split_whitespace().take(2).collect();
+        assert_eq!(values, [m_e, "1300"], "{stdout}");
+    }
+}

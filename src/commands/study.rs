@@ -317,13 +317,20 @@ fn print_table(title: &str, vary: &[Vary], r: &StudyResult) {
         if n > 30 && (15..n - 15).contains(&c.index) {
             continue;
         }
-        outln!("{}", case_line(c));
+        outln!("{}", case_line(vary, c));
     }
 }
 
-fn case_line(c: &StudyCase) -> String {
-    let values: Vec<String> =
-        c.values.values().map(|v| format!("{:>12}", v.as_f64().map_or("?".into(), |x| x.to_string()))).collect();
+/// A case's row: its values in the order of `vary`, as the headings (its JSON `values` is keyed by
+/// name, in no order).
+fn case_line(vary: &[Vary], c: &StudyCase) -> String {
+    let values: Vec<String> = vary
+        .iter()
+        .map(|v| {
+            let value = c.values.get(&v.name).and_then(|x| x.as_f64());
+            format!("{:>12}", value.map_or("?".into(), |x| x.to_string()))
+        })
+        .collect();
     if let Some(e) = &c.error {
         return format!("{}  no result: {e}", values.join(" "));
     }
