@@ -135,3 +135,115 @@ fn a_closed_stdout_still_gets_the_files_written() {
     assert!(figures.is_dir(), "the fit figure is written");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("mountfrf-cli-exit-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn exit_2_when_an_output_would_overwrite_an_input() {
+    let dir = scratch("inputs");
+    let table = dir.join("it.toml");
+    let table_text = include_str!("../data/inertia_track.toml");
+    std::fs::write(&table, table_text).unwrap();
+    let model = dir.join("engine.toml");
+    let model_text = "name = \"engine\"\n[[body]]\nname = \"engine\"\nmass_kg = 120.0\n[[mount]]\nname = \"m\"\nbetween = [\"engine\", \"ground\"]\ntable = \"it.toml\"\n[[force]]\non = \"engine\"\namplitude_n = 100.0\n";
+    std::fs::write(&model, model_text).unwrap();
+    let (m, t) = (model.to_str().unwrap(), table.to_str().unwrap());
+    // The same files by another spelling of their paths.
+    let (m2, t2) = (
+        format!("{}/./engine.toml", dir.display()),
+        format!("{}/../{}/it.toml", dir.display(), dir.file_name().unwrap().to_string_lossy()),
+    );
+    for (args, path, what) in [
+        (vec!["sweep", "--model", m, "--force-scale", "1", "--json", &m2], &m2, "the model file"),
+        (vec!["sweep", "--model", m, "--force-scale", "1", "--json", &t2], &t2, "a mount table of the model file"),
+        (
+            vec!["sweep", "--system", "a", "--table", t, "--force", "100", "--json", &t2],
+            &t2,
+            "the mount table of --table",
+        ),
+        (
+            vec!["study", "--model", m, "--force-scale", "1", "--vary", "force_scale=1,2", "--json", &m2],
+            &m2,
+            "the model file",
+        ),
+        (
+            vec!["study", "--system", "a", "--table", t, "--force", "100", "--vary", "m_e_kg=100", "--json", t],
+            &t.to_string(),
+            "the mount table of --table",
+        ),
+    ] {
+        let (code, text) = run(&args);
+        assert_eq!(code, Some(2), "{args:?}: {text}");
+        assert!(text.contains(&format!("--json {path}: this is {what}")), "{args:?}: {text}");
+        assert!(!text.contains("F = ") && !text.contains("maxima of X"), "computed before refusing: {text}");
+    }
+    assert_eq!(std::fs::read_to_string(&model).unwrap(), model_text);
+    assert_eq!(std::fs::read_to_string(&table).unwrap(), table_text);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_output_that_cannot_be_written_is_found_before_computing() {
+    let dir = scratch("outputs");
+    let figures = dir.join("figures");
+    std::fs::create_dir_all(figures.join("study.svg")).unwrap();
+    let a_file = dir.join("a_file");
+    std::fs::write(&a_file, "x").unwrap();
+    let below_a_file = a_file.join("figures");
+    let study = ["study", "--system", "a", "--force", "100", "--vary", "m_e_kg=100,120", "--quiet"];
+    for (extra, code, needle) in [
+        (
+            vec!["sweep", "--system", "a", "--force", "100", "--json", "/no/such/folder/case.json"],
+            1,
+            "cannot write /no/such/folder/case.json".to_string(),
+        ),
+        (vec!["--json", "/no/such/folder/study.json"], 1, "cannot write /no/such/folder/study.json".to_string()),
+        (
+            vec!["--figures", figures.to_str().unwrap()],
+            1,
+            format!("cannot write {}", figures.join("study.svg").display()),
+        ),
+        (vec!["--figures", below_a_file.to_str().unwrap()], 2, format!("--figures {}", below_a_file.display())),
+    ] {
+        let args: Vec<&str> = if extra[0] == "sweep" {
+            extra.clone()
+        } else {
+            study.iter().copied().chain(extra.iter().copied()).collect()
+        };
+        let (got, text) = run(&args);
+        assert_eq!(got, Some(code), "{args:?}: {text}");
+        assert!(text.contains(&needle) && !text.contains("panicked"), "{args:?}: {text}");
+        assert!(!text.contains("F = ") && !text.contains("maxima of X"), "computed before failing: {text}");
+    }
+    // A path that can be written is left as it was found: no file where there was none (the
+    // sweep is solved, and no force reaches the target).
+    let json = dir.join("case.json");
+    let json_arg = json.to_str().unwrap();
+    let (got, text) = run(&["sweep", "--system", "b", "--order", "2", "--x-max", "2.0", "--json", json_arg]);
+    assert_eq!(got, Some(3), "{text}");
+    assert!(!json.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn exit_2_when_two_scenarios_share_an_id() {
+    let dir = scratch("ids");
+    let text = "id = \"same\"\ntitle = \"T\"\n[model]\nsystem = \"a\"\nmount = \"inertia-track\"\n[[panel]]\nid = \"a\"\ntitle = \"fits\"\nkind = \"fit-table\"\norders = [3]\n";
+    let (one, two) = (dir.join("one.toml"), dir.join("two.toml"));
+    std::fs::write(&one, text).unwrap();
+    std::fs::write(&two, text).unwrap();
+    let out = dir.join("out");
+    let (code, msg) =
+        run(&["run", one.to_str().unwrap(), two.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{msg}");
+    assert!(msg.contains("two.toml") && msg.contains("one.toml") && msg.contains("`same`"), "{msg}");
+    assert!(!out.exists(), "nothing is written");
+    // Each alone runs.
+    let (code, msg) = run(&["run", one.to_str().unwrap(), "--quiet", "--no-files", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{msg}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -23,6 +23,18 @@ pub fn load_model_of_order(path: &Path, target: Option<&str>, order: Option<usiz
     build_beside(&file, path, target, &[])
 }
 
+/// The files the model file at `path` reads: itself and its mount tables (relative to its
+/// folder); only itself where it cannot be read or parsed (loading it says why).
+pub fn model_inputs(path: &Path) -> Vec<std::path::PathBuf> {
+    let mut files = vec![path.to_path_buf()];
+    let name = path.display().to_string();
+    if let Ok(file) = read_model_text(path).and_then(|text| ModelFile::from_toml_str(&text, &name)) {
+        let folder = path.parent().unwrap_or(Path::new("."));
+        files.extend(file.table_paths().into_iter().map(|t| folder.join(t)));
+    }
+    files
+}
+
 /// The text of the model file at `path`.
 pub fn read_model_text(path: &Path) -> Result<String, ModelFileError> {
     std::fs::read_to_string(path).map_err(|e| ModelFileError::Parse {

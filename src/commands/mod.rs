@@ -21,6 +21,7 @@ macro_rules! out {
 pub mod bench;
 pub mod estimate;
 pub mod fit;
+pub mod output_paths;
 pub mod run;
 pub mod study;
 pub mod sweep;

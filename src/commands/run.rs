@@ -331,7 +331,16 @@ fn exit_code(outcome: &Outcome, sink_errors: &[String], destination: &str, disag
 pub fn run(args: &RunArgs) -> Result<u8, Failure> {
     let mut scenarios = Vec::new();
     for p in &args.scenarios {
-        scenarios.push(Scenario::from_file(p).map_err(bad_input)?);
+        let scenario = Scenario::from_file(p).map_err(bad_input)?;
+        if let Some(first) = scenarios.iter().find(|s: &&Scenario| s.id == scenario.id) {
+            return Err(bad_input(anyhow::anyhow!(
+                "{}: id: `{}` is also the id of {}: the two would write the same files; give each scenario its own id",
+                p.display(),
+                scenario.id,
+                first.source.display()
+            )));
+        }
+        scenarios.push(scenario);
     }
     let name = if scenarios.len() == 1 { scenarios[0].id.clone() } else { "run".to_string() };
     run_scenarios(scenarios, &args.output, &name)

@@ -4,7 +4,7 @@
 //! JSON.
 
 use super::system_flags::{check_band, check_target, forcing, placement, SystemFlags};
-use super::{bad_input, build_mount, load_table, Failure, MountArg};
+use super::{bad_input, build_mount, load_table, output_paths, Failure, MountArg};
 use mountfrf::analysis::report::Forcing;
 use mountfrf::analysis::study::{Check, Study, StudyBase, StudyCase, StudyResult, Vary};
 use mountfrf::app::model_study::{ModelForcing, ModelStudy};
@@ -100,6 +100,7 @@ pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
         return run_model(args, path);
     }
     let study = build_study(args)?;
+    check_output_paths(args, &output_paths::table_input(args.flags.table.as_deref()))?;
     let pool = worker_pool(args)?;
     let progress = StudyProgress::new(study.len(), args.quiet);
     super::run::install_interrupt_handler();
@@ -119,6 +120,22 @@ pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
         return Ok(130);
     }
     Ok(exit_code(&result))
+}
+
+/// `--json` and the files `--figures` will hold, before any case is solved: none an input, each
+/// writable (the folder is made now).
+fn check_output_paths(args: &StudyArgs, inputs: &[(PathBuf, String)]) -> Result<(), Failure> {
+    if let Some(json) = &args.json {
+        output_paths::check_output("--json", json, inputs)?;
+    }
+    if let Some(dir) = &args.figures {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| bad_input(anyhow::anyhow!("--figures {}: cannot create the folder: {e}", dir.display())))?;
+        for name in ["study.svg", "study.png"] {
+            output_paths::check_output("--figures", &dir.join(name), inputs)?;
+        }
+    }
+    Ok(())
 }
 
 /// The pool of `--threads` workers.
@@ -161,6 +178,7 @@ pub fn build_model_study(args: &StudyArgs, path: &Path) -> Result<ModelStudy, Fa
 /// `sweep --model` solves it.
 fn run_model(args: &StudyArgs, path: &Path) -> Result<u8, Failure> {
     let study = build_model_study(args, path)?;
+    check_output_paths(args, &output_paths::model_inputs(path))?;
     let pool = worker_pool(args)?;
     let progress = StudyProgress::new(study.len(), args.quiet);
     super::run::install_interrupt_handler();

@@ -1,7 +1,7 @@
 //! `mountfrf sweep`: one nonlinear frequency response, on the terminal and as JSON.
 
 use super::{bad_input, incomplete, Failure};
-use super::{build_mount, load_table, MountArg};
+use super::{build_mount, load_table, output_paths, MountArg};
 use clap::ValueEnum;
 use mountfrf::analysis::report::{analyse, CaseReport, Forcing};
 use mountfrf::analysis::AnalysisError;
@@ -91,6 +91,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let forcing = forcing(args)?;
     let system = quarter_vehicle(system_kind, &mount, &Bodies::default(), force_on);
     check_target(&system, args)?;
+    check_json_path(args, &output_paths::table_input(args.table.as_deref()))?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let inputs = serde_json::json!({
         "system": format!("{:?}", args.system.unwrap_or(SystemArg::A)).to_lowercase(),
@@ -146,6 +147,14 @@ fn analysis_failure(e: AnalysisError) -> Failure {
     }
 }
 
+/// `--json` before the sweep: not an input, and writable.
+fn check_json_path(args: &SweepArgs, inputs: &[(PathBuf, String)]) -> Result<(), Failure> {
+    match &args.json {
+        Some(json) => output_paths::check_output("--json", json, inputs),
+        None => Ok(()),
+    }
+}
+
 fn write_json(r: &CaseReport, path: Option<&std::path::Path>) -> Result<(), Failure> {
     if let Some(path) = path {
         let text = serde_json::to_string_pretty(&r)?;
@@ -172,6 +181,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     };
     let system = &model.system;
     check_target(system, args)?;
+    check_json_path(args, &output_paths::model_inputs(path))?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let target = &system.mounts[system.target_mount()].name;
     let inputs = serde_json::json!({

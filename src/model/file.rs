@@ -254,6 +254,15 @@ impl ModelFile {
         toml::from_str(text).map_err(|e| ModelFileError::Parse { path: path.into(), message: e.to_string() })
     }
 
+    /// The mount tables the file names, as written (planar mounts and the axes of 6-DOF ones).
+    pub fn table_paths(&self) -> Vec<&str> {
+        let laws = self.mount.iter().flat_map(|m| {
+            let axes = [&m.u, &m.v, &m.w].into_iter().flatten().filter_map(|a| a.table.as_deref());
+            m.table.as_deref().into_iter().chain(axes)
+        });
+        laws.collect()
+    }
+
     /// The system of this file, with the force on mount `target` (`None`: the first) followed.
     pub fn build(&self, path: &str, target: Option<&str>, resolve: &TableResolver) -> Result<Model, ModelFileError> {
         self.build_with_tables(path, target, resolve, &[])
