@@ -287,20 +287,7 @@ impl ModelFile {
             return Err(bad("mount".into(), "the model has no [[mount]]: give at least one".into()));
         }
         let nc = layout.names.len();
-        let mut transfers = Vec::new();
-        let mut mounts = Vec::new();
-        for (i, m) in self.mount.iter().enumerate() {
-            check_mount_name(&self.mount, i, &bad)?;
-            let given = tables.get(i).and_then(Option::as_ref);
-            let (t, model) = mount_transfer(&m.law(), (&format!("mount[{i}]"), &m.name, given), resolve, &bad)?;
-            let kelvin_voigt_constraints = if model.is_none() && t.is_amplitude_dependent() {
-                vec![("k(X)".to_string(), t.num[0].clone()), ("c(X)".to_string(), t.num[1].clone())]
-            } else {
-                Vec::new()
-            };
-            transfers.push(t);
-            mounts.push(FileMount { name: m.name.clone(), model, kelvin_voigt_constraints });
-        }
+        let (transfers, mounts) = self.mount_laws(resolve, tables, &bad)?;
         let n = nc + self.mount.len();
         let orders = transfers.iter().map(|t| t.num.len().max(t.den.len())).max().unwrap_or(0).max(3);
         let mut a = matrices(n, orders);
@@ -355,6 +342,31 @@ impl ModelFile {
         let system = self.assemble(&layout, parts, &mounts);
         check_held(&system, nc, &layout.names, &bad)?;
         Ok(Model { system, first_force_n, mounts, geometry: None })
+    }
+
+    /// Every planar mount's transfer `K(s, X)` and what the outputs know of it, in file order
+    /// (mount `i`'s table replaced by `tables[i]` where given).
+    fn mount_laws(
+        &self,
+        resolve: &TableResolver,
+        tables: &[Option<MountTable>],
+        bad: &dyn Fn(String, String) -> ModelFileError,
+    ) -> Result<(Vec<Transfer>, Vec<FileMount>), ModelFileError> {
+        let mut transfers = Vec::new();
+        let mut mounts = Vec::new();
+        for (i, m) in self.mount.iter().enumerate() {
+            check_mount_name(&self.mount, i, bad)?;
+            let given = tables.get(i).and_then(Option::as_ref);
+            let (t, model) = mount_transfer(&m.law(), (&format!("mount[{i}]"), &m.name, given), resolve, bad)?;
+            let kelvin_voigt_constraints = if model.is_none() && t.is_amplitude_dependent() {
+                vec![("k(X)".to_string(), t.num[0].clone()), ("c(X)".to_string(), t.num[1].clone())]
+            } else {
+                Vec::new()
+            };
+            transfers.push(t);
+            mounts.push(FileMount { name: m.name.clone(), model, kelvin_voigt_constraints });
+        }
+        Ok((transfers, mounts))
     }
 
     /// The keys of 6-DOF models in a planar one: an error that says what makes a body 6-DOF.
