@@ -461,6 +461,7 @@ impl Scenario {
                     "this backbone sets `system`/`mount` but a model file applies to it (the file would win): give the file only in the backbones that use it",
                 ));
             }
+            self.refuse_beside_file(&at(&format!("backbones[{k}]")), &bb.model, &bm)?;
             if bm.file.is_none() && (bm.system.is_none() || bm.mount.is_none()) {
                 return Err(self.invalid(at(&format!("backbones[{k}]")), "needs a system and a mount, or a model file"));
             }
