@@ -23,6 +23,7 @@ pub mod estimate;
 pub mod fit;
 pub mod interrupt;
 pub mod output;
+pub mod output_paths;
 pub mod run;
 pub mod study;
 pub mod sweep;
