@@ -410,3 +410,100 @@ fn sweep_of_the_shipped_3d_model_writes_the_new_keys() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+fn mountfrf(args: &[&str], dir: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_mountfrf")).args(args).current_dir(dir).output().unwrap()
+}
+
+#[test]
+fn studies_uncertainty_and_the_recording_work_on_the_3d_model() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("mountfrf_space_study_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = root.join("data/models/powertrain_3d.toml");
+    let model = model.to_str().unwrap();
+    // Every kind of path the issue names: a CG coordinate, an axis coefficient, a moment.
+    for vary in
+        ["body.powertrain.cg_m[2]=0.10,0.14", "mount.engine.u.k_n_per_m=2e5,3e5", "moment[0].amplitude_n_m=30,50"]
+    {
+        let json = dir.join("study.json");
+        let out = mountfrf(
+            &["study", "--model", model, "--x-max", "1", "--vary", vary, "--quiet", "--json", json.to_str().unwrap()],
+            &dir,
+        );
+        assert!(out.status.success(), "{vary}: {}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let cases = v["cases"].as_array().unwrap();
+        assert_eq!(cases.len(), 2, "{vary}");
+        // each case hits its target, and the two cases differ
+        for c in cases {
+            assert!((c["x_max_pp_mm"].as_f64().unwrap() - 1.0).abs() < 1e-6, "{vary}: {c}");
+        }
+        assert!(cases[0]["force_n"] != cases[1]["force_n"], "{vary}: the field changed nothing");
+    }
+    // An integer setting is refused, naming it.
+    let out = mountfrf(&["study", "--model", model, "--x-max", "1", "--vary", "mount.engine.w.order=2,3"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("mount.engine.w.order"));
+    // The bootstrap of the hydraulic axis's table.
+    let text =
+        std::fs::read_to_string(model).unwrap().replace("../inertia_track.toml", "../estimated_inertia_track.toml");
+    let sampled = root.join("data/models").join(format!("p3d_uncertainty_{}.toml", std::process::id()));
+    std::fs::write(&sampled, text).unwrap();
+    let json = dir.join("unc.json");
+    let out = mountfrf(
+        &[
+            "sweep",
+            "--model",
+            sampled.to_str().unwrap(),
+            "--x-max",
+            "1",
+            "--uncertainty",
+            "8",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        &dir,
+    );
+    std::fs::remove_file(&sampled).ok();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["uncertainty"]["completed"].as_u64(), Some(8));
+    let peak = v["uncertainty"]["peaks"].as_array().unwrap().iter().find(|p| p["mode"] == 2).unwrap();
+    let (lo, hi) = (peak["x_pp_mm"]["p05"].as_f64().unwrap(), peak["x_pp_mm"]["p95"].as_f64().unwrap());
+    assert!(lo < hi && lo < 1.0 + 1e-3 && hi > 1.0 - 1e-3, "{peak}");
+    // The 3-D recording and the decoupling files; a planar model has no 3-D view.
+    let rrd = dir.join("p3d.rrd");
+    let figures = dir.join("figures");
+    let out = mountfrf(
+        &[
+            "sweep",
+            "--model",
+            model,
+            "--x-max",
+            "1",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--figures",
+            figures.to_str().unwrap(),
+        ],
+        &dir,
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
+    let csv = std::fs::read_to_string(figures.join("decoupling.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 7, "{csv}");
+    assert!(csv.starts_with("mode,freq_hz,powertrain.x,powertrain.y,powertrain.z,powertrain.rx"), "{csv}");
+    for row in csv.lines().skip(1) {
+        let sum: f64 = row.split(',').skip(2).map(|c| c.parse::<f64>().unwrap()).sum();
+        assert!((sum - 1.0).abs() < 1e-9, "{row}");
+    }
+    let planar = root.join("data/models/powertrain_bounce_pitch.toml");
+    let out = mountfrf(
+        &["sweep", "--model", planar.to_str().unwrap(), "--force-scale", "1", "--save", rrd.to_str().unwrap()],
+        &dir,
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("6-DOF"));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -174,6 +174,13 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         )));
     }
     let model = load_model(path, args.target_mount.as_deref()).map_err(bad_input)?;
+    let recording = args.save.is_some() || args.connect.is_some() || args.spawn;
+    if recording && model.geometry.is_none() {
+        return Err(bad_input(anyhow::anyhow!(
+            "--save/--connect/--spawn: the 3-D view needs a 6-DOF model (bodies with a 3x3 inertia_kg_m2); {} is planar: use `mountfrf run` with a scenario on it for its recording",
+            path.display()
+        )));
+    }
     check_band(args)?;
     let forcing = match (args.force_scale, args.force) {
         (Some(s), _) if s.is_finite() && s > 0.0 => Forcing::ForceN(s * model.first_force_n),
@@ -182,7 +189,13 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     };
     let system = &model.system;
     check_target(system, args)?;
-    check_json_path(args, &output_paths::model_inputs(path))?;
+    let inputs = output_paths::model_inputs(path);
+    check_json_path(args, &inputs)?;
+    // A missing folder for the recording is created when it is opened.
+    if let Some(rrd) = args.save.as_ref().filter(|p| p.parent().is_none_or(|d| d.as_os_str().is_empty() || d.is_dir()))
+    {
+        output_paths::check_output("--save", rrd, &inputs)?;
+    }
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let target = &system.mounts[system.target_mount()].name;
     let inputs = serde_json::json!({
@@ -267,12 +280,7 @@ fn write_model_outputs(
     if args.save.is_none() && args.connect.is_none() && !args.spawn {
         return Ok(());
     }
-    let Some(geometry) = &model.geometry else {
-        return Err(bad_input(anyhow::anyhow!(
-            "--save/--connect/--spawn: the 3-D view needs a 6-DOF model (bodies with a 3x3 inertia_kg_m2); {} is planar: use `mountfrf run` with a scenario on it for its recording",
-            path.display()
-        )));
-    };
+    let Some(geometry) = &model.geometry else { return Ok(()) };
     let fig = mountfrf::figure::space::SpaceFigure::new(&title, geometry, &model.system, &case.sweep, table);
     let curves = axis_curves(&case.report);
     let out = super::output::OutputArgs {
