@@ -507,3 +507,22 @@ fn studies_uncertainty_and_the_recording_work_on_the_3d_model() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("6-DOF"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_model_too_large_and_a_band_to_infinity_are_refused_at_once() {
+    let dir = std::env::temp_dir().join(format!("mountfrf_space_size_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let big = dir.join("chain_400.toml");
+    std::fs::write(&big, chain(400, 1.0)).unwrap();
+    let started = std::time::Instant::now();
+    let out = mountfrf(&["sweep", "--model", big.to_str().unwrap(), "--force-scale", "1"], &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("800 variables") && err.contains("400 bodies"), "{err}");
+    assert!(started.elapsed().as_secs_f64() < 20.0);
+    let out = mountfrf(&["sweep", "--system", "b", "--force", "100", "--from", "1", "--to", "1e300"], &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--to 1e300"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

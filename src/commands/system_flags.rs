@@ -87,6 +87,9 @@ pub fn check_band(args: &SystemFlags) -> Result<(), Failure> {
 }
 
 /// `--from` and `--to`: two different positive frequencies.
+/// The highest frequency a band may reach, Hz.
+pub const MAX_FREQ_HZ: f64 = 1e5;
+
 pub fn check_band_hz(from: f64, to: f64) -> Result<(), Failure> {
     for (flag, v) in [("--from", from), ("--to", to)] {
         if !(v.is_finite() && v > 0.0) {
@@ -95,6 +98,15 @@ pub fn check_band_hz(from: f64, to: f64) -> Result<(), Failure> {
     }
     if from == to {
         return Err(bad_input(anyhow::anyhow!("--from and --to are both {from} Hz: give a band")));
+    }
+    // Rigid bodies on mounts: far above their modes the response only falls, and a band to
+    // 1e300 Hz would take continuation forever.
+    for (flag, v) in [("--from", from), ("--to", to)] {
+        if v > MAX_FREQ_HZ {
+            return Err(bad_input(anyhow::anyhow!(
+                "{flag} {v:e}: above {MAX_FREQ_HZ:.0e} Hz, far beyond any mount's data and the rigid-body models; give a band in the mounts' range (0.5-50 Hz by default)"
+            )));
+        }
     }
     Ok(())
 }

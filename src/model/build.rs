@@ -22,10 +22,47 @@ impl ModelFile {
         tables: &[Option<MountTable>],
     ) -> Result<Model, ModelFileError> {
         let bad = |field: String, message: String| ModelFileError::Invalid { path: path.into(), field, message };
+        self.check_size(&bad)?;
         if self.body.iter().any(BodySpec::is_spatial) {
             return space::build(self, target, resolve, tables, &bad);
         }
         self.refuse_spatial_keys(&bad)?;
         self.build_planar(target, resolve, tables, &bad)
     }
+
+    /// A model the dense solvers can hold: its variables (coordinates and mount forces) at most
+    /// [`MAX_VARIABLES`]; a larger one is refused with its size before anything is built.
+    fn check_size(&self, bad: &dyn Fn(String, String) -> ModelFileError) -> Result<(), ModelFileError> {
+        let coordinates: usize = self
+            .body
+            .iter()
+            .map(|b| {
+                if b.is_spatial() {
+                    6
+                } else if b.pitch_inertia().is_some() {
+                    2
+                } else {
+                    1
+                }
+            })
+            .sum();
+        let forces: usize =
+            self.mount.iter().map(|m| [&m.u, &m.v, &m.w].iter().filter(|a| a.is_some()).count().max(1)).sum();
+        let n = coordinates + forces;
+        let size = 3 * n;
+        if n > MAX_VARIABLES {
+            return Err(bad(
+                "body".into(),
+                format!(
+                    "{} bodies and {} mounts make {n} variables ({coordinates} coordinates, {forces} mount forces): above the {MAX_VARIABLES} the dense harmonic balance solves on this machine (each step factorises a {size} x {size} matrix); split the model or condense parts of it",
+                    self.body.len(),
+                    self.mount.len(),
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
+
+/// The most variables a model may have (its continuation Jacobian is `3 n x (3 n + 1)`, dense).
+pub const MAX_VARIABLES: usize = 600;
