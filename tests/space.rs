@@ -526,3 +526,41 @@ fn a_model_too_large_and_a_band_to_infinity_are_refused_at_once() {
     assert!(err.contains("--to 1e300"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn every_panel_kind_runs_on_the_3d_model() {
+    let dir = std::env::temp_dir().join(format!("mountfrf_space_panels_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = models().join("powertrain_3d.toml");
+    let panels = [
+        ("linear-frf", "response = \"powertrain.z\"\nfrozen_x_pp_mm = [0.5, 1.5]"),
+        ("stiffness", "quantity = \"magnitude\""),
+        ("ku-fit", "orders = [1, 2, 3]"),
+        ("ad-hoc", "response = \"engine.w\"\nx_max_pp_mm = [1.0]"),
+        ("backbone", "x_max_pp_mm = [0.5, 1.0, 1.5]\n[[panel.backbones]]\nlabel = \"engine.w\"\nresponse = \"engine.w\"\nmode = 2"),
+        ("fit-table", "orders = [1, 2, 3]"),
+        ("convergence", "orders = [1, 2, 3]"),
+        ("nonlinear", "response = \"powertrain.rx\"\nx_max_pp_mm = [1.0]"),
+        ("stepped", "x_max_pp_mm = [1.0]"),
+    ];
+    let mut text = format!(
+        "id = \"p3d_all\"\ntitle = \"every panel\"\n[model]\nfile = {:?}\n[band]\nfrom_hz = 2.0\nto_hz = 40.0\n",
+        model.to_str().unwrap()
+    );
+    for (i, (kind, rest)) in panels.iter().enumerate() {
+        text += &format!("[[panel]]\nid = \"p{i}\"\ntitle = \"{kind}\"\nkind = \"{kind}\"\n{rest}\n");
+    }
+    let scenario = dir.join("all.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let out =
+        mountfrf(&["run", scenario.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap(), "--quiet"], &dir);
+    assert!(out.status.success(), "{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/p3d_all.json")).unwrap()).unwrap();
+    assert_eq!(v["summary"]["panels"].as_array().unwrap().len(), panels.len());
+    assert_eq!(v["warnings"].as_array().map_or(0, |w| w.len()), 0, "{}", v["warnings"]);
+    for c in v["agreement"].as_array().unwrap() {
+        assert_eq!(c["within_tolerance"], true, "{c}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
