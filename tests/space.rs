@@ -213,6 +213,10 @@ fn a_linear_3d_model_gives_its_exact_linear_response_and_each_axis_force() {
             let j = system.variables.iter().position(|v| &v.name == name).unwrap();
             let exact = 2.0 * 10.0 * z[j].norm() * 1e3;
             assert!((c.as_f64().unwrap() - exact).abs() <= 1e-9 * exact, "{name}");
+            // the phase behind the force cos wt: arg of the exact complex response
+            let phase = json["coordinates_phase_deg"][name].as_f64().unwrap();
+            let d = (phase - z[j].arg().to_degrees() + 540.0).rem_euclid(360.0) - 180.0;
+            assert!(d.abs() < 1e-6, "{name}: {phase} vs {}", z[j].arg().to_degrees());
         }
     }
     assert!(checked > 50);
@@ -408,6 +412,32 @@ fn sweep_of_the_shipped_3d_model_writes_the_new_keys() {
         assert!(p["mounts_pp_mm"][key].as_f64().is_some(), "{key}: {p}");
         assert!(p["transmitted_force_n"][key].as_f64().unwrap() > 0.0, "{key}: {p}");
     }
+    // --csv: one row per point of every branch, with each axis's X and force, and phases.
+    let csv_path = dir.join("p3d.csv");
+    let out = Command::new(env!("CARGO_BIN_EXE_mountfrf"))
+        .args(["sweep", "--model"])
+        .arg(models().join("powertrain_3d.toml"))
+        .args(["--x-max", "1", "--from", "3", "--to", "40", "--csv"])
+        .arg(&csv_path)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let csv = std::fs::read_to_string(&csv_path).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for col in [
+        "branch",
+        "freq_hz",
+        "force_n",
+        "stable",
+        "powertrain.ry_pp_mrad",
+        "powertrain.z_phase_deg",
+        "engine.w_pp_mm",
+        "torque_rod.u_force_n",
+    ] {
+        assert!(header.contains(&col), "{col}: {header:?}");
+    }
+    let points: usize = v["branches"].as_array().unwrap().iter().map(|b| b["points"].as_array().unwrap().len()).sum();
+    assert_eq!(csv.lines().count(), points + 1);
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -155,8 +155,9 @@ fn point_map(freq_hz: f64, x_pp_m: f64, responses: &[(String, f64)]) -> Map<Stri
 }
 
 /// `mounts_pp_mm` (every mount's, or mount axis's, X by name), `transmitted_force_n` (the 0-p
-/// amplitude of the force `K(iw, X) d` each passes) and `coordinates_pp` (mm p-p for
-/// translations, mrad p-p for rotations) of one point at `w` (rad/s).
+/// amplitude of the force `K(iw, X) d` each passes), `coordinates_pp` (mm p-p for
+/// translations, mrad p-p for rotations) and `coordinates_phase_deg` (each coordinate's phase
+/// behind the force `cos wt`, degrees, in (-180, 180]) of one point at `w` (rad/s).
 fn add_mounts_and_coordinates(problem: &HbmProblem, xi: &nalgebra::DVector<f64>, w: f64, m: &mut Map<String, Value>) {
     let system = problem.system;
     let mut mounts = Map::new();
@@ -173,11 +174,16 @@ fn add_mounts_and_coordinates(problem: &HbmProblem, xi: &nalgebra::DVector<f64>,
         forces.insert(axis.name.clone(), Value::from(0.5 * x * axis.k_n_per_m.hypot(w * axis.c_n_s_per_m)));
     }
     let mut coordinates = Map::new();
+    let mut phases = Map::new();
     for (j, v) in system.variables.iter().enumerate() {
         if v.kind != VariableKind::Force {
-            coordinates.insert(v.name.clone(), Value::from(2.0 * xi[3 * j + 1].hypot(xi[3 * j + 2]) * 1e3));
+            let (s, c) = (xi[3 * j + 1], xi[3 * j + 2]);
+            coordinates.insert(v.name.clone(), Value::from(2.0 * s.hypot(c) * 1e3));
+            // q = s sin wt + c cos wt = Re((c - i s) e^{iwt}): the phase behind the force cos wt
+            phases.insert(v.name.clone(), Value::from((-s).atan2(c).to_degrees()));
         }
     }
+    m.insert("coordinates_phase_deg".into(), Value::Object(phases));
     m.insert("mounts_pp_mm".into(), Value::Object(mounts));
     if !forces.is_empty() {
         m.insert("transmitted_force_n".into(), Value::Object(forces));

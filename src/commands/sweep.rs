@@ -65,6 +65,10 @@ pub struct SweepArgs {
     /// Write the full result as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Every point of every branch as CSV: branch, frequency, force, X, stability, each
+    /// coordinate's amplitude and phase, each mount's X and transmitted force.
+    #[arg(long)]
+    csv: Option<PathBuf>,
     /// Model files: the decoupling table as decoupling.svg, .png and .csv in this folder.
     #[arg(long, value_name = "DIR", requires = "model")]
     figures: Option<PathBuf>,
@@ -118,6 +122,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     print_jumps(r);
     print_uncertainty(r);
     write_json(r, args.json.as_deref())?;
+    write_csv(r, args.csv.as_deref())?;
     if !r.stop.is_completed() {
         // Say how far a sweep over this band can go.
         let row = mountfrf::analysis::largest_converging_force(&system, args.order, &settings, r.force_n);
@@ -150,10 +155,23 @@ fn analysis_failure(e: AnalysisError) -> Failure {
 
 /// `--json` before the sweep: not an input, and writable.
 fn check_json_path(args: &SweepArgs, inputs: &[(PathBuf, String)]) -> Result<(), Failure> {
-    match &args.json {
-        Some(json) => output_paths::check_output("--json", json, inputs),
-        None => Ok(()),
+    if let Some(json) = &args.json {
+        output_paths::check_output("--json", json, inputs)?;
     }
+    if let Some(csv) = &args.csv {
+        output_paths::check_output("--csv", csv, inputs)?;
+    }
+    Ok(())
+}
+
+/// `--csv`: every point of every branch (`sinks::files::sweep_csv`).
+fn write_csv(r: &CaseReport, path: Option<&std::path::Path>) -> Result<(), Failure> {
+    if let Some(path) = path {
+        std::fs::write(path, mountfrf::sinks::files::sweep_csv::branches_csv(r))
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        outln!("  wrote {}", path.display());
+    }
+    Ok(())
 }
 
 fn write_json(r: &CaseReport, path: Option<&std::path::Path>) -> Result<(), Failure> {
@@ -174,13 +192,6 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         )));
     }
     let model = load_model(path, args.target_mount.as_deref()).map_err(bad_input)?;
-    let recording = args.save.is_some() || args.connect.is_some() || args.spawn;
-    if recording && model.geometry.is_none() {
-        return Err(bad_input(anyhow::anyhow!(
-            "--save/--connect/--spawn: the 3-D view needs a 6-DOF model (bodies with a 3x3 inertia_kg_m2); {} is planar: use `mountfrf run` with a scenario on it for its recording",
-            path.display()
-        )));
-    }
     check_band(args)?;
     let forcing = match (args.force_scale, args.force) {
         (Some(s), _) if s.is_finite() && s > 0.0 => Forcing::ForceN(s * model.first_force_n),
@@ -189,13 +200,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     };
     let system = &model.system;
     check_target(system, args)?;
-    let inputs = output_paths::model_inputs(path);
-    check_json_path(args, &inputs)?;
-    // A missing folder for the recording is created when it is opened.
-    if let Some(rrd) = args.save.as_ref().filter(|p| p.parent().is_none_or(|d| d.as_os_str().is_empty() || d.is_dir()))
-    {
-        output_paths::check_output("--save", rrd, &inputs)?;
-    }
+    check_model_outputs(args, path, &model)?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let target = &system.mounts[system.target_mount()].name;
     let inputs = serde_json::json!({
@@ -242,6 +247,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         outln!("  note: {note}");
     }
     write_json(r, args.json.as_deref())?;
+    write_csv(r, args.csv.as_deref())?;
     write_model_outputs(args, path, &model, &case, table)?;
     let r = &case.report;
     let checked = r.agreement.as_ref().is_none_or(|a| a.within_tolerance);
@@ -253,6 +259,30 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         }
         (true, true) => 0,
     })
+}
+
+/// Before computing: `--json`, `--csv` and `--save` are no input and writable, and a
+/// recording is asked of a 6-DOF model only.
+fn check_model_outputs(
+    args: &SweepArgs,
+    path: &std::path::Path,
+    model: &mountfrf::model::file::Model,
+) -> Result<(), Failure> {
+    let recording = args.save.is_some() || args.connect.is_some() || args.spawn;
+    if recording && model.geometry.is_none() {
+        return Err(bad_input(anyhow::anyhow!(
+            "--save/--connect/--spawn: the 3-D view needs a 6-DOF model (bodies with a 3x3 inertia_kg_m2); {} is planar: use `mountfrf run` with a scenario on it for its recording",
+            path.display()
+        )));
+    }
+    let inputs = output_paths::model_inputs(path);
+    check_json_path(args, &inputs)?;
+    // A missing folder for the recording is created when it is opened.
+    if let Some(rrd) = args.save.as_ref().filter(|p| p.parent().is_none_or(|d| d.as_os_str().is_empty() || d.is_dir()))
+    {
+        output_paths::check_output("--save", rrd, &inputs)?;
+    }
+    Ok(())
 }
 
 /// `--figures`: the decoupling table's files; `--save`/`--connect`/`--spawn`: the 3-D recording.

@@ -5,3 +5,4 @@ pub mod decoupling;
 pub mod export;
 pub mod plot;
 pub mod study_plot;
+pub mod sweep_csv;
