@@ -594,3 +594,58 @@ fn every_panel_kind_runs_on_the_3d_model() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn values_probably_in_the_wrong_unit_are_warned_about() {
+    let dir = std::env::temp_dir().join(format!("mountfrf_space_units_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // k = 2000 under a 150 kg engine (N/mm meant): the mode at 0.58 Hz, below a 1-50 Hz band;
+    // a point 350 m along the body (mm meant).
+    let text = r#"
+name = "units"
+[[body]]
+name = "engine"
+mass_kg = 150.0
+inertia_kg_m2 = 8.0
+[[mount]]
+name = "front"
+between = [{ body = "engine", x_m = 350.0 }, "ground"]
+k_n_per_m = 2000.0
+c_n_s_per_m = 20.0
+[[mount]]
+name = "rear"
+between = [{ body = "engine", x_m = -0.3 }, "ground"]
+k_n_per_m = 2000.0
+c_n_s_per_m = 20.0
+[[force]]
+on = "engine"
+amplitude_n = 1.0
+"#;
+    let file = dir.join("units.toml");
+    std::fs::write(&file, text).unwrap();
+    let json = dir.join("units.json");
+    let out = mountfrf(
+        &[
+            "sweep",
+            "--model",
+            file.to_str().unwrap(),
+            "--force-scale",
+            "1",
+            "--from",
+            "1",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        &dir,
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("below the band") && stdout.contains("N/mm"), "{stdout}");
+    assert!(stdout.contains("mount[0].between[0]: a point 350 m"), "{stdout}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(v["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("below the band")));
+    // --x-max in m where mm is meant, on system B's table (0.3 to 3 mm p-p)
+    let out = mountfrf(&["sweep", "--system", "b", "--x-max", "0.001"], &dir);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("300 times below the smallest amplitude"), "{stderr}");
+    std::fs::remove_dir_all(&dir).ok();
+}

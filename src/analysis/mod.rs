@@ -14,6 +14,7 @@ mod inverse;
 pub mod isolated;
 mod level_set_check;
 mod peaks;
+pub mod plausible;
 pub mod report;
 pub mod stepped;
 pub mod study;

@@ -111,6 +111,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     });
     let started = std::time::Instant::now();
     let mut case = analyse(&system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
+    case.report.notes.extend(mountfrf::analysis::plausible::warnings(&system, (args.from, args.to), args.x_max));
     if let Some(n) = args.uncertainty {
         case.report.uncertainty =
             Some(bootstrap_case(args, (&table, &name), (system_kind, force_on), case.report.force_n, &settings, n)?);
@@ -121,6 +122,9 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     print_branches(r);
     print_jumps(r);
     print_uncertainty(r);
+    for note in &r.notes {
+        eprintln!("warning: {note}");
+    }
     write_json(r, args.json.as_deref())?;
     write_csv(r, args.csv.as_deref())?;
     if !r.stop.is_completed() {
@@ -214,6 +218,8 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     });
     let started = std::time::Instant::now();
     let mut case = analyse(system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
+    case.report.notes.extend(model.warnings.iter().cloned());
+    case.report.notes.extend(mountfrf::analysis::plausible::warnings(system, (args.from, args.to), args.x_max));
     case.report.force_scale = Some(case.report.force_n / model.first_force_n);
     let table = mountfrf::analysis::decoupling::decoupling_table(system);
     if let Some(table) = &table {

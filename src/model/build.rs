@@ -2,7 +2,7 @@
 //! [`ModelFile::build_planar`]) or one with 6-DOF bodies ([`crate::model::space::build`]),
 //! told apart by its bodies' inertia (a 3x3 tensor makes a body 6-DOF).
 
-use crate::model::file::{BodySpec, Model, ModelFile, ModelFileError, TableResolver};
+use crate::model::file::{BodySpec, Endpoint, Model, ModelFile, ModelFileError, TableResolver};
 use crate::model::space;
 use crate::model::table::MountTable;
 
@@ -23,11 +23,54 @@ impl ModelFile {
     ) -> Result<Model, ModelFileError> {
         let bad = |field: String, message: String| ModelFileError::Invalid { path: path.into(), field, message };
         self.check_size(&bad)?;
-        if self.body.iter().any(BodySpec::is_spatial) {
-            return space::build(self, target, resolve, tables, &bad);
+        let mut model = if self.body.iter().any(BodySpec::is_spatial) {
+            space::build(self, target, resolve, tables, &bad)?
+        } else {
+            self.refuse_spatial_keys(&bad)?;
+            self.build_planar(target, resolve, tables, &bad)?
+        };
+        model.warnings = self.far_points();
+        Ok(model)
+    }
+
+    /// Points more than [`FAR_M`] from their body's reference (CG): a length in mm written as
+    /// m, most likely.
+    fn far_points(&self) -> Vec<String> {
+        let cg = |body: &str| {
+            let b = self.body.iter().find(|b| b.name == body)?;
+            Some(b.cg_m.as_ref().and_then(|c| <[f64; 3]>::try_from(c.as_slice()).ok()).unwrap_or([0.0; 3]))
+        };
+        let mut out = Vec::new();
+        let mut check = |field: String, e: &Endpoint| {
+            let Endpoint::Point(p) = e else { return };
+            let distance = match (p.x_m, &p.at_m, cg(&p.body)) {
+                (Some(x), _, _) => x.abs(),
+                (None, Some(at), Some(c)) if at.len() == 3 => {
+                    ((at[0] - c[0]).powi(2) + (at[1] - c[1]).powi(2) + (at[2] - c[2]).powi(2)).sqrt()
+                }
+                _ => return,
+            };
+            if distance > FAR_M {
+                out.push(format!(
+                    "{field}: a point {distance} m from the reference of `{}`: positions are in m (is it in mm?)",
+                    p.body
+                ));
+            }
+        };
+        for (i, m) in self.mount.iter().enumerate() {
+            for (k, e) in m.between.iter().enumerate() {
+                check(format!("mount[{i}].between[{k}]"), e);
+            }
         }
-        self.refuse_spatial_keys(&bad)?;
-        self.build_planar(target, resolve, tables, &bad)
+        for (i, sp) in self.spring.iter().enumerate() {
+            for (k, e) in sp.between.iter().enumerate() {
+                check(format!("spring[{i}].between[{k}]"), e);
+            }
+        }
+        for (i, f) in self.force.iter().enumerate() {
+            check(format!("force[{i}].on"), &f.on);
+        }
+        out
     }
 
     /// A model the dense solvers can hold: its variables (coordinates and mount forces) at most
@@ -66,3 +109,6 @@ impl ModelFile {
 
 /// The most variables a model may have (its continuation Jacobian is `3 n x (3 n + 1)`, dense).
 pub const MAX_VARIABLES: usize = 600;
+
+/// A point farther than this from its body's reference is warned about, m.
+pub const FAR_M: f64 = 5.0;

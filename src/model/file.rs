@@ -215,6 +215,8 @@ pub struct Model {
     pub mounts: Vec<FileMount>,
     /// 6-DOF models: the bodies and mounts in space, for drawing.
     pub geometry: Option<crate::model::geometry::Geometry>,
+    /// Values that are legal but probably not what was meant (a point 350 m from its body).
+    pub warnings: Vec<String>,
 }
 
 /// One mount of a model file: its name, and for a table mount its model and table.
@@ -330,7 +332,7 @@ impl ModelFile {
         let parts = Parts { coeffs: a, selectors, forcing, forcing_sin, target: target_index };
         let system = self.assemble(&layout, parts, &mounts);
         check_held(&system, nc, &layout.names, bad)?;
-        Ok(Model { system, first_force_n, mounts, geometry: None })
+        Ok(Model { system, first_force_n, mounts, geometry: None, warnings: Vec::new() })
     }
 
     /// Every planar mount's transfer `K(s, X)` and what the outputs know of it, in file order

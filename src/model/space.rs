@@ -538,7 +538,7 @@ fn assemble(
     };
     check_held(&system, nc, &layout.names, layout.bad)?;
     let geometry = Geometry { bodies: layout.bodies.clone(), mounts: placed };
-    Ok(Model { system, first_force_n, mounts, geometry: Some(geometry) })
+    Ok(Model { system, first_force_n, mounts, geometry: Some(geometry), warnings: Vec::new() })
 }
 
 /// `forcing`, `forcing_sin` (normalised by the first force's amplitude, or the first moment's
