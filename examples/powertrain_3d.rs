@@ -32,7 +32,8 @@ fn main() -> anyhow::Result<()> {
     println!("decoupling table ({}):", table.modes_at);
     println!("  mode      Hz  {}", table.coordinates.join("  "));
     for (k, (m, row)) in table.modes.iter().zip(&table.energy).enumerate() {
-        let cells: Vec<String> = row.iter().map(|e| format!("{:>12.1}", 100.0 * e)).collect();
+        let cells: Vec<String> =
+            row.iter().map(|e| format!("{:>12.1}", if (100.0 * e).abs() < 0.05 { 0.0 } else { 100.0 * e })).collect();
         println!("  {:>4} {:>7.3} {}", k + 1, m.freq_hz, cells.join(""));
     }
 

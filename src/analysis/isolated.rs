@@ -263,13 +263,24 @@ pub fn two_mount_level_set(
     let level = TwoMountLevel::new(system, 2.0 * top).ok_or("the search is made for models with two mounts")?;
     let gs =
         GridSettings { freq_from_hz: settings.freq_from_hz, freq_to_hz: settings.freq_to_hz, ..Default::default() };
-    let grid = LevelGrid::from_level(&gs, top, &|w, x| level.level(w, x));
-    if let Some((f, x)) = level.several_roots() {
+    let unsound = |(f, x): (f64, f64)| {
         let other = &system.mounts[1 - system.target_mount()].name;
-        return Err(format!(
+        format!(
             "at {f:.3} Hz, X = {:.4} mm p-p, mount `{other}` has several amplitudes consistent with it: a search over one of them would not be sound",
             x * 1e3
-        ));
+        )
+    };
+    // A grid 8 times coarser each way first (1/64 of the nodes): where it already finds a node
+    // with several consistent amplitudes the search is not sound, and the fine grid, which
+    // would be thrown away, is not computed.
+    let coarse = GridSettings { freq_count: gs.freq_count / 8, x_count: gs.x_count / 8, ..gs };
+    LevelGrid::from_level(&coarse, top, &|w, x| level.level(w, x));
+    if let Some(node) = level.several_roots() {
+        return Err(unsound(node));
+    }
+    let grid = LevelGrid::from_level(&gs, top, &|w, x| level.level(w, x));
+    if let Some(node) = level.several_roots() {
+        return Err(unsound(node));
     }
     Ok((level, grid))
 }

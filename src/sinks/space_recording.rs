@@ -164,7 +164,9 @@ pub fn notes_markdown(fig: &SpaceFigure) -> String {
             "---|".repeat(t.coordinates.len())
         );
         for (k, (m, row)) in t.modes.iter().zip(&t.energy).enumerate() {
-            let cells: Vec<String> = row.iter().map(|e| format!("{:.1}", 100.0 * e)).collect();
+            // -0.04 % reads as 0.0, not -0.0
+            let cells: Vec<String> =
+                row.iter().map(|e| format!("{:.1}", if (100.0 * e).abs() < 0.05 { 0.0 } else { 100.0 * e })).collect();
             md += &format!("| {} | {:.3} | {} |\n", k + 1, m.freq_hz, cells.join(" | "));
         }
     }
