@@ -649,3 +649,45 @@ amplitude_n = 1.0
     assert!(stderr.contains("300 times below the smallest amplitude"), "{stderr}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_ad_hoc_panel_reads_k_and_c_where_it_is_told() {
+    let dir = std::env::temp_dir().join(format!("mountfrf_space_adhoc_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = models().join("quarter_car_tyre.toml");
+    let scenario = |extra: &str| {
+        format!(
+            "id = \"adhoc\"\ntitle = \"ad hoc\"\n[model]\nfile = {:?}\n[[panel]]\nid = \"c\"\ntitle = \"engine / F\"\nkind = \"ad-hoc\"\nresponse = \"engine\"\nx_max_pp_mm = [1.5]\n{extra}\n",
+            model.to_str().unwrap()
+        )
+    };
+    let run = |text: String| {
+        let file = dir.join("adhoc.toml");
+        std::fs::write(&file, text).unwrap();
+        let out =
+            mountfrf(&["run", file.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap(), "--quiet"], &dir);
+        (out.status.code(), String::from_utf8_lossy(&out.stderr).to_string())
+    };
+    let summary = || -> serde_json::Value {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("out/adhoc.json")).unwrap()).unwrap();
+        v["summary"]["panels"][0].clone()
+    };
+    assert_eq!(run(scenario("")).0, Some(0));
+    let global = summary()["kelvin_voigt_mounts"][0]["freq_hz"].as_f64().unwrap();
+    let peaks: Vec<f64> =
+        summary()["nonlinear_peaks"].as_array().unwrap().iter().map(|p| p["freq_hz"].as_f64().unwrap()).collect();
+    assert!(peaks.len() >= 2, "{peaks:?}");
+    // the peak farthest from the global one, asked for by a frequency near it
+    let other = *peaks.iter().max_by(|a, b| (*a - global).abs().total_cmp(&(*b - global).abs())).unwrap();
+    assert_eq!(run(scenario(&format!("adhoc_at_hz = {}", other + 0.1))).0, Some(0));
+    let s = summary();
+    let w_star = s["kelvin_voigt_mounts"][0]["freq_hz"].as_f64().unwrap();
+    assert!((w_star - other).abs() < 1e-9 && (w_star - global).abs() > 1.0, "{w_star} vs {other}, global {global}");
+    assert!((s["adhoc_at_hz"]["w_star_hz"].as_f64().unwrap() - other).abs() < 1e-9);
+    // outside the band, or on another panel kind: bad input naming the field
+    let (code, err) = run(scenario("adhoc_at_hz = 500.0"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("adhoc_at_hz"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

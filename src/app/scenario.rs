@@ -197,6 +197,9 @@ pub struct PanelSpec {
     pub uncertainty: Option<usize>,
     /// The bootstrap's seed (default 1).
     pub seed: Option<u64>,
+    /// Ad-hoc panels: read the Kelvin–Voigt k, c at the nonlinear peak nearest this frequency
+    /// (Hz) instead of the global peak (on a vehicle the global peak is often the body mode).
+    pub adhoc_at_hz: Option<f64>,
 }
 
 fn yes() -> bool {
@@ -480,6 +483,19 @@ impl Scenario {
             }
             PanelKind::Nonlinear | PanelKind::Stepped if p.x_max_pp_mm.is_empty() == p.force_n.is_empty() => {
                 return Err(self.invalid(at("x_max_pp_mm"), "give either x_max_pp_mm or force_n (one list)"))
+            }
+            _ if p.adhoc_at_hz.is_some() && p.kind != PanelKind::AdHoc => {
+                return Err(self.invalid(at("adhoc_at_hz"), "adhoc_at_hz belongs to ad-hoc panels"))
+            }
+            PanelKind::AdHoc
+                if p.adhoc_at_hz.is_some_and(|f| {
+                    !(f.is_finite() && f >= self.band.from_hz.min(self.band.to_hz) && f <= self.band.from_hz.max(self.band.to_hz))
+                }) =>
+            {
+                return Err(self.invalid(
+                    at("adhoc_at_hz"),
+                    &format!("{} Hz: give a frequency inside the band ({} to {} Hz)", p.adhoc_at_hz.unwrap_or(f64::NAN), self.band.from_hz, self.band.to_hz),
+                ))
             }
             PanelKind::AdHoc if p.x_max_pp_mm.len() != 1 => {
                 return Err(self.invalid(at("x_max_pp_mm"), "an ad-hoc panel compares at one X_max: give one value"))

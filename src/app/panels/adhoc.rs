@@ -72,8 +72,13 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     // The nonlinear global peak w*, where Kelvin–Voigt reads k and c.
     let problem = HbmProblem::new(system, sol.force);
     let nl_max = local_maxima(&problem, &sol.sweep, &sel, &cx.settings);
-    let global = nl_max.iter().max_by(|a, c| a.amplitude_pp_m.total_cmp(&c.amplitude_pp_m));
-    let f_star = global.map_or(sol.x_max_freq_hz, |m| m.freq_hz);
+    // `adhoc_at_hz`: the peak nearest it instead (a vehicle's global peak is its body mode).
+    let chosen = cx.spec.adhoc_at_hz;
+    let global = match chosen {
+        Some(f) => nl_max.iter().min_by(|a, c| (a.freq_hz - f).abs().total_cmp(&(c.freq_hz - f).abs())),
+        None => nl_max.iter().max_by(|a, c| a.amplitude_pp_m.total_cmp(&c.amplitude_pp_m)),
+    };
+    let f_star = global.map_or(chosen.unwrap_or(sol.x_max_freq_hz), |m| m.freq_hz);
     let at_peak = global.map(|m| m.mount_x_pp_m.clone());
     let mounts = frozen_mounts(cx, &model, sol, (x * 1e-3, f_star), at_peak.as_deref());
     let band = &cx.scenario.band;
@@ -87,8 +92,12 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let kw_label = if file { "K(w), every mount frozen at its X_max" } else { "K(w)" };
     b.push(line("k_omega", kw_label, SeriesRole::KOmega, LineStyle::Dashed, 1, vec![kw.clone()]), cx);
     let kvp = magnitudes(&kelvin_voigt_system(system, &mounts));
-    let kv_label = if file { "Kelvin–Voigt, k and c per mount at w*" } else { "Kelvin–Voigt model" };
-    b.push(line("kelvin_voigt", kv_label, SeriesRole::KelvinVoigt, LineStyle::DashDot, 2, vec![kvp.clone()]), cx);
+    let kv_label = match chosen {
+        Some(f) => format!("Kelvin–Voigt, k and c at w* = {f_star:.2} Hz (the peak nearest {f} Hz)"),
+        None if file => "Kelvin–Voigt, k and c per mount at w*".to_string(),
+        None => "Kelvin–Voigt model".to_string(),
+    };
+    b.push(line("kelvin_voigt", &kv_label, SeriesRole::KelvinVoigt, LineStyle::DashDot, 2, vec![kvp.clone()]), cx);
     let nl: Vec<(f64, f64)> = nl_max.iter().map(|m| (m.freq_hz, 0.5 * m.amplitude_pp_m / sol.force)).collect();
     // Systems A and B: the one mount's k, c; a model file: the target mount's, where it has a
     // table (every mount's are in `kelvin_voigt_mounts`).
@@ -111,6 +120,9 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
         mounts_json(&mut out, f_star, &mounts);
     }
     let nl_json: Vec<Value> = nl.iter().map(|p| json!({"freq_hz": p.0, "magnitude_m_per_n": p.1})).collect();
+    if let Some(f) = chosen {
+        out.summary.insert("adhoc_at_hz".into(), json!({"asked_hz": f, "w_star_hz": f_star}));
+    }
     out.summary.insert("nonlinear_peaks".into(), Value::Array(nl_json));
     out.summary.insert("ad_hoc_peaks".into(), Value::Array(rows));
     for m in mounts.iter().filter(|m| !m.refined) {
