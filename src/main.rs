@@ -40,6 +40,12 @@ enum Command {
     /// A design study: one model varied over named fields (a grid for several), every case solved
     /// like `sweep` (force, X_max, maxima with modes, turning points, agreement with the level set).
     Study(commands::study::StudyArgs),
+    /// A model file's stepped-sine response against a rig's record (CSV), in dB, with both
+    /// sets of jumps.
+    Compare(commands::compare::CompareArgs),
+    /// Fit named fields of a model file to a rig's record: least squares on the log amplitudes
+    /// of the stepped prediction, 95 % intervals, the fitted model file.
+    Calibrate(commands::calibrate::CalibrateArgs),
     /// Measure the speed figures: one system-B sweep, its level set, the whole paper; peak memory.
     Bench(commands::bench::BenchArgs),
 }
@@ -53,6 +59,8 @@ fn main() -> ExitCode {
         Command::Run(args) => commands::run::run(args),
         Command::Paper(args) => commands::run::paper(args),
         Command::Study(args) => commands::study::run(args),
+        Command::Compare(args) => commands::compare::run(args),
+        Command::Calibrate(args) => commands::calibrate::run(args),
         Command::Bench(args) => commands::bench::run(args),
     };
     if let Some(e) = commands::stdout_error() {

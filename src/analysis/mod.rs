@@ -15,6 +15,7 @@ pub mod isolated;
 mod level_set_check;
 mod peaks;
 pub mod report;
+pub mod rig;
 pub mod stepped;
 pub mod study;
 pub mod uncertainty;

@@ -8,6 +8,7 @@ pub mod model_file;
 pub mod model_study;
 pub mod panels;
 pub mod paper;
+pub mod rig_record;
 pub mod scenario;
 pub mod workspace;
 

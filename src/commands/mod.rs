@@ -19,6 +19,8 @@ macro_rules! out {
 }
 
 pub mod bench;
+pub mod calibrate;
+pub mod compare;
 pub mod estimate;
 pub mod fit;
 pub mod interrupt;

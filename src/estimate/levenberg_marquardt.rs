@@ -2,6 +2,8 @@
 //! start values read off the data and a few multi-starts.
 
 use super::*;
+pub(super) use crate::solve::least_squares::t95;
+use crate::solve::least_squares::{LeastSquares, LmSettings};
 
 pub(super) struct Measured {
     pub(super) s: Complex<f64>,
@@ -42,60 +44,27 @@ pub(super) struct LmRun {
 
 pub(super) const LM_MAX_ITERATIONS: usize = 400;
 
+/// The per-amplitude fit as a least-squares problem in `theta = ln p`: a step multiplies each
+/// parameter by `e^delta`.
+struct LogParameterFit<'a>(&'a [Measured]);
+
+impl LeastSquares for LogParameterFit<'_> {
+    fn residuals(&mut self, p: &[f64]) -> Option<DVector<f64>> {
+        Some(residuals(self.0, p, false).0)
+    }
+    fn jacobian(&mut self, p: &[f64], _: &DVector<f64>) -> Option<DMatrix<f64>> {
+        residuals(self.0, p, true).1
+    }
+    fn step(&self, p: &[f64], delta: &DVector<f64>) -> Vec<f64> {
+        p.iter().zip(delta.iter()).map(|(pi, di)| pi * di.exp()).collect()
+    }
+}
+
 pub(super) fn levenberg_marquardt(data: &[Measured], start: &[f64]) -> LmRun {
-    let np = start.len();
-    let mut p = start.to_vec();
-    let (mut r, mut j) = residuals(data, &p, true);
-    let mut cost = r.norm_squared();
-    if !cost.is_finite() {
-        return LmRun { p, cost: f64::INFINITY, iterations: 0, converged: false };
-    }
-    let mut lambda = 1e-3;
-    let mut iterations = 0;
-    let mut converged = false;
-    while iterations < LM_MAX_ITERATIONS && !converged {
-        iterations += 1;
-        let jm = j.as_ref().unwrap();
-        let a = jm.transpose() * jm;
-        let g = jm.transpose() * &r;
-        let max_diag = (0..np).map(|i| a[(i, i)]).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
-        let mut accepted = false;
-        while lambda < 1e16 {
-            let mut aug = a.clone();
-            for i in 0..np {
-                aug[(i, i)] += lambda * a[(i, i)].max(1e-12 * max_diag);
-            }
-            let Some(chol) = aug.cholesky() else {
-                lambda *= 10.0;
-                continue;
-            };
-            let mut delta = chol.solve(&(-&g));
-            // Steps of more than e^2 in any parameter are cut back: trust the model locally only.
-            let biggest = delta.amax();
-            if biggest > 2.0 {
-                delta *= 2.0 / biggest;
-            }
-            let p_new: Vec<f64> = p.iter().zip(delta.iter()).map(|(pi, di)| pi * di.exp()).collect();
-            let (r_new, _) = residuals(data, &p_new, false);
-            let cost_new = r_new.norm_squared();
-            if cost_new.is_finite() && cost_new < cost {
-                let decrease = (cost - cost_new) / cost;
-                p = p_new;
-                cost = cost_new;
-                (r, j) = residuals(data, &p, true);
-                lambda = (lambda / 3.0).max(1e-12);
-                accepted = true;
-                converged = decrease < 1e-12 || delta.amax() < 1e-10 || cost < 1e-28;
-                break;
-            }
-            lambda *= 4.0;
-        }
-        if !accepted {
-            // No descent at any damping: a minimum to working precision.
-            converged = true;
-        }
-    }
-    LmRun { p, cost, iterations, converged }
+    let settings = LmSettings { max_iterations: LM_MAX_ITERATIONS, ..LmSettings::default() };
+    let run =
+        crate::solve::least_squares::levenberg_marquardt(&mut LogParameterFit(data), start, &settings, &mut |_| true);
+    LmRun { p: run.p, cost: run.cost, iterations: run.iterations, converged: run.converged }
 }
 
 /// Start values read off the data (SI): `k_r` from the lowest frequency (`K(0) = k_r`), `k_u`
@@ -177,14 +146,4 @@ pub(super) fn fit_one_amplitude(kind: MountKind, data: &[Measured]) -> Amplitude
             fd
         }
     }
-}
-
-/// Two-sided 95 % quantile of Student's t with `dof` degrees of freedom (Cornish-Fisher
-/// expansion about the normal quantile; within 0.1 % for dof >= 5).
-pub(super) fn t95(dof: usize) -> f64 {
-    let z: f64 = 1.959_963_984_540_054;
-    let v = dof.max(1) as f64;
-    z + (z.powi(3) + z) / (4.0 * v)
-        + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * v * v)
-        + (3.0 * z.powi(7) + 19.0 * z.powi(5) + 17.0 * z.powi(3) - 15.0 * z) / (384.0 * v.powi(3))
 }

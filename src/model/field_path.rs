@@ -2,14 +2,15 @@
 //! `force[0].amplitude_n`): an array of tables is entered by index (`[0]`) or by the `name` of
 //! an entry (`.engine`). Pure: works on the parsed TOML.
 
-/// One step of a path: a key of a table, or an index into an array.
+/// One step of a path: a key of a table, or an index into an array (also walked by the
+/// format-keeping editor of `app::rig_record`).
 #[derive(Clone, Debug, PartialEq)]
-enum Step {
+pub enum Step {
     Key(String),
     Index(usize),
 }
 
-fn steps(path: &str) -> Result<Vec<Step>, String> {
+pub fn steps(path: &str) -> Result<Vec<Step>, String> {
     let mut out = Vec::new();
     for part in path.split('.') {
         let (key, mut rest) = part.split_once('[').map_or((part, ""), |(k, r)| (k, r));

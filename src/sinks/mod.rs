@@ -8,6 +8,8 @@ pub mod files;
 #[cfg(feature = "recording")]
 pub mod recording;
 #[cfg(feature = "recording")]
+pub mod rig_recording;
+#[cfg(feature = "recording")]
 pub mod space_recording;
 #[cfg(feature = "recording")]
 pub mod study_recording;

@@ -5,6 +5,7 @@
 pub mod continuation;
 pub mod dense;
 pub mod hbm;
+pub mod least_squares;
 pub mod levelset;
 pub mod linear;
 pub mod modes;

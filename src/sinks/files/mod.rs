@@ -4,4 +4,5 @@
 pub mod decoupling;
 pub mod export;
 pub mod plot;
+pub mod rig_plot;
 pub mod study_plot;

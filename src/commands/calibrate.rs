@@ -1,0 +1,138 @@
+//! `mountfrf calibrate`: named fields of a model file fitted to a rig's record (least squares on
+//! the log amplitudes of the stepped prediction), with 95 % intervals, their correlation, the
+//! comparison at the fit and the model file written back with the fitted values.
+
+use super::compare::{print_comparison, write_json, write_outputs, RigArgs};
+use super::{bad_input, output_paths, Failure};
+use mountfrf::analysis::rig::calibrate::{calibrate, CalibrationSettings, FreeParameter};
+use mountfrf::analysis::rig::compare::compare;
+use mountfrf::analysis::rig::predict::predict;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct CalibrateArgs {
+    #[command(flatten)]
+    pub rig: RigArgs,
+    /// A number of the model file to fit, by path as `study --model --vary` takes it
+    /// (`body.engine.mass_kg`, `mount.lower.k_n_per_m[2]`), optionally with bounds `PATH=LO:HI`
+    /// (either may be left out: `PATH=0:`). Give it once per parameter.
+    #[arg(long, required = true, value_name = "PATH[=LO:HI]")]
+    pub free: Vec<String>,
+    /// Write the model file with the fitted values here (comments and layout kept).
+    #[arg(long, value_name = "F.toml")]
+    pub out_model: Option<PathBuf>,
+    /// Iteration limit: no convergence within it is exit code 3 (the best point is kept).
+    #[arg(long, default_value_t = 50)]
+    pub max_iterations: usize,
+    /// Residuals beyond this many dB weigh as in Huber's loss (the steps between two jumps).
+    #[arg(long, default_value_t = 3.0)]
+    pub huber_db: f64,
+}
+
+pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
+    let loaded = args.rig.load()?;
+    let mut free: Vec<FreeParameter> = Vec::new();
+    for spec in &args.free {
+        let f = loaded.fields.free(spec).map_err(|e| bad_input(anyhow::anyhow!(e)))?;
+        if free.iter().any(|g| g.path == f.path) {
+            return Err(bad_input(anyhow::anyhow!("--free {spec}: {} is free twice", f.path)));
+        }
+        free.push(f);
+    }
+    if !(args.huber_db > 0.0) || args.max_iterations == 0 {
+        return Err(bad_input(anyhow::anyhow!("--huber-db must be positive and --max-iterations at least 1")));
+    }
+    if let Some(out) = &args.out_model {
+        let mut inputs = output_paths::model_inputs(&args.rig.model);
+        inputs.push((args.rig.measured.clone(), "the record of --measured".into()));
+        output_paths::check_output("--out-model", out, &inputs)?;
+    }
+    let settings =
+        CalibrationSettings { max_iterations: args.max_iterations, huber_db: args.huber_db, ..Default::default() };
+    let fields = &loaded.fields;
+    let build = |values: &[f64]| fields.build(&free, values);
+    let started = std::time::Instant::now();
+    eprintln!(
+        "calibrating {} parameters on {} values of {}",
+        free.len(),
+        loaded.record.measured_values(),
+        loaded.record.path
+    );
+    let result = calibrate(&loaded.record, &free, &build, &settings, &mut |it| {
+        eprintln!(
+            "  iteration {:>3}: residual {:.4} dB RMS, step {:.3e}, {:.1} s",
+            it.iteration,
+            it.residual_rms_db,
+            it.step,
+            started.elapsed().as_secs_f64()
+        );
+        true
+    })
+    .map_err(bad_input)?;
+    let elapsed = started.elapsed().as_secs_f64();
+    let values: Vec<f64> = result.parameters.iter().map(|p| p.value).collect();
+    let (system, force) = fields.build(&free, &values).map_err(|e| anyhow::anyhow!(e))?;
+    let prediction = predict(&system, force, &loaded.record)?;
+    let comparison = compare(&system, &loaded.record, &prediction);
+    outln!("{} calibrated on {}", loaded.model.system.name, loaded.record.path);
+    outln!(
+        "  {} iterations ({}), {} predictions and {} parameter continuations, {:.2} s; residual {:.4} dB RMS (start {:.3})",
+        result.iterations,
+        if result.converged { "converged" } else { "not converged" },
+        result.predictions,
+        result.continuations,
+        elapsed,
+        result.residual_rms_db,
+        result.start_residual_rms_db
+    );
+    outln!("  {:<32} {:>14} {:>14} {:>30}", "parameter", "start", "value", "95 % interval");
+    for p in &result.parameters {
+        outln!("  {:<32} {:>14.6} {:>14.6} {:>14.6} .. {:<14.6}", p.path, p.start, p.value, p.ci95[0], p.ci95[1]);
+    }
+    if free.len() > 1 {
+        outln!("  correlation:");
+        for (p, row) in result.parameters.iter().zip(&result.correlation) {
+            let cells: Vec<String> = row.iter().map(|r| format!("{r:>8.4}")).collect();
+            outln!("    {:<32} {}", p.path, cells.join(" "));
+        }
+    }
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+    print_comparison(&comparison);
+    let json = serde_json::json!({
+        "model": args.rig.model.display().to_string(),
+        "measured": loaded.record.path,
+        "parameters": result.parameters,
+        "correlation": result.correlation,
+        "residual_rms_db": result.residual_rms_db,
+        "iterations": result.iterations,
+        "converged": result.converged,
+        "seconds": elapsed,
+        "calibration": result,
+        "comparison": comparison,
+    });
+    write_json(args.rig.json.as_deref(), &json)?;
+    if let Some(out) = &args.out_model {
+        let text = fields.with_values(&free, &values).map_err(|e| anyhow::anyhow!(e))?;
+        let header = format!(
+            "# Calibrated by `mountfrf calibrate` on {} ({} iterations, residual {:.4} dB RMS): {}\n",
+            loaded.record.path,
+            result.iterations,
+            result.residual_rms_db,
+            result.parameters.iter().map(|p| format!("{} = {:.6}", p.path, p.value)).collect::<Vec<_>>().join(", ")
+        );
+        std::fs::write(out, header + &text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+        outln!("  wrote {}", out.display());
+    }
+    write_outputs(&args.rig, &loaded, &comparison, Some(&result))?;
+    Ok(if result.converged || result.stopped {
+        0
+    } else {
+        eprintln!(
+            "no convergence within {} iterations: the best point is kept (JSON, --out-model)",
+            args.max_iterations
+        );
+        3
+    })
+}

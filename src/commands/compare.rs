@@ -1,0 +1,215 @@
+//! `mountfrf compare`: a model file's stepped-sine response against a rig's record, in dB, with
+//! both sets of jumps; its figure and recording. The flags shared with `calibrate` live here.
+
+use super::{bad_input, output_paths, Failure};
+use mountfrf::analysis::rig::compare::{compare, Comparison};
+use mountfrf::analysis::rig::predict::{predict, RigJump};
+use mountfrf::analysis::rig::RigRecord;
+use mountfrf::app::rig_record::{read_record, ModelFields, RigForcing};
+use mountfrf::model::file::Model;
+use std::path::{Path, PathBuf};
+
+/// The model, its forcing, the record and where the results go: shared by `compare` and
+/// `calibrate`.
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+#[command(group(clap::ArgGroup::new("level").required(true).args(["force_scale", "force"])))]
+pub struct RigArgs {
+    /// The model file (TOML; see data/models/ and data/rig/).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// The mount a model's `X` and the record's jumps are read on (default: the first).
+    #[arg(long)]
+    pub target_mount: Option<String>,
+    /// Multiply every force of the file by S (the rig's force over the file's).
+    #[arg(long)]
+    pub force_scale: Option<f64>,
+    /// The first force's amplitude, N 0-p (the others scaled with it).
+    #[arg(long)]
+    pub force: Option<f64>,
+    /// The rig's record (CSV: freq_hz, optional direction, NAME_pp_mm / NAME_pp_mrad / NAME_n).
+    #[arg(long, value_name = "R.csv")]
+    pub measured: PathBuf,
+    /// Write everything as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// The figure (rig.svg, rig.png: measured over predicted, the residual in dB below) here.
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+    /// Save a recording (the same on the `frequency_hz` timeline).
+    #[arg(long, value_name = "FILE.rrd", conflicts_with_all = ["connect", "spawn"])]
+    pub save: Option<PathBuf>,
+    /// Stream the recording to a running viewer.
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = super::output::DEFAULT_URL, conflicts_with = "spawn")]
+    pub connect: Option<String>,
+    /// Start a viewer and stream the recording to it.
+    #[arg(long)]
+    pub spawn: bool,
+}
+
+/// What the shared flags load.
+pub struct Loaded {
+    pub fields: ModelFields,
+    pub model: Model,
+    pub force_n: f64,
+    pub record: RigRecord,
+}
+
+impl RigArgs {
+    /// The model file, its forcing and the record, all checked (bad input: exit 2), and the
+    /// output paths checked before anything is computed.
+    pub fn load(&self) -> Result<Loaded, Failure> {
+        let forcing = match (self.force_scale, self.force) {
+            (Some(s), _) if s.is_finite() && s > 0.0 => RigForcing::Scale(s),
+            (Some(s), _) => return Err(bad_input(anyhow::anyhow!("--force-scale {s}: give a positive factor"))),
+            (_, Some(f)) if f.is_finite() && f > 0.0 => RigForcing::ForceN(f),
+            (_, f) => return Err(bad_input(anyhow::anyhow!("--force {f:?}: give a positive force in N"))),
+        };
+        let fields = ModelFields::read(&self.model, self.target_mount.as_deref(), forcing).map_err(bad_input)?;
+        let model = fields.model().map_err(bad_input)?;
+        let record = read_record(&self.measured, &model.system).map_err(bad_input)?;
+        let mut inputs = output_paths::model_inputs(&self.model);
+        inputs.push((self.measured.clone(), "the record of --measured".into()));
+        if let Some(json) = &self.json {
+            output_paths::check_output("--json", json, &inputs)?;
+        }
+        if let Some(save) = &self.save {
+            output_paths::check_output("--save", save, &inputs)?;
+        }
+        let force_n = forcing.force_n(&model);
+        Ok(Loaded { fields, model, force_n, record })
+    }
+}
+
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub rig: RigArgs,
+}
+
+pub fn run(args: &CompareArgs) -> Result<u8, Failure> {
+    let loaded = args.rig.load()?;
+    let started = std::time::Instant::now();
+    let system = &loaded.model.system;
+    let prediction = predict(system, loaded.force_n, &loaded.record)?;
+    let comparison = compare(system, &loaded.record, &prediction);
+    outln!("{} against {}", system.name, loaded.record.path);
+    outln!(
+        "  F = {:.4} N (0-p); {} sweeps, {} measured values; model solved in {:.1} ms",
+        comparison.force_n,
+        loaded.record.sweeps.len(),
+        loaded.record.measured_values(),
+        started.elapsed().as_secs_f64() * 1e3
+    );
+    print_comparison(&comparison);
+    let json = serde_json::json!({
+        "model": args.rig.model.display().to_string(),
+        "measured": loaded.record.path,
+        "comparison": comparison,
+    });
+    write_json(args.rig.json.as_deref(), &json)?;
+    write_outputs(&args.rig, &loaded, &comparison, None)?;
+    Ok(0)
+}
+
+pub fn write_json(path: Option<&Path>, json: &serde_json::Value) -> Result<(), Failure> {
+    if let Some(path) = path {
+        let text = serde_json::to_string_pretty(json)?;
+        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        outln!("  wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn jump_line(what: &str, j: &RigJump) {
+    let between = j.between_hz.map_or(String::new(), |[a, b]| format!(" (between {a:.4} and {b:.4} Hz)"));
+    outln!(
+        "  {what} {:>6}: jump at {:.4} Hz{between} from {:.4} to {:.4}",
+        j.sweep.label(),
+        j.freq_hz,
+        j.from_x_pp_mm,
+        j.to_x_pp_mm
+    );
+}
+
+/// The comparison on the terminal: one line per column and sweep, the jumps, the mismatches.
+pub fn print_comparison(c: &Comparison) {
+    outln!("  residual 20 log10(model / measured): {:.3} dB RMS over every value", c.rms_db);
+    outln!(
+        "  {:<18} {:>6} {:>8} {:>9} {:>9}  peak measured / model",
+        "response",
+        "sweep",
+        "rms dB",
+        "median|dB|",
+        "max dB"
+    );
+    for r in &c.responses {
+        let peak = |p: &Option<mountfrf::analysis::rig::compare::Peak>| {
+            p.as_ref().map_or("-".to_string(), |p| format!("{:.4} {} at {:.3} Hz", p.amplitude, r.unit, p.freq_hz))
+        };
+        outln!(
+            "  {:<18} {:>6} {:>8.3} {:>9.3} {:>9.2}  {} / {}",
+            r.name,
+            r.direction.label(),
+            r.rms_db,
+            r.median_abs_db,
+            r.max_db,
+            peak(&r.measured_peak),
+            peak(&r.model_peak)
+        );
+        if let (Some(a), Some(b)) = (r.between_jumps.first(), r.between_jumps.last()) {
+            outln!(
+                "      {} steps between the model's jump and the record's differ by 10 dB or more ({:.4} .. {:.4} Hz)",
+                r.between_jumps.len(),
+                a.freq_hz,
+                b.freq_hz
+            );
+        }
+    }
+    outln!("  jumps read on `{}` ({})", c.jump_column, c.jump_rule);
+    for j in &c.measured_jumps {
+        jump_line("record", j);
+    }
+    for j in &c.model_jumps {
+        jump_line("model ", j);
+    }
+    for n in &c.notes {
+        outln!("  note: {n}");
+    }
+}
+
+/// `--figures` and the recording; `calibration` adds the iterations to the recording.
+pub fn write_outputs(
+    args: &RigArgs,
+    loaded: &Loaded,
+    comparison: &Comparison,
+    calibration: Option<&mountfrf::analysis::rig::calibrate::CalibrationResult>,
+) -> Result<(), Failure> {
+    let title = format!("{} against {}", loaded.model.system.name, loaded.record.path);
+    if let Some(dir) = &args.figures {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| bad_input(anyhow::anyhow!("--figures {}: cannot create the folder: {e}", dir.display())))?;
+        for p in mountfrf::sinks::files::rig_plot::write_files(&title, comparison, dir)? {
+            outln!("  wrote {}", p.display());
+        }
+    }
+    if args.save.is_none() && args.connect.is_none() && !args.spawn {
+        return Ok(());
+    }
+    let out = super::output::OutputArgs {
+        out: args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
+        save: args.save.clone(),
+        connect: args.connect.clone(),
+        spawn: args.spawn,
+        no_files: true,
+        quiet: true,
+        report_memory: false,
+        open_tab: None,
+    };
+    let (rec, destination) = super::output::open_recording(&out, "rig")?;
+    mountfrf::sinks::rig_recording::record_rig(&rec, &title, comparison, calibration)
+        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    outln!("  recording {destination}");
+    Ok(())
+}
