@@ -9,7 +9,7 @@
 //! without restarting (the state and the forcing's phase carry over, as on a shaker); at each
 //! step it waits `SETTLE_S` for the transient to die, then takes the fundamental of the mount's
 //! displacement and of the force it passes (`k0 d + k3 d^3 + c d'`) by a Fourier sum over whole
-//! periods. A 0.3 % multiplicative measurement noise (seeded) is added.
+//! periods. A 2 % multiplicative measurement noise (seeded) is added.
 //!
 //! `cargo run --release --example rig_record -- data/rig/record.csv` (no argument: to stdout).
 
@@ -29,7 +29,7 @@ const STEPS: usize = 200;
 const SETTLE_S: f64 = 8.0;
 const MEASURE_PERIODS: usize = 20;
 const STEPS_PER_PERIOD: usize = 128;
-const NOISE: f64 = 0.003;
+const NOISE: f64 = 0.02;
 
 /// `[d, v]`' at phase `phi` of the forcing.
 fn rate(s: [f64; 2], phi: f64) -> [f64; 2] {

@@ -9,14 +9,20 @@
 //!   the Jacobian is a continuation in the parameters: each step is re-solved at its frequency
 //!   from its own state for the perturbed parameters (`predict::follow_parameters`), so it is
 //!   the derivative of the branch the step is on, with no spike where a jump crosses a step;
+//! - the steps between the model's jump and the record's (on different responses in the two)
+//!   are not compared point by point, which would make the cost jump as a fold crosses a step;
+//!   each record jump is a residual of its own instead: zero while the model's jump lies within
+//!   one record step of the record's bracket (the rig's jump is known to a step only, and a rig
+//!   leaves a shrinking basin early), beyond that [`JUMP_DB_PER_STEP`] per step, so the cost is
+//!   continuous in the parameters;
 //! - residuals are weighted as in Huber's loss (quadratic up to `huber_db`, linear beyond), so
-//!   the few steps between the model's jump and the record's pull with a bounded force while
-//!   the fold's frequency is still being found.
+//!   a far-off start pulls with a bounded force.
 //!
 //! A positive parameter (start > 0, no negative lower bound) is stepped in its logarithm; any
 //! other additively in units of its start; bounds `LO:HI` clip every step.
 
-use super::compare::residuals_db;
+use super::compare::{record_jumps, residuals_db};
+use super::predict::RigJump;
 use super::predict::{follow_parameters, predict, predicted_values, states_of, Prediction};
 use super::RigRecord;
 use crate::model::system::System;
@@ -70,8 +76,11 @@ impl Default for CalibrationSettings {
     }
 }
 
-/// A cell the model has no value for (its stepped sweep ended) counts as this far off.
+/// A cell the model has no value for (its stepped sweep ended) counts as this far off, and so
+/// does a record jump the model does not make.
 const MISSING_DB: f64 = 40.0;
+/// A model jump more than one record step outside the record's bracket costs this per step.
+pub const JUMP_DB_PER_STEP: f64 = 3.0;
 
 /// One iteration, as the progress line and the recording show it.
 #[derive(Clone, Debug, Serialize)]
@@ -99,9 +108,15 @@ pub struct CalibrationResult {
     pub parameters: Vec<ParameterResult>,
     /// `correlation[i][j]` of the estimates, in `parameters` order.
     pub correlation: Vec<Vec<f64>>,
+    /// RMS of the dB residuals of every measured cell at the fit (the steps between the model's
+    /// jump and the record's included).
     pub residual_rms_db: f64,
     pub start_residual_rms_db: f64,
     pub points: usize,
+    /// The cells compared point by point at the fit (the others lie between two jumps).
+    pub compared_points: usize,
+    /// Each record jump's residual at the fit (dB; 0 within a step of the record's bracket).
+    pub jump_residuals: Vec<f64>,
     pub iterations: usize,
     pub converged: bool,
     pub stopped: bool,
@@ -122,21 +137,62 @@ pub enum CalibrationError {
     TooFew { values: usize, free: usize },
 }
 
-/// The plain dB residuals of every measured cell (record order), a missing model value as
-/// [`MISSING_DB`].
-fn flat_residuals(record: &RigRecord, model: &super::compare::Cells) -> Vec<f64> {
+/// One evaluation: the plain dB residual of every measured cell (record order, a missing model
+/// value as [`MISSING_DB`]), whether each is compared (not between the model's jump and the
+/// record's), and the residual of each record jump.
+struct Evaluation {
+    cells: Vec<f64>,
+    compared: Vec<bool>,
+    jumps: Vec<f64>,
+}
+
+/// The record's jumps: `(sweep, row it lands on, jump)`.
+type RecordJumps = Vec<(usize, usize, RigJump)>;
+
+fn evaluation(
+    record: &RigRecord,
+    model: &super::compare::Cells,
+    prediction: &Prediction,
+    jumps: &RecordJumps,
+) -> Evaluation {
     let res = residuals_db(record, model);
-    let mut out = Vec::new();
-    for (s, rs) in record.sweeps.iter().zip(&res) {
-        for (row, rrow) in s.values.iter().zip(rs) {
-            for (v, r) in row.iter().zip(rrow) {
+    let (mut cells, mut compared) = (Vec::new(), Vec::new());
+    for (si, (s, rs)) in record.sweeps.iter().zip(&res).enumerate() {
+        let ps = &prediction.sweeps[si];
+        for (row, (values, rrow)) in s.values.iter().zip(rs).enumerate() {
+            let record_before = jumps.iter().filter(|(js, jr, _)| *js == si && *jr <= row).count();
+            let between = ps.states[row].as_ref().is_some_and(|st| st.jumps_before.abs_diff(record_before) == 1);
+            for (v, r) in values.iter().zip(rrow) {
                 if v.is_some() {
-                    out.push(r.unwrap_or(MISSING_DB));
+                    cells.push(r.unwrap_or(MISSING_DB));
+                    compared.push(!between);
                 }
             }
         }
     }
-    out
+    let jumps = jump_residuals(jumps, prediction);
+    Evaluation { cells, compared, jumps }
+}
+
+/// Per record jump: how far the model's jump of the same order in that sweep lies outside the
+/// record's bracket, beyond one step, at [`JUMP_DB_PER_STEP`] per step.
+fn jump_residuals(jumps: &RecordJumps, prediction: &Prediction) -> Vec<f64> {
+    jumps
+        .iter()
+        .enumerate()
+        .map(|(n, (si, _, j))| {
+            let order = jumps[..n].iter().filter(|(s, _, _)| s == si).count();
+            let [a, b] = j.between_hz.expect("a record jump has its bracket");
+            let (lo, hi) = (a.min(b), a.max(b));
+            match prediction.sweeps[*si].jumps.get(order) {
+                Some(m) => {
+                    let steps = (lo - m.freq_hz).max(m.freq_hz - hi).max(0.0) / (hi - lo);
+                    (steps - 1.0).max(0.0) * JUMP_DB_PER_STEP
+                }
+                None => MISSING_DB,
+            }
+        })
+        .collect()
 }
 
 /// Huber's weighting as residuals: `r` within `c`, `sign(r) sqrt(2 c |r| - c^2)` beyond (the
@@ -155,24 +211,30 @@ struct Problem<'a> {
     free: &'a [FreeParameter],
     build: &'a Build<'a>,
     settings: &'a CalibrationSettings,
-    /// The last evaluation: its values, prediction and plain residuals.
-    last: Option<(Vec<f64>, Prediction, Vec<f64>)>,
+    record_jumps: RecordJumps,
+    /// The last evaluation: its values, prediction and residuals.
+    last: Option<(Vec<f64>, Prediction, Evaluation)>,
     accepted_rms: &'a Cell<f64>,
     predictions: usize,
     continuations: usize,
 }
 
 impl Problem<'_> {
-    fn evaluate(&mut self, p: &[f64]) -> Result<(Prediction, Vec<f64>), String> {
+    fn evaluate(&mut self, p: &[f64]) -> Result<(Prediction, Evaluation), String> {
         let (system, force) = (self.build)(p)?;
         self.predictions += 1;
         let prediction = predict(&system, force, self.record).map_err(|e| e.to_string())?;
         let model = predicted_values(&system, force, self.record, &states_of(&prediction));
-        Ok((prediction, flat_residuals(self.record, &model)))
+        let e = evaluation(self.record, &model, &prediction, &self.record_jumps);
+        Ok((prediction, e))
     }
 
-    fn robust(&self, plain: &[f64]) -> DVector<f64> {
-        DVector::from_iterator(plain.len(), plain.iter().map(|&r| huber(r, self.settings.huber_db).0))
+    /// The residuals LM sees: Huber-weighted, zero for cells not compared, then the jumps'.
+    fn robust(&self, e: &Evaluation) -> DVector<f64> {
+        let c = self.settings.huber_db;
+        let cells = e.cells.iter().zip(&e.compared).map(|(&r, &k)| if k { huber(r, c).0 } else { 0.0 });
+        let all: Vec<f64> = cells.chain(e.jumps.iter().map(|&r| huber(r, c).0)).collect();
+        DVector::from_vec(all)
     }
 }
 
@@ -182,9 +244,9 @@ fn rms(r: &[f64]) -> f64 {
 
 impl LeastSquares for Problem<'_> {
     fn residuals(&mut self, p: &[f64]) -> Option<DVector<f64>> {
-        let (prediction, plain) = self.evaluate(p).ok()?;
-        let r = self.robust(&plain);
-        self.last = Some((p.to_vec(), prediction, plain));
+        let (prediction, e) = self.evaluate(p).ok()?;
+        let r = self.robust(&e);
+        self.last = Some((p.to_vec(), prediction, e));
         Some(r)
     }
 
@@ -192,11 +254,13 @@ impl LeastSquares for Problem<'_> {
         if self.last.as_ref().is_none_or(|(q, _, _)| q != p) {
             self.residuals(p)?;
         }
-        let (_, base, plain) = self.last.as_ref().expect("evaluated");
-        self.accepted_rms.set(rms(plain));
+        let (_, base, e) = self.last.as_ref().expect("evaluated");
+        self.accepted_rms.set(rms(&e.cells));
         let h = self.settings.fd_step;
-        let (record, free, build) = (self.record, self.free, self.build);
-        let columns: Vec<Option<Vec<f64>>> = {
+        let (record, free, build, jumps) = (self.record, self.free, self.build, &self.record_jumps);
+        // Per parameter: the cells by continuation in the parameters, the jumps by a full
+        // prediction (a fold's frequency is smooth in the parameters).
+        let columns: Vec<Option<(Vec<f64>, Vec<f64>)>> = {
             use rayon::prelude::*;
             (0..free.len())
                 .into_par_iter()
@@ -206,29 +270,40 @@ impl LeastSquares for Problem<'_> {
                     let q = step_of(free, p, &delta);
                     let dq = (q[i] - p[i]) / free[i].scale(p[i]);
                     if dq == 0.0 {
-                        return Some(vec![0.0; plain.len()]);
+                        return Some((vec![0.0; e.cells.len()], vec![0.0; e.jumps.len()]));
                     }
                     let (system, force) = build(&q).ok()?;
                     let states = follow_parameters(&system, force, base);
                     let model = predicted_values(&system, force, record, &states);
-                    let moved = flat_residuals(record, &model);
+                    let moved = evaluation(record, &model, base, jumps).cells;
                     // A step that left its branch (or was never on one) gives no slope.
-                    Some(
-                        moved
-                            .iter()
-                            .zip(plain)
-                            .map(|(m, r)| if *m == MISSING_DB || *r == MISSING_DB { 0.0 } else { (m - r) / dq })
-                            .collect(),
-                    )
+                    let cells = moved
+                        .iter()
+                        .zip(&e.cells)
+                        .map(|(m, r)| if *m == MISSING_DB || *r == MISSING_DB { 0.0 } else { (m - r) / dq })
+                        .collect();
+                    let jump_slopes = if jumps.is_empty() {
+                        Vec::new()
+                    } else {
+                        let moved = predict(&system, force, record).ok()?;
+                        let moved = jump_residuals(jumps, &moved);
+                        moved.iter().zip(&e.jumps).map(|(m, r)| (m - r) / dq).collect()
+                    };
+                    Some((cells, jump_slopes))
                 })
                 .collect()
         };
         self.continuations += self.free.len();
-        let mut j = DMatrix::zeros(plain.len(), self.free.len());
+        self.predictions += if jumps.is_empty() { 0 } else { self.free.len() };
+        let c = self.settings.huber_db;
+        let mut j = DMatrix::zeros(e.cells.len() + e.jumps.len(), self.free.len());
         for (i, col) in columns.into_iter().enumerate() {
-            let col = col?;
-            for (row, (d, r)) in col.iter().zip(plain).enumerate() {
-                j[(row, i)] = d * huber(*r, self.settings.huber_db).1;
+            let (cells, jump_slopes) = col?;
+            for (row, ((d, r), k)) in cells.iter().zip(&e.cells).zip(&e.compared).enumerate() {
+                j[(row, i)] = if *k { d * huber(*r, c).1 } else { 0.0 };
+            }
+            for (n, (d, r)) in jump_slopes.iter().zip(&e.jumps).enumerate() {
+                j[(e.cells.len() + n, i)] = d * huber(*r, c).1;
             }
         }
         Some(j)
@@ -267,18 +342,21 @@ pub fn calibrate(
     }
     let start: Vec<f64> = free.iter().map(|f| f.start).collect();
     let accepted_rms = Cell::new(f64::NAN);
+    let (system, _) = build(&start).map_err(CalibrationError::Start)?;
+    let record_jumps = record_jumps(record, record.jump_column(&system));
     let mut problem = Problem {
         record,
         free,
         build,
         settings,
+        record_jumps,
         last: None,
         accepted_rms: &accepted_rms,
         predictions: 0,
         continuations: 0,
     };
-    let (_, plain) = problem.evaluate(&start).map_err(CalibrationError::Start)?;
-    let start_rms = rms(&plain);
+    let (_, e) = problem.evaluate(&start).map_err(CalibrationError::Start)?;
+    let start_rms = rms(&e.cells);
     let mut history =
         vec![IterationRecord { iteration: 0, residual_rms_db: start_rms, step: 0.0, values: start.clone() }];
     let mut go_on = observe(&history[0]);
@@ -319,21 +397,28 @@ pub fn calibrate(
         let r = problem.residuals(&run.p);
         run.jacobian = r.as_ref().and_then(|r| problem.jacobian(&run.p, r)).or(run.jacobian);
     }
-    let plain = problem.last.as_ref().map(|(_, _, r)| r.clone()).unwrap_or_default();
-    let (parameters, correlation, warnings) = intervals(free, &run.p, run.jacobian.as_ref(), run.cost, plain.len());
+    let (plain, compared) = problem
+        .last
+        .as_ref()
+        .map(|(_, _, e)| (e.cells.clone(), e.compared.iter().filter(|k| **k).count()))
+        .unwrap_or_default();
+    let used = compared + problem.record_jumps.len();
+    let (parameters, correlation, warnings) = intervals(free, &run.p, run.jacobian.as_ref(), run.cost, used);
     Ok(CalibrationResult {
         parameters,
         correlation,
         residual_rms_db: rms(&plain),
         start_residual_rms_db: start_rms,
         points: plain.len(),
+        compared_points: compared,
+        jump_residuals: problem.last.as_ref().map(|(_, _, e)| e.jumps.clone()).unwrap_or_default(),
         iterations: run.iterations,
         converged: run.converged,
         stopped: run.stopped,
         predictions: problem.predictions,
         continuations: problem.continuations,
         huber_db: settings.huber_db,
-        discontinuity: "each evaluation is the full stepped prediction (the model's rig jumps where it jumps); the Jacobian re-solves every step at its frequency from its own state for the perturbed parameters (a continuation in the parameters: the slope of the branch the step is on, no spike where a jump crosses a step); residuals beyond huber_db weigh as in Huber's loss, so steps between the model's jump and the record's pull with a bounded force".into(),
+        discontinuity: format!("each evaluation is the full stepped prediction (the model's rig jumps where it jumps); the Jacobian re-solves every step at its frequency from its own state for the perturbed parameters (a continuation in the parameters: the slope of the branch the step is on, no spike where a jump crosses a step); the steps between the model's jump and the record's are not compared point by point: each record jump is a residual of its own, 0 while the model's jump lies within one record step of the record's bracket, {JUMP_DB_PER_STEP} dB per step beyond (continuous in the parameters); residuals beyond huber_db weigh as in Huber's loss"),
         warnings,
         history,
     })
