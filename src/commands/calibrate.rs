@@ -85,20 +85,7 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
         result.residual_rms_db,
         result.start_residual_rms_db
     );
-    outln!("  {:<32} {:>14} {:>14} {:>30}", "parameter", "start", "value", "95 % interval");
-    for p in &result.parameters {
-        outln!("  {:<32} {:>14.6} {:>14.6} {:>14.6} .. {:<14.6}", p.path, p.start, p.value, p.ci95[0], p.ci95[1]);
-    }
-    if free.len() > 1 {
-        outln!("  correlation:");
-        for (p, row) in result.parameters.iter().zip(&result.correlation) {
-            let cells: Vec<String> = row.iter().map(|r| format!("{r:>8.4}")).collect();
-            outln!("    {:<32} {}", p.path, cells.join(" "));
-        }
-    }
-    for w in &result.warnings {
-        eprintln!("warning: {w}");
-    }
+    print_parameters(&result);
     print_comparison(&comparison);
     let json = serde_json::json!({
         "model": args.rig.model.display().to_string(),
@@ -113,18 +100,7 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
         "comparison": comparison,
     });
     write_json(args.rig.json.as_deref(), &json)?;
-    if let Some(out) = &args.out_model {
-        let text = fields.with_values(&free, &values).map_err(|e| anyhow::anyhow!(e))?;
-        let header = format!(
-            "# Calibrated by `mountfrf calibrate` on {} ({} iterations, residual {:.4} dB RMS): {}\n",
-            loaded.record.path,
-            result.iterations,
-            result.residual_rms_db,
-            result.parameters.iter().map(|p| format!("{} = {:.6}", p.path, p.value)).collect::<Vec<_>>().join(", ")
-        );
-        std::fs::write(out, header + &text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
-        outln!("  wrote {}", out.display());
-    }
+    write_model(args, &loaded, &free, &result)?;
     write_outputs(&args.rig, &loaded, &comparison, Some(&result))?;
     Ok(if result.converged || result.stopped {
         0
@@ -135,4 +111,46 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
         );
         3
     })
+}
+
+/// The fitted parameters with their intervals, their correlation and the warnings.
+fn print_parameters(result: &mountfrf::analysis::rig::calibrate::CalibrationResult) {
+    outln!("  {:<32} {:>14} {:>14} {:>30}", "parameter", "start", "value", "95 % interval");
+    for p in &result.parameters {
+        outln!("  {:<32} {:>14.6} {:>14.6} {:>14.6} .. {:<14.6}", p.path, p.start, p.value, p.ci95[0], p.ci95[1]);
+    }
+    if result.parameters.len() > 1 {
+        outln!("  correlation:");
+        for (p, row) in result.parameters.iter().zip(&result.correlation) {
+            let cells: Vec<String> = row.iter().map(|r| format!("{r:>8.4}")).collect();
+            outln!("    {:<32} {}", p.path, cells.join(" "));
+        }
+    }
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
+/// `--out-model`: the model file with the fitted values, a comment line saying so on top.
+fn write_model(
+    args: &CalibrateArgs,
+    loaded: &super::compare::Loaded,
+    free: &[FreeParameter],
+    result: &mountfrf::analysis::rig::calibrate::CalibrationResult,
+) -> Result<(), Failure> {
+    let values: Vec<f64> = result.parameters.iter().map(|p| p.value).collect();
+    let fields = &loaded.fields;
+    if let Some(out) = &args.out_model {
+        let text = fields.with_values(free, &values).map_err(|e| anyhow::anyhow!(e))?;
+        let header = format!(
+            "# Calibrated by `mountfrf calibrate` on {} ({} iterations, residual {:.4} dB RMS): {}\n",
+            loaded.record.path,
+            result.iterations,
+            result.residual_rms_db,
+            result.parameters.iter().map(|p| format!("{} = {:.6}", p.path, p.value)).collect::<Vec<_>>().join(", ")
+        );
+        std::fs::write(out, header + &text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+        outln!("  wrote {}", out.display());
+    }
+    Ok(())
 }

@@ -326,7 +326,8 @@ fn step_of(free: &[FreeParameter], p: &[f64], delta: &DVector<f64>) -> Vec<f64> 
         .collect()
 }
 
-/// Fits the free parameters of `build` to `record` from their starts. `observe` sees every
+/// Fits the free parameters of `build` to `record` from their starts. Long: the start, the LM run
+/// with its observer, and the result at the best point read in one place. `observe` sees every
 /// iteration (iteration 0 is the start) and may stop the run (`false`), which keeps the best
 /// point.
 pub fn calibrate(

@@ -30,7 +30,8 @@ impl std::fmt::Display for RecordError {
 
 impl std::error::Error for RecordError {}
 
-/// Parses the record `text` (read from `path`) against `system`'s responses.
+/// Parses the record `text` (read from `path`) against `system`'s responses. Long: one pass over
+/// the header and rows, each check beside the cell it reads.
 pub fn parse_record(text: &str, path: &str, system: &System) -> Result<RigRecord, RecordError> {
     let err = |line: usize, column: Option<&str>, message: String| RecordError {
         path: path.to_string(),
