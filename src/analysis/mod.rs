@@ -16,6 +16,7 @@ mod level_set_check;
 mod peaks;
 pub mod plausible;
 pub mod report;
+pub mod rig;
 pub mod stepped;
 pub mod study;
 pub mod uncertainty;

@@ -4,5 +4,6 @@
 pub mod decoupling;
 pub mod export;
 pub mod plot;
+pub mod rig_plot;
 pub mod study_plot;
 pub mod sweep_csv;
