@@ -72,14 +72,8 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     // The nonlinear global peak w*, where Kelvin–Voigt reads k and c.
     let problem = HbmProblem::new(system, sol.force);
     let nl_max = local_maxima(&problem, &sol.sweep, &sel, &cx.settings);
-    // `adhoc_at_hz`: the peak nearest it instead (a vehicle's global peak is its body mode).
     let chosen = cx.spec.adhoc_at_hz;
-    let global = match chosen {
-        Some(f) => nl_max.iter().min_by(|a, c| (a.freq_hz - f).abs().total_cmp(&(c.freq_hz - f).abs())),
-        None => nl_max.iter().max_by(|a, c| a.amplitude_pp_m.total_cmp(&c.amplitude_pp_m)),
-    };
-    let f_star = global.map_or(chosen.unwrap_or(sol.x_max_freq_hz), |m| m.freq_hz);
-    let at_peak = global.map(|m| m.mount_x_pp_m.clone());
+    let (f_star, at_peak) = w_star(&nl_max, chosen, sol.x_max_freq_hz);
     let mounts = frozen_mounts(cx, &model, sol, (x * 1e-3, f_star), at_peak.as_deref());
     let band = &cx.scenario.band;
     let freqs = linspace(band.from_hz, band.to_hz, band.points);
@@ -135,6 +129,20 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
 
 /// Every mount as the shortcuts freeze it: the target at the panel's `X_max` (`x_pp_m`), the
 /// others at their own largest X over the sweep; `k`, `c` of each table mount from its
+/// `w*` (Hz) and every mount's X there: the nonlinear global peak, or with `adhoc_at_hz` the
+/// peak nearest it (a vehicle's global peak is its body mode); `fallback` without a peak.
+fn w_star(
+    maxima: &[crate::solve::continuation::Maximum],
+    chosen: Option<f64>,
+    fallback: f64,
+) -> (f64, Option<Vec<f64>>) {
+    let peak = match chosen {
+        Some(f) => maxima.iter().min_by(|a, c| (a.freq_hz - f).abs().total_cmp(&(c.freq_hz - f).abs())),
+        None => maxima.iter().max_by(|a, c| a.amplitude_pp_m.total_cmp(&c.amplitude_pp_m)),
+    };
+    (peak.map_or(chosen.unwrap_or(fallback), |m| m.freq_hz), peak.map(|m| m.mount_x_pp_m.clone()))
+}
+
 /// `K(i w*, X)` at `f_star`.
 fn frozen_mounts(
     cx: &PanelContext,
