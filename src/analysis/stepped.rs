@@ -172,8 +172,14 @@ fn landing(
             Some((xi, _)) => problem.mount_amplitude_pp(&xi),
             None => a.x_pp_m + t * (b.x_pp_m - a.x_pp_m),
         };
-        // One mount: the level set has the exact amplitude at that frequency.
-        let x = amplitude_on_level(problem.system, problem.force, fold_f, x).unwrap_or(x);
+        // One mount: the level set has the exact amplitude at that frequency. With several, the
+        // level function of one amplitude freezes every mount at the target's X, which is another
+        // system: Newton's state stands.
+        let x = if problem.system.is_multi_mount() {
+            x
+        } else {
+            amplitude_on_level(problem.system, problem.force, fold_f, x).unwrap_or(x)
+        };
         if best.is_none_or(|(_, bx)| (x - fold_x).abs() < (bx - fold_x).abs()) {
             best = Some((j, x));
         }
