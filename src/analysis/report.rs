@@ -4,7 +4,7 @@
 
 use crate::analysis::stepped::{stepped_sine, Jump, Stepped};
 use crate::analysis::{
-    force_for_x_max, isolated_branches, linear_modes_hz, nearest_mode, peaks_of, sweep_x_max_checked,
+    force_for_x_max, isolated_branches, labelling_amplitude_pp_m, linear_modes_hz, peaks_of, sweep_x_max_checked,
     validate_isolated_branches, Agreement, AnalysisError, IsolatedBranch, Peak,
 };
 use crate::model::system::{System, VariableKind};
@@ -35,14 +35,14 @@ pub struct MaximumEntry {
 }
 
 impl MaximumEntry {
-    /// A maximum of the mount amplitude, with the linear mode it is nearest to.
-    pub fn of(m: &crate::solve::continuation::Maximum, modes_hz: &[f64]) -> MaximumEntry {
-        MaximumEntry {
-            freq_hz: m.freq_hz,
-            x_pp_mm: m.x_pp_m * 1e3,
-            mode: nearest_mode(m.freq_hz, modes_hz),
-            refined: m.refined,
-        }
+    /// Every maximum of the mount amplitude, each with the mode it grows from.
+    pub fn all_of(system: &System, maxima: &[crate::solve::continuation::Maximum]) -> Vec<MaximumEntry> {
+        let modes = crate::analysis::mode_labels(system, maxima, &system.amplitude);
+        maxima
+            .iter()
+            .zip(modes)
+            .map(|(m, mode)| MaximumEntry { freq_hz: m.freq_hz, x_pp_mm: m.x_pp_m * 1e3, mode, refined: m.refined })
+            .collect()
     }
 }
 
@@ -198,12 +198,9 @@ pub fn analyse(
     let problem = HbmProblem::new(system, force);
     let xm = sweep_x_max_checked(&problem, &sweep_result, settings);
     let (x_max_freq_hz, x_max) = (xm.freq_hz, xm.x_pp_m);
-    let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
-    let maxima = local_maxima(&problem, &sweep_result, &system.amplitude, settings)
-        .iter()
-        .map(|m| MaximumEntry::of(m, &modes))
-        .collect();
-    let response_maxima = peaks_of(&problem, &sweep_result, settings, &modes);
+    let modes = linear_modes_hz(system, labelling_amplitude_pp_m(system));
+    let maxima = MaximumEntry::all_of(system, &local_maxima(&problem, &sweep_result, &system.amplitude, settings));
+    let response_maxima = peaks_of(&problem, &sweep_result, settings);
     let (branches, agreement, isolated, notes, isolated_notes) = if system.is_multi_mount() {
         let check = crate::analysis::frozen_mount_check(&problem, &sweep_result);
         let agreement = Some(Agreement::frozen_only(&check, x_max * 1e3));

@@ -7,7 +7,7 @@
 //! in parallel, each from its own seed, and are collected in order: the same `seed` gives the
 //! same report on one thread or many.
 
-use super::{linear_modes_hz, nearest_mode, AnalysisError};
+use super::{linear_modes_hz, mode_labels, AnalysisError};
 use crate::model::random::SplitMix64;
 use crate::model::system::System;
 use crate::model::table::MountTable;
@@ -205,9 +205,11 @@ pub fn bootstrap_tables(
             if !s.stop.is_completed() {
                 return Err(SampleFailure::Failed(s.stop.describe()));
             }
-            let peaks = local_maxima(&problem, &s, &system.amplitude, settings)
-                .into_iter()
-                .filter_map(|m| nearest_mode(m.freq_hz, &modes).map(|mode| (mode, m.freq_hz, m.x_pp_m * 1e3)))
+            let maxima = local_maxima(&problem, &s, &system.amplitude, settings);
+            let peaks = maxima
+                .iter()
+                .zip(mode_labels(&system, &maxima, &system.amplitude))
+                .filter_map(|(m, mode)| mode.map(|mode| (mode, m.freq_hz, m.x_pp_m * 1e3)))
                 .collect();
             Ok((peaks, grid.iter().map(|&f| envelope_at(&s, f)).collect()))
         })

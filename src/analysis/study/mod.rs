@@ -10,8 +10,7 @@ pub use vary::{Field, Vary, VaryError};
 
 use crate::analysis::report::{Forcing, MaximumEntry, TurningEntry};
 use crate::analysis::{
-    check_against_level_set, force_for_x_max, level_grid_for, linear_modes_hz, x_max_of, Agreement, AnalysisError,
-    AGREEMENT_TOLERANCE,
+    check_against_level_set, force_for_x_max, level_grid_for, x_max_of, Agreement, AnalysisError, AGREEMENT_TOLERANCE,
 };
 use crate::model::mount::QuasiLinearMount;
 use crate::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
@@ -412,8 +411,7 @@ pub fn solve(
     let problem = HbmProblem::new(system, force);
     let mount_maxima = local_maxima(&problem, &s, &system.amplitude, settings);
     let xm = x_max_of(&s, &mount_maxima);
-    let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
-    let maxima = mount_maxima.iter().map(|m| MaximumEntry::of(m, &modes)).collect();
+    let maxima = MaximumEntry::all_of(system, &mount_maxima);
     let agreement = match check {
         Check::LevelSet => {
             let grid = grid

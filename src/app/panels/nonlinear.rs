@@ -7,7 +7,7 @@ use super::{
     PanelBuilder, PanelContext, PanelOutput,
 };
 use crate::analysis::uncertainty::{bootstrap, bootstrap_tables, Bootstrap, UncertaintyReport};
-use crate::analysis::{linear_modes_hz, nearest_mode, AnalysisError, IsolatedBranch};
+use crate::analysis::{linear_modes_hz, mode_labels, AnalysisError, IsolatedBranch};
 use crate::app::model_file::SampledMounts;
 use crate::app::scenario::Quantity;
 use crate::app::workspace::{IsolatedSearch, Model, Solution};
@@ -254,12 +254,12 @@ fn record_level(
     maxima: &[Maximum],
     isolated: &[IsolatedBranch],
 ) {
-    let modes = &st.modes;
-    let mode_of = |f: f64| nearest_mode(f, modes);
+    let modes = mode_labels(&st.model.system, maxima, &st.selector);
     let peaks: Vec<String> = maxima
         .iter()
-        .map(|m| {
-            let mode = mode_of(m.freq_hz).map_or("-".into(), |v| v.to_string());
+        .zip(&modes)
+        .map(|(m, mode)| {
+            let mode = mode.map_or("-".into(), |v| v.to_string());
             format!("{:.3} ({:.4}, {mode})", m.freq_hz, m.amplitude_pp_m * 1e3)
         })
         .collect();
@@ -298,7 +298,7 @@ fn record_level(
         "force_n": sol.force,
         "x_max_pp_mm": sol.x_max_pp_m * 1e3,
         "x_max_freq_hz": sol.x_max_freq_hz,
-        "maxima": maxima.iter().map(|m| json!({"freq_hz": m.freq_hz, "x_pp_mm": m.amplitude_pp_m * 1e3, "mount_x_pp_mm": m.x_pp_m * 1e3, "mode": mode_of(m.freq_hz)})).collect::<Vec<_>>(),
+        "maxima": maxima.iter().zip(&modes).map(|(m, mode)| json!({"freq_hz": m.freq_hz, "x_pp_mm": m.amplitude_pp_m * 1e3, "mount_x_pp_mm": m.x_pp_m * 1e3, "mode": mode})).collect::<Vec<_>>(),
         "turning_points": sol.sweep.turning_points.iter().map(|t| json!({"freq_hz": t.freq_hz, "x_pp_mm": t.x_pp_mm})).collect::<Vec<_>>(),
         "points": sol.sweep.points.len(),
         "stop": sol.sweep.stop.describe(),

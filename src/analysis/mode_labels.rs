@@ -1,0 +1,178 @@
+//! Which linear mode a maximum of a nonlinear response grows from.
+//!
+//! A maximum at `w` with the mounts at amplitudes `X_i` lies on the response of the system
+//! frozen there, which is linear: `h(s) = b . P(s)^-1 f` with `P(s) = sum_k s^k A_k(X)`. Its
+//! modal terms `c_r / (i w - s_r)` (the residue `c_r` of `h` at each root `s_r`, and the same
+//! for the conjugate root) say which mode of the frozen system turns the response there: the
+//! one whose term changes fastest with `w`.
+//! That mode is then followed down in amplitude, root by root, from the peak's amplitudes to
+//! the amplitude the linear modes are listed at (`linear_modes_hz`), and the label is its
+//! place in that list. So a first resonance that has hardened past the second linear frequency
+//! is still mode 1, and the label does not depend on the force nor on which linear frequency
+//! is nearest. Maxima of one response never share a mode: the peaks whose mode has the larger
+//! share of that change choose first, the others take their next mode if it has a fair share
+//! (else no label).
+//!
+//! This follows the mode in amplitude on the frozen (linear) system rather than the peak in
+//! force on the nonlinear one: one eigenvalue problem per step instead of one sweep, and it
+//! needs no coordinates' units (a MAC of mixed displacements and mount forces would).
+
+use crate::model::system::System;
+use crate::solve::continuation::Maximum;
+use crate::solve::linear::Frozen;
+use crate::solve::modes::damped_modes;
+use nalgebra::{Complex, DMatrix, DVector};
+
+/// The amplitude (m p-p) every mount is frozen at for the linear modes that label maxima: the
+/// smallest amplitude of the mount data, or 1 mm p-p where the system has none.
+pub fn labelling_amplitude_pp_m(system: &System) -> f64 {
+    system.data_range_pp_m.map_or(1e-3, |r| r.0)
+}
+
+/// Steps of the amplitude path from a peak's amplitudes to the labelling amplitude; each is
+/// halved (up to [`MAX_HALVINGS`] times) where a root's match to the next roots is ambiguous.
+const PATH_STEPS: usize = 16;
+const MAX_HALVINGS: usize = 6;
+/// A root's match is unambiguous when the nearest next root is this much nearer than the
+/// second nearest.
+const MATCH_RATIO: f64 = 0.5;
+/// Candidate modes kept per peak (by their share of the change of the response), and the
+/// least share of the first's a later one must have: a mode that hardly turns the response is
+/// no label (the peak gets none).
+const CANDIDATES: usize = 3;
+const NEXT_MODE_SHARE: f64 = 0.25;
+
+/// The mode (1, 2, ... in the order of `linear_modes_hz` at [`labelling_amplitude_pp_m`]) of
+/// each maximum of the response `selector` of one sweep; `None` where no mode is left or the
+/// system has no oscillatory modes.
+pub fn mode_labels(system: &System, maxima: &[Maximum], selector: &[f64]) -> Vec<Option<usize>> {
+    let mounts = system.mounts.len().max(1);
+    let reference = vec![labelling_amplitude_pp_m(system); mounts];
+    let ref_roots = roots_at(system, &reference);
+    // (share of the change of the response, peak, mode index in the reference list)
+    let mut choices: Vec<(f64, usize, usize)> = Vec::new();
+    for (p, m) in maxima.iter().enumerate() {
+        let at: Vec<f64> = if m.mount_x_pp_m.len() == mounts { m.mount_x_pp_m.clone() } else { vec![m.x_pp_m; mounts] };
+        let roots = roots_at(system, &at);
+        let w = std::f64::consts::TAU * m.freq_hz;
+        let terms: Vec<f64> = roots.iter().map(|&s| modal_term(system, &at, selector, s, w)).collect();
+        let total: f64 = terms.iter().filter(|t| t.is_finite()).sum();
+        if !(total > 0.0) {
+            continue;
+        }
+        let mut order: Vec<usize> = (0..roots.len()).filter(|&r| terms[r].is_finite()).collect();
+        order.sort_by(|&a, &b| terms[b].total_cmp(&terms[a]));
+        order.truncate(CANDIDATES);
+        let first = order.first().map_or(0.0, |&r| terms[r]);
+        order.retain(|&r| terms[r] >= NEXT_MODE_SHARE * first);
+        let followed = follow_roots(system, &at, &reference, order.iter().map(|&r| roots[r]).collect());
+        for (&r, end) in order.iter().zip(followed) {
+            if let Some(k) = nearest_root(&ref_roots, end) {
+                choices.push((terms[r] / total, p, k));
+            }
+        }
+    }
+    choices.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let mut labels = vec![None; maxima.len()];
+    let mut taken = vec![false; ref_roots.len()];
+    for (_, p, k) in choices {
+        if labels[p].is_none() && !taken[k] {
+            labels[p] = Some(k + 1);
+            taken[k] = true;
+        }
+    }
+    labels
+}
+
+/// The oscillatory roots `s` (rad/s, `Im s > 0`) of the system frozen at `x_pp_m` (per mount),
+/// by frequency: the order of `linear_modes_hz`.
+fn roots_at(system: &System, x_pp_m: &[f64]) -> Vec<Complex<f64>> {
+    damped_modes(&Frozen::at_amplitudes(system, x_pp_m).a, system.dim())
+        .iter()
+        .map(|m| {
+            let wn = std::f64::consts::TAU * m.natural_freq_hz;
+            Complex::new(-m.damping_ratio * wn, std::f64::consts::TAU * m.freq_hz)
+        })
+        .collect()
+}
+
+/// `b . P(s)^-1 f` of the system frozen at `x_pp_m`, at a complex `s`.
+fn response_at(system: &System, x_pp_m: &[f64], selector: &[f64], s: Complex<f64>) -> Option<Complex<f64>> {
+    let frozen = Frozen::at_amplitudes(system, x_pp_m);
+    let n = system.dim();
+    let mut p = DMatrix::<Complex<f64>>::zeros(n, n);
+    let mut sk = Complex::new(1.0, 0.0);
+    for ak in &frozen.a {
+        for ij in 0..n * n {
+            p[(ij / n, ij % n)] += sk * ak[ij];
+        }
+        sk *= s;
+    }
+    let rhs = DVector::from_iterator(
+        n,
+        (0..n).map(|i| Complex::new(system.forcing[i], -system.forcing_sin.get(i).copied().unwrap_or(0.0))),
+    );
+    let z = p.lu().solve(&rhs)?;
+    Some(selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum())
+}
+
+/// `|c / (i w - s)^2 + c' / (i w - conj s)^2|`: how fast the part of the response that the
+/// mode of root `s` carries changes at `w` (the residues `c`, `c'` taken just off the roots).
+/// A maximum is where the response turns: the mode that turns it is the one whose term changes
+/// fastest there, not the largest term (a low mode's tail can outweigh a high mode's peak).
+fn modal_term(system: &System, x_pp_m: &[f64], selector: &[f64], s: Complex<f64>, w: f64) -> f64 {
+    let iw = Complex::new(0.0, w);
+    let term = |root: Complex<f64>| {
+        let eps = root * 1e-7;
+        response_at(system, x_pp_m, selector, root + eps).map(|h| h * eps / ((iw - root) * (iw - root)))
+    };
+    match (term(s), term(s.conj())) {
+        (Some(a), Some(b)) => (a + b).norm(),
+        _ => f64::NAN,
+    }
+}
+
+/// Each root of the system at `from` followed along the straight path of amplitudes to `to`
+/// (nearest root at each step; a step halves where that is ambiguous). Where a root cannot be
+/// followed (it turns real, say), its last place stands in.
+fn follow_roots(system: &System, from: &[f64], to: &[f64], mut roots: Vec<Complex<f64>>) -> Vec<Complex<f64>> {
+    let at = |t: f64| -> Vec<f64> { from.iter().zip(to).map(|(a, b)| a + t * (b - a)).collect() };
+    let mut done = vec![false; roots.len()];
+    let (mut t, mut dt) = (0.0_f64, 1.0 / PATH_STEPS as f64);
+    let mut halvings = 0;
+    while t < 1.0 && done.iter().any(|d| !d) {
+        let next_t = (t + dt).min(1.0);
+        let next = roots_at(system, &at(next_t));
+        let matched: Vec<Option<Complex<f64>>> = roots.iter().map(|&r| unambiguous_match(&next, r)).collect();
+        if matched.iter().zip(&done).any(|(m, d)| m.is_none() && !d) && halvings < MAX_HALVINGS {
+            dt *= 0.5;
+            halvings += 1;
+            continue;
+        }
+        for ((r, m), d) in roots.iter_mut().zip(matched).zip(done.iter_mut()) {
+            match m {
+                Some(m) if !*d => *r = m,
+                _ => *d = true,
+            }
+        }
+        t = next_t;
+        (dt, halvings) = (1.0 / PATH_STEPS as f64, 0);
+    }
+    roots
+}
+
+/// The root of `roots` nearest `r` if it is clearly the nearest.
+fn unambiguous_match(roots: &[Complex<f64>], r: Complex<f64>) -> Option<Complex<f64>> {
+    let mut d: Vec<(f64, Complex<f64>)> = roots.iter().map(|&q| ((q - r).norm(), q)).collect();
+    d.sort_by(|a, b| a.0.total_cmp(&b.0));
+    match d.as_slice() {
+        [] => None,
+        [only] => (only.0 < 0.5 * r.norm()).then_some(only.1),
+        [first, second, ..] => (first.0 < MATCH_RATIO * second.0).then_some(first.1),
+    }
+}
+
+/// Index of the root of `roots` nearest `r`.
+fn nearest_root(roots: &[Complex<f64>], r: Complex<f64>) -> Option<usize> {
+    (0..roots.len()).min_by(|&a, &b| (roots[a] - r).norm().total_cmp(&(roots[b] - r).norm()))
+}

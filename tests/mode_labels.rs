@@ -1,0 +1,98 @@
+//! Maxima are labelled by the mode they grow from (`analysis::mode_labels`), not by the nearest
+//! linear frequency: a resonance that hardens past the next linear frequency keeps its mode,
+//! the label holds across nearby forces, and two maxima of one response never share a mode.
+
+mod common;
+
+use mountfrf::analysis::{force_for_x_max, linear_modes_hz, mode_labels, nearest_mode, AnalysisError};
+use mountfrf::app::model_file::load_model;
+use mountfrf::model::system::System;
+use mountfrf::solve::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver};
+use mountfrf::solve::hbm::HbmProblem;
+
+/// Every response's maxima `(freq_hz, mode)` at `force`.
+fn labelled(system: &System, force: f64, settings: &ContinuationSettings) -> Vec<(String, Vec<(f64, Option<usize>)>)> {
+    let problem = HbmProblem::new(system, force);
+    let s = sweep(&problem, settings, &mut NoObserver).unwrap();
+    assert!(s.stop.is_completed(), "{}", s.stop.describe());
+    let mut out = Vec::new();
+    for r in &system.responses {
+        let maxima = local_maxima(&problem, &s, &r.selector, settings);
+        let modes = mode_labels(system, &maxima, &r.selector);
+        out.push((r.name.clone(), maxima.iter().map(|m| m.freq_hz).zip(modes).collect()));
+    }
+    out
+}
+
+fn distinct(name: &str, peaks: &[(f64, Option<usize>)]) {
+    let mut modes: Vec<usize> = peaks.iter().filter_map(|p| p.1).collect();
+    modes.sort();
+    let n = modes.len();
+    modes.dedup();
+    assert_eq!(modes.len(), n, "{name}: two maxima share a mode: {peaks:?}");
+}
+
+/// Two masses in series on two hardening mounts: the first resonance hardens from 5.7 Hz to
+/// above 9 Hz, nearer (in log) the second linear frequency, 13.8 Hz. It stays mode 1 at every
+/// force, and the second resonance mode 2.
+#[test]
+fn a_hardened_first_resonance_stays_mode_one_at_every_force() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/models/two_mass_chain_hardening.toml");
+    let model = load_model(&path, None).unwrap();
+    let system = &model.system;
+    let settings = ContinuationSettings { freq_from_hz: 1.0, freq_to_hz: 100.0, ..Default::default() };
+    let linear = linear_modes_hz(system, mountfrf::analysis::labelling_amplitude_pp_m(system));
+    assert_eq!(linear.len(), 2, "{linear:?}");
+    let mut past_the_middle = 0;
+    for scale in [0.6, 0.8, 1.0, 1.1] {
+        for (name, peaks) in labelled(system, scale * model.first_force_n, &settings) {
+            distinct(&name, &peaks);
+            assert_eq!(peaks.len(), 2, "{name} at scale {scale}: {peaks:?}");
+            let ((f1, m1), (f2, m2)) = (peaks[0], peaks[1]);
+            assert!(f1 < f2);
+            assert_eq!((m1, m2), (Some(1), Some(2)), "{name} at scale {scale}: {peaks:?}");
+            if nearest_mode(f1, &linear) == Some(2) {
+                past_the_middle += 1;
+            }
+        }
+    }
+    assert!(past_the_middle > 0, "no case where the nearest linear frequency would have said mode 2");
+}
+
+/// Every paper case at its smallest and largest X_max, a little above that force too, and the
+/// shipped model files: no response has two maxima of one mode, and the labels do not change
+/// when the force is 1 % lower.
+#[test]
+fn maxima_of_one_response_never_share_a_mode_and_labels_hold_under_small_force_changes() {
+    let settings = common::settings();
+    let mut cases: Vec<(String, System, f64)> = Vec::new();
+    for (name, sys, targets) in common::paper_cases() {
+        for x in [targets[0], targets[targets.len() - 1]] {
+            match force_for_x_max(&sys, x * 1e-3, &settings) {
+                Ok(r) => cases.push((format!("{name} X_max {x}"), sys.clone(), r.force)),
+                Err(AnalysisError::Unreachable { .. }) => continue,
+                Err(e) => panic!("{name} X_max {x}: {e}"),
+            }
+        }
+    }
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/models");
+    for file in ["quarter_car_tyre.toml", "engine_two_mounts.toml", "powertrain_bounce_pitch.toml"] {
+        let m = load_model(&models.join(file), None).unwrap();
+        let r = force_for_x_max(&m.system, 1e-3, &settings).unwrap_or_else(|e| panic!("{file}: {e}"));
+        cases.push((file.to_string(), m.system, r.force));
+    }
+    let mut labelled_peaks = 0;
+    for (name, sys, force) in &cases {
+        let here = labelled(sys, *force, &settings);
+        let near = labelled(sys, force * 0.99, &settings);
+        for ((resp, a), (_, b)) in here.iter().zip(&near) {
+            distinct(&format!("{name} {resp}"), a);
+            labelled_peaks += a.iter().filter(|p| p.1.is_some()).count();
+            if a.len() == b.len() {
+                let (ma, mb): (Vec<_>, Vec<_>) = (a.iter().map(|p| p.1).collect(), b.iter().map(|p| p.1).collect());
+                assert_eq!(ma, mb, "{name} {resp}: {a:?} at F, {b:?} at 0.99 F");
+            }
+        }
+    }
+    assert!(labelled_peaks > 50, "{labelled_peaks} labelled maxima");
+}
