@@ -60,3 +60,29 @@ fn a_softening_polynomial_that_turns_negative_is_a_constraint() {
     let e = model_from_text(&file("[-1.0, 3.0]"), Path::new("kv.toml"), None).unwrap_err().to_string();
     assert!(e.contains("mount[0].k_n_per_m"), "{e}");
 }
+
+/// The shipped hardening rubber mount swept from far below its resonance (many sub-bands of
+/// 100:1): X_max is the same refined peak as from 1 Hz. The joined sweep used to keep the
+/// first sub-band's scales, in which a 13 Hz event is located with a frequency unit of
+/// 1e-28 Hz (the peak unrefined, 2e-4 Hz off) or, from 1e-300 Hz, not found at all (X_max at
+/// 0 Hz).
+#[test]
+fn a_band_from_far_below_the_resonance_finds_the_same_peak() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/models/rubber_mount_hardening.toml");
+    let model = mountfrf::app::model_file::load_model(&path, None).unwrap();
+    let problem = HbmProblem::new(&model.system, model.first_force_n);
+    let at = |from: f64| {
+        let settings = ContinuationSettings { freq_from_hz: from, freq_to_hz: 50.0, ..Default::default() };
+        let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+        assert!(s.stop.is_completed());
+        mountfrf::analysis::sweep_x_max_checked(&problem, &s, &settings)
+    };
+    let near = at(1.0);
+    assert!((near.freq_hz - 13.4191).abs() < 1e-3 && near.refined, "{near:?}");
+    for from in [1e-3, 1e-30, 1e-200] {
+        let far = at(from);
+        assert!(far.refined, "from {from} Hz: {far:?}");
+        assert!((far.freq_hz / near.freq_hz - 1.0).abs() < 1e-9, "from {from} Hz: {far:?} vs {near:?}");
+        assert!((far.x_pp_m / near.x_pp_m - 1.0).abs() < 1e-9, "from {from} Hz: {far:?} vs {near:?}");
+    }
+}

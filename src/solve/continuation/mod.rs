@@ -293,21 +293,25 @@ fn follow_sub_bands(
     whole.expect("at least one sub-band")
 }
 
-/// `b` continued from the last point of `a` (which is `b`'s first). The joined sweep keeps
-/// `a`'s scales (those of the band's start, where the resonances are); `b`'s tangents are
-/// carried over into them, so that events anywhere on the branch are located with one tracer.
-fn join(mut a: Sweep, b: Sweep) -> Sweep {
+/// `b` continued from the last point of `a` (which is `b`'s first). The joined sweep keeps the
+/// scales of the part that reaches the larger amplitude (the resonance's sub-band: a band from
+/// 1e-300 Hz must not locate a 13 Hz peak in the scales of its first decades, where one step
+/// of frequency is 1e-298 Hz); the other part's tangents are carried over into them, so that
+/// events anywhere on the branch are located with one tracer.
+fn join(mut a: Sweep, mut b: Sweep) -> Sweep {
     let offset = a.points.len() - 1;
-    let (sa, sb) = (&a.scales, &b.scales);
-    let m = sa.xi.len();
-    let rescale = |t: &DVector<f64>| {
-        let mut r = DVector::from_fn(m + 1, |i, _| if i < m { t[i] * sb.xi[i] / sa.xi[i] } else { t[m] * sb.w / sa.w });
-        r /= r.norm();
-        r
-    };
-    let carried: Vec<BranchPoint> =
-        b.points.into_iter().skip(1).map(|p| BranchPoint { tangent: rescale(&p.tangent), ..p }).collect();
-    a.points.extend(carried);
+    let peak = |s: &Sweep| s.points.iter().map(|p| p.x_pp_m).fold(0.0, f64::max);
+    if peak(&b) > peak(&a) {
+        for p in &mut a.points {
+            p.tangent = carried_tangent(&p.tangent, &a.scales, &b.scales);
+        }
+        a.scales = b.scales.clone();
+    } else {
+        for p in &mut b.points {
+            p.tangent = carried_tangent(&p.tangent, &b.scales, &a.scales);
+        }
+    }
+    a.points.extend(b.points.into_iter().skip(1));
     a.turning_points
         .extend(b.turning_points.into_iter().map(|t| TurningPoint { after_index: t.after_index + offset, ..t }));
     a.stop = b.stop;
@@ -316,6 +320,26 @@ fn join(mut a: Sweep, b: Sweep) -> Sweep {
     a.stats.newton_iterations += b.stats.newton_iterations;
     a.stats.jacobian_evaluations += b.stats.jacobian_evaluations;
     a
+}
+
+/// A unit tangent in the scales `from`, in the scales `to`. Scales decades apart overflow a
+/// plain product: the largest component is brought to 1 before the norm is taken, and an
+/// infinite one stands for the whole direction.
+fn carried_tangent(t: &DVector<f64>, from: &Scales, to: &Scales) -> DVector<f64> {
+    let m = from.xi.len();
+    let mut r =
+        DVector::from_fn(m + 1, |i, _| if i < m { t[i] * (from.xi[i] / to.xi[i]) } else { t[m] * (from.w / to.w) });
+    let big = r.amax();
+    if !big.is_finite() {
+        r.apply(|v| *v = if v.is_infinite() { v.signum() } else { 0.0 });
+    } else if big > 0.0 {
+        r /= big;
+    }
+    let norm = r.norm();
+    if norm > 0.0 {
+        r /= norm;
+    }
+    r
 }
 
 /// Where a branch is followed: from one end of the band `(w0, w1)` to the other
