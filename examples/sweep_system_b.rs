@@ -38,7 +38,8 @@ fn main() -> anyhow::Result<()> {
         sweep.stop.describe()
     );
 
-    // Modes are named by the nearest linear resonance at a small amplitude (as `mountfrf sweep`).
+    // The linear modes at a small amplitude; each maximum is labelled by the mode it grows from
+    // (as `mountfrf sweep`: `analysis::mode_labels`).
     let modes_hz = linear_modes_hz(&system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
     let modes: Vec<String> = modes_hz.iter().map(|f| format!("{f:.3}")).collect();
     println!("linear modes (Hz): {}", modes.join(", "));
@@ -46,7 +47,7 @@ fn main() -> anyhow::Result<()> {
     let problem = HbmProblem::new(&system, solved.force);
     println!("\nlocal maxima:");
     println!("  {:<8} {:>10} {:>14} {:>12} {:>5}", "response", "freq (Hz)", "amp (mm p-p)", "X (mm p-p)", "mode");
-    for p in peaks_of(&problem, sweep, &settings, &modes_hz) {
+    for p in peaks_of(&problem, sweep, &settings) {
         let mode = p.mode.map_or("-".to_string(), |m| m.to_string());
         println!("  {:<8} {:>10.3} {:>14.4} {:>12.4} {:>5}", p.response, p.freq_hz, p.x_pp_mm, p.mount_x_pp_mm, mode);
     }
