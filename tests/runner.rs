@@ -219,6 +219,7 @@ fn ctrl_c_during_paper_keeps_what_was_computed() {
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130), "{}", rest.join("\n"));
     assert!(rest.iter().any(|l| l.contains("interrupted")), "{}", rest.join("\n"));
+    assert!(!dir.join("paper.rrd.partial").exists(), "the interrupted recording is flushed and renamed");
     let (logged, _, has_blueprint) = read_recording(&dir.join("paper.rrd"));
     assert!(has_blueprint, "the layout is written on interrupt too");
     for fig in ["fig3", "fig5", "fig7"] {

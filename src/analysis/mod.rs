@@ -8,6 +8,7 @@
 mod agreement;
 mod backbone;
 mod convergence;
+pub mod data_range;
 pub mod decoupling;
 mod error;
 mod inverse;

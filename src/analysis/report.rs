@@ -128,6 +128,10 @@ pub struct CaseReport {
     /// `--uncertainty`: the parametric bootstrap of the mount data at this force.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub uncertainty: Option<crate::analysis::uncertainty::UncertaintyReport>,
+    /// `sweep`: the stretches of the connected branch where a mount works outside its table's
+    /// amplitudes (`analysis::data_range`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mounts_beyond_data_range: Option<Vec<crate::analysis::data_range::BeyondDataRange>>,
 }
 
 /// The note of a several-mount model, whose level set is not defined.
@@ -253,6 +257,7 @@ pub fn analyse(
         modes: Vec::new(),
         modes_at: None,
         uncertainty: None,
+        mounts_beyond_data_range: None,
     };
     Ok(Case { report, sweep: sweep_result, stability, isolated })
 }

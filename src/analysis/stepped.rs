@@ -12,7 +12,7 @@
 use crate::solve::continuation::{ContinuationSettings, Sweep, Tracer, TWO_PI};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::amplitude_on_level;
-use crate::solve::stability::BranchStability;
+use crate::solve::stability::{BranchStability, ChangeKind, StabilityChange};
 use serde::Serialize;
 
 /// Which way the rig steps the frequency.
@@ -51,8 +51,12 @@ pub struct SteppedSine {
     pub jumps: Vec<Jump>,
     pub stepped: Stepped,
     /// A fold whose jump lands on no stable part of the connected branch (an isolated branch,
-    /// or beyond the band): the stepped sweep ends there, and the note says where.
+    /// or beyond the band): the stepped sweep ends there, and the note says where. And, once
+    /// for both sweeps, each stretch where the steady response loses stability without a fold
+    /// (a growing oscillating pair): the rig records a modulated response there.
     pub notes: Vec<String>,
+    /// Those stretches, `(from_hz, to_hz)`.
+    pub modulated_hz: Vec<(f64, f64)>,
 }
 
 /// One point of the branch as the rig sees it.
@@ -70,7 +74,10 @@ pub fn stepped_sine(
     stability: &BranchStability,
     settings: &ContinuationSettings,
 ) -> SteppedSine {
-    let mut out = SteppedSine::default();
+    let freqs: Vec<f64> = sweep.points.iter().map(|p| p.freq_hz()).collect();
+    let stable: Vec<bool> = (0..freqs.len()).map(|i| stability.stable(i)).collect();
+    let modulated_hz = modulated_stretches(&freqs, &stable, &stability.changes);
+    let mut out = SteppedSine { modulated_hz, ..Default::default() };
     for dir in [SweepDirection::Up, SweepDirection::Down] {
         let (curve, jumps, note) = follow(problem, sweep, stability, settings, dir);
         match dir {
@@ -79,6 +86,41 @@ pub fn stepped_sine(
         }
         out.jumps.extend(jumps);
         out.notes.extend(note);
+    }
+    for &(lo, hi) in &out.modulated_hz {
+        out.notes.push(format!(
+            "between {lo:.3} and {hi:.3} Hz the steady response loses stability without a fold (a growing oscillating pair): a stepped-sine rig records a modulated response there, not a steady one, and no jump; the stepped curves stop at the edges of that stretch"
+        ));
+    }
+    out
+}
+
+/// The stretches of the connected branch (its points' frequencies and stability, and the
+/// changes between them) that are unstable and begin or end at a change of stability away from
+/// a fold (a complex pair crossing): `(lowest, highest)` frequency, the bounds taken at the
+/// changes (or at the branch's ends).
+fn modulated_stretches(freqs: &[f64], stable: &[bool], changes: &[StabilityChange]) -> Vec<(f64, f64)> {
+    let n = freqs.len().min(stable.len());
+    let change_after = |i: usize| changes.iter().find(|c| c.after_index == i);
+    let hopf = |c: Option<&StabilityChange>| c.is_some_and(|c| c.kind == ChangeKind::HopfLike);
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < n {
+        if stable[i] {
+            i += 1;
+            continue;
+        }
+        let mut j = i;
+        while j + 1 < n && !stable[j + 1] {
+            j += 1;
+        }
+        let (enter, leave) = (i.checked_sub(1).and_then(change_after), change_after(j));
+        if hopf(enter) || hopf(leave) {
+            let a = enter.map_or(freqs[i], |c| c.freq_hz);
+            let b = leave.map_or(freqs[j], |c| c.freq_hz);
+            out.push((a.min(b), a.max(b)));
+        }
+        i = j + 1;
     }
     out
 }
@@ -121,8 +163,14 @@ fn follow(
             push(&mut curve, fold_f, fold_x);
         }
         let Some((j, to_x)) = landing(problem, sweep, settings, &nodes, k, fold_f, sign) else {
+            let after = nodes[k].index.min(next.index);
+            if stability.changes.iter().any(|c| c.after_index == after && c.kind == ChangeKind::HopfLike) {
+                // No fold, no jump: the note on the modulated stretch, once for both sweeps, says it.
+                return (curve, jumps, None);
+            }
+            let way = if dir == SweepDirection::Up { "upward" } else { "downward" };
             let note =
-                format!("{dir:?} sweep: the jump at {fold_f:.3} Hz (X = {:.4} mm p-p) lands on no stable part of the connected branch; the stepped sweep ends there", fold_x * 1e3);
+                format!("the {way} sweep's jump at {fold_f:.3} Hz (X = {:.4} mm p-p) lands on no stable part of the connected branch; the stepped sweep ends there", fold_x * 1e3);
             return (curve, jumps, Some(note));
         };
         jumps.push(Jump { sweep: dir, freq_hz: fold_f, from_x_pp_mm: fold_x * 1e3, to_x_pp_mm: to_x * 1e3 });
@@ -193,6 +241,30 @@ mod tests {
     use crate::model::reference::duffing_like;
     use crate::solve::continuation::{sweep, NoObserver};
     use crate::solve::stability::branch_stability;
+
+    #[test]
+    fn an_unstable_stretch_without_a_fold_is_modulated_between_its_changes() {
+        let change = |after_index, freq_hz, kind| StabilityChange {
+            after_index,
+            freq_hz,
+            x_pp_mm: 1.0,
+            kind,
+            becomes_stable: false,
+        };
+        let freqs = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0];
+        let stable = [true, true, false, false, true, false, true, true];
+        let changes = [
+            change(1, 2.5, ChangeKind::HopfLike),
+            change(3, 4.5, ChangeKind::HopfLike),
+            change(4, 5.5, ChangeKind::Fold),
+            change(5, 6.5, ChangeKind::Fold),
+        ];
+        // The growing-pair stretch is modulated; the stretch between two folds is not.
+        assert_eq!(modulated_stretches(&freqs, &stable, &changes), vec![(2.5, 4.5)]);
+        // Unstable to the band's end from a growing pair: up to the last point.
+        let stable = [true, true, true, true, true, false, false, false];
+        assert_eq!(modulated_stretches(&freqs, &stable, &[change(4, 5.5, ChangeKind::HopfLike)]), vec![(5.5, 8.0)]);
+    }
 
     #[test]
     fn duffing_like_sweeps_jump_at_the_folds_and_agree_where_one_response_is_stable() {

@@ -149,7 +149,8 @@ fn write_model(
             result.residual_rms_db,
             result.parameters.iter().map(|p| format!("{} = {:.6}", p.path, p.value)).collect::<Vec<_>>().join(", ")
         );
-        std::fs::write(out, header + &text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+        mountfrf::sinks::files::atomic::write_atomic(out, header + &text)
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
         outln!("  wrote {}", out.display());
     }
     Ok(())

@@ -115,7 +115,8 @@ pub fn run(args: &CompareArgs) -> Result<u8, Failure> {
 pub fn write_json(path: Option<&Path>, json: &serde_json::Value) -> Result<(), Failure> {
     if let Some(path) = path {
         let text = serde_json::to_string_pretty(json)?;
-        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        mountfrf::sinks::files::atomic::write_atomic(path, text)
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         outln!("  wrote {}", path.display());
     }
     Ok(())
@@ -206,10 +207,11 @@ pub fn write_outputs(
         report_memory: false,
         open_tab: None,
     };
-    let (rec, destination) = super::output::open_recording(&out, "rig")?;
+    let (rec, destination, saved) = super::output::open_recording(&out, "rig")?;
     mountfrf::sinks::rig_recording::record_rig(&rec, &title, comparison, calibration)
         .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    super::output::finish(&saved)?;
     outln!("  recording {destination}");
     Ok(())
 }

@@ -94,11 +94,13 @@ pub fn run(args: &EstimateArgs) -> Result<u8, super::Failure> {
         args.json.as_ref().map(|j| format!(" and {}", j.display())).unwrap_or_default(),
         table.to_toml_string()
     );
-    std::fs::write(&out, toml).with_context(|| format!("writing parameter table {}", out.display()))?;
+    mountfrf::sinks::files::atomic::write_atomic(&out, toml)
+        .with_context(|| format!("writing parameter table {}", out.display()))?;
     outln!("parameter table: {}", out.display());
     if let Some(json) = &args.json {
         let text = serde_json::to_string_pretty(&est).context("serialising the estimate")?;
-        std::fs::write(json, text + "\n").with_context(|| format!("writing JSON summary {}", json.display()))?;
+        mountfrf::sinks::files::atomic::write_atomic(json, text + "\n")
+            .with_context(|| format!("writing JSON summary {}", json.display()))?;
         outln!("JSON summary:    {}", json.display());
     }
 
@@ -136,8 +138,9 @@ fn record(fig: &Figure, rrd: &Path) -> Result<(), super::Failure> {
             format!("cannot create the folder of the recording {} (choose another --save)", rrd.display())
         })?;
     }
+    let saved = super::output::SavedRecording::new(rrd);
     let rec = rerun::RecordingStreamBuilder::new("mountfrf")
-        .save(rrd)
+        .save(&saved.partial)
         .with_context(|| format!("cannot write the recording {} (choose another --save)", rrd.display()))?;
     let mut sink = RecordingSink::new(rec);
     sink.active_tab = Some(fig.title.clone());
@@ -152,7 +155,7 @@ fn record(fig: &Figure, rrd: &Path) -> Result<(), super::Failure> {
     if !sink.errors().is_empty() {
         return Err(anyhow::anyhow!("writing the recording {}: {}", rrd.display(), sink.errors().join("; ")).into());
     }
-    Ok(())
+    super::output::finish(&saved)
 }
 
 /// How far the model a sweep will use lies from the measured points, per amplitude.

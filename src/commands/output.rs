@@ -50,29 +50,37 @@ fn viewer_reachable(url: &str) -> bool {
     addrs.any(|a| std::net::TcpStream::connect_timeout(&a, std::time::Duration::from_millis(500)).is_ok())
 }
 
-/// Opens the recording as asked; a viewer that is not there falls back to a saved file.
+/// A recording being written, saved as `NAME.rrd.partial` until [`finish`]ed.
+pub(super) type SavedRecording = mountfrf::sinks::files::atomic::InProgress;
+
+/// Opens the recording as asked; a viewer that is not there falls back to a saved file. The
+/// file is written under `NAME.rrd.partial`, so that a run killed midway leaves an earlier
+/// complete `NAME.rrd` as it was: [`finish`] it once the stream is flushed.
 pub(super) fn open_recording(
     out: &OutputArgs,
     default_name: &str,
-) -> Result<(rerun::RecordingStream, String), Failure> {
+) -> Result<(rerun::RecordingStream, String, SavedRecording), Failure> {
     let builder = || rerun::RecordingStreamBuilder::new("mountfrf");
-    let save_to = |path: &Path| -> Result<(rerun::RecordingStream, String), Failure> {
+    let save_to = |path: &Path| -> Result<(rerun::RecordingStream, String, SavedRecording), Failure> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| {
                 bad_input(anyhow::anyhow!("cannot create the folder {} for the recording: {e}", dir.display()))
             })?;
         }
-        let rec = builder().save(path).map_err(|e| {
+        let saved = SavedRecording::new(path);
+        let rec = builder().save(&saved.partial).map_err(|e| {
             bad_input(anyhow::anyhow!(
                 "cannot write the recording {}: {e} (choose another --save or --out)",
                 path.display()
             ))
         })?;
-        Ok((rec, format!("saved to {}", path.display())))
+        Ok((rec, format!("saved to {}", path.display()), saved))
     };
     let default_path = out.out.join(format!("{default_name}.rrd"));
     // Streaming to a viewer also saves the recording, so that nothing is lost if it goes away.
-    let stream_and_save = |url: &str, how: String| -> Result<(rerun::RecordingStream, String), Failure> {
+    let stream_and_save = |url: &str,
+                           how: String|
+     -> Result<(rerun::RecordingStream, String, SavedRecording), Failure> {
         let uri: rerun::external::re_uri::ProxyUri =
             url.parse().map_err(|e| bad_input(anyhow::anyhow!("--connect {url}: not a Rerun URL ({e})")))?;
         if let Some(dir) = default_path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -80,12 +88,13 @@ pub(super) fn open_recording(
                 bad_input(anyhow::anyhow!("cannot create the folder {} for the recording: {e}", dir.display()))
             })?;
         }
-        let file = rerun::sink::FileSink::new(&default_path)
+        let saved = SavedRecording::new(&default_path);
+        let file = rerun::sink::FileSink::new(&saved.partial)
             .map_err(|e| bad_input(anyhow::anyhow!("cannot write the recording {}: {e}", default_path.display())))?;
         let rec = builder()
             .set_sinks((rerun::sink::GrpcSink::new(uri), file))
             .map_err(|e| anyhow::anyhow!("cannot open the recording stream: {e}"))?;
-        Ok((rec, format!("{how}, and saved to {}", default_path.display())))
+        Ok((rec, format!("{how}, and saved to {}", default_path.display()), saved))
     };
     if let Some(url) = &out.connect {
         if viewer_reachable(url) {
@@ -110,4 +119,12 @@ pub(super) fn open_recording(
         }
     }
     save_to(out.save.as_deref().unwrap_or(&default_path))
+}
+
+/// Gives a flushed recording its final name (`NAME.rrd.partial` becomes `NAME.rrd`).
+pub(super) fn finish(saved: &SavedRecording) -> Result<(), Failure> {
+    saved.finish().map_err(|e| {
+        anyhow::anyhow!("cannot rename the recording {} to {}: {e}", saved.partial.display(), saved.path.display())
+    })?;
+    Ok(())
 }

@@ -73,7 +73,15 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
             ))
         })?;
     }
-    let (rec, destination) = open_recording(out, recording_name)?;
+    // A run of studies only has their recordings (`<id>_study.rrd`), not a near-empty one of its
+    // own, unless a viewer or a --save file is asked for.
+    let only_studies = scenarios.iter().all(|s| s.study.is_some()) && out.connect.is_none() && !out.spawn;
+    let (rec, destination, saved) = if only_studies && out.save.is_none() {
+        (rerun::RecordingStream::disabled(), String::new(), None)
+    } else {
+        let (rec, destination, saved) = open_recording(out, recording_name)?;
+        (rec, destination, Some(saved))
+    };
     install_interrupt_handler();
     let mut recording = RecordingSink::new(rec);
     recording.active_tab = out.open_tab.clone();
@@ -89,7 +97,22 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     if !out.quiet {
         eprint!("{}", terminal.summary());
     }
-    outln!("recording {destination}");
+    match &saved {
+        // Nothing was computed: an earlier complete recording stays, and no empty one is left.
+        Some(saved) if outcome.computed == 0 && !interrupted() => {
+            let _ = saved.discard();
+            outln!("no recording: nothing was computed");
+        }
+        Some(saved) => {
+            super::output::finish(saved)?;
+            outln!("recording {destination}");
+        }
+        None => {
+            for s in &scenarios {
+                outln!("recording saved to {}", out.out.join(format!("{}_study.rrd", s.id)).display());
+            }
+        }
+    }
     if !out.no_files {
         outln!("{} files in {}", outcome.written, out.out.display());
     }
@@ -109,6 +132,8 @@ struct Outcome {
     input_error: bool,
     /// Report files written.
     written: usize,
+    /// Figures and studies computed (in whole or, interrupted, in part).
+    computed: usize,
 }
 
 /// Computes the figures in order until the end or Ctrl-C, each one's report files rendered in
@@ -119,22 +144,25 @@ fn compute_all(
     terminal: &mut TerminalProgress,
     recording: &mut RecordingSink,
 ) -> Outcome {
-    let mut outcome = Outcome { failures: Vec::new(), input_error: false, written: 0 };
+    let mut outcome = Outcome { failures: Vec::new(), input_error: false, written: 0, computed: 0 };
     let mut workspace = Workspace::default();
     let mut writers = Vec::new();
     for scenario in scenarios {
         if scenario.study.is_some() {
             // A study has its own figure and recording (timeline `study_step`).
             match super::study::run_scenario_study(scenario, &out.out, out.quiet) {
-                Ok((files, 0)) => outcome.written += files,
+                Ok((files, 0)) => {
+                    outcome.written += files;
+                    outcome.computed += 1;
+                }
                 Ok((files, code)) => {
                     outcome.written += files;
+                    outcome.computed += 1;
                     outcome
                         .failures
                         .push(format!("{}: the study ended with exit code {code} (see its table)", scenario.id));
                 }
                 Err(e) => {
-                    eprintln!("\rerror: {:#}", e.error);
                     outcome.input_error |= e.code == 2;
                     outcome.failures.push(format!("{:#}", e.error));
                 }
@@ -144,6 +172,7 @@ fn compute_all(
         let mut sinks = Sinks { terminal: &mut *terminal, recording: &mut *recording };
         match compute_figure(scenario, &mut workspace, &mut sinks) {
             Ok(figure) => {
+                outcome.computed += 1;
                 if !out.no_files {
                     let dir = out.out.clone();
                     writers.push(std::thread::spawn(move || {
@@ -154,8 +183,8 @@ fn compute_all(
                 }
             }
             Err(mountfrf::app::FigureError::Cancelled { .. }) => break,
+            // Reported once, with the others, at the end (`exit_code`).
             Err(e) => {
-                eprintln!("\rerror: {e}");
                 outcome.input_error |= e.is_input_error();
                 outcome.failures.push(e.to_string());
             }

@@ -111,7 +111,8 @@ pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
         let mut doc = serde_json::to_value(&result)?;
         doc["inputs"] = inputs(args, &study);
         let text = serde_json::to_string_pretty(&doc)?;
-        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        mountfrf::sinks::files::atomic::write_atomic(path, text)
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         outln!("  wrote {}", path.display());
     }
     write_outputs(args, &study, &result)?;
@@ -199,7 +200,7 @@ fn run_model(args: &StudyArgs, path: &Path) -> Result<u8, Failure> {
             "vary": args.vary,
             "check": study.check,
         });
-        std::fs::write(json, serde_json::to_string_pretty(&doc)?)
+        mountfrf::sinks::files::atomic::write_atomic(json, serde_json::to_string_pretty(&doc)?)
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", json.display()))?;
         outln!("  wrote {}", json.display());
     }
@@ -256,12 +257,13 @@ fn write_figure_and_recording(
         report_memory: false,
         open_tab: None,
     };
-    let (rec, destination) = super::output::open_recording(&out, "study")?;
+    let (rec, destination, saved) = super::output::open_recording(&out, "study")?;
     let mut fig = fig;
     backbones(&mut fig);
     mountfrf::sinks::study_recording::record_study(&rec, &fig, result)
         .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    super::output::finish(&saved)?;
     outln!("  recording {destination}");
     Ok(())
 }
@@ -408,16 +410,18 @@ pub fn run_scenario_study(
     let mut doc = serde_json::to_value(&result)?;
     doc["inputs"] = serde_json::json!({ "scenario": path, "study": st });
     let json = out_dir.join(format!("{}.json", scenario.id));
-    std::fs::write(&json, serde_json::to_string_pretty(&doc)?)
+    mountfrf::sinks::files::atomic::write_atomic(&json, serde_json::to_string_pretty(&doc)?)
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", json.display()))?;
     let mut files = mountfrf::sinks::files::study_plot::write_files(&fig, out_dir)?.len() + 1;
     let rrd = out_dir.join(format!("{}_study.rrd", scenario.id));
+    let saved = super::output::SavedRecording::new(&rrd);
     let rec = rerun::RecordingStreamBuilder::new("mountfrf")
-        .save(&rrd)
+        .save(&saved.partial)
         .map_err(|e| bad_input(anyhow::anyhow!("cannot write the recording {}: {e}", rrd.display())))?;
     mountfrf::sinks::study_recording::record_study(&rec, &fig, &result)
         .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    super::output::finish(&saved)?;
     files += 1;
     if !quiet {
         print_table(&table_name, &vary, &result);

@@ -112,6 +112,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let started = std::time::Instant::now();
     let mut case = analyse(&system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
     case.report.notes.extend(mountfrf::analysis::plausible::warnings(&system, (args.from, args.to), args.x_max));
+    data_range_notes(&mut case.report, &system, args);
     if let Some(n) = args.uncertainty {
         case.report.uncertainty =
             Some(bootstrap_case(args, (&table, &name), (system_kind, force_on), case.report.force_n, &settings, n)?);
@@ -148,6 +149,17 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     })
 }
 
+/// The mounts that work outside their tables' amplitudes on the connected branch (JSON
+/// `mounts_beyond_data_range`, a note per mount), and an `X_max` at an end of the band.
+fn data_range_notes(r: &mut CaseReport, system: &mountfrf::model::system::System, args: &SweepArgs) {
+    use mountfrf::analysis::data_range;
+    let stretches =
+        r.branches.first().map_or_else(Vec::new, |b| data_range::mounts_beyond_data_range(system, &b.points));
+    r.notes.extend(data_range::warnings(&stretches));
+    r.notes.extend(data_range::x_max_at_band_edge(r.x_max_freq_hz, (args.from, args.to), r.x_max_pp_mm));
+    r.mounts_beyond_data_range = Some(stretches);
+}
+
 fn analysis_failure(e: AnalysisError) -> Failure {
     match e {
         AnalysisError::Unreachable { .. } => incomplete(e),
@@ -171,7 +183,7 @@ fn check_json_path(args: &SweepArgs, inputs: &[(PathBuf, String)]) -> Result<(),
 /// `--csv`: every point of every branch (`sinks::files::sweep_csv`).
 fn write_csv(r: &CaseReport, path: Option<&std::path::Path>) -> Result<(), Failure> {
     if let Some(path) = path {
-        std::fs::write(path, mountfrf::sinks::files::sweep_csv::branches_csv(r))
+        mountfrf::sinks::files::atomic::write_atomic(path, mountfrf::sinks::files::sweep_csv::branches_csv(r))
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         outln!("  wrote {}", path.display());
     }
@@ -181,7 +193,8 @@ fn write_csv(r: &CaseReport, path: Option<&std::path::Path>) -> Result<(), Failu
 fn write_json(r: &CaseReport, path: Option<&std::path::Path>) -> Result<(), Failure> {
     if let Some(path) = path {
         let text = serde_json::to_string_pretty(&r)?;
-        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        mountfrf::sinks::files::atomic::write_atomic(path, text)
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         outln!("  wrote {}", path.display());
     }
     Ok(())
@@ -220,6 +233,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     let mut case = analyse(system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
     case.report.notes.extend(model.warnings.iter().cloned());
     case.report.notes.extend(mountfrf::analysis::plausible::warnings(system, (args.from, args.to), args.x_max));
+    data_range_notes(&mut case.report, system, args);
     case.report.force_scale = Some(case.report.force_n / model.first_force_n);
     let table = mountfrf::analysis::decoupling::decoupling_table(system);
     if let Some(table) = &table {
@@ -330,10 +344,11 @@ fn write_model_outputs(
         open_tab: None,
     };
     let name = path.file_stem().map_or("model".into(), |s| s.to_string_lossy().to_string());
-    let (rec, destination) = super::output::open_recording(&out, &name)?;
+    let (rec, destination, saved) = super::output::open_recording(&out, &name)?;
     mountfrf::sinks::space_recording::record_space(&rec, &fig, &curves)
         .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
+    super::output::finish(&saved)?;
     outln!("  recording {destination} (displacements magnified {}x in the 3-D view)", fig.magnification);
     Ok(())
 }
@@ -555,15 +570,16 @@ fn print_jumps(r: &CaseReport) {
             r.fast_growing_points
         );
     }
-    for c in r.stability_changes.iter().filter(|c| c.kind != mountfrf::solve::stability::ChangeKind::Fold) {
+    // A growing oscillating pair (Hopf-like) is told once, by the stepped-sine note on the
+    // modulated stretch; a real eigenvalue away from a fold here.
+    for c in r.stability_changes.iter().filter(|c| c.kind == mountfrf::solve::stability::ChangeKind::RealNotAtFold) {
         outln!(
-            "  stability changes away from a fold ({:?}) near {:.3} Hz, X = {:.4} mm p-p",
-            c.kind,
+            "  stability changes away from a fold (a real eigenvalue crosses zero, a branch point) near {:.3} Hz, X = {:.4} mm p-p",
             c.freq_hz,
             c.x_pp_mm
         );
     }
-    if r.jumps.is_empty() {
+    if r.jumps.is_empty() && r.stepped_notes.is_empty() {
         outln!("  stepped sine: no jumps (up and down sweeps record the same response)");
     }
     for j in &r.jumps {

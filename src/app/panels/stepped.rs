@@ -69,8 +69,15 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
                 j.to_x_pp_mm
             );
         }
-        if stepped.jumps.is_empty() {
+        if stepped.jumps.is_empty() && stepped.modulated_hz.is_empty() {
             let _ = writeln!(out.markdown, "| {lab} | {:.3} | up and down | no jump | | |", sol.force);
+        }
+        for &(lo, hi) in &stepped.modulated_hz {
+            let _ = writeln!(
+                out.markdown,
+                "| {lab} | {:.3} | up and down | no jump: modulated, not steady, from {lo:.3} to {hi:.3} Hz | | |",
+                sol.force
+            );
         }
         rows.push(json!({
             "label": lab,

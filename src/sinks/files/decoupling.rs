@@ -113,7 +113,7 @@ pub fn write_files(title: &str, t: &DecouplingTable, dir: &Path) -> Result<Vec<P
     let (svg, size) = render_svg(title, t);
     let paths = [dir.join("decoupling.svg"), dir.join("decoupling.png"), dir.join("decoupling.csv")];
     let write = |p: &Path, bytes: &[u8]| {
-        std::fs::write(p, bytes).map_err(|source| PlotError::Write { path: p.to_path_buf(), source })
+        super::atomic::write_atomic(p, bytes).map_err(|source| PlotError::Write { path: p.to_path_buf(), source })
     };
     write(&paths[0], svg.as_bytes())?;
     write(&paths[1], &svg_to_png_bytes(&svg, size, &paths[1])?)?;

@@ -231,7 +231,7 @@ pub fn json_document(fig: &Figure, files: &[String]) -> serde_json::Value {
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
-    std::fs::write(path, bytes).map_err(|source| ExportError::Write { path: path.to_path_buf(), source })
+    super::atomic::write_atomic(path, bytes).map_err(|source| ExportError::Write { path: path.to_path_buf(), source })
 }
 
 /// Writes every file of `fig` into `dir` (created when missing) and returns their paths: CSV,

@@ -1,6 +1,8 @@
 //! Report files of a figure: SVG and PNG drawn with plotters and resvg (`plot`), CSV, JSON and
-//! markdown (`export`).
+//! markdown (`export`), each
+//! written whole or not at all (`atomic`).
 
+pub mod atomic;
 pub mod decoupling;
 pub mod export;
 pub mod plot;

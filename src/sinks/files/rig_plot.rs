@@ -179,7 +179,7 @@ pub fn write_files(title: &str, c: &Comparison, dir: &Path) -> Result<Vec<PathBu
     let (svg, size) = render_svg(title, c);
     let (svg_path, png_path) = (dir.join("rig.svg"), dir.join("rig.png"));
     let write = |p: &Path, bytes: &[u8]| {
-        std::fs::write(p, bytes).map_err(|source| PlotError::Write { path: p.to_path_buf(), source })
+        super::atomic::write_atomic(p, bytes).map_err(|source| PlotError::Write { path: p.to_path_buf(), source })
     };
     write(&svg_path, svg.as_bytes())?;
     write(&png_path, &svg_to_png_bytes(&svg, size, &png_path)?)?;

@@ -279,7 +279,7 @@ pub fn write_files(fig: &StudyFigure, dir: &Path) -> Result<Vec<std::path::PathB
     let svg = render_svg(fig);
     let (svg_path, png_path) = (dir.join(format!("{}.svg", fig.id)), dir.join(format!("{}.png", fig.id)));
     let write = |p: &Path, bytes: &[u8]| {
-        std::fs::write(p, bytes).map_err(|source| PlotError::Write { path: p.to_path_buf(), source })
+        super::atomic::write_atomic(p, bytes).map_err(|source| PlotError::Write { path: p.to_path_buf(), source })
     };
     write(&svg_path, svg.as_bytes())?;
     write(&png_path, &svg_to_png_bytes(&svg, SIZE, &png_path)?)?;
