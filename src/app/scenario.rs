@@ -206,6 +206,49 @@ fn yes() -> bool {
     true
 }
 
+/// Every key a `[[panel]]` takes: its own and the model's it may override (serde lists none for
+/// a struct with a flattened part).
+pub const PANEL_KEYS: &[&str] = &[
+    "id",
+    "title",
+    "kind",
+    "response",
+    "quantity",
+    "frozen_x_pp_mm",
+    "x_max_pp_mm",
+    "force_n",
+    "maxima",
+    "isolated",
+    "orders",
+    "backbones",
+    "classical",
+    "force_cap_n",
+    "uncertainty",
+    "seed",
+    "adhoc_at_hz",
+    "file",
+    "target_mount",
+    "system",
+    "mount",
+    "order",
+    "force_on",
+    "table",
+    "m_e_kg",
+    "m_c_kg",
+    "k_c_n_per_m",
+    "c_c_n_s_per_m",
+];
+
+/// The parse error, with the keys a panel takes when it names an unknown key in a `[[panel]]`.
+fn with_panel_keys(text: &str, e: &toml::de::Error) -> String {
+    let in_panel = e.span().and_then(|r| text.get(r)).is_some_and(|t| t.trim_start().starts_with("[[panel]]"));
+    if in_panel && e.message().starts_with("unknown field") && !e.message().contains("expected") {
+        format!("{}a [[panel]] takes: {}", e, PANEL_KEYS.join(", "))
+    } else {
+        e.to_string()
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
@@ -326,8 +369,8 @@ impl Scenario {
 
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
         let name = path.display().to_string();
-        let mut s: Scenario =
-            toml::from_str(text).map_err(|e| ScenarioError::Parse { path: name.clone(), message: e.to_string() })?;
+        let mut s: Scenario = toml::from_str(text)
+            .map_err(|e| ScenarioError::Parse { path: name.clone(), message: with_panel_keys(text, &e) })?;
         s.source = path.to_path_buf();
         s.validate()?;
         Ok(s)

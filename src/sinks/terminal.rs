@@ -28,6 +28,44 @@ pub struct Row {
     /// Nonlinear curves checked against the level set, and how many of them fail the check.
     pub checked: usize,
     pub disagree: usize,
+    /// Of those, the curves of several-mount models, checked with every mount frozen at its
+    /// `X_i` instead (no level set), and how many fail.
+    pub frozen: usize,
+    pub frozen_disagree: usize,
+}
+
+impl Row {
+    /// The check column: which check, and how many curves agree (`level set 5/5`,
+    /// `frozen mounts 1 of 3 DISAGREE`).
+    fn check_text(&self) -> String {
+        let part = |name: &str, n: usize, d: usize| match d {
+            0 => format!("{name} {n}/{n}"),
+            d => format!("{name} {d} of {n} DISAGREE"),
+        };
+        let level = (self.checked - self.frozen, self.disagree - self.frozen_disagree);
+        let mut parts = Vec::new();
+        if level.0 > 0 {
+            parts.push(part("level set", level.0, level.1));
+        }
+        if self.frozen > 0 {
+            parts.push(part("frozen mounts", self.frozen, self.frozen_disagree));
+        }
+        if parts.is_empty() {
+            "-".into()
+        } else {
+            parts.join(", ")
+        }
+    }
+}
+
+/// `text` cut to at most `max` characters at a word's end, with `…` where it was cut.
+pub fn shorten(text: &str, max: usize) -> String {
+    if text.chars().count() <= max {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(max.saturating_sub(1)).collect();
+    let cut = head.rfind(' ').filter(|&i| i > 0).map_or(head.as_str(), |i| head[..i].trim_end());
+    format!("{cut}…")
 }
 
 impl TerminalProgress {
@@ -45,21 +83,24 @@ impl TerminalProgress {
     }
 
     pub fn summary(&self) -> String {
-        let mut s = String::from("figure     panels  curves   time (ms)  level-set check  title\n");
-        for r in &self.rows {
-            let check = match (r.checked, r.disagree) {
-                (0, _) => "-".to_string(),
-                (n, 0) => format!("{n}/{n} agree"),
-                (n, d) => format!("{d} of {n} DISAGREE"),
-            };
+        let checks: Vec<String> = self.rows.iter().map(Row::check_text).collect();
+        let width = checks.iter().map(|c| c.chars().count()).chain([23]).max().unwrap_or(23);
+        let mut s = format!("figure     panels  curves   time (ms)  {:<width$}  title\n", "check (curves that agree)");
+        for (r, check) in self.rows.iter().zip(&checks) {
             s.push_str(&format!(
-                "{:<10} {:>6}  {:>6}  {:>10.1}  {check:<15}  {}\n",
+                "{:<10} {:>6}  {:>6}  {:>10.1}  {check:<width$}  {}\n",
                 r.id, r.panels, r.curves, r.ms, r.title
             ));
         }
         let (checked, disagree) = (self.rows.iter().map(|r| r.checked).sum::<usize>(), self.disagreements());
+        let frozen = self.rows.iter().map(|r| r.frozen).sum::<usize>();
+        let how = if frozen > 0 {
+            format!(" ({frozen} of them, of several-mount models, with every mount frozen at its X instead)")
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
-            "total: {:.2} s; {checked} nonlinear curves checked against the level set, {disagree} outside the tolerance {:.0e}\n",
+            "total: {:.2} s; {checked} nonlinear curves checked against the level set{how}, {disagree} outside the tolerance {:.0e}\n",
             self.started.elapsed().as_secs_f64(),
             crate::analysis::AGREEMENT_TOLERANCE
         ));
@@ -88,7 +129,7 @@ impl RunObserver for TerminalProgress {
     fn series_done(&mut self, _figure_id: &str, panel: &Panel, series: &Series) {
         self.curves += 1;
         if !self.quiet && series.role != SeriesRole::Maxima {
-            let text = format!("{} {}", panel.title, series.label).chars().take(70).collect::<String>();
+            let text = shorten(&format!("{} {}", panel.title, series.label), 70);
             if self.tty {
                 eprint!("\r  {text:<70} {:>5} points  ", series.point_count());
                 let _ = std::io::stderr().flush();
@@ -117,6 +158,13 @@ impl RunObserver for TerminalProgress {
             ms,
             checked: figure.checks.len(),
             disagree: figure.checks.iter().filter(|c| !c.within_tolerance).count(),
+            // The frozen-mount check has no level set: its X_max by the level set is NaN.
+            frozen: figure.checks.iter().filter(|c| c.x_max_level_set_pp_mm.is_nan()).count(),
+            frozen_disagree: figure
+                .checks
+                .iter()
+                .filter(|c| c.x_max_level_set_pp_mm.is_nan() && !c.within_tolerance)
+                .count(),
         });
     }
 }
@@ -184,5 +232,34 @@ impl StudyProgress {
             self.started.elapsed().as_secs_f64(),
             solved as f64 / self.started.elapsed().as_secs_f64().max(1e-9)
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_are_cut_at_a_word_and_the_check_is_named() {
+        let label = "Fig. 8(b) Xc/Fe nonlinear X_max = 1.5 mm p-p (isolated branch beyond the data)";
+        let short = shorten(label, 40);
+        assert_eq!(short, "Fig. 8(b) Xc/Fe nonlinear X_max = 1.5…");
+        assert!(short.chars().count() <= 40);
+        assert_eq!(shorten("short", 40), "short");
+        let row = |checked, disagree, frozen, frozen_disagree| Row {
+            id: "f".into(),
+            title: "t".into(),
+            panels: 1,
+            curves: 1,
+            ms: 1.0,
+            checked,
+            disagree,
+            frozen,
+            frozen_disagree,
+        };
+        assert_eq!(row(5, 0, 5, 0).check_text(), "frozen mounts 5/5");
+        assert_eq!(row(5, 0, 0, 0).check_text(), "level set 5/5");
+        assert_eq!(row(5, 2, 2, 1).check_text(), "level set 1 of 3 DISAGREE, frozen mounts 1 of 2 DISAGREE");
+        assert_eq!(row(0, 0, 0, 0).check_text(), "-");
     }
 }
