@@ -77,7 +77,9 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     // own, unless a viewer or a --save file is asked for.
     let only_studies = scenarios.iter().all(|s| s.study.is_some()) && out.connect.is_none() && !out.spawn;
     let (rec, destination, saved) = if only_studies && out.save.is_none() {
-        (rerun::RecordingStream::disabled(), String::new(), None)
+        let studies: Vec<String> =
+            scenarios.iter().map(|s| out.out.join(format!("{}_study.rrd", s.id)).display().to_string()).collect();
+        (rerun::RecordingStream::disabled(), format!("saved to {}", studies.join(", ")), None)
     } else {
         let (rec, destination, saved) = open_recording(out, recording_name)?;
         (rec, destination, Some(saved))
@@ -107,11 +109,7 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
             super::output::finish(saved)?;
             outln!("recording {destination}");
         }
-        None => {
-            for s in &scenarios {
-                outln!("recording saved to {}", out.out.join(format!("{}_study.rrd", s.id)).display());
-            }
-        }
+        None => outln!("recording {destination}"),
     }
     if !out.no_files {
         outln!("{} files in {}", outcome.written, out.out.display());
