@@ -188,7 +188,8 @@ fn the_cli_draws_the_family_with_a_colour_bar_and_records_the_study() {
     let strokes: std::collections::BTreeSet<&str> =
         doc.descendants().filter(|n| n.has_tag_name("polyline")).filter_map(|n| n.attribute("stroke")).collect();
     assert!(strokes.len() >= 7 + 3, "one colour per case and per mode: {strokes:?}");
-    assert!(svg.contains("peak frequency (Hz)") && svg.contains("m_e_kg"));
+    assert!(svg.contains("peak frequency (Hz)") && svg.contains("engine mass (kg)"));
+    assert!(svg.contains("engine mass 100 to 160 kg (7 values)"), "the title names the field with its unit");
     let png = std::fs::read(dir.join("study.png")).unwrap();
     assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000);
     assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);

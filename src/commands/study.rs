@@ -203,7 +203,7 @@ fn run_model(args: &StudyArgs, path: &Path) -> Result<u8, Failure> {
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", json.display()))?;
         outln!("  wrote {}", json.display());
     }
-    let title = format!("Study of {}: {}", path.display(), args.vary.join(" x "));
+    let title = model_title_of(path, &study);
     let fig = StudyFigure::new("study", &title, &result);
     let grid = mountfrf::analysis::study::grid_of(&study.vary);
     // Backbones come from the level function: one mount only.
@@ -266,22 +266,59 @@ fn write_figure_and_recording(
     Ok(())
 }
 
-/// `System B, inertia track n = 3, F = 200 N: m_e_kg 100 to 160 (7 values)`
+/// `powertrain_bounce_pitch.toml, X_max = 1 mm p-p at mount `front`: mass 150 to 210 kg (4
+/// values) x inertia 7 to 11 kg m² (2 values)`
+fn model_title_of(path: &Path, study: &ModelStudy) -> String {
+    let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let target = study.target.clone().or_else(|| {
+        mountfrf::app::model_file::load_model(path, None).ok().and_then(|m| m.mounts.first().map(|m| m.name.clone()))
+    });
+    let at = |lead: &str| target.as_ref().map_or(String::new(), |t| format!("{lead} mount `{t}`"));
+    let forcing = match study.forcing {
+        ModelForcing::Scale(s) => format!("forces x {s}{}", at(", X at")),
+        ModelForcing::ForceN(f) => format!("F = {f} N{}", at(", X at")),
+        ModelForcing::XMaxPpMm(x) => format!("X_max = {x} mm p-p{}", at(" at")),
+    };
+    format!("{name}, {forcing}: {}", varied_text(&study.vary))
+}
+
+/// `engine mass 100 to 160 kg (7 values) x ...`: each varied field by its label.
+fn varied_text(vary: &[Vary]) -> String {
+    let varied: Vec<String> = vary
+        .iter()
+        .map(|v| {
+            let short = |x: f64| if x.abs() >= 1e5 { format!("{x:e}") } else { format!("{x}") };
+            let (lo, hi) =
+                (short(v.values.first().copied().unwrap_or(0.0)), short(v.values.last().copied().unwrap_or(0.0)));
+            let label = mountfrf::figure::study::field_label(&v.name);
+            let (stem, unit) = match label.strip_suffix(')').and_then(|l| l.rsplit_once(" (")) {
+                Some((stem, unit)) => (stem.to_string(), format!(" {unit}")),
+                None => (label, String::new()),
+            };
+            match v.values.len() {
+                1 => format!("{stem} {lo}{unit}"),
+                2 => format!("{stem} {lo}, {hi}{unit}"),
+                n => format!("{stem} {lo} to {hi}{unit} ({n} values)"),
+            }
+        })
+        .collect();
+    varied.join(" x ")
+}
+
+/// `System B, inertia track n = 3, F = 200 N: engine mass 100 to 160 kg (7 values)`
 fn title_of(study: &Study) -> String {
     let b = &study.base;
     let forcing = match b.forcing {
         Forcing::ForceN(f) => format!("F = {f} N"),
         Forcing::XMaxPpMm(x) => format!("X_max = {x} mm p-p"),
     };
-    let varied: Vec<String> = study
-        .vary
-        .iter()
-        .map(|v| {
-            let (lo, hi) = (v.values.first().copied().unwrap_or(0.0), v.values.last().copied().unwrap_or(0.0));
-            format!("{} {lo} to {hi} ({} values)", v.name, v.values.len())
-        })
-        .collect();
-    format!("System {:?}, {} n = {}, {}: {}", b.system, b.table.mount.label(), b.order, forcing, varied.join(" x "))
+    let (system, mount) = (b.system, b.table.mount.label());
+    format!(
+        "System {system:?}, {mount} n = {}, {forcing}, force on {}: {}",
+        b.order,
+        b.force_on.label(),
+        varied_text(&study.vary)
+    )
 }
 
 /// What the study was asked, as `sweep`'s JSON writes `inputs`.

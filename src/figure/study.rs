@@ -21,6 +21,9 @@ pub struct StudyCurve {
     pub maxima: Vec<[f64; 2]>,
     /// `m_e_kg = 120, k_c_n_per_m = 20000`
     pub label: String,
+    /// The other varied fields of a grid (as [`MaximaSeries::others`]), empty for one field:
+    /// curves of one colour told apart by their dash pattern.
+    pub others: String,
     /// The case's backbones (`dG/dw = 0`), one `[freq_hz, x_pp_mm]` strip per mode, where
     /// [`StudyFigure::add_backbones`] computed them.
     pub backbones: Vec<Vec<[f64; 2]>>,
@@ -32,6 +35,8 @@ pub struct MaximaSeries {
     pub mode: Option<usize>,
     /// The other varied fields of a grid (`k_c_n_per_m = 20000`), empty for one field.
     pub others: String,
+    /// `others` as a reader reads it (`inertia = 11 kg m²`).
+    pub others_label: String,
     pub points: Vec<[f64; 3]>,
 }
 
@@ -41,6 +46,8 @@ pub struct StudyFigure {
     pub title: String,
     /// The colour and abscissa parameter: the first varied field.
     pub parameter: String,
+    /// The parameter as an axis title: [`field_label`] (`engine mass (kg)`).
+    pub parameter_label: String,
     pub value_range: [f64; 2],
     /// The values are log-spaced (colour bar and abscissa on a log scale).
     pub log: bool,
@@ -77,6 +84,13 @@ impl StudyFigure {
             let others: Vec<String> =
                 c.values.iter().filter(|(k, _)| **k != first.name).map(|(k, v)| format!("{k} = {v}")).collect();
             let others = others.join(", ");
+            let others_label: Vec<String> = c
+                .values
+                .iter()
+                .filter(|(k, _)| **k != first.name)
+                .map(|(k, v)| field_value_label(k, v.as_f64().unwrap_or(f64::NAN)))
+                .collect();
+            let others_label = others_label.join(", ");
             curves.push(StudyCurve {
                 index: c.index,
                 value,
@@ -84,13 +98,19 @@ impl StudyFigure {
                 pieces: super::monotone_pieces(&c.curve),
                 maxima: c.maxima.iter().map(|m| [m.freq_hz, m.x_pp_mm]).collect(),
                 label: label.join(", "),
+                others: others.clone(),
                 backbones: Vec::new(),
             });
             for m in &c.maxima {
                 let point = [value, m.freq_hz, m.x_pp_mm];
                 match maxima.iter_mut().find(|s| s.mode == m.mode && s.others == others) {
                     Some(s) => s.points.push(point),
-                    None => maxima.push(MaximaSeries { mode: m.mode, others: others.clone(), points: vec![point] }),
+                    None => maxima.push(MaximaSeries {
+                        mode: m.mode,
+                        others: others.clone(),
+                        others_label: others_label.clone(),
+                        points: vec![point],
+                    }),
                 }
             }
         }
@@ -99,6 +119,7 @@ impl StudyFigure {
             id: id.to_string(),
             title: title.to_string(),
             parameter: first.name.clone(),
+            parameter_label: field_label(&first.name),
             value_range: [lo, hi],
             log,
             freq_range_hz: if f_lo < f_hi { [f_lo, f_hi] } else { [0.0, 1.0] },
@@ -157,4 +178,67 @@ fn is_log_spaced(values: &[f64]) -> bool {
         (b - a).abs() / a.abs().max(1e-300)
     };
     spread(&ratios) < 1e-9 && spread(&steps) > 1e-6
+}
+
+/// A varied field as an axis title: the study's own fields by name (`m_e_kg` -> `engine mass
+/// (kg)`), a model file's path by its last key with the unit its suffix names
+/// (`body.engine.inertia_kg_m2` -> `inertia (kg m²)`); any other field as given (`k_u.a1`).
+pub fn field_label(name: &str) -> String {
+    let known = match name {
+        "m_e_kg" => "engine mass (kg)",
+        "m_c_kg" => "chassis mass (kg)",
+        "k_c_n_per_m" => "chassis stiffness (N/m)",
+        "c_c_n_s_per_m" => "chassis damping (N s/m)",
+        "x_max_pp_mm" => "X_max (mm p-p)",
+        "force_n" => "force (N)",
+        _ => "",
+    };
+    if !known.is_empty() {
+        return known.to_string();
+    }
+    match name_and_unit(name) {
+        Some((stem, unit)) => format!("{stem} ({unit})"),
+        None => name.to_string(),
+    }
+}
+
+/// `name = value unit` for a legend (`inertia = 11 kg m²`, `engine mass = 120 kg`).
+pub fn field_value_label(name: &str, value: f64) -> String {
+    let label = field_label(name);
+    match label.strip_suffix(')').and_then(|l| l.rsplit_once(" (")) {
+        Some((stem, "mm p-p")) => format!("{stem} = {value} mm p-p"),
+        Some((stem, unit)) => format!("{stem} = {value} {unit}"),
+        None => format!("{label} = {value}"),
+    }
+}
+
+/// The last key of a model-file path and the unit of its suffix (`mass_kg` -> `mass`, `kg`).
+fn name_and_unit(path: &str) -> Option<(String, &'static str)> {
+    const UNITS: [(&str, &str); 5] =
+        [("_n_s_per_m", "N s/m"), ("_n_per_m", "N/m"), ("_kg_m2", "kg m²"), ("_kg", "kg"), ("_m", "m")];
+    let last = path.rsplit('.').next().unwrap_or(path);
+    let last = last.split('[').next().unwrap_or(last);
+    UNITS.iter().find_map(|(suffix, unit)| {
+        let stem = last.strip_suffix(suffix).filter(|s| !s.is_empty())?;
+        Some((stem.replace('_', " "), *unit))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fields_read_with_their_units() {
+        assert_eq!(field_label("m_e_kg"), "engine mass (kg)");
+        assert_eq!(field_label("k_c_n_per_m"), "chassis stiffness (N/m)");
+        assert_eq!(field_label("body.engine.mass_kg"), "mass (kg)");
+        assert_eq!(field_label("body.engine.inertia_kg_m2"), "inertia (kg m²)");
+        assert_eq!(field_label("spring[0].k_n_per_m"), "k (N/m)");
+        assert_eq!(field_label("damper[1].c_n_s_per_m"), "c (N s/m)");
+        assert_eq!(field_label("mount.front.offset_m"), "offset (m)");
+        assert_eq!(field_label("k_u.a1"), "k_u.a1");
+        assert_eq!(field_value_label("body.engine.inertia_kg_m2", 11.0), "inertia = 11 kg m²");
+        assert_eq!(field_value_label("k_u.a1", -3.0), "k_u.a1 = -3");
+    }
 }

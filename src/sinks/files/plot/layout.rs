@@ -21,6 +21,8 @@ pub(super) const FOOTER_ROW: u32 = 22;
 const ROW_GAP: u32 = 16;
 const MAX_FOOTER_LINES: usize = 4;
 const MAX_CAPTION_LINES: usize = 2;
+/// Lines one warning may wrap onto (a narrow figure's long warning).
+const MAX_WARNING_LINES: usize = 3;
 pub(super) const CAPTION_ROW: u32 = 22;
 
 /// Where every part of a figure's image goes.
@@ -55,25 +57,31 @@ pub(super) fn caption_lines(fig: &Figure, width: f64) -> Vec<String> {
         }
     }
     let text = display_text(text.trim_end_matches(['.', ':', ' ']));
+    wrap(&text, SIZE_CAPTION, width, MAX_CAPTION_LINES)
+}
+
+/// `text` wrapped at words onto at most `max_lines` lines of `width` at font `size`, the last
+/// cut with an ellipsis when needed.
+fn wrap(text: &str, size: f64, width: f64, max_lines: usize) -> Vec<String> {
     let mut lines: Vec<String> = Vec::new();
     let mut cur = String::new();
     let words: Vec<&str> = text.split_whitespace().collect();
     for (i, w) in words.iter().enumerate() {
         let trial = if cur.is_empty() { w.to_string() } else { format!("{cur} {w}") };
-        if cur.is_empty() || text_width(&trial, SIZE_CAPTION) <= width {
+        if cur.is_empty() || text_width(&trial, size) <= width {
             cur = trial;
             continue;
         }
-        if lines.len() + 1 == MAX_CAPTION_LINES {
+        if lines.len() + 1 == max_lines {
             // The last line: the rest, cut with an ellipsis.
-            cur = fit_text(&format!("{cur} {}", words[i..].join(" ")), SIZE_CAPTION, width);
+            cur = fit_text(&format!("{cur} {}", words[i..].join(" ")), size, width);
             break;
         }
         lines.push(std::mem::take(&mut cur));
         cur = w.to_string();
     }
     if !cur.is_empty() {
-        lines.push(fit_text(&cur, SIZE_CAPTION, width));
+        lines.push(fit_text(&cur, size, width));
     }
     lines
 }
@@ -170,7 +178,7 @@ pub(super) fn layout(fig: &Figure) -> Layout {
         .warnings
         .iter()
         .take(MAX_FOOTER_LINES)
-        .map(|w| fit_text(&format!("warning: {w}"), SIZE_FOOTER, inner))
+        .flat_map(|w| wrap(&format!("warning: {w}"), SIZE_FOOTER, inner, MAX_WARNING_LINES))
         .collect();
     if fig.warnings.len() > MAX_FOOTER_LINES {
         footer.push(format!("… and {} more warnings (see the figure's .md)", fig.warnings.len() - MAX_FOOTER_LINES));
