@@ -157,7 +157,8 @@ fn powertrain_mounts_get_their_own_kelvin_voigt_constants() {
     // nonlinear panel b of the rear mount shows as its largest local maximum at X_max = 1 mm.
     close(num(front, "x_pp_mm"), 1.0, 1e-12, "front frozen at X_max");
     let b = panel(&out, "powertrain_bounce_pitch", "b");
-    let level = b["levels"].as_array().unwrap().iter().find(|l| l["label"] == "X_max = 1 mm p-p").unwrap().clone();
+    let level =
+        b["levels"].as_array().unwrap().iter().find(|l| l["label"] == "X_max = 1 mm p-p at front").unwrap().clone();
     let rear_max = level["maxima"].as_array().unwrap().iter().map(|m| num(m, "x_pp_mm")).fold(0.0, f64::max);
     close(num(rear, "x_pp_mm"), rear_max, 1e-9, "rear frozen at its largest X");
     assert!(num(rear, "x_pp_mm") < 0.9, "the rear mount moves less than the front");

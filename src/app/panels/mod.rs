@@ -179,7 +179,26 @@ pub(super) fn level_label(spec: &PanelSpec, level: f64, system: &System) -> Stri
     {
         format!("X_emax = {level} mm p-p")
     } else {
-        format!("X_max = {level} mm p-p")
+        format!("X_max = {level} mm p-p{}", at_target(system))
+    }
+}
+
+/// ` at front`: which mount's X an `X_max` is, where a system has several (a model file's).
+fn at_target(system: &System) -> String {
+    if system.mounts.len() > 1 {
+        format!(" at {}", system.mounts[system.target_mount()].name)
+    } else {
+        String::new()
+    }
+}
+
+/// The axis label of a response's amplitude: a mount's as `X front` (as the stepped-sine
+/// panel names it), the paper's and a coordinate's by [`response_label`].
+pub(super) fn amplitude_label(name: &str, system: &System) -> String {
+    if system.mounts.len() > 1 && system.mounts.iter().any(|m| m.name == name) {
+        format!("X {name}")
+    } else {
+        response_label(name)
     }
 }
 

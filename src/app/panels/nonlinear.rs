@@ -45,7 +45,7 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let selector = system.response(&response).expect("validated response").selector.clone();
     let label = format!("{}/{}", response_label(&response), force_letter(system));
     let y = if quantity == Quantity::Amplitude {
-        y_axis(quantity, response_label(&response))
+        y_axis(quantity, super::amplitude_label(&response, system))
     } else {
         y_axis(quantity, label)
     };

@@ -28,9 +28,10 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     out.markdown.push_str(
         "| level | F (N, 0-p) | sweep | jump at (Hz) | from X (mm p-p) | to X (mm p-p) |\n|---|---|---|---|---|---|\n",
     );
-    // A model file's rig records the target mount's X (the one X_max sets): name it.
+    // A model file's rig records the target mount's X (the one X_max sets): name it as the
+    // amplitude panels name a mount's X.
     let label = match model.spec.file {
-        Some(_) => format!("X {} (target mount)", model.system.mounts[model.system.target_mount()].name),
+        Some(_) => format!("X {}", model.system.mounts[model.system.target_mount()].name),
         None => "X (mount)".into(),
     };
     let y = Axis { label, unit: "mm p-p".into(), range: [0.0, 0.0], log: false };
