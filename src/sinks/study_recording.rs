@@ -1,8 +1,9 @@
 //! A study in a Rerun recording. The timeline `study_step` counts the cases: scrubbing it shows
 //! one case's curve, maxima and backbones over every case's curves drawn faint, marks the case on the plots
 //! of peak frequency and peak amplitude against the varied value, and shows its values in a text
-//! panel. The family is also a time series on the `frequency_hz` timeline (1 s stands for 1 Hz),
-//! coloured along the parameter as in the SVG/PNG.
+//! panel. Every case is drawn in full colour along the parameter (as in the SVG/PNG) on a 2D
+//! view that shows on any timeline; the family is also a time series on the `frequency_hz`
+//! timeline (1 s stands for 1 Hz), in a second tab, as that view is empty on `study_step`.
 
 use crate::analysis::study::{StudyCase, StudyResult};
 use crate::figure::study::StudyFigure;
@@ -106,7 +107,7 @@ pub fn record_study(rec: &RecordingStream, fig: &StudyFigure, result: &StudyResu
         ("study/peak_x", Canvas { x: values, y: range(2) }, 2, "peak X (mm p-p)"),
     ];
     for (base, canvas, k, title) in &peaks {
-        canvas.axes(rec, base, &fig.parameter, title)?;
+        canvas.axes(rec, base, &fig.parameter_label, title)?;
         for s in &fig.maxima {
             let pts: Vec<[f32; 2]> = s.points.iter().map(|p| canvas.to(p[0], p[*k])).collect();
             let name = format!(
@@ -171,13 +172,24 @@ pub fn record_study(rec: &RecordingStream, fig: &StudyFigure, result: &StudyResu
 
 /// Every case faint on the current-case canvas, and as a time series on the frequency timeline.
 fn log_family(rec: &RecordingStream, fig: &StudyFigure, canvas: &Canvas) -> R {
+    canvas.axes(rec, "study/every", "frequency (Hz)", "mount amplitude X (mm p-p)")?;
     for curve in &fig.curves {
         let colour = viewer_along(curve.t);
         let strips: Vec<Vec<[f32; 2]>> =
             curve.pieces.iter().map(|p| p.iter().map(|q| canvas.to(q[0], q[1])).collect()).collect();
         rec.log_static(
             format!("study/case/all/case_{:04}", curve.index),
-            &rerun::LineStrips2D::new(strips).with_colors([rgb(colour, 70)]).with_radii([Radius::new_ui_points(0.6)]),
+            &rerun::LineStrips2D::new(strips.clone())
+                .with_colors([rgb(colour, 70)])
+                .with_radii([Radius::new_ui_points(0.6)]),
+        )?;
+        rec.log_static(
+            format!("study/every/case_{:04}", curve.index),
+            &rerun::LineStrips2D::new(strips)
+                .with_colors([rgb(colour, 255)])
+                .with_radii([Radius::new_ui_points(1.2)])
+                .with_labels([curve.label.clone()])
+                .with_show_labels(false),
         )?;
         for (k, piece) in curve.pieces.iter().enumerate() {
             let path = format!("study/family/case_{:04}/piece{k}", curve.index);
@@ -260,17 +272,24 @@ fn send_layout(rec: &RecordingStream, fig: &StudyFigure, curves: &Canvas) -> R {
     case.bounds_2d = canvas_bounds;
     let mut freq = view(
         "2D",
-        format!("Study: peak frequency vs {}", fig.parameter),
+        format!("Study: peak frequency vs {}", fig.parameter_label),
         "study/peak_freq",
         vec!["study/peak_freq/**".into()],
     );
     freq.bounds_2d = canvas_bounds;
     let mut x =
-        view("2D", format!("Study: peak X vs {}", fig.parameter), "study/peak_x", vec!["study/peak_x/**".into()]);
+        view("2D", format!("Study: peak X vs {}", fig.parameter_label), "study/peak_x", vec!["study/peak_x/**".into()]);
     x.bounds_2d = canvas_bounds;
+    let mut every = view(
+        "2D",
+        format!("Study: every case, coloured by {}", fig.parameter_label),
+        "study/every",
+        vec!["study/every/**".into()],
+    );
+    every.bounds_2d = canvas_bounds;
     let mut family = view(
         "TimeSeries",
-        "Study: every case, X (mm p-p) vs frequency (on the frequency_hz timeline: select it)".into(),
+        "Study: every case, X (mm p-p) vs frequency (select the frequency_hz timeline)".into(),
         "study/family",
         vec!["study/family/**".into()],
     );
@@ -278,9 +297,11 @@ fn send_layout(rec: &RecordingStream, fig: &StudyFigure, curves: &Canvas) -> R {
     family.y_range = Some(curves.y);
     let values = view("TextDocument", "Study: case values".into(), "study/values", vec!["study/values".into()]);
     let grid = Node::Grid(
-        format!("Study of {}", fig.parameter),
-        vec![Node::View(case), Node::View(freq), Node::View(family), Node::View(x), Node::View(values)],
+        format!("Study of {}", fig.parameter_label),
+        vec![Node::View(case), Node::View(freq), Node::View(every), Node::View(x), Node::View(values)],
         2,
     );
-    blueprint::send(rec, &Node::Tabs("mountfrf study".into(), vec![grid]), STUDY_TIMELINE, None)
+    // The time series in a tab of its own: on `study_step`, where the recording opens, it is empty.
+    let series = Node::Grid("Study: every case on frequency_hz".into(), vec![Node::View(family)], 1);
+    blueprint::send(rec, &Node::Tabs("mountfrf study".into(), vec![grid, series]), STUDY_TIMELINE, None)
 }
