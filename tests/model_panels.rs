@@ -362,3 +362,31 @@ fn a_study_beyond_the_default_grid_checks_every_case() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `[band] log_axis = true`: every panel's frequency axis is logarithmic; without it (the
+/// shipped scenarios) linear.
+#[test]
+fn band_log_axis_makes_the_frequency_axes_logarithmic() {
+    let out = temp("log_axis");
+    let model = root().join("data/models/quarter_car_tyre.toml");
+    let scenario = |id: &str, band_line: &str| {
+        format!(
+            "id = \"{id}\"\ntitle = \"Log axis\"\n[model]\nfile = {:?}\n[band]\nfrom_hz = 0.5\nto_hz = 50.0\n{band_line}\n\
+             [[panel]]\nid = \"a\"\ntitle = \"wheel, frozen mount\"\nkind = \"linear-frf\"\nresponse = \"wheel\"\nfrozen_x_pp_mm = [0.5]\n",
+            model.display().to_string()
+        )
+    };
+    let (with, without) = (out.join("with.toml"), out.join("without.toml"));
+    std::fs::write(&with, scenario("log_freq", "log_axis = true")).unwrap();
+    std::fs::write(&without, scenario("linear_freq", "")).unwrap();
+    let o = run(&[with, without], &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let x_log = |id: &str| {
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(out.join(format!("{id}.json"))).unwrap()).unwrap();
+        v["panels"][0]["x"]["log"].as_bool().unwrap()
+    };
+    assert!(x_log("log_freq"));
+    assert!(!x_log("linear_freq"));
+    assert!(out.join("log_freq.png").exists());
+    std::fs::remove_dir_all(&out).ok();
+}

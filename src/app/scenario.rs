@@ -84,6 +84,10 @@ pub struct Band {
     /// Frequencies of linear curves over the band.
     #[serde(default = "default_points")]
     pub points: usize,
+    /// Frequency axes of the scenario's panels on a log scale (a band over more than a decade);
+    /// default false, the paper's look. Written only when true.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub log_axis: bool,
 }
 
 fn default_from() -> f64 {
@@ -98,7 +102,7 @@ fn default_points() -> usize {
 
 impl Default for Band {
     fn default() -> Self {
-        Band { from_hz: default_from(), to_hz: default_to(), points: default_points() }
+        Band { from_hz: default_from(), to_hz: default_to(), points: default_points(), log_axis: false }
     }
 }
 

@@ -274,7 +274,7 @@ pub(super) fn freq_axis(scenario: &Scenario) -> Axis {
         label: "Frequency".into(),
         unit: "Hz".into(),
         range: [scenario.band.from_hz, scenario.band.to_hz],
-        log: false,
+        log: scenario.band.log_axis,
     }
 }
 

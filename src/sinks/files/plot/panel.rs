@@ -28,8 +28,9 @@ pub(super) fn frame_panel<DB: DrawingBackend>(
     let xc = AxisCoord::new(&x_axis, x_whole);
     let yc = AxisCoord::new(&y_axis, y_whole);
     let corners = ([xc.lo, yc.lo], [xc.hi, yc.hi]);
-    let x_log = panel.x.log;
-    let y_log = panel.y.log;
+    // A log frequency axis reads as plain hertz (0.5, 1, 2, 5, 10), not powers of ten.
+    let x_log = panel.x.log && panel.x.unit != "Hz";
+    let y_log = panel.y.log && panel.y.unit != "Hz";
     let mut chart = ChartBuilder::on(area)
         .margin_top(6)
         .margin_right(22)
