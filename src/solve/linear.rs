@@ -34,76 +34,9 @@ impl<'a> Frozen<'a> {
         Frozen { system, a }
     }
 
-    /// Complex force weights `forcing - i forcing_sin` (`Re(R e^{iwt})` is the force).
-    fn rhs(&self, i: usize) -> Complex<f64> {
-        let s = self.system.forcing_sin.get(i).copied().unwrap_or(0.0);
-        Complex::new(self.system.forcing[i], if s == 0.0 { 0.0 } else { -s })
-    }
-
     /// Complex response of every variable to the unit force at `w` (written into `z`).
     fn solve_into(&self, w: f64, z: &mut [Complex<f64>]) -> bool {
-        let n = self.system.dim();
-        let s = Complex::new(0.0, w);
-        if n > STACK_DIM {
-            let mut m = DMatrix::<Complex<f64>>::zeros(n, n);
-            let mut sk = Complex::new(1.0, 0.0);
-            for ak in &self.a {
-                for ij in 0..n * n {
-                    m[(ij / n, ij % n)] += sk * ak[ij];
-                }
-                sk *= s;
-            }
-            let rhs = DVector::from_iterator(n, (0..n).map(|i| self.rhs(i)));
-            return match m.lu().solve(&rhs) {
-                Some(v) => {
-                    z.copy_from_slice(v.as_slice());
-                    true
-                }
-                None => false,
-            };
-        }
-        // Small systems: Gaussian elimination with partial pivoting on the stack.
-        let mut m = [[Complex::new(0.0, 0.0); STACK_DIM + 1]; STACK_DIM];
-        let mut sk = Complex::new(1.0, 0.0);
-        for ak in &self.a {
-            for i in 0..n {
-                for j in 0..n {
-                    let v = ak[i * n + j];
-                    if v != 0.0 {
-                        m[i][j] += sk * v;
-                    }
-                }
-            }
-            sk *= s;
-        }
-        for i in 0..n {
-            m[i][n] = self.rhs(i);
-        }
-        for c in 0..n {
-            let p = (c..n).max_by(|&x, &y| m[x][c].norm_sqr().total_cmp(&m[y][c].norm_sqr())).unwrap();
-            if m[p][c].norm_sqr() == 0.0 {
-                return false;
-            }
-            m.swap(c, p);
-            let inv = m[c][c].inv();
-            for r in c + 1..n {
-                let f = m[r][c] * inv;
-                if f != Complex::new(0.0, 0.0) {
-                    for k in c..=n {
-                        let v = m[c][k];
-                        m[r][k] -= f * v;
-                    }
-                }
-            }
-        }
-        for r in (0..n).rev() {
-            let mut acc = m[r][n];
-            for k in r + 1..n {
-                acc -= m[r][k] * z[k];
-            }
-            z[r] = acc / m[r][r];
-        }
-        z.iter().all(|v| v.re.is_finite() && v.im.is_finite())
+        solve_values(self.system, &self.a, w, z)
     }
 
     /// `selector . Z` at `w`, m/N.
@@ -133,6 +66,82 @@ impl<'a> Frozen<'a> {
             _ => f64::INFINITY,
         }
     }
+}
+
+/// Complex force weights `forcing - i forcing_sin` (`Re(R e^{iwt})` is the force).
+fn rhs(system: &System, i: usize) -> Complex<f64> {
+    let s = system.forcing_sin.get(i).copied().unwrap_or(0.0);
+    Complex::new(system.forcing[i], if s == 0.0 { 0.0 } else { -s })
+}
+
+/// Complex response of every variable to the unit force at `w` (written into `z`), with the
+/// coefficients' values `a[k][i * n + j]` given (a caller that varies only some rows between
+/// solves fills them itself); `false` where the matrix is singular.
+pub fn solve_values<A: AsRef<[f64]>>(system: &System, a: &[A], w: f64, z: &mut [Complex<f64>]) -> bool {
+    let n = system.dim();
+    let s = Complex::new(0.0, w);
+    if n > STACK_DIM {
+        let mut m = DMatrix::<Complex<f64>>::zeros(n, n);
+        let mut sk = Complex::new(1.0, 0.0);
+        for ak in a {
+            let ak = ak.as_ref();
+            for ij in 0..n * n {
+                m[(ij / n, ij % n)] += sk * ak[ij];
+            }
+            sk *= s;
+        }
+        let b = DVector::from_iterator(n, (0..n).map(|i| rhs(system, i)));
+        return match m.lu().solve(&b) {
+            Some(v) => {
+                z.copy_from_slice(v.as_slice());
+                true
+            }
+            None => false,
+        };
+    }
+    // Small systems: Gaussian elimination with partial pivoting on the stack.
+    let mut m = [[Complex::new(0.0, 0.0); STACK_DIM + 1]; STACK_DIM];
+    let mut sk = Complex::new(1.0, 0.0);
+    for ak in a {
+        let ak = ak.as_ref();
+        for i in 0..n {
+            for j in 0..n {
+                let v = ak[i * n + j];
+                if v != 0.0 {
+                    m[i][j] += sk * v;
+                }
+            }
+        }
+        sk *= s;
+    }
+    for i in 0..n {
+        m[i][n] = rhs(system, i);
+    }
+    for c in 0..n {
+        let p = (c..n).max_by(|&x, &y| m[x][c].norm_sqr().total_cmp(&m[y][c].norm_sqr())).unwrap();
+        if m[p][c].norm_sqr() == 0.0 {
+            return false;
+        }
+        m.swap(c, p);
+        let inv = m[c][c].inv();
+        for r in c + 1..n {
+            let f = m[r][c] * inv;
+            if f != Complex::new(0.0, 0.0) {
+                for k in c..=n {
+                    let v = m[c][k];
+                    m[r][k] -= f * v;
+                }
+            }
+        }
+    }
+    for r in (0..n).rev() {
+        let mut acc = m[r][n];
+        for k in r + 1..n {
+            acc -= m[r][k] * z[k];
+        }
+        z[r] = acc / m[r][r];
+    }
+    z.iter().all(|v| v.re.is_finite() && v.im.is_finite())
 }
 
 /// Complex response `Z` of every variable to a unit force `1 cos wt`, with the parameters frozen

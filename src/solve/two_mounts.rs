@@ -9,7 +9,9 @@
 
 use crate::model::system::System;
 use crate::solve::levelset::root_with_ends;
-use crate::solve::linear::Frozen;
+use crate::solve::linear::solve_values;
+use nalgebra::Complex;
+use std::cell::RefCell;
 use std::sync::Mutex;
 
 /// The other mount's amplitudes scanned per node, log-spaced.
@@ -21,6 +23,9 @@ pub struct TwoMountLevel {
     target: usize,
     other: usize,
     scan_pp_m: Vec<f64>,
+    /// The coefficients' values with the other mount's rows at each scanned amplitude (the
+    /// target's rows are filled per node): they do not depend on the frequency or on `X_t`.
+    scan_values: Vec<Vec<Vec<f64>>>,
     /// The lowest node (frequency, then X) with several consistent amplitudes of the other mount.
     several: Mutex<Option<(f64, f64)>>,
 }
@@ -43,8 +48,56 @@ impl TwoMountLevel {
         // A little beyond the other mount's limit: where both mounts reach theirs together
         // (identical mounts), the consistent amplitude sits at the scan's end.
         let (lo, hi) = (1e-7_f64, limit * 1.001);
-        let scan_pp_m = (0..SCAN_POINTS).map(|k| lo * (hi / lo).powf(k as f64 / (SCAN_POINTS - 1) as f64)).collect();
-        Some(TwoMountLevel { system: system.clone(), target, other, scan_pp_m, several: Mutex::new(None) })
+        let scan_pp_m: Vec<f64> =
+            (0..SCAN_POINTS).map(|k| lo * (hi / lo).powf(k as f64 / (SCAN_POINTS - 1) as f64)).collect();
+        let mut level = TwoMountLevel {
+            system: system.clone(),
+            target,
+            other,
+            scan_pp_m: scan_pp_m.clone(),
+            scan_values: Vec::new(),
+            several: Mutex::new(None),
+        };
+        level.scan_values = scan_pp_m
+            .iter()
+            .map(|&x_o| {
+                let mut a = level.zero_values();
+                level.fill_rows(&mut a, other, x_o);
+                a
+            })
+            .collect();
+        Some(level)
+    }
+
+    fn zero_values(&self) -> Vec<Vec<f64>> {
+        let n = self.system.dim();
+        vec![vec![0.0; n * n]; self.system.coeffs.len()]
+    }
+
+    /// The entries of `mount`'s rows in `a` evaluated at its amplitude `x_pp_m` (as
+    /// [`crate::solve::linear::Frozen::at_amplitudes`] does).
+    fn fill_rows(&self, a: &mut [Vec<f64>], mount: usize, x_pp_m: f64) {
+        let n = self.system.dim();
+        let is_target = mount == self.target;
+        for (ak, pk) in a.iter_mut().zip(&self.system.coeffs) {
+            for ij in 0..n * n {
+                if (self.system.row_mount[ij / n] == self.target) == is_target {
+                    ak[ij] = pk[ij].eval(x_pp_m);
+                }
+            }
+        }
+    }
+
+    /// Values with the target's rows at `x_t` and the other's at scanned amplitude `k`.
+    fn fill_scan(&self, a: &mut [Vec<f64>], k: usize) {
+        let n = self.system.dim();
+        for (ak, sk) in a.iter_mut().zip(&self.scan_values[k]) {
+            for ij in 0..n * n {
+                if self.system.row_mount[ij / n] != self.target {
+                    ak[ij] = sk[ij];
+                }
+            }
+        }
     }
 
     fn amplitudes(&self, x_t: f64, x_o: f64) -> Vec<f64> {
@@ -56,9 +109,29 @@ impl TwoMountLevel {
 
     /// `ln(X_o |H_t| / (X_t |H_o|))` at `(w, X_t, X_o)` (zero where consistent), and `|H_t|`.
     fn ratio(&self, w: f64, x_t: f64, x_o: f64) -> Option<(f64, f64)> {
-        let frozen = Frozen::at_amplitudes(&self.system, &self.amplitudes(x_t, x_o));
-        let h_t = frozen.receptance(&self.system.mounts[self.target].selector, w)?.norm();
-        let h_o = frozen.receptance(&self.system.mounts[self.other].selector, w)?.norm();
+        let mut a = self.zero_values();
+        self.fill_rows(&mut a, self.target, x_t);
+        self.fill_rows(&mut a, self.other, x_o);
+        self.ratio_of(&a, w, x_t, x_o)
+    }
+
+    /// [`Self::ratio`] with the coefficients' values `a` at `(X_t, X_o)` given; one solve
+    /// serves both receptances.
+    fn ratio_of(&self, a: &[Vec<f64>], w: f64, x_t: f64, x_o: f64) -> Option<(f64, f64)> {
+        let n = self.system.dim();
+        let (mut stack, mut heap) = ([Complex::new(0.0, 0.0); 16], Vec::new());
+        let z: &mut [Complex<f64>] = if n <= 16 {
+            &mut stack[..n]
+        } else {
+            heap.resize(n, Complex::new(0.0, 0.0));
+            &mut heap
+        };
+        if !solve_values(&self.system, a, w, z) {
+            return None;
+        }
+        let dot = |sel: &[f64]| -> Complex<f64> { sel.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum() };
+        let h_t = dot(&self.system.mounts[self.target].selector).norm();
+        let h_o = dot(&self.system.mounts[self.other].selector).norm();
         let r = (x_o * h_t / (x_t * h_o)).ln();
         r.is_finite().then_some((r, h_t))
     }
@@ -66,7 +139,15 @@ impl TwoMountLevel {
     /// The other mount's amplitude consistent with `X_t` at `w`, where there is exactly one in
     /// the scanned range (several: noted, and the nearest to `X_t` in `ln X` returned).
     pub fn other_amplitude(&self, w: f64, x_t: f64) -> Option<f64> {
-        let values: Vec<Option<f64>> = self.scan_pp_m.iter().map(|&x| self.ratio(w, x_t, x).map(|r| r.0)).collect();
+        let cell = RefCell::new(self.zero_values());
+        self.fill_rows(&mut cell.borrow_mut(), self.target, x_t);
+        let values: Vec<Option<f64>> = (0..self.scan_pp_m.len())
+            .map(|k| {
+                let mut a = cell.borrow_mut();
+                self.fill_scan(&mut a, k);
+                self.ratio_of(&a, w, x_t, self.scan_pp_m[k]).map(|r| r.0)
+            })
+            .collect();
         let mut roots = Vec::new();
         for k in 1..self.scan_pp_m.len() {
             let (Some(a), Some(b)) = (values[k - 1], values[k]) else { continue };
@@ -74,7 +155,11 @@ impl TwoMountLevel {
                 roots.push(self.scan_pp_m[k - 1]);
             } else if a.signum() != b.signum() && b != 0.0 {
                 let (la, lb) = (self.scan_pp_m[k - 1].ln(), self.scan_pp_m[k].ln());
-                let g = |l: f64| self.ratio(w, x_t, l.exp()).map_or(f64::NAN, |r| r.0);
+                let g = |l: f64| {
+                    let (mut a, x_o) = (cell.borrow_mut(), l.exp());
+                    self.fill_rows(&mut a, self.other, x_o);
+                    self.ratio_of(&a, w, x_t, x_o).map_or(f64::NAN, |r| r.0)
+                };
                 roots.push(root_with_ends(&g, la, lb, a, b).exp());
             }
         }
