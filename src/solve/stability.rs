@@ -156,12 +156,21 @@ pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Com
             }
         }
     }
+    // A zero column of `C_1` is a zero column of `(C_0 + sigma C_1)^{-1} C_1`: with the states
+    // ordered so, that matrix is block lower triangular with a zero block, whose `mu = 0` (the
+    // infinite `lambda` of a variable without derivatives, such as a Kelvin-Voigt mount's force)
+    // need no Schur form. Only the block of the other states is decomposed.
+    let keep: Vec<usize> = (0..size).filter(|&c| c1.column(c).iter().any(|v| *v != 0.0)).collect();
+    if keep.is_empty() {
+        return Some(Vec::new());
+    }
+    let c1_kept = c1.select_columns(&keep);
     for sigma in [w, 2.7183 * w, 0.3679 * w] {
-        let Some(shifted) = (&c0 + &c1 * sigma).lu().solve(&c1) else { continue };
+        let Some(shifted) = (&c0 + &c1 * sigma).lu().solve(&c1_kept) else { continue };
         if shifted.iter().any(|v| !v.is_finite()) {
             continue;
         }
-        let mus = shifted.complex_eigenvalues();
+        let mus = shifted.select_rows(&keep).complex_eigenvalues();
         let tiny = INFINITE_EIGENVALUE * mus.iter().map(|mu| mu.norm()).fold(0.0, f64::max);
         return Some(mus.iter().filter(|mu| mu.norm() > tiny).map(|mu| Complex::new(sigma, 0.0) - mu.inv()).collect());
     }
