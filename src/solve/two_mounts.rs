@@ -26,6 +26,8 @@ pub struct TwoMountLevel {
     /// The coefficients' values with the other mount's rows at each scanned amplitude (the
     /// target's rows are filled per node): they do not depend on the frequency or on `X_t`.
     scan_values: Vec<Vec<Vec<f64>>>,
+    /// The entries `i * n + j` of the other mount's rows.
+    other_entries: Vec<usize>,
     /// The lowest node (frequency, then X) with several consistent amplitudes of the other mount.
     several: Mutex<Option<(f64, f64)>>,
 }
@@ -50,12 +52,14 @@ impl TwoMountLevel {
         let (lo, hi) = (1e-7_f64, limit * 1.001);
         let scan_pp_m: Vec<f64> =
             (0..SCAN_POINTS).map(|k| lo * (hi / lo).powf(k as f64 / (SCAN_POINTS - 1) as f64)).collect();
+        let n = system.dim();
         let mut level = TwoMountLevel {
             system: system.clone(),
             target,
             other,
             scan_pp_m: scan_pp_m.clone(),
             scan_values: Vec::new(),
+            other_entries: (0..n * n).filter(|&ij| system.row_mount[ij / n] != target).collect(),
             several: Mutex::new(None),
         };
         level.scan_values = scan_pp_m
@@ -90,12 +94,9 @@ impl TwoMountLevel {
 
     /// Values with the target's rows at `x_t` and the other's at scanned amplitude `k`.
     fn fill_scan(&self, a: &mut [Vec<f64>], k: usize) {
-        let n = self.system.dim();
         for (ak, sk) in a.iter_mut().zip(&self.scan_values[k]) {
-            for ij in 0..n * n {
-                if self.system.row_mount[ij / n] != self.target {
-                    ak[ij] = sk[ij];
-                }
+            for &ij in &self.other_entries {
+                ak[ij] = sk[ij];
             }
         }
     }
