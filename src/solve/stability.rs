@@ -123,7 +123,7 @@ pub fn slow_flow_matrix(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> DMat
 /// `sigma ~ w`: `mu = 1 / (sigma - lambda)` are the eigenvalues of `(C_0 + sigma C_1)^{-1} C_1`,
 /// `mu = 0` the infinite ones. `None` if no shift makes `C_0 + sigma C_1` invertible.
 pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Complex<f64>>> {
-    let coeffs = equilibrated(coeffs, w);
+    let coeffs = eliminate_constant_columns(equilibrated(coeffs, w));
     let m = coeffs[0].nrows();
     let degree = |c: usize| coeffs.iter().rposition(|p| p.column(c).iter().any(|v| *v != 0.0)).unwrap_or(0);
     let degrees: Vec<usize> = (0..m).map(degree).collect();
@@ -175,6 +175,52 @@ pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Com
         return Some(mus.iter().filter(|mu| mu.norm() > tiny).map(|mu| Complex::new(sigma, 0.0) - mu.inv()).collect());
     }
     None
+}
+
+/// `P(lambda)` with its constant columns `Z` (a variable without derivatives, such as a
+/// Kelvin-Voigt mount's force) eliminated: with rows `R` where `P_0[R, Z]` is invertible (the
+/// pivot rows of an elimination of those columns) and the others `S`,
+/// `Q_j = P_j[S, K] - P_0[S, Z] P_0[R, Z]^{-1} P_j[R, K]`; `det P = +-det P_0[R, Z] det Q`, so
+/// the finite eigenvalues are the same and the pencil smaller. Unchanged where there is no such
+/// column or its block is singular.
+fn eliminate_constant_columns(coeffs: Vec<DMatrix<f64>>) -> Vec<DMatrix<f64>> {
+    let m = coeffs[0].nrows();
+    let constant = |c: usize| coeffs[1..].iter().all(|p| p.column(c).iter().all(|v| *v == 0.0));
+    let (z, k): (Vec<usize>, Vec<usize>) = (0..m).partition(|&c| constant(c));
+    let nz = z.len();
+    if nz == 0 || nz == m {
+        return coeffs;
+    }
+    // Pivot rows of P_0[:, Z] by Gaussian elimination with partial pivoting.
+    let mut a = coeffs[0].select_columns(&z);
+    let mut rows: Vec<usize> = (0..m).collect();
+    for j in 0..nz {
+        let p = (j..m).max_by(|&x, &y| a[(x, j)].abs().total_cmp(&a[(y, j)].abs())).expect("rows left");
+        if a[(p, j)] == 0.0 {
+            return coeffs;
+        }
+        a.swap_rows(j, p);
+        rows.swap(j, p);
+        for r in j + 1..m {
+            let f = a[(r, j)] / a[(j, j)];
+            for c in j..nz {
+                a[(r, c)] -= f * a[(j, c)];
+            }
+        }
+    }
+    let (r_rows, s_rows) = rows.split_at(nz);
+    let p_rz = coeffs[0].select_rows(r_rows).select_columns(&z);
+    let p_sz = coeffs[0].select_rows(s_rows).select_columns(&z);
+    // X^T = P_0[R, Z]^{-T} P_0[S, Z]^T.
+    let Some(xt) = p_rz.transpose().lu().solve(&p_sz.transpose()) else { return coeffs };
+    if xt.iter().any(|v| !v.is_finite()) {
+        return coeffs;
+    }
+    let x = xt.transpose();
+    coeffs
+        .iter()
+        .map(|p| p.select_rows(s_rows).select_columns(&k) - &x * p.select_rows(r_rows).select_columns(&k))
+        .collect()
 }
 
 /// `R P_j C` with diagonal `R, C` that bring every row and column of `sum_j |P_j| w^j` to a
