@@ -31,9 +31,6 @@ pub fn render_png_bytes(fig: &Figure, path_for_errors: &Path) -> Result<Vec<u8>,
         let mut enc = png::Encoder::new(&mut out, w, h);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
-        // fdeflate's fast mode: the same pixels, a few times less CPU than the default level
-        // (the encoding was a seventh of `paper`'s time), somewhat larger files.
-        enc.set_compression(png::Compression::Fast);
         let mut writer = enc.write_header().map_err(enc_err)?;
         writer.write_image_data(&rgba).map_err(enc_err)?;
         writer.finish().map_err(enc_err)?;
@@ -60,9 +57,6 @@ pub fn svg_to_png_bytes(svg: &str, (w, h): (u32, u32), path_for_errors: &Path) -
         let mut enc = png::Encoder::new(&mut out, w, h);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
-        // fdeflate's fast mode: the same pixels, a few times less CPU than the default level
-        // (the encoding was a seventh of `paper`'s time), somewhat larger files.
-        enc.set_compression(png::Compression::Fast);
         let mut writer = enc.write_header().map_err(|e| err(e.to_string()))?;
         writer.write_image_data(pixmap.data()).map_err(|e| err(e.to_string()))?;
         writer.finish().map_err(|e| err(e.to_string()))?;
