@@ -197,16 +197,13 @@ pub fn write_outputs(
     if args.save.is_none() && args.connect.is_none() && !args.spawn {
         return Ok(());
     }
-    let out = super::output::OutputArgs {
-        out: args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
-        save: args.save.clone(),
-        connect: args.connect.clone(),
-        spawn: args.spawn,
-        no_files: true,
-        quiet: true,
-        report_memory: false,
-        open_tab: None,
-    };
+    let out = super::output::OutputArgs::recording_only(
+        args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
+        args.save.clone(),
+        args.connect.clone(),
+        args.spawn,
+        true,
+    );
     let (rec, destination, saved) = super::output::open_recording(&out, "rig")?;
     mountfrf::sinks::rig_recording::record_rig(&rec, &title, comparison, calibration)
         .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;

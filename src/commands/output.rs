@@ -36,6 +36,20 @@ pub struct OutputArgs {
     pub open_tab: Option<String>,
 }
 
+impl OutputArgs {
+    /// A recording only, no figure files: saved to `save`, or streamed by `connect`/`spawn` (and
+    /// saved as `out/<name>.rrd`).
+    pub fn recording_only(
+        out: PathBuf,
+        save: Option<PathBuf>,
+        connect: Option<String>,
+        spawn: bool,
+        quiet: bool,
+    ) -> Self {
+        OutputArgs { out, save, connect, spawn, no_files: true, quiet, report_memory: false, open_tab: None }
+    }
+}
+
 /// `host:port` of a gRPC URL such as `rerun+http://127.0.0.1:9876/proxy`.
 fn host_port(url: &str) -> Option<String> {
     let rest = url.split("://").nth(1)?;

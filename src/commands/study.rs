@@ -247,16 +247,13 @@ fn write_figure_and_recording(
     if args.save.is_none() && args.connect.is_none() && !args.spawn {
         return Ok(());
     }
-    let out = super::output::OutputArgs {
-        out: args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
-        save: args.save.clone(),
-        connect: args.connect.clone(),
-        spawn: args.spawn,
-        no_files: true,
-        quiet: args.quiet,
-        report_memory: false,
-        open_tab: None,
-    };
+    let out = super::output::OutputArgs::recording_only(
+        args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
+        args.save.clone(),
+        args.connect.clone(),
+        args.spawn,
+        args.quiet,
+    );
     let (rec, destination, saved) = super::output::open_recording(&out, "study")?;
     let mut fig = fig;
     backbones(&mut fig);

@@ -333,16 +333,13 @@ fn write_model_outputs(
     let Some(geometry) = &model.geometry else { return Ok(()) };
     let fig = mountfrf::figure::space::SpaceFigure::new(&title, geometry, &model.system, &case.sweep, table);
     let curves = axis_curves(&case.report);
-    let out = super::output::OutputArgs {
-        out: args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
-        save: args.save.clone(),
-        connect: args.connect.clone(),
-        spawn: args.spawn,
-        no_files: true,
-        quiet: true,
-        report_memory: false,
-        open_tab: None,
-    };
+    let out = super::output::OutputArgs::recording_only(
+        args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
+        args.save.clone(),
+        args.connect.clone(),
+        args.spawn,
+        true,
+    );
     let name = path.file_stem().map_or("model".into(), |s| s.to_string_lossy().to_string());
     let (rec, destination, saved) = super::output::open_recording(&out, &name)?;
     mountfrf::sinks::space_recording::record_space(&rec, &fig, &curves)
