@@ -487,16 +487,7 @@ impl ModelFile {
                 kind: if name.ends_with(".pitch") { VariableKind::Rotation } else { VariableKind::Displacement },
             })
             .collect();
-        let mut responses: Vec<Response> = layout
-            .names
-            .iter()
-            .enumerate()
-            .map(|(i, name)| {
-                let mut selector = vec![0.0; n];
-                selector[i] = 1.0;
-                Response { name: name.clone(), label: name.clone(), selector }
-            })
-            .collect();
+        let mut responses = coordinate_responses(&layout.names, n);
         let mut constraints = Vec::new();
         let mut row_mount = vec![0; n];
         let mut amplitudes = Vec::new();
@@ -689,6 +680,19 @@ pub(crate) fn check_forces_act(
         ));
     }
     Ok(())
+}
+
+/// Each coordinate `names[i]` as a response of its own (selector `e_i` over `n` variables).
+pub(crate) fn coordinate_responses(names: &[String], n: usize) -> Vec<Response> {
+    names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let mut selector = vec![0.0; n];
+            selector[i] = 1.0;
+            Response { name: name.clone(), label: name.clone(), selector }
+        })
+        .collect()
 }
 
 pub(crate) fn add_to(p: &mut Poly, value: f64) {

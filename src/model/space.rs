@@ -19,8 +19,8 @@
 //! `pitch` is `-ry` of its 3-D twin when its points lie along x.
 
 use crate::model::file::{
-    add_mount_row, add_to, check_forces_act, check_held, check_mount_name, check_nonnegative, mount_transfer,
-    two_endpoints, Endpoint, FileMount, Inertia, Model, ModelFile, ModelFileError, TableResolver,
+    add_mount_row, add_to, check_forces_act, check_held, check_mount_name, check_nonnegative, coordinate_responses,
+    mount_transfer, two_endpoints, Endpoint, FileMount, Inertia, Model, ModelFile, ModelFileError, TableResolver,
 };
 use crate::model::geometry::{Geometry, SpaceBody, SpaceMount};
 use crate::model::mount::{Constraint, Transfer};
@@ -457,17 +457,7 @@ fn coordinates(layout: &Layout, n: usize) -> (Vec<Variable>, Vec<Response>) {
             kind: if j % 6 >= 3 { VariableKind::Rotation } else { VariableKind::Displacement },
         })
         .collect();
-    let responses: Vec<Response> = layout
-        .names
-        .iter()
-        .enumerate()
-        .map(|(j, name)| {
-            let mut selector = vec![0.0; n];
-            selector[j] = 1.0;
-            Response { name: name.clone(), label: name.clone(), selector }
-        })
-        .collect();
-    (variables, responses)
+    (variables, coordinate_responses(&layout.names, n))
 }
 
 fn assemble(
