@@ -10,6 +10,9 @@ use crate::solve::linear::{level_function, receptance};
 use serde::Serialize;
 use std::collections::HashMap;
 
+mod blocks;
+use blocks::Blocks;
+
 pub const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
 /// `G` sampled on a frequency x amplitude grid.
@@ -18,8 +21,16 @@ pub struct LevelGrid {
     pub freqs_hz: Vec<f64>,
     /// m p-p, log-spaced.
     pub xs_pp_m: Vec<f64>,
-    /// `g[i * xs.len() + j] = G(freqs[i], xs[j])`, N 0-p.
-    pub g: Vec<f64>,
+    values: Values,
+}
+
+/// `g[i * xs.len() + j] = G(freqs[i], xs[j])`, N 0-p: every node (a level function given from
+/// outside), or the nodes a contour can need, computed by blocks as forces ask for them (a
+/// grid of a system).
+#[derive(Clone, Debug)]
+enum Values {
+    Full(Vec<f64>),
+    Blocks(Blocks),
 }
 
 /// How a level-set branch sits in the band.
@@ -110,22 +121,8 @@ impl LevelGrid {
         let nx = settings.x_count.max(2);
         let freqs_hz = grid_frequencies(f_lo, f_hi, nf);
         let xs_pp_m: Vec<f64> = (0..nx).map(|j| x_lo * (x_hi / x_lo).powf(j as f64 / (nx - 1) as f64)).collect();
-        // One column per amplitude, the columns in parallel.
-        use rayon::prelude::*;
-        let columns: Vec<Vec<f64>> = xs_pp_m
-            .par_iter()
-            .map(|&x| {
-                let frozen = crate::solve::linear::Frozen::new(system, x);
-                freqs_hz.iter().map(|&f| frozen.level(TWO_PI * f, x)).collect()
-            })
-            .collect();
-        let mut g = vec![0.0; freqs_hz.len() * nx];
-        for (j, col) in columns.iter().enumerate() {
-            for (i, &v) in col.iter().enumerate() {
-                g[i * nx + j] = v;
-            }
-        }
-        LevelGrid { freqs_hz, xs_pp_m, g }
+        let values = Values::Blocks(Blocks::new(system, &freqs_hz, &xs_pp_m));
+        LevelGrid { freqs_hz, xs_pp_m, values }
     }
 
     /// A grid of any level function `G(w, X)` (several mounts: the target mount's `X`, the
@@ -143,11 +140,7 @@ impl LevelGrid {
             .par_iter()
             .flat_map_iter(|&f| xs_pp_m.iter().map(move |&x| level(TWO_PI * f, x)).collect::<Vec<_>>())
             .collect();
-        LevelGrid { freqs_hz, xs_pp_m, g }
-    }
-
-    fn at(&self, i: usize, j: usize) -> f64 {
-        self.g[i * self.xs_pp_m.len() + j]
+        LevelGrid { freqs_hz, xs_pp_m, values: Values::Full(g) }
     }
 
     /// All branches of `G = force` on the grid.
@@ -158,13 +151,37 @@ impl LevelGrid {
     /// [`branches`](Self::branches) of any level function `G(w, X)` (N 0-p at `w` rad/s and
     /// `X` m p-p): the one the grid was filled with.
     pub fn branches_with(&self, level: &dyn Fn(f64, f64) -> f64, force: f64) -> Vec<LevelBranch> {
+        match &self.values {
+            Values::Full(g) => self.contour(&Nodes { g, blocks: None }, level, force),
+            Values::Blocks(blocks) => {
+                let needed = blocks.fill_for(&self.freqs_hz, &self.xs_pp_m, force);
+                let store = blocks.store.read().expect("level-set grid lock");
+                self.contour(&Nodes { g: &store.g, blocks: Some((blocks, &needed)) }, level, force)
+            }
+        }
+    }
+
+    /// How many of the grid's nodes are computed so far, of how many.
+    pub fn nodes_computed(&self) -> (usize, usize) {
+        let total = self.freqs_hz.len() * self.xs_pp_m.len();
+        match &self.values {
+            Values::Full(_) => (total, total),
+            Values::Blocks(b) => {
+                (b.store.read().expect("level-set grid lock").g.iter().filter(|v| !v.is_nan()).count(), total)
+            }
+        }
+    }
+
+    /// The branches of `G = force` on the grid's values `nodes`.
+    fn contour(&self, nodes: &Nodes, level: &dyn Fn(f64, f64) -> f64, force: f64) -> Vec<LevelBranch> {
         let nx = self.xs_pp_m.len();
-        let (segments, adjacency) = self.crossing_segments(force);
+        let (segments, adjacency) = self.crossing_segments(nodes, force);
         let chains = chain_segments(&segments, &adjacency);
         // Place every vertex exactly on its edge.
         let mut cache: HashMap<usize, LevelPoint> = HashMap::new();
-        let mut vertex =
-            |e: usize| -> LevelPoint { cache.entry(e).or_insert_with(|| self.edge_point(level, force, e)).clone() };
+        let mut vertex = |e: usize| -> LevelPoint {
+            cache.entry(e).or_insert_with(|| self.edge_point(nodes, level, force, e)).clone()
+        };
         let on_x_top = |e: usize| e % 2 == 1 && (e / 2) % nx == nx - 2 || e % 2 == 0 && (e / 2) % nx == nx - 1;
         let mut out: Vec<LevelBranch> = chains
             .into_iter()
@@ -188,32 +205,45 @@ impl LevelGrid {
     /// Marching squares: the segments of `G = force` in every cell, each joining two edge ids
     /// (horizontal (i,j)-(i+1,j) -> 2*(i*nx+j); vertical (i,j)-(i,j+1) -> 2*(i*nx+j)+1), and
     /// for each edge id the segments that touch it.
-    fn crossing_segments(&self, force: f64) -> (Vec<(usize, usize)>, HashMap<usize, Vec<usize>>) {
+    fn crossing_segments(&self, nodes: &Nodes, force: f64) -> (Vec<(usize, usize)>, HashMap<usize, Vec<usize>>) {
         let nf = self.freqs_hz.len();
         let nx = self.xs_pp_m.len();
-        let above = |i: usize, j: usize| self.at(i, j) > force;
+        let at = |i: usize, j: usize| nodes.g[i * nx + j];
+        let above = |i: usize, j: usize| at(i, j) > force;
         let h_edge = |i: usize, j: usize| 2 * (i * nx + j);
         let v_edge = |i: usize, j: usize| 2 * (i * nx + j) + 1;
         let mut adjacency: HashMap<usize, Vec<usize>> = HashMap::new();
         let mut segments: Vec<(usize, usize)> = Vec::new();
         for i in 0..nf - 1 {
             for j in 0..nx - 1 {
+                if !nodes.computed(i, j) {
+                    continue;
+                }
                 let c = [above(i, j), above(i + 1, j), above(i + 1, j + 1), above(i, j + 1)];
+                if c[0] == c[1] && c[1] == c[2] && c[2] == c[3] {
+                    continue;
+                }
                 // edges: bottom (x = xs[j]), right (f = freqs[i+1]), top, left
                 let e = [h_edge(i, j), v_edge(i + 1, j), h_edge(i, j + 1), v_edge(i, j)];
-                let crossing: Vec<usize> = (0..4).filter(|&k| c[k] != c[(k + 1) % 4]).collect();
+                let mut crossing = [0usize; 4];
+                let mut count = 0;
+                for k in 0..4 {
+                    if c[k] != c[(k + 1) % 4] {
+                        crossing[count] = k;
+                        count += 1;
+                    }
+                }
                 let mut add = |a: usize, b: usize| {
                     let s = segments.len();
                     segments.push((e[a], e[b]));
                     adjacency.entry(e[a]).or_default().push(s);
                     adjacency.entry(e[b]).or_default().push(s);
                 };
-                match crossing.len() {
+                match count {
                     2 => add(crossing[0], crossing[1]),
                     4 => {
                         // Saddle: decide by the centre value.
-                        let centre =
-                            0.25 * (self.at(i, j) + self.at(i + 1, j) + self.at(i + 1, j + 1) + self.at(i, j + 1));
+                        let centre = 0.25 * (at(i, j) + at(i + 1, j) + at(i + 1, j + 1) + at(i, j + 1));
                         if (centre > force) == c[0] {
                             add(0, 1);
                             add(2, 3);
@@ -230,7 +260,7 @@ impl LevelGrid {
     }
 
     /// The point of `G = force` on edge `e`, found on the edge from its nodes' values.
-    fn edge_point(&self, level: &dyn Fn(f64, f64) -> f64, force: f64, e: usize) -> LevelPoint {
+    fn edge_point(&self, nodes: &Nodes, level: &dyn Fn(f64, f64) -> f64, force: f64, e: usize) -> LevelPoint {
         let nx = self.xs_pp_m.len();
         let node = e / 2;
         let (i, j) = (node / nx, node % nx);
@@ -246,7 +276,8 @@ impl LevelGrid {
             let x = x_a * (x_b / x_a).powf(t);
             (level(TWO_PI * f, x) / force).ln()
         };
-        let (ga, gb) = if e % 2 == 0 { (self.at(i, j), self.at(i + 1, j)) } else { (self.at(i, j), self.at(i, j + 1)) };
+        let at = |i: usize, j: usize| nodes.g[i * nx + j];
+        let (ga, gb) = if e % 2 == 0 { (at(i, j), at(i + 1, j)) } else { (at(i, j), at(i, j + 1)) };
         let t = root_with_ends(&g, 0.0, 1.0, (ga / force).ln(), (gb / force).ln());
         LevelPoint { freq_hz: f_a + (f_b - f_a) * t, x_pp_m: x_a * (x_b / x_a).powf(t) }
     }
@@ -273,6 +304,19 @@ impl LevelGrid {
                 out[b].points.reverse();
             }
         }
+    }
+}
+
+/// A grid's values as one contour reads them: every node, or the blocks computed for its force.
+struct Nodes<'a> {
+    g: &'a [f64],
+    blocks: Option<(&'a Blocks, &'a [bool])>,
+}
+
+impl Nodes<'_> {
+    /// Whether cell `(i, j)`'s corners are computed for this contour.
+    fn computed(&self, i: usize, j: usize) -> bool {
+        self.blocks.is_none_or(|(b, needed)| needed[b.block_of(i, j)])
     }
 }
 

@@ -1,0 +1,219 @@
+//! A level-set grid computed where its contours can pass: `G` on a coarse grid first (every
+//! [`BLOCK`]th node each way), then, for each force asked for, the fine nodes of the blocks of
+//! cells the contour `G = F` can cross, kept for the next force. The contour is the one the
+//! whole grid gives: a block is computed where its coarse corners lie on both sides of `F`,
+//! or nearer `F` (in `ln G`) than the coarse grid's steps around it; and any block next to one
+//! whose contour leaves through their shared edge is added until none is. Only a curve that
+//! lies wholly inside blocks whose corners and neighbours all sit well away from `F` could be
+//! missed: one smaller than a block, in a region where `G` varies less than its distance to
+//! `F` (the tests compare the whole grid's contours on every shipped system).
+
+use super::TWO_PI;
+use crate::model::system::System;
+use crate::solve::linear::Frozen;
+use std::sync::RwLock;
+
+/// Fine cells per block, each way.
+pub const BLOCK: usize = 4;
+
+/// How near `F` (in `ln G`), in units of the largest coarse step of `ln G` around a block, its
+/// corners must come for the block to be computed.
+const REACH: f64 = 3.0;
+
+/// The fine values computed so far (NaN where not yet: `G` itself is never NaN, an infinite
+/// `G` stands for a singular node) and which blocks are complete.
+#[derive(Clone, Debug)]
+pub struct BlockStore {
+    pub g: Vec<f64>,
+    done: Vec<bool>,
+}
+
+/// The values of a grid made from a system, by blocks.
+#[derive(Debug)]
+pub struct Blocks {
+    system: System,
+    nf: usize,
+    nx: usize,
+    /// Blocks each way.
+    nbf: usize,
+    nbx: usize,
+    pub store: RwLock<BlockStore>,
+}
+
+impl Clone for Blocks {
+    fn clone(&self) -> Self {
+        let store = self.store.read().expect("level-set grid lock").clone();
+        Blocks { system: self.system.clone(), store: RwLock::new(store), ..*self }
+    }
+}
+
+fn block_count(nodes: usize) -> usize {
+    (nodes - 1).div_ceil(BLOCK)
+}
+
+/// The fine index of coarse node `k`.
+fn coarse(k: usize, nodes: usize) -> usize {
+    (k * BLOCK).min(nodes - 1)
+}
+
+impl Blocks {
+    /// The coarse nodes of the grid `freqs_hz` x `xs_pp_m`, the columns in parallel.
+    pub fn new(system: &System, freqs_hz: &[f64], xs_pp_m: &[f64]) -> Blocks {
+        let (nf, nx) = (freqs_hz.len(), xs_pp_m.len());
+        let (nbf, nbx) = (block_count(nf), block_count(nx));
+        let mut g = vec![f64::NAN; nf * nx];
+        use rayon::prelude::*;
+        let columns: Vec<(usize, Vec<f64>)> = (0..=nbx)
+            .into_par_iter()
+            .map(|kj| {
+                let j = coarse(kj, nx);
+                let frozen = Frozen::new(system, xs_pp_m[j]);
+                (j, (0..=nbf).map(|ki| frozen.level(TWO_PI * freqs_hz[coarse(ki, nf)], xs_pp_m[j])).collect())
+            })
+            .collect();
+        for (j, col) in columns {
+            for (ki, v) in col.into_iter().enumerate() {
+                g[coarse(ki, nf) * nx + j] = v;
+            }
+        }
+        let store = BlockStore { g, done: vec![false; nbf * nbx] };
+        Blocks { system: system.clone(), nf, nx, nbf, nbx, store: RwLock::new(store) }
+    }
+
+    /// The block of fine cell `(i, j)`.
+    pub fn block_of(&self, i: usize, j: usize) -> usize {
+        (i / BLOCK) * self.nbx + j / BLOCK
+    }
+
+    /// Computes the blocks the contour `G = force` can cross and returns which they are
+    /// (indexed as [`block_of`](Self::block_of)).
+    pub fn fill_for(&self, freqs_hz: &[f64], xs_pp_m: &[f64], force: f64) -> Vec<bool> {
+        let mut needed = {
+            let store = self.store.read().expect("level-set grid lock");
+            self.near_contour(&store.g, force)
+        };
+        loop {
+            self.compute(freqs_hz, xs_pp_m, &needed);
+            let store = self.store.read().expect("level-set grid lock");
+            let more = self.leaving(&store.g, force, &needed);
+            if more.is_empty() {
+                return needed;
+            }
+            for b in more {
+                needed[b] = true;
+            }
+        }
+    }
+
+    /// Blocks whose coarse corners straddle `ln F`, or come within [`REACH`] coarse steps of
+    /// it (the largest step of `ln G` along the coarse edges of the block and its eight
+    /// neighbours); every block with a corner where `G` is not finite.
+    fn near_contour(&self, g: &[f64], force: f64) -> Vec<bool> {
+        let (nbf, nbx, nx) = (self.nbf, self.nbx, self.nx);
+        let c = |ki: usize, kj: usize| (g[coarse(ki, self.nf) * nx + coarse(kj, nx)] / force).ln();
+        // The largest coarse step of ln G on each block's four edges.
+        let step: Vec<f64> = (0..nbf * nbx)
+            .map(|b| {
+                let (ki, kj) = (b / nbx, b % nbx);
+                let corners = [c(ki, kj), c(ki + 1, kj), c(ki + 1, kj + 1), c(ki, kj + 1)];
+                (0..4).map(|k| (corners[k] - corners[(k + 1) % 4]).abs()).fold(0.0, f64::max)
+            })
+            .collect();
+        (0..nbf * nbx)
+            .map(|b| {
+                let (ki, kj) = (b / nbx, b % nbx);
+                let corners = [c(ki, kj), c(ki + 1, kj), c(ki + 1, kj + 1), c(ki, kj + 1)];
+                if corners.iter().any(|v| !v.is_finite()) {
+                    return true;
+                }
+                if corners.iter().any(|v| v.signum() != corners[0].signum()) {
+                    return true;
+                }
+                let mut around: f64 = 0.0;
+                for bi in ki.saturating_sub(1)..(ki + 2).min(nbf) {
+                    for bj in kj.saturating_sub(1)..(kj + 2).min(nbx) {
+                        around = around.max(step[bi * nbx + bj]);
+                    }
+                }
+                let nearest = corners.iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min);
+                !(nearest > REACH * around) || !around.is_finite()
+            })
+            .collect()
+    }
+
+    /// The fine nodes of the blocks `needed` not computed yet, the blocks in parallel.
+    fn compute(&self, freqs_hz: &[f64], xs_pp_m: &[f64], needed: &[bool]) {
+        let todo: Vec<usize> = {
+            let store = self.store.read().expect("level-set grid lock");
+            (0..needed.len()).filter(|&b| needed[b] && !store.done[b]).collect()
+        };
+        if todo.is_empty() {
+            return;
+        }
+        let (nf, nx, nbx) = (self.nf, self.nx, self.nbx);
+        use rayon::prelude::*;
+        let values: Vec<Vec<(usize, f64)>> = {
+            let store = self.store.read().expect("level-set grid lock");
+            let g = &store.g;
+            todo.par_iter()
+                .map(|&b| {
+                    let (i0, j0) = ((b / nbx) * BLOCK, (b % nbx) * BLOCK);
+                    let mut out = Vec::new();
+                    for j in j0..=(j0 + BLOCK).min(nx - 1) {
+                        let missing: Vec<usize> =
+                            (i0..=(i0 + BLOCK).min(nf - 1)).filter(|&i| g[i * nx + j].is_nan()).collect();
+                        if missing.is_empty() {
+                            continue;
+                        }
+                        let frozen = Frozen::new(&self.system, xs_pp_m[j]);
+                        out.extend(
+                            missing.into_iter().map(|i| (i * nx + j, frozen.level(TWO_PI * freqs_hz[i], xs_pp_m[j]))),
+                        );
+                    }
+                    out
+                })
+                .collect()
+        };
+        let mut store = self.store.write().expect("level-set grid lock");
+        for (k, v) in values.into_iter().flatten() {
+            store.g[k] = v;
+        }
+        for b in todo {
+            store.done[b] = true;
+        }
+    }
+
+    /// Blocks not in `needed` that the contour enters from one that is: a sign change of
+    /// `G - force` on a fine edge of their shared side.
+    fn leaving(&self, g: &[f64], force: f64, needed: &[bool]) -> Vec<usize> {
+        let (nf, nx, nbf, nbx) = (self.nf, self.nx, self.nbf, self.nbx);
+        let above = |i: usize, j: usize| g[i * nx + j] > force;
+        let mut more = Vec::new();
+        for b in (0..needed.len()).filter(|&b| needed[b]) {
+            let (bi, bj) = (b / nbx, b % nbx);
+            let (i0, i1) = (bi * BLOCK, ((bi + 1) * BLOCK).min(nf - 1));
+            let (j0, j1) = (bj * BLOCK, ((bj + 1) * BLOCK).min(nx - 1));
+            // (neighbour, whether its shared side has a crossing)
+            let side_f = |i: usize| (j0..j1).any(|j| above(i, j) != above(i, j + 1));
+            let side_x = |j: usize| (i0..i1).any(|i| above(i, j) != above(i + 1, j));
+            let mut push = |nb: usize| {
+                if !needed[nb] && !more.contains(&nb) {
+                    more.push(nb);
+                }
+            };
+            if bi > 0 && side_f(i0) {
+                push(b - nbx);
+            }
+            if bi + 1 < nbf && side_f(i1) {
+                push(b + nbx);
+            }
+            if bj > 0 && side_x(j0) {
+                push(b - 1);
+            }
+            if bj + 1 < nbx && side_x(j1) {
+                push(b + 1);
+            }
+        }
+        more
+    }
+}
