@@ -32,20 +32,24 @@ pub fn compare_methods(
     let project = VertexProjection::new(problem, s, settings);
     let mut worst = (0.0, f64::NAN);
     let mut compared = 0;
-    for v in &connected.points {
-        let Some(d) = project.relative_x_difference(v) else { continue };
+    for (v, d) in connected.points.iter().zip(project.relative_x_differences(&connected.points)) {
+        let Some(d) = d else { continue };
         compared += 1;
         if d > worst.0 {
             worst = (d, v.freq_hz);
         }
     }
     let tol = AGREEMENT_TOLERANCE;
+    let lone = project.tracer();
     let mut pieces: Vec<&LevelBranch> = Vec::new();
     for b in branches.iter().filter(|b| b.kind != BranchKind::Connected && !b.points.is_empty()) {
         // Every vertex on the continuation branch, or the loop is not a piece of it (most
-        // loops fail at their first vertex).
+        // loops fail at their first vertex, so it is tried alone first).
+        if project.relative_x_difference(&lone, &b.points[0]).is_none_or(|d| d > tol) {
+            continue;
+        }
         let ds: Option<Vec<f64>> =
-            b.points.iter().map(|v| project.relative_x_difference(v).filter(|&d| d <= tol)).collect();
+            project.relative_x_differences(&b.points).into_iter().map(|d| d.filter(|&d| d <= tol)).collect();
         if let Some(ds) = ds {
             for (d, v) in ds.iter().zip(&b.points) {
                 if *d > worst.0 {
@@ -121,39 +125,67 @@ fn end_peaks(system: &System, force: f64, b: &LevelBranch, s: &Sweep) -> Vec<Lev
 struct VertexProjection<'p, 'a> {
     problem: &'p HbmProblem<'a>,
     sweep: &'p Sweep,
-    tracer: Tracer<'p, 'a>,
+    settings: &'p ContinuationSettings,
     scaled: Vec<nalgebra::DVector<f64>>,
 }
 
 impl<'p, 'a> VertexProjection<'p, 'a> {
-    fn new(problem: &'p HbmProblem<'a>, sweep: &'p Sweep, settings: &ContinuationSettings) -> Self {
+    fn new(problem: &'p HbmProblem<'a>, sweep: &'p Sweep, settings: &'p ContinuationSettings) -> Self {
         let tracer = Tracer::new(problem, sweep.scales.clone(), settings.clone());
         let scaled = sweep.points.iter().map(|p| tracer.scaled_of(p)).collect();
-        VertexProjection { problem, sweep, tracer, scaled }
+        VertexProjection { problem, sweep, settings, scaled }
     }
 
-    /// `|X - X_v| / X_v` between the vertex and its projection; `None` where it has none.
-    fn relative_x_difference(&self, v: &LevelPoint) -> Option<f64> {
+    /// A tracer of the sweep's problem and scales, to correct with.
+    fn tracer(&self) -> Tracer<'p, 'a> {
+        Tracer::new(self.problem, self.sweep.scales.clone(), self.settings.clone())
+    }
+
+    /// [`relative_x_difference`](Self::relative_x_difference) of each vertex, in order, the
+    /// vertices shared among the cores (a tracer each: its buffers are its own).
+    fn relative_x_differences(&self, vertices: &[LevelPoint]) -> Vec<Option<f64>> {
+        use rayon::prelude::*;
+        vertices
+            .par_iter()
+            .with_min_len(16)
+            .map_init(|| self.tracer(), |tracer, v| self.relative_x_difference(tracer, v))
+            .collect()
+    }
+
+    /// The index of the branch point nearest `u` (the first of equals), by squared distance,
+    /// each candidate's sum abandoned once it exceeds the best so far.
+    fn nearest(&self, u: &nalgebra::DVector<f64>) -> Option<usize> {
+        let mut best: Option<(usize, f64)> = None;
+        for (a, p) in self.scaled.iter().enumerate() {
+            let bound = best.map_or(f64::INFINITY, |(_, d)| d);
+            let mut d2 = 0.0;
+            for (x, y) in p.iter().zip(u.iter()) {
+                d2 += (x - y) * (x - y);
+                if d2 > bound {
+                    break;
+                }
+            }
+            if d2 < bound || best.is_none() && !d2.is_nan() {
+                best = Some((a, d2));
+            }
+        }
+        best.map(|(a, _)| a)
+    }
+
+    /// `|X - X_v| / X_v` between the vertex and its projection (corrected with `tracer`, one
+    /// of this projection's problem and scales); `None` where it has none.
+    fn relative_x_difference(&self, tracer: &Tracer, v: &LevelPoint) -> Option<f64> {
         let w = TWO_PI * v.freq_hz;
         let z = crate::solve::linear::unit_response(self.problem.system, w, v.x_pp_m)?;
         let zf: Vec<_> = z.iter().map(|c| c * self.problem.force).collect();
         let xi_v = self.problem.state_from_complex(&zf);
-        let u_v = self.tracer.scaled_of(&crate::solve::continuation::BranchPoint {
-            w,
-            xi: xi_v,
-            x_pp_m: v.x_pp_m,
-            tangent: nalgebra::DVector::zeros(0),
-            step: 0.0,
-            newton_iters: 0,
-        });
+        let u_v = tracer.to_scaled(&xi_v, w);
+        let k = self.nearest(&u_v)?;
         let scaled = &self.scaled;
-        // The nearest point (squared distances, no vector per candidate).
-        let d2 = |a: &nalgebra::DVector<f64>| a.iter().zip(u_v.iter()).map(|(p, q)| (p - q) * (p - q)).sum::<f64>();
-        let k = (0..scaled.len()).map(|a| (a, d2(&scaled[a]))).min_by(|x, y| x.1.total_cmp(&y.1))?.0;
         let t = &self.sweep.points[k].tangent;
         let h = t.dot(&(&u_v - &scaled[k]));
-        let u = self.tracer.correct_on_arc(&scaled[k], t, h)?;
-        let p = self.tracer.point(&u, t.clone(), h, 0);
+        let u = tracer.correct_on_arc(&scaled[k], t, h)?;
+        let p = tracer.point(&u, t.clone(), h, 0);
         Some((p.x_pp_m - v.x_pp_m).abs() / v.x_pp_m)
     }
 }

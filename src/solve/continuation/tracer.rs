@@ -106,7 +106,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
         Scales { xi: s, w: (w_hi - w_lo), rows }
     }
 
-    pub(super) fn to_scaled(&self, xi: &DVector<f64>, w: f64) -> DVector<f64> {
+    pub fn to_scaled(&self, xi: &DVector<f64>, w: f64) -> DVector<f64> {
         let m = xi.len();
         DVector::from_fn(m + 1, |i, _| if i < m { xi[i] / self.scales.xi[i] } else { w / self.scales.w })
     }
