@@ -106,16 +106,22 @@ impl TallQr {
 
     /// The unit null vector of `J`: `Q e_m`, the last column of `Q`.
     pub fn null_vector(&mut self) -> DVector<f64> {
+        let mut t = DVector::from_column_slice(self.null_direction());
+        let norm = t.norm();
+        t /= norm;
+        t
+    }
+
+    /// `Q e_m` before it is normalised (a caller that places it in a longer vector normalises
+    /// that), in a buffer of the factorisation's.
+    pub fn null_direction(&mut self) -> &[f64] {
         let rows = self.a.nrows();
         let mut y = std::mem::take(&mut self.work);
         y.iter_mut().for_each(|v| *v = 0.0);
         y[rows - 1] = 1.0;
         self.apply_q(&mut y);
-        let mut t = DVector::from_column_slice(&y);
         self.work = y;
-        let norm = t.norm();
-        t /= norm;
-        t
+        &self.work
     }
 
     /// The minimum-norm solution of `J du = rho`: `du = Q_1 R^-T rho`; `None` where `R` is

@@ -29,14 +29,64 @@ pub struct Tracer<'p, 'a> {
 }
 
 /// What one corrector iteration writes: the linearisation, the scaled residual, `J^T`'s QR and
-/// the step.
+/// the step, over the unknowns `keep`.
+///
+/// While every variable's mean `q0` is exactly zero (no static force acts, and the one-term
+/// HBM never makes one: the starts are linear responses, and every step then leaves them
+/// zero), the means' equations `A_0(X) q0 = 0` are exactly decoupled from the rest: their
+/// rows and columns of `J` hold exact zeros outside their own block, and so do the residual's
+/// and the tangent's entries. Householder reflections then never mix the two blocks (each
+/// reflection adds exact zeros to the other's sums), so the QR of the harmonic unknowns alone
+/// gives the very same numbers as the whole one, at a third less size. `keep` is those
+/// unknowns while the decoupling holds exactly (checked at every evaluation), every unknown
+/// otherwise.
 struct Workspace {
     xi: DVector<f64>,
     lin: Linearisation,
     scratch: HbmScratch,
+    keep: Vec<usize>,
     res: DVector<f64>,
     qr: TallQr,
     du: DVector<f64>,
+}
+
+impl Workspace {
+    /// The unknowns to factorise at the linearisation just made at `u`: without the means
+    /// where they and their couplings are exactly zero.
+    fn choose_unknowns(&mut self, u: &DVector<f64>) {
+        let m = u.len() - 1;
+        let n = m / 3;
+        let (lin, d) = (&self.lin, self.lin.d_xi.as_slice());
+        let decoupled = (0..n).all(|j| {
+            let r = 3 * j;
+            u[r] == 0.0
+                && lin.residual[r] == 0.0
+                && lin.d_w[r] == 0.0
+                && (0..m).filter(|c| c % 3 != 0).all(|c| d[c * m + r] == 0.0 && d[r * m + c] == 0.0)
+        });
+        let kept = if decoupled { 2 * n } else { m };
+        if self.keep.len() != kept {
+            self.keep = (0..m).filter(|i| !decoupled || i % 3 != 0).collect();
+            self.res = DVector::zeros(kept);
+            self.qr = TallQr::new(kept);
+            self.du = DVector::zeros(kept + 1);
+        }
+    }
+
+    /// The unit tangent of the last factorisation, over every unknown (the dropped ones zero).
+    fn tangent(&mut self, m: usize) -> DVector<f64> {
+        let keep = std::mem::take(&mut self.keep);
+        let y = self.qr.null_direction();
+        let mut t = DVector::zeros(m + 1);
+        for (p, &i) in keep.iter().enumerate() {
+            t[i] = y[p];
+        }
+        t[m] = y[keep.len()];
+        self.keep = keep;
+        let norm = t.norm();
+        t /= norm;
+        t
+    }
 }
 
 /// `t` flipped, if need be, so that `t . orient > 0`.
@@ -59,6 +109,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
             xi: DVector::zeros(m),
             lin: Linearisation::zeros(m),
             scratch: HbmScratch::default(),
+            keep: (0..m).collect(),
             res: DVector::zeros(m),
             qr: TallQr::new(m),
             du: DVector::zeros(m + 1),
@@ -129,8 +180,20 @@ impl<'p, 'a> Tracer<'p, 'a> {
     /// Scaled residual and augmented Jacobian `J = [rho_xi S, rho_w s_w]` (rows scaled).
     pub(super) fn scaled_system(&self, u: &DVector<f64>) -> (DVector<f64>, DMatrix<f64>) {
         let mut work = self.work.borrow_mut();
-        self.scaled_system_into(u, &mut work);
-        (work.res.clone(), work.qr.a.transpose())
+        let work = &mut *work;
+        self.jacobians.set(self.jacobians.get() + 1);
+        let m = u.len() - 1;
+        let w = self.unscale_into(u, &mut work.xi);
+        self.problem.linearise_into(&work.xi, w, &mut work.lin, &mut work.scratch);
+        let (sx, sw, rows, lin) = (&self.scales.xi, self.scales.w, &self.scales.rows, &work.lin);
+        let j = DMatrix::from_fn(m, m + 1, |r, c| {
+            if c < m {
+                lin.d_xi[(r, c)] * sx[c] * rows[r]
+            } else {
+                lin.d_w[r] * sw * rows[r]
+            }
+        });
+        (DVector::from_fn(m, |r, _| lin.residual[r] * rows[r]), j)
     }
 
     /// The tangent at `u`: the last column of `Q` in the QR factorisation of `J^T`, oriented so
@@ -139,7 +202,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
         let mut work = self.work.borrow_mut();
         self.scaled_system_into(u, &mut work);
         work.qr.factorise();
-        oriented(work.qr.null_vector(), orient)
+        oriented(work.tangent(u.len() - 1), orient)
     }
 
     /// Moore-Penrose corrector (Eq. 25): `u <- u - J^+ rho`, `J^+ rho = Q_1 R^-T rho` from the
@@ -165,10 +228,14 @@ impl<'p, 'a> Tracer<'p, 'a> {
             if !size.is_finite() || (it > 3 && size > 0.5 * last) {
                 return None;
             }
-            u -= &work.du;
+            let m = u.len() - 1;
+            for (p, &i) in work.keep.iter().enumerate() {
+                u[i] -= work.du[p];
+            }
+            u[m] -= work.du[work.keep.len()];
             last = size;
             if size < self.settings.newton_tol {
-                return Some((u, it, oriented(work.qr.null_vector(), orient)));
+                return Some((u, it, oriented(work.tangent(m), orient)));
             }
         }
         None
@@ -182,22 +249,27 @@ impl<'p, 'a> Tracer<'p, 'a> {
         self.problem.violated_constraint(&work.xi)
     }
 
-    /// The scaled residual into `work.res` and `J^T` (rows scaled) into `work.qr.a`.
+    /// The scaled residual into `work.res` and `J^T` (rows scaled) into `work.qr.a`, over the
+    /// unknowns [`Workspace::choose_unknowns`] keeps.
     fn scaled_system_into(&self, u: &DVector<f64>, work: &mut Workspace) {
         self.jacobians.set(self.jacobians.get() + 1);
         let m = u.len() - 1;
         let w = self.unscale_into(u, &mut work.xi);
         self.problem.linearise_into(&work.xi, w, &mut work.lin, &mut work.scratch);
+        work.choose_unknowns(u);
         let (sx, sw) = (self.scales.xi.as_slice(), self.scales.w);
         let d_xi = work.lin.d_xi.as_slice();
-        // Column r of J^T is row r of J: d_xi's row r (stride m) scaled.
-        for (r, a_r) in work.qr.a.as_mut_slice().chunks_exact_mut(m + 1).enumerate() {
+        let kept = work.keep.len();
+        // Column p of J^T is row keep[p] of J: d_xi's row (stride m) scaled, at the kept columns.
+        for (a_r, &r) in work.qr.a.as_mut_slice().chunks_exact_mut(kept + 1).zip(&work.keep) {
             let rs = self.scales.rows[r];
-            for (c, (a, s)) in a_r[..m].iter_mut().zip(sx).enumerate() {
-                *a = d_xi[c * m + r] * s * rs;
+            for (a, &c) in a_r[..kept].iter_mut().zip(&work.keep) {
+                *a = d_xi[c * m + r] * sx[c] * rs;
             }
-            a_r[m] = work.lin.d_w[r] * sw * rs;
-            work.res[r] = work.lin.residual[r] * rs;
+            a_r[kept] = work.lin.d_w[r] * sw * rs;
+        }
+        for (p, &r) in work.keep.iter().enumerate() {
+            work.res[p] = work.lin.residual[r] * self.scales.rows[r];
         }
     }
 
