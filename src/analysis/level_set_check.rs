@@ -127,13 +127,18 @@ struct VertexProjection<'p, 'a> {
     sweep: &'p Sweep,
     settings: &'p ContinuationSettings,
     scaled: Vec<nalgebra::DVector<f64>>,
+    /// The branch points' indices by their frequency.
+    by_frequency: Vec<usize>,
 }
 
 impl<'p, 'a> VertexProjection<'p, 'a> {
     fn new(problem: &'p HbmProblem<'a>, sweep: &'p Sweep, settings: &'p ContinuationSettings) -> Self {
         let tracer = Tracer::new(problem, sweep.scales.clone(), settings.clone());
-        let scaled = sweep.points.iter().map(|p| tracer.scaled_of(p)).collect();
-        VertexProjection { problem, sweep, settings, scaled }
+        let scaled: Vec<nalgebra::DVector<f64>> = sweep.points.iter().map(|p| tracer.scaled_of(p)).collect();
+        let w = |a: usize| scaled[a][scaled[a].len() - 1];
+        let mut by_frequency: Vec<usize> = (0..scaled.len()).collect();
+        by_frequency.sort_by(|&a, &b| w(a).total_cmp(&w(b)));
+        VertexProjection { problem, sweep, settings, scaled, by_frequency }
     }
 
     /// A tracer of the sweep's problem and scales, to correct with.
@@ -152,21 +157,47 @@ impl<'p, 'a> VertexProjection<'p, 'a> {
             .collect()
     }
 
-    /// The index of the branch point nearest `u` (the first of equals), by squared distance,
-    /// each candidate's sum abandoned once it exceeds the best so far.
+    /// The index of the branch point nearest `u` (the first of equals), by squared distance.
+    /// The candidates are met in order of their distance in frequency alone (a lower bound
+    /// of the whole distance), outwards from `u`'s, until that bound exceeds the best so far;
+    /// each candidate's sum is abandoned once it exceeds the best.
     fn nearest(&self, u: &nalgebra::DVector<f64>) -> Option<usize> {
+        let m = u.len() - 1;
+        let by_w = &self.by_frequency;
+        let start = by_w.partition_point(|&a| self.scaled[a][m] < u[m]);
         let mut best: Option<(usize, f64)> = None;
-        for (a, p) in self.scaled.iter().enumerate() {
+        let consider = |a: usize, best: &mut Option<(usize, f64)>| {
             let bound = best.map_or(f64::INFINITY, |(_, d)| d);
             let mut d2 = 0.0;
-            for (x, y) in p.iter().zip(u.iter()) {
+            for (x, y) in self.scaled[a].iter().zip(u.iter()) {
                 d2 += (x - y) * (x - y);
                 if d2 > bound {
-                    break;
+                    return;
                 }
             }
-            if d2 < bound || best.is_none() && !d2.is_nan() {
-                best = Some((a, d2));
+            // The first of equals: the smaller index wins a tie.
+            if d2.is_nan() || best.is_some_and(|(b, d)| d2 == d && b < a) {
+                return;
+            }
+            *best = Some((a, d2));
+        };
+        let (mut lo, mut hi) = (start, start);
+        loop {
+            let bound = best.map_or(f64::INFINITY, |(_, d)| d);
+            let gap = |a: usize| (self.scaled[a][m] - u[m]).powi(2);
+            let down = (lo > 0).then(|| by_w[lo - 1]).filter(|&a| gap(a) <= bound);
+            let up = (hi < by_w.len()).then(|| by_w[hi]).filter(|&a| gap(a) <= bound);
+            match (down, up) {
+                (None, None) => break,
+                (Some(a), _) if up.is_none_or(|b| gap(a) <= gap(b)) => {
+                    consider(a, &mut best);
+                    lo -= 1;
+                }
+                (_, Some(b)) => {
+                    consider(b, &mut best);
+                    hi += 1;
+                }
+                _ => unreachable!("one side is left"),
             }
         }
         best.map(|(a, _)| a)

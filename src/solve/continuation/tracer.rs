@@ -53,13 +53,15 @@ struct Workspace {
 impl Workspace {
     /// The unknowns to factorise at the linearisation just made at `u`: without the means
     /// where they and their couplings are exactly zero.
-    fn choose_unknowns(&mut self, u: &DVector<f64>) {
+    /// `also`: a vector whose means must be zero as well (a bordering row).
+    fn choose_unknowns(&mut self, u: &DVector<f64>, also: Option<&DVector<f64>>) {
         let m = u.len() - 1;
         let n = m / 3;
         let (lin, d) = (&self.lin, self.lin.d_xi.as_slice());
         let decoupled = (0..n).all(|j| {
             let r = 3 * j;
             u[r] == 0.0
+                && also.is_none_or(|t| t[r] == 0.0)
                 && lin.residual[r] == 0.0
                 && lin.d_w[r] == 0.0
                 && (0..m).filter(|c| c % 3 != 0).all(|c| d[c * m + r] == 0.0 && d[r * m + c] == 0.0)
@@ -177,30 +179,11 @@ impl<'p, 'a> Tracer<'p, 'a> {
         (DVector::from_fn(m, |i, _| u[i] * self.scales.xi[i]), u[m] * self.scales.w)
     }
 
-    /// Scaled residual and augmented Jacobian `J = [rho_xi S, rho_w s_w]` (rows scaled).
-    pub(super) fn scaled_system(&self, u: &DVector<f64>) -> (DVector<f64>, DMatrix<f64>) {
-        let mut work = self.work.borrow_mut();
-        let work = &mut *work;
-        self.jacobians.set(self.jacobians.get() + 1);
-        let m = u.len() - 1;
-        let w = self.unscale_into(u, &mut work.xi);
-        self.problem.linearise_into(&work.xi, w, &mut work.lin, &mut work.scratch);
-        let (sx, sw, rows, lin) = (&self.scales.xi, self.scales.w, &self.scales.rows, &work.lin);
-        let j = DMatrix::from_fn(m, m + 1, |r, c| {
-            if c < m {
-                lin.d_xi[(r, c)] * sx[c] * rows[r]
-            } else {
-                lin.d_w[r] * sw * rows[r]
-            }
-        });
-        (DVector::from_fn(m, |r, _| lin.residual[r] * rows[r]), j)
-    }
-
     /// The tangent at `u`: the last column of `Q` in the QR factorisation of `J^T`, oriented so
     /// that `t . orient > 0`.
     pub fn tangent_at(&self, u: &DVector<f64>, orient: &DVector<f64>) -> DVector<f64> {
         let mut work = self.work.borrow_mut();
-        self.scaled_system_into(u, &mut work);
+        self.scaled_system_into(u, &mut work, None);
         work.qr.factorise();
         oriented(work.tangent(u.len() - 1), orient)
     }
@@ -218,7 +201,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
         let mut guard = self.work.borrow_mut();
         let work = &mut *guard;
         for it in 1..=self.settings.max_newton_iters {
-            self.scaled_system_into(&u, work);
+            self.scaled_system_into(&u, work, None);
             if nonfinite(&work.res) {
                 return None;
             }
@@ -251,12 +234,12 @@ impl<'p, 'a> Tracer<'p, 'a> {
 
     /// The scaled residual into `work.res` and `J^T` (rows scaled) into `work.qr.a`, over the
     /// unknowns [`Workspace::choose_unknowns`] keeps.
-    fn scaled_system_into(&self, u: &DVector<f64>, work: &mut Workspace) {
+    fn scaled_system_into(&self, u: &DVector<f64>, work: &mut Workspace, also: Option<&DVector<f64>>) {
         self.jacobians.set(self.jacobians.get() + 1);
         let m = u.len() - 1;
         let w = self.unscale_into(u, &mut work.xi);
         self.problem.linearise_into(&work.xi, w, &mut work.lin, &mut work.scratch);
-        work.choose_unknowns(u);
+        work.choose_unknowns(u, also);
         let (sx, sw) = (self.scales.xi.as_slice(), self.scales.w);
         let d_xi = work.lin.d_xi.as_slice();
         let kept = work.keep.len();
@@ -279,17 +262,22 @@ impl<'p, 'a> Tracer<'p, 'a> {
         let m = u0.len() - 1;
         let mut u = u0 + t0 * h;
         for _ in 0..30 {
-            let (res, j) = self.scaled_system(&u);
-            let mut a = DMatrix::zeros(m + 1, m + 1);
-            a.view_mut((0, 0), (m, m + 1)).copy_from(&j);
-            for c in 0..=m {
-                a[(m, c)] = t0[c];
-            }
-            let mut b = DVector::zeros(m + 1);
-            b.rows_mut(0, m).copy_from(&res);
-            b[m] = t0.dot(&(&u - u0)) - h;
+            // Over the unknowns the corrector keeps (the bordering row's dropped entries,
+            // the direction's means, must be zero too): the same numbers as the whole system.
+            let mut guard = self.work.borrow_mut();
+            let work = &mut *guard;
+            self.scaled_system_into(&u, work, Some(t0));
+            let k = work.keep.len();
+            let jt = &work.qr.a;
+            let a = DMatrix::from_fn(k + 1, k + 1, |r, c| if r < k { jt[(c, r)] } else if c < k { t0[work.keep[c]] } else { t0[m] });
+            let mut b = DVector::zeros(k + 1);
+            b.rows_mut(0, k).copy_from(&work.res);
+            b[k] = t0.dot(&(&u - u0)) - h;
             let du = a.lu().solve(&b)?;
-            u -= &du;
+            for (p, &i) in work.keep.iter().enumerate() {
+                u[i] -= du[p];
+            }
+            u[m] -= du[k];
             if du.amax() < 1e-13 {
                 return Some(u);
             }
