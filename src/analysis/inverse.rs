@@ -37,6 +37,34 @@ pub fn force_for_x_max_observed(
     settings: &ContinuationSettings,
     observer: &mut dyn Observer,
 ) -> Result<ForceForXMax, AnalysisError> {
+    match force_for_x_max_or_interrupted(system, target_pp_m, settings, observer)? {
+        InverseEnd::Found(found) => Ok(found),
+        InverseEnd::Interrupted { force, sweep, .. } => {
+            let freq_hz = match sweep.stop {
+                StopReason::Interrupted { freq_hz, .. } => freq_hz,
+                _ => sweep.points.last().map_or(f64::NAN, |p| p.freq_hz()),
+            };
+            Err(AnalysisError::Interrupted { freq_hz, force_n: force })
+        }
+    }
+}
+
+/// How an observed search for the force ended: found, or interrupted by the observer (Ctrl-C)
+/// in the sweep at a trial `force` (not the target's), whose points are kept.
+#[derive(Clone, Debug)]
+pub enum InverseEnd {
+    Found(ForceForXMax),
+    Interrupted { force: f64, sweep: Sweep, sweeps_run: usize },
+}
+
+/// [`force_for_x_max_observed`] that keeps the interrupted sweep (what a command writes when
+/// the user stops it).
+pub fn force_for_x_max_or_interrupted(
+    system: &System,
+    target_pp_m: f64,
+    settings: &ContinuationSettings,
+    observer: &mut dyn Observer,
+) -> Result<InverseEnd, AnalysisError> {
     let f = first_force_guess(system, target_pp_m, settings)?;
     // h(ln F) = ln(X_max(F) / target): nearly linear with slope 1. Secant steps, kept inside
     // the bracket [lo, hi] (bisection in ln F when a step leaves it or a sweep stops early).
@@ -49,9 +77,12 @@ pub fn force_for_x_max_observed(
         let problem = HbmProblem::new(system, force);
         let outcome = sweep(&problem, settings, observer);
         if let Ok(s) = &outcome {
-            if let StopReason::Interrupted { freq_hz, .. } = s.stop {
-                return Err(AnalysisError::Interrupted { freq_hz, force_n: force });
+            if matches!(s.stop, StopReason::Interrupted { .. }) || observer.interrupted() {
+                return Ok(InverseEnd::Interrupted { force, sweep: outcome.unwrap(), sweeps_run: runs });
             }
+        }
+        if observer.interrupted() {
+            return Err(AnalysisError::Interrupted { freq_hz: settings.freq_from_hz, force_n: force });
         }
         let h = match &outcome {
             Ok(s) if s.stop.is_completed() => {
@@ -59,13 +90,13 @@ pub fn force_for_x_max_observed(
                     .ok_or(AnalysisError::Unverified { force_n: force, target_pp_mm: target_pp_m * 1e3 })?;
                 let h = (xm / target_pp_m).ln();
                 if h.abs() < 1e-11 {
-                    return Ok(ForceForXMax {
+                    return Ok(InverseEnd::Found(ForceForXMax {
                         force,
                         x_max_pp_m: xm,
                         x_max_freq_hz: fx,
                         sweep: outcome.unwrap(),
                         sweeps_run: runs,
-                    });
+                    }));
                 }
                 if h < 0.0 {
                     bracket.last_lo_x = xm;

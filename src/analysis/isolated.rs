@@ -259,6 +259,19 @@ pub fn two_mount_level_set(
     system: &System,
     settings: &ContinuationSettings,
 ) -> Result<(TwoMountLevel, LevelGrid), String> {
+    two_mount_level_set_until(system, settings, &|| false)
+}
+
+/// The text of a two-mount level set that [`two_mount_level_set_until`] left unfinished.
+pub const LEVEL_SET_INTERRUPTED: &str = "interrupted while its level set was computed";
+
+/// [`two_mount_level_set`] that stops filling the grid once `cancelled` says so (every node
+/// left is skipped at once) and then gives [`LEVEL_SET_INTERRUPTED`].
+pub fn two_mount_level_set_until(
+    system: &System,
+    settings: &ContinuationSettings,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<(TwoMountLevel, LevelGrid), String> {
     let top = system.amplitude_limit(8e-3).map_or(8e-3, |(limit, _)| limit * (1.0 - 1e-9));
     let level = TwoMountLevel::new(system, 2.0 * top).ok_or("the search is made for models with two mounts")?;
     let gs =
@@ -274,11 +287,15 @@ pub fn two_mount_level_set(
     // with several consistent amplitudes the search is not sound, and the fine grid, which
     // would be thrown away, is not computed.
     let coarse = GridSettings { freq_count: gs.freq_count / 8, x_count: gs.x_count / 8, ..gs };
-    LevelGrid::from_level(&coarse, top, &|w, x| level.level(w, x));
+    let node = |w: f64, x: f64| if cancelled() { f64::NAN } else { level.level(w, x) };
+    LevelGrid::from_level(&coarse, top, &node);
     if let Some(node) = level.several_roots() {
         return Err(unsound(node));
     }
-    let grid = LevelGrid::from_level(&gs, top, &|w, x| level.level(w, x));
+    let grid = LevelGrid::from_level(&gs, top, &node);
+    if cancelled() {
+        return Err(LEVEL_SET_INTERRUPTED.into());
+    }
     if let Some(node) = level.several_roots() {
         return Err(unsound(node));
     }

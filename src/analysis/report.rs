@@ -4,11 +4,12 @@
 
 use crate::analysis::stepped::{stepped_sine, Jump, Stepped};
 use crate::analysis::{
-    force_for_x_max, isolated_branches, labelling_amplitude_pp_m, linear_modes_hz, peaks_of, sweep_x_max_checked,
+    force_for_x_max_or_interrupted, isolated_branches, InverseEnd, labelling_amplitude_pp_m, linear_modes_hz, peaks_of, sweep_x_max_checked,
     validate_isolated_branches, Agreement, AnalysisError, IsolatedBranch, Peak,
 };
 use crate::model::system::{System, VariableKind};
-use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, NoObserver, Sweep, SweepStats};
+use crate::analysis::watch::{Phase, Steps, Unwatched, Watch};
+use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, Sweep, SweepStats};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{BranchKind, GridSettings, LevelGrid};
 use crate::solve::stability::{branch_stability, BranchStability, StabilityChange};
@@ -132,6 +133,10 @@ pub struct CaseReport {
     /// amplitudes (`analysis::data_range`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mounts_beyond_data_range: Option<Vec<crate::analysis::data_range::BeyondDataRange>>,
+    /// Stopped by the user (Ctrl-C): what was computed, the notes say what was left out
+    /// (absent when the case ran to its end).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub interrupted: bool,
 }
 
 /// The note of a several-mount model, whose level set is not defined.
@@ -204,27 +209,58 @@ pub fn analyse(
     grid: Option<&LevelGrid>,
     inputs: Value,
 ) -> Result<Case, AnalysisError> {
-    let (force, sweep_result, runs) = connected_sweep(system, forcing, settings)?;
+    analyse_watched(system, forcing, settings, grid, inputs, &Unwatched)
+}
+
+/// [`analyse`] with each phase and continuation step told to `watch`. Once `watch` is
+/// cancelled the sweep stops where it is and the phases not started are left out: the case is
+/// what was computed, with `interrupted` set and a note naming what was not run (with `X_max`
+/// as the target, the sweep is the inverse problem's trial at its last force).
+pub fn analyse_watched(
+    system: &System,
+    forcing: Forcing,
+    settings: &ContinuationSettings,
+    grid: Option<&LevelGrid>,
+    inputs: Value,
+    watch: &dyn Watch,
+) -> Result<Case, AnalysisError> {
+    watch.phase(Phase::Continuation);
+    let connected = connected_sweep(system, forcing, settings, watch)?;
+    let (force, sweep_result, runs) = (connected.force, connected.sweep, connected.runs);
     let problem = HbmProblem::new(system, force);
     let xm = sweep_x_max_checked(&problem, &sweep_result, settings);
     let (x_max_freq_hz, x_max) = (xm.freq_hz, xm.x_pp_m);
     let modes = linear_modes_hz(system, labelling_amplitude_pp_m(system));
     let maxima = MaximumEntry::all_of(system, &local_maxima(&problem, &sweep_result, &system.amplitude, settings));
     let response_maxima = peaks_of(&problem, &sweep_result, settings);
-    let (branches, agreement, isolated, notes, isolated_notes) = if system.is_multi_mount() {
-        let check = crate::analysis::frozen_mount_check(&problem, &sweep_result);
-        let agreement = Some(Agreement::frozen_only(&check, x_max * 1e3));
-        let side = two_mount_side(&problem, &sweep_result, settings, (x_max, x_max_freq_hz, xm.refined));
-        (side.0, agreement, side.1, side.2, side.3)
+    let mut phases = Phases { watch, left_out: Vec::new() };
+    let max = (x_max, x_max_freq_hz, xm.refined);
+    let (branches, agreement, isolated, mut notes, isolated_notes) = if system.is_multi_mount() {
+        several_mounts_side(&problem, &sweep_result, settings, max, &mut phases)
     } else {
-        let side = level_set_side(&problem, &sweep_result, settings, grid, (x_max, x_max_freq_hz, xm.refined));
+        let side = level_set_side(&problem, &sweep_result, settings, grid, max, &mut phases);
         (side.0, side.1, side.2, Vec::new(), side.3)
     };
-    let (mut branches, stability) = (branches, branch_stability(&problem, &sweep_result));
-    for (i, p) in branches[0].points.iter_mut().enumerate() {
-        p.insert("stable".into(), Value::from(stability.stable(i)));
+    let stability = if phases.run(Phase::Stability) {
+        branch_stability(&problem, &sweep_result)
+    } else {
+        BranchStability { points: Vec::new(), changes: Vec::new() }
+    };
+    let mut branches = branches;
+    if stability.points.len() == sweep_result.points.len() {
+        for (i, p) in branches[0].points.iter_mut().enumerate() {
+            p.insert("stable".into(), Value::from(stability.stable(i)));
+        }
     }
-    let stepped = stepped_sine(&problem, &sweep_result, &stability, settings);
+    let stepped = if phases.run(Phase::Stepped) {
+        stepped_sine(&problem, &sweep_result, &stability, settings)
+    } else {
+        Default::default()
+    };
+    let interrupted = connected.interrupted || !phases.left_out.is_empty() || watch.cancelled();
+    if interrupted {
+        notes.push(interrupted_note(&connected.trial, &phases.left_out));
+    }
     let report = CaseReport {
         system: system.name.clone(),
         inputs,
@@ -258,25 +294,89 @@ pub fn analyse(
         modes_at: None,
         uncertainty: None,
         mounts_beyond_data_range: None,
+        interrupted,
     };
     Ok(Case { report, sweep: sweep_result, stability, isolated })
 }
 
+/// The checks of a several-mount model's connected branch: every point with all mounts frozen
+/// at their `X_i`, and the two-mount search for isolated branches (unless interrupted).
+#[allow(clippy::type_complexity)]
+fn several_mounts_side(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    settings: &ContinuationSettings,
+    max: (f64, f64, bool),
+    phases: &mut Phases,
+) -> (Vec<BranchEntry>, Option<Agreement>, Vec<IsolatedBranch>, Vec<String>, Vec<String>) {
+    let check = crate::analysis::frozen_mount_check(problem, sweep_result);
+    let agreement = Some(Agreement::frozen_only(&check, max.0 * 1e3));
+    let searched = if phases.run(Phase::IsolatedBranches) {
+        two_mount_side(problem, sweep_result, settings, max, phases.watch)
+    } else {
+        None
+    };
+    let side = searched.unwrap_or_else(|| {
+        if !phases.left_out.contains(&Phase::IsolatedBranches.describe()) {
+            phases.left_out.push("isolated-branch search (cut short)");
+        }
+        (vec![connected_entry(problem, sweep_result, max)], Vec::new(), Vec::new(), Vec::new())
+    });
+    (side.0, agreement, side.1, side.2, side.3)
+}
+
+/// The phases after the sweep: each runs (and is told to the watch) unless the watch is
+/// cancelled, when it is left out and named in the case's note.
+struct Phases<'a> {
+    watch: &'a dyn Watch,
+    left_out: Vec<&'static str>,
+}
+
+impl Phases<'_> {
+    fn run(&mut self, phase: Phase) -> bool {
+        if self.watch.cancelled() {
+            self.left_out.push(phase.describe());
+            return false;
+        }
+        self.watch.phase(phase);
+        true
+    }
+}
+
+/// What an interrupted case holds and what it left out.
+fn interrupted_note(trial: &Option<f64>, left_out: &[&str]) -> String {
+    let mut note = "interrupted (Ctrl-C): the result holds what was computed".to_string();
+    if let Some(f) = trial {
+        note.push_str(&format!(
+            "; the force for the target X_max was not found: the points are the sweep at the trial force F = {f:.6} N"
+        ));
+    }
+    if !left_out.is_empty() {
+        note.push_str(&format!("; not run: {}", left_out.join(", ")));
+    }
+    note
+}
+
 /// The isolated branches of a model with several mounts: searched on the two-mount level set
 /// where there are two mounts (and the search is sound), each traced by continuation; otherwise
-/// a note says they were not searched, and why.
+/// a note says they were not searched, and why (`None`: `watch` stopped the search).
 fn two_mount_side(
     problem: &HbmProblem,
     sweep_result: &Sweep,
     settings: &ContinuationSettings,
-    (x_max, x_max_freq_hz, refined): (f64, f64, bool),
-) -> (Vec<BranchEntry>, Vec<IsolatedBranch>, Vec<String>, Vec<String>) {
-    let (system, force) = (problem.system, problem.force);
-    let mut branches = vec![connected_entry(problem, sweep_result, x_max, x_max_freq_hz, refined)];
+    max: (f64, f64, bool),
+    watch: &dyn Watch,
+) -> Option<(Vec<BranchEntry>, Vec<IsolatedBranch>, Vec<String>, Vec<String>)> {
+    let (system, force, x_max) = (problem.system, problem.force, max.0);
+    let mut branches = vec![connected_entry(problem, sweep_result, max)];
     if system.mounts.len() != 2 {
-        return (branches, Vec::new(), vec![NO_ISOLATED_SEARCH.to_string()], Vec::new());
+        return Some((branches, Vec::new(), vec![NO_ISOLATED_SEARCH.to_string()], Vec::new()));
     }
-    match super::isolated::two_mount_level_set(system, settings) {
+    let level_set = super::isolated::two_mount_level_set_until(system, settings, &|| watch.cancelled());
+    if watch.cancelled() {
+        return None;
+    }
+    Some(match level_set {
         Ok((level, grid)) => {
             let search =
                 super::isolated::search_two_mounts(system, (force, settings), (&level, &grid), sweep_result, x_max);
@@ -295,20 +395,26 @@ fn two_mount_side(
             (branches, search.isolated, vec![note], isolated_notes)
         }
         Err(why) => (branches, Vec::new(), vec![format!("isolated branches were not searched: {why}")], Vec::new()),
-    }
+    })
 }
 
 /// The single-mount checks: the level set at the case's force, its agreement with the connected
-/// branch, and its isolated branches (traced by continuation).
+/// branch, and its isolated branches (traced by continuation), each phase run only if
+/// `phases` lets it (not once the case is interrupted).
 fn level_set_side(
     problem: &HbmProblem,
     sweep_result: &Sweep,
     settings: &ContinuationSettings,
     grid: Option<&LevelGrid>,
-    (x_max, x_max_freq_hz, refined): (f64, f64, bool),
+    max: (f64, f64, bool),
+    phases: &mut Phases,
 ) -> (Vec<BranchEntry>, Option<Agreement>, Vec<IsolatedBranch>, Vec<String>) {
-    let system = problem.system;
-    let force = problem.force;
+    let (system, force, x_max) = (problem.system, problem.force, max.0);
+    let mut branches = vec![connected_entry(problem, sweep_result, max)];
+    if !phases.run(Phase::LevelSet) {
+        phases.run(Phase::IsolatedBranches);
+        return (branches, None, Vec::new(), Vec::new());
+    }
     let owned_grid;
     let grid = match grid {
         Some(g) => g,
@@ -325,46 +431,59 @@ fn level_set_side(
         }
     };
     let (agreement, level) = super::check_against_level_set(problem, sweep_result, grid, settings, x_max);
+    if !phases.run(Phase::IsolatedBranches) {
+        return (branches, agreement, Vec::new(), Vec::new());
+    }
     let mut isolated = isolated_branches(system, force, &level, x_max);
     let notes = validate_isolated_branches(system, force, settings, sweep_result, &mut isolated);
     let isolated_notes = notes
         .iter()
         .map(|n| format!("level-set loop at {:.3} Hz, X = {:.4} mm p-p: {}", n.freq_hz, n.x_pp_mm, n.text))
         .collect();
-    let mut branches = vec![connected_entry(problem, sweep_result, x_max, x_max_freq_hz, refined)];
     for b in &isolated {
         branches.push(isolated_entry(system, force, b));
     }
     (branches, agreement, isolated, isolated_notes)
 }
 
-/// The force of a case, the sweep of its connected branch, and how many sweeps that took.
+/// The connected branch of a case: its force, its sweep, how many sweeps that took, whether
+/// the watch stopped it, and (stopped in the inverse problem) the trial force it stopped at.
+struct Connected {
+    force: f64,
+    sweep: Sweep,
+    runs: usize,
+    interrupted: bool,
+    trial: Option<f64>,
+}
+
+/// The force of a case and the sweep of its connected branch, every step told to `watch`.
 fn connected_sweep(
     system: &System,
     forcing: Forcing,
     settings: &ContinuationSettings,
-) -> Result<(f64, Sweep, usize), AnalysisError> {
+    watch: &dyn Watch,
+) -> Result<Connected, AnalysisError> {
+    let stopped = |s: &Sweep| matches!(s.stop, crate::solve::continuation::StopReason::Interrupted { .. });
     Ok(match forcing {
         Forcing::ForceN(f) => {
             let problem = HbmProblem::new(system, f);
-            (f, sweep(&problem, settings, &mut NoObserver)?, 1)
+            let s = sweep(&problem, settings, &mut Steps(watch))?;
+            Connected { force: f, interrupted: stopped(&s), sweep: s, runs: 1, trial: None }
         }
-        Forcing::XMaxPpMm(x) => {
-            let r = force_for_x_max(system, x * 1e-3, settings)?;
-            (r.force, r.sweep, r.sweeps_run)
-        }
+        Forcing::XMaxPpMm(x) => match force_for_x_max_or_interrupted(system, x * 1e-3, settings, &mut Steps(watch))? {
+            InverseEnd::Found(r) => {
+                Connected { force: r.force, sweep: r.sweep, runs: r.sweeps_run, interrupted: false, trial: None }
+            }
+            InverseEnd::Interrupted { force, sweep, sweeps_run } => {
+                Connected { force, sweep, runs: sweeps_run, interrupted: true, trial: Some(force) }
+            }
+        },
     })
 }
 
 /// The connected branch, by continuation, with its largest amplitude `x_max` (m p-p) at
 /// `x_max_freq_hz`.
-fn connected_entry(
-    problem: &HbmProblem,
-    sweep_result: &Sweep,
-    x_max: f64,
-    x_max_freq_hz: f64,
-    refined: bool,
-) -> BranchEntry {
+fn connected_entry(problem: &HbmProblem, sweep_result: &Sweep, (x_max, x_max_freq_hz, refined): (f64, f64, bool)) -> BranchEntry {
     let system = problem.system;
     let responses_at = |xi: &nalgebra::DVector<f64>| -> Vec<(String, f64)> {
         // Mounts and rotations go to `mounts_pp_mm` and `coordinates_pp` (rotations are not in mm).

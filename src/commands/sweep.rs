@@ -3,7 +3,7 @@
 use super::system_flags::{ForceOnArg, SystemArg};
 use super::{bad_input, incomplete, Failure};
 use super::{build_mount, load_table, output_paths, MountArg};
-use mountfrf::analysis::report::{analyse, CaseReport, Forcing};
+use mountfrf::analysis::report::{analyse_watched, CaseReport, Forcing};
 use mountfrf::analysis::AnalysisError;
 use mountfrf::app::model_file::load_model;
 use mountfrf::model::mount::QuasiLinearMount;
@@ -82,6 +82,9 @@ pub struct SweepArgs {
     /// 6-DOF model files: start a viewer and stream that recording to it.
     #[arg(long, requires = "model")]
     spawn: bool,
+    /// No progress on stderr.
+    #[arg(long)]
+    quiet: bool,
 }
 
 pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
@@ -110,10 +113,12 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         "table": name,
     });
     let started = std::time::Instant::now();
-    let mut case = analyse(&system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
+    let progress = super::interrupt::case_progress("sweep", args.quiet);
+    let mut case = analyse_watched(&system, forcing, &settings, None, inputs, &progress).map_err(analysis_failure)?;
+    progress.finish();
     case.report.notes.extend(mountfrf::analysis::plausible::warnings(&system, (args.from, args.to), args.x_max));
     data_range_notes(&mut case.report, &system, args);
-    if let Some(n) = args.uncertainty {
+    if let Some(n) = args.uncertainty.filter(|_| !case.report.interrupted) {
         case.report.uncertainty =
             Some(bootstrap_case(args, (&table, &name), (system_kind, force_on), case.report.force_n, &settings, n)?);
     }
@@ -128,6 +133,9 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     }
     write_json(r, args.json.as_deref())?;
     write_csv(r, args.csv.as_deref())?;
+    if let Some(code) = super::interrupt::interrupted_exit(r) {
+        return Ok(code);
+    }
     if !r.stop.is_completed() {
         // Say how far a sweep over this band can go.
         let row = mountfrf::analysis::largest_converging_force(&system, args.order, &settings, r.force_n);
@@ -230,7 +238,9 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         "to_hz": args.to,
     });
     let started = std::time::Instant::now();
-    let mut case = analyse(system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
+    let progress = super::interrupt::case_progress("sweep", args.quiet);
+    let mut case = analyse_watched(system, forcing, &settings, None, inputs, &progress).map_err(analysis_failure)?;
+    progress.finish();
     case.report.notes.extend(model.warnings.iter().cloned());
     case.report.notes.extend(mountfrf::analysis::plausible::warnings(system, (args.from, args.to), args.x_max));
     data_range_notes(&mut case.report, system, args);
@@ -240,7 +250,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         case.report.modes_at = Some(table.modes_at.clone());
         case.report.modes = table.modes.clone();
     }
-    if let Some(n) = args.uncertainty {
+    if let Some(n) = args.uncertainty.filter(|_| !case.report.interrupted) {
         let (report, notes) = bootstrap_model(args, (path, &model), case.report.force_n, &settings, n)?;
         case.report.uncertainty = Some(report);
         case.report.notes.extend(notes);
@@ -270,6 +280,9 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     write_csv(r, args.csv.as_deref())?;
     write_model_outputs(args, path, &model, &case, table)?;
     let r = &case.report;
+    if let Some(code) = super::interrupt::interrupted_exit(r) {
+        return Ok(code);
+    }
     let checked = r.agreement.as_ref().is_none_or(|a| a.within_tolerance);
     Ok(match (r.stop.is_completed(), checked) {
         (false, _) => 3,
@@ -559,7 +572,10 @@ fn print_branches(r: &CaseReport) {
 
 /// Where the slow-flow stability changes away from a fold, and the stepped-sine jumps.
 fn print_jumps(r: &CaseReport) {
-    let unstable = r.branches.first().map_or(0, |b| b.points.iter().filter(|p| p["stable"] == false).count());
+    let unstable = r.branches.first().map_or(0, |b| b.points.iter().filter(|p| p.get("stable") == Some(&false.into())).count());
+    if r.interrupted && r.branches.first().is_some_and(|b| b.points.iter().all(|p| !p.contains_key("stable"))) {
+        return; // interrupted before the stability and stepped-sine phases (the notes say so)
+    }
     outln!("  stability: {unstable} of {} points of the connected branch unstable", r.stats.points);
     if r.fast_growing_points > 0 {
         outln!(

@@ -5,6 +5,7 @@
 #[cfg(feature = "recording")]
 pub mod blueprint;
 pub mod files;
+pub mod progress;
 #[cfg(feature = "recording")]
 pub mod recording;
 #[cfg(feature = "recording")]

@@ -170,12 +170,12 @@ impl RunObserver for TerminalProgress {
 }
 
 /// Progress of a study on stderr: cases done / total, rate and time left. Called from every
-/// worker thread; on a terminal one line is rewritten at most every 0.1 s, in a log a line is
-/// written every 2 s.
+/// worker thread; on a terminal an `indicatif` bar (drawn at most 20 times a second), in a log a
+/// line every 2 s.
 pub struct StudyProgress {
     total: usize,
     quiet: bool,
-    tty: bool,
+    bar: Option<indicatif::ProgressBar>,
     started: Instant,
     last: std::sync::Mutex<Option<Instant>>,
 }
@@ -183,13 +183,18 @@ pub struct StudyProgress {
 impl StudyProgress {
     pub fn new(total: usize, quiet: bool) -> Self {
         use std::io::IsTerminal;
-        StudyProgress {
-            total,
-            quiet,
-            tty: std::io::stderr().is_terminal(),
-            started: Instant::now(),
-            last: std::sync::Mutex::new(None),
-        }
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let bar = indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr());
+            let style = indicatif::ProgressStyle::with_template(
+                "  study: [{bar:30}] {pos}/{len} cases, {per_sec}, {eta} left",
+            )
+            .map(|s| s.progress_chars("=> "));
+            if let Ok(style) = style {
+                bar.set_style(style);
+            }
+            bar
+        });
+        StudyProgress { total, quiet, bar, started: Instant::now(), last: std::sync::Mutex::new(None) }
     }
 
     /// `412/1000 cases, 530 cases/s, 1.1 s left`
@@ -205,15 +210,16 @@ impl StudyProgress {
         if self.quiet {
             return;
         }
-        let every = if self.tty { 0.1 } else { 2.0 };
+        if let Some(bar) = &self.bar {
+            bar.set_position(done as u64);
+            return;
+        }
         let mut last = self.last.lock().unwrap_or_else(|e| e.into_inner());
-        if last.is_some_and(|t| t.elapsed().as_secs_f64() < every) && done < self.total {
+        if last.is_some_and(|t| t.elapsed().as_secs_f64() < 2.0) && done < self.total {
             return;
         }
         *last = Some(Instant::now());
-        let mut err = std::io::stderr().lock();
-        let _ =
-            if self.tty { write!(err, "\r{}\x1b[K", self.line(done)) } else { writeln!(err, "{}", self.line(done)) };
+        eprintln!("{}", self.line(done));
     }
 
     /// Ends the progress line with the cases solved and the total time.
@@ -221,12 +227,10 @@ impl StudyProgress {
         if self.quiet {
             return;
         }
-        let mut err = std::io::stderr().lock();
-        if self.tty {
-            let _ = write!(err, "\r\x1b[K");
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
         }
-        let _ = writeln!(
-            err,
+        eprintln!(
             "  study: {solved} of {} cases in {:.2} s ({:.0} cases/s)",
             self.total,
             self.started.elapsed().as_secs_f64(),

@@ -1,0 +1,170 @@
+//! Progress of one analysed case on stderr (`sweep`): on a terminal an `indicatif` spinner line
+//! with the phase, the continuation's place and the time; in a log (stderr not a terminal) a
+//! plain line when a phase starts and one every 2 s within a phase, both only once the case
+//! has run for a second (a quick sweep stays silent); nothing when quiet.
+
+use crate::analysis::watch::{Phase, Watch};
+use crate::solve::continuation::StepRecord;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Nothing is said before a case has run this long.
+const QUIET_START: Duration = Duration::from_secs(1);
+/// A log gets a line at most this often within one phase.
+const LOG_EVERY: Duration = Duration::from_secs(2);
+
+/// The progress of one case, and whether to stop (asked of `cancelled`, the command's Ctrl-C).
+pub struct CaseProgress {
+    inner: Arc<Inner>,
+    /// A log's clock: writes the current phase every [`LOG_EVERY`] when no step does.
+    ticker: Option<std::thread::JoinHandle<()>>,
+}
+
+struct Inner {
+    what: &'static str,
+    bar: Option<ProgressBar>,
+    log: bool,
+    started: Instant,
+    cancelled: fn() -> bool,
+    done: AtomicBool,
+    state: Mutex<State>,
+}
+
+struct State {
+    phase: Phase,
+    /// Sweeps begun (the inverse problem runs several) and the last step's index.
+    sweeps: usize,
+    last_step: usize,
+    place: String,
+    /// The phase of the last log line and when it was written.
+    logged: Option<(Phase, Instant)>,
+}
+
+impl CaseProgress {
+    /// `what` names the command in each line (`sweep`).
+    pub fn new(what: &'static str, quiet: bool, cancelled: fn() -> bool) -> Self {
+        use std::io::IsTerminal;
+        let tty = std::io::stderr().is_terminal();
+        let bar = (!quiet && tty).then(|| {
+            let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+            bar.set_style(
+                ProgressStyle::with_template("{spinner} {prefix}: {msg} [{elapsed}]")
+                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            );
+            bar.set_prefix(what);
+            bar.enable_steady_tick(Duration::from_millis(120));
+            bar
+        });
+        let inner = Arc::new(Inner {
+            what,
+            bar,
+            log: !quiet && !tty,
+            started: Instant::now(),
+            cancelled,
+            done: AtomicBool::new(false),
+            state: Mutex::new(State {
+                phase: Phase::Continuation,
+                sweeps: 0,
+                last_step: 0,
+                place: String::new(),
+                logged: None,
+            }),
+        });
+        let ticker = inner.log.then(|| {
+            let inner = inner.clone();
+            std::thread::spawn(move || {
+                while !inner.done.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(100));
+                    if !inner.done.load(Ordering::Relaxed) {
+                        inner.show(&mut inner.state());
+                    }
+                }
+            })
+        });
+        CaseProgress { inner, ticker }
+    }
+
+    /// Clears the spinner; in a log, says how long the case took (if it was long).
+    pub fn finish(mut self) {
+        self.stop();
+        let inner = &self.inner;
+        if inner.log && inner.started.elapsed() >= QUIET_START {
+            eprintln!("  {}: computed in {:.1} s", inner.what, inner.started.elapsed().as_secs_f64());
+        }
+    }
+
+    fn stop(&mut self) {
+        self.inner.done.store(true, Ordering::Relaxed);
+        if let Some(ticker) = self.ticker.take() {
+            let _ = ticker.join();
+        }
+        if let Some(bar) = &self.inner.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// A case that ended in an error: its line goes, without the time.
+impl Drop for CaseProgress {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+impl Inner {
+    fn state(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The line of the current phase: `continuation (sweep 3): 12.345 Hz, X = 1.2345 mm p-p`.
+    fn text(state: &State) -> String {
+        match state.phase {
+            Phase::Continuation if state.sweeps > 1 => {
+                format!("continuation (sweep {} of the search for the force): {}", state.sweeps, state.place)
+            }
+            Phase::Continuation => format!("continuation: {}", state.place),
+            phase => phase.describe().to_string(),
+        }
+    }
+
+    fn show(&self, state: &mut State) {
+        if let Some(bar) = &self.bar {
+            bar.set_message(Self::text(state));
+        }
+        if !self.log || self.started.elapsed() < QUIET_START {
+            return;
+        }
+        let due = match state.logged {
+            Some((phase, at)) => phase != state.phase || at.elapsed() >= LOG_EVERY,
+            None => true,
+        };
+        if due {
+            eprintln!("  {}: {} ({:.1} s)", self.what, Self::text(state), self.started.elapsed().as_secs_f64());
+            state.logged = Some((state.phase, Instant::now()));
+        }
+    }
+}
+
+impl Watch for CaseProgress {
+    fn phase(&self, phase: Phase) {
+        let mut state = self.inner.state();
+        state.phase = phase;
+        self.inner.show(&mut state);
+    }
+
+    fn step(&self, record: &StepRecord) {
+        let mut state = self.inner.state();
+        if state.sweeps == 0 || record.step_index <= state.last_step {
+            state.sweeps += 1;
+        }
+        state.last_step = record.step_index;
+        state.place = format!("{:.3} Hz, X = {:.4} mm p-p, step {}", record.freq_hz, record.x_pp_mm, record.step_index);
+        self.inner.show(&mut state);
+    }
+
+    fn cancelled(&self) -> bool {
+        (self.inner.cancelled)()
+    }
+}
