@@ -48,3 +48,74 @@ pub fn warnings(system: &System, band_hz: (f64, f64), x_max_pp_mm: Option<f64>) 
     }
     out
 }
+
+/// Why a sweep's start point is non-physical, and which way to move the force: the amplitudes
+/// where every fit of the mount whose `parameter` is not positive are positive (scanned up to
+/// ten times its data's largest amplitude), against its `X` at the start (`x_start_pp_mm`, the
+/// target mount's). The force that brings `X` at the start to an end `X_e` of that range is the
+/// level function `G(w, X_e)` there (the force whose response, the mount frozen at `X_e`, has
+/// amplitude `X_e`).
+pub fn non_physical_start(system: &System, force_n: f64, freq_hz: f64, x_start_pp_mm: f64, parameter: &str) -> String {
+    let Some(c) = system.constraints.iter().find(|c| c.name == parameter) else {
+        return format!("the start point at {freq_hz:.3} Hz has X = {x_start_pp_mm:.4} mm p-p where {parameter} <= 0");
+    };
+    let mount = &system.mounts[c.mount];
+    let hi = mount.data_range_pp_m.map_or(10e-3, |r| 10.0 * r.1);
+    let positive = |x: f64| system.constraints.iter().filter(|k| k.mount == c.mount).all(|k| k.poly.eval(x) > 0.0);
+    let n = 4000;
+    let xs: Vec<f64> = (1..=n).map(|i| hi * i as f64 / n as f64).collect();
+    let ok: Vec<f64> = xs.iter().copied().filter(|&x| positive(x)).collect();
+    let head = format!(
+        "the start point at {freq_hz:.3} Hz with F = {force_n} N is non-physical: mount `{}`'s {parameter} <= 0 there",
+        mount.name
+    );
+    let (Some(&lo), Some(&top)) = (ok.first(), ok.last()) else {
+        return format!(
+            "{head}, and its fits are positive nowhere up to {:.3} mm p-p: no force helps; change the mount's fit (a lower `order`)",
+            hi * 1e3
+        );
+    };
+    // The stretch of positive amplitudes nearest X (the fits may be positive on several).
+    let x = x_start_pp_mm * 1e-3;
+    let target = c.mount == system.target_mount();
+    let (lo, top) = if target { nearest_stretch(&xs, &positive, x).unwrap_or((lo, top)) } else { (lo, top) };
+    let range = format!("its fits are positive for X from {:.4} to {:.4} mm p-p", lo * 1e3, top * 1e3);
+    if !target {
+        return format!(
+            "{head}; {range}: raise the force if that mount's X at the start is below it, lower it if above (X of the target mount there: {x_start_pp_mm:.4} mm p-p)"
+        );
+    }
+    let force_at = |x_e: f64| crate::solve::linear::level_function(system, crate::solve::continuation::TWO_PI * freq_hz, x_e);
+    if x < lo {
+        format!(
+            "{head} (X = {x_start_pp_mm:.4} mm p-p, below the amplitudes where {range}): raise the force, to at least about {:.4} N",
+            force_at(lo)
+        )
+    } else {
+        format!(
+            "{head} (X = {x_start_pp_mm:.4} mm p-p, above the amplitudes where {range}): lower the force, to at most about {:.4} N",
+            force_at(top)
+        )
+    }
+}
+
+/// The stretch `(lo, hi)` of the grid `xs` where `positive` holds that is nearest `x`.
+fn nearest_stretch(xs: &[f64], positive: &dyn Fn(f64) -> bool, x: f64) -> Option<(f64, f64)> {
+    let mut stretches: Vec<(f64, f64)> = Vec::new();
+    let mut open: Option<f64> = None;
+    for (i, &v) in xs.iter().enumerate() {
+        match (positive(v), open) {
+            (true, None) => open = Some(v),
+            (false, Some(a)) => {
+                stretches.push((a, xs[i - 1]));
+                open = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(a) = open {
+        stretches.push((a, *xs.last()?));
+    }
+    let gap = |s: &(f64, f64)| if x < s.0 { s.0 / x } else { x / s.1 };
+    stretches.into_iter().min_by(|a, b| gap(a).total_cmp(&gap(b)))
+}

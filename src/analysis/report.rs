@@ -467,7 +467,7 @@ fn connected_sweep(
     Ok(match forcing {
         Forcing::ForceN(f) => {
             let problem = HbmProblem::new(system, f);
-            let s = sweep(&problem, settings, &mut Steps(watch))?;
+            let s = sweep(&problem, settings, &mut Steps(watch)).map_err(|e| AnalysisError::of_sweep(system, f, e))?;
             Connected { force: f, interrupted: stopped(&s), sweep: s, runs: 1, trial: None }
         }
         Forcing::XMaxPpMm(x) => match force_for_x_max_or_interrupted(system, x * 1e-3, settings, &mut Steps(watch))? {

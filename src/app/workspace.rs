@@ -130,7 +130,8 @@ fn solve_case(
     observer: &mut dyn Observer,
 ) -> Result<Solution, AnalysisError> {
     let (force, sw) = if target_is_force {
-        (level, sweep(&HbmProblem::new(system, level), settings, observer)?)
+        let swept = sweep(&HbmProblem::new(system, level), settings, observer);
+        (level, swept.map_err(|e| AnalysisError::of_sweep(system, level, e))?)
     } else {
         let r = force_for_x_max_observed(system, level * 1e-3, settings, observer)?;
         (r.force, r.sweep)
