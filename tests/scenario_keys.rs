@@ -28,3 +28,22 @@ fn an_unknown_panel_key_lists_the_keys_a_panel_takes() {
         assert!(PANEL_KEYS.contains(&k.as_str()), "{k} is missing from PANEL_KEYS");
     }
 }
+
+#[test]
+fn an_unknown_panel_key_is_pointed_at_on_its_own_line_in_the_panel_it_belongs_to() {
+    // Two panels, the unknown key (indented) in the second, after known keys: the caret is
+    // under the key on its line, and the message names the [[panel]] line it belongs to.
+    let second = "\n[[panel]]\nid = \"b\"\ntitle = \"Y\"\nkind = \"linear-frf\"\nresponse = \"x\"\n  colour = \"red\"\nfrozen_x_pp_mm = [1.0]\n";
+    let text = format!("{HEAD}{second}");
+    let lines: Vec<&str> = text.lines().collect();
+    let (key_line, panel_line) = (lines.iter().position(|l| l.contains("colour")).unwrap() + 1, 13);
+    assert_eq!(lines[panel_line - 1], "[[panel]]");
+    let err = Scenario::from_toml_str(&text, Path::new("t.toml")).map_err(|e| e.to_string()).unwrap_err();
+    assert!(err.contains(&format!("at line {key_line}, column 3")), "{err}");
+    assert!(err.contains(&format!("{key_line} |   colour = \"red\"")), "{err}");
+    let caret = err.lines().find(|l| l.contains('^')).expect("a caret line");
+    assert_eq!(caret.find('^'), err.lines().find(|l| l.contains("colour = ")).unwrap().find("colour"), "{err}");
+    assert_eq!(caret.matches('^').count(), "colour".len(), "{err}");
+    assert!(err.contains(&format!("in the [[panel]] at line {panel_line}")), "{err}");
+    assert!(err.contains("a [[panel]] takes: id, title, kind"), "{err}");
+}

@@ -243,14 +243,37 @@ pub const PANEL_KEYS: &[&str] = &[
     "c_c_n_s_per_m",
 ];
 
-/// The parse error, with the keys a panel takes when it names an unknown key in a `[[panel]]`.
+/// The parse error, with the keys a panel takes when it names an unknown key in a `[[panel]]`
+/// (the caret on that key's line, naming the `[[panel]]` line it belongs to).
 fn with_panel_keys(text: &str, e: &toml::de::Error) -> String {
-    let in_panel = e.span().and_then(|r| text.get(r)).is_some_and(|t| t.trim_start().starts_with("[[panel]]"));
-    if in_panel && e.message().starts_with("unknown field") && !e.message().contains("expected") {
-        format!("{}a [[panel]] takes: {}", e, PANEL_KEYS.join(", "))
-    } else {
-        e.to_string()
+    let Some(span) = e.span() else { return e.to_string() };
+    let in_panel = text.get(span.clone()).is_some_and(|t| t.trim_start().starts_with("[[panel]]"));
+    if !(in_panel && e.message().starts_with("unknown field") && !e.message().contains("expected")) {
+        return e.to_string();
     }
+    let keys = format!("a [[panel]] takes: {}", PANEL_KEYS.join(", "));
+    let line_of = |at: usize| text[..at].matches('\n').count() + 1;
+    let panel_line = line_of(span.start + text[span.clone()].len() - text[span.clone()].trim_start().len());
+    let name = e.message().split('`').nth(1).unwrap_or_default();
+    let mut at = span.start;
+    let key_line = text[span.clone()].split_inclusive('\n').find_map(|line| {
+        let start = at;
+        at += line.len();
+        let key = line.trim_start();
+        let bare = key.strip_prefix(name).or_else(|| key.strip_prefix(&format!("\"{name}\"")));
+        bare.filter(|rest| rest.trim_start().starts_with('=')).map(|_| (start + line.len() - key.len(), line.trim_end()))
+    });
+    let Some((key_at, line)) = key_line.filter(|_| !name.is_empty()) else { return format!("{e}{keys}") };
+    let (n, indent) = (line_of(key_at), line.len() - line.trim_start().len());
+    let width = n.to_string().len();
+    format!(
+        "TOML parse error at line {n}, column {}\n{:width$} |\n{n} | {line}\n{:width$} | {}{}\nunknown field `{name}` in the [[panel]] at line {panel_line}\n{keys}",
+        indent + 1,
+        "",
+        "",
+        " ".repeat(indent),
+        "^".repeat(name.len().max(1)),
+    )
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
