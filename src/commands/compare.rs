@@ -205,10 +205,8 @@ pub fn write_outputs(
         true,
     );
     let (rec, destination, saved) = super::output::open_recording(&out, "rig")?;
-    mountfrf::sinks::rig_recording::record_rig(&rec, &title, comparison, calibration)
-        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
-    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
-    super::output::finish(&saved)?;
+    let written = mountfrf::sinks::rig_recording::record_rig(&rec, &title, comparison, calibration);
+    super::output::complete_recording(&rec, &saved, written)?;
     outln!("  recording {destination}");
     Ok(())
 }

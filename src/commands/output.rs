@@ -142,3 +142,40 @@ pub(super) fn finish(saved: &SavedRecording) -> Result<(), Failure> {
     })?;
     Ok(())
 }
+
+/// Ends a recording that `written` wrote: flushed and given its final name when all went
+/// well. When writing failed midway, what was written is kept under the final name if it
+/// flushes (a valid recording, and the error says it is incomplete); if it does not flush (a
+/// full disk), the partial file is removed and the error says so. Never a `.partial` left.
+pub(super) fn complete_recording<E: std::fmt::Display>(
+    rec: &rerun::RecordingStream,
+    saved: &SavedRecording,
+    written: Result<(), E>,
+) -> Result<(), Failure> {
+    let flushed = rec.flush_blocking();
+    let path = saved.path.display();
+    match (written, flushed) {
+        (Ok(()), Ok(())) => finish(saved),
+        (Err(e), Ok(())) => {
+            finish(saved)?;
+            Err(anyhow::anyhow!(
+                "writing the recording {path} failed midway ({e}): the recording there is valid but INCOMPLETE (what was written before the failure)"
+            )
+            .into())
+        }
+        (written, Err(f)) => {
+            let why = match written {
+                Err(e) => format!("{e}; {f}"),
+                Ok(()) => f.to_string(),
+            };
+            let removed = match saved.discard() {
+                Ok(()) => format!("the partial file {} is removed", saved.partial.display()),
+                Err(e) => format!("the partial file {} could not be removed ({e})", saved.partial.display()),
+            };
+            Err(anyhow::anyhow!(
+                "writing the recording {path} failed ({why}; is the disk full?): {removed}, an earlier {path} is left as it was"
+            )
+            .into())
+        }
+    }
+}

@@ -257,10 +257,8 @@ fn write_figure_and_recording(
     let (rec, destination, saved) = super::output::open_recording(&out, "study")?;
     let mut fig = fig;
     backbones(&mut fig);
-    mountfrf::sinks::study_recording::record_study(&rec, &fig, result)
-        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
-    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
-    super::output::finish(&saved)?;
+    let written = mountfrf::sinks::study_recording::record_study(&rec, &fig, result);
+    super::output::complete_recording(&rec, &saved, written)?;
     outln!("  recording {destination}");
     Ok(())
 }
@@ -452,10 +450,8 @@ pub fn run_scenario_study(
     let rec = rerun::RecordingStreamBuilder::new("mountfrf")
         .save(&saved.partial)
         .map_err(|e| bad_input(anyhow::anyhow!("cannot write the recording {}: {e}", rrd.display())))?;
-    mountfrf::sinks::study_recording::record_study(&rec, &fig, &result)
-        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
-    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
-    super::output::finish(&saved)?;
+    let written = mountfrf::sinks::study_recording::record_study(&rec, &fig, &result);
+    super::output::complete_recording(&rec, &saved, written)?;
     files += 1;
     if !quiet {
         print_table(&table_name, &vary, &result);

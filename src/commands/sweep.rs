@@ -355,10 +355,8 @@ fn write_model_outputs(
     );
     let name = path.file_stem().map_or("model".into(), |s| s.to_string_lossy().to_string());
     let (rec, destination, saved) = super::output::open_recording(&out, &name)?;
-    mountfrf::sinks::space_recording::record_space(&rec, &fig, &curves)
-        .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
-    rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
-    super::output::finish(&saved)?;
+    let written = mountfrf::sinks::space_recording::record_space(&rec, &fig, &curves);
+    super::output::complete_recording(&rec, &saved, written)?;
     outln!("  recording {destination} (displacements magnified {}x in the 3-D view)", fig.magnification);
     Ok(())
 }
