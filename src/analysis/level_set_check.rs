@@ -57,12 +57,19 @@ pub fn compare_methods(
         }
     }
     let (_, xm_cont) = sweep_x_max(problem, s, settings);
-    let xm_level = std::iter::once(connected)
+    let top = std::iter::once(connected)
         .chain(pieces.iter().copied())
         .flat_map(|b| branch_mount_maxima(system, force, b).into_iter().chain(end_peaks(system, force, b, s)))
-        .map(|p| p.x_pp_m)
-        .chain(pieces.iter().flat_map(|b| b.points.iter().map(|p| p.x_pp_m)))
-        .fold(0.0, f64::max);
+        .chain(pieces.iter().flat_map(|b| b.points.iter().cloned()))
+        .max_by(|a, b| a.x_pp_m.total_cmp(&b.x_pp_m));
+    let mut xm_level = top.as_ref().map_or(0.0, |p| p.x_pp_m);
+    if (xm_level - xm_cont).abs() / xm_cont > tol {
+        // The grid may have cut a narrow tip short (its two sides within one cell): Newton on
+        // the level set's own equations from its highest point places the tip exactly.
+        if let Some(p) = top.as_ref().and_then(|p| polished_top(system, force, p, s)) {
+            xm_level = xm_level.max(p.x_pp_m);
+        }
+    }
     let x_max_relative_difference = (xm_level - xm_cont).abs() / xm_cont;
     Some(Agreement {
         max_level_residual,
@@ -80,6 +87,27 @@ pub fn compare_methods(
         frozen_mounts: None,
         refined_grid: None,
     })
+}
+
+/// The largest mount amplitude on `G = force` near the level set's highest point `top`,
+/// placed by Newton on the level set's equations (`ln G = ln F`, `d(ln G)/df = 0`) from it,
+/// or by a search along the curve reaching ten times as far as a vertex's own (the tip of a
+/// fold whose two sides pass within one grid cell, which the grid does not see): `None` unless
+/// higher than `top`, inside the sweep's band and physical. It uses nothing of the sweep but
+/// its band.
+fn polished_top(system: &System, force: f64, top: &LevelPoint, s: &Sweep) -> Option<LevelPoint> {
+    use crate::solve::levelset::{refine_fold_tip, refine_mount_peak};
+    let (lo, hi) = s
+        .points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.freq_hz()), hi.max(p.freq_hz())));
+    let inside = |r: &LevelPoint| {
+        r.x_pp_m > top.x_pp_m && r.freq_hz >= lo && r.freq_hz <= hi && system.violated_constraint(r.x_pp_m).is_none()
+    };
+    let near = refine_mount_peak(system, force, top.freq_hz, top.x_pp_m, 0.05).filter(inside);
+    let from = near.clone().unwrap_or_else(|| top.clone());
+    let tip = refine_fold_tip(system, force, from.freq_hz, from.x_pp_m).filter(|r| inside(r) && r.x_pp_m >= from.x_pp_m);
+    tip.or(near)
 }
 
 /// A branch's ends, each refined where the grid cut the curve short of a peak (a narrow fold
