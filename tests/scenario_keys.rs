@@ -28,3 +28,41 @@ fn an_unknown_panel_key_lists_the_keys_a_panel_takes() {
         assert!(PANEL_KEYS.contains(&k.as_str()), "{k} is missing from PANEL_KEYS");
     }
 }
+
+/// The fields serde accepts in a struct, from its `unknown field` error (`expected one of ...`).
+fn accepted<T: serde::de::DeserializeOwned + std::fmt::Debug>(what: &str) -> Vec<String> {
+    let e = toml::from_str::<T>("not_a_key_of_any_struct = 1\n").unwrap_err().to_string();
+    let list = e.split("expected").nth(1).unwrap_or_else(|| panic!("{what}: no list in `{e}`"));
+    list.split('`').skip(1).step_by(2).map(str::to_string).collect()
+}
+
+#[test]
+fn every_key_the_scenario_parser_accepts_is_documented_in_the_readme() {
+    use mountfrf::app::scenario::{Band, ModelSpec, StudySpec, StudyVary};
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let section = readme
+        .split("### Every scenario key")
+        .nth(1)
+        .expect("README: a section `### Every scenario key`")
+        .split("\n## ")
+        .next()
+        .unwrap();
+    let mut keys: Vec<(String, String)> = Vec::new();
+    for (table, list) in [
+        ("[model]", accepted::<ModelSpec>("ModelSpec")),
+        ("[band]", accepted::<Band>("Band")),
+        ("[study]", accepted::<StudySpec>("StudySpec")),
+        ("[[study.vary]]", accepted::<StudyVary>("StudyVary")),
+        ("top level", accepted::<Scenario>("Scenario")),
+    ] {
+        assert!(list.len() >= 3, "{table}: {list:?}");
+        keys.extend(list.into_iter().map(|k| (table.to_string(), k)));
+    }
+    keys.extend(PANEL_KEYS.iter().map(|k| ("[[panel]]".to_string(), k.to_string())));
+    // A backbone takes the model's keys (checked above) and its own.
+    keys.extend(["label", "response", "mode"].iter().map(|k| ("[[panel.backbones]]".to_string(), k.to_string())));
+    assert!(keys.iter().any(|(t, k)| t == "[band]" && k == "points"), "{keys:?}");
+    let missing: Vec<String> =
+        keys.iter().filter(|(_, k)| !section.contains(&format!("`{k}`"))).map(|(t, k)| format!("{t} {k}")).collect();
+    assert!(missing.is_empty(), "README's `Every scenario key` does not document: {}", missing.join(", "));
+}

@@ -18,6 +18,7 @@ pub mod mode_labels;
 mod peaks;
 pub mod plausible;
 pub mod report;
+pub mod response_quantity;
 pub mod rig;
 pub mod stepped;
 pub mod study;

@@ -13,8 +13,12 @@ use serde::Serialize;
 pub struct Peak {
     pub response: String,
     pub freq_hz: f64,
-    /// Response amplitude, mm p-p.
+    /// Response amplitude, mm p-p; a rotation's in mrad p-p under this name (deprecated there:
+    /// read `x_pp_mrad`).
     pub x_pp_mm: f64,
+    /// Rotations only: the response amplitude, mrad p-p.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub x_pp_mrad: Option<f64>,
     /// Mount amplitude there, mm p-p.
     pub mount_x_pp_mm: f64,
     /// Mode number (1, 2, 3 ...) it grows from ([`mode_labels`]), where known.
@@ -28,8 +32,11 @@ pub fn peaks_of(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings
     for r in &problem.system.responses {
         let maxima = local_maxima(problem, s, &r.selector, settings);
         let modes = mode_labels(problem.system, &maxima, &r.selector);
+        let rotation = problem.system.picks_rotations_only(&r.selector);
         for (m, mode) in maxima.iter().zip(modes) {
-            out.push(peak_from(&r.name, m, mode));
+            let mut peak = peak_from(&r.name, m, mode);
+            peak.x_pp_mrad = rotation.then_some(peak.x_pp_mm);
+            out.push(peak);
         }
     }
     out
@@ -42,6 +49,7 @@ fn peak_from(response: &str, m: &Maximum, mode: Option<usize>) -> Peak {
         x_pp_mm: m.amplitude_pp_m * 1e3,
         mount_x_pp_mm: m.x_pp_m * 1e3,
         mode,
+        x_pp_mrad: None,
     }
 }
 

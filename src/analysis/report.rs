@@ -132,6 +132,14 @@ pub struct CaseReport {
     /// amplitudes (`analysis::data_range`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mounts_beyond_data_range: Option<Vec<crate::analysis::data_range::BeyondDataRange>>,
+    /// `sweep --response velocity|acceleration`: the quantity, its units and amplitude
+    /// convention (`analysis::response_quantity::describe`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub response_quantity: Option<Value>,
+    /// The local maxima of that quantity of every response (at other frequencies than the
+    /// displacement's), each value under its unit's key (`accel_m_s2_0p` ...).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub quantity_maxima: Vec<Map<String, Value>>,
 }
 
 /// The note of a several-mount model, whose level set is not defined.
@@ -179,15 +187,26 @@ fn add_mounts_and_coordinates(problem: &HbmProblem, xi: &nalgebra::DVector<f64>,
     }
     let mut coordinates = Map::new();
     let mut phases = Map::new();
+    // The same amplitudes in maps of one unit each (`coordinates_pp` mixes mm and mrad).
+    let (mut translations, mut rotations) = (Map::new(), Map::new());
     for (j, v) in system.variables.iter().enumerate() {
         if v.kind != VariableKind::Force {
             let (s, c) = (xi[3 * j + 1], xi[3 * j + 2]);
-            coordinates.insert(v.name.clone(), Value::from(2.0 * s.hypot(c) * 1e3));
+            let pp = Value::from(2.0 * s.hypot(c) * 1e3);
+            coordinates.insert(v.name.clone(), pp.clone());
+            if v.kind == VariableKind::Rotation { &mut rotations } else { &mut translations }
+                .insert(v.name.clone(), pp);
             // q = s sin wt + c cos wt = Re((c - i s) e^{iwt}): the phase behind the force cos wt
             phases.insert(v.name.clone(), Value::from((-s).atan2(c).to_degrees()));
         }
     }
     m.insert("coordinates_phase_deg".into(), Value::Object(phases));
+    if !translations.is_empty() {
+        m.insert("coordinates_pp_mm".into(), Value::Object(translations));
+    }
+    if !rotations.is_empty() {
+        m.insert("coordinates_pp_mrad".into(), Value::Object(rotations));
+    }
     m.insert("mounts_pp_mm".into(), Value::Object(mounts));
     if !forces.is_empty() {
         m.insert("transmitted_force_n".into(), Value::Object(forces));
@@ -258,6 +277,8 @@ pub fn analyse(
         modes_at: None,
         uncertainty: None,
         mounts_beyond_data_range: None,
+        response_quantity: None,
+        quantity_maxima: Vec::new(),
     };
     Ok(Case { report, sweep: sweep_result, stability, isolated })
 }
@@ -435,7 +456,14 @@ fn isolated_entry(system: &System, force: f64, b: &IsolatedBranch) -> BranchEntr
                         (r.name.clone(), h.map_or(f64::NAN, |h| 2.0 * force * h.norm()))
                     })
                     .collect();
-                point_map(p.freq_hz, p.x_pp_m, &r)
+                let mut m = point_map(p.freq_hz, p.x_pp_m, &r);
+                // A rotation's `NAME_pp_mm` holds mrad (deprecated there): `NAME_pp_mrad` beside.
+                for (name, v) in &r {
+                    if system.response(name).is_some_and(|r| system.picks_rotations_only(&r.selector)) {
+                        m.insert(format!("{name}_pp_mrad"), Value::from(v * 1e3));
+                    }
+                }
+                m
             })
             .collect(),
     }

@@ -141,6 +141,27 @@ pub enum Quantity {
     Amplitude,
     /// Loss angle of K, degrees (stiffness panels).
     LossAngle,
+    /// Nonlinear panels: the response's velocity amplitude `w X_pp / 2`, mm/s 0-p (rotations mrad/s 0-p).
+    Velocity,
+    /// Nonlinear panels: the response's acceleration amplitude `w^2 X_pp / 2`, m/s^2 0-p or
+    /// g 0-p as `accel_unit` says (rotations rad/s^2 0-p).
+    Acceleration,
+}
+
+impl Quantity {
+    /// The response quantity of a velocity or acceleration panel (`None` for the others).
+    pub fn motion(
+        self,
+        accel_unit: Option<crate::analysis::response_quantity::AccelUnit>,
+    ) -> Option<crate::analysis::response_quantity::Quantity> {
+        use crate::analysis::response_quantity::{Motion, Quantity as Q};
+        let motion = match self {
+            Quantity::Velocity => Motion::Velocity,
+            Quantity::Acceleration => Motion::Acceleration,
+            _ => return None,
+        };
+        Some(Q { motion, accel_unit: accel_unit.unwrap_or_default() })
+    }
 }
 
 /// One backbone of a backbone panel.
@@ -204,6 +225,8 @@ pub struct PanelSpec {
     /// Ad-hoc panels: read the Kelvin–Voigt k, c at the nonlinear peak nearest this frequency
     /// (Hz) instead of the global peak (on a vehicle the global peak is often the body mode).
     pub adhoc_at_hz: Option<f64>,
+    /// `quantity = "acceleration"` panels: `m_s2` (m/s^2 0-p, the default) or `g` (0-p).
+    pub accel_unit: Option<crate::analysis::response_quantity::AccelUnit>,
 }
 
 fn yes() -> bool {
@@ -230,6 +253,7 @@ pub const PANEL_KEYS: &[&str] = &[
     "uncertainty",
     "seed",
     "adhoc_at_hz",
+    "accel_unit",
     "file",
     "target_mount",
     "system",
@@ -564,6 +588,15 @@ impl Scenario {
             }
             _ if p.uncertainty == Some(0) => {
                 return Err(self.invalid(at("uncertainty"), "give the number of bootstrap samples (at least 1)"))
+            }
+            _ if matches!(p.quantity, Some(Quantity::Velocity | Quantity::Acceleration)) && p.kind != PanelKind::Nonlinear => {
+                return Err(self.invalid(
+                    at("quantity"),
+                    "velocity and acceleration are drawn on nonlinear panels: set `kind = \"nonlinear\"`, or use `amplitude`",
+                ))
+            }
+            _ if p.accel_unit.is_some() && p.quantity != Some(Quantity::Acceleration) => {
+                return Err(self.invalid(at("accel_unit"), "accel_unit belongs to panels of `quantity = \"acceleration\"`"))
             }
             PanelKind::LinearFrf | PanelKind::Nonlinear | PanelKind::AdHoc if p.response.is_none() => {
                 return Err(self.invalid(at("response"), "which response: `xe`, `xc` or `x`"))

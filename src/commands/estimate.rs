@@ -98,7 +98,8 @@ pub fn run(args: &EstimateArgs) -> Result<u8, super::Failure> {
         .with_context(|| format!("writing parameter table {}", out.display()))?;
     outln!("parameter table: {}", out.display());
     if let Some(json) = &args.json {
-        let text = serde_json::to_string_pretty(&est).context("serialising the estimate")?;
+        let value = with_unit_keys(serde_json::to_value(&est).context("serialising the estimate")?);
+        let text = serde_json::to_string_pretty(&value).context("serialising the estimate")?;
         mountfrf::sinks::files::atomic::write_atomic(json, text + "\n")
             .with_context(|| format!("writing JSON summary {}", json.display()))?;
         outln!("JSON summary:    {}", json.display());
@@ -241,4 +242,33 @@ fn sig(v: f64) -> String {
     } else {
         format!("{v:.3e}")
     }
+}
+
+/// Beside each parameter of `amplitudes[]` (and its `std_error`, `ci95`) the same value under a
+/// key with its unit (`k_r_n_per_mm`, `c_r_n_s_per_m`, `m_ie_kg` ...), from the JSON's `units`;
+/// the bare keys stay for scripts that read them (deprecated in the README).
+fn with_unit_keys(mut v: serde_json::Value) -> serde_json::Value {
+    let suffix = |unit: &str| unit.to_lowercase().replace('/', "_per_").replace(' ', "_");
+    let units: Vec<(String, String)> = v["units"]
+        .as_object()
+        .map(|u| u.iter().filter_map(|(k, u)| Some((k.clone(), format!("{k}_{}", suffix(u.as_str()?))))).collect())
+        .unwrap_or_default();
+    let add = |m: &mut serde_json::Map<String, serde_json::Value>| {
+        for (key, with_unit) in &units {
+            if let Some(x) = m.get(key).cloned() {
+                m.insert(with_unit.clone(), x);
+            }
+        }
+    };
+    for a in v["amplitudes"].as_array_mut().into_iter().flatten() {
+        if let Some(m) = a.as_object_mut() {
+            add(m);
+            for part in ["std_error", "ci95"] {
+                if let Some(p) = m.get_mut(part).and_then(|p| p.as_object_mut()) {
+                    add(p);
+                }
+            }
+        }
+    }
+    v
 }

@@ -26,6 +26,7 @@ pub mod fit;
 pub mod interrupt;
 pub mod output;
 pub mod output_paths;
+pub mod response_flags;
 pub mod run;
 pub mod study;
 pub mod sweep;

@@ -69,6 +69,8 @@ pub struct SweepArgs {
     /// coordinate's amplitude and phase, each mount's X and transmitted force.
     #[arg(long)]
     csv: Option<PathBuf>,
+    #[command(flatten)]
+    response: super::response_flags::ResponseFlags,
     /// Model files: the decoupling table as decoupling.svg, .png and .csv in this folder.
     #[arg(long, value_name = "DIR", requires = "model")]
     figures: Option<PathBuf>,
@@ -113,6 +115,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let mut case = analyse(&system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
     case.report.notes.extend(mountfrf::analysis::plausible::warnings(&system, (args.from, args.to), args.x_max));
     data_range_notes(&mut case.report, &system, args);
+    args.response.apply(&mut case, &system, &settings);
     if let Some(n) = args.uncertainty {
         case.report.uncertainty =
             Some(bootstrap_case(args, (&table, &name), (system_kind, force_on), case.report.force_n, &settings, n)?);
@@ -120,6 +123,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let r = &case.report;
     print_summary(r, started.elapsed());
     print_maxima(r);
+    super::response_flags::print_quantity_maxima(r);
     print_branches(r);
     print_jumps(r);
     print_uncertainty(r);
@@ -234,6 +238,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     case.report.notes.extend(model.warnings.iter().cloned());
     case.report.notes.extend(mountfrf::analysis::plausible::warnings(system, (args.from, args.to), args.x_max));
     data_range_notes(&mut case.report, system, args);
+    args.response.apply(&mut case, system, &settings);
     case.report.force_scale = Some(case.report.force_n / model.first_force_n);
     let table = mountfrf::analysis::decoupling::decoupling_table(system);
     if let Some(table) = &table {
@@ -260,6 +265,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     outln!("  force each mount passes near X_max (N 0-p): {}", at_x_max(r, "transmitted_force_n", "N"));
     print_decoupling(r);
     print_maxima(r);
+    super::response_flags::print_quantity_maxima(r);
     print_branches(r);
     print_jumps(r);
     print_uncertainty(r);

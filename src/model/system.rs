@@ -131,6 +131,12 @@ impl System {
         self.coeffs.len() - 1
     }
 
+    /// Whether `selector` picks rotations only (its amplitude is an angle, in rad).
+    pub fn picks_rotations_only(&self, selector: &[f64]) -> bool {
+        let picks = |kind: VariableKind| self.variables.iter().zip(selector).any(|(v, &b)| b != 0.0 && v.kind == kind);
+        picks(VariableKind::Rotation) && !picks(VariableKind::Displacement)
+    }
+
     pub fn response(&self, name: &str) -> Option<&Response> {
         self.responses.iter().find(|r| r.name == name)
     }

@@ -50,6 +50,12 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
             );
         }
         let mut entry = json!({"label": bb.label, "points": pts, "classical": fits, "line_slope_mm_per_hz": slope.as_ref().map(slope_of), "line_r": slope.as_ref().map(|s| s.r)});
+        // What `points` holds, and a rotation's slope under its unit (in `line_slope_mm_per_hz`
+        // it is mrad/Hz, deprecated there).
+        entry["points_columns"] = json!(["freq_hz", if angle { "x_pp_mrad" } else { "x_pp_mm" }]);
+        if angle {
+            entry["line_slope_mrad_per_hz"] = json!(slope.as_ref().map(slope_of));
+        }
         if of_file {
             // A model file: say how the backbone was made (systems A and B keep their keys).
             let _ = writeln!(notes, "\n{}: {METHOD}; mode {}: the response's resonances, the peaks of its linear FRF with every mount frozen at the target mount's smallest table amplitude, are at {} Hz; X_max is the target mount's.", bb.label, bb.mode, modes_text(&modes_hz));

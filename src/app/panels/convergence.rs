@@ -143,7 +143,14 @@ fn direction_and_units(cx: &mut PanelContext, out: &mut PanelOutput) -> Result<(
         "\nF = {force} N, {n_text}: X_max = {:.10} mm p-p at {:.6} Hz sweeping up; {:.10} mm at {:.6} Hz sweeping down (relative difference {:.1e}); {:.10} mm at {:.6} Hz in mN and mm (relative difference {:.1e}).",
         a.1 * 1e3, a.0, bd.1 * 1e3, bd.0, (bd.1 / a.1 - 1.0).abs(), c.1, c.0, (c.1 * 1e-3 / a.1 - 1.0).abs()
     );
-    out.summary.insert("direction_and_units".into(), json!({"force_n": force, "up": a, "down": bd, "scaled_mm": c}));
+    // `up`, `down`: [freq_hz, X_max in m p-p]; `scaled_mm`: [freq_hz, X_max in mm p-p] (the
+    // system in mN and mm); the same under keys with their units beside.
+    out.summary.insert(
+        "direction_and_units".into(),
+        json!({"force_n": force, "up": a, "down": bd, "scaled_mm": c,
+            "up_freq_hz": a.0, "up_x_max_pp_mm": a.1 * 1e3, "down_freq_hz": bd.0, "down_x_max_pp_mm": bd.1 * 1e3,
+            "scaled_freq_hz": c.0, "scaled_x_max_pp_mm": c.1}),
+    );
     Ok(())
 }
 

@@ -18,7 +18,7 @@ use super::workspace::{Model, Solution, Workspace};
 use super::FigureError;
 use crate::analysis::{Agreement, AnalysisError};
 use crate::figure::{Axis, CurveCheck, LevelSetPicture, Panel, RunObserver, Series};
-use crate::model::system::{System, VariableKind};
+use crate::model::system::System;
 use crate::solve::continuation::ContinuationSettings;
 use crate::solve::hbm::HbmProblem;
 use nalgebra::Complex;
@@ -151,8 +151,7 @@ pub(super) fn force_letter(system: &System) -> &'static str {
 /// An axis of a response that is a pitch angle (a model file's `body.pitch`) in rad: `m/N`
 /// becomes `rad/N` and `mm p-p` becomes `mrad p-p` (the values are the same numbers).
 pub(super) fn angle_units(mut axis: Axis, system: &System, selector: &[f64]) -> Axis {
-    let picks = |kind: VariableKind| system.variables.iter().zip(selector).any(|(v, &b)| b != 0.0 && v.kind == kind);
-    if picks(VariableKind::Rotation) && !picks(VariableKind::Displacement) {
+    if system.picks_rotations_only(selector) {
         axis.unit = match axis.unit.as_str() {
             "m/N" => "rad/N".into(),
             "mm p-p" => "mrad p-p".into(),
@@ -286,6 +285,10 @@ pub(super) fn y_axis(quantity: Quantity, label: String) -> Axis {
         Quantity::Amplitude => Axis { label, unit: "mm p-p".into(), range: [0.0, 0.0], log: false },
         Quantity::LossAngle => Axis { label: "Loss angle".into(), unit: "deg".into(), range: [0.0, 0.0], log: false },
         Quantity::Magnitude => Axis { label: format!("|{label}|"), unit: "m/N".into(), range: [0.0, 0.0], log: true },
+        // Labelled by the panel (it knows the unit); a linear scale like the amplitude's.
+        Quantity::Velocity | Quantity::Acceleration => {
+            Axis { label, unit: String::new(), range: [0.0, 0.0], log: false }
+        }
     }
 }
 

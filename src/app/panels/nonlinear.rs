@@ -6,6 +6,7 @@ use super::{
     finite_range, force_letter, freq_axis, level_label, response_label, response_value, sweep_curve, y_axis,
     PanelBuilder, PanelContext, PanelOutput,
 };
+use crate::analysis::response_quantity::{is_rotation, Quantity as MotionQuantity};
 use crate::analysis::uncertainty::{bootstrap, bootstrap_tables, Bootstrap, UncertaintyReport};
 use crate::analysis::{linear_modes_hz, mode_labels, AnalysisError, IsolatedBranch};
 use crate::app::model_file::SampledMounts;
@@ -14,7 +15,7 @@ use crate::app::workspace::{IsolatedSearch, Model, Solution};
 use crate::app::FigureError;
 use crate::figure::{monotone_pieces, LevelSetLevel, LevelSetPicture, LineStyle, Series, SeriesRole};
 use crate::model::table::MountTable;
-use crate::solve::continuation::{local_maxima, Maximum};
+use crate::solve::continuation::{local_maxima, local_maxima_weighted, Maximum};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::stability::{branch_stability, BranchStability};
 use serde_json::{json, Value};
@@ -24,7 +25,10 @@ use std::sync::Arc;
 /// What the levels of one panel share while they are drawn.
 struct Levels {
     model: Arc<Model>,
+    /// What the curves are computed as (`Amplitude` for velocity and acceleration panels,
+    /// whose points `motion` then turns into the quantity).
     quantity: Quantity,
+    motion: Option<Motion>,
     selector: Vec<f64>,
     modes: Vec<f64>,
     builder: PanelBuilder,
@@ -44,12 +48,9 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let response = cx.spec.response.clone().unwrap_or_else(|| "xe".into());
     let selector = system.response(&response).expect("validated response").selector.clone();
     let label = format!("{}/{}", response_label(&response), force_letter(system));
-    let y = if quantity == Quantity::Amplitude {
-        y_axis(quantity, super::amplitude_label(&response, system))
-    } else {
-        y_axis(quantity, label)
-    };
-    let y = super::angle_units(y, system, &selector);
+    let motion = quantity.motion(cx.spec.accel_unit).map(|q| Motion { q, rotation: is_rotation(system, &selector) });
+    let y = response_axis(quantity, motion.as_ref(), (&response, label), system, &selector);
+    let quantity = if motion.is_some() { Quantity::Amplitude } else { quantity };
     let (levels, is_force) = if cx.spec.x_max_pp_mm.is_empty() {
         (cx.spec.force_n.clone(), true)
     } else {
@@ -75,7 +76,9 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
             system.mounts[system.target_mount()].name
         );
     }
-    out.markdown.push_str("| level | F (N, 0-p) | X_max (mm p-p) at (Hz) | local maxima of the response: Hz (mm p-p, mode) | sweep | isolated branches |\n|---|---|---|---|---|---|\n");
+    let peak_unit =
+        motion.as_ref().map_or("mm p-p".to_string(), |m| format!("{} {}", m.q.word(), m.q.unit(m.rotation)));
+    let _ = writeln!(out.markdown, "| level | F (N, 0-p) | X_max (mm p-p) at (Hz) | local maxima of the response: Hz ({peak_unit}, mode) | sweep | isolated branches |\n|---|---|---|---|---|---|");
     let band = &cx.scenario.band;
     let picture = LevelSetPicture {
         title: format!("{} (w, X) level set: every branch of G(w, X) = F", cx.title),
@@ -87,6 +90,7 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let mut st = Levels {
         model,
         quantity,
+        motion,
         selector,
         modes,
         builder,
@@ -113,6 +117,26 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     }
     st.out.panel = Some(st.builder.finish());
     Ok(st.out)
+}
+
+/// The y axis: `|Xe/F| (m/N)`, `X front (mm p-p)`, `engine acceleration (g 0-p)` ...
+fn response_axis(
+    quantity: Quantity,
+    motion: Option<&Motion>,
+    (response, label): (&str, String),
+    system: &crate::model::system::System,
+    selector: &[f64],
+) -> crate::figure::Axis {
+    let y = if let Some(m) = motion {
+        let mut axis = y_axis(quantity, format!("{} {}", super::amplitude_label(response, system), m.q.word()));
+        axis.unit = m.q.unit(m.rotation).into();
+        axis
+    } else if quantity == Quantity::Amplitude {
+        y_axis(quantity, super::amplitude_label(response, system))
+    } else {
+        y_axis(quantity, label)
+    };
+    super::angle_units(y, system, selector)
 }
 
 /// The curve, isolated branches, maxima, table row and level-set entry of one level.
@@ -152,6 +176,10 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
     let not_searched = isolated.not_searched.is_some() || system.mounts.len() > 2;
     let isolated = &isolated.branches;
     let pts = sweep_curve(system, sol, &st.selector, st.quantity);
+    let pts = match &st.motion {
+        Some(m) => m.curve(&pts),
+        None => pts,
+    };
     let s = Series::new(format!("level_{level}"), lab.clone(), SeriesRole::Nonlinear, i, monotone_pieces(&pts));
     st.builder.push(s, cx);
     let problem = HbmProblem::new(system, sol.force);
@@ -175,7 +203,10 @@ fn one_level(cx: &mut PanelContext, st: &mut Levels, i: usize, level: f64, is_fo
     if cx.spec.isolated {
         push_isolated(cx, st, i, level, &lab, sol, isolated);
     }
-    let maxima = local_maxima(&problem, &sol.sweep, &st.selector, &cx.settings);
+    let maxima = match &st.motion {
+        Some(m) => local_maxima_weighted(&problem, &sol.sweep, &st.selector, &cx.settings, m.q.power()),
+        None => local_maxima(&problem, &sol.sweep, &st.selector, &cx.settings),
+    };
     if cx.spec.maxima && st.quantity != Quantity::Phase {
         push_maxima(cx, st, i, level, &lab, sol, &maxima);
     }
@@ -213,6 +244,10 @@ fn push_isolated(
                 Some([iso.points[j].freq_hz, response_value(st.quantity, z, sol.force)])
             })
             .collect();
+        let ipts = match &st.motion {
+            Some(m) => m.curve(&ipts),
+            None => ipts,
+        };
         let flags = if iso.exceeds_x_max { " (exceeds X_max)" } else { "" };
         let s = Series {
             name: format!("level_{level}_isolated_{k}"),
@@ -238,11 +273,46 @@ fn push_maxima(
     let amplitude = st.quantity == Quantity::Amplitude;
     let mpts = maxima
         .iter()
-        .map(|m| [m.freq_hz, if amplitude { m.amplitude_pp_m * 1e3 } else { 0.5 * m.amplitude_pp_m / sol.force }])
+        .map(|m| match &st.motion {
+            Some(q) => [m.freq_hz, q.value(m)],
+            None => [m.freq_hz, if amplitude { m.amplitude_pp_m * 1e3 } else { 0.5 * m.amplitude_pp_m / sol.force }],
+        })
         .collect();
     let name = format!("level_{level}_maxima");
     let s = Series::new(name, format!("○, local maxima at {lab}"), SeriesRole::Maxima, i, vec![mpts]);
     st.builder.push(s, cx);
+}
+
+/// A velocity or acceleration panel's quantity, and whether its response is a rotation.
+struct Motion {
+    q: MotionQuantity,
+    rotation: bool,
+}
+
+impl Motion {
+    /// Points `[freq_hz, amplitude (mm or mrad p-p)]` as `[freq_hz, quantity]`.
+    fn curve(&self, pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        pts.iter().map(|p| [p[0], self.q.value(p[1] * 1e-3, std::f64::consts::TAU * p[0], self.rotation)]).collect()
+    }
+
+    /// The quantity at a maximum.
+    fn value(&self, m: &Maximum) -> f64 {
+        self.q.value(m.amplitude_pp_m, std::f64::consts::TAU * m.freq_hz, self.rotation)
+    }
+}
+
+/// A maximum's JSON row: `x_pp_mm` the displacement (a rotation's in mrad under this name,
+/// deprecated there: `x_pp_mrad`), and a velocity or acceleration panel's value under its key.
+fn maximum_row(st: &Levels, m: &Maximum, mode: Option<usize>) -> Value {
+    let mut row =
+        json!({"freq_hz": m.freq_hz, "x_pp_mm": m.amplitude_pp_m * 1e3, "mount_x_pp_mm": m.x_pp_m * 1e3, "mode": mode});
+    if is_rotation(&st.model.system, &st.selector) {
+        row["x_pp_mrad"] = json!(m.amplitude_pp_m * 1e3);
+    }
+    if let Some(q) = &st.motion {
+        row[q.q.key(q.rotation)] = json!(q.value(m));
+    }
+    row
 }
 
 /// The level's markdown row, JSON row and level-set entry.
@@ -260,7 +330,8 @@ fn record_level(
         .zip(&modes)
         .map(|(m, mode)| {
             let mode = mode.map_or("-".into(), |v| v.to_string());
-            format!("{:.3} ({:.4}, {mode})", m.freq_hz, m.amplitude_pp_m * 1e3)
+            let value = st.motion.as_ref().map_or(m.amplitude_pp_m * 1e3, |q| q.value(m));
+            format!("{:.3} ({value:.4}, {mode})", m.freq_hz)
         })
         .collect();
     let iso_text: Vec<String> = isolated
@@ -298,7 +369,7 @@ fn record_level(
         "force_n": sol.force,
         "x_max_pp_mm": sol.x_max_pp_m * 1e3,
         "x_max_freq_hz": sol.x_max_freq_hz,
-        "maxima": maxima.iter().zip(&modes).map(|(m, mode)| json!({"freq_hz": m.freq_hz, "x_pp_mm": m.amplitude_pp_m * 1e3, "mount_x_pp_mm": m.x_pp_m * 1e3, "mode": mode})).collect::<Vec<_>>(),
+        "maxima": maxima.iter().zip(&modes).map(|(m, mode)| maximum_row(st, m, *mode)).collect::<Vec<_>>(),
         "turning_points": sol.sweep.turning_points.iter().map(|t| json!({"freq_hz": t.freq_hz, "x_pp_mm": t.x_pp_mm})).collect::<Vec<_>>(),
         "points": sol.sweep.points.len(),
         "stop": sol.sweep.stop.describe(),

@@ -47,7 +47,8 @@ pub fn column_name(axis: &Axis, fallback: &str) -> String {
         ),
         "N/m" => Some("stiffness_n_per_m".to_string()),
         "N" => Some("force_n".to_string()),
-        _ => None,
+        // velocity and acceleration panels: `y_accel_g_0p`, `y_velocity_mm_s_0p` ...
+        u => crate::analysis::response_quantity::key_of_unit(u).map(|key| format!("{fallback}_{key}")),
     };
     known.unwrap_or_else(
         || if unit.is_empty() { fallback.to_string() } else { format!("{fallback}_{}", unit_slug(unit)) },
@@ -290,6 +291,10 @@ mod tests {
         assert_eq!(column_name(&ax("Phase", "deg"), "y"), "phase_deg");
         assert_eq!(column_name(&ax("Loss angle", "deg"), "y"), "loss_angle_deg");
         assert_eq!(column_name(&ax("X", "mm p-p"), "y"), "x_pp_mm");
+        assert_eq!(column_name(&ax("engine acceleration", "g 0-p"), "y"), "y_accel_g_0p");
+        assert_eq!(column_name(&ax("engine acceleration", "m/s² 0-p"), "y"), "y_accel_m_s2_0p");
+        assert_eq!(column_name(&ax("engine.pitch acceleration", "rad/s² 0-p"), "y"), "y_accel_rad_s2_0p");
+        assert_eq!(column_name(&ax("engine velocity", "mm/s 0-p"), "y"), "y_velocity_mm_s_0p");
         assert_eq!(column_name(&ax("c", "N s/m"), "y"), "y_n_s_per_m");
         assert_eq!(column_name(&ax("ratio", ""), "y"), "y");
     }

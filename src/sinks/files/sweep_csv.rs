@@ -2,7 +2,10 @@
 //! a spreadsheet reaches for: the branch (index, `connected` or `isolated`, the solver that made
 //! it), frequency, the force, the target mount's X, stability (connected branch), and each
 //! coordinate's amplitude (`NAME_pp_mm`, rotations `NAME_pp_mrad`) and phase (`NAME_phase_deg`),
-//! each mount's X (`MOUNT_pp_mm`) and transmitted force (`MOUNT_force_n`, 0-p). A cell the
+//! each mount's X (`MOUNT_pp_mm`) and transmitted force (`MOUNT_force_n`, 0-p); with
+//! `--response velocity|acceleration` each coordinate's and response's quantity in its unit
+//! (`NAME_velocity_mm_s_0p`, `NAME_accel_m_s2_0p`, `NAME_accel_g_0p`, rotations
+//! `NAME_velocity_mrad_s_0p`, `NAME_accel_rad_s2_0p`). A cell the
 //! branch does not have (isolated branches carry no phases) is empty.
 
 use crate::analysis::report::CaseReport;
@@ -30,6 +33,11 @@ fn cells(p: &Map<String, Value>) -> Vec<(String, f64)> {
             })),
             ("coordinates_phase_deg", Value::Object(m)) => {
                 out.extend(m.iter().filter_map(|(k, v)| Some((format!("{k}_phase_deg"), v.as_f64()?))))
+            }
+            // `--response`: `coordinates_accel_m_s2_0p` ... give `NAME_accel_m_s2_0p` ...
+            (k, Value::Object(m)) if k.starts_with("coordinates_velocity_") || k.starts_with("coordinates_accel_") => {
+                let unit = &k["coordinates_".len()..];
+                out.extend(m.iter().filter_map(|(name, v)| Some((format!("{name}_{unit}"), v.as_f64()?))))
             }
             ("stable", Value::Bool(b)) => out.push(("stable".into(), if *b { 1.0 } else { 0.0 })),
             (k, Value::Number(n)) => out.push((k.to_string(), n.as_f64().unwrap_or(f64::NAN))),

@@ -13,7 +13,9 @@ mod observer;
 mod settings;
 mod tracer;
 
-pub use events::{amplitude_slope_event, local_maxima, turning_event, Maximum};
+pub use events::{
+    amplitude_slope_event, local_maxima, local_maxima_weighted, turning_event, weighted_amplitude_slope_event, Maximum,
+};
 pub use observer::{NoObserver, Observer, Rejection, StepRecord};
 pub use settings::ContinuationSettings;
 pub use tracer::{Scales, Tracer};
