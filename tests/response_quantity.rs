@@ -99,6 +99,16 @@ fn run(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_mountfrf")).current_dir(env!("CARGO_MANIFEST_DIR")).args(args).output().unwrap()
 }
 
+/// `mountfrf ARGS --json TMP/name`, which must succeed, and its JSON.
+fn run_json(args: &[&str], name: &str) -> serde_json::Value {
+    let path = tmp(name);
+    let mut all: Vec<&str> = args.to_vec();
+    all.extend(["--json", path.to_str().unwrap()]);
+    let out = run(&all);
+    assert_eq!(out.status.code(), Some(0), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    json(&path)
+}
+
 fn json(path: &PathBuf) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -172,20 +182,10 @@ fn sweep_response_acceleration_writes_each_coordinates_acceleration_to_json_and_
 
 #[test]
 fn rotations_are_keyed_in_mrad_velocities_and_maxima() {
-    let j = tmp("pitch_velocity.json");
-    let out = run(&[
-        "sweep",
-        "--model",
-        "data/models/powertrain_bounce_pitch.toml",
-        "--x-max",
-        "1",
-        "--response",
-        "velocity",
-        "--json",
-        j.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
-    let v = json(&j);
+    let v = run_json(
+        &["sweep", "--model", "data/models/powertrain_bounce_pitch.toml", "--x-max", "1", "--response", "velocity"],
+        "pitch_velocity.json",
+    );
     let p = &v["branches"][0]["points"][10];
     let rotations = p["coordinates_velocity_mrad_s_0p"].as_object().expect("rotations' velocities in mrad/s");
     assert!(rotations.keys().all(|k| k.ends_with(".pitch")) && !rotations.is_empty(), "{rotations:?}");
@@ -226,4 +226,105 @@ fn rotations_are_keyed_in_mrad_velocities_and_maxima() {
         !vmax.is_empty() && vmax.iter().all(|m| m["velocity_mrad_s_0p"].as_f64().is_some_and(|x| x > 0.0)),
         "{vmax:?}"
     );
+}
+
+#[test]
+fn an_acceleration_panel_draws_the_maxima_sweep_response_reports() {
+    let out_dir = tmp("scenario_out");
+    let out = run(&[
+        "run",
+        "data/scenarios/beyond/powertrain_acceleration.toml",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let fig = json(&out_dir.join("powertrain_acceleration.json"));
+    let panels = fig["panels"].as_array().unwrap();
+    let units: Vec<&str> = panels.iter().map(|p| p["y"]["unit"].as_str().unwrap()).collect();
+    assert_eq!(units, ["g 0-p", "mm/s 0-p", "rad/s² 0-p"]);
+    assert_eq!(panels[0]["y"]["label"], "engine acceleration");
+    // The panel's maxima at X_max = 1 mm p-p against `sweep --response acceleration` at the same target.
+    let level = &fig["summary"]["panels"][0]["levels"][1];
+    let v = run_json(
+        &[
+            "sweep",
+            "--model",
+            "data/models/powertrain_bounce_pitch.toml",
+            "--x-max",
+            "1",
+            "--response",
+            "acceleration",
+            "--accel-unit",
+            "g",
+        ],
+        "pitch_accel_g.json",
+    );
+    let from_sweep: Vec<(f64, f64)> = v["quantity_maxima"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| m["response"] == "engine")
+        .map(|m| (m["freq_hz"].as_f64().unwrap(), m["accel_g_0p"].as_f64().unwrap()))
+        .collect();
+    let from_panel: Vec<(f64, f64)> = level["maxima"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| (m["freq_hz"].as_f64().unwrap(), m["accel_g_0p"].as_f64().unwrap()))
+        .collect();
+    assert!(from_panel.len() >= 2, "{level}");
+    assert_eq!(from_panel.len(), from_sweep.len(), "{from_panel:?} vs {from_sweep:?}");
+    for ((fp, ap), (fs, as_)) in from_panel.iter().zip(&from_sweep) {
+        assert!((fp - fs).abs() < 1e-9 * fs && (ap - as_).abs() < 1e-9 * as_, "{fp} Hz {ap} g vs {fs} Hz {as_} g");
+    }
+    // The acceleration's maxima are not the displacement's: the body mode's peak moves up.
+    let d = v["response_maxima"].as_array().unwrap().iter().find(|m| m["response"] == "engine").unwrap();
+    assert!(from_sweep[0].0 > d["freq_hz"].as_f64().unwrap() * 1.05, "{from_sweep:?} vs {d}");
+    // The pitch panel's maxima in rad/s² with the displacement in mrad.
+    for m in fig["summary"]["panels"][2]["levels"][0]["maxima"].as_array().unwrap() {
+        assert!(m["accel_rad_s2_0p"].as_f64().is_some_and(|a| a > 0.0) && m["x_pp_mrad"] == m["x_pp_mm"], "{m}");
+    }
+}
+
+#[test]
+fn response_quantities_are_refused_where_they_do_not_apply() {
+    use mountfrf::app::scenario::Scenario;
+    let head = "id = \"t\"\ntitle = \"T\"\n[model]\nsystem = \"a\"\nmount = \"inertia-track\"\n[[panel]]\nid = \"a\"\ntitle = \"X\"\nresponse = \"xe\"\n";
+    let parse =
+        |extra: &str| Scenario::from_toml_str(&format!("{head}{extra}"), std::path::Path::new("t.toml")).map(|_| ());
+    let e =
+        parse("kind = \"linear-frf\"\nfrozen_x_pp_mm = [1.0]\nquantity = \"acceleration\"\n").unwrap_err().to_string();
+    assert!(e.contains("t.toml") && e.contains("quantity") && e.contains("nonlinear"), "{e}");
+    let e = parse("kind = \"nonlinear\"\nx_max_pp_mm = [1.0]\nquantity = \"velocity\"\naccel_unit = \"g\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("accel_unit") && e.contains("acceleration"), "{e}");
+    let e =
+        parse("kind = \"nonlinear\"\nx_max_pp_mm = [1.0]\nquantity = \"acceleration\"\naccel_unit = \"furlongs\"\n")
+            .unwrap_err()
+            .to_string();
+    assert!(e.contains("furlongs") && e.contains("m_s2") && e.contains("g"), "{e}");
+    assert!(
+        parse("kind = \"nonlinear\"\nx_max_pp_mm = [1.0]\nquantity = \"acceleration\"\naccel_unit = \"g\"\n").is_ok()
+    );
+    // On the command line: an unknown quantity is exit 2; --accel-unit without acceleration a note.
+    let out = run(&["sweep", "--system", "a", "--x-max", "1", "--response", "jerk"]);
+    assert_eq!(out.status.code(), Some(2));
+    let v = run_json(
+        &["sweep", "--system", "a", "--x-max", "1", "--response", "velocity", "--accel-unit", "g"],
+        "a_velocity.json",
+    );
+    assert!(
+        v["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("--accel-unit")),
+        "{}",
+        v["notes"]
+    );
+    assert!(v["quantity_maxima"].as_array().unwrap().iter().all(|m| m["velocity_mm_s_0p"].is_number()));
+    // System A's engine: xe_velocity_mm_s_0p beside xe_pp_mm on every point.
+    for p in v["branches"][0]["points"].as_array().unwrap() {
+        let w = TAU * p["freq_hz"].as_f64().unwrap();
+        let expect = 0.5 * w * p["xe_pp_mm"].as_f64().unwrap();
+        assert!((p["xe_velocity_mm_s_0p"].as_f64().unwrap() - expect).abs() <= 1e-12 * expect);
+    }
 }
