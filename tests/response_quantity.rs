@@ -328,3 +328,56 @@ fn response_quantities_are_refused_where_they_do_not_apply() {
         assert!((p["xe_velocity_mm_s_0p"].as_f64().unwrap() - expect).abs() <= 1e-12 * expect);
     }
 }
+
+/// Every scalar series of a recording by entity path (as `tests/runner.rs` reads them).
+fn recorded_scalars(path: &std::path::Path) -> std::collections::HashMap<String, Vec<f64>> {
+    use rerun::dataframe::external::re_chunk_store::{ChunkStore, ChunkStoreConfig};
+    use rerun::external::re_log_types::StoreKind;
+    let file = std::fs::File::open(path).unwrap();
+    let stores = ChunkStore::handle_from_rrd_reader(&ChunkStoreConfig::DEFAULT, file).expect("a valid .rrd");
+    let mut out: std::collections::HashMap<String, Vec<f64>> = Default::default();
+    for (id, store) in stores {
+        if id.kind() == StoreKind::Blueprint {
+            continue;
+        }
+        for chunk in store.read().iter_physical_chunks() {
+            let Some(c) = chunk.components_identifiers().find(|c| c.as_str().ends_with("scalars")) else { continue };
+            let values = chunk.iter_slices::<f64>(c).flat_map(|s| s.to_vec());
+            out.entry(chunk.entity_path().to_string()).or_default().extend(values);
+        }
+    }
+    out
+}
+
+#[test]
+fn the_3d_recording_of_sweep_response_has_each_coordinates_acceleration() {
+    let rrd = tmp("p3d_accel.rrd");
+    let v = run_json(
+        &[
+            "sweep",
+            "--model",
+            "data/models/powertrain_3d.toml",
+            "--x-max",
+            "1",
+            "--response",
+            "acceleration",
+            "--save",
+            rrd.to_str().unwrap(),
+        ],
+        "p3d_accel.json",
+    );
+    let logged = recorded_scalars(&rrd);
+    let points = v["branches"][0]["points"].as_array().unwrap();
+    for (map, name) in [("coordinates_accel_m_s2_0p", "powertrain.x"), ("coordinates_accel_rad_s2_0p", "powertrain.ry")]
+    {
+        let entity = logged
+            .iter()
+            .find(|(k, _)| k.contains(map) && k.ends_with(name))
+            .unwrap_or_else(|| panic!("{map}/{name} in {:?}", logged.keys().collect::<Vec<_>>()));
+        let json: Vec<f64> = points.iter().map(|p| p[map][name].as_f64().unwrap()).collect();
+        assert_eq!(entity.1.len(), json.len(), "{}", entity.0);
+        for (a, b) in entity.1.iter().zip(&json) {
+            assert!((a - b).abs() <= 1e-12 * b.abs().max(1e-300), "{}: {a} vs {b}", entity.0);
+        }
+    }
+}

@@ -179,6 +179,8 @@ pub fn describe(q: Quantity) -> Value {
         "accel_unit": q.accel_unit.name(),
         "unit": q.unit(false),
         "unit_of_rotations": q.unit(true),
+        "key": q.key(false),
+        "key_of_rotations": q.key(true),
         "convention": "one-term HBM: velocity amplitude w X_pp / 2, acceleration w^2 X_pp / 2, both 0-p (X_pp the displacement amplitude, peak-to-peak); accelerations of rotations in rad/s^2 whatever accel_unit",
     })
 }

@@ -348,7 +348,8 @@ fn write_model_outputs(
     );
     let name = path.file_stem().map_or("model".into(), |s| s.to_string_lossy().to_string());
     let (rec, destination, saved) = super::output::open_recording(&out, &name)?;
-    mountfrf::sinks::space_recording::record_space(&rec, &fig, &curves)
+    let quantities = super::response_flags::recording_curves(&case.report);
+    mountfrf::sinks::space_recording::record_space_with(&rec, &fig, &curves, &quantities)
         .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     super::output::finish(&saved)?;

@@ -3,7 +3,8 @@
 //! stands for 1 Hz) shows the operating deflection shape at that frequency (the in-phase part,
 //! magnified), each mount coloured by its amplitude over its largest on the branch; the timeline
 //! `ods_cycle_deg` animates one cycle at the target axis's largest amplitude. The magnification,
-//! the decoupling table and each mount axis's amplitude against frequency are beside it.
+//! the decoupling table and each mount axis's amplitude against frequency are beside it; more
+//! curve sets (`sweep --response`: each coordinate's velocity or acceleration) go to a second tab.
 
 use crate::figure::space::{corners, displaced, OdsFrame, SpaceFigure};
 use crate::sinks::blueprint::{self, Node, ViewSpec};
@@ -173,9 +174,32 @@ pub fn notes_markdown(fig: &SpaceFigure) -> String {
     md
 }
 
+/// Curves of one quantity against frequency beside the 3-D view, in a view of their own
+/// (`sweep --response`: each coordinate's velocity or acceleration).
+pub struct CurveSet {
+    /// The view's name, with the unit: `coordinate acceleration (g 0-p)`.
+    pub view: String,
+    /// The entity under `space/`: `coordinates_accel_g_0p`.
+    pub entity: String,
+    /// The series' unit: `g 0-p`.
+    pub unit: String,
+    /// Name and `(freq_hz, value)` points.
+    pub curves: Vec<(String, Vec<[f64; 2]>)>,
+}
+
 /// Logs the figure, each mount axis's amplitude against frequency (`curves`: name and
 /// `(freq_hz, X mm p-p)` pieces) and a blueprint with the 3-D view first.
 pub fn record_space(rec: &RecordingStream, fig: &SpaceFigure, curves: &[(String, Vec<[f64; 2]>)]) -> R {
+    record_space_with(rec, fig, curves, &[])
+}
+
+/// [`record_space`] with more curve sets, each in a view below the mount axes'.
+pub fn record_space_with(
+    rec: &RecordingStream,
+    fig: &SpaceFigure,
+    curves: &[(String, Vec<[f64; 2]>)],
+    extra: &[CurveSet],
+) -> R {
     log_static(rec, fig)?;
     log_peak_shape(rec, fig)?;
     rec.log_static("space/notes", &rerun::TextDocument::from_markdown(notes_markdown(fig)))?;
@@ -198,14 +222,60 @@ pub fn record_space(rec: &RecordingStream, fig: &SpaceFigure, curves: &[(String,
         }
     }
     rec.reset_time();
+    log_curves(rec, "space/curves", "X", "mm p-p", curves)?;
+    for set in extra {
+        log_curves(rec, &format!("space/{}", set.entity), "", &set.unit, &set.curves)?;
+    }
+    let view = |class: &'static str, name: &str, origin: &str| ViewSpec {
+        class,
+        name: name.into(),
+        origin: origin.into(),
+        contents: vec![format!("{origin}/**")],
+        x_range_ns: None,
+        y_range: None,
+        legend_bottom_left: false,
+        bounds_2d: None,
+    };
+    let space = view("3D", &format!("{}: operating deflection shape", fig.title), "space");
+    let mut hidden = vec!["space/**".to_string(), "- space/curves/**".into(), "- space/notes".into()];
+    hidden.extend(extra.iter().map(|set| format!("- space/{}/**", set.entity)));
+    let space = ViewSpec { contents: hidden, ..space };
+    let curves_view = view("TimeSeries", "mount axis amplitudes (mm p-p)", "space/curves");
+    let notes = ViewSpec {
+        contents: vec!["space/notes".into()],
+        ..view("TextDocument", "magnification and decoupling table", "space/notes")
+    };
+    let layout = Node::Horizontal(
+        "powertrain in space".into(),
+        vec![
+            Node::View(space),
+            Node::Vertical("beside".into(), vec![Node::View(notes), Node::View(curves_view)], vec![1.0, 1.0]),
+        ],
+    );
+    let mut tabs = vec![layout];
+    // The extra curve sets in a tab of their own: the first tab keeps its look.
+    if !extra.is_empty() {
+        let views: Vec<Node> = extra
+            .iter()
+            .map(|set| Node::View(view("TimeSeries", &set.view, &format!("space/{}", set.entity))))
+            .collect();
+        let weights = vec![1.0; views.len()];
+        tabs.push(Node::Vertical("response quantities".into(), views, weights));
+    }
+    blueprint::send(rec, &Node::Tabs("mountfrf".into(), tabs), FREQUENCY_TIMELINE, None)
+}
+
+/// Each curve as a series under `prefix/NAME`, named `LETTER NAME (UNIT)`, on the frequency
+/// timeline (a fold's points nudged 1 ns apart: time must increase).
+fn log_curves(rec: &RecordingStream, prefix: &str, letter: &str, unit: &str, curves: &[(String, Vec<[f64; 2]>)]) -> R {
     for (k, (name, points)) in curves.iter().enumerate() {
-        let path = format!("space/curves/{name}");
+        let path = format!("{prefix}/{name}");
         let c = crate::figure::colour(k);
         rec.log_static(
             path.clone(),
             &rerun::SeriesLines::new()
                 .with_colors([Color::from_rgb(c[0], c[1], c[2])])
-                .with_names([format!("X {name} (mm p-p)")])
+                .with_names([format!("{letter} {name} ({unit})").trim_start().to_string()])
                 .with_widths([1.5]),
         )?;
         let mut ns: Vec<i64> = points.iter().map(|p| (p[0] * 1e9).round() as i64).collect();
@@ -222,30 +292,5 @@ pub fn record_space(rec: &RecordingStream, fig: &SpaceFigure, curves: &[(String,
             rerun::Scalars::new(ys).columns_of_unit_batches()?,
         )?;
     }
-    let view = |class: &'static str, name: &str, origin: &str| ViewSpec {
-        class,
-        name: name.into(),
-        origin: origin.into(),
-        contents: vec![format!("{origin}/**")],
-        x_range_ns: None,
-        y_range: None,
-        legend_bottom_left: false,
-        bounds_2d: None,
-    };
-    let space = view("3D", &format!("{}: operating deflection shape", fig.title), "space");
-    let space =
-        ViewSpec { contents: vec!["space/**".into(), "- space/curves/**".into(), "- space/notes".into()], ..space };
-    let curves_view = view("TimeSeries", "mount axis amplitudes (mm p-p)", "space/curves");
-    let notes = ViewSpec {
-        contents: vec!["space/notes".into()],
-        ..view("TextDocument", "magnification and decoupling table", "space/notes")
-    };
-    let layout = Node::Horizontal(
-        "powertrain in space".into(),
-        vec![
-            Node::View(space),
-            Node::Vertical("beside".into(), vec![Node::View(notes), Node::View(curves_view)], vec![1.0, 1.0]),
-        ],
-    );
-    blueprint::send(rec, &Node::Tabs("mountfrf".into(), vec![layout]), FREQUENCY_TIMELINE, None)
+    Ok(())
 }
