@@ -29,7 +29,7 @@ pub struct ResponseFlags {
     /// acceleration (w^2 X_pp / 2, 0-p in --accel-unit; rotations mrad/s, rad/s^2) and their
     /// maxima: JSON `response_quantity`, `quantity_maxima`, per point `coordinates_accel_m_s2_0p`
     /// ... and `xe_accel_m_s2_0p` ...; the same columns in --csv.
-    #[arg(long = "response", value_enum, default_value = "displacement")]
+    #[arg(long = "response", value_name = "QUANTITY", value_enum, default_value = "displacement")]
     pub motion: MotionArg,
     /// The unit of accelerations of translations: m_s2 (m/s^2 0-p) or g (0-p).
     #[arg(long, value_enum, default_value = "m_s2")]
