@@ -247,3 +247,15 @@ fn exit_2_when_two_scenarios_share_an_id() {
     assert_eq!(code, Some(0), "{msg}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_recording_asked_of_a_system_sweep_is_refused_not_ignored() {
+    let dir = std::env::temp_dir().join(format!("mountfrf_sys_save_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rrd = dir.join("b.rrd");
+    let (code, text) = run(&["sweep", "--system", "b", "--force", "100", "--save", rrd.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{text}");
+    assert!(text.contains("--save/--connect/--spawn") && text.contains("mountfrf run"), "{text}");
+    assert!(!rrd.exists() && !dir.join("b.rrd.partial").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -143,6 +143,23 @@ pub(super) fn finish(saved: &SavedRecording) -> Result<(), Failure> {
     Ok(())
 }
 
+/// How long finishing a recording may go without its file growing before it counts as failed.
+const RECORDING_FLUSH_STALL: std::time::Duration = std::time::Duration::from_secs(3);
+
+/// Flushes `rec`, bounded: a file writer that died on a full disk can leave a blocking flush
+/// waiting for ever (rerun 0.36). The flush goes on while the file `partial` grows, and counts
+/// as failed once it has not grown for [`RECORDING_FLUSH_STALL`].
+fn flush_while_growing(rec: &rerun::RecordingStream, partial: &std::path::Path) -> Result<(), rerun::sink::SinkFlushError> {
+    let size = || std::fs::metadata(partial).map_or(0, |m| m.len());
+    let mut last = size();
+    loop {
+        match rec.flush_with_timeout(RECORDING_FLUSH_STALL) {
+            Err(rerun::sink::SinkFlushError::Timeout) if size() != last => last = size(),
+            done => return done,
+        }
+    }
+}
+
 /// Ends a recording that `written` wrote: flushed and given its final name when all went
 /// well. When writing failed midway, what was written is kept under the final name if it
 /// flushes (a valid recording, and the error says it is incomplete); if it does not flush (a
@@ -152,7 +169,12 @@ pub(super) fn complete_recording<E: std::fmt::Display>(
     saved: &SavedRecording,
     written: Result<(), E>,
 ) -> Result<(), Failure> {
-    let flushed = rec.flush_blocking();
+    let flushed = flush_while_growing(rec, &saved.partial);
+    if flushed.is_err() {
+        // The stream's threads may be stuck on the dead writer: its last handle is never
+        // dropped (dropping it would join them), so the process can still exit.
+        std::mem::forget(rec.clone());
+    }
     let path = saved.path.display();
     match (written, flushed) {
         (Ok(()), Ok(())) => finish(saved),

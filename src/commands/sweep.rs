@@ -101,6 +101,12 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let forcing = forcing(args)?;
     let system = quarter_vehicle(system_kind, &mount, &Bodies::default(), force_on);
     check_target(&system, args)?;
+    if args.save.is_some() || args.connect.is_some() || args.spawn {
+        return Err(bad_input(anyhow::anyhow!(
+            "--save/--connect/--spawn: a sweep's recording is the 3-D view of a 6-DOF model file (--model); for system {} use `mountfrf run` with a scenario (data/scenarios/fig8.toml, say) or `mountfrf paper` for its recording",
+            format!("{:?}", args.system.unwrap_or(SystemArg::A))
+        )));
+    }
     check_json_path(args, &output_paths::table_input(args.table.as_deref()))?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let inputs = serde_json::json!({
