@@ -7,6 +7,7 @@
 
 mod agreement;
 mod backbone;
+pub mod chain;
 mod convergence;
 pub mod data_range;
 pub mod decoupling;

@@ -16,12 +16,20 @@
 //! This follows the mode in amplitude on the frozen (linear) system rather than the peak in
 //! force on the nonlinear one: one eigenvalue problem per step instead of one sweep, and it
 //! needs no coordinates' units (a MAC of mixed displacements and mount forces would).
+//!
+//! The responses of one sweep peak together: the maxima of a chain's 2N responses lie on its
+//! N resonances, each within a fraction of a per cent of the same amplitudes. A
+//! [`ModeLabeller`] therefore does the work of one peak once: maxima whose amplitudes lie
+//! within [`SAME_PEAK`] of a peak already seen use its roots, the responses of every variable
+//! near them (a response's modal term is a dot product with those) and the roots followed from
+//! there. The work per sweep is then per resonance, not per resonance and response.
 
 use crate::model::system::System;
 use crate::solve::continuation::Maximum;
 use crate::solve::linear::Frozen;
 use crate::solve::modes::damped_modes;
 use nalgebra::{Complex, DMatrix, DVector};
+use std::cell::RefCell;
 
 /// The amplitude (m p-p) every mount is frozen at for the linear modes that label maxima: the
 /// smallest amplitude of the mount data, or 1 mm p-p where the system has none.
@@ -41,53 +49,114 @@ const MATCH_RATIO: f64 = 0.5;
 /// no label (the peak gets none).
 const CANDIDATES: usize = 3;
 const NEXT_MODE_SHARE: f64 = 0.25;
+/// Maxima whose mount amplitudes differ by less than this fraction of the largest are on the
+/// same peak (the path's steps are a sixteenth of the way to the labelling amplitude).
+const SAME_PEAK: f64 = 1e-3;
 
 /// The mode (1, 2, ... in the order of `linear_modes_hz` at [`labelling_amplitude_pp_m`]) of
 /// each maximum of the response `selector` of one sweep; `None` where no mode is left or the
 /// system has no oscillatory modes.
 pub fn mode_labels(system: &System, maxima: &[Maximum], selector: &[f64]) -> Vec<Option<usize>> {
-    let mounts = system.mounts.len().max(1);
-    let reference = vec![labelling_amplitude_pp_m(system); mounts];
-    let ref_roots = roots_at(system, &reference);
-    // (share of the change of the response, peak, mode index in the reference list)
-    let mut choices: Vec<(f64, usize, usize)> = Vec::new();
-    for (p, m) in maxima.iter().enumerate() {
-        let at: Vec<f64> = if m.mount_x_pp_m.len() == mounts { m.mount_x_pp_m.clone() } else { vec![m.x_pp_m; mounts] };
-        let roots = roots_at(system, &at);
-        let w = std::f64::consts::TAU * m.freq_hz;
-        let terms: Vec<f64> = roots.iter().map(|&s| modal_term(system, &at, selector, s, w)).collect();
-        let total: f64 = terms.iter().filter(|t| t.is_finite()).sum();
-        if !(total > 0.0) {
-            continue;
-        }
-        let mut order: Vec<usize> = (0..roots.len()).filter(|&r| terms[r].is_finite()).collect();
-        order.sort_by(|&a, &b| terms[b].total_cmp(&terms[a]));
-        order.truncate(CANDIDATES);
-        let first = order.first().map_or(0.0, |&r| terms[r]);
-        order.retain(|&r| terms[r] >= NEXT_MODE_SHARE * first);
-        let followed = follow_roots(system, &at, &reference, order.iter().map(|&r| roots[r]).collect());
-        for (&r, end) in order.iter().zip(followed) {
-            if let Some(k) = nearest_root(&ref_roots, end) {
-                choices.push((terms[r] / total, p, k));
+    ModeLabeller::new(system).labels(maxima, selector)
+}
+
+/// Mode labels of the maxima of several responses of one system, each peak's eigenvalue
+/// problems and solves done once ([`SAME_PEAK`]).
+pub struct ModeLabeller<'a> {
+    system: &'a System,
+    reference: Vec<f64>,
+    ref_roots: Vec<Complex<f64>>,
+    peaks: RefCell<Vec<Peak>>,
+}
+
+/// What one peak's maxima share: the mount amplitudes, the oscillatory roots there, the
+/// response of every variable just off each root and its conjugate, and where each root
+/// followed to the labelling amplitude ends (`None`: not followed yet).
+struct Peak {
+    at: Vec<f64>,
+    roots: Vec<Complex<f64>>,
+    near: Vec<Option<(DVector<Complex<f64>>, DVector<Complex<f64>>)>>,
+    ends: Vec<Option<Complex<f64>>>,
+}
+
+impl<'a> ModeLabeller<'a> {
+    pub fn new(system: &'a System) -> Self {
+        let reference = vec![labelling_amplitude_pp_m(system); system.mounts.len().max(1)];
+        let ref_roots = roots_at(system, &reference);
+        ModeLabeller { system, reference, ref_roots, peaks: RefCell::new(Vec::new()) }
+    }
+
+    /// The labels of `maxima` of the response `selector` (see [`mode_labels`]).
+    pub fn labels(&self, maxima: &[Maximum], selector: &[f64]) -> Vec<Option<usize>> {
+        let mounts = self.reference.len();
+        // (share of the change of the response, peak, mode index in the reference list)
+        let mut choices: Vec<(f64, usize, usize)> = Vec::new();
+        for (p, m) in maxima.iter().enumerate() {
+            let at: Vec<f64> =
+                if m.mount_x_pp_m.len() == mounts { m.mount_x_pp_m.clone() } else { vec![m.x_pp_m; mounts] };
+            let k = self.peak_of(&at);
+            let mut peaks = self.peaks.borrow_mut();
+            let peak = &mut peaks[k];
+            let w = std::f64::consts::TAU * m.freq_hz;
+            let terms: Vec<f64> =
+                (0..peak.roots.len()).map(|r| modal_term(&peak.near[r], selector, peak.roots[r], w)).collect();
+            let total: f64 = terms.iter().filter(|t| t.is_finite()).sum();
+            if !(total > 0.0) {
+                continue;
+            }
+            let mut order: Vec<usize> = (0..peak.roots.len()).filter(|&r| terms[r].is_finite()).collect();
+            order.sort_by(|&a, &b| terms[b].total_cmp(&terms[a]));
+            order.truncate(CANDIDATES);
+            let first = order.first().map_or(0.0, |&r| terms[r]);
+            order.retain(|&r| terms[r] >= NEXT_MODE_SHARE * first);
+            let missing: Vec<usize> = order.iter().copied().filter(|&r| peak.ends[r].is_none()).collect();
+            let followed =
+                follow_roots(self.system, &peak.at, &self.reference, missing.iter().map(|&r| peak.roots[r]).collect());
+            for (&r, end) in missing.iter().zip(followed) {
+                peak.ends[r] = Some(end);
+            }
+            for &r in &order {
+                if let Some(k) = peak.ends[r].and_then(|end| nearest_root(&self.ref_roots, end)) {
+                    choices.push((terms[r] / total, p, k));
+                }
             }
         }
-    }
-    choices.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    let mut labels = vec![None; maxima.len()];
-    let mut taken = vec![false; ref_roots.len()];
-    for (_, p, k) in choices {
-        if labels[p].is_none() && !taken[k] {
-            labels[p] = Some(k + 1);
-            taken[k] = true;
+        choices.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let mut labels = vec![None; maxima.len()];
+        let mut taken = vec![false; self.ref_roots.len()];
+        for (_, p, k) in choices {
+            if labels[p].is_none() && !taken[k] {
+                labels[p] = Some(k + 1);
+                taken[k] = true;
+            }
         }
+        labels
     }
-    labels
+
+    /// The peak the amplitudes `at` lie on (a new one where none is within [`SAME_PEAK`]).
+    fn peak_of(&self, at: &[f64]) -> usize {
+        let mut peaks = self.peaks.borrow_mut();
+        let largest = at.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let close = |p: &Peak| p.at.iter().zip(at).all(|(a, b)| (a - b).abs() <= SAME_PEAK * largest);
+        if let Some(k) = peaks.iter().position(close) {
+            return k;
+        }
+        let frozen = Frozen::at_amplitudes(self.system, at);
+        let roots = roots_of(&frozen);
+        let near = roots.iter().map(|&s| responses_near(&frozen, s)).collect();
+        peaks.push(Peak { at: at.to_vec(), ends: vec![None; roots.len()], roots, near });
+        peaks.len() - 1
+    }
 }
 
 /// The oscillatory roots `s` (rad/s, `Im s > 0`) of the system frozen at `x_pp_m` (per mount),
 /// by frequency: the order of `linear_modes_hz`.
 fn roots_at(system: &System, x_pp_m: &[f64]) -> Vec<Complex<f64>> {
-    damped_modes(&Frozen::at_amplitudes(system, x_pp_m).a, system.dim())
+    roots_of(&Frozen::at_amplitudes(system, x_pp_m))
+}
+
+fn roots_of(frozen: &Frozen) -> Vec<Complex<f64>> {
+    damped_modes(&frozen.a, frozen.system.dim())
         .iter()
         .map(|m| {
             let wn = std::f64::consts::TAU * m.natural_freq_hz;
@@ -96,42 +165,48 @@ fn roots_at(system: &System, x_pp_m: &[f64]) -> Vec<Complex<f64>> {
         .collect()
 }
 
-/// `b . P(s)^-1 f` of the system frozen at `x_pp_m`, at a complex `s`.
-fn response_at(system: &System, x_pp_m: &[f64], selector: &[f64], s: Complex<f64>) -> Option<Complex<f64>> {
-    let frozen = Frozen::at_amplitudes(system, x_pp_m);
+/// The response `P(s)^-1 f` of every variable of the frozen system just off the root `s`
+/// (at `s + eps`, `eps = 1e-7 s`) and just off its conjugate (at the conjugate point), from one
+/// factorisation: `P` has real coefficients, so `P(conj x)^-1 f = conj(P(x)^-1 conj f)`.
+fn responses_near(frozen: &Frozen, s: Complex<f64>) -> Option<(DVector<Complex<f64>>, DVector<Complex<f64>>)> {
+    let system = frozen.system;
     let n = system.dim();
+    let x = s + s * 1e-7;
     let mut p = DMatrix::<Complex<f64>>::zeros(n, n);
-    let mut sk = Complex::new(1.0, 0.0);
+    let mut xk = Complex::new(1.0, 0.0);
     for ak in &frozen.a {
         for ij in 0..n * n {
-            p[(ij / n, ij % n)] += sk * ak[ij];
+            p[(ij / n, ij % n)] += xk * ak[ij];
         }
-        sk *= s;
+        xk *= x;
     }
     let rhs = DVector::from_iterator(
         n,
         (0..n).map(|i| Complex::new(system.forcing[i], -system.forcing_sin.get(i).copied().unwrap_or(0.0))),
     );
-    let z = p.lu().solve(&rhs)?;
-    Some(selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum())
+    let lu = p.lu();
+    let z = lu.solve(&rhs)?;
+    let z_conj = lu.solve(&rhs.map(|v| v.conj()))?.map(|v| v.conj());
+    Some((z, z_conj))
 }
 
 /// `|c / (i w - s)^2 + c' / (i w - conj s)^2|`: how fast the part of the response that the
-/// mode of root `s` carries changes at `w` (the residues `c`, `c'` taken just off the roots).
-/// A maximum is where the response turns: the mode that turns it is the one whose term changes
-/// fastest there, not the largest term (a low mode's tail can outweigh a high mode's peak).
-fn modal_term(system: &System, x_pp_m: &[f64], selector: &[f64], s: Complex<f64>, w: f64) -> f64 {
+/// mode of root `s` carries changes at `w` (the residues `c`, `c'` taken just off the roots,
+/// from the responses there, [`responses_near`]). A maximum is where the response turns: the
+/// mode that turns it is the one whose term changes fastest there, not the largest term (a low
+/// mode's tail can outweigh a high mode's peak).
+fn modal_term(
+    near: &Option<(DVector<Complex<f64>>, DVector<Complex<f64>>)>,
+    selector: &[f64],
+    s: Complex<f64>,
+    w: f64,
+) -> f64 {
+    let Some((z, z_conj)) = near else { return f64::NAN };
     let iw = Complex::new(0.0, w);
-    let term = |root: Complex<f64>| {
-        let eps = root * 1e-7;
-        response_at(system, x_pp_m, selector, root + eps).map(|h| h * eps / ((iw - root) * (iw - root)))
-    };
-    match (term(s), term(s.conj())) {
-        (Some(a), Some(b)) => (a + b).norm(),
-        _ => f64::NAN,
-    }
+    let h = |z: &DVector<Complex<f64>>| -> Complex<f64> { selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum() };
+    let term = |root: Complex<f64>, h: Complex<f64>| h * (root * 1e-7) / ((iw - root) * (iw - root));
+    (term(s, h(z)) + term(s.conj(), h(z_conj))).norm()
 }
-
 /// Each root of the system at `from` followed along the straight path of amplitudes to `to`
 /// (nearest root at each step; a step halves where that is ambiguous). Where a root cannot be
 /// followed (it turns real, say), its last place stands in.

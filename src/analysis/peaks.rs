@@ -1,7 +1,7 @@
 //! Maxima of the responses and the modes they belong to: the peaks of a sweep, the linear
 //! modes of the system frozen at an amplitude, and the resonances a response shows.
 
-use crate::analysis::mode_labels::mode_labels;
+use crate::analysis::mode_labels::ModeLabeller;
 use crate::model::system::System;
 use crate::solve::continuation::{local_maxima, ContinuationSettings, Maximum, Sweep};
 use crate::solve::hbm::HbmProblem;
@@ -17,17 +17,23 @@ pub struct Peak {
     pub x_pp_mm: f64,
     /// Mount amplitude there, mm p-p.
     pub mount_x_pp_mm: f64,
-    /// Mode number (1, 2, 3 ...) it grows from ([`mode_labels`]), where known.
+    /// Mode number (1, 2, 3 ...) it grows from ([`crate::analysis::mode_labels`]), where known.
     pub mode: Option<usize>,
 }
 
 /// Maxima of every response of a sweep, each with the mode it grows from
-/// ([`mode_labels`](crate::analysis::mode_labels)).
-pub fn peaks_of(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings) -> Vec<Peak> {
+/// ([`mode_labels`](crate::analysis::mode_labels)), every peak's modes worked out once by
+/// `labeller` (a labeller of `problem`'s system).
+pub fn peaks_of(
+    problem: &HbmProblem,
+    s: &Sweep,
+    settings: &ContinuationSettings,
+    labeller: &ModeLabeller,
+) -> Vec<Peak> {
     let mut out = Vec::new();
     for r in &problem.system.responses {
         let maxima = local_maxima(problem, s, &r.selector, settings);
-        let modes = mode_labels(problem.system, &maxima, &r.selector);
+        let modes = labeller.labels(&maxima, &r.selector);
         for (m, mode) in maxima.iter().zip(modes) {
             out.push(peak_from(&r.name, m, mode));
         }
@@ -46,7 +52,8 @@ fn peak_from(response: &str, m: &Maximum, mode: Option<usize>) -> Peak {
 }
 
 /// The linear mode nearest in frequency (log scale): for points that have no state of their own
-/// (a backbone's), not for maxima of a sweep, which [`mode_labels`] follows to their mode.
+/// (a backbone's), not for maxima of a sweep, which [`crate::analysis::mode_labels`] follows
+/// to their mode.
 
 pub fn nearest_mode(freq_hz: f64, modes_hz: &[f64]) -> Option<usize> {
     modes_hz

@@ -2,6 +2,7 @@
 //! (the continuation's connected branch and the level set's isolated ones), turning points, how
 //! the sweep ended, and how well the two methods agree. Serialised as the `--json` output.
 
+use crate::analysis::mode_labels::ModeLabeller;
 use crate::analysis::stepped::{stepped_sine, Jump, Stepped};
 use crate::analysis::{
     force_for_x_max, isolated_branches, labelling_amplitude_pp_m, linear_modes_hz, peaks_of, sweep_x_max_checked,
@@ -37,7 +38,17 @@ pub struct MaximumEntry {
 impl MaximumEntry {
     /// Every maximum of the mount amplitude, each with the mode it grows from.
     pub fn all_of(system: &System, maxima: &[crate::solve::continuation::Maximum]) -> Vec<MaximumEntry> {
-        let modes = crate::analysis::mode_labels(system, maxima, &system.amplitude);
+        Self::labelled(&ModeLabeller::new(system), system, maxima)
+    }
+
+    /// [`MaximumEntry::all_of`] with the peaks' modes from `labeller` (of `system`), which
+    /// keeps them for the other responses' maxima.
+    pub fn labelled(
+        labeller: &ModeLabeller,
+        system: &System,
+        maxima: &[crate::solve::continuation::Maximum],
+    ) -> Vec<MaximumEntry> {
+        let modes = labeller.labels(maxima, &system.amplitude);
         maxima
             .iter()
             .zip(modes)
@@ -209,8 +220,10 @@ pub fn analyse(
     let xm = sweep_x_max_checked(&problem, &sweep_result, settings);
     let (x_max_freq_hz, x_max) = (xm.freq_hz, xm.x_pp_m);
     let modes = linear_modes_hz(system, labelling_amplitude_pp_m(system));
-    let maxima = MaximumEntry::all_of(system, &local_maxima(&problem, &sweep_result, &system.amplitude, settings));
-    let response_maxima = peaks_of(&problem, &sweep_result, settings);
+    let labeller = ModeLabeller::new(system);
+    let maxima =
+        MaximumEntry::labelled(&labeller, system, &local_maxima(&problem, &sweep_result, &system.amplitude, settings));
+    let response_maxima = peaks_of(&problem, &sweep_result, settings, &labeller);
     let (branches, agreement, isolated, notes, isolated_notes) = if system.is_multi_mount() {
         let check = crate::analysis::frozen_mount_check(&problem, &sweep_result);
         let agreement = Some(Agreement::frozen_only(&check, x_max * 1e3));

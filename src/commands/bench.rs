@@ -24,6 +24,11 @@ pub struct BenchArgs {
     /// Only the 1000-case study.
     #[arg(long)]
     pub study_only: bool,
+    /// Only the cost as the system grows: chains of N 2 kg masses on N hardening Kelvin-Voigt
+    /// mounts (1 N on the last, 1-100 Hz, every check of `sweep --model`), for each N given
+    /// (default 4,8,16,32).
+    #[arg(long, num_args = 0.., value_delimiter = ',', value_name = "N")]
+    pub chain: Option<Vec<usize>>,
 }
 
 fn median(mut v: Vec<Duration>) -> Duration {
@@ -58,6 +63,9 @@ pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
     outln!("mountfrf bench ({} threads available)", std::thread::available_parallelism().map_or(1, |n| n.get()));
     if args.study_only {
         return bench_study().map(|()| 0);
+    }
+    if let Some(sizes) = &args.chain {
+        return bench_chains(if sizes.is_empty() { &[4, 8, 16, 32] } else { sizes }).map(|()| 0);
     }
     let per_point_b = bench_one_case(repeat)?;
     bench_space(repeat, per_point_b)?;
@@ -183,6 +191,55 @@ fn bench_study() -> Result<(), Failure> {
             elapsed.as_secs_f64() * 1000.0 / n as f64,
             if target { "  [target: 1000 cases <= 2000 ms]" } else { "" }
         );
+    }
+    Ok(())
+}
+
+/// Cost as the system grows: for each chain size, the whole `sweep --model` analysis (sweep,
+/// stability at every point, maxima and their modes, frozen-mount check, stepped sine,
+/// decoupling table) and the continuation sweep alone, with the time per point.
+fn bench_chains(sizes: &[usize]) -> Result<(), Failure> {
+    use mountfrf::analysis::report::{analyse, Forcing};
+    outln!("\nchains of N 2 kg masses on N hardening Kelvin-Voigt mounts, 1 N on the last, 1-100 Hz (sweep --model, every check):");
+    let settings = ContinuationSettings { freq_from_hz: 1.0, freq_to_hz: 100.0, ..Default::default() };
+    let mut last: Option<(usize, f64)> = None;
+    for &n in sizes.iter().filter(|&&n| n > 0) {
+        let text = mountfrf::analysis::chain::chain_model_text(n);
+        let model = mountfrf::app::model_file::model_from_text(&text, Path::new("chain.toml"), None)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let system = &model.system;
+        let t = Instant::now();
+        let s = sweep(&HbmProblem::new(system, model.first_force_n), &settings, &mut NoObserver)?;
+        let sweep_time = t.elapsed();
+        let t = Instant::now();
+        let case = analyse(system, Forcing::ForceN(model.first_force_n), &settings, None, serde_json::Value::Null)?;
+        let _ = mountfrf::analysis::decoupling::decoupling_table(system);
+        let total = t.elapsed();
+        let points = case.sweep.points.len().max(1);
+        let per_point = ms(total) / points as f64;
+        let growth = last.map_or(String::new(), |(m, p)| {
+            format!(
+                ", per point x{:.1} for N x{:.0} (N^{:.2})",
+                per_point / p,
+                n as f64 / m as f64,
+                (per_point / p).ln() / (n as f64 / m as f64).ln()
+            )
+        });
+        let target = match n {
+            16 => "  [target <= 3 s]",
+            32 => "  [target <= 10 s]",
+            _ => "",
+        };
+        let computed = case.stability.points.iter().filter(|p| p.computed).count();
+        outln!(
+            "  N = {n:>3} ({} unknowns per harmonic): {:.0} ms, {points} points, {:.3} ms per point{growth}; the sweep alone {:.0} ms ({} points); stability's eigenvalues at {computed} points{target}",
+            system.dim(),
+            ms(total),
+            per_point,
+            ms(sweep_time),
+            s.points.len()
+        );
+        last = Some((n, per_point));
     }
     Ok(())
 }

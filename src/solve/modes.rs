@@ -52,6 +52,9 @@ pub fn damped_modes(a: &[Vec<f64>], n: usize) -> Vec<Mode> {
     if order == 0 {
         return Vec::new();
     }
+    // Variables without derivatives (a Kelvin-Voigt mount's force) eliminated: the same roots
+    // from a pencil without their infinite eigenvalues, half the size for a chain of such mounts.
+    let (mut scaled, n) = without_constant_columns(scaled, n);
     equilibrate(&mut scaled, n);
     let size = n * order;
     // First companion form: A v = s B v, v = [z, s z, .., s^(K-1) z].
@@ -100,6 +103,64 @@ pub fn damped_modes(a: &[Vec<f64>], n: usize) -> Vec<Mode> {
         return out;
     }
     Vec::new()
+}
+
+/// [`eliminate_constant_columns`] on row-major coefficients `a[k][i * n + j]`: the eliminated
+/// coefficients and their size.
+fn without_constant_columns(a: Vec<Vec<f64>>, n: usize) -> (Vec<Vec<f64>>, usize) {
+    let coeffs: Vec<DMatrix<f64>> = a.iter().map(|ak| DMatrix::from_row_slice(n, n, ak)).collect();
+    let reduced = eliminate_constant_columns(coeffs);
+    let m = reduced[0].nrows();
+    if m == n {
+        return (a, n);
+    }
+    (reduced.iter().map(|q| q.transpose().as_slice().to_vec()).collect(), m)
+}
+
+/// `P(s) = sum_k s^k P_k` (`coeffs = [P_0, P_1, ..]`) with its constant columns `Z` (a variable
+/// without derivatives, such as a Kelvin-Voigt mount's force) eliminated: with rows `R` where
+/// `P_0[R, Z]` is invertible (the pivot rows of an elimination of those columns) and the others
+/// `S`, `Q_k = P_k[S, K] - P_0[S, Z] P_0[R, Z]^{-1} P_k[R, K]`; `det P = +-det P_0[R, Z] det Q`,
+/// so the finite roots are the same and the pencil smaller. Unchanged where there is no such
+/// column or its block is singular.
+pub fn eliminate_constant_columns(coeffs: Vec<DMatrix<f64>>) -> Vec<DMatrix<f64>> {
+    let m = coeffs[0].nrows();
+    let constant = |c: usize| coeffs[1..].iter().all(|p| p.column(c).iter().all(|v| *v == 0.0));
+    let (z, k): (Vec<usize>, Vec<usize>) = (0..m).partition(|&c| constant(c));
+    let nz = z.len();
+    if nz == 0 || nz == m {
+        return coeffs;
+    }
+    // Pivot rows of P_0[:, Z] by Gaussian elimination with partial pivoting.
+    let mut a = coeffs[0].select_columns(&z);
+    let mut rows: Vec<usize> = (0..m).collect();
+    for j in 0..nz {
+        let p = (j..m).max_by(|&x, &y| a[(x, j)].abs().total_cmp(&a[(y, j)].abs())).expect("rows left");
+        if a[(p, j)] == 0.0 {
+            return coeffs;
+        }
+        a.swap_rows(j, p);
+        rows.swap(j, p);
+        for r in j + 1..m {
+            let f = a[(r, j)] / a[(j, j)];
+            for c in j..nz {
+                a[(r, c)] -= f * a[(j, c)];
+            }
+        }
+    }
+    let (r_rows, s_rows) = rows.split_at(nz);
+    let p_rz = coeffs[0].select_rows(r_rows).select_columns(&z);
+    let p_sz = coeffs[0].select_rows(s_rows).select_columns(&z);
+    // X^T = P_0[R, Z]^{-T} P_0[S, Z]^T.
+    let Some(xt) = p_rz.transpose().lu().solve(&p_sz.transpose()) else { return coeffs };
+    if xt.iter().any(|v| !v.is_finite()) {
+        return coeffs;
+    }
+    let x = xt.transpose();
+    coeffs
+        .iter()
+        .map(|p| p.select_rows(s_rows).select_columns(&k) - &x * p.select_rows(r_rows).select_columns(&k))
+        .collect()
 }
 
 /// Rows and columns scaled to unit largest entry over every power (the roots do not change).

@@ -50,6 +50,7 @@
 
 use crate::solve::continuation::Sweep;
 use crate::solve::hbm::{d_matrix, HbmProblem};
+use crate::solve::modes::eliminate_constant_columns;
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
 
@@ -74,6 +75,10 @@ pub struct PointStability {
     /// Pairs with `|Im lambda| >= w / 2` and a positive real part: modulations faster than the
     /// amplitude the describing function depends on is defined; reported, not used.
     pub fast_unstable_pairs: usize,
+    /// Whether the eigenvalues of this point were computed; `false` where the counts are those
+    /// of the computed points on either side ([`branch_stability`]): no eigenvalues then, and
+    /// `max_real_part` that of the computed point before.
+    pub computed: bool,
 }
 
 impl PointStability {
@@ -177,52 +182,6 @@ pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Com
     None
 }
 
-/// `P(lambda)` with its constant columns `Z` (a variable without derivatives, such as a
-/// Kelvin-Voigt mount's force) eliminated: with rows `R` where `P_0[R, Z]` is invertible (the
-/// pivot rows of an elimination of those columns) and the others `S`,
-/// `Q_j = P_j[S, K] - P_0[S, Z] P_0[R, Z]^{-1} P_j[R, K]`; `det P = +-det P_0[R, Z] det Q`, so
-/// the finite eigenvalues are the same and the pencil smaller. Unchanged where there is no such
-/// column or its block is singular.
-fn eliminate_constant_columns(coeffs: Vec<DMatrix<f64>>) -> Vec<DMatrix<f64>> {
-    let m = coeffs[0].nrows();
-    let constant = |c: usize| coeffs[1..].iter().all(|p| p.column(c).iter().all(|v| *v == 0.0));
-    let (z, k): (Vec<usize>, Vec<usize>) = (0..m).partition(|&c| constant(c));
-    let nz = z.len();
-    if nz == 0 || nz == m {
-        return coeffs;
-    }
-    // Pivot rows of P_0[:, Z] by Gaussian elimination with partial pivoting.
-    let mut a = coeffs[0].select_columns(&z);
-    let mut rows: Vec<usize> = (0..m).collect();
-    for j in 0..nz {
-        let p = (j..m).max_by(|&x, &y| a[(x, j)].abs().total_cmp(&a[(y, j)].abs())).expect("rows left");
-        if a[(p, j)] == 0.0 {
-            return coeffs;
-        }
-        a.swap_rows(j, p);
-        rows.swap(j, p);
-        for r in j + 1..m {
-            let f = a[(r, j)] / a[(j, j)];
-            for c in j..nz {
-                a[(r, c)] -= f * a[(j, c)];
-            }
-        }
-    }
-    let (r_rows, s_rows) = rows.split_at(nz);
-    let p_rz = coeffs[0].select_rows(r_rows).select_columns(&z);
-    let p_sz = coeffs[0].select_rows(s_rows).select_columns(&z);
-    // X^T = P_0[R, Z]^{-T} P_0[S, Z]^T.
-    let Some(xt) = p_rz.transpose().lu().solve(&p_sz.transpose()) else { return coeffs };
-    if xt.iter().any(|v| !v.is_finite()) {
-        return coeffs;
-    }
-    let x = xt.transpose();
-    coeffs
-        .iter()
-        .map(|p| p.select_rows(s_rows).select_columns(&k) - &x * p.select_rows(r_rows).select_columns(&k))
-        .collect()
-}
-
 /// `R P_j C` with diagonal `R, C` that bring every row and column of `sum_j |P_j| w^j` to a
 /// largest entry of one (force rows in N against displacement columns in m differ by orders of
 /// magnitude); the eigenvalues do not change, their rounding errors shrink.
@@ -257,7 +216,14 @@ pub fn point_stability(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> Point
     let unstable_complex_pairs =
         eigenvalues.iter().filter(slow).filter(unstable).filter(|l| !is_real(l) && l.im > 0.0).count();
     let fast_unstable_pairs = eigenvalues.iter().filter(|l| !slow(l) && l.re > 0.0 && l.im > 0.0).count();
-    PointStability { eigenvalues, max_real_part, unstable_real, unstable_complex_pairs, fast_unstable_pairs }
+    PointStability {
+        eigenvalues,
+        max_real_part,
+        unstable_real,
+        unstable_complex_pairs,
+        fast_unstable_pairs,
+        computed: true,
+    }
 }
 
 /// Where the stability of a branch changes, and how.
@@ -302,12 +268,145 @@ impl BranchStability {
 }
 
 /// Stability along a sweep; every change of the count of unstable eigenvalues is classified as
-/// a fold (a turning point lies between the two points) or not.
+/// a fold (a turning point lies between the two points) or not. The eigenvalues are computed
+/// where the counts can change ([`stability_samples`]); the other points take the counts of
+/// the computed points around them.
 pub fn branch_stability(problem: &HbmProblem, sweep: &Sweep) -> BranchStability {
-    // Each point's eigenvalues on their own (a Schur form each, most of a figure's time): in
-    // parallel, collected in order, so the result does not depend on the threads.
+    let stride = if problem.system.dim() >= SAMPLED_FROM_DIM { SAMPLE_STRIDE } else { 1 };
+    classified(sweep, stability_samples(problem, sweep, stride))
+}
+
+/// [`branch_stability`] with the eigenvalues of every point: the reference the sampled one is
+/// checked against.
+pub fn branch_stability_every_point(problem: &HbmProblem, sweep: &Sweep) -> BranchStability {
+    classified(sweep, stability_samples(problem, sweep, 1))
+}
+
+/// Points apart of the first eigenvalue computations along a branch (then halved where the
+/// counts may change between two computed points).
+pub const SAMPLE_STRIDE: usize = 16;
+
+/// Systems of fewer unknowns per harmonic have the eigenvalues of every point computed: their
+/// pencils are small, and the samples' test ([`same_counts_throughout`]) judges from the two
+/// ends of a stretch, so an eigenvalue that crosses an axis and returns between them unseen
+/// is missed (on system B with the inertia track, force on the chassis, at 2 mm p-p a fast pair
+/// grows at one point alone, 21.3 Hz). From this size on, the eigenvalues of every point cost
+/// more than the sweep.
+pub const SAMPLED_FROM_DIM: usize = 12;
+
+/// The stability of every point of `sweep`, the eigenvalues computed at every `stride`-th point,
+/// at both ends of every turning point's step and, by halving, inside every stretch between two
+/// computed points whose counts differ or whose eigenvalues come close to a boundary of the
+/// counts ([`same_counts_throughout`]). A point inside a stretch that passes is
+/// `computed: false`, with the counts and `max_real_part` of the computed point before it and
+/// no eigenvalues. Computed in parallel rounds, collected in order: the result does not depend
+/// on the threads.
+fn stability_samples(problem: &HbmProblem, sweep: &Sweep, stride: usize) -> Vec<PointStability> {
     use rayon::prelude::*;
-    let points: Vec<PointStability> = sweep.points.par_iter().map(|p| point_stability(problem, &p.xi, p.w)).collect();
+    let n = sweep.points.len();
+    let mut known: Vec<Option<PointStability>> = vec![None; n];
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut todo: Vec<usize> = (0..n).step_by(stride.max(1)).collect();
+    todo.push(n - 1);
+    for t in &sweep.turning_points {
+        todo.extend([t.after_index, t.after_index + 1].into_iter().filter(|&i| i < n));
+    }
+    while !todo.is_empty() {
+        todo.sort_unstable();
+        todo.dedup();
+        todo.retain(|&i| known[i].is_none());
+        let new: Vec<PointStability> =
+            todo.par_iter().map(|&i| point_stability(problem, &sweep.points[i].xi, sweep.points[i].w)).collect();
+        for (&i, st) in todo.iter().zip(new) {
+            known[i] = Some(st);
+        }
+        // Midpoints of the stretches between computed points that do not pass.
+        let computed: Vec<usize> = (0..n).filter(|&i| known[i].is_some()).collect();
+        todo = computed
+            .windows(2)
+            .filter(|g| g[1] > g[0] + 1)
+            .filter(|g| {
+                let (a, b) = (known[g[0]].as_ref().expect("computed"), known[g[1]].as_ref().expect("computed"));
+                !same_counts_throughout((a, sweep.points[g[0]].w), (b, sweep.points[g[1]].w))
+            })
+            .map(|g| (g[0] + g[1]) / 2)
+            .collect();
+    }
+    let mut last: Option<&PointStability> = None;
+    let mut out = Vec::with_capacity(n);
+    for k in &known {
+        match k {
+            Some(st) => {
+                last = Some(st);
+                out.push(st.clone());
+            }
+            None => {
+                let from = last.expect("the first point is computed");
+                out.push(PointStability { eigenvalues: Vec::new(), computed: false, ..from.clone() });
+            }
+        }
+    }
+    out
+}
+
+/// Whether the counts of two computed points hold at every point between them: the counts are
+/// equal, and every boundary they depend on is, at both ends, farther from the eigenvalues than
+/// the eigenvalues move between them. The boundaries: `Re lambda = 0` for every eigenvalue; for
+/// those with `Re lambda > 0` also `|Im lambda| = w / 2` (slow or fast), `Im lambda = 0` for a
+/// complex one (a pair that turns into two real ones) and the next positive real eigenvalue for
+/// a real one (two real ones that turn into a pair). Each is compared as the sorted list of the
+/// eigenvalues' distances to it at the two ends: sorting moves no entry by more than the
+/// eigenvalues move, whatever the matching of the eigenvalues between the ends.
+pub fn same_counts_throughout(a: (&PointStability, f64), b: (&PointStability, f64)) -> bool {
+    let ((pa, wa), (pb, wb)) = (a, b);
+    let signature = |p: &PointStability| {
+        (p.eigenvalues.len(), p.stable(), p.unstable_real, p.unstable_complex_pairs, p.fast_unstable_pairs)
+    };
+    if !pa.computed || !pb.computed || pa.eigenvalues.is_empty() || signature(pa) != signature(pb) {
+        return false;
+    }
+    let real_parts = |p: &PointStability| p.eigenvalues.iter().map(|l| l.re).collect::<Vec<f64>>();
+    if !apart(real_parts(pa), real_parts(pb)) {
+        return false;
+    }
+    let growing = |p: &PointStability| p.eigenvalues.iter().filter(|l| l.re > 0.0).copied().collect::<Vec<_>>();
+    let (ga, gb) = (growing(pa), growing(pb));
+    if ga.is_empty() && gb.is_empty() {
+        return true;
+    }
+    let scale = |p: &PointStability, w: f64| p.eigenvalues.iter().map(|l| l.norm()).fold(w, f64::max);
+    let (sa, sb) = (scale(pa, wa), scale(pb, wb));
+    let strip = |g: &[Complex<f64>], w: f64| g.iter().map(|l| l.im.abs() - 0.5 * w).collect::<Vec<f64>>();
+    let is_real = |l: &Complex<f64>, s: f64| l.im.abs() <= 1e-9 * s;
+    let off_axis =
+        |g: &[Complex<f64>], s: f64| g.iter().filter(|l| !is_real(l, s)).map(|l| l.im.abs()).collect::<Vec<f64>>();
+    let real_gaps = |g: &[Complex<f64>], s: f64| {
+        let mut r: Vec<f64> = g.iter().filter(|l| is_real(l, s)).map(|l| l.re).collect();
+        r.sort_by(f64::total_cmp);
+        r.windows(2).map(|w| w[1] - w[0]).collect::<Vec<f64>>()
+    };
+    apart(strip(&ga, wa), strip(&gb, wb))
+        && apart(off_axis(&ga, sa), off_axis(&gb, sb))
+        && apart(real_gaps(&ga, sa), real_gaps(&gb, sb))
+}
+
+/// Two lists of signed distances to a boundary, sorted, entry by entry: the same sign, and the
+/// change between them less than a quarter of the smaller distance (so that a path between
+/// them that strays from the straight one by three times as much as it moves still keeps its
+/// side).
+fn apart(mut a: Vec<f64>, mut b: Vec<f64>) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    a.sort_by(f64::total_cmp);
+    b.sort_by(f64::total_cmp);
+    a.iter().zip(&b).all(|(x, y)| x * y > 0.0 && 4.0 * (x - y).abs() < x.abs().min(y.abs()))
+}
+
+/// Classifies every change of the counts between neighbouring points.
+fn classified(sweep: &Sweep, points: Vec<PointStability>) -> BranchStability {
     let mut changes = Vec::new();
     for i in 0..points.len().saturating_sub(1) {
         let (a, b) = (&points[i], &points[i + 1]);
