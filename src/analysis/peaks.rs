@@ -22,9 +22,14 @@ pub struct Peak {
 }
 
 /// Maxima of every response of a sweep, each with the mode it grows from
-/// ([`mode_labels`](crate::analysis::mode_labels)), every peak's modes worked out once by
-/// `labeller` (a labeller of `problem`'s system).
-pub fn peaks_of(
+/// ([`mode_labels`](crate::analysis::mode_labels)), every peak's modes worked out once.
+pub fn peaks_of(problem: &HbmProblem, s: &Sweep, settings: &ContinuationSettings) -> Vec<Peak> {
+    peaks_labelled(problem, s, settings, &ModeLabeller::new(problem.system))
+}
+
+/// [`peaks_of`] with the modes from `labeller` (a labeller of `problem`'s system, which keeps
+/// the peaks it has seen for other responses' maxima).
+pub fn peaks_labelled(
     problem: &HbmProblem,
     s: &Sweep,
     settings: &ContinuationSettings,

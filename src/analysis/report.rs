@@ -5,7 +5,7 @@
 use crate::analysis::mode_labels::ModeLabeller;
 use crate::analysis::stepped::{stepped_sine, Jump, Stepped};
 use crate::analysis::{
-    force_for_x_max, isolated_branches, labelling_amplitude_pp_m, linear_modes_hz, peaks_of, sweep_x_max_checked,
+    force_for_x_max, isolated_branches, labelling_amplitude_pp_m, linear_modes_hz, peaks_labelled, sweep_x_max_checked,
     validate_isolated_branches, Agreement, AnalysisError, IsolatedBranch, Peak,
 };
 use crate::model::system::{System, VariableKind};
@@ -223,7 +223,7 @@ pub fn analyse(
     let labeller = ModeLabeller::new(system);
     let maxima =
         MaximumEntry::labelled(&labeller, system, &local_maxima(&problem, &sweep_result, &system.amplitude, settings));
-    let response_maxima = peaks_of(&problem, &sweep_result, settings, &labeller);
+    let response_maxima = peaks_labelled(&problem, &sweep_result, settings, &labeller);
     let (branches, agreement, isolated, notes, isolated_notes) = if system.is_multi_mount() {
         let check = crate::analysis::frozen_mount_check(&problem, &sweep_result);
         let agreement = Some(Agreement::frozen_only(&check, x_max * 1e3));

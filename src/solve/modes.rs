@@ -108,6 +108,10 @@ pub fn damped_modes(a: &[Vec<f64>], n: usize) -> Vec<Mode> {
 /// [`eliminate_constant_columns`] on row-major coefficients `a[k][i * n + j]`: the eliminated
 /// coefficients and their size.
 fn without_constant_columns(a: Vec<Vec<f64>>, n: usize) -> (Vec<Vec<f64>>, usize) {
+    let constant = |j: usize| a[1..].iter().all(|ak| (0..n).all(|i| ak[i * n + j] == 0.0));
+    if !(0..n).any(constant) {
+        return (a, n);
+    }
     let coeffs: Vec<DMatrix<f64>> = a.iter().map(|ak| DMatrix::from_row_slice(n, n, ak)).collect();
     let reduced = eliminate_constant_columns(coeffs);
     let m = reduced[0].nrows();
