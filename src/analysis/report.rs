@@ -132,6 +132,9 @@ pub struct CaseReport {
     /// amplitudes (`analysis::data_range`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mounts_beyond_data_range: Option<Vec<crate::analysis::data_range::BeyondDataRange>>,
+    /// `sweep --step-hz`: the stepped-sine curves on the rig's grid (`analysis::rig::grid`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stepped_grid: Option<crate::analysis::rig::grid::SteppedGrid>,
 }
 
 /// The note of a several-mount model, whose level set is not defined.
@@ -258,6 +261,7 @@ pub fn analyse(
         modes_at: None,
         uncertainty: None,
         mounts_beyond_data_range: None,
+        stepped_grid: None,
     };
     Ok(Case { report, sweep: sweep_result, stability, isolated })
 }

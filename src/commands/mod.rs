@@ -27,6 +27,7 @@ pub mod interrupt;
 pub mod output;
 pub mod output_paths;
 pub mod run;
+pub mod stepped_grid;
 pub mod study;
 pub mod sweep;
 pub mod system_flags;

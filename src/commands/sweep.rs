@@ -82,6 +82,13 @@ pub struct SweepArgs {
     /// 6-DOF model files: start a viewer and stream that recording to it.
     #[arg(long, requires = "model")]
     spawn: bool,
+    /// The stepped-sine curves on the rig's grid: --from to --to in steps of DF Hz, up then
+    /// down, every step solved at its frequency on the branch the rig is on (JSON `stepped_grid`).
+    #[arg(long, value_name = "DF")]
+    step_hz: Option<f64>,
+    /// Those curves as a rig record (the CSV `compare --measured` reads).
+    #[arg(long, value_name = "F.csv", requires = "step_hz")]
+    stepped_csv: Option<PathBuf>,
 }
 
 pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
@@ -97,6 +104,13 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let system = quarter_vehicle(system_kind, &mount, &Bodies::default(), force_on);
     check_target(&system, args)?;
     check_json_path(args, &output_paths::table_input(args.table.as_deref()))?;
+    let csv = args.stepped_csv.as_deref();
+    super::stepped_grid::check(
+        args.step_hz,
+        csv,
+        (args.from, args.to),
+        &output_paths::table_input(args.table.as_deref()),
+    )?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let inputs = serde_json::json!({
         "system": format!("{:?}", args.system.unwrap_or(SystemArg::A)).to_lowercase(),
@@ -113,6 +127,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let mut case = analyse(&system, forcing, &settings, None, inputs).map_err(analysis_failure)?;
     case.report.notes.extend(mountfrf::analysis::plausible::warnings(&system, (args.from, args.to), args.x_max));
     data_range_notes(&mut case.report, &system, args);
+    super::stepped_grid::compute(args.step_hz, &system, &mut case.report, (args.from, args.to))?;
     if let Some(n) = args.uncertainty {
         case.report.uncertainty =
             Some(bootstrap_case(args, (&table, &name), (system_kind, force_on), case.report.force_n, &settings, n)?);
@@ -128,6 +143,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     }
     write_json(r, args.json.as_deref())?;
     write_csv(r, args.csv.as_deref())?;
+    super::stepped_grid::finish(r, args.stepped_csv.as_deref())?;
     if !r.stop.is_completed() {
         // Say how far a sweep over this band can go.
         let row = mountfrf::analysis::largest_converging_force(&system, args.order, &settings, r.force_n);
@@ -218,6 +234,8 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     let system = &model.system;
     check_target(system, args)?;
     check_model_outputs(args, path, &model)?;
+    let csv = args.stepped_csv.as_deref();
+    super::stepped_grid::check(args.step_hz, csv, (args.from, args.to), &output_paths::model_inputs(path))?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let target = &system.mounts[system.target_mount()].name;
     let inputs = serde_json::json!({
@@ -234,6 +252,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     case.report.notes.extend(model.warnings.iter().cloned());
     case.report.notes.extend(mountfrf::analysis::plausible::warnings(system, (args.from, args.to), args.x_max));
     data_range_notes(&mut case.report, system, args);
+    super::stepped_grid::compute(args.step_hz, system, &mut case.report, (args.from, args.to))?;
     case.report.force_scale = Some(case.report.force_n / model.first_force_n);
     let table = mountfrf::analysis::decoupling::decoupling_table(system);
     if let Some(table) = &table {
@@ -268,6 +287,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     }
     write_json(r, args.json.as_deref())?;
     write_csv(r, args.csv.as_deref())?;
+    super::stepped_grid::finish(r, args.stepped_csv.as_deref())?;
     write_model_outputs(args, path, &model, &case, table)?;
     let r = &case.report;
     let checked = r.agreement.as_ref().is_none_or(|a| a.within_tolerance);

@@ -1,10 +1,13 @@
 //! A rig's stepped-sine record against a model: the record (`record`: what a shaker rig writes,
 //! checked against the model's responses), the model's stepped prediction at the record's
 //! frequencies on the branch the rig is on (`predict`), the comparison in dB with both sets of
-//! jumps (`compare`), and the least-squares calibration of named model fields (`calibrate`).
+//! jumps (`compare`), where the model is multivalued which response it is on (`multivalued`),
+//! the least-squares calibration of named model fields (`calibrate`), and the stepped curves on
+//! a rig's own grid for `sweep --step-hz` (`grid`).
 
 pub mod calibrate;
 pub mod compare;
+pub mod grid;
 pub mod predict;
 pub mod record;
 

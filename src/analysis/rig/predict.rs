@@ -31,6 +31,13 @@ pub struct RigJump {
     pub between_hz: Option<[f64; 2]>,
 }
 
+impl RigJump {
+    /// `at F Hz from A to B mm p-p`, for the terminal and a record's comment lines.
+    pub fn describe(&self) -> String {
+        format!("at {:.4} Hz from {:.4} to {:.4} mm p-p", self.freq_hz, self.from_x_pp_mm, self.to_x_pp_mm)
+    }
+}
+
 /// The model's state at one step of the rig.
 #[derive(Clone, Debug)]
 pub struct StepState {
@@ -215,18 +222,42 @@ fn landing(nodes: &[&Node], k: usize, fold_f: f64, fold_x: f64, sign: f64) -> Op
 }
 
 /// The state at `f` on the segment between two nodes: Newton at `f` from the interpolated state,
-/// kept where it stays on the segment (it may slide to the other side of a nearby fold), else
-/// the interpolated state (`false`).
+/// kept where it stays on the segment (it may slide to the other side of a nearby fold). A
+/// curved segment (its amplitude bulges beyond both ends' between them) is then followed at
+/// fixed frequencies from each end in [`MARCH_STEPS`] steps: where both marches meet, that is
+/// the state. Else the interpolated state (`false`).
 fn solve_on_segment(tracer: &Tracer, branch: &Sweep, (a, b): (&Node, &Node), f: f64) -> (DVector<f64>, bool) {
     let t = ((f - a.freq_hz) / (b.freq_hz - a.freq_hz)).clamp(0.0, 1.0);
     let (pa, pb) = (&branch.points[a.index], &branch.points[b.index]);
     let guess = &pa.xi + (&pb.xi - &pa.xi) * t;
     let x_guess = a.x_pp_m + t * (b.x_pp_m - a.x_pp_m);
     let reach = (b.x_pp_m - a.x_pp_m).abs().max(1e-3 * x_guess);
-    match tracer.newton_at_fixed_w(&guess, TWO_PI * f) {
-        Some((xi, _)) if (tracer.problem.mount_amplitude_pp(&xi) - x_guess).abs() <= reach => (xi, true),
+    let x = |xi: &DVector<f64>| tracer.problem.mount_amplitude_pp(xi);
+    if let Some((xi, _)) = tracer.newton_at_fixed_w(&guess, TWO_PI * f) {
+        if (x(&xi) - x_guess).abs() <= reach {
+            return (xi, true);
+        }
+    }
+    let from_a = march(tracer, &pa.xi, a.freq_hz, f);
+    let from_b = march(tracer, &pb.xi, b.freq_hz, f);
+    match (from_a, from_b) {
+        (Some(xa), Some(xb)) if (x(&xa) - x(&xb)).abs() <= 1e-9 * x(&xa) => (xa, true),
         _ => (guess, false),
     }
+}
+
+/// Steps of a march along a segment at fixed frequencies.
+const MARCH_STEPS: usize = 16;
+
+/// The state at `f` reached from `xi` at `from_hz` by Newton at [`MARCH_STEPS`] frequencies
+/// in between, each from the last.
+fn march(tracer: &Tracer, xi: &DVector<f64>, from_hz: f64, f: f64) -> Option<DVector<f64>> {
+    let mut xi = xi.clone();
+    for k in 1..=MARCH_STEPS {
+        let fk = from_hz + (f - from_hz) * k as f64 / MARCH_STEPS as f64;
+        xi = tracer.newton_at_fixed_w(&xi, TWO_PI * fk)?.0;
+    }
+    Some(xi)
 }
 
 /// Every step of `base` re-solved for `system` at `force_n` (a nearby set of parameters) by Newton at the

@@ -7,5 +7,6 @@ pub mod decoupling;
 pub mod export;
 pub mod plot;
 pub mod rig_plot;
+pub mod stepped_csv;
 pub mod study_plot;
 pub mod sweep_csv;
