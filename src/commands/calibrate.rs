@@ -31,24 +31,14 @@ pub struct CalibrateArgs {
 
 pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
     let loaded = args.rig.load()?;
-    let mut free: Vec<FreeParameter> = Vec::new();
-    for spec in &args.free {
-        let f = loaded.fields.free(spec).map_err(|e| bad_input(anyhow::anyhow!(e)))?;
-        if free.iter().any(|g| g.path == f.path) {
-            return Err(bad_input(anyhow::anyhow!("--free {spec}: {} is free twice", f.path)));
-        }
-        free.push(f);
-    }
-    if !(args.huber_db > 0.0) || args.max_iterations == 0 {
-        return Err(bad_input(anyhow::anyhow!("--huber-db must be positive and --max-iterations at least 1")));
-    }
-    if let Some(out) = &args.out_model {
-        let mut inputs = output_paths::model_inputs(&args.rig.model);
-        inputs.push((args.rig.measured.clone(), "the record of --measured".into()));
-        output_paths::check_output("--out-model", out, &inputs)?;
-    }
-    let settings =
-        CalibrationSettings { max_iterations: args.max_iterations, huber_db: args.huber_db, ..Default::default() };
+    let free = checked_flags(args, &loaded)?;
+    super::interrupt::install_interrupt_handler();
+    let settings = CalibrationSettings {
+        max_iterations: args.max_iterations,
+        huber_db: args.huber_db,
+        interrupt: Some(super::interrupt::interrupted),
+        ..Default::default()
+    };
     let fields = &loaded.fields;
     let build = |values: &[f64]| fields.build(&free, values);
     let started = std::time::Instant::now();
@@ -66,13 +56,23 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
             it.step,
             started.elapsed().as_secs_f64()
         );
-        true
+        !super::interrupt::interrupted()
     })
     .map_err(bad_input)?;
     let elapsed = started.elapsed().as_secs_f64();
+    let interrupted = super::interrupt::interrupted();
+    if interrupted {
+        eprintln!(
+            "interrupted after {} iterations: the best point is kept (JSON, --out-model, recording)",
+            result.iterations
+        );
+    }
     let values: Vec<f64> = result.parameters.iter().map(|p| p.value).collect();
     let (system, force) = fields.build(&free, &values).map_err(|e| anyhow::anyhow!(e))?;
-    let prediction = predict(&system, force, &loaded.record)?;
+    let prediction = match result.prediction.clone() {
+        Some(p) => p,
+        None => predict(&system, force, &loaded.record)?,
+    };
     let comparison = compare(&system, &loaded.record, &prediction);
     outln!("{} calibrated on {}", loaded.model.system.name, loaded.record.path);
     outln!(
@@ -95,6 +95,7 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
         "residual_rms_db": result.residual_rms_db,
         "iterations": result.iterations,
         "converged": result.converged,
+        "interrupted": interrupted,
         "seconds": elapsed,
         "calibration": result,
         "comparison": comparison,
@@ -102,7 +103,9 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
     write_json(args.rig.json.as_deref(), &json)?;
     write_model(args, &loaded, &free, &result)?;
     write_outputs(&args.rig, &loaded, &comparison, Some(&result))?;
-    Ok(if result.converged || result.stopped {
+    Ok(if interrupted {
+        130
+    } else if result.converged || result.stopped {
         0
     } else {
         eprintln!(
@@ -111,6 +114,27 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
         );
         3
     })
+}
+
+/// `--free` (each path once), `--huber-db`, `--max-iterations` and `--out-model`, checked.
+fn checked_flags(args: &CalibrateArgs, loaded: &super::compare::Loaded) -> Result<Vec<FreeParameter>, Failure> {
+    let mut free: Vec<FreeParameter> = Vec::new();
+    for spec in &args.free {
+        let f = loaded.fields.free(spec).map_err(|e| bad_input(anyhow::anyhow!(e)))?;
+        if free.iter().any(|g| g.path == f.path) {
+            return Err(bad_input(anyhow::anyhow!("--free {spec}: {} is free twice", f.path)));
+        }
+        free.push(f);
+    }
+    if !(args.huber_db > 0.0) || args.max_iterations == 0 {
+        return Err(bad_input(anyhow::anyhow!("--huber-db must be positive and --max-iterations at least 1")));
+    }
+    if let Some(out) = &args.out_model {
+        let mut inputs = output_paths::model_inputs(&args.rig.model);
+        inputs.push((args.rig.measured.clone(), "the record of --measured".into()));
+        output_paths::check_output("--out-model", out, &inputs)?;
+    }
+    Ok(free)
 }
 
 /// The fitted parameters with their intervals, their correlation and the warnings.

@@ -20,6 +20,11 @@ pub trait LeastSquares {
     fn step(&self, p: &[f64], delta: &DVector<f64>) -> Vec<f64> {
         p.iter().zip(delta.iter()).map(|(a, d)| a + d).collect()
     }
+    /// Whether the user asked the run to stop (Ctrl-C): checked before every trial step, so a
+    /// run stops within one evaluation, keeping the best point (default: never).
+    fn interrupted(&self) -> bool {
+        false
+    }
 }
 
 /// When an LM run stops.
@@ -68,7 +73,7 @@ pub struct LmRun {
     pub cost: f64,
     pub iterations: usize,
     pub converged: bool,
-    /// Stopped by the observer.
+    /// Stopped by the observer, or interrupted (an iteration cut short is not counted).
     pub stopped: bool,
     /// Residuals and Jacobian at `p` (when they could be evaluated).
     pub residuals: Option<DVector<f64>>,
@@ -102,13 +107,17 @@ pub fn levenberg_marquardt(
     let mut converged = false;
     let mut stopped = false;
     while iterations < settings.max_iterations && !converged && !stopped {
+        if problem.interrupted() {
+            stopped = true;
+            break;
+        }
         iterations += 1;
         let a = j.transpose() * &j;
         let g = j.transpose() * &r;
         let max_diag = (0..np).map(|i| a[(i, i)]).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
         let mut accepted = false;
         let mut moved = 0.0;
-        while lambda < 1e16 {
+        while lambda < 1e16 && !problem.interrupted() {
             let mut aug = a.clone();
             for i in 0..np {
                 aug[(i, i)] += lambda * a[(i, i)].max(1e-12 * max_diag);
@@ -142,6 +151,12 @@ pub fn levenberg_marquardt(
                 break;
             }
             lambda *= 4.0;
+        }
+        if !accepted && problem.interrupted() {
+            // Cut short within the iteration: it did not happen.
+            iterations -= 1;
+            stopped = true;
+            break;
         }
         if !accepted {
             // No descent at any damping: a minimum to working precision.
@@ -189,5 +204,44 @@ mod tests {
         assert_eq!(seen, run.iterations);
         let stopped = levenberg_marquardt(&mut Rosenbrock, &[-1.2, 1.0], &LmSettings::default(), &mut |_| false);
         assert!(stopped.stopped && stopped.iterations == 1);
+    }
+
+    /// Rosenbrock interrupted once it has been evaluated `limit` times.
+    struct Interrupted {
+        evaluations: usize,
+        limit: usize,
+    }
+
+    impl LeastSquares for Interrupted {
+        fn residuals(&mut self, p: &[f64]) -> Option<DVector<f64>> {
+            self.evaluations += 1;
+            Rosenbrock.residuals(p)
+        }
+        fn jacobian(&mut self, p: &[f64], r: &DVector<f64>) -> Option<DMatrix<f64>> {
+            Rosenbrock.jacobian(p, r)
+        }
+        fn interrupted(&self) -> bool {
+            self.evaluations >= self.limit
+        }
+    }
+
+    #[test]
+    fn an_interrupt_stops_within_an_iteration_and_keeps_the_best_point() {
+        let full = levenberg_marquardt(&mut Rosenbrock, &[-1.2, 1.0], &LmSettings::default(), &mut |_| true);
+        let mut problem = Interrupted { evaluations: 0, limit: 6 };
+        let mut observed = Vec::new();
+        let run = levenberg_marquardt(&mut problem, &[-1.2, 1.0], &LmSettings::default(), &mut |it| {
+            observed.push((it.iteration, it.cost));
+            true
+        });
+        assert!(run.stopped && !run.converged, "{run:?}");
+        assert_eq!(problem.evaluations, 6, "no evaluation after the interrupt");
+        assert!(run.iterations < full.iterations);
+        // Every counted iteration was observed, and the point kept is the last observed one.
+        assert_eq!(observed.len(), run.iterations);
+        let start_cost = Rosenbrock.residuals(&[-1.2, 1.0]).unwrap().norm_squared();
+        let last = observed.last().map_or(start_cost, |o| o.1);
+        assert_eq!(run.cost, last);
+        assert_eq!(Rosenbrock.residuals(&run.p).unwrap().norm_squared(), run.cost);
     }
 }

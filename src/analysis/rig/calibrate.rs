@@ -68,11 +68,14 @@ pub struct CalibrationSettings {
     pub huber_db: f64,
     /// Finite-difference step in the step coordinates.
     pub fd_step: f64,
+    /// Asked before every trial step: `true` stops the run within one evaluation, keeping the
+    /// best point (Ctrl-C).
+    pub interrupt: Option<fn() -> bool>,
 }
 
 impl Default for CalibrationSettings {
     fn default() -> Self {
-        CalibrationSettings { max_iterations: 50, huber_db: 3.0, fd_step: 1e-6 }
+        CalibrationSettings { max_iterations: 50, huber_db: 3.0, fd_step: 1e-6, interrupt: None }
     }
 }
 
@@ -127,6 +130,9 @@ pub struct CalibrationResult {
     pub discontinuity: String,
     pub warnings: Vec<String>,
     pub history: Vec<IterationRecord>,
+    /// The stepped prediction at the fit.
+    #[serde(skip)]
+    pub prediction: Option<Prediction>,
 }
 
 #[derive(Debug, Clone, thiserror::Error)]
@@ -140,6 +146,7 @@ pub enum CalibrationError {
 /// One evaluation: the plain dB residual of every measured cell (record order, a missing model
 /// value as [`MISSING_DB`]), whether each is compared (not between the model's jump and the
 /// record's), and the residual of each record jump.
+#[derive(Clone)]
 struct Evaluation {
     cells: Vec<f64>,
     compared: Vec<bool>,
@@ -214,6 +221,8 @@ struct Problem<'a> {
     record_jumps: RecordJumps,
     /// The last evaluation: its values, prediction and residuals.
     last: Option<(Vec<f64>, Prediction, Evaluation)>,
+    /// The last evaluation whose Jacobian was taken (LM's accepted point).
+    accepted: Option<(Vec<f64>, Prediction, Evaluation)>,
     accepted_rms: &'a Cell<f64>,
     predictions: usize,
     continuations: usize,
@@ -254,6 +263,7 @@ impl LeastSquares for Problem<'_> {
         if self.last.as_ref().is_none_or(|(q, _, _)| q != p) {
             self.residuals(p)?;
         }
+        self.accepted = self.last.clone();
         let (_, base, e) = self.last.as_ref().expect("evaluated");
         self.accepted_rms.set(rms(&e.cells));
         let h = self.settings.fd_step;
@@ -312,6 +322,10 @@ impl LeastSquares for Problem<'_> {
     fn step(&self, p: &[f64], delta: &DVector<f64>) -> Vec<f64> {
         step_of(self.free, p, delta)
     }
+
+    fn interrupted(&self) -> bool {
+        self.settings.interrupt.is_some_and(|f| f())
+    }
 }
 
 /// `p` moved by `delta` in the step coordinates, clipped to the bounds.
@@ -352,6 +366,7 @@ pub fn calibrate(
         settings,
         record_jumps,
         last: None,
+        accepted: None,
         accepted_rms: &accepted_rms,
         predictions: 0,
         continuations: 0,
@@ -395,8 +410,15 @@ pub fn calibrate(
     };
     // The plain residuals at the best point (the last evaluation may be a rejected trial).
     if problem.last.as_ref().is_none_or(|(q, _, _)| *q != run.p) {
-        let r = problem.residuals(&run.p);
-        run.jacobian = r.as_ref().and_then(|r| problem.jacobian(&run.p, r)).or(run.jacobian);
+        match problem.accepted.take().filter(|(q, _, _)| *q == run.p) {
+            // LM's Jacobian is the one taken at its accepted point: nothing to re-evaluate
+            // (an interrupted run stops at once).
+            Some(best) if run.jacobian.is_some() => problem.last = Some(best),
+            _ => {
+                let r = problem.residuals(&run.p);
+                run.jacobian = r.as_ref().and_then(|r| problem.jacobian(&run.p, r)).or(run.jacobian);
+            }
+        }
     }
     let (plain, compared) = problem
         .last
@@ -422,6 +444,7 @@ pub fn calibrate(
         discontinuity: format!("each evaluation is the full stepped prediction (the model's rig jumps where it jumps); the Jacobian re-solves every step at its frequency from its own state for the perturbed parameters (a continuation in the parameters: the slope of the branch the step is on, no spike where a jump crosses a step); the steps between the model's jump and the record's are not compared point by point: each record jump is a residual of its own, 0 while the model's jump lies within one record step of the record's bracket, {JUMP_DB_PER_STEP} dB per step beyond (continuous in the parameters); residuals beyond huber_db weigh as in Huber's loss"),
         warnings,
         history,
+        prediction: problem.last.map(|(_, p, _)| p),
     })
 }
 

@@ -131,6 +131,9 @@ pub struct Comparison {
     pub jump_rule: String,
     pub notes: Vec<String>,
     pub steps: Vec<SweepSteps>,
+    /// Where the model has several steady responses at the steps' frequencies, which one its
+    /// prediction is on (also a note each).
+    pub multivalued: Vec<super::multivalued::MultivaluedStretch>,
 }
 
 fn transpose(rows: &[Vec<Option<f64>>], columns: usize) -> Vec<Vec<Option<f64>>> {
@@ -203,7 +206,9 @@ pub fn compare(system: &System, record: &RigRecord, prediction: &Prediction) -> 
     }
     let all: Vec<f64> = res.iter().flatten().flatten().flatten().copied().collect();
     let rms_db = (all.iter().map(|d| d * d).sum::<f64>() / all.len().max(1) as f64).sqrt();
+    let multivalued = super::multivalued::multivalued_stretches(system, prediction);
     let mut notes = prediction.notes();
+    notes.extend(multivalued.iter().map(|m| m.describe()));
     let unrefined = prediction.sweeps.iter().flat_map(|s| &s.states).flatten().filter(|s| !s.refined).count();
     if unrefined > 0 {
         notes.push(format!("{unrefined} steps could not be solved at their frequency on the rig's segment of the branch: the branch's interpolated state stands in"));
@@ -218,5 +223,6 @@ pub fn compare(system: &System, record: &RigRecord, prediction: &Prediction) -> 
         jump_rule: jump_rule(),
         notes,
         steps,
+        multivalued,
     }
 }

@@ -8,6 +8,7 @@
 pub mod calibrate;
 pub mod compare;
 pub mod grid;
+pub mod multivalued;
 pub mod predict;
 pub mod record;
 
