@@ -59,12 +59,39 @@ pub struct SteppedSine {
     pub modulated_hz: Vec<(f64, f64)>,
 }
 
-/// One point of the branch as the rig sees it.
-struct Node {
-    index: usize,
-    freq_hz: f64,
-    x_pp_m: f64,
-    stable: bool,
+/// One point of the branch as the rig sees it (shared with `rig::predict`, which steps the
+/// same branch at a record's frequencies).
+pub(crate) struct Node {
+    pub index: usize,
+    pub freq_hz: f64,
+    pub x_pp_m: f64,
+    pub stable: bool,
+}
+
+/// The branch's points as the rig sees them, in the branch's order.
+pub(crate) fn nodes_of(sweep: &Sweep, stability: &BranchStability) -> Vec<Node> {
+    sweep
+        .points
+        .iter()
+        .enumerate()
+        .map(|(index, p)| Node { index, freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m, stable: stability.stable(index) })
+        .collect()
+}
+
+/// The segments `(j - 1, j)` (in the rig's order) a rig may land on after the fold at `fold_f`
+/// reached from node `k`: stable at both ends, ahead of `k`, crossing `fold_f` the rig's way
+/// (`sign` +1 up, -1 down); with where along the segment `fold_f` lies (0 .. 1).
+pub(crate) fn stable_crossings<N: std::borrow::Borrow<Node>>(
+    nodes: &[N],
+    k: usize,
+    fold_f: f64,
+    sign: f64,
+) -> impl Iterator<Item = (usize, f64)> + '_ {
+    ((k + 2)..nodes.len()).filter_map(move |j| {
+        let (a, b) = (nodes[j - 1].borrow(), nodes[j].borrow());
+        let crosses = (a.freq_hz - fold_f) * sign <= 0.0 && (b.freq_hz - fold_f) * sign > 0.0;
+        (crosses && a.stable && b.stable).then(|| (j, (fold_f - a.freq_hz) / (b.freq_hz - a.freq_hz)))
+    })
 }
 
 /// The stepped-sine responses of the connected branch `sweep` at its force.
@@ -134,12 +161,7 @@ fn follow(
     settings: &ContinuationSettings,
     dir: SweepDirection,
 ) -> (Vec<SteppedPoint>, Vec<Jump>, Option<String>) {
-    let mut nodes: Vec<Node> = sweep
-        .points
-        .iter()
-        .enumerate()
-        .map(|(index, p)| Node { index, freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m, stable: stability.stable(index) })
-        .collect();
+    let mut nodes = nodes_of(sweep, stability);
     let ascending = nodes.first().map(|n| n.freq_hz) <= nodes.last().map(|n| n.freq_hz);
     if ascending != (dir == SweepDirection::Up) {
         nodes.reverse();
@@ -180,8 +202,8 @@ fn follow(
     (curve, jumps, None)
 }
 
-/// The turning point the continuation located between two nodes, or the later node.
-fn fold_between(sweep: &Sweep, a: &Node, b: &Node) -> (f64, f64) {
+/// The turning point the continuation located between two nodes, or the first node.
+pub(crate) fn fold_between(sweep: &Sweep, a: &Node, b: &Node) -> (f64, f64) {
     let after = a.index.min(b.index);
     sweep
         .turning_points
@@ -206,13 +228,8 @@ fn landing(
     let fold_x = nodes[k].x_pp_m;
     let tracer = Tracer::new(problem, sweep.scales.clone(), settings.clone());
     let mut best: Option<(usize, f64)> = None;
-    for j in 1..nodes.len() {
+    for (j, t) in stable_crossings(nodes, k, fold_f, sign) {
         let (a, b) = (&nodes[j - 1], &nodes[j]);
-        let crosses = (a.freq_hz - fold_f) * sign <= 0.0 && (b.freq_hz - fold_f) * sign > 0.0;
-        if !crosses || !(a.stable && b.stable) || j <= k + 1 {
-            continue;
-        }
-        let t = (fold_f - a.freq_hz) / (b.freq_hz - a.freq_hz);
         let (pa, pb) = (&sweep.points[a.index], &sweep.points[b.index]);
         let guess = &pa.xi + (&pb.xi - &pa.xi) * t;
         let w = TWO_PI * fold_f;

@@ -12,6 +12,7 @@
 //! branch, which is what a calibration's Jacobian differentiates.
 
 use super::{column_value, Direction, RigRecord, RigSweep};
+use crate::analysis::stepped::{fold_between, nodes_of, stable_crossings, Node};
 use crate::model::system::System;
 use crate::solve::continuation::{sweep, ContinuationSettings, NoObserver, Sweep, Tracer, TWO_PI};
 use crate::solve::hbm::HbmProblem;
@@ -108,12 +109,7 @@ pub fn predict(system: &System, force_n: f64, record: &RigRecord) -> Result<Pred
         why: e.to_string(),
     })?;
     let stability = branch_stability(&problem, &branch);
-    let nodes: Vec<Node> = branch
-        .points
-        .iter()
-        .enumerate()
-        .map(|(index, p)| Node { index, freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m, stable: stability.stable(index) })
-        .collect();
+    let nodes = nodes_of(&branch, &stability);
     let tracer = Tracer::new(&problem, branch.scales.clone(), settings);
     let mut sweeps: Vec<SweepPrediction> =
         record.sweeps.iter().map(|rig| walk(&tracer, &branch, &nodes, rig)).collect();
@@ -125,14 +121,6 @@ pub fn predict(system: &System, force_n: f64, record: &RigRecord) -> Result<Pred
         }
     }
     Ok(Prediction { force_n, sweeps, branch })
-}
-
-/// One point of the branch as the rig sees it.
-struct Node {
-    index: usize,
-    freq_hz: f64,
-    x_pp_m: f64,
-    stable: bool,
 }
 
 /// One sweep of the rig along the branch (see the module's notes).
@@ -191,28 +179,13 @@ fn walk(tracer: &Tracer, branch: &Sweep, all: &[Node], rig: &RigSweep) -> SweepP
     out
 }
 
-/// The turning point the continuation located between two nodes, or the first node.
-fn fold_between(branch: &Sweep, a: &Node, b: &Node) -> (f64, f64) {
-    let after = a.index.min(b.index);
-    branch
-        .turning_points
-        .iter()
-        .find(|t| t.after_index == after)
-        .map_or((a.freq_hz, a.x_pp_m), |t| (t.freq_hz, t.x_pp_mm * 1e-3))
-}
-
 /// The segment `(j - 1, j)` (in the rig's order) the rig lands on after the fold at `fold_f`
 /// reached from node `k`: stable, ahead of `k`, crossing `fold_f` the rig's way, nearest the
 /// fold's amplitude if several.
 fn landing(nodes: &[&Node], k: usize, fold_f: f64, fold_x: f64, sign: f64) -> Option<usize> {
     let mut best: Option<(usize, f64)> = None;
-    for j in (k + 2)..nodes.len() {
+    for (j, t) in stable_crossings(nodes, k, fold_f, sign) {
         let (a, b) = (nodes[j - 1], nodes[j]);
-        let crosses = (a.freq_hz - fold_f) * sign <= 0.0 && (b.freq_hz - fold_f) * sign > 0.0;
-        if !crosses || !(a.stable && b.stable) {
-            continue;
-        }
-        let t = (fold_f - a.freq_hz) / (b.freq_hz - a.freq_hz);
         let x = a.x_pp_m + t * (b.x_pp_m - a.x_pp_m);
         if best.is_none_or(|(_, bx)| (x - fold_x).abs() < (bx - fold_x).abs()) {
             best = Some((j, x));
