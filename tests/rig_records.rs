@@ -1,120 +1,13 @@
 //! `compare` and `calibrate` on records that `sweep --stepped-csv` made from a model with known
 //! parameters: a record without a `direction` column (one steady response per frequency), a
 //! several-mount model, a 6-DOF model with a rotation (mrad) and a transmitted force column,
-//! each perturbed by a known factor on one column; Ctrl-C in `calibrate`; and a calibration's
-//! recording read back.
+//! each perturbed by a known factor on one column; and a calibration's recording read back
+//! (Ctrl-C in `calibrate`: tests/rig_interrupt.rs, alone in its binary so that its timing is its own).
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::path::Path;
 
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_mountfrf"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("mountfrf_rig_records_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn run(c: &mut Command) -> String {
-    let out = c.output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_eq!(out.status.code(), Some(0), "{stderr}");
-    String::from_utf8_lossy(&out.stdout).to_string() + &stderr
-}
-
-/// `sweep --model MODEL --force-scale 1 [band] --step-hz DF --stepped-csv`: the record's path
-/// (the sweep's JSON beside it, `.json`).
-fn stepped_record(model: &Path, band: &[&str], step: &str, name: &str) -> PathBuf {
-    let csv = tmp(name);
-    run(bin()
-        .args(["sweep", "--force-scale", "1", "--step-hz", step])
-        .arg("--model")
-        .arg(model)
-        .args(band)
-        .arg("--stepped-csv")
-        .arg(&csv)
-        .arg("--json")
-        .arg(csv.with_extension("json")));
-    csv
-}
-
-/// The record's text with `column` multiplied by `factor` (every row that has it).
-fn perturbed(csv: &Path, column: &str, factor: f64, name: &str) -> PathBuf {
-    let text = std::fs::read_to_string(csv).unwrap();
-    let mut index = None;
-    let mut out = String::new();
-    for line in text.lines() {
-        if line.starts_with('#') {
-            out.push_str(line);
-        } else if index.is_none() {
-            index = Some(line.split(',').position(|h| h == column).unwrap_or_else(|| panic!("{column} in {line}")));
-            out.push_str(line);
-        } else {
-            let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
-            let i = index.unwrap();
-            if !cells[i].is_empty() {
-                cells[i] = format!("{:e}", cells[i].parse::<f64>().unwrap() * factor);
-            }
-            out.push_str(&cells.join(","));
-        }
-        out.push('\n');
-    }
-    let path = tmp(name);
-    std::fs::write(&path, out).unwrap();
-    path
-}
-
-/// `compare --model MODEL --force-scale 1 --measured R`: the JSON's `comparison`.
-fn compare(model: &Path, record: &Path, name: &str) -> serde_json::Value {
-    let out = tmp(name);
-    run(bin()
-        .args(["compare", "--force-scale", "1", "--model"])
-        .arg(model)
-        .arg("--measured")
-        .arg(record)
-        .arg("--json")
-        .arg(&out));
-    json(&out)["comparison"].clone()
-}
-
-/// Every response's RMS is `20 log10 (1 / factor)` in size on the perturbed columns, 0 elsewhere.
-fn assert_rms(c: &serde_json::Value, perturbed: &[(&str, f64)]) {
-    let responses = c["responses"].as_array().unwrap();
-    assert!(!responses.is_empty());
-    for r in responses {
-        let name = r["name"].as_str().unwrap();
-        let expect = perturbed.iter().find(|(n, _)| *n == name).map_or(0.0, |(_, f)| 20.0 * f64::log10(*f));
-        let rms = r["rms_db"].as_f64().unwrap();
-        assert!((rms - expect.abs()).abs() < 1e-9, "{name} {}: {rms} dB, expected {expect}", r["direction"]);
-    }
-}
-
-/// The model file `text` with `from` replaced by `to` (once), written to `name`.
-fn edited(text: &str, from: &str, to: &str, name: &str) -> PathBuf {
-    assert_eq!(text.matches(from).count(), 1, "{from}");
-    let path = tmp(name);
-    std::fs::write(&path, text.replace(from, to)).unwrap();
-    path
-}
-
-const RIG: &str = "data/rig/engine_mount.toml";
-
-/// data/rig's model with the rig's true values (the record's header says which).
-fn rig_truth() -> PathBuf {
-    let text = std::fs::read_to_string(RIG).unwrap();
-    let t = edited(&text, "mass_kg = 156.0", "mass_kg = 120.0", "truth0.toml");
-    let t = edited(&std::fs::read_to_string(t).unwrap(), "2.6e4]", "2.0e4]", "truth1.toml");
-    edited(&std::fs::read_to_string(t).unwrap(), "c_n_s_per_m = 210.0", "c_n_s_per_m = 300.0", "truth.toml")
-}
+mod rig_support;
+use rig_support::*;
 
 #[test]
 fn a_record_without_directions_is_compared_and_calibrated_and_says_which_branch() {
@@ -232,36 +125,6 @@ fn calibrate_recovers_a_mass_of_the_two_mount_chain_from_20_percent_off() {
     assert!(v["residual_rms_db"].as_f64().unwrap() < 1e-4);
 }
 
-/// `(iteration, residual_rms_db)` of the `calibration_iteration` timeline of a recording.
-fn residual_history(rrd: &Path) -> Vec<(i64, f64)> {
-    use rerun::dataframe::external::re_chunk_store::{ChunkStore, ChunkStoreConfig};
-    use rerun::external::re_log_types::StoreKind;
-    let stores =
-        ChunkStore::handle_from_rrd_reader(&ChunkStoreConfig::DEFAULT, std::fs::File::open(rrd).unwrap()).unwrap();
-    let mut out = Vec::new();
-    for (id, store) in stores {
-        if id.kind() == StoreKind::Blueprint {
-            continue;
-        }
-        for chunk in store.read().iter_physical_chunks() {
-            if chunk.entity_path().to_string() != "/calibration/residual_rms_db" {
-                continue;
-            }
-            let component = chunk.components_identifiers().find(|c| c.as_str().ends_with("scalars")).unwrap();
-            let values: Vec<f64> = chunk.iter_slices::<f64>(component).flat_map(|s| s.to_vec()).collect();
-            let times = chunk
-                .timelines()
-                .iter()
-                .find(|(n, _)| n.as_str() == "calibration_iteration")
-                .map(|(_, c)| c.times_raw().to_vec())
-                .unwrap();
-            out.extend(times.into_iter().zip(values));
-        }
-    }
-    out.sort_by_key(|t| t.0);
-    out
-}
-
 #[test]
 fn the_recording_has_every_iteration_with_the_jsons_residuals() {
     let (out, rrd) = (tmp("rec_cal.json"), tmp("rec_cal.rrd"));
@@ -285,67 +148,13 @@ fn the_recording_has_every_iteration_with_the_jsons_residuals() {
     assert_eq!(history.len() as i64, iterations + 1);
     let logged = residual_history(&rrd);
     assert_eq!(logged.iter().map(|t| t.0).collect::<Vec<_>>(), (0..=iterations).collect::<Vec<_>>());
+    // The model's current prediction over the record, once per iteration, for each column.
+    for column in ["lower_pp_mm", "lower_n"] {
+        let lines = iteration_values(&rrd, &format!("/calibration/fit/{column}/model_up"), "strips");
+        assert_eq!(lines.iter().map(|t| t.0).collect::<Vec<_>>(), (0..=iterations).collect::<Vec<_>>(), "{column}");
+    }
     // The JSON is read back to within an ulp or so.
     for ((i, a), (j, b)) in logged.iter().zip(&history) {
         assert!(i == j && (a - b).abs() <= 1e-14 * b.abs(), "iteration {i}: {a} in the recording, {b} in the JSON");
     }
-}
-
-#[test]
-fn ctrl_c_in_calibrate_keeps_the_best_point_and_exits_130() {
-    // A fine record (8002 steps) so that an iteration takes a few tenths of a second.
-    let record = stepped_record(&rig_truth(), &["--from", "4", "--to", "12"], "0.002", "fine.csv");
-    let (out, model, rrd) = (tmp("int.json"), tmp("int.toml"), tmp("int.rrd"));
-    let mut child = bin()
-        .args(["calibrate", "--model", RIG, "--force-scale", "1", "--measured"])
-        .arg(&record)
-        .args([
-            "--free",
-            "body.engine.mass_kg",
-            "--free",
-            "mount.lower.c_n_s_per_m",
-            "--free",
-            "mount.lower.k_n_per_m[2]=0:",
-        ])
-        .arg("--json")
-        .arg(&out)
-        .arg("--out-model")
-        .arg(&model)
-        .arg("--save")
-        .arg(&rrd)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
-    for line in lines.by_ref() {
-        if line.unwrap().starts_with("  iteration   2:") {
-            break;
-        }
-    }
-    let sent = std::time::Instant::now();
-    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
-    let rest: Vec<String> = lines.map_while(Result::ok).collect();
-    let status = child.wait().unwrap();
-    let seconds = sent.elapsed().as_secs_f64();
-    assert_eq!(status.code(), Some(130), "{}", rest.join("\n"));
-    assert!(seconds < 1.0, "stopped {seconds} s after Ctrl-C");
-    let v = json(&out);
-    assert_eq!((v["interrupted"].as_bool(), v["converged"].as_bool()), (Some(true), Some(false)));
-    let iterations = v["iterations"].as_i64().unwrap();
-    assert!((2..30).contains(&iterations), "{iterations}: the full run takes about 35");
-    // The best point: below the start, the last iteration's, and in the model file written.
-    let cal = &v["calibration"];
-    assert!(cal["residual_rms_db"].as_f64().unwrap() < cal["start_residual_rms_db"].as_f64().unwrap());
-    let last = cal["history"].as_array().unwrap().last().unwrap().clone();
-    assert_eq!(last["iteration"].as_i64(), Some(iterations));
-    let text = std::fs::read_to_string(&model).unwrap();
-    for (i, p) in v["parameters"].as_array().unwrap().iter().enumerate() {
-        let value = p["value"].as_f64().unwrap();
-        assert_eq!(last["values"][i].as_f64(), Some(value));
-        assert_eq!(mountfrf::app::rig_record::get_number(&text, p["path"].as_str().unwrap()), Ok(value));
-    }
-    // The recording is complete (renamed from its partial file) with the iterations so far.
-    assert!(!rrd.with_extension("rrd.partial").exists());
-    assert_eq!(residual_history(&rrd).len() as i64, iterations + 1);
 }

@@ -2,9 +2,9 @@
 //! the log amplitudes of the stepped prediction), with 95 % intervals, their correlation, the
 //! comparison at the fit and the model file written back with the fitted values.
 
-use super::compare::{print_comparison, write_json, write_outputs, RigArgs};
+use super::compare::{open_rig_recording, print_comparison, write_json, write_outputs, OpenRecording, RigArgs};
 use super::{bad_input, output_paths, Failure};
-use mountfrf::analysis::rig::calibrate::{calibrate, CalibrationSettings, FreeParameter};
+use mountfrf::analysis::rig::calibrate::{calibrate, CalibrationResult, CalibrationSettings, FreeParameter};
 use mountfrf::analysis::rig::compare::compare;
 use mountfrf::analysis::rig::predict::predict;
 use std::path::PathBuf;
@@ -41,6 +41,8 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
     };
     let fields = &loaded.fields;
     let build = |values: &[f64]| fields.build(&free, values);
+    let opened = open_rig_recording(&args.rig)?;
+    let mut stream = Streamed::new(opened.as_ref(), &loaded.record, &free);
     let started = std::time::Instant::now();
     eprintln!(
         "calibrating {} parameters on {} values of {}",
@@ -56,6 +58,7 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
             it.step,
             started.elapsed().as_secs_f64()
         );
+        stream.iteration(it);
         !super::interrupt::interrupted()
     })
     .map_err(bad_input)?;
@@ -74,35 +77,14 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
         None => predict(&system, force, &loaded.record)?,
     };
     let comparison = compare(&system, &loaded.record, &prediction);
-    outln!("{} calibrated on {}", loaded.model.system.name, loaded.record.path);
-    outln!(
-        "  {} iterations ({}), {} predictions and {} parameter continuations, {:.2} s; residual {:.4} dB RMS (start {:.3})",
-        result.iterations,
-        if result.converged { "converged" } else { "not converged" },
-        result.predictions,
-        result.continuations,
-        elapsed,
-        result.residual_rms_db,
-        result.start_residual_rms_db
-    );
+    print_summary(&loaded, &result, elapsed);
     print_parameters(&result);
     print_comparison(&comparison);
-    let json = serde_json::json!({
-        "model": args.rig.model.display().to_string(),
-        "measured": loaded.record.path,
-        "parameters": result.parameters,
-        "correlation": result.correlation,
-        "residual_rms_db": result.residual_rms_db,
-        "iterations": result.iterations,
-        "converged": result.converged,
-        "interrupted": interrupted,
-        "seconds": elapsed,
-        "calibration": result,
-        "comparison": comparison,
-    });
+    stream.warn();
+    let json = summary_json(args, &loaded, &result, &comparison, (elapsed, interrupted));
     write_json(args.rig.json.as_deref(), &json)?;
     write_model(args, &loaded, &free, &result)?;
-    write_outputs(&args.rig, &loaded, &comparison, Some(&result))?;
+    write_outputs(&args.rig, &loaded, &comparison, Some(&result), opened)?;
     Ok(if interrupted {
         130
     } else if result.converged || result.stopped {
@@ -114,6 +96,88 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
         );
         3
     })
+}
+
+/// How the run went, on the terminal.
+fn print_summary(loaded: &super::compare::Loaded, result: &CalibrationResult, elapsed: f64) {
+    outln!("{} calibrated on {}", loaded.model.system.name, loaded.record.path);
+    outln!(
+        "  {} iterations ({}), {} predictions and {} parameter continuations, {:.2} s; residual {:.4} dB RMS (start {:.3})",
+        result.iterations,
+        if result.converged { "converged" } else { "not converged" },
+        result.predictions,
+        result.continuations,
+        elapsed,
+        result.residual_rms_db,
+        result.start_residual_rms_db
+    );
+}
+
+/// The JSON of `--json`.
+fn summary_json(
+    args: &CalibrateArgs,
+    loaded: &super::compare::Loaded,
+    result: &CalibrationResult,
+    comparison: &mountfrf::analysis::rig::compare::Comparison,
+    (seconds, interrupted): (f64, bool),
+) -> serde_json::Value {
+    serde_json::json!({
+        "model": args.rig.model.display().to_string(),
+        "measured": loaded.record.path,
+        "parameters": result.parameters,
+        "correlation": result.correlation,
+        "residual_rms_db": result.residual_rms_db,
+        "iterations": result.iterations,
+        "converged": result.converged,
+        "interrupted": interrupted,
+        "seconds": seconds,
+        "calibration": result,
+        "comparison": comparison,
+    })
+}
+
+/// Every iteration to the open recording as it comes; the first error is kept for a warning
+/// (the fit goes on without the viewer).
+struct Streamed<'a> {
+    rec: Option<&'a rerun::RecordingStream>,
+    record: &'a mountfrf::analysis::rig::RigRecord,
+    starts: Vec<(String, f64)>,
+    error: Option<String>,
+}
+
+impl<'a> Streamed<'a> {
+    fn new(
+        opened: Option<&'a OpenRecording>,
+        record: &'a mountfrf::analysis::rig::RigRecord,
+        free: &[FreeParameter],
+    ) -> Streamed<'a> {
+        let rec = opened.map(|o| &o.0);
+        let mut s =
+            Streamed { rec, record, starts: free.iter().map(|f| (f.path.clone(), f.start)).collect(), error: None };
+        if let Some(rec) = rec {
+            s.keep(mountfrf::sinks::rig_recording::record_fit_points(rec, record));
+        }
+        s
+    }
+
+    fn keep(&mut self, r: Result<(), rerun::RecordingStreamError>) {
+        if let Err(e) = r {
+            self.error.get_or_insert(e.to_string());
+        }
+    }
+
+    fn iteration(&mut self, it: &mountfrf::analysis::rig::calibrate::IterationRecord) {
+        if let Some(rec) = self.rec.filter(|_| self.error.is_none()) {
+            let r = mountfrf::sinks::rig_recording::record_iteration(rec, self.record, &self.starts, it);
+            self.keep(r);
+        }
+    }
+
+    fn warn(&self) {
+        if let Some(e) = &self.error {
+            eprintln!("warning: the recording stopped taking the iterations: {e}");
+        }
+    }
 }
 
 /// `--free` (each path once), `--huber-db`, `--max-iterations` and `--out-model`, checked.

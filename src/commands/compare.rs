@@ -108,7 +108,7 @@ pub fn run(args: &CompareArgs) -> Result<u8, Failure> {
         "comparison": comparison,
     });
     write_json(args.rig.json.as_deref(), &json)?;
-    write_outputs(&args.rig, &loaded, &comparison, None)?;
+    write_outputs(&args.rig, &loaded, &comparison, None, open_rig_recording(&args.rig)?)?;
     Ok(0)
 }
 
@@ -179,12 +179,27 @@ pub fn print_comparison(c: &Comparison) {
     }
 }
 
-/// `--figures` and the recording; `calibration` adds the iterations to the recording.
+/// An open recording: the stream, where it goes, and the file to finish.
+pub type OpenRecording = (rerun::RecordingStream, String, mountfrf::sinks::files::atomic::InProgress);
+
+/// The recording of `--save`/`--connect`/`--spawn`, if one is asked for.
+pub fn open_rig_recording(args: &RigArgs) -> Result<Option<OpenRecording>, Failure> {
+    if args.save.is_none() && args.connect.is_none() && !args.spawn {
+        return Ok(None);
+    }
+    let dir = args.figures.clone().unwrap_or_else(|| PathBuf::from("."));
+    let out = super::output::OutputArgs::recording_only(dir, args.save.clone(), args.connect.clone(), args.spawn, true);
+    Ok(Some(super::output::open_recording(&out, "rig")?))
+}
+
+/// `--figures` and the recording (`opened`, from [`open_rig_recording`]); `calibration` adds
+/// its layout (its iterations were streamed while it ran).
 pub fn write_outputs(
     args: &RigArgs,
     loaded: &Loaded,
     comparison: &Comparison,
     calibration: Option<&mountfrf::analysis::rig::calibrate::CalibrationResult>,
+    opened: Option<OpenRecording>,
 ) -> Result<(), Failure> {
     let title = format!("{} against {}", loaded.model.system.name, loaded.record.path);
     if let Some(dir) = &args.figures {
@@ -194,17 +209,7 @@ pub fn write_outputs(
             outln!("  wrote {}", p.display());
         }
     }
-    if args.save.is_none() && args.connect.is_none() && !args.spawn {
-        return Ok(());
-    }
-    let out = super::output::OutputArgs::recording_only(
-        args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
-        args.save.clone(),
-        args.connect.clone(),
-        args.spawn,
-        true,
-    );
-    let (rec, destination, saved) = super::output::open_recording(&out, "rig")?;
+    let Some((rec, destination, saved)) = opened else { return Ok(()) };
     mountfrf::sinks::rig_recording::record_rig(&rec, &title, comparison, calibration)
         .map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;
     rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing the recording: {e}"))?;

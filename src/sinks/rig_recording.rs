@@ -1,13 +1,16 @@
 //! A rig comparison (and a calibration) in a Rerun recording: on the `frequency_hz` timeline
 //! (1 s stands for 1 Hz) each measured column's record as points and the model's stepped
 //! prediction as a line, per sweep direction, with the residual in dB below; the jumps and the
-//! numbers as markdown; a calibration's residual and parameters per iteration on the
-//! `calibration_iteration` timeline.
+//! numbers as markdown; a calibration's residual, parameters and current prediction over the
+//! record per iteration on the `calibration_iteration` timeline, streamed while the fit runs
+//! ([`record_iteration`]).
 
-use crate::analysis::rig::calibrate::CalibrationResult;
+use crate::analysis::rig::calibrate::{CalibrationResult, IterationRecord};
 use crate::analysis::rig::compare::Comparison;
+use crate::analysis::rig::RigRecord;
 use crate::sinks::blueprint::{self, Node, ViewSpec};
 use crate::sinks::recording::FREQUENCY_TIMELINE;
+use crate::sinks::study_recording::Canvas;
 use rerun::{Color, RecordingStream, RecordingStreamError, TimeColumn};
 
 pub const CALIBRATION_TIMELINE: &str = "calibration_iteration";
@@ -96,20 +99,8 @@ pub fn record_rig(rec: &RecordingStream, title: &str, c: &Comparison, calibratio
         tabs.push(Node::Vertical(name.clone(), vec![Node::View(response), Node::View(residual)], vec![2.0, 1.0]));
     }
     rec.log_static("rig/summary", &rerun::TextDocument::from_markdown(summary(title, c, calibration)))?;
-    if let Some(cal) = calibration {
-        let iterations: Vec<i64> = cal.history.iter().map(|h| h.iteration as i64).collect();
-        let send = |path: String, y: Vec<f64>| {
-            rec.send_columns(
-                path,
-                [TimeColumn::new_sequence(CALIBRATION_TIMELINE, iterations.clone())],
-                rerun::Scalars::new(y).columns_of_unit_batches()?,
-            )
-        };
-        send("calibration/residual_rms_db".into(), cal.history.iter().map(|h| h.residual_rms_db).collect())?;
-        for (i, p) in cal.parameters.iter().enumerate() {
-            let path = format!("calibration/relative_to_start/{}", crate::sinks::slug(&p.path));
-            send(path, cal.history.iter().map(|h| h.values[i] / p.start).collect())?;
-        }
+    if calibration.is_some() {
+        // The iterations themselves were streamed as they came (`record_iteration`).
         let cal_views = vec![
             Node::View(view(
                 "TimeSeries",
@@ -122,10 +113,24 @@ pub fn record_rig(rec: &RecordingStream, title: &str, c: &Comparison, calibratio
                 "calibration/relative_to_start",
             )),
         ];
-        tabs.push(Node::Vertical("Calibration".into(), cal_views, vec![1.0, 1.0]));
+        let mut fits = Vec::new();
+        for (name, unit) in &columns {
+            let origin = format!("calibration/fit/{}", crate::sinks::slug(name));
+            let title = format!("calibration: {name} ({unit}) against Hz, the record and the current prediction");
+            let mut v = view("2D", title, &origin);
+            v.bounds_2d = Some(crate::sinks::study_recording::CANVAS_BOUNDS);
+            fits.push(Node::View(v));
+        }
+        let mut rows = cal_views;
+        rows.push(Node::Horizontal("calibration: the fit".into(), fits));
+        tabs.push(Node::Vertical("Calibration".into(), rows, vec![1.0, 1.0, 2.0]));
     }
     tabs.push(Node::View(view("TextDocument", "Summary".into(), "rig/summary")));
-    blueprint::send(rec, &Node::Tabs("mountfrf rig".into(), tabs), FREQUENCY_TIMELINE, None)
+    // A calibration opens on its fit, on its own timeline (the other tabs plot on the frequency
+    // timeline: pick `frequency_hz` in the time panel for them).
+    let (timeline, tab) =
+        if calibration.is_some() { (CALIBRATION_TIMELINE, Some("Calibration")) } else { (FREQUENCY_TIMELINE, None) };
+    blueprint::send(rec, &Node::Tabs("mountfrf rig".into(), tabs), timeline, tab)
 }
 
 /// The numbers as markdown.
@@ -170,4 +175,64 @@ pub fn summary(title: &str, c: &Comparison, calibration: Option<&CalibrationResu
         }
     }
     md
+}
+
+/// A column's fit view: frequency across the record's band, the column's unit up to 1.3 times
+/// the record's largest value.
+fn fit_canvas(record: &RigRecord, ci: usize) -> Canvas {
+    let all = record.sweeps.iter().flat_map(|s| s.freq_hz.iter().copied());
+    let (lo, hi) = all.fold((f64::INFINITY, 0.0f64), |(lo, hi), f| (lo.min(f), hi.max(f)));
+    let top = record.sweeps.iter().flat_map(|s| s.values.iter().filter_map(|r| r[ci])).fold(0.0, f64::max);
+    Canvas { x: [lo, hi.max(lo * (1.0 + 1e-9))], y: [0.0, (1.3 * top).max(f64::MIN_POSITIVE)] }
+}
+
+/// Points or a line of one sweep of one column on its canvas (values beyond it clipped to its top).
+fn on_canvas(canvas: &Canvas, freq: &[f64], rows: &[Vec<Option<f64>>], ci: usize) -> Vec<[f32; 2]> {
+    freq.iter().zip(rows).filter_map(|(f, row)| Some(canvas.to(*f, row[ci]?.min(canvas.y[1])))).collect()
+}
+
+/// Before a calibration's first iteration: each column's fit view, its axes and the record's
+/// points (frequency in Hz across, the column's unit up).
+pub fn record_fit_points(rec: &RecordingStream, record: &RigRecord) -> R {
+    for (ci, c) in record.columns.iter().enumerate() {
+        let base = format!("calibration/fit/{}", crate::sinks::slug(&c.name));
+        let canvas = fit_canvas(record, ci);
+        canvas.axes(rec, &base, "frequency (Hz)", &format!("{} ({})", c.name, c.unit))?;
+        for s in &record.sweeps {
+            let points = on_canvas(&canvas, &s.freq_hz, &s.values, ci);
+            let dot = rerun::components::Radius::new_ui_points(2.0);
+            let path = format!("{base}/measured_{}", s.direction.label());
+            rec.log_static(path, &rerun::Points2D::new(points).with_radii([dot]).with_colors([colour(s.ascending())]))?;
+        }
+    }
+    Ok(())
+}
+
+/// One iteration of a calibration as it happens, on the `calibration_iteration` timeline: the
+/// RMS residual, each parameter over its start (`starts` in the parameters' order), and each
+/// column's current prediction over the record.
+pub fn record_iteration(
+    rec: &RecordingStream,
+    record: &RigRecord,
+    starts: &[(String, f64)],
+    it: &IterationRecord,
+) -> R {
+    rec.set_time_sequence(CALIBRATION_TIMELINE, it.iteration as i64);
+    rec.log("calibration/residual_rms_db", &rerun::Scalars::new([it.residual_rms_db]))?;
+    for ((path, start), v) in starts.iter().zip(&it.values) {
+        let path = format!("calibration/relative_to_start/{}", crate::sinks::slug(path));
+        rec.log(path, &rerun::Scalars::new([v / start]))?;
+    }
+    if let Some(model) = &it.model {
+        for (ci, c) in record.columns.iter().enumerate() {
+            let canvas = fit_canvas(record, ci);
+            for (s, m) in record.sweeps.iter().zip(model) {
+                let line = on_canvas(&canvas, &s.freq_hz, m, ci);
+                let path = format!("calibration/fit/{}/model_{}", crate::sinks::slug(&c.name), s.direction.label());
+                rec.log(path, &rerun::LineStrips2D::new([line]).with_colors([colour(s.ascending())]))?;
+            }
+        }
+    }
+    rec.reset_time();
+    Ok(())
 }

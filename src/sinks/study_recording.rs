@@ -18,22 +18,26 @@ pub const STUDY_TIMELINE: &str = "study_step";
 
 type R = Result<(), RecordingStreamError>;
 
-/// A 2D canvas: data `x` across 0..1000, `y` up 0..600 (scene `y` points down).
+/// A 2D canvas: data `x` across 0..1000, `y` up 0..600 (scene `y` points down); also the
+/// calibration's fit views (`rig_recording`).
 #[derive(Clone, Copy)]
-struct Canvas {
-    x: [f64; 2],
-    y: [f64; 2],
+pub(crate) struct Canvas {
+    pub x: [f64; 2],
+    pub y: [f64; 2],
 }
 
+/// The scene region a [`Canvas`] with its axes needs (`ViewSpec::bounds_2d`).
+pub(crate) const CANVAS_BOUNDS: [f64; 4] = [-170.0, 1080.0, -700.0, 90.0];
+
 impl Canvas {
-    fn to(&self, x: f64, y: f64) -> [f32; 2] {
+    pub fn to(&self, x: f64, y: f64) -> [f32; 2] {
         let tx = (x - self.x[0]) / (self.x[1] - self.x[0]);
         let ty = (y - self.y[0]) / (self.y[1] - self.y[0]);
         [(tx * 1000.0) as f32, (-ty * 600.0) as f32]
     }
 
     /// Frame, ticks, tick labels and axis titles under `base/axes`.
-    fn axes(&self, rec: &RecordingStream, base: &str, x_title: &str, y_title: &str) -> R {
+    pub fn axes(&self, rec: &RecordingStream, base: &str, x_title: &str, y_title: &str) -> R {
         let grey = |v: u8| Color::from_rgb(v, v, v);
         let frame = vec![[0.0f32, 0.0], [1000.0, 0.0], [1000.0, -600.0], [0.0, -600.0], [0.0, 0.0]];
         let (mut strips, mut labels, mut at) = (vec![frame], Vec::new(), Vec::new());
@@ -262,7 +266,7 @@ fn view(class: &'static str, name: String, origin: &str, contents: Vec<String>) 
 }
 
 fn send_layout(rec: &RecordingStream, fig: &StudyFigure, curves: &Canvas) -> R {
-    let canvas_bounds = Some([-170.0, 1080.0, -700.0, 90.0]);
+    let canvas_bounds = Some(CANVAS_BOUNDS);
     let mut case = view(
         "2D",
         "Study: the case at study_step (every case faint)".into(),

@@ -29,7 +29,7 @@ use crate::model::system::System;
 use crate::solve::least_squares::{levenberg_marquardt, t95, LeastSquares, LmSettings};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 
 /// A model built at a set of parameter values: its system and the first force's amplitude (N).
 pub type Build<'a> = dyn Fn(&[f64]) -> Result<(System, f64), String> + Sync + 'a;
@@ -94,6 +94,10 @@ pub struct IterationRecord {
     /// The largest move of a step coordinate (log-parameters: a relative change).
     pub step: f64,
     pub values: Vec<f64>,
+    /// The model's value of every measured cell at the iteration's point (`[sweep][row][column]`),
+    /// for a viewer that watches the fit.
+    #[serde(skip)]
+    pub model: Option<super::compare::Cells>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -148,6 +152,8 @@ pub enum CalibrationError {
 /// record's), and the residual of each record jump.
 #[derive(Clone)]
 struct Evaluation {
+    /// The model's values (`[sweep][row][column]`).
+    values: super::compare::Cells,
     cells: Vec<f64>,
     compared: Vec<bool>,
     jumps: Vec<f64>,
@@ -178,7 +184,7 @@ fn evaluation(
         }
     }
     let jumps = jump_residuals(jumps, prediction);
-    Evaluation { cells, compared, jumps }
+    Evaluation { values: Vec::new(), cells, compared, jumps }
 }
 
 /// Per record jump: how far the model's jump of the same order in that sweep lies outside the
@@ -224,6 +230,7 @@ struct Problem<'a> {
     /// The last evaluation whose Jacobian was taken (LM's accepted point).
     accepted: Option<(Vec<f64>, Prediction, Evaluation)>,
     accepted_rms: &'a Cell<f64>,
+    accepted_values: &'a RefCell<Option<super::compare::Cells>>,
     predictions: usize,
     continuations: usize,
 }
@@ -235,7 +242,7 @@ impl Problem<'_> {
         let prediction = predict(&system, force, self.record).map_err(|e| e.to_string())?;
         let model = predicted_values(&system, force, self.record, &states_of(&prediction));
         let e = evaluation(self.record, &model, &prediction, &self.record_jumps);
-        Ok((prediction, e))
+        Ok((prediction, Evaluation { values: model, ..e }))
     }
 
     /// The residuals LM sees: Huber-weighted, zero for cells not compared, then the jumps'.
@@ -266,6 +273,7 @@ impl LeastSquares for Problem<'_> {
         self.accepted = self.last.clone();
         let (_, base, e) = self.last.as_ref().expect("evaluated");
         self.accepted_rms.set(rms(&e.cells));
+        self.accepted_values.replace(Some(e.values.clone()));
         let h = self.settings.fd_step;
         let (record, free, build, jumps) = (self.record, self.free, self.build, &self.record_jumps);
         // Per parameter: the cells by continuation in the parameters, the jumps by a full
@@ -357,6 +365,7 @@ pub fn calibrate(
     }
     let start: Vec<f64> = free.iter().map(|f| f.start).collect();
     let accepted_rms = Cell::new(f64::NAN);
+    let accepted_values = RefCell::new(None);
     let (system, _) = build(&start).map_err(CalibrationError::Start)?;
     let record_jumps = record_jumps(record, record.jump_column(&system));
     let mut problem = Problem {
@@ -368,14 +377,21 @@ pub fn calibrate(
         last: None,
         accepted: None,
         accepted_rms: &accepted_rms,
+        accepted_values: &accepted_values,
         predictions: 0,
         continuations: 0,
     };
     let (_, e) = problem.evaluate(&start).map_err(CalibrationError::Start)?;
     let start_rms = rms(&e.cells);
-    let mut history =
-        vec![IterationRecord { iteration: 0, residual_rms_db: start_rms, step: 0.0, values: start.clone() }];
+    let mut history = vec![IterationRecord {
+        iteration: 0,
+        residual_rms_db: start_rms,
+        step: 0.0,
+        values: start.clone(),
+        model: Some(e.values),
+    }];
     let mut go_on = observe(&history[0]);
+    history[0].model = None;
     let lm = LmSettings {
         max_iterations: settings.max_iterations,
         max_step: 1.0,
@@ -390,9 +406,11 @@ pub fn calibrate(
                 residual_rms_db: accepted_rms.get(),
                 step: it.step,
                 values: it.p.to_vec(),
+                model: accepted_values.borrow().clone(),
             };
             go_on = observe(&rec);
-            history.push(rec);
+            // The observer has seen the model's values; the history keeps the numbers only.
+            history.push(IterationRecord { model: None, ..rec });
             go_on
         })
     } else {
