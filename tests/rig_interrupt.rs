@@ -12,17 +12,7 @@ fn ctrl_c_in_calibrate_keeps_the_best_point_and_exits_130() {
     // A fine record (8002 steps) so that an iteration takes a few tenths of a second.
     let record = stepped_record(&rig_truth(), &["--from", "4", "--to", "12"], "0.002", "fine.csv");
     let (out, model, rrd) = (tmp("int.json"), tmp("int.toml"), tmp("int.rrd"));
-    let mut child = bin()
-        .args(["calibrate", "--model", RIG, "--force-scale", "1", "--measured"])
-        .arg(&record)
-        .args([
-            "--free",
-            "body.engine.mass_kg",
-            "--free",
-            "mount.lower.c_n_s_per_m",
-            "--free",
-            "mount.lower.k_n_per_m[2]=0:",
-        ])
+    let mut child = calibrate_rig(&record)
         .arg("--json")
         .arg(&out)
         .arg("--out-model")

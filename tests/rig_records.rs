@@ -52,19 +52,7 @@ fn a_record_without_directions_is_compared_and_calibrated_and_says_which_branch(
         if dir == "up" {
             // Calibrated from the catalogue values (30 % off) on the steady record alone.
             let out = tmp("steady_cal.json");
-            run(bin()
-                .args(["calibrate", "--model", RIG, "--force-scale", "1", "--measured"])
-                .arg(&record)
-                .args([
-                    "--free",
-                    "body.engine.mass_kg",
-                    "--free",
-                    "mount.lower.c_n_s_per_m",
-                    "--free",
-                    "mount.lower.k_n_per_m[2]=0:",
-                ])
-                .arg("--json")
-                .arg(&out));
+            run(calibrate_rig(&record).arg("--json").arg(&out));
             let v = json(&out);
             assert_eq!(v["converged"], true);
             for (p, t) in v["parameters"].as_array().unwrap().iter().zip([120.0, 300.0, 2.0e4]) {

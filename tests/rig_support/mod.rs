@@ -106,6 +106,17 @@ pub fn edited(text: &str, from: &str, to: &str, name: &str) -> PathBuf {
 
 pub const RIG: &str = "data/rig/engine_mount.toml";
 
+/// `calibrate` of data/rig's model (the catalogue values) on `record`, its mass, damping and
+/// hardening free.
+pub fn calibrate_rig(record: &Path) -> Command {
+    let mut c = bin();
+    c.args(["calibrate", "--model", RIG, "--force-scale", "1", "--measured"]).arg(record);
+    for free in ["body.engine.mass_kg", "mount.lower.c_n_s_per_m", "mount.lower.k_n_per_m[2]=0:"] {
+        c.args(["--free", free]);
+    }
+    c
+}
+
 /// data/rig's model with the rig's true values (the record's header says which).
 pub fn rig_truth() -> PathBuf {
     let text = std::fs::read_to_string(RIG).unwrap();
