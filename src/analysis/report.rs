@@ -156,6 +156,9 @@ pub struct CaseReport {
     /// displacement's), each value under its unit's key (`accel_m_s2_0p` ...).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub quantity_maxima: Vec<Map<String, Value>>,
+    /// `sweep --step-hz`: the stepped-sine curves on the rig's grid (`analysis::rig::grid`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stepped_grid: Option<crate::analysis::rig::grid::SteppedGrid>,
 }
 
 /// The note of a several-mount model, whose level set is not defined.
@@ -329,6 +332,7 @@ pub fn analyse_watched(
         interrupted,
         response_quantity: None,
         quantity_maxima: Vec::new(),
+        stepped_grid: None,
     };
     Ok(Case { report, sweep: sweep_result, stability, isolated })
 }

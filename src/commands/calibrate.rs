@@ -2,9 +2,9 @@
 //! the log amplitudes of the stepped prediction), with 95 % intervals, their correlation, the
 //! comparison at the fit and the model file written back with the fitted values.
 
-use super::compare::{print_comparison, write_json, write_outputs, RigArgs};
+use super::compare::{open_rig_recording, print_comparison, write_json, write_outputs, OpenRecording, RigArgs};
 use super::{bad_input, output_paths, Failure};
-use mountfrf::analysis::rig::calibrate::{calibrate, CalibrationSettings, FreeParameter};
+use mountfrf::analysis::rig::calibrate::{calibrate, CalibrationResult, CalibrationSettings, FreeParameter};
 use mountfrf::analysis::rig::compare::compare;
 use mountfrf::analysis::rig::predict::predict;
 use std::path::PathBuf;
@@ -31,6 +31,157 @@ pub struct CalibrateArgs {
 
 pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
     let loaded = args.rig.load()?;
+    let free = checked_flags(args, &loaded)?;
+    super::interrupt::install_interrupt_handler();
+    let settings = CalibrationSettings {
+        max_iterations: args.max_iterations,
+        huber_db: args.huber_db,
+        interrupt: Some(super::interrupt::interrupted),
+        ..Default::default()
+    };
+    let fields = &loaded.fields;
+    let build = |values: &[f64]| fields.build(&free, values);
+    let opened = open_rig_recording(&args.rig)?;
+    let mut stream = Streamed::new(opened.as_ref(), &loaded.record, &free);
+    let started = std::time::Instant::now();
+    eprintln!(
+        "calibrating {} parameters on {} values of {}",
+        free.len(),
+        loaded.record.measured_values(),
+        loaded.record.path
+    );
+    let result = calibrate(&loaded.record, &free, &build, &settings, &mut |it| {
+        eprintln!(
+            "  iteration {:>3}: residual {:.4} dB RMS, step {:.3e}, {:.1} s",
+            it.iteration,
+            it.residual_rms_db,
+            it.step,
+            started.elapsed().as_secs_f64()
+        );
+        stream.iteration(it);
+        !super::interrupt::interrupted()
+    })
+    .map_err(bad_input)?;
+    let elapsed = started.elapsed().as_secs_f64();
+    let interrupted = super::interrupt::interrupted();
+    if interrupted {
+        eprintln!(
+            "interrupted after {} iterations: the best point is kept (JSON, --out-model, recording)",
+            result.iterations
+        );
+    }
+    let values: Vec<f64> = result.parameters.iter().map(|p| p.value).collect();
+    let (system, force) = fields.build(&free, &values).map_err(|e| anyhow::anyhow!(e))?;
+    let prediction = match result.prediction.clone() {
+        Some(p) => p,
+        None => predict(&system, force, &loaded.record)?,
+    };
+    let comparison = compare(&system, &loaded.record, &prediction);
+    print_summary(&loaded, &result, elapsed);
+    print_parameters(&result);
+    print_comparison(&comparison);
+    stream.warn();
+    let json = summary_json(args, &loaded, &result, &comparison, (elapsed, interrupted));
+    write_json(args.rig.json.as_deref(), &json)?;
+    write_model(args, &loaded, &free, &result)?;
+    write_outputs(&args.rig, &loaded, &comparison, Some(&result), opened)?;
+    Ok(if interrupted {
+        130
+    } else if result.converged || result.stopped {
+        0
+    } else {
+        eprintln!(
+            "no convergence within {} iterations: the best point is kept (JSON, --out-model)",
+            args.max_iterations
+        );
+        3
+    })
+}
+
+/// How the run went, on the terminal.
+fn print_summary(loaded: &super::compare::Loaded, result: &CalibrationResult, elapsed: f64) {
+    outln!("{} calibrated on {}", loaded.model.system.name, loaded.record.path);
+    outln!(
+        "  {} iterations ({}), {} predictions and {} parameter continuations, {:.2} s; residual {:.4} dB RMS (start {:.3})",
+        result.iterations,
+        if result.converged { "converged" } else { "not converged" },
+        result.predictions,
+        result.continuations,
+        elapsed,
+        result.residual_rms_db,
+        result.start_residual_rms_db
+    );
+}
+
+/// The JSON of `--json`.
+fn summary_json(
+    args: &CalibrateArgs,
+    loaded: &super::compare::Loaded,
+    result: &CalibrationResult,
+    comparison: &mountfrf::analysis::rig::compare::Comparison,
+    (seconds, interrupted): (f64, bool),
+) -> serde_json::Value {
+    serde_json::json!({
+        "model": args.rig.model.display().to_string(),
+        "measured": loaded.record.path,
+        "parameters": result.parameters,
+        "correlation": result.correlation,
+        "residual_rms_db": result.residual_rms_db,
+        "iterations": result.iterations,
+        "converged": result.converged,
+        "interrupted": interrupted,
+        "seconds": seconds,
+        "calibration": result,
+        "comparison": comparison,
+    })
+}
+
+/// Every iteration to the open recording as it comes; the first error is kept for a warning
+/// (the fit goes on without the viewer).
+struct Streamed<'a> {
+    rec: Option<&'a rerun::RecordingStream>,
+    record: &'a mountfrf::analysis::rig::RigRecord,
+    starts: Vec<(String, f64)>,
+    error: Option<String>,
+}
+
+impl<'a> Streamed<'a> {
+    fn new(
+        opened: Option<&'a OpenRecording>,
+        record: &'a mountfrf::analysis::rig::RigRecord,
+        free: &[FreeParameter],
+    ) -> Streamed<'a> {
+        let rec = opened.map(|o| &o.0);
+        let mut s =
+            Streamed { rec, record, starts: free.iter().map(|f| (f.path.clone(), f.start)).collect(), error: None };
+        if let Some(rec) = rec {
+            s.keep(mountfrf::sinks::rig_recording::record_fit_points(rec, record));
+        }
+        s
+    }
+
+    fn keep(&mut self, r: Result<(), rerun::RecordingStreamError>) {
+        if let Err(e) = r {
+            self.error.get_or_insert(e.to_string());
+        }
+    }
+
+    fn iteration(&mut self, it: &mountfrf::analysis::rig::calibrate::IterationRecord) {
+        if let Some(rec) = self.rec.filter(|_| self.error.is_none()) {
+            let r = mountfrf::sinks::rig_recording::record_iteration(rec, self.record, &self.starts, it);
+            self.keep(r);
+        }
+    }
+
+    fn warn(&self) {
+        if let Some(e) = &self.error {
+            eprintln!("warning: the recording stopped taking the iterations: {e}");
+        }
+    }
+}
+
+/// `--free` (each path once), `--huber-db`, `--max-iterations` and `--out-model`, checked.
+fn checked_flags(args: &CalibrateArgs, loaded: &super::compare::Loaded) -> Result<Vec<FreeParameter>, Failure> {
     let mut free: Vec<FreeParameter> = Vec::new();
     for spec in &args.free {
         let f = loaded.fields.free(spec).map_err(|e| bad_input(anyhow::anyhow!(e)))?;
@@ -47,70 +198,7 @@ pub fn run(args: &CalibrateArgs) -> Result<u8, Failure> {
         inputs.push((args.rig.measured.clone(), "the record of --measured".into()));
         output_paths::check_output("--out-model", out, &inputs)?;
     }
-    let settings =
-        CalibrationSettings { max_iterations: args.max_iterations, huber_db: args.huber_db, ..Default::default() };
-    let fields = &loaded.fields;
-    let build = |values: &[f64]| fields.build(&free, values);
-    let started = std::time::Instant::now();
-    eprintln!(
-        "calibrating {} parameters on {} values of {}",
-        free.len(),
-        loaded.record.measured_values(),
-        loaded.record.path
-    );
-    let result = calibrate(&loaded.record, &free, &build, &settings, &mut |it| {
-        eprintln!(
-            "  iteration {:>3}: residual {:.4} dB RMS, step {:.3e}, {:.1} s",
-            it.iteration,
-            it.residual_rms_db,
-            it.step,
-            started.elapsed().as_secs_f64()
-        );
-        true
-    })
-    .map_err(bad_input)?;
-    let elapsed = started.elapsed().as_secs_f64();
-    let values: Vec<f64> = result.parameters.iter().map(|p| p.value).collect();
-    let (system, force) = fields.build(&free, &values).map_err(|e| anyhow::anyhow!(e))?;
-    let prediction = predict(&system, force, &loaded.record)?;
-    let comparison = compare(&system, &loaded.record, &prediction);
-    outln!("{} calibrated on {}", loaded.model.system.name, loaded.record.path);
-    outln!(
-        "  {} iterations ({}), {} predictions and {} parameter continuations, {:.2} s; residual {:.4} dB RMS (start {:.3})",
-        result.iterations,
-        if result.converged { "converged" } else { "not converged" },
-        result.predictions,
-        result.continuations,
-        elapsed,
-        result.residual_rms_db,
-        result.start_residual_rms_db
-    );
-    print_parameters(&result);
-    print_comparison(&comparison);
-    let json = serde_json::json!({
-        "model": args.rig.model.display().to_string(),
-        "measured": loaded.record.path,
-        "parameters": result.parameters,
-        "correlation": result.correlation,
-        "residual_rms_db": result.residual_rms_db,
-        "iterations": result.iterations,
-        "converged": result.converged,
-        "seconds": elapsed,
-        "calibration": result,
-        "comparison": comparison,
-    });
-    write_json(args.rig.json.as_deref(), &json)?;
-    write_model(args, &loaded, &free, &result)?;
-    write_outputs(&args.rig, &loaded, &comparison, Some(&result))?;
-    Ok(if result.converged || result.stopped {
-        0
-    } else {
-        eprintln!(
-            "no convergence within {} iterations: the best point is kept (JSON, --out-model)",
-            args.max_iterations
-        );
-        3
-    })
+    Ok(free)
 }
 
 /// The fitted parameters with their intervals, their correlation and the warnings.

@@ -28,6 +28,7 @@ pub mod output;
 pub mod output_paths;
 pub mod response_flags;
 pub mod run;
+pub mod stepped_grid;
 pub mod study;
 pub mod sweep;
 pub mod system_flags;

@@ -87,6 +87,13 @@ pub struct SweepArgs {
     /// No progress on stderr.
     #[arg(long)]
     quiet: bool,
+    /// The stepped-sine curves on the rig's grid: --from to --to in steps of DF Hz, up then
+    /// down, every step solved at its frequency on the branch the rig is on (JSON `stepped_grid`).
+    #[arg(long, value_name = "DF")]
+    step_hz: Option<f64>,
+    /// Those curves as a rig record (the CSV `compare --measured` reads).
+    #[arg(long, value_name = "F.csv", requires = "step_hz")]
+    stepped_csv: Option<PathBuf>,
 }
 
 pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
@@ -108,6 +115,13 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
         )));
     }
     check_json_path(args, &output_paths::table_input(args.table.as_deref()))?;
+    let csv = args.stepped_csv.as_deref();
+    super::stepped_grid::check(
+        args.step_hz,
+        csv,
+        (args.from, args.to),
+        &output_paths::table_input(args.table.as_deref()),
+    )?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let inputs = serde_json::json!({
         "system": format!("{:?}", args.system.unwrap_or(SystemArg::A)).to_lowercase(),
@@ -127,6 +141,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     case.report.notes.extend(mountfrf::analysis::plausible::warnings(&system, (args.from, args.to), args.x_max));
     data_range_notes(&mut case.report, &system, args);
     args.response.apply(&mut case, &system, &settings);
+    super::stepped_grid::compute(args.step_hz, &system, &mut case.report, (args.from, args.to))?;
     if let Some(n) = args.uncertainty.filter(|_| !case.report.interrupted) {
         case.report.uncertainty =
             Some(bootstrap_case(args, (&table, &name), (system_kind, force_on), case.report.force_n, &settings, n)?);
@@ -143,6 +158,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     }
     write_json(r, args.json.as_deref())?;
     write_csv(r, args.csv.as_deref())?;
+    super::stepped_grid::finish(r, args.stepped_csv.as_deref())?;
     if let Some(code) = super::interrupt::interrupted_exit(r) {
         return Ok(code);
     }
@@ -236,6 +252,8 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     let system = &model.system;
     check_target(system, args)?;
     check_model_outputs(args, path, &model)?;
+    let csv = args.stepped_csv.as_deref();
+    super::stepped_grid::check(args.step_hz, csv, (args.from, args.to), &output_paths::model_inputs(path))?;
     let settings = ContinuationSettings { freq_from_hz: args.from, freq_to_hz: args.to, ..Default::default() };
     let target = &system.mounts[system.target_mount()].name;
     let inputs = serde_json::json!({
@@ -255,6 +273,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     case.report.notes.extend(mountfrf::analysis::plausible::warnings(system, (args.from, args.to), args.x_max));
     data_range_notes(&mut case.report, system, args);
     args.response.apply(&mut case, system, &settings);
+    super::stepped_grid::compute(args.step_hz, system, &mut case.report, (args.from, args.to))?;
     case.report.force_scale = Some(case.report.force_n / model.first_force_n);
     let table = mountfrf::analysis::decoupling::decoupling_table(system);
     if let Some(table) = &table {
@@ -290,6 +309,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
     }
     write_json(r, args.json.as_deref())?;
     write_csv(r, args.csv.as_deref())?;
+    super::stepped_grid::finish(r, args.stepped_csv.as_deref())?;
     write_model_outputs(args, path, &model, &case, table)?;
     let r = &case.report;
     if let Some(code) = super::interrupt::interrupted_exit(r) {

@@ -29,7 +29,7 @@ use crate::model::system::System;
 use crate::solve::least_squares::{levenberg_marquardt, t95, LeastSquares, LmSettings};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 
 /// A model built at a set of parameter values: its system and the first force's amplitude (N).
 pub type Build<'a> = dyn Fn(&[f64]) -> Result<(System, f64), String> + Sync + 'a;
@@ -68,11 +68,14 @@ pub struct CalibrationSettings {
     pub huber_db: f64,
     /// Finite-difference step in the step coordinates.
     pub fd_step: f64,
+    /// Asked before every trial step: `true` stops the run within one evaluation, keeping the
+    /// best point (Ctrl-C).
+    pub interrupt: Option<fn() -> bool>,
 }
 
 impl Default for CalibrationSettings {
     fn default() -> Self {
-        CalibrationSettings { max_iterations: 50, huber_db: 3.0, fd_step: 1e-6 }
+        CalibrationSettings { max_iterations: 50, huber_db: 3.0, fd_step: 1e-6, interrupt: None }
     }
 }
 
@@ -91,6 +94,10 @@ pub struct IterationRecord {
     /// The largest move of a step coordinate (log-parameters: a relative change).
     pub step: f64,
     pub values: Vec<f64>,
+    /// The model's value of every measured cell at the iteration's point (`[sweep][row][column]`),
+    /// for a viewer that watches the fit.
+    #[serde(skip)]
+    pub model: Option<super::compare::Cells>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -127,6 +134,9 @@ pub struct CalibrationResult {
     pub discontinuity: String,
     pub warnings: Vec<String>,
     pub history: Vec<IterationRecord>,
+    /// The stepped prediction at the fit.
+    #[serde(skip)]
+    pub prediction: Option<Prediction>,
 }
 
 #[derive(Debug, Clone, thiserror::Error)]
@@ -140,7 +150,10 @@ pub enum CalibrationError {
 /// One evaluation: the plain dB residual of every measured cell (record order, a missing model
 /// value as [`MISSING_DB`]), whether each is compared (not between the model's jump and the
 /// record's), and the residual of each record jump.
+#[derive(Clone)]
 struct Evaluation {
+    /// The model's values (`[sweep][row][column]`).
+    values: super::compare::Cells,
     cells: Vec<f64>,
     compared: Vec<bool>,
     jumps: Vec<f64>,
@@ -171,7 +184,7 @@ fn evaluation(
         }
     }
     let jumps = jump_residuals(jumps, prediction);
-    Evaluation { cells, compared, jumps }
+    Evaluation { values: Vec::new(), cells, compared, jumps }
 }
 
 /// Per record jump: how far the model's jump of the same order in that sweep lies outside the
@@ -214,7 +227,10 @@ struct Problem<'a> {
     record_jumps: RecordJumps,
     /// The last evaluation: its values, prediction and residuals.
     last: Option<(Vec<f64>, Prediction, Evaluation)>,
+    /// The last evaluation whose Jacobian was taken (LM's accepted point).
+    accepted: Option<(Vec<f64>, Prediction, Evaluation)>,
     accepted_rms: &'a Cell<f64>,
+    accepted_values: &'a RefCell<Option<super::compare::Cells>>,
     predictions: usize,
     continuations: usize,
 }
@@ -226,7 +242,7 @@ impl Problem<'_> {
         let prediction = predict(&system, force, self.record).map_err(|e| e.to_string())?;
         let model = predicted_values(&system, force, self.record, &states_of(&prediction));
         let e = evaluation(self.record, &model, &prediction, &self.record_jumps);
-        Ok((prediction, e))
+        Ok((prediction, Evaluation { values: model, ..e }))
     }
 
     /// The residuals LM sees: Huber-weighted, zero for cells not compared, then the jumps'.
@@ -254,8 +270,10 @@ impl LeastSquares for Problem<'_> {
         if self.last.as_ref().is_none_or(|(q, _, _)| q != p) {
             self.residuals(p)?;
         }
+        self.accepted = self.last.clone();
         let (_, base, e) = self.last.as_ref().expect("evaluated");
         self.accepted_rms.set(rms(&e.cells));
+        self.accepted_values.replace(Some(e.values.clone()));
         let h = self.settings.fd_step;
         let (record, free, build, jumps) = (self.record, self.free, self.build, &self.record_jumps);
         // Per parameter: the cells by continuation in the parameters, the jumps by a full
@@ -312,6 +330,10 @@ impl LeastSquares for Problem<'_> {
     fn step(&self, p: &[f64], delta: &DVector<f64>) -> Vec<f64> {
         step_of(self.free, p, delta)
     }
+
+    fn interrupted(&self) -> bool {
+        self.settings.interrupt.is_some_and(|f| f())
+    }
 }
 
 /// `p` moved by `delta` in the step coordinates, clipped to the bounds.
@@ -343,6 +365,7 @@ pub fn calibrate(
     }
     let start: Vec<f64> = free.iter().map(|f| f.start).collect();
     let accepted_rms = Cell::new(f64::NAN);
+    let accepted_values = RefCell::new(None);
     let (system, _) = build(&start).map_err(CalibrationError::Start)?;
     let record_jumps = record_jumps(record, record.jump_column(&system));
     let mut problem = Problem {
@@ -352,15 +375,23 @@ pub fn calibrate(
         settings,
         record_jumps,
         last: None,
+        accepted: None,
         accepted_rms: &accepted_rms,
+        accepted_values: &accepted_values,
         predictions: 0,
         continuations: 0,
     };
     let (_, e) = problem.evaluate(&start).map_err(CalibrationError::Start)?;
     let start_rms = rms(&e.cells);
-    let mut history =
-        vec![IterationRecord { iteration: 0, residual_rms_db: start_rms, step: 0.0, values: start.clone() }];
+    let mut history = vec![IterationRecord {
+        iteration: 0,
+        residual_rms_db: start_rms,
+        step: 0.0,
+        values: start.clone(),
+        model: Some(e.values),
+    }];
     let mut go_on = observe(&history[0]);
+    history[0].model = None;
     let lm = LmSettings {
         max_iterations: settings.max_iterations,
         max_step: 1.0,
@@ -375,9 +406,11 @@ pub fn calibrate(
                 residual_rms_db: accepted_rms.get(),
                 step: it.step,
                 values: it.p.to_vec(),
+                model: accepted_values.borrow().clone(),
             };
             go_on = observe(&rec);
-            history.push(rec);
+            // The observer has seen the model's values; the history keeps the numbers only.
+            history.push(IterationRecord { model: None, ..rec });
             go_on
         })
     } else {
@@ -395,8 +428,15 @@ pub fn calibrate(
     };
     // The plain residuals at the best point (the last evaluation may be a rejected trial).
     if problem.last.as_ref().is_none_or(|(q, _, _)| *q != run.p) {
-        let r = problem.residuals(&run.p);
-        run.jacobian = r.as_ref().and_then(|r| problem.jacobian(&run.p, r)).or(run.jacobian);
+        match problem.accepted.take().filter(|(q, _, _)| *q == run.p) {
+            // LM's Jacobian is the one taken at its accepted point: nothing to re-evaluate
+            // (an interrupted run stops at once).
+            Some(best) if run.jacobian.is_some() => problem.last = Some(best),
+            _ => {
+                let r = problem.residuals(&run.p);
+                run.jacobian = r.as_ref().and_then(|r| problem.jacobian(&run.p, r)).or(run.jacobian);
+            }
+        }
     }
     let (plain, compared) = problem
         .last
@@ -422,6 +462,7 @@ pub fn calibrate(
         discontinuity: format!("each evaluation is the full stepped prediction (the model's rig jumps where it jumps); the Jacobian re-solves every step at its frequency from its own state for the perturbed parameters (a continuation in the parameters: the slope of the branch the step is on, no spike where a jump crosses a step); the steps between the model's jump and the record's are not compared point by point: each record jump is a residual of its own, 0 while the model's jump lies within one record step of the record's bracket, {JUMP_DB_PER_STEP} dB per step beyond (continuous in the parameters); residuals beyond huber_db weigh as in Huber's loss"),
         warnings,
         history,
+        prediction: problem.last.map(|(_, p, _)| p),
     })
 }
 

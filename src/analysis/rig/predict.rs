@@ -12,6 +12,7 @@
 //! branch, which is what a calibration's Jacobian differentiates.
 
 use super::{column_value, Direction, RigRecord, RigSweep};
+use crate::analysis::stepped::{fold_between, nodes_of, stable_crossings, Node};
 use crate::model::system::System;
 use crate::solve::continuation::{sweep, ContinuationSettings, NoObserver, Sweep, Tracer, TWO_PI};
 use crate::solve::hbm::HbmProblem;
@@ -29,6 +30,13 @@ pub struct RigJump {
     /// A record's jump: the two steps it lies between (Hz).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub between_hz: Option<[f64; 2]>,
+}
+
+impl RigJump {
+    /// `at F Hz from A to B mm p-p`, for the terminal and a record's comment lines.
+    pub fn describe(&self) -> String {
+        format!("at {:.4} Hz from {:.4} to {:.4} mm p-p", self.freq_hz, self.from_x_pp_mm, self.to_x_pp_mm)
+    }
 }
 
 /// The model's state at one step of the rig.
@@ -101,12 +109,7 @@ pub fn predict(system: &System, force_n: f64, record: &RigRecord) -> Result<Pred
         why: e.to_string(),
     })?;
     let stability = branch_stability(&problem, &branch);
-    let nodes: Vec<Node> = branch
-        .points
-        .iter()
-        .enumerate()
-        .map(|(index, p)| Node { index, freq_hz: p.freq_hz(), x_pp_m: p.x_pp_m, stable: stability.stable(index) })
-        .collect();
+    let nodes = nodes_of(&branch, &stability);
     let tracer = Tracer::new(&problem, branch.scales.clone(), settings);
     let mut sweeps: Vec<SweepPrediction> =
         record.sweeps.iter().map(|rig| walk(&tracer, &branch, &nodes, rig)).collect();
@@ -118,14 +121,6 @@ pub fn predict(system: &System, force_n: f64, record: &RigRecord) -> Result<Pred
         }
     }
     Ok(Prediction { force_n, sweeps, branch })
-}
-
-/// One point of the branch as the rig sees it.
-struct Node {
-    index: usize,
-    freq_hz: f64,
-    x_pp_m: f64,
-    stable: bool,
 }
 
 /// One sweep of the rig along the branch (see the module's notes).
@@ -184,28 +179,13 @@ fn walk(tracer: &Tracer, branch: &Sweep, all: &[Node], rig: &RigSweep) -> SweepP
     out
 }
 
-/// The turning point the continuation located between two nodes, or the first node.
-fn fold_between(branch: &Sweep, a: &Node, b: &Node) -> (f64, f64) {
-    let after = a.index.min(b.index);
-    branch
-        .turning_points
-        .iter()
-        .find(|t| t.after_index == after)
-        .map_or((a.freq_hz, a.x_pp_m), |t| (t.freq_hz, t.x_pp_mm * 1e-3))
-}
-
 /// The segment `(j - 1, j)` (in the rig's order) the rig lands on after the fold at `fold_f`
 /// reached from node `k`: stable, ahead of `k`, crossing `fold_f` the rig's way, nearest the
 /// fold's amplitude if several.
 fn landing(nodes: &[&Node], k: usize, fold_f: f64, fold_x: f64, sign: f64) -> Option<usize> {
     let mut best: Option<(usize, f64)> = None;
-    for j in (k + 2)..nodes.len() {
+    for (j, t) in stable_crossings(nodes, k, fold_f, sign) {
         let (a, b) = (nodes[j - 1], nodes[j]);
-        let crosses = (a.freq_hz - fold_f) * sign <= 0.0 && (b.freq_hz - fold_f) * sign > 0.0;
-        if !crosses || !(a.stable && b.stable) {
-            continue;
-        }
-        let t = (fold_f - a.freq_hz) / (b.freq_hz - a.freq_hz);
         let x = a.x_pp_m + t * (b.x_pp_m - a.x_pp_m);
         if best.is_none_or(|(_, bx)| (x - fold_x).abs() < (bx - fold_x).abs()) {
             best = Some((j, x));
@@ -215,18 +195,42 @@ fn landing(nodes: &[&Node], k: usize, fold_f: f64, fold_x: f64, sign: f64) -> Op
 }
 
 /// The state at `f` on the segment between two nodes: Newton at `f` from the interpolated state,
-/// kept where it stays on the segment (it may slide to the other side of a nearby fold), else
-/// the interpolated state (`false`).
+/// kept where it stays on the segment (it may slide to the other side of a nearby fold). A
+/// curved segment (its amplitude bulges beyond both ends' between them) is then followed at
+/// fixed frequencies from each end in [`MARCH_STEPS`] steps: where both marches meet, that is
+/// the state. Else the interpolated state (`false`).
 fn solve_on_segment(tracer: &Tracer, branch: &Sweep, (a, b): (&Node, &Node), f: f64) -> (DVector<f64>, bool) {
     let t = ((f - a.freq_hz) / (b.freq_hz - a.freq_hz)).clamp(0.0, 1.0);
     let (pa, pb) = (&branch.points[a.index], &branch.points[b.index]);
     let guess = &pa.xi + (&pb.xi - &pa.xi) * t;
     let x_guess = a.x_pp_m + t * (b.x_pp_m - a.x_pp_m);
     let reach = (b.x_pp_m - a.x_pp_m).abs().max(1e-3 * x_guess);
-    match tracer.newton_at_fixed_w(&guess, TWO_PI * f) {
-        Some((xi, _)) if (tracer.problem.mount_amplitude_pp(&xi) - x_guess).abs() <= reach => (xi, true),
+    let x = |xi: &DVector<f64>| tracer.problem.mount_amplitude_pp(xi);
+    if let Some((xi, _)) = tracer.newton_at_fixed_w(&guess, TWO_PI * f) {
+        if (x(&xi) - x_guess).abs() <= reach {
+            return (xi, true);
+        }
+    }
+    let from_a = march(tracer, &pa.xi, a.freq_hz, f);
+    let from_b = march(tracer, &pb.xi, b.freq_hz, f);
+    match (from_a, from_b) {
+        (Some(xa), Some(xb)) if (x(&xa) - x(&xb)).abs() <= 1e-9 * x(&xa) => (xa, true),
         _ => (guess, false),
     }
+}
+
+/// Steps of a march along a segment at fixed frequencies.
+const MARCH_STEPS: usize = 16;
+
+/// The state at `f` reached from `xi` at `from_hz` by Newton at [`MARCH_STEPS`] frequencies
+/// in between, each from the last.
+fn march(tracer: &Tracer, xi: &DVector<f64>, from_hz: f64, f: f64) -> Option<DVector<f64>> {
+    let mut xi = xi.clone();
+    for k in 1..=MARCH_STEPS {
+        let fk = from_hz + (f - from_hz) * k as f64 / MARCH_STEPS as f64;
+        xi = tracer.newton_at_fixed_w(&xi, TWO_PI * fk)?.0;
+    }
+    Some(xi)
 }
 
 /// Every step of `base` re-solved for `system` at `force_n` (a nearby set of parameters) by Newton at the
