@@ -276,22 +276,8 @@ pub fn analyse_watched(
         let side = level_set_side(&problem, &sweep_result, settings, grid, max, &mut phases);
         (side.0, side.1, side.2, Vec::new(), side.3)
     };
-    let stability = if phases.run(Phase::Stability) {
-        branch_stability(&problem, &sweep_result)
-    } else {
-        BranchStability { points: Vec::new(), changes: Vec::new() }
-    };
     let mut branches = branches;
-    if stability.points.len() == sweep_result.points.len() {
-        for (i, p) in branches[0].points.iter_mut().enumerate() {
-            p.insert("stable".into(), Value::from(stability.stable(i)));
-        }
-    }
-    let stepped = if phases.run(Phase::Stepped) {
-        stepped_sine(&problem, &sweep_result, &stability, settings)
-    } else {
-        Default::default()
-    };
+    let (stability, stepped) = stability_and_stepped(&problem, &sweep_result, settings, &mut branches, &mut phases);
     let interrupted = connected.interrupted || !phases.left_out.is_empty() || watch.cancelled();
     if interrupted {
         notes.push(interrupted_note(&connected.trial, &phases.left_out));
@@ -335,6 +321,33 @@ pub fn analyse_watched(
         stepped_grid: None,
     };
     Ok(Case { report, sweep: sweep_result, stability, isolated })
+}
+
+/// The slow-flow stability of every point (marked on the connected branch's points) and the
+/// stepped sine on it, each unless the run is stopped before it starts.
+fn stability_and_stepped(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    settings: &ContinuationSettings,
+    branches: &mut [BranchEntry],
+    phases: &mut Phases,
+) -> (BranchStability, crate::analysis::stepped::SteppedSine) {
+    let stability = if phases.run(Phase::Stability) {
+        branch_stability(problem, sweep_result)
+    } else {
+        BranchStability { points: Vec::new(), changes: Vec::new() }
+    };
+    if stability.points.len() == sweep_result.points.len() {
+        for (i, p) in branches[0].points.iter_mut().enumerate() {
+            p.insert("stable".into(), Value::from(stability.stable(i)));
+        }
+    }
+    let stepped = if phases.run(Phase::Stepped) {
+        stepped_sine(problem, sweep_result, &stability, settings)
+    } else {
+        Default::default()
+    };
+    (stability, stepped)
 }
 
 /// The checks of a several-mount model's connected branch: every point with all mounts frozen

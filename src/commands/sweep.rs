@@ -108,12 +108,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     let forcing = forcing(args)?;
     let system = quarter_vehicle(system_kind, &mount, &Bodies::default(), force_on);
     check_target(&system, args)?;
-    if args.save.is_some() || args.connect.is_some() || args.spawn {
-        return Err(bad_input(anyhow::anyhow!(
-            "--save/--connect/--spawn: a sweep's recording is the 3-D view of a 6-DOF model file (--model); for system {} use `mountfrf run` with a scenario (data/scenarios/fig8.toml, say) or `mountfrf paper` for its recording",
-            format!("{:?}", args.system.unwrap_or(SystemArg::A))
-        )));
-    }
+    check_no_recording(args)?;
     check_json_path(args, &output_paths::table_input(args.table.as_deref()))?;
     let csv = args.stepped_csv.as_deref();
     super::stepped_grid::check(
@@ -148,11 +143,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
     }
     let r = &case.report;
     print_summary(r, started.elapsed());
-    print_maxima(r);
-    super::response_flags::print_quantity_maxima(r);
-    print_branches(r);
-    print_jumps(r);
-    print_uncertainty(r);
+    print_results(r);
     for note in &r.notes {
         eprintln!("warning: {note}");
     }
@@ -291,22 +282,7 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         a.frozen_mounts = Some(mountfrf::analysis::frozen_mount_check(&problem, &case.sweep));
     }
     let r = &case.report;
-    print_summary(r, started.elapsed());
-    outln!(
-        "  force scale {:.6} on the file's forces; X is mount `{target}`; every mount near X_max: {}",
-        r.force_scale.unwrap_or(f64::NAN),
-        mounts_at_x_max(r)
-    );
-    outln!("  force each mount passes near X_max (N 0-p): {}", at_x_max(r, "transmitted_force_n", "N"));
-    print_decoupling(r);
-    print_maxima(r);
-    super::response_flags::print_quantity_maxima(r);
-    print_branches(r);
-    print_jumps(r);
-    print_uncertainty(r);
-    for note in &r.notes {
-        outln!("  note: {note}");
-    }
+    print_model_case(r, started.elapsed(), target);
     write_json(r, args.json.as_deref())?;
     write_csv(r, args.csv.as_deref())?;
     super::stepped_grid::finish(r, args.stepped_csv.as_deref())?;
@@ -324,6 +300,45 @@ fn run_model(args: &SweepArgs, path: &std::path::Path) -> Result<u8, Failure> {
         }
         (true, true) => 0,
     })
+}
+
+/// A model file's case on the terminal: the summary, the forces at `X_max`, the decoupling
+/// table, the maxima, branches, jumps, the uncertainty and the notes.
+fn print_model_case(r: &CaseReport, elapsed: std::time::Duration, target: &str) {
+    print_summary(r, elapsed);
+    outln!(
+        "  force scale {:.6} on the file's forces; X is mount `{target}`; every mount near X_max: {}",
+        r.force_scale.unwrap_or(f64::NAN),
+        mounts_at_x_max(r)
+    );
+    outln!("  force each mount passes near X_max (N 0-p): {}", at_x_max(r, "transmitted_force_n", "N"));
+    print_decoupling(r);
+    print_results(r);
+    for note in &r.notes {
+        outln!("  note: {note}");
+    }
+}
+
+/// The maxima (of X, of each response and of a chosen quantity), the branches, the jumps and
+/// the uncertainty of a case.
+fn print_results(r: &CaseReport) {
+    print_maxima(r);
+    super::response_flags::print_quantity_maxima(r);
+    print_branches(r);
+    print_jumps(r);
+    print_uncertainty(r);
+}
+
+/// `--save`/`--connect`/`--spawn` of a `--system` sweep: refused, not ignored (its recording is
+/// the 3-D view of a 6-DOF model file).
+fn check_no_recording(args: &SweepArgs) -> Result<(), Failure> {
+    if args.save.is_some() || args.connect.is_some() || args.spawn {
+        return Err(bad_input(anyhow::anyhow!(
+            "--save/--connect/--spawn: a sweep's recording is the 3-D view of a 6-DOF model file (--model); for system {} use `mountfrf run` with a scenario (data/scenarios/fig8.toml, say) or `mountfrf paper` for its recording",
+            format!("{:?}", args.system.unwrap_or(SystemArg::A))
+        )));
+    }
+    Ok(())
 }
 
 /// Before computing: `--json`, `--csv` and `--save` are no input and writable, and a
