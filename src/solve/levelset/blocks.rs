@@ -141,44 +141,50 @@ impl Blocks {
             .collect()
     }
 
-    /// The fine nodes of the blocks `needed` not computed yet, the blocks in parallel.
+    /// The fine nodes of the blocks `needed` not computed yet, the blocks in parallel. No lock
+    /// is held while they compute: a worker waiting in the parallel loop may run another
+    /// contour of this grid (a shared grid, contoured by several curves at once), which needs
+    /// the lock itself.
     fn compute(&self, freqs_hz: &[f64], xs_pp_m: &[f64], needed: &[bool]) {
-        let todo: Vec<usize> = {
+        let (nf, nx, nbx) = (self.nf, self.nx, self.nbx);
+        // Per block to do, its columns and the rows of each still missing.
+        let todo: Vec<(usize, Vec<(usize, Vec<usize>)>)> = {
             let store = self.store.read().expect("level-set grid lock");
-            (0..needed.len()).filter(|&b| needed[b] && !store.done[b]).collect()
+            (0..needed.len())
+                .filter(|&b| needed[b] && !store.done[b])
+                .map(|b| {
+                    let (i0, j0) = ((b / nbx) * BLOCK, (b % nbx) * BLOCK);
+                    let columns = (j0..=(j0 + BLOCK).min(nx - 1))
+                        .map(|j| (j, (i0..=(i0 + BLOCK).min(nf - 1)).filter(|&i| store.g[i * nx + j].is_nan()).collect()))
+                        .filter(|(_, rows): &(usize, Vec<usize>)| !rows.is_empty())
+                        .collect();
+                    (b, columns)
+                })
+                .collect()
         };
         if todo.is_empty() {
             return;
         }
-        let (nf, nx, nbx) = (self.nf, self.nx, self.nbx);
         use rayon::prelude::*;
-        let values: Vec<Vec<(usize, f64)>> = {
-            let store = self.store.read().expect("level-set grid lock");
-            let g = &store.g;
-            todo.par_iter()
-                .map(|&b| {
-                    let (i0, j0) = ((b / nbx) * BLOCK, (b % nbx) * BLOCK);
-                    let mut out = Vec::new();
-                    for j in j0..=(j0 + BLOCK).min(nx - 1) {
-                        let missing: Vec<usize> =
-                            (i0..=(i0 + BLOCK).min(nf - 1)).filter(|&i| g[i * nx + j].is_nan()).collect();
-                        if missing.is_empty() {
-                            continue;
-                        }
-                        let frozen = Frozen::new(&self.system, xs_pp_m[j]);
-                        out.extend(
-                            missing.into_iter().map(|i| (i * nx + j, frozen.level(TWO_PI * freqs_hz[i], xs_pp_m[j]))),
-                        );
-                    }
-                    out
-                })
-                .collect()
-        };
+        let values: Vec<Vec<(usize, f64)>> = todo
+            .par_iter()
+            .map(|(_, columns)| {
+                let mut out = Vec::new();
+                for (j, rows) in columns {
+                    let frozen = Frozen::new(&self.system, xs_pp_m[*j]);
+                    out.extend(rows.iter().map(|&i| (i * nx + j, frozen.level(TWO_PI * freqs_hz[i], xs_pp_m[*j]))));
+                }
+                out
+            })
+            .collect();
         let mut store = self.store.write().expect("level-set grid lock");
         for (k, v) in values.into_iter().flatten() {
-            store.g[k] = v;
+            // Another contour may have computed it meanwhile: the same value, kept.
+            if store.g[k].is_nan() {
+                store.g[k] = v;
+            }
         }
-        for b in todo {
+        for (b, _) in todo {
             store.done[b] = true;
         }
     }
