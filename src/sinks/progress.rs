@@ -20,6 +20,8 @@ pub struct CaseProgress {
     inner: Arc<Inner>,
     /// A log's clock: writes the current phase every [`LOG_EVERY`] when no step does.
     ticker: Option<std::thread::JoinHandle<()>>,
+    /// Dropped to wake the ticker at once when the case ends (a sleep would hold the exit).
+    wake: Option<std::sync::mpsc::Sender<()>>,
 }
 
 struct Inner {
@@ -72,18 +74,20 @@ impl CaseProgress {
                 logged: None,
             }),
         });
+        let (wake, woken) = std::sync::mpsc::channel::<()>();
         let ticker = inner.log.then(|| {
             let inner = inner.clone();
             std::thread::spawn(move || {
-                while !inner.done.load(Ordering::Relaxed) {
-                    std::thread::sleep(Duration::from_millis(100));
-                    if !inner.done.load(Ordering::Relaxed) {
-                        inner.show(&mut inner.state());
+                // Every 100 ms until the case ends (the sender dropped: woken at once).
+                while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = woken.recv_timeout(Duration::from_millis(100)) {
+                    if inner.done.load(Ordering::Relaxed) {
+                        break;
                     }
+                    inner.show(&mut inner.state());
                 }
             })
         });
-        CaseProgress { inner, ticker }
+        CaseProgress { inner, ticker, wake: Some(wake) }
     }
 
     /// Clears the spinner; in a log, says how long the case took (if it was long).
@@ -97,6 +101,7 @@ impl CaseProgress {
 
     fn stop(&mut self) {
         self.inner.done.store(true, Ordering::Relaxed);
+        self.wake.take();
         if let Some(ticker) = self.ticker.take() {
             let _ = ticker.join();
         }
