@@ -25,12 +25,7 @@ fn temp_dir(name: &str) -> PathBuf {
 /// Runs `mountfrf args`, sends SIGINT after `after`, and gives the exit code, the time from
 /// the signal to the exit and stderr.
 fn interrupt(args: &[&str], after: Duration) -> (Option<i32>, Duration, String) {
-    let mut child = Command::new(bin())
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = Command::new(bin()).args(args).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
     let stderr = child.stderr.take().unwrap();
     let reader = std::thread::spawn(move || std::io::read_to_string(stderr).unwrap_or_default());
     std::thread::sleep(after);
@@ -171,7 +166,8 @@ fn an_interrupted_analysis_keeps_the_points_computed_so_far_and_runs_no_later_ph
     let full = analyse(&system, Forcing::ForceN(60.0), &settings, None, serde_json::Value::Null).unwrap();
     assert!(!full.report.interrupted);
     let watch = StopAfter { steps: 25, seen: AtomicUsize::new(0), phases: Mutex::new(Vec::new()) };
-    let cut = analyse_watched(&system, Forcing::ForceN(60.0), &settings, None, serde_json::Value::Null, &watch).unwrap();
+    let cut =
+        analyse_watched(&system, Forcing::ForceN(60.0), &settings, None, serde_json::Value::Null, &watch).unwrap();
     let r = &cut.report;
     assert!(r.interrupted);
     assert!(matches!(r.stop, StopReason::Interrupted { .. }), "{:?}", r.stop);

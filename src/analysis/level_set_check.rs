@@ -110,7 +110,8 @@ fn polished_top(system: &System, force: f64, top: &LevelPoint, s: &Sweep) -> Opt
     };
     let near = refine_mount_peak(system, force, top.freq_hz, top.x_pp_m, 0.05).filter(inside);
     let from = near.clone().unwrap_or_else(|| top.clone());
-    let tip = refine_fold_tip(system, force, from.freq_hz, from.x_pp_m).filter(|r| inside(r) && r.x_pp_m >= from.x_pp_m);
+    let tip =
+        refine_fold_tip(system, force, from.freq_hz, from.x_pp_m).filter(|r| inside(r) && r.x_pp_m >= from.x_pp_m);
     tip.or(near)
 }
 

@@ -31,7 +31,9 @@ pub use agreement::{frozen_mount_check, Agreement, FrozenCheck, AGREEMENT_TOLERA
 pub use backbone::{backbone_direct, fit_classical_backbones, BackbonePoint, ClassicalBackbone};
 pub use convergence::{largest_converging_force, ConvergenceRow};
 pub use error::AnalysisError;
-pub use inverse::{force_for_x_max, force_for_x_max_observed, force_for_x_max_or_interrupted, ForceForXMax, InverseEnd};
+pub use inverse::{
+    force_for_x_max, force_for_x_max_observed, force_for_x_max_or_interrupted, ForceForXMax, InverseEnd,
+};
 pub use isolated::{isolated_branches, validate_isolated_branches, BranchNote, IsolatedBranch};
 pub use level_set_check::{check_against_level_set, compare_methods, level_grid_for, level_grid_taller};
 pub use mode_labels::{labelling_amplitude_pp_m, mode_labels};

@@ -85,7 +85,8 @@ pub fn non_physical_start(system: &System, force_n: f64, freq_hz: f64, x_start_p
             "{head}; {range}: raise the force if that mount's X at the start is below it, lower it if above (X of the target mount there: {x_start_pp_mm:.4} mm p-p)"
         );
     }
-    let force_at = |x_e: f64| crate::solve::linear::level_function(system, crate::solve::continuation::TWO_PI * freq_hz, x_e);
+    let force_at =
+        |x_e: f64| crate::solve::linear::level_function(system, crate::solve::continuation::TWO_PI * freq_hz, x_e);
     if x < lo {
         format!(
             "{head} (X = {x_start_pp_mm:.4} mm p-p, below the amplitudes where {range}): raise the force, to at least about {:.4} N",

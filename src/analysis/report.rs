@@ -4,12 +4,12 @@
 
 use crate::analysis::mode_labels::ModeLabeller;
 use crate::analysis::stepped::{stepped_sine, Jump, Stepped};
+use crate::analysis::watch::{Phase, Steps, Unwatched, Watch};
 use crate::analysis::{
-    force_for_x_max_or_interrupted, isolated_branches, InverseEnd, labelling_amplitude_pp_m, linear_modes_hz, peaks_labelled, sweep_x_max_checked,
-    validate_isolated_branches, Agreement, AnalysisError, IsolatedBranch, Peak,
+    force_for_x_max_or_interrupted, isolated_branches, labelling_amplitude_pp_m, linear_modes_hz, peaks_labelled,
+    sweep_x_max_checked, validate_isolated_branches, Agreement, AnalysisError, InverseEnd, IsolatedBranch, Peak,
 };
 use crate::model::system::{System, VariableKind};
-use crate::analysis::watch::{Phase, Steps, Unwatched, Watch};
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, Sweep, SweepStats};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{BranchKind, GridSettings, LevelGrid};
@@ -534,7 +534,11 @@ fn connected_sweep(
 
 /// The connected branch, by continuation, with its largest amplitude `x_max` (m p-p) at
 /// `x_max_freq_hz`.
-fn connected_entry(problem: &HbmProblem, sweep_result: &Sweep, (x_max, x_max_freq_hz, refined): (f64, f64, bool)) -> BranchEntry {
+fn connected_entry(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    (x_max, x_max_freq_hz, refined): (f64, f64, bool),
+) -> BranchEntry {
     let system = problem.system;
     let responses_at = |xi: &nalgebra::DVector<f64>| -> Vec<(String, f64)> {
         // Mounts and rotations go to `mounts_pp_mm` and `coordinates_pp` (rotations are not in mm).

@@ -285,7 +285,8 @@ fn with_panel_keys(text: &str, e: &toml::de::Error) -> String {
         at += line.len();
         let key = line.trim_start();
         let bare = key.strip_prefix(name).or_else(|| key.strip_prefix(&format!("\"{name}\"")));
-        bare.filter(|rest| rest.trim_start().starts_with('=')).map(|_| (start + line.len() - key.len(), line.trim_end()))
+        bare.filter(|rest| rest.trim_start().starts_with('='))
+            .map(|_| (start + line.len() - key.len(), line.trim_end()))
     });
     let Some((key_at, line)) = key_line.filter(|_| !name.is_empty()) else { return format!("{e}{keys}") };
     let (n, indent) = (line_of(key_at), line.len() - line.trim_start().len());

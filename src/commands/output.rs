@@ -149,7 +149,10 @@ const RECORDING_FLUSH_STALL: std::time::Duration = std::time::Duration::from_sec
 /// Flushes `rec`, bounded: a file writer that died on a full disk can leave a blocking flush
 /// waiting for ever (rerun 0.36). The flush goes on while the file `partial` grows, and counts
 /// as failed once it has not grown for [`RECORDING_FLUSH_STALL`].
-fn flush_while_growing(rec: &rerun::RecordingStream, partial: &std::path::Path) -> Result<(), rerun::sink::SinkFlushError> {
+fn flush_while_growing(
+    rec: &rerun::RecordingStream,
+    partial: &std::path::Path,
+) -> Result<(), rerun::sink::SinkFlushError> {
     let size = || std::fs::metadata(partial).map_or(0, |m| m.len());
     let mut last = size();
     loop {

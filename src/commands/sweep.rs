@@ -618,7 +618,8 @@ fn print_branches(r: &CaseReport) {
 
 /// Where the slow-flow stability changes away from a fold, and the stepped-sine jumps.
 fn print_jumps(r: &CaseReport) {
-    let unstable = r.branches.first().map_or(0, |b| b.points.iter().filter(|p| p.get("stable") == Some(&false.into())).count());
+    let unstable =
+        r.branches.first().map_or(0, |b| b.points.iter().filter(|p| p.get("stable") == Some(&false.into())).count());
     if r.interrupted && r.branches.first().is_some_and(|b| b.points.iter().all(|p| !p.contains_key("stable"))) {
         return; // interrupted before the stability and stepped-sine phases (the notes say so)
     }

@@ -79,7 +79,9 @@ impl CaseProgress {
             let inner = inner.clone();
             std::thread::spawn(move || {
                 // Every 100 ms until the case ends (the sender dropped: woken at once).
-                while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = woken.recv_timeout(Duration::from_millis(100)) {
+                while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) =
+                    woken.recv_timeout(Duration::from_millis(100))
+                {
                     if inner.done.load(Ordering::Relaxed) {
                         break;
                     }

@@ -184,11 +184,11 @@ impl StudyProgress {
     pub fn new(total: usize, quiet: bool) -> Self {
         use std::io::IsTerminal;
         let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
-            let bar = indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr());
-            let style = indicatif::ProgressStyle::with_template(
-                "  study: [{bar:30}] {pos}/{len} cases, {per_sec}, {eta} left",
-            )
-            .map(|s| s.progress_chars("=> "));
+            let bar =
+                indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr());
+            let style =
+                indicatif::ProgressStyle::with_template("  study: [{bar:30}] {pos}/{len} cases, {per_sec}, {eta} left")
+                    .map(|s| s.progress_chars("=> "));
             if let Ok(style) = style {
                 bar.set_style(style);
             }

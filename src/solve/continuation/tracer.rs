@@ -269,7 +269,15 @@ impl<'p, 'a> Tracer<'p, 'a> {
             self.scaled_system_into(&u, work, Some(t0));
             let k = work.keep.len();
             let jt = &work.qr.a;
-            let a = DMatrix::from_fn(k + 1, k + 1, |r, c| if r < k { jt[(c, r)] } else if c < k { t0[work.keep[c]] } else { t0[m] });
+            let a = DMatrix::from_fn(k + 1, k + 1, |r, c| {
+                if r < k {
+                    jt[(c, r)]
+                } else if c < k {
+                    t0[work.keep[c]]
+                } else {
+                    t0[m]
+                }
+            });
             let mut b = DVector::zeros(k + 1);
             b.rows_mut(0, k).copy_from(&work.res);
             b[k] = t0.dot(&(&u - u0)) - h;

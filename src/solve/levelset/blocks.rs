@@ -155,7 +155,9 @@ impl Blocks {
                 .map(|b| {
                     let (i0, j0) = ((b / nbx) * BLOCK, (b % nbx) * BLOCK);
                     let columns = (j0..=(j0 + BLOCK).min(nx - 1))
-                        .map(|j| (j, (i0..=(i0 + BLOCK).min(nf - 1)).filter(|&i| store.g[i * nx + j].is_nan()).collect()))
+                        .map(|j| {
+                            (j, (i0..=(i0 + BLOCK).min(nf - 1)).filter(|&i| store.g[i * nx + j].is_nan()).collect())
+                        })
                         .filter(|(_, rows): &(usize, Vec<usize>)| !rows.is_empty())
                         .collect();
                     (b, columns)
