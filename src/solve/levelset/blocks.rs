@@ -111,18 +111,19 @@ impl Blocks {
     fn near_contour(&self, g: &[f64], force: f64) -> Vec<bool> {
         let (nbf, nbx, nx) = (self.nbf, self.nbx, self.nx);
         let c = |ki: usize, kj: usize| (g[coarse(ki, self.nf) * nx + coarse(kj, nx)] / force).ln();
-        // The largest coarse step of ln G on each block's four edges.
-        let step: Vec<f64> = (0..nbf * nbx)
+        // Each block's coarse corners, and the largest coarse step of ln G on its four edges.
+        let corners: Vec<[f64; 4]> = (0..nbf * nbx)
             .map(|b| {
                 let (ki, kj) = (b / nbx, b % nbx);
-                let corners = [c(ki, kj), c(ki + 1, kj), c(ki + 1, kj + 1), c(ki, kj + 1)];
-                (0..4).map(|k| (corners[k] - corners[(k + 1) % 4]).abs()).fold(0.0, f64::max)
+                [c(ki, kj), c(ki + 1, kj), c(ki + 1, kj + 1), c(ki, kj + 1)]
             })
             .collect();
+        let step: Vec<f64> =
+            corners.iter().map(|cs| (0..4).map(|k| (cs[k] - cs[(k + 1) % 4]).abs()).fold(0.0, f64::max)).collect();
         (0..nbf * nbx)
             .map(|b| {
                 let (ki, kj) = (b / nbx, b % nbx);
-                let corners = [c(ki, kj), c(ki + 1, kj), c(ki + 1, kj + 1), c(ki, kj + 1)];
+                let corners = corners[b];
                 if corners.iter().any(|v| !v.is_finite()) {
                     return true;
                 }
