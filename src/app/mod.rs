@@ -4,12 +4,14 @@
 //! the `estimate` fit figure, and the reading of model files from disk.
 
 pub mod estimate_figure;
+pub mod inputs;
 pub mod model_file;
 pub mod model_study;
 pub mod panels;
 pub mod paper;
 pub mod rig_record;
 pub mod scenario;
+pub mod sweep;
 pub mod workspace;
 
 pub use workspace::{Model, Solution, Workspace};

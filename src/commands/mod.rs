@@ -28,14 +28,14 @@ pub mod output;
 pub mod output_paths;
 pub mod response_flags;
 pub mod run;
-pub mod stepped_grid;
 pub mod study;
 pub mod sweep;
+pub mod sweep_print;
 pub mod system_flags;
 
 use clap::ValueEnum;
 use mountfrf::model::mount::QuasiLinearMount;
-use mountfrf::model::table::{paper_table, MountKind, MountTable};
+use mountfrf::model::table::{MountKind, MountTable};
 use std::io::Write;
 use std::path::Path;
 
@@ -79,9 +79,16 @@ pub fn bad_input(error: impl Into<anyhow::Error>) -> Failure {
     Failure { code: 2, error: error.into() }
 }
 
-/// Finished, but without the result asked for (a target no force reaches).
-pub fn incomplete(error: impl Into<anyhow::Error>) -> Failure {
-    Failure { code: 3, error: error.into() }
+/// An error of the app with the exit code of its kind.
+pub fn app_failure(e: mountfrf::app::inputs::AppError) -> Failure {
+    use mountfrf::app::inputs::ErrorKind;
+    let code = match e.kind {
+        ErrorKind::BadInput => 2,
+        ErrorKind::Incomplete => 3,
+        ErrorKind::Unverified => 5,
+        ErrorKind::Failed => 1,
+    };
+    Failure { code, error: anyhow::anyhow!(e.message) }
 }
 
 /// Which quasi-linear mount model.
@@ -102,25 +109,9 @@ impl From<MountArg> for MountKind {
     }
 }
 
-/// The shipped table of a mount kind, or a user's table file.
+/// The shipped table of a mount kind, or a user's table file (`app::inputs::load_table`).
 pub fn load_table(kind: MountKind, path: Option<&Path>) -> Result<(MountTable, String), Failure> {
-    match path {
-        None => Ok((paper_table(kind), format!("data/{}.toml", kind.label().replace('-', "_")))),
-        Some(p) => {
-            let name = p.display().to_string();
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| bad_input(anyhow::anyhow!("cannot read the mount table {name}: {e}")))?;
-            let table = MountTable::from_toml_str(&text, &name).map_err(bad_input)?;
-            if table.mount != kind {
-                return Err(bad_input(anyhow::anyhow!(
-                    "{name}: the table is for the {} mount but --mount {} was given",
-                    table.mount.label(),
-                    kind.label()
-                )));
-            }
-            Ok((table, name))
-        }
-    }
+    mountfrf::app::inputs::load_table(kind, path).map_err(app_failure)
 }
 
 pub fn build_mount(table: &MountTable, order: usize, name: &str) -> Result<QuasiLinearMount, Failure> {

@@ -2,10 +2,8 @@
 //! response quantity added to the JSON, the CSV and the terminal (`analysis::response_quantity`).
 
 use clap::ValueEnum;
-use mountfrf::analysis::report::{Case, CaseReport};
-use mountfrf::analysis::response_quantity::{add_to_case, AccelUnit, Motion, Quantity};
-use mountfrf::model::system::System;
-use mountfrf::solve::continuation::ContinuationSettings;
+use mountfrf::analysis::report::CaseReport;
+use mountfrf::analysis::response_quantity::{AccelUnit, Motion, Quantity};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MotionArg {
@@ -51,13 +49,13 @@ impl ResponseFlags {
         }
     }
 
-    /// The quantity on every point and its maxima in the report; `--accel-unit` without
-    /// `--response acceleration` is a note (it changes nothing).
-    pub fn apply(&self, case: &mut Case, system: &System, settings: &ContinuationSettings) {
+    /// `--accel-unit` without `--response acceleration` is a note (it changes nothing).
+    pub fn notes(&self) -> Vec<String> {
         if self.accel_unit != AccelUnitArg::MS2 && self.motion != MotionArg::Acceleration {
-            case.report.notes.push("--accel-unit applies to --response acceleration only: ignored".into());
+            vec!["--accel-unit applies to --response acceleration only: ignored".into()]
+        } else {
+            Vec::new()
         }
-        add_to_case(case, system, settings, self.quantity());
     }
 }
 

@@ -1,7 +1,7 @@
 //! The system flags `study` shares with the paper's systems (`--system a|b`, mount, order,
 //! force location, `--x-max | --force`, band, table), with their checks.
 
-use super::{bad_input, Failure, MountArg};
+use super::{app_failure, bad_input, Failure, MountArg};
 use clap::ValueEnum;
 use mountfrf::analysis::report::Forcing;
 use mountfrf::model::system::{ForceOn, System, SystemKind};
@@ -86,44 +86,13 @@ pub fn check_band(args: &SystemFlags) -> Result<(), Failure> {
     check_band_hz(args.from, args.to)
 }
 
-/// `--from` and `--to`: two different positive frequencies.
-/// The highest frequency a band may reach, Hz.
-pub const MAX_FREQ_HZ: f64 = 1e5;
-
+/// `--from` and `--to`: two different positive frequencies (`app::inputs::check_band_hz`).
 pub fn check_band_hz(from: f64, to: f64) -> Result<(), Failure> {
-    for (flag, v) in [("--from", from), ("--to", to)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(bad_input(anyhow::anyhow!("{flag} {v}: frequencies must be positive, in Hz")));
-        }
-    }
-    if from == to {
-        return Err(bad_input(anyhow::anyhow!("--from and --to are both {from} Hz: give a band")));
-    }
-    // Rigid bodies on mounts: far above their modes the response only falls, and a band to
-    // 1e300 Hz would take continuation forever.
-    for (flag, v) in [("--from", from), ("--to", to)] {
-        if v > MAX_FREQ_HZ {
-            return Err(bad_input(anyhow::anyhow!(
-                "{flag} {v:e}: above {MAX_FREQ_HZ:.0e} Hz, far beyond any mount's data and the rigid-body models; give a band in the mounts' range (0.5-50 Hz by default)"
-            )));
-        }
-    }
-    Ok(())
+    mountfrf::app::inputs::check_band_hz(from, to).map_err(app_failure)
 }
 
 pub fn forcing(args: &SystemFlags) -> Result<Forcing, Failure> {
-    forcing_of(args.x_max, args.force)
-}
-
-/// `--x-max` or `--force` (clap allows exactly one), checked.
-pub fn forcing_of(x_max: Option<f64>, force: Option<f64>) -> Result<Forcing, Failure> {
-    Ok(match (x_max, force) {
-        (Some(x), None) if x.is_finite() && x > 0.0 => Forcing::XMaxPpMm(x),
-        (None, Some(f)) if f.is_finite() && f > 0.0 => Forcing::ForceN(f),
-        (Some(x), None) => return Err(bad_input(anyhow::anyhow!("--x-max {x}: give a positive amplitude in mm p-p"))),
-        (None, Some(f)) => return Err(bad_input(anyhow::anyhow!("--force {f}: give a positive force in N (0-p)"))),
-        _ => unreachable!("clap enforces exactly one of --x-max and --force"),
-    })
+    mountfrf::app::inputs::forcing_of(args.x_max, args.force).map_err(app_failure)
 }
 
 /// A target where the fit is non-physical is the input's fault, as in a scenario; one that no
