@@ -9,8 +9,10 @@ pub mod model_file;
 pub mod model_study;
 pub mod panels;
 pub mod paper;
+pub mod rig;
 pub mod rig_record;
 pub mod scenario;
+pub mod study;
 pub mod sweep;
 pub mod workspace;
 

@@ -1,12 +1,11 @@
 //! `mountfrf compare`: a model file's stepped-sine response against a rig's record, in dB, with
-//! both sets of jumps; its figure and recording. The flags shared with `calibrate` live here.
+//! both sets of jumps (`app::rig::compare_rig`); its figure and recording. The flags shared
+//! with `calibrate` live here.
 
-use super::{bad_input, output_paths, Failure};
-use mountfrf::analysis::rig::compare::{compare, Comparison};
-use mountfrf::analysis::rig::predict::{predict, RigJump};
-use mountfrf::analysis::rig::RigRecord;
-use mountfrf::app::rig_record::{read_record, ModelFields, RigForcing};
-use mountfrf::model::file::Model;
+use super::{app_failure, bad_input, Failure};
+use mountfrf::analysis::rig::compare::Comparison;
+use mountfrf::analysis::rig::predict::RigJump;
+use mountfrf::app::rig::{Loaded, RigRequest};
 use std::path::{Path, PathBuf};
 
 /// The model, its forcing, the record and where the results go: shared by `compare` and
@@ -47,37 +46,18 @@ pub struct RigArgs {
     pub spawn: bool,
 }
 
-/// What the shared flags load.
-pub struct Loaded {
-    pub fields: ModelFields,
-    pub model: Model,
-    pub force_n: f64,
-    pub record: RigRecord,
-}
-
 impl RigArgs {
-    /// The model file, its forcing and the record, all checked (bad input: exit 2), and the
-    /// output paths checked before anything is computed.
-    pub fn load(&self) -> Result<Loaded, Failure> {
-        let forcing = match (self.force_scale, self.force) {
-            (Some(s), _) if s.is_finite() && s > 0.0 => RigForcing::Scale(s),
-            (Some(s), _) => return Err(bad_input(anyhow::anyhow!("--force-scale {s}: give a positive factor"))),
-            (_, Some(f)) if f.is_finite() && f > 0.0 => RigForcing::ForceN(f),
-            (_, f) => return Err(bad_input(anyhow::anyhow!("--force {f:?}: give a positive force in N"))),
-        };
-        let fields = ModelFields::read(&self.model, self.target_mount.as_deref(), forcing).map_err(bad_input)?;
-        let model = fields.model().map_err(bad_input)?;
-        let record = read_record(&self.measured, &model.system).map_err(bad_input)?;
-        let mut inputs = output_paths::model_inputs(&self.model);
-        inputs.push((self.measured.clone(), "the record of --measured".into()));
-        if let Some(json) = &self.json {
-            output_paths::check_output("--json", json, &inputs)?;
+    /// The request the shared flags make.
+    pub fn request(&self) -> RigRequest {
+        RigRequest {
+            model: self.model.clone(),
+            target_mount: self.target_mount.clone(),
+            force_scale: self.force_scale,
+            force_n: self.force,
+            measured: self.measured.clone(),
+            json: self.json.clone(),
+            save: self.save.clone(),
         }
-        if let Some(save) = &self.save {
-            output_paths::check_output("--save", save, &inputs)?;
-        }
-        let force_n = forcing.force_n(&model);
-        Ok(Loaded { fields, model, force_n, record })
     }
 }
 
@@ -88,27 +68,19 @@ pub struct CompareArgs {
 }
 
 pub fn run(args: &CompareArgs) -> Result<u8, Failure> {
-    let loaded = args.rig.load()?;
-    let started = std::time::Instant::now();
-    let system = &loaded.model.system;
-    let prediction = predict(system, loaded.force_n, &loaded.record)?;
-    let comparison = compare(system, &loaded.record, &prediction);
-    outln!("{} against {}", system.name, loaded.record.path);
+    let outcome = mountfrf::app::rig::compare_rig(&args.rig.request()).map_err(app_failure)?;
+    let (loaded, comparison) = (&outcome.loaded, &outcome.comparison);
+    outln!("{}", loaded.title());
     outln!(
         "  F = {:.4} N (0-p); {} sweeps, {} measured values; model solved in {:.1} ms",
         comparison.force_n,
         loaded.record.sweeps.len(),
         loaded.record.measured_values(),
-        started.elapsed().as_secs_f64() * 1e3
+        outcome.elapsed.as_secs_f64() * 1e3
     );
-    print_comparison(&comparison);
-    let json = serde_json::json!({
-        "model": args.rig.model.display().to_string(),
-        "measured": loaded.record.path,
-        "comparison": comparison,
-    });
-    write_json(args.rig.json.as_deref(), &json)?;
-    write_outputs(&args.rig, &loaded, &comparison, None, open_rig_recording(&args.rig)?)?;
+    print_comparison(comparison);
+    write_json(args.rig.json.as_deref(), &outcome.document)?;
+    write_outputs(&args.rig, loaded, comparison, None, open_rig_recording(&args.rig)?)?;
     Ok(0)
 }
 
@@ -201,7 +173,7 @@ pub fn write_outputs(
     calibration: Option<&mountfrf::analysis::rig::calibrate::CalibrationResult>,
     opened: Option<OpenRecording>,
 ) -> Result<(), Failure> {
-    let title = format!("{} against {}", loaded.model.system.name, loaded.record.path);
+    let title = loaded.title();
     if let Some(dir) = &args.figures {
         std::fs::create_dir_all(dir)
             .map_err(|e| bad_input(anyhow::anyhow!("--figures {}: cannot create the folder: {e}", dir.display())))?;

@@ -25,7 +25,6 @@ pub mod estimate;
 pub mod fit;
 pub mod interrupt;
 pub mod output;
-pub mod output_paths;
 pub mod response_flags;
 pub mod run;
 pub mod study;

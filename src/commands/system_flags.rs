@@ -1,10 +1,8 @@
 //! The system flags `study` shares with the paper's systems (`--system a|b`, mount, order,
-//! force location, `--x-max | --force`, band, table), with their checks.
+//! force location, `--x-max | --force`, band, table); `app::inputs` checks them.
 
-use super::{app_failure, bad_input, Failure, MountArg};
+use super::MountArg;
 use clap::ValueEnum;
-use mountfrf::analysis::report::Forcing;
-use mountfrf::model::system::{ForceOn, System, SystemKind};
 use std::path::PathBuf;
 
 /// `--system`: the quarter-vehicle models of Fig. 1.
@@ -64,47 +62,4 @@ pub struct SystemFlags {
     /// A mount table of your own (TOML, as written by `mountfrf estimate`).
     #[arg(long)]
     pub table: Option<PathBuf>,
-}
-
-/// The system and where the force acts; system A has no chassis to push on.
-pub fn placement(args: &SystemFlags) -> Result<(SystemKind, ForceOn), Failure> {
-    let system_kind = match args.system {
-        Some(SystemArg::A) | None => SystemKind::A,
-        Some(SystemArg::B) => SystemKind::B,
-    };
-    let force_on = match args.force_on {
-        ForceOnArg::Engine => ForceOn::Engine,
-        ForceOnArg::Chassis => ForceOn::Chassis,
-    };
-    if matches!(system_kind, SystemKind::A) && matches!(force_on, ForceOn::Chassis) {
-        return Err(bad_input(anyhow::anyhow!("--force-on chassis: system A has no chassis; use --system b")));
-    }
-    Ok((system_kind, force_on))
-}
-
-pub fn check_band(args: &SystemFlags) -> Result<(), Failure> {
-    check_band_hz(args.from, args.to)
-}
-
-/// `--from` and `--to`: two different positive frequencies (`app::inputs::check_band_hz`).
-pub fn check_band_hz(from: f64, to: f64) -> Result<(), Failure> {
-    mountfrf::app::inputs::check_band_hz(from, to).map_err(app_failure)
-}
-
-pub fn forcing(args: &SystemFlags) -> Result<Forcing, Failure> {
-    mountfrf::app::inputs::forcing_of(args.x_max, args.force).map_err(app_failure)
-}
-
-/// A target where the fit is non-physical is the input's fault, as in a scenario; one that no
-/// force reaches for other reasons is found out only by solving (exit code 3).
-pub fn check_target(system: &System, args: &SystemFlags) -> Result<(), Failure> {
-    let Some(x) = args.x_max else { return Ok(()) };
-    if let Some((name, _)) = system.violated_constraint(x * 1e-3) {
-        let limit = system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);
-        return Err(bad_input(anyhow::anyhow!(
-            "--x-max {x}: X_max = {x} mm p-p lies where {name} <= 0 (the order-{} fit is positive only below {limit:.3} mm p-p): lower the target or change --order",
-            args.order
-        )));
-    }
-    Ok(())
 }
