@@ -1,7 +1,8 @@
 //! The architecture holds: every module imports only from its own layer or a lower one, the
 //! peer layers (analysis and estimate; app and sinks) do not import each other, no files import
 //! each other (round a loop either), `anyhow` stays in the binary's `commands/`, no file runs past
-//! 900 lines, and no function past about 80 without saying why.
+//! 900 lines, no function past about 80 without saying why, and no command builds, solves,
+//! bootstraps or makes a JSON document itself (it maps its arguments to one request of the app).
 
 use std::path::{Path, PathBuf};
 
@@ -464,4 +465,65 @@ fn the_cycle_scan_reads_use_trees_and_finds_a_loop() {
         (c.clone(), 4, PathBuf::from("d.rs")),
     ];
     assert_eq!(cycles(&edges), [vec![a, b, c]]);
+}
+
+/// The calls that build a system, solve it, bootstrap it or make a JSON document: the app's
+/// (`app::sweep`, `app::study`, `app::rig`), not a command's.
+const APP_WORK: [&str; 11] = [
+    "quarter_vehicle(",
+    "analyse_watched(",
+    "analyse(",
+    "bootstrap(",
+    "bootstrap_tables(",
+    "json!(",
+    "Study::new(",
+    "ModelStudy::new(",
+    "load_model(",
+    "calibrate(",
+    "predict(",
+];
+
+/// The places of [`APP_WORK`] in a command's code (comments left out).
+fn app_work_in(text: &str) -> Vec<(usize, &'static str)> {
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let code = line.split("//").next().unwrap_or("");
+        for call in APP_WORK {
+            let found = code.match_indices(call).any(|(i, _)| {
+                // `app::study::study(` is not `Study::new(`; a call is a name of its own.
+                i == 0 || !code[..i].ends_with(|c: char| c.is_alphanumeric() || c == '_')
+            });
+            if found {
+                out.push((n + 1, call));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn commands_map_arguments_and_leave_the_work_to_the_app() {
+    let mut files = Vec::new();
+    rust_files(&src().join("commands"), &mut files);
+    let mut offenders = Vec::new();
+    for f in &files {
+        // `bench` times the library's own calls, one by one: that is its job.
+        if f.file_name().is_some_and(|n| n == "bench.rs") {
+            continue;
+        }
+        for (line, call) in app_work_in(&std::fs::read_to_string(f).unwrap()) {
+            offenders.push(format!("{}:{line}: {call}", f.display()));
+        }
+    }
+    assert!(
+        offenders.is_empty(),
+        "commands doing the app's work (build, solve, bootstrap, JSON documents): {offenders:?}"
+    );
+}
+
+#[test]
+fn the_app_work_scan_finds_a_call_and_not_a_longer_name() {
+    let text = "let s = quarter_vehicle(a, b);\nlet t = app::study::study(&r); // Study::new(\nlet d = serde_json::json!({});\n";
+    assert_eq!(app_work_in(text), vec![(1, "quarter_vehicle("), (3, "json!(")]);
+    assert!(app_work_in("let x = my_predict(y);").is_empty());
 }
