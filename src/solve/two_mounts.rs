@@ -11,8 +11,13 @@ use crate::model::system::System;
 use crate::solve::levelset::root_with_ends;
 use crate::solve::linear::solve_values;
 use nalgebra::Complex;
+use row_update::{RowUpdate, RowValues};
 use std::cell::RefCell;
 use std::sync::Mutex;
+
+mod row_update;
+#[cfg(test)]
+mod update_tests;
 
 /// The other mount's amplitudes scanned per node, log-spaced.
 const SCAN_POINTS: usize = 28;
@@ -28,6 +33,9 @@ pub struct TwoMountLevel {
     scan_values: Vec<Vec<Vec<f64>>>,
     /// The entries `i * n + j` of the other mount's rows.
     other_entries: Vec<usize>,
+    /// The other mount's one amplitude-dependent row, updated in closed form at each scanned
+    /// amplitude (`None`: the whole system is solved there), with that row's values at each.
+    update: Option<(RowUpdate, Vec<RowValues>)>,
     /// The lowest node (frequency, then X) with several consistent amplitudes of the other mount.
     several: Mutex<Option<(f64, f64)>>,
 }
@@ -60,6 +68,10 @@ impl TwoMountLevel {
             scan_pp_m: scan_pp_m.clone(),
             scan_values: Vec::new(),
             other_entries: (0..n * n).filter(|&ij| system.row_mount[ij / n] != target).collect(),
+            update: RowUpdate::new(system, target, other).map(|u| {
+                let rows = scan_pp_m.iter().map(|&x_o| u.row_values(x_o)).collect();
+                (u, rows)
+            }),
             several: Mutex::new(None),
         };
         level.scan_values = scan_pp_m
@@ -140,30 +152,100 @@ impl TwoMountLevel {
     /// The other mount's amplitude consistent with `X_t` at `w`, where there is exactly one in
     /// the scanned range (several: noted, and the nearest to `X_t` in `ln X` returned).
     pub fn other_amplitude(&self, w: f64, x_t: f64) -> Option<f64> {
+        self.solve_node(w, x_t).map(|(x_o, _)| x_o)
+    }
+
+    /// `G(w, X_t)`, N 0-p: the force at which the target mount has `X_t` at `w`; infinite where
+    /// no amplitude of the other mount is consistent.
+    pub fn level(&self, w: f64, x_t: f64) -> f64 {
+        self.solve_node(w, x_t)
+            .map_or(f64::INFINITY, |(_, h_t)| if h_t > 0.0 { 0.5 * x_t / h_t } else { f64::INFINITY })
+    }
+
+    /// The other mount's consistent amplitude at `(w, X_t)` ([`Self::other_amplitude`]) and
+    /// the target's `|H_t|` there: by the row update where it applies, else by solves.
+    fn solve_node(&self, w: f64, x_t: f64) -> Option<(f64, f64)> {
+        if let Some(node) = self.update_node(w, x_t) {
+            let (update, _) = self.update.as_ref().expect("a node has its update");
+            let x_o = self.pick(w, x_t, self.roots_by_update(&node, x_t))?;
+            let ratio = node.ratio(&update.row_values(x_o), x_t, x_o)?;
+            return Some((x_o, ratio.h_t().norm()));
+        }
+        let x_o = self.pick(w, x_t, self.roots_by_solves(w, x_t))?;
+        self.ratio(w, x_t, x_o).map(|(_, h_t)| (x_o, h_t))
+    }
+
+    /// The row update's node at `(w, X_t)`, its reference the scanned amplitude nearest `X_t`
+    /// (`None`: no update, or that system singular).
+    fn update_node(&self, w: f64, x_t: f64) -> Option<row_update::Node> {
+        let (update, rows) = self.update.as_ref()?;
+        // Any scanned amplitude would do (the update is exact); the nearest keeps `t` small.
+        let (lo, hi) = (self.scan_pp_m[0], self.scan_pp_m[SCAN_POINTS - 1]);
+        let at = ((x_t / lo).ln() / (hi / lo).ln() * (SCAN_POINTS - 1) as f64).round();
+        let k = if at >= 0.0 { (at as usize).min(SCAN_POINTS - 1) } else { 0 };
+        update.node(&self.system, (w, x_t), &rows[k])
+    }
+
+    /// The consistent amplitudes on the scan at `(w, X_t)`, each scanned amplitude solved as a
+    /// whole system.
+    fn roots_by_solves(&self, w: f64, x_t: f64) -> Vec<f64> {
         let cell = RefCell::new(self.zero_values());
         self.fill_rows(&mut cell.borrow_mut(), self.target, x_t);
-        let values: Vec<Option<f64>> = (0..self.scan_pp_m.len())
-            .map(|k| {
-                let mut a = cell.borrow_mut();
-                self.fill_scan(&mut a, k);
-                self.ratio_of(&a, w, x_t, self.scan_pp_m[k]).map(|r| r.0)
-            })
-            .collect();
+        let value = |k: usize| {
+            let mut a = cell.borrow_mut();
+            self.fill_scan(&mut a, k);
+            self.ratio_of(&a, w, x_t, self.scan_pp_m[k]).map(|r| r.0)
+        };
+        let g = |l: f64| {
+            let (mut a, x_o) = (cell.borrow_mut(), l.exp());
+            self.fill_rows(&mut a, self.other, x_o);
+            self.ratio_of(&a, w, x_t, x_o).map_or(f64::NAN, |r| r.0)
+        };
+        self.scan_roots(&value, &|r| *r, &|r| *r, &g)
+    }
+
+    /// [`Self::roots_by_solves`] from the row update's `node`: the same scan and refinement
+    /// (the sign of `ln r` read without a logarithm, its value taken at the brackets' ends only).
+    fn roots_by_update(&self, node: &row_update::Node, x_t: f64) -> Vec<f64> {
+        let (update, rows) = self.update.as_ref().expect("a node has its update");
+        let value = |k: usize| node.ratio(&rows[k], x_t, self.scan_pp_m[k]);
+        let g = |l: f64| {
+            let x_o = l.exp();
+            node.ratio(&update.row_values(x_o), x_t, x_o).map_or(f64::NAN, |r| r.ln())
+        };
+        self.scan_roots(&value, &row_update::Ratio::sign, &row_update::Ratio::ln, &g)
+    }
+
+    /// The roots of `g` (the log ratio `ln r` in `ln X_o`) bracketed by sign changes on the
+    /// scan (`value(k)` at scanned amplitude `k`, of the sign of `sign(value)`), refined from
+    /// the brackets' ends' `ln(value)`; the values computed once each, in order.
+    fn scan_roots<R>(
+        &self,
+        value: &dyn Fn(usize) -> Option<R>,
+        sign: &dyn Fn(&R) -> f64,
+        ln: &dyn Fn(&R) -> f64,
+        g: &dyn Fn(f64) -> f64,
+    ) -> Vec<f64> {
         let mut roots = Vec::new();
+        let mut before = value(0);
         for k in 1..self.scan_pp_m.len() {
-            let (Some(a), Some(b)) = (values[k - 1], values[k]) else { continue };
-            if a == 0.0 {
-                roots.push(self.scan_pp_m[k - 1]);
-            } else if a.signum() != b.signum() && b != 0.0 {
-                let (la, lb) = (self.scan_pp_m[k - 1].ln(), self.scan_pp_m[k].ln());
-                let g = |l: f64| {
-                    let (mut a, x_o) = (cell.borrow_mut(), l.exp());
-                    self.fill_rows(&mut a, self.other, x_o);
-                    self.ratio_of(&a, w, x_t, x_o).map_or(f64::NAN, |r| r.0)
-                };
-                roots.push(root_with_ends(&g, la, lb, a, b).exp());
+            let here = value(k);
+            if let (Some(a), Some(b)) = (&before, &here) {
+                let (sa, sb) = (sign(a), sign(b));
+                if sa == 0.0 {
+                    roots.push(self.scan_pp_m[k - 1]);
+                } else if sa.signum() != sb.signum() && sb != 0.0 {
+                    let (la, lb) = (self.scan_pp_m[k - 1].ln(), self.scan_pp_m[k].ln());
+                    roots.push(root_with_ends(g, la, lb, ln(a), ln(b)).exp());
+                }
             }
+            before = here;
         }
+        roots
+    }
+
+    /// The root nearest `X_t` in `ln X`; several: the lowest such node noted.
+    fn pick(&self, w: f64, x_t: f64, roots: Vec<f64>) -> Option<f64> {
         if roots.len() > 1 {
             // The lowest such node (by frequency, then X), whatever order the nodes run in.
             let here = (w / std::f64::consts::TAU, x_t);
@@ -173,18 +255,6 @@ impl TwoMountLevel {
             }
         }
         roots.into_iter().min_by(|a, b| (a / x_t).ln().abs().total_cmp(&(b / x_t).ln().abs()))
-    }
-
-    /// `G(w, X_t)`, N 0-p: the force at which the target mount has `X_t` at `w`; infinite where
-    /// no amplitude of the other mount is consistent.
-    pub fn level(&self, w: f64, x_t: f64) -> f64 {
-        self.other_amplitude(w, x_t).and_then(|x_o| self.ratio(w, x_t, x_o)).map_or(f64::INFINITY, |(_, h_t)| {
-            if h_t > 0.0 {
-                0.5 * x_t / h_t
-            } else {
-                f64::INFINITY
-            }
-        })
     }
 
     /// Both mounts' amplitudes at a point of the level set (for a continuation start there).
