@@ -6,6 +6,10 @@
 //! which the level-set grid contours as for one mount. The search is sound (to the grid's
 //! resolution) where `X_o` is unique; where a node has several consistent `X_o` (several
 //! sheets), the caller is told and should not claim a search.
+//!
+//! Only the other mount's row of the frozen system depends on `X_o`, so each node is factorised
+//! once and every scanned (and refined) `X_o` is a closed-form update of that row
+//! ([`row_update`]); systems where it does not apply are solved whole at each `X_o`.
 
 use crate::model::system::System;
 use crate::solve::levelset::root_with_ends;
