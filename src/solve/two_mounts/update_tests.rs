@@ -153,3 +153,53 @@ fn update_finds_the_nodes_with_several_amplitudes() {
     assert!(a.is_some(), "not sound");
     assert_eq!(a, b);
 }
+
+/// What the 28-point scan misses: a scan ten times finer finds more consistent amplitudes at
+/// some nodes of the bounce-pitch powertrain and the cradle (pairs of roots between two scanned
+/// amplitudes), never fewer anywhere; both models are already found not sound by the 28
+/// points, and on the two models found sound the finer scan finds no more anywhere, so it
+/// would change no verdict on these models.
+#[test]
+fn a_finer_scan_changes_no_verdict() {
+    for (name, system, sound) in [
+        ("engine_two_mounts", shipped("engine_two_mounts.toml"), true),
+        ("two_mass_chain_hardening", shipped("two_mass_chain_hardening.toml"), true),
+        ("powertrain_bounce_pitch", shipped("powertrain_bounce_pitch.toml"), false),
+        ("cradle", model_of(CRADLE), false),
+    ] {
+        let top = system.amplitude_limit(8e-3).map_or(8e-3, |(limit, _)| limit * (1.0 - 1e-9));
+        let level = TwoMountLevel::new(&system, 2.0 * top).unwrap();
+        let (update, _) = level.update.as_ref().unwrap();
+        let (lo, hi) = (level.scan_pp_m[0], level.scan_pp_m[super::SCAN_POINTS - 1]);
+        let fine = 10 * (super::SCAN_POINTS - 1) + 1;
+        // (nodes, nodes with several by the 28 points, finer finds more, finer finds fewer)
+        let tally = Mutex::new([0usize; 4]);
+        let node = |w: f64, x: f64| {
+            let n = level.update_node(w, x).unwrap();
+            let coarse = level.roots_by_update(&n, x).len();
+            let (mut changes, mut before) = (0, None::<f64>);
+            for k in 0..fine {
+                let x_o = lo * (hi / lo).powf(k as f64 / (fine - 1) as f64);
+                let here = n.ratio(&update.row_values(x_o), x, x_o).map(|r| r.sign());
+                if let (Some(a), Some(b)) = (before, here) {
+                    changes += (a == 0.0 || (a.signum() != b.signum() && b != 0.0)) as usize;
+                }
+                before = here;
+            }
+            let mut t = tally.lock().unwrap();
+            t[0] += 1;
+            t[1] += (coarse > 1) as usize;
+            t[2] += (changes > coarse) as usize;
+            t[3] += (changes < coarse) as usize;
+            0.0
+        };
+        LevelGrid::from_level(&GridSettings::default(), top, &node);
+        let t = tally.into_inner().unwrap();
+        eprintln!("{name}: {t:?} (nodes, several, finer finds more, finer finds fewer)");
+        assert_eq!(t[3], 0, "{name}");
+        assert_eq!(t[1] == 0, sound, "{name}");
+        if sound {
+            assert_eq!(t[2], 0, "{name}");
+        }
+    }
+}
