@@ -14,12 +14,76 @@ pub struct TallQr {
     tau: Vec<f64>,
     diag: Vec<f64>,
     work: Vec<f64>,
+    /// The lowest row above the bottom one where each reflector can be nonzero.
+    reach: Vec<usize>,
+}
+
+/// One reflection `x <- x - tau (v . x) v`, `v` nonzero only in rows `first..first + v.len()`
+/// and in the bottom row `last` (`bottom`).
+struct Reflector<'v> {
+    v: &'v [f64],
+    bottom: f64,
+    tau: f64,
+    first: usize,
+    last: usize,
+}
+
+impl Reflector<'_> {
+    fn apply(&self, x: &mut [f64]) {
+        let (k, r) = (self.first, self.first + self.v.len());
+        let mut s = 0.0;
+        for (v, x) in self.v.iter().zip(&x[k..r]) {
+            s += v * x;
+        }
+        let s = self.tau * (s + self.bottom * x[self.last]);
+        for (x, v) in x[k..r].iter_mut().zip(self.v) {
+            *x -= s * v;
+        }
+        x[self.last] -= s * self.bottom;
+    }
+
+    /// [`apply`](Self::apply) to four columns, their sums interleaved (the same bits).
+    fn apply4(&self, [a, b, c, d]: [&mut [f64]; 4]) {
+        let (k, r) = (self.first, self.first + self.v.len());
+        let (mut sa, mut sb, mut sc, mut sd) = (0.0, 0.0, 0.0, 0.0);
+        let (a2, b2, c2, d2) = (&a[k..r], &b[k..r], &c[k..r], &d[k..r]);
+        for i in 0..self.v.len() {
+            let v = self.v[i];
+            sa += v * a2[i];
+            sb += v * b2[i];
+            sc += v * c2[i];
+            sd += v * d2[i];
+        }
+        let l = self.last;
+        let (sa, sb) = (self.tau * (sa + self.bottom * a[l]), self.tau * (sb + self.bottom * b[l]));
+        let (sc, sd) = (self.tau * (sc + self.bottom * c[l]), self.tau * (sd + self.bottom * d[l]));
+        let (a2, b2) = (&mut a[k..r], &mut b[k..r]);
+        for i in 0..self.v.len() {
+            a2[i] -= sa * self.v[i];
+            b2[i] -= sb * self.v[i];
+        }
+        let (c2, d2) = (&mut c[k..r], &mut d[k..r]);
+        for i in 0..self.v.len() {
+            c2[i] -= sc * self.v[i];
+            d2[i] -= sd * self.v[i];
+        }
+        a[l] -= sa * self.bottom;
+        b[l] -= sb * self.bottom;
+        c[l] -= sc * self.bottom;
+        d[l] -= sd * self.bottom;
+    }
 }
 
 impl TallQr {
     /// A buffer for the `m x (m+1)` Jacobians of `m` equations.
     pub fn new(m: usize) -> Self {
-        TallQr { a: DMatrix::zeros(m + 1, m), tau: vec![0.0; m], diag: vec![0.0; m], work: vec![0.0; m + 1] }
+        TallQr {
+            a: DMatrix::zeros(m + 1, m),
+            tau: vec![0.0; m],
+            diag: vec![0.0; m],
+            work: vec![0.0; m + 1],
+            reach: vec![0; m],
+        }
     }
 
     /// The number of equations `m`.
@@ -41,14 +105,34 @@ impl TallQr {
     }
 
     /// Factorises `a` in place; `R`'s diagonal is kept apart, so `a` holds the reflectors.
+    ///
+    /// Exact zeros are skipped: column `k` of `a`, when its reflection is made, can be
+    /// nonzero only in rows `k..=reach[k]` and the bottom row (the Jacobian's `w` column),
+    /// `reach[k]` being the lowest nonzero row above the bottom one of columns `0..=k` as
+    /// filled in (an exact bound: a reflection fills a column only within its own rows). The
+    /// sums skip only exact zeros, in the same order, so a dense `a` gives the same numbers as
+    /// the plain loops, and a banded one (a long chain, ordered by [`banded_order`]) costs
+    /// `O(m^2 b)` instead of `O(m^3)`.
     pub fn factorise(&mut self) {
         let (rows, m) = self.a.shape();
+        let last = rows - 1;
         let data = self.a.as_mut_slice();
+        let mut bound = 0;
         for k in 0..m {
+            let hi = data[k * rows..k * rows + last].iter().rposition(|&x| x != 0.0).unwrap_or(0);
+            bound = bound.max(hi).max(k);
+            self.reach[k] = bound;
+        }
+        for k in 0..m {
+            let r = self.reach[k];
             let (done, rest) = data.split_at_mut((k + 1) * rows);
-            let col = &mut done[k * rows + k..];
-            let norm = col.iter().map(|x| x * x).sum::<f64>().sqrt();
-            let x0 = col[0];
+            let col = &mut done[k * rows..];
+            let x0 = col[k];
+            let mut sq = 0.0;
+            for x in &col[k..=r] {
+                sq += x * x;
+            }
+            let norm = (sq + col[last] * col[last]).sqrt();
             if norm == 0.0 {
                 self.tau[k] = 0.0;
                 self.diag[k] = 0.0;
@@ -58,31 +142,22 @@ impl TallQr {
             // division per entry): v . v = -2 alpha v0, so tau = 2 / (v . v) = -1 / (alpha v0).
             let alpha = if x0 >= 0.0 { -norm } else { norm };
             let v0 = x0 - alpha;
-            col[0] = v0;
+            col[k] = v0;
             let tau = -1.0 / (alpha * v0);
             self.tau[k] = tau;
             self.diag[k] = alpha;
-            // Two columns at a time: their sums are independent chains that overlap, each
+            let reflector = Reflector { v: &col[k..=r], bottom: col[last], tau, first: k, last };
+            // Four columns at a time: their sums are independent chains that overlap, each
             // added in the same order as alone (the same bits).
-            let mut pairs = rest.chunks_exact_mut(2 * rows);
-            for pair in &mut pairs {
-                let (a, b) = pair.split_at_mut(rows);
-                let (a, b) = (&mut a[k..], &mut b[k..]);
-                let (mut sa, mut sb) = (0.0, 0.0);
-                for ((v, x), y) in col.iter().zip(a.iter()).zip(b.iter()) {
-                    sa += v * x;
-                    sb += v * y;
-                }
-                let (sa, sb) = (tau * sa, tau * sb);
-                for ((v, x), y) in col.iter().zip(a.iter_mut()).zip(b.iter_mut()) {
-                    *x -= sa * v;
-                    *y -= sb * v;
-                }
+            let mut quads = rest.chunks_exact_mut(4 * rows);
+            for quad in &mut quads {
+                let (a, bcd) = quad.split_at_mut(rows);
+                let (b, cd) = bcd.split_at_mut(rows);
+                let (c, d) = cd.split_at_mut(rows);
+                reflector.apply4([a, b, c, d]);
             }
-            for other in pairs.into_remainder().chunks_exact_mut(rows) {
-                let other = &mut other[k..];
-                let s = tau * col.iter().zip(other.iter()).map(|(v, x)| v * x).sum::<f64>();
-                other.iter_mut().zip(col.iter()).for_each(|(x, v)| *x -= s * v);
+            for other in quads.into_remainder().chunks_exact_mut(rows) {
+                reflector.apply(other);
             }
         }
     }
@@ -96,11 +171,10 @@ impl TallQr {
             if tau == 0.0 {
                 continue;
             }
-            // v_k from row k down, as stored.
-            let v = &data[k * rows + k..(k + 1) * rows];
-            let y = &mut y[k..];
-            let s = tau * v.iter().zip(y.iter()).map(|(v, y)| v * y).sum::<f64>();
-            y.iter_mut().zip(v).for_each(|(y, v)| *y -= s * v);
+            // v_k from row k down, as stored: rows k..=reach[k] and the bottom one.
+            let col = &data[k * rows..(k + 1) * rows];
+            let reflector = Reflector { v: &col[k..=self.reach[k]], bottom: col[rows - 1], tau, first: k, last: rows - 1 };
+            reflector.apply(y);
         }
     }
 
@@ -150,6 +224,41 @@ impl TallQr {
     }
 }
 
+/// An order of the nodes of a graph (`neighbours[i]`: the nodes coupled to `i`, either way)
+/// that keeps coupled nodes close (reverse Cuthill-McKee): each component from a node of least
+/// degree, breadth first, neighbours by increasing degree, the whole reversed. A chain's
+/// variables, ordered so, give a banded Jacobian for [`TallQr::factorise`].
+pub fn banded_order(neighbours: &[Vec<usize>]) -> Vec<usize> {
+    let n = neighbours.len();
+    let degree = |i: usize| neighbours[i].len();
+    let mut seen = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    let mut by_degree: Vec<usize> = (0..n).collect();
+    by_degree.sort_by_key(|&i| (degree(i), i));
+    for &root in &by_degree {
+        if seen[root] {
+            continue;
+        }
+        seen[root] = true;
+        let start = order.len();
+        order.push(root);
+        let mut head = start;
+        while head < order.len() {
+            let node = order[head];
+            head += 1;
+            let mut next: Vec<usize> = neighbours[node].iter().copied().filter(|&j| !seen[j]).collect();
+            next.sort_by_key(|&j| (degree(j), j));
+            next.dedup();
+            for j in next {
+                seen[j] = true;
+                order.push(j);
+            }
+        }
+    }
+    order.reverse();
+    order
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -160,6 +269,114 @@ mod tests {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         })
+    }
+
+    /// The factorisation as it was before exact zeros were skipped: every row, two columns
+    /// at a time (the reference the skipping one must reproduce to the bit).
+    fn plain_factorise(a: &mut DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
+        let (rows, m) = a.shape();
+        let (mut tau, mut diag) = (vec![0.0; m], vec![0.0; m]);
+        let data = a.as_mut_slice();
+        for k in 0..m {
+            let (done, rest) = data.split_at_mut((k + 1) * rows);
+            let col = &mut done[k * rows + k..];
+            let norm = col.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let x0 = col[0];
+            if norm == 0.0 {
+                continue;
+            }
+            let alpha = if x0 >= 0.0 { -norm } else { norm };
+            let v0 = x0 - alpha;
+            col[0] = v0;
+            tau[k] = -1.0 / (alpha * v0);
+            diag[k] = alpha;
+            for other in rest.chunks_exact_mut(rows) {
+                let other = &mut other[k..];
+                let s = tau[k] * col.iter().zip(other.iter()).map(|(v, x)| v * x).sum::<f64>();
+                other.iter_mut().zip(col.iter()).for_each(|(x, v)| *x -= s * v);
+            }
+        }
+        (tau, diag)
+    }
+
+    fn plain_apply_q(a: &DMatrix<f64>, tau: &[f64], y: &mut [f64]) {
+        let rows = a.nrows();
+        for k in (0..a.ncols()).rev() {
+            let v = &a.as_slice()[k * rows + k..(k + 1) * rows];
+            let y = &mut y[k..];
+            let s = tau[k] * v.iter().zip(y.iter()).map(|(v, y)| v * y).sum::<f64>();
+            y.iter_mut().zip(v).for_each(|(y, v)| *y -= s * v);
+        }
+    }
+
+    /// `J` with only a band of half-width `b` about the diagonal kept, the `w` column full.
+    fn banded(m: usize, b: usize, seed: u64) -> DMatrix<f64> {
+        let mut j = jacobian(m, seed);
+        for r in 0..m {
+            for c in 0..m {
+                if r.abs_diff(c) > b {
+                    j[(r, c)] = 0.0;
+                }
+            }
+        }
+        j
+    }
+
+    #[test]
+    fn skipping_exact_zeros_gives_the_plain_factorisation_to_the_bit() {
+        let cases = [jacobian(9, 11), jacobian(14, 12), jacobian(5, 17), banded(40, 3, 13), banded(64, 5, 14), {
+            let mut j = banded(30, 2, 15);
+            j[(29, 0)] = 0.7; // one entry far off the band: the bound must cover it
+            j[(3, 3)] = 0.0;
+            j
+        }];
+        for j in cases {
+            let m = j.nrows();
+            let mut qr = TallQr::new(m);
+            qr.set_transpose_of(&j);
+            let mut plain = qr.a.clone();
+            qr.factorise();
+            let (tau, diag) = plain_factorise(&mut plain);
+            assert_eq!(qr.tau, tau);
+            assert_eq!(qr.diag, diag);
+            for k in 0..m {
+                for r in k..=m {
+                    assert_eq!(qr.a[(r, k)], plain[(r, k)], "m = {m}: a[({r}, {k})]");
+                }
+            }
+            let mut y = vec![0.0; m + 1];
+            y[m] = 1.0;
+            plain_apply_q(&plain, &tau, &mut y);
+            assert_eq!(qr.null_direction(), &y[..]);
+            let t = qr.null_vector();
+            assert!((&j * &t).amax() < 1e-12, "m = {m}: J t = {}", (&j * &t).amax());
+        }
+    }
+
+    #[test]
+    fn the_banded_order_of_a_shuffled_chain_is_a_chain() {
+        // A path 0 - 1 - ... - 19 with its labels shuffled: the order must walk it end to end.
+        let n = 20;
+        let label: Vec<usize> = (0..n).map(|i| (i * 7) % n).collect();
+        let mut neighbours = vec![Vec::new(); n];
+        for i in 0..n - 1 {
+            neighbours[label[i]].push(label[i + 1]);
+            neighbours[label[i + 1]].push(label[i]);
+        }
+        let order = banded_order(&neighbours);
+        let mut sorted = order.clone();
+        sorted.sort();
+        assert_eq!(sorted, (0..n).collect::<Vec<_>>());
+        let place: Vec<usize> = {
+            let mut p = vec![0; n];
+            for (pos, &node) in order.iter().enumerate() {
+                p[node] = pos;
+            }
+            p
+        };
+        for i in 0..n - 1 {
+            assert_eq!(place[label[i]].abs_diff(place[label[i + 1]]), 1, "{order:?}");
+        }
     }
 
     #[test]

@@ -148,6 +148,37 @@ impl<'a> HbmProblem<'a> {
         self.system.violated_constraint_at(&xs).map(|(name, _)| name.to_string())
     }
 
+    /// The variables each variable's equations couple to, either way (the structure of the
+    /// Jacobian by variables): `A_k`'s nonzero entries, and the amplitude dependence of a row
+    /// whose coefficients vary with its mount's amplitude on the variables of that mount.
+    pub fn variable_coupling(&self) -> Vec<Vec<usize>> {
+        let n = self.system.dim();
+        let mut out = vec![Vec::new(); n];
+        let mut link = |i: usize, j: usize| {
+            if i != j {
+                out[i].push(j);
+                out[j].push(i);
+            }
+        };
+        let mut varies = vec![false; n];
+        for (&(_, i, j), &(poly, _)) in self.pattern.iter().zip(&self.entries) {
+            link(i, j);
+            varies[i] |= poly.degree() > 0;
+        }
+        for (mi, mount) in self.system.mounts.iter().enumerate() {
+            for i in (0..n).filter(|&i| varies[i] && self.system.row_mount[i] == mi) {
+                for (j, _) in mount.selector.iter().enumerate().filter(|(_, &b)| b != 0.0) {
+                    link(i, j);
+                }
+            }
+        }
+        for list in &mut out {
+            list.sort_unstable();
+            list.dedup();
+        }
+        out
+    }
+
     /// `y = sum_k w^k (A_k ⊗ D_k) xi` with the dense matrices `A_k` given: the reference the
     /// sparse path must reproduce to the bit.
     #[cfg(test)]

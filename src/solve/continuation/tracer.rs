@@ -4,7 +4,7 @@
 
 use super::BranchPoint;
 use super::ContinuationSettings;
-use crate::solve::dense::TallQr;
+use crate::solve::dense::{banded_order, TallQr};
 use crate::solve::hbm::{HbmProblem, HbmScratch, Linearisation};
 use crate::solve::linear::Frozen;
 use nalgebra::{DMatrix, DVector};
@@ -40,6 +40,11 @@ pub struct Tracer<'p, 'a> {
 /// gives the very same numbers as the whole one, at a third less size. `keep` is those
 /// unknowns while the decoupling holds exactly (checked at every evaluation), every unknown
 /// otherwise.
+///
+/// A system of [`BANDED_FROM_VARIABLES`] variables or more keeps its unknowns (and equations)
+/// in the [`banded_order`] of its variables: a chain's Jacobian is then banded, and the QR
+/// costs `O(m^2 b)`, not `O(m^3)`. Smaller systems keep the natural order (their numbers are
+/// the paper's, to the bit).
 struct Workspace {
     xi: DVector<f64>,
     lin: Linearisation,
@@ -48,6 +53,27 @@ struct Workspace {
     res: DVector<f64>,
     qr: TallQr,
     du: DVector<f64>,
+    /// The variables in banded order (large systems only).
+    order: Option<Vec<usize>>,
+    /// Each unknown's place in `keep` (`usize::MAX`: dropped).
+    place: Vec<usize>,
+}
+
+/// From this many variables on, the unknowns are put in banded order.
+pub const BANDED_FROM_VARIABLES: usize = 12;
+
+/// The unknowns `3 j + c` of the variables in `order` (natural where `None`), the means
+/// (`c = 0`) left out where `without_means`.
+fn unknowns(n: usize, order: Option<&[usize]>, without_means: bool) -> Vec<usize> {
+    let natural: Vec<usize>;
+    let vars = match order {
+        Some(o) => o,
+        None => {
+            natural = (0..n).collect();
+            &natural
+        }
+    };
+    vars.iter().flat_map(|&j| (0..3).filter(move |&c| !without_means || c != 0).map(move |c| 3 * j + c)).collect()
 }
 
 impl Workspace {
@@ -58,17 +84,23 @@ impl Workspace {
         let m = u.len() - 1;
         let n = m / 3;
         let (lin, d) = (&self.lin, self.lin.d_xi.as_slice());
+        // Column-major d: each mean's column, then the means' rows column by column.
+        let harmonic = || (0..m).filter(|c| c % 3 != 0);
         let decoupled = (0..n).all(|j| {
             let r = 3 * j;
             u[r] == 0.0
                 && also.is_none_or(|t| t[r] == 0.0)
                 && lin.residual[r] == 0.0
                 && lin.d_w[r] == 0.0
-                && (0..m).filter(|c| c % 3 != 0).all(|c| d[c * m + r] == 0.0 && d[r * m + c] == 0.0)
-        });
+                && harmonic().all(|c| d[r * m + c] == 0.0)
+        }) && harmonic().all(|c| (0..n).all(|j| d[c * m + 3 * j] == 0.0));
         let kept = if decoupled { 2 * n } else { m };
         if self.keep.len() != kept {
-            self.keep = (0..m).filter(|i| !decoupled || i % 3 != 0).collect();
+            self.keep = unknowns(n, self.order.as_deref(), decoupled);
+            self.place = vec![usize::MAX; m];
+            for (p, &i) in self.keep.iter().enumerate() {
+                self.place[i] = p;
+            }
             self.res = DVector::zeros(kept);
             self.qr = TallQr::new(kept);
             self.du = DVector::zeros(kept + 1);
@@ -91,6 +123,44 @@ impl Workspace {
     }
 }
 
+/// The step of the bordered system `[J; t0^T] du = [rho; gap]` over the kept unknowns, by LU
+/// of the whole bordered matrix (small systems: the numbers as they always were).
+fn bordered_by_lu(work: &Workspace, t0: &DVector<f64>, gap: f64) -> Option<DVector<f64>> {
+    let (k, m) = (work.keep.len(), t0.len() - 1);
+    let jt = &work.qr.a;
+    let a = DMatrix::from_fn(k + 1, k + 1, |r, c| {
+        if r < k {
+            jt[(c, r)]
+        } else if c < k {
+            t0[work.keep[c]]
+        } else {
+            t0[m]
+        }
+    });
+    let mut b = DVector::zeros(k + 1);
+    b.rows_mut(0, k).copy_from(&work.res);
+    b[k] = gap;
+    a.lu().solve(&b)
+}
+
+/// The same step from the QR of `J^T` (large systems, whose banded QR is cheap where a dense
+/// LU is not): every solution of `J du = rho` is the minimum-norm one plus a multiple of the
+/// null vector `n`, and `t0 . du = gap` fixes the multiple.
+fn bordered_by_qr(work: &mut Workspace, t0: &DVector<f64>, gap: f64) -> Option<DVector<f64>> {
+    let (k, m) = (work.keep.len(), t0.len() - 1);
+    work.qr.factorise();
+    let mut du = DVector::zeros(k + 1);
+    work.qr.min_norm_solve(&work.res, &mut du)?;
+    let null = work.qr.null_direction();
+    let along = |v: &[f64]| work.keep.iter().enumerate().map(|(p, &i)| t0[i] * v[p]).sum::<f64>() + t0[m] * v[k];
+    let alpha = (gap - along(du.as_slice())) / along(null);
+    if !alpha.is_finite() {
+        return None;
+    }
+    du.axpy(alpha, &DVector::from_column_slice(null), 1.0);
+    Some(du)
+}
+
 /// `t` flipped, if need be, so that `t . orient > 0`.
 fn oriented(t: DVector<f64>, orient: &DVector<f64>) -> DVector<f64> {
     if t.dot(orient) < 0.0 {
@@ -107,15 +177,20 @@ fn nonfinite(v: &DVector<f64>) -> bool {
 impl<'p, 'a> Tracer<'p, 'a> {
     pub fn new(problem: &'p HbmProblem<'a>, scales: Scales, settings: ContinuationSettings) -> Self {
         let m = problem.dim();
-        let work = Workspace {
+        let n = problem.system.dim();
+        let order = (n >= BANDED_FROM_VARIABLES).then(|| banded_order(&problem.variable_coupling()));
+        let mut work = Workspace {
             xi: DVector::zeros(m),
             lin: Linearisation::zeros(m),
             scratch: HbmScratch::default(),
-            keep: (0..m).collect(),
+            keep: unknowns(n, order.as_deref(), false),
             res: DVector::zeros(m),
             qr: TallQr::new(m),
             du: DVector::zeros(m + 1),
+            place: Vec::new(),
+            order,
         };
+        work.place = (0..m).map(|i| work.keep.iter().position(|&k| k == i).unwrap_or(usize::MAX)).collect();
         Tracer { problem, scales, settings, jacobians: std::cell::Cell::new(0), work: RefCell::new(work) }
     }
 
@@ -243,13 +318,31 @@ impl<'p, 'a> Tracer<'p, 'a> {
         let (sx, sw) = (self.scales.xi.as_slice(), self.scales.w);
         let d_xi = work.lin.d_xi.as_slice();
         let kept = work.keep.len();
-        // Column p of J^T is row keep[p] of J: d_xi's row (stride m) scaled, at the kept columns.
-        for (a_r, &r) in work.qr.a.as_mut_slice().chunks_exact_mut(kept + 1).zip(&work.keep) {
-            let rs = self.scales.rows[r];
-            for (a, &c) in a_r[..kept].iter_mut().zip(&work.keep) {
-                *a = d_xi[c * m + r] * sx[c] * rs;
+        if work.order.is_some() {
+            // A large system's Jacobian is sparse: zeros, then its nonzeros scattered, each
+            // scaled as below (d_xi read by columns, as it is stored).
+            let (a, rows) = (work.qr.a.as_mut_slice(), self.scales.rows.as_slice());
+            a.fill(0.0);
+            for (q, &c) in work.keep.iter().enumerate() {
+                for (r, &d) in d_xi[c * m..(c + 1) * m].iter().enumerate() {
+                    let p = work.place[r];
+                    if d != 0.0 && p != usize::MAX {
+                        a[p * (kept + 1) + q] = d * sx[c] * rows[r];
+                    }
+                }
             }
-            a_r[kept] = work.lin.d_w[r] * sw * rs;
+            for (a_r, &r) in a.chunks_exact_mut(kept + 1).zip(&work.keep) {
+                a_r[kept] = work.lin.d_w[r] * sw * rows[r];
+            }
+        } else {
+            // Column p of J^T is row keep[p] of J: d_xi's row (stride m) scaled, at the kept columns.
+            for (a_r, &r) in work.qr.a.as_mut_slice().chunks_exact_mut(kept + 1).zip(&work.keep) {
+                let rs = self.scales.rows[r];
+                for (a, &c) in a_r[..kept].iter_mut().zip(&work.keep) {
+                    *a = d_xi[c * m + r] * sx[c] * rs;
+                }
+                a_r[kept] = work.lin.d_w[r] * sw * rs;
+            }
         }
         for (p, &r) in work.keep.iter().enumerate() {
             work.res[p] = work.lin.residual[r] * self.scales.rows[r];
@@ -268,20 +361,8 @@ impl<'p, 'a> Tracer<'p, 'a> {
             let work = &mut *guard;
             self.scaled_system_into(&u, work, Some(t0));
             let k = work.keep.len();
-            let jt = &work.qr.a;
-            let a = DMatrix::from_fn(k + 1, k + 1, |r, c| {
-                if r < k {
-                    jt[(c, r)]
-                } else if c < k {
-                    t0[work.keep[c]]
-                } else {
-                    t0[m]
-                }
-            });
-            let mut b = DVector::zeros(k + 1);
-            b.rows_mut(0, k).copy_from(&work.res);
-            b[k] = t0.dot(&(&u - u0)) - h;
-            let du = a.lu().solve(&b)?;
+            let gap = t0.dot(&(&u - u0)) - h;
+            let du = if work.order.is_some() { bordered_by_qr(work, t0, gap)? } else { bordered_by_lu(work, t0, gap)? };
             for (p, &i) in work.keep.iter().enumerate() {
                 u[i] -= du[p];
             }
@@ -384,5 +465,55 @@ impl<'p, 'a> Tracer<'p, 'a> {
 
     pub fn jacobian_evaluations(&self) -> usize {
         self.jacobians.get()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::reference::system_b;
+    use crate::model::system::ForceOn;
+    use crate::solve::continuation::sweep;
+    use crate::solve::continuation::NoObserver;
+
+    impl Tracer<'_, '_> {
+        /// The tracer with its unknowns in the order of the variables `order` (as a large
+        /// system's are put), so that a small system can be solved both ways.
+        fn with_order(self, order: Vec<usize>) -> Self {
+            {
+                let mut work = self.work.borrow_mut();
+                let m = self.problem.dim();
+                work.order = Some(order);
+                work.keep = unknowns(m / 3, work.order.as_deref(), false);
+                work.place = (0..m).map(|i| work.keep.iter().position(|&k| k == i).unwrap_or(usize::MAX)).collect();
+            }
+            self
+        }
+    }
+
+    #[test]
+    fn reordered_unknowns_and_the_qr_bordered_step_agree_with_the_natural_lu_ones() {
+        let system = system_b(3, ForceOn::Engine);
+        let problem = HbmProblem::new(&system, 250.0);
+        let settings = ContinuationSettings::default();
+        let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+        let natural = Tracer::new(&problem, s.scales.clone(), settings.clone());
+        let n = system.dim();
+        let reordered = Tracer::new(&problem, s.scales.clone(), settings.clone()).with_order((0..n).rev().collect());
+        for i in (0..s.points.len() - 1).step_by(17) {
+            let (a, b) = (&s.points[i], &s.points[i + 1]);
+            let ua = natural.scaled_of(a);
+            let h = 0.5 * a.tangent.dot(&(natural.scaled_of(b) - &ua));
+            let lu = natural.correct_on_arc(&ua, &a.tangent, h).unwrap();
+            let qr = reordered.correct_on_arc(&ua, &a.tangent, h).unwrap();
+            assert!((&lu - &qr).amax() < 1e-12 * lu.amax(), "point {i}: {lu} vs {qr}");
+            assert!((a.tangent.dot(&(&qr - &ua)) - h).abs() < 1e-12, "on the arc");
+            let (t_lu, t_qr) = (natural.tangent_at(&lu, &a.tangent), reordered.tangent_at(&lu, &a.tangent));
+            assert!((&t_lu - &t_qr).amax() < 1e-12, "point {i}: tangents {t_lu} vs {t_qr}");
+            let pred = &ua + &a.tangent * (2.0 * h);
+            let (c_lu, _, _) = natural.correct(pred.clone(), &a.tangent).unwrap();
+            let (c_qr, _, _) = reordered.correct(pred, &a.tangent).unwrap();
+            assert!((&c_lu - &c_qr).amax() < 1e-12 * c_lu.amax(), "point {i}: corrected {c_lu} vs {c_qr}");
+        }
     }
 }
