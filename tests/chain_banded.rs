@@ -44,3 +44,22 @@ fn a_32_mass_chain_at_a_tiny_force_is_the_linear_solution() {
         assert!(err < 1e-7 * largest, "{:.4} Hz: {err:e} of {largest:e}", p.freq_hz());
     }
 }
+
+#[test]
+fn the_maxima_of_a_32_mass_chain_are_located_between_their_points_and_above_them() {
+    let system = chain(32);
+    let problem = HbmProblem::new(&system, 1.0);
+    let settings = settings(20.0);
+    let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+    let last = system.responses.last().unwrap();
+    let maxima = mountfrf::solve::continuation::local_maxima(&problem, &s, &last.selector, &settings);
+    assert!(maxima.len() >= 3, "{} maxima", maxima.len());
+    for m in &maxima {
+        assert!(m.refined, "{:.4} Hz", m.freq_hz);
+        let (a, b) = (&s.points[m.index], &s.points[m.index + 1]);
+        let (fa, fb) = (a.freq_hz(), b.freq_hz());
+        assert!(m.freq_hz >= fa.min(fb) - 1e-9 && m.freq_hz <= fa.max(fb) + 1e-9, "{} not in {fa} .. {fb}", m.freq_hz);
+        let amp = |p: &mountfrf::solve::continuation::BranchPoint| problem.amplitude_pp(&p.xi, &last.selector);
+        assert!(m.amplitude_pp_m >= amp(a).max(amp(b)) * (1.0 - 1e-12), "{:.4} Hz: below its points", m.freq_hz);
+    }
+}

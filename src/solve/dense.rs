@@ -16,6 +16,9 @@ pub struct TallQr {
     work: Vec<f64>,
     /// The lowest row above the bottom one where each reflector can be nonzero.
     reach: Vec<usize>,
+    /// Where the caller knows it: a row, above the bottom one, below which each column of `a`
+    /// is zero (not looked for then).
+    lowest: Option<Vec<usize>>,
 }
 
 /// One reflection `x <- x - tau (v . x) v`, `v` nonzero only in rows `first..first + v.len()`
@@ -83,12 +86,21 @@ impl TallQr {
             diag: vec![0.0; m],
             work: vec![0.0; m + 1],
             reach: vec![0; m],
+            lowest: None,
         }
     }
 
     /// The number of equations `m`.
     pub fn equations(&self) -> usize {
         self.a.ncols()
+    }
+
+    /// Tells [`factorise`](Self::factorise) that column `k` of every `a` it will be given is
+    /// zero below row `lowest[k]` (the bottom row apart): an exact bound (a sparse Jacobian's
+    /// structure), so that it need not look.
+    pub fn set_lowest_rows(&mut self, lowest: Vec<usize>) {
+        assert_eq!(lowest.len(), self.equations());
+        self.lowest = Some(lowest);
     }
 
     /// Fills `a` with the transpose of `j` (`m x (m+1)`).
@@ -119,7 +131,10 @@ impl TallQr {
         let data = self.a.as_mut_slice();
         let mut bound = 0;
         for k in 0..m {
-            let hi = data[k * rows..k * rows + last].iter().rposition(|&x| x != 0.0).unwrap_or(0);
+            let hi = match &self.lowest {
+                Some(lowest) => lowest[k],
+                None => data[k * rows..k * rows + last].iter().rposition(|&x| x != 0.0).unwrap_or(0),
+            };
             bound = bound.max(hi).max(k);
             self.reach[k] = bound;
         }
@@ -343,6 +358,15 @@ mod tests {
                 for r in k..=m {
                     assert_eq!(qr.a[(r, k)], plain[(r, k)], "m = {m}: a[({r}, {k})]");
                 }
+            }
+            // Told the rows below which each column is zero (loosely, or exactly): the same.
+            let exact = (0..m).map(|k| (0..m).rev().find(|&r| j[(k, r)] != 0.0).unwrap_or(0)).collect();
+            for lowest in [vec![m - 1; m], exact] {
+                let mut told = TallQr::new(m);
+                told.set_lowest_rows(lowest);
+                told.set_transpose_of(&j);
+                told.factorise();
+                assert_eq!((&told.a, &told.tau, &told.diag), (&qr.a, &qr.tau, &qr.diag), "m = {m}");
             }
             let mut y = vec![0.0; m + 1];
             y[m] = 1.0;

@@ -65,6 +65,23 @@ pub struct HbmScratch {
     v: Vec<f64>,
     /// `w^k` and `k w^(k-1)` by `k`.
     powers: Vec<(f64, f64)>,
+    /// Where set ([`HbmScratch::structured`]): the flat indices of `d_xi`'s structural
+    /// nonzeros, the only entries zeroed before each assembly once the buffer at address
+    /// `primed` has been zeroed whole (every other entry is never written, so stays zero).
+    structural: Vec<usize>,
+    primed: usize,
+}
+
+impl HbmScratch {
+    /// Buffers for a large system's problem: `d_xi` is zeroed at its structural nonzeros
+    /// only, after the first call with a buffer zeroes it whole (a different buffer is
+    /// zeroed whole again).
+    pub fn structured(problem: &HbmProblem) -> Self {
+        let m = problem.dim();
+        let structural =
+            problem.jacobian_structure().iter().enumerate().flat_map(|(c, rows)| rows.iter().map(move |&r| c * m + r)).collect();
+        HbmScratch { structural, ..Default::default() }
+    }
 }
 
 /// `(w^k, k w^(k-1))` for `k = 0..=order`, each exactly as `powi` gives it.
@@ -146,6 +163,32 @@ impl<'a> HbmProblem<'a> {
         }
         let xs = self.mount_amplitudes_pp(xi);
         self.system.violated_constraint_at(&xs).map(|(name, _)| name.to_string())
+    }
+
+    /// The rows of `d rho / d xi` that [`linearise_into`](Self::linearise_into) can make
+    /// nonzero, column by column (sorted): every other entry is an exact zero at every point.
+    pub fn jacobian_structure(&self) -> Vec<Vec<usize>> {
+        let n = self.system.dim();
+        let mut cols = vec![Vec::new(); 3 * n];
+        for &(k, i, j) in &self.pattern {
+            for &(r, c, _) in &self.d_nonzero[k] {
+                cols[3 * j + c].push(3 * i + r);
+            }
+        }
+        for (mi, mount) in self.system.mounts.iter().enumerate() {
+            for (j, _) in mount.selector.iter().enumerate().filter(|(_, &b)| b != 0.0) {
+                for i in (0..n).filter(|&i| self.system.row_mount[i] == mi) {
+                    for c in [3 * j + 1, 3 * j + 2] {
+                        cols[c].extend(3 * i..3 * i + 3);
+                    }
+                }
+            }
+        }
+        for rows in &mut cols {
+            rows.sort_unstable();
+            rows.dedup();
+        }
+        cols
     }
 
     /// The variables each variable's equations couple to, either way (the structure of the
@@ -358,7 +401,12 @@ impl<'a> HbmProblem<'a> {
         let d_xi = &mut out.d_xi;
         let rows = 3 * n;
         let flat = d_xi.as_mut_slice();
-        flat.fill(0.0);
+        if scratch.structural.is_empty() || scratch.primed != flat.as_ptr() as usize {
+            flat.fill(0.0);
+            scratch.primed = flat.as_ptr() as usize;
+        } else {
+            scratch.structural.iter().for_each(|&e| flat[e] = 0.0);
+        }
         for &(k, i, j, v, _) in a {
             let aij = v * powers[k].0;
             if aij == 0.0 {
@@ -479,6 +527,42 @@ mod tests {
             let fd = (p.residual(&xi, w + hw) - p.residual(&xi, w - hw)) / (2.0 * hw);
             assert!((&fd - &lin.d_w).norm() <= 1e-7 * fd.norm(), "{}: d/dw", sys.name);
             assert!((&lin.residual - p.residual(&xi, w)).norm() == 0.0);
+        }
+    }
+
+    #[test]
+    fn the_jacobian_structure_holds_every_nonzero() {
+        for sys in systems() {
+            let p = HbmProblem::new(&sys, 150.0);
+            let structure = p.jacobian_structure();
+            let xi =
+                DVector::from_fn(p.dim(), |i, _| 1e-4 * (1.0 + i as f64).sin() * if i % 3 == 0 { 1e5 } else { 1.0 });
+            let lin = p.linearise(&xi, 2.0 * std::f64::consts::PI * 7.3);
+            let mut nonzeros = 0;
+            for c in 0..p.dim() {
+                for r in 0..p.dim() {
+                    if lin.d_xi[(r, c)] != 0.0 {
+                        nonzeros += 1;
+                        assert!(structure[c].contains(&r), "{}: ({r}, {c}) = {}", sys.name, lin.d_xi[(r, c)]);
+                    }
+                }
+            }
+            assert!(nonzeros > p.dim(), "{}: a Jacobian to test", sys.name);
+        }
+    }
+
+    #[test]
+    fn structured_scratch_on_a_reused_buffer_equals_a_fresh_linearisation() {
+        for sys in systems() {
+            let p = HbmProblem::new(&sys, 150.0);
+            let (mut lin, mut scratch) = (Linearisation::zeros(p.dim()), HbmScratch::structured(&p));
+            for step in 0..4 {
+                let xi = DVector::from_fn(p.dim(), |i, _| 1e-4 * (1.0 + (i + 3 * step) as f64).sin());
+                let w = 2.0 * std::f64::consts::PI * (3.0 + step as f64);
+                p.linearise_into(&xi, w, &mut lin, &mut scratch);
+                let fresh = p.linearise(&xi, w);
+                assert_eq!((&lin.residual, &lin.d_xi, &lin.d_w), (&fresh.residual, &fresh.d_xi, &fresh.d_w));
+            }
         }
     }
 

@@ -57,6 +57,9 @@ struct Workspace {
     order: Option<Vec<usize>>,
     /// Each unknown's place in `keep` (`usize::MAX`: dropped).
     place: Vec<usize>,
+    /// Large systems: the rows of each column of `d rho / d xi` that can be nonzero
+    /// ([`HbmProblem::jacobian_structure`]); the rest are exact zeros, not read.
+    structure: Vec<Vec<usize>>,
 }
 
 /// From this many variables on, the unknowns are put in banded order.
@@ -84,16 +87,24 @@ impl Workspace {
         let m = u.len() - 1;
         let n = m / 3;
         let (lin, d) = (&self.lin, self.lin.d_xi.as_slice());
-        // Column-major d: each mean's column, then the means' rows column by column.
-        let harmonic = || (0..m).filter(|c| c % 3 != 0);
-        let decoupled = (0..n).all(|j| {
+        let means_zero = (0..n).all(|j| {
             let r = 3 * j;
-            u[r] == 0.0
-                && also.is_none_or(|t| t[r] == 0.0)
-                && lin.residual[r] == 0.0
-                && lin.d_w[r] == 0.0
-                && harmonic().all(|c| d[r * m + c] == 0.0)
-        }) && harmonic().all(|c| (0..n).all(|j| d[c * m + 3 * j] == 0.0));
+            u[r] == 0.0 && also.is_none_or(|t| t[r] == 0.0) && lin.residual[r] == 0.0 && lin.d_w[r] == 0.0
+        });
+        // Column-major d: each mean's column, then the means' rows column by column (a large
+        // system's at its structural nonzeros only: every other entry is an exact zero).
+        let decoupled = means_zero
+            && if self.structure.is_empty() {
+                let harmonic = || (0..m).filter(|c| c % 3 != 0);
+                (0..n).all(|j| harmonic().all(|c| d[3 * j * m + c] == 0.0))
+                    && harmonic().all(|c| (0..n).all(|j| d[c * m + 3 * j] == 0.0))
+            } else {
+                // Entry (r, c) with exactly one of r, c a mean.
+                self.structure
+                    .iter()
+                    .enumerate()
+                    .all(|(c, rows)| rows.iter().all(|&r| (r % 3 == 0) == (c % 3 == 0) || d[c * m + r] == 0.0))
+            };
         let kept = if decoupled { 2 * n } else { m };
         if self.keep.len() != kept {
             self.keep = unknowns(n, self.order.as_deref(), decoupled);
@@ -102,9 +113,27 @@ impl Workspace {
                 self.place[i] = p;
             }
             self.res = DVector::zeros(kept);
-            self.qr = TallQr::new(kept);
+            self.qr = self.new_qr();
             self.du = DVector::zeros(kept + 1);
         }
+    }
+
+    /// A QR buffer for the unknowns `keep`, told a large system's structure: column `p` of
+    /// `J^T` (equation `keep[p]`) is zero below the last kept unknown that equation involves.
+    fn new_qr(&self) -> TallQr {
+        let mut qr = TallQr::new(self.keep.len());
+        if !self.structure.is_empty() {
+            let mut lowest = vec![0; self.keep.len()];
+            for (q, &c) in self.keep.iter().enumerate() {
+                for &r in &self.structure[c] {
+                    if let Some(low) = lowest.get_mut(self.place[r]) {
+                        *low = q.max(*low);
+                    }
+                }
+            }
+            qr.set_lowest_rows(lowest);
+        }
+        qr
     }
 
     /// The unit tangent of the last factorisation, over every unknown (the dropped ones zero).
@@ -182,15 +211,17 @@ impl<'p, 'a> Tracer<'p, 'a> {
         let mut work = Workspace {
             xi: DVector::zeros(m),
             lin: Linearisation::zeros(m),
-            scratch: HbmScratch::default(),
+            scratch: if order.is_some() { HbmScratch::structured(problem) } else { HbmScratch::default() },
             keep: unknowns(n, order.as_deref(), false),
             res: DVector::zeros(m),
             qr: TallQr::new(m),
             du: DVector::zeros(m + 1),
             place: Vec::new(),
+            structure: if order.is_some() { problem.jacobian_structure() } else { Vec::new() },
             order,
         };
         work.place = (0..m).map(|i| work.keep.iter().position(|&k| k == i).unwrap_or(usize::MAX)).collect();
+        work.qr = work.new_qr();
         Tracer { problem, scales, settings, jacobians: std::cell::Cell::new(0), work: RefCell::new(work) }
     }
 
@@ -324,8 +355,8 @@ impl<'p, 'a> Tracer<'p, 'a> {
             let (a, rows) = (work.qr.a.as_mut_slice(), self.scales.rows.as_slice());
             a.fill(0.0);
             for (q, &c) in work.keep.iter().enumerate() {
-                for (r, &d) in d_xi[c * m..(c + 1) * m].iter().enumerate() {
-                    let p = work.place[r];
+                for &r in &work.structure[c] {
+                    let (d, p) = (d_xi[c * m + r], work.place[r]);
                     if d != 0.0 && p != usize::MAX {
                         a[p * (kept + 1) + q] = d * sx[c] * rows[r];
                     }
@@ -369,6 +400,36 @@ impl<'p, 'a> Tracer<'p, 'a> {
             u[m] -= du[k];
             if du.amax() < 1e-13 {
                 return Some(u);
+            }
+        }
+        None
+    }
+
+    /// [`correct_on_arc`](Self::correct_on_arc) of a large system from `guess`, with the
+    /// tangent (along `t0`) from the QR of its last iterate (the last update is below
+    /// `1e-13`, so the tangent at the result differs by as little).
+    fn correct_on_arc_from(
+        &self,
+        u0: &DVector<f64>,
+        t0: &DVector<f64>,
+        h: f64,
+        mut u: DVector<f64>,
+    ) -> Option<(DVector<f64>, DVector<f64>)> {
+        let m = u0.len() - 1;
+        let mut guard = self.work.borrow_mut();
+        let work = &mut *guard;
+        for _ in 0..30 {
+            self.scaled_system_into(&u, work, Some(t0));
+            let k = work.keep.len();
+            let gap = t0.dot(&(&u - u0)) - h;
+            let du = bordered_by_qr(work, t0, gap)?;
+            for (p, &i) in work.keep.iter().enumerate() {
+                u[i] -= du[p];
+            }
+            u[m] -= du[k];
+            if du.amax() < 1e-13 {
+                let t = oriented(work.tangent(m), t0);
+                return Some((u, t));
             }
         }
         None
@@ -418,11 +479,22 @@ impl<'p, 'a> Tracer<'p, 'a> {
         if h1 <= 0.0 {
             return None;
         }
-        let eval = |h: f64| -> Option<(f64, BranchPoint)> {
-            let u = self.correct_on_arc(&ua, &t0, h)?;
-            let t = self.tangent_at(&u, &t0);
+        // A large system starts each correction from the chord between the bracket's points
+        // (on the arc's hyperplane, off the branch by the curvature of an ever shorter arc)
+        // and takes the tangent from its last QR: a few factorisations instead of many.
+        let large = self.work.borrow().order.is_some();
+        let (mut u_lo, mut u_hi) = (ua.clone(), ub.clone());
+        let eval = |h: f64, (lo, hi): (f64, f64), (u_lo, u_hi): (&DVector<f64>, &DVector<f64>)| {
+            let (u, t) = if large {
+                let guess = u_lo + (u_hi - u_lo) * ((h - lo) / (hi - lo));
+                self.correct_on_arc_from(&ua, &t0, h, guess)?
+            } else {
+                let u = self.correct_on_arc(&ua, &t0, h)?;
+                let t = self.tangent_at(&u, &t0);
+                (u, t)
+            };
             let p = self.point(&u, t, h, 0);
-            Some((event(self, &p), p))
+            Some((event(self, &p), p, u))
         };
         let (mut lo, mut glo) = (0.0, event(self, a));
         let (mut hi, mut ghi) = (h1, event(self, b));
@@ -436,7 +508,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
         let mut side = 0;
         for _ in 0..80 {
             let h = (lo * ghi - hi * glo) / (ghi - glo);
-            let (g, p) = eval(h)?;
+            let (g, p, u) = eval(h, (lo, hi), (&u_lo, &u_hi))?;
             best = p;
             if g == 0.0 {
                 break;
@@ -444,6 +516,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
             if g.signum() == glo.signum() {
                 lo = h;
                 glo = g;
+                u_lo = u;
                 if side == -1 {
                     ghi *= 0.5;
                 }
@@ -451,6 +524,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
             } else {
                 hi = h;
                 ghi = g;
+                u_hi = u;
                 if side == 1 {
                     glo *= 0.5;
                 }
@@ -484,8 +558,10 @@ mod tests {
                 let mut work = self.work.borrow_mut();
                 let m = self.problem.dim();
                 work.order = Some(order);
+                work.structure = self.problem.jacobian_structure();
                 work.keep = unknowns(m / 3, work.order.as_deref(), false);
                 work.place = (0..m).map(|i| work.keep.iter().position(|&k| k == i).unwrap_or(usize::MAX)).collect();
+                work.qr = work.new_qr();
             }
             self
         }
