@@ -219,10 +219,12 @@ impl TallQr {
         let m = self.equations();
         let mut y = std::mem::take(&mut self.work);
         // R^T y = rho, forward: R[k][i] is a[(k, i)] above the diagonal, diag[i] on it.
+        let rows = self.a.nrows();
         for i in 0..m {
             let mut s = rho[i];
-            for k in 0..i {
-                s -= self.a[(k, i)] * y[k];
+            // Column i of a, rows 0..i: R's column above its diagonal.
+            for (r, yk) in self.a.as_slice()[i * rows..i * rows + i].iter().zip(&y[..i]) {
+                s -= r * yk;
             }
             if self.diag[i] == 0.0 {
                 self.work = y;
