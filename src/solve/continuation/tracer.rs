@@ -4,7 +4,7 @@
 
 use super::BranchPoint;
 use super::ContinuationSettings;
-use crate::solve::dense::TallQr;
+use crate::solve::dense::{banded_order, TallQr};
 use crate::solve::hbm::{HbmProblem, HbmScratch, Linearisation};
 use crate::solve::linear::Frozen;
 use nalgebra::{DMatrix, DVector};
@@ -40,6 +40,11 @@ pub struct Tracer<'p, 'a> {
 /// gives the very same numbers as the whole one, at a third less size. `keep` is those
 /// unknowns while the decoupling holds exactly (checked at every evaluation), every unknown
 /// otherwise.
+///
+/// A system of [`BANDED_FROM_VARIABLES`] variables or more keeps its unknowns (and equations)
+/// in the [`banded_order`] of its variables: a chain's Jacobian is then banded, and the QR
+/// costs `O(m^2 b)`, not `O(m^3)`. Smaller systems keep the natural order (their numbers are
+/// the paper's, to the bit).
 struct Workspace {
     xi: DVector<f64>,
     lin: Linearisation,
@@ -48,6 +53,30 @@ struct Workspace {
     res: DVector<f64>,
     qr: TallQr,
     du: DVector<f64>,
+    /// The variables in banded order (large systems only).
+    order: Option<Vec<usize>>,
+    /// Each unknown's place in `keep` (`usize::MAX`: dropped).
+    place: Vec<usize>,
+    /// Large systems: the rows of each column of `d rho / d xi` that can be nonzero
+    /// ([`HbmProblem::jacobian_structure`]); the rest are exact zeros, not read.
+    structure: Vec<Vec<usize>>,
+}
+
+/// From this many variables on, the unknowns are put in banded order.
+pub const BANDED_FROM_VARIABLES: usize = 12;
+
+/// The unknowns `3 j + c` of the variables in `order` (natural where `None`), the means
+/// (`c = 0`) left out where `without_means`.
+fn unknowns(n: usize, order: Option<&[usize]>, without_means: bool) -> Vec<usize> {
+    let natural: Vec<usize>;
+    let vars = match order {
+        Some(o) => o,
+        None => {
+            natural = (0..n).collect();
+            &natural
+        }
+    };
+    vars.iter().flat_map(|&j| (0..3).filter(move |&c| !without_means || c != 0).map(move |c| 3 * j + c)).collect()
 }
 
 impl Workspace {
@@ -58,21 +87,53 @@ impl Workspace {
         let m = u.len() - 1;
         let n = m / 3;
         let (lin, d) = (&self.lin, self.lin.d_xi.as_slice());
-        let decoupled = (0..n).all(|j| {
+        let means_zero = (0..n).all(|j| {
             let r = 3 * j;
-            u[r] == 0.0
-                && also.is_none_or(|t| t[r] == 0.0)
-                && lin.residual[r] == 0.0
-                && lin.d_w[r] == 0.0
-                && (0..m).filter(|c| c % 3 != 0).all(|c| d[c * m + r] == 0.0 && d[r * m + c] == 0.0)
+            u[r] == 0.0 && also.is_none_or(|t| t[r] == 0.0) && lin.residual[r] == 0.0 && lin.d_w[r] == 0.0
         });
+        // Column-major d: each mean's column, then the means' rows column by column (a large
+        // system's at its structural nonzeros only: every other entry is an exact zero).
+        let decoupled = means_zero
+            && if self.structure.is_empty() {
+                let harmonic = || (0..m).filter(|c| c % 3 != 0);
+                (0..n).all(|j| harmonic().all(|c| d[3 * j * m + c] == 0.0))
+                    && harmonic().all(|c| (0..n).all(|j| d[c * m + 3 * j] == 0.0))
+            } else {
+                // Entry (r, c) with exactly one of r, c a mean.
+                self.structure
+                    .iter()
+                    .enumerate()
+                    .all(|(c, rows)| rows.iter().all(|&r| (r % 3 == 0) == (c % 3 == 0) || d[c * m + r] == 0.0))
+            };
         let kept = if decoupled { 2 * n } else { m };
         if self.keep.len() != kept {
-            self.keep = (0..m).filter(|i| !decoupled || i % 3 != 0).collect();
+            self.keep = unknowns(n, self.order.as_deref(), decoupled);
+            self.place = vec![usize::MAX; m];
+            for (p, &i) in self.keep.iter().enumerate() {
+                self.place[i] = p;
+            }
             self.res = DVector::zeros(kept);
-            self.qr = TallQr::new(kept);
+            self.qr = self.new_qr();
             self.du = DVector::zeros(kept + 1);
         }
+    }
+
+    /// A QR buffer for the unknowns `keep`, told a large system's structure: column `p` of
+    /// `J^T` (equation `keep[p]`) is zero below the last kept unknown that equation involves.
+    fn new_qr(&self) -> TallQr {
+        let mut qr = TallQr::new(self.keep.len());
+        if !self.structure.is_empty() {
+            let mut lowest = vec![0; self.keep.len()];
+            for (q, &c) in self.keep.iter().enumerate() {
+                for &r in &self.structure[c] {
+                    if let Some(low) = lowest.get_mut(self.place[r]) {
+                        *low = q.max(*low);
+                    }
+                }
+            }
+            qr.set_lowest_rows(lowest);
+        }
+        qr
     }
 
     /// The unit tangent of the last factorisation, over every unknown (the dropped ones zero).
@@ -91,6 +152,44 @@ impl Workspace {
     }
 }
 
+/// The step of the bordered system `[J; t0^T] du = [rho; gap]` over the kept unknowns, by LU
+/// of the whole bordered matrix (small systems: the numbers as they always were).
+fn bordered_by_lu(work: &Workspace, t0: &DVector<f64>, gap: f64) -> Option<DVector<f64>> {
+    let (k, m) = (work.keep.len(), t0.len() - 1);
+    let jt = &work.qr.a;
+    let a = DMatrix::from_fn(k + 1, k + 1, |r, c| {
+        if r < k {
+            jt[(c, r)]
+        } else if c < k {
+            t0[work.keep[c]]
+        } else {
+            t0[m]
+        }
+    });
+    let mut b = DVector::zeros(k + 1);
+    b.rows_mut(0, k).copy_from(&work.res);
+    b[k] = gap;
+    a.lu().solve(&b)
+}
+
+/// The same step from the QR of `J^T` (large systems, whose banded QR is cheap where a dense
+/// LU is not): every solution of `J du = rho` is the minimum-norm one plus a multiple of the
+/// null vector `n`, and `t0 . du = gap` fixes the multiple.
+fn bordered_by_qr(work: &mut Workspace, t0: &DVector<f64>, gap: f64) -> Option<DVector<f64>> {
+    let (k, m) = (work.keep.len(), t0.len() - 1);
+    work.qr.factorise();
+    let mut du = DVector::zeros(k + 1);
+    work.qr.min_norm_solve(&work.res, &mut du)?;
+    let null = work.qr.null_direction();
+    let along = |v: &[f64]| work.keep.iter().enumerate().map(|(p, &i)| t0[i] * v[p]).sum::<f64>() + t0[m] * v[k];
+    let alpha = (gap - along(du.as_slice())) / along(null);
+    if !alpha.is_finite() {
+        return None;
+    }
+    du.axpy(alpha, &DVector::from_column_slice(null), 1.0);
+    Some(du)
+}
+
 /// `t` flipped, if need be, so that `t . orient > 0`.
 fn oriented(t: DVector<f64>, orient: &DVector<f64>) -> DVector<f64> {
     if t.dot(orient) < 0.0 {
@@ -107,15 +206,22 @@ fn nonfinite(v: &DVector<f64>) -> bool {
 impl<'p, 'a> Tracer<'p, 'a> {
     pub fn new(problem: &'p HbmProblem<'a>, scales: Scales, settings: ContinuationSettings) -> Self {
         let m = problem.dim();
-        let work = Workspace {
+        let n = problem.system.dim();
+        let order = (n >= BANDED_FROM_VARIABLES).then(|| banded_order(&problem.variable_coupling()));
+        let mut work = Workspace {
             xi: DVector::zeros(m),
             lin: Linearisation::zeros(m),
-            scratch: HbmScratch::default(),
-            keep: (0..m).collect(),
+            scratch: if order.is_some() { HbmScratch::structured(problem) } else { HbmScratch::default() },
+            keep: unknowns(n, order.as_deref(), false),
             res: DVector::zeros(m),
             qr: TallQr::new(m),
             du: DVector::zeros(m + 1),
+            place: Vec::new(),
+            structure: if order.is_some() { problem.jacobian_structure() } else { Vec::new() },
+            order,
         };
+        work.place = (0..m).map(|i| work.keep.iter().position(|&k| k == i).unwrap_or(usize::MAX)).collect();
+        work.qr = work.new_qr();
         Tracer { problem, scales, settings, jacobians: std::cell::Cell::new(0), work: RefCell::new(work) }
     }
 
@@ -243,13 +349,31 @@ impl<'p, 'a> Tracer<'p, 'a> {
         let (sx, sw) = (self.scales.xi.as_slice(), self.scales.w);
         let d_xi = work.lin.d_xi.as_slice();
         let kept = work.keep.len();
-        // Column p of J^T is row keep[p] of J: d_xi's row (stride m) scaled, at the kept columns.
-        for (a_r, &r) in work.qr.a.as_mut_slice().chunks_exact_mut(kept + 1).zip(&work.keep) {
-            let rs = self.scales.rows[r];
-            for (a, &c) in a_r[..kept].iter_mut().zip(&work.keep) {
-                *a = d_xi[c * m + r] * sx[c] * rs;
+        if work.order.is_some() {
+            // A large system's Jacobian is sparse: zeros, then its nonzeros scattered, each
+            // scaled as below (d_xi read by columns, as it is stored).
+            let (a, rows) = (work.qr.a.as_mut_slice(), self.scales.rows.as_slice());
+            a.fill(0.0);
+            for (q, &c) in work.keep.iter().enumerate() {
+                for &r in &work.structure[c] {
+                    let (d, p) = (d_xi[c * m + r], work.place[r]);
+                    if d != 0.0 && p != usize::MAX {
+                        a[p * (kept + 1) + q] = d * sx[c] * rows[r];
+                    }
+                }
             }
-            a_r[kept] = work.lin.d_w[r] * sw * rs;
+            for (a_r, &r) in a.chunks_exact_mut(kept + 1).zip(&work.keep) {
+                a_r[kept] = work.lin.d_w[r] * sw * rows[r];
+            }
+        } else {
+            // Column p of J^T is row keep[p] of J: d_xi's row (stride m) scaled, at the kept columns.
+            for (a_r, &r) in work.qr.a.as_mut_slice().chunks_exact_mut(kept + 1).zip(&work.keep) {
+                let rs = self.scales.rows[r];
+                for (a, &c) in a_r[..kept].iter_mut().zip(&work.keep) {
+                    *a = d_xi[c * m + r] * sx[c] * rs;
+                }
+                a_r[kept] = work.lin.d_w[r] * sw * rs;
+            }
         }
         for (p, &r) in work.keep.iter().enumerate() {
             work.res[p] = work.lin.residual[r] * self.scales.rows[r];
@@ -268,26 +392,44 @@ impl<'p, 'a> Tracer<'p, 'a> {
             let work = &mut *guard;
             self.scaled_system_into(&u, work, Some(t0));
             let k = work.keep.len();
-            let jt = &work.qr.a;
-            let a = DMatrix::from_fn(k + 1, k + 1, |r, c| {
-                if r < k {
-                    jt[(c, r)]
-                } else if c < k {
-                    t0[work.keep[c]]
-                } else {
-                    t0[m]
-                }
-            });
-            let mut b = DVector::zeros(k + 1);
-            b.rows_mut(0, k).copy_from(&work.res);
-            b[k] = t0.dot(&(&u - u0)) - h;
-            let du = a.lu().solve(&b)?;
+            let gap = t0.dot(&(&u - u0)) - h;
+            let du = if work.order.is_some() { bordered_by_qr(work, t0, gap)? } else { bordered_by_lu(work, t0, gap)? };
             for (p, &i) in work.keep.iter().enumerate() {
                 u[i] -= du[p];
             }
             u[m] -= du[k];
             if du.amax() < 1e-13 {
                 return Some(u);
+            }
+        }
+        None
+    }
+
+    /// [`correct_on_arc`](Self::correct_on_arc) of a large system from `guess`, with the
+    /// tangent (along `t0`) from the QR of its last iterate (the last update is below
+    /// `1e-13`, so the tangent at the result differs by as little).
+    fn correct_on_arc_from(
+        &self,
+        u0: &DVector<f64>,
+        t0: &DVector<f64>,
+        h: f64,
+        mut u: DVector<f64>,
+    ) -> Option<(DVector<f64>, DVector<f64>)> {
+        let m = u0.len() - 1;
+        let mut guard = self.work.borrow_mut();
+        let work = &mut *guard;
+        for _ in 0..30 {
+            self.scaled_system_into(&u, work, Some(t0));
+            let k = work.keep.len();
+            let gap = t0.dot(&(&u - u0)) - h;
+            let du = bordered_by_qr(work, t0, gap)?;
+            for (p, &i) in work.keep.iter().enumerate() {
+                u[i] -= du[p];
+            }
+            u[m] -= du[k];
+            if du.amax() < 1e-13 {
+                let t = oriented(work.tangent(m), t0);
+                return Some((u, t));
             }
         }
         None
@@ -337,11 +479,22 @@ impl<'p, 'a> Tracer<'p, 'a> {
         if h1 <= 0.0 {
             return None;
         }
-        let eval = |h: f64| -> Option<(f64, BranchPoint)> {
-            let u = self.correct_on_arc(&ua, &t0, h)?;
-            let t = self.tangent_at(&u, &t0);
+        // A large system starts each correction from the chord between the bracket's points
+        // (on the arc's hyperplane, off the branch by the curvature of an ever shorter arc)
+        // and takes the tangent from its last QR: a few factorisations instead of many.
+        let large = self.work.borrow().order.is_some();
+        let (mut u_lo, mut u_hi) = (ua.clone(), ub.clone());
+        let eval = |h: f64, (lo, hi): (f64, f64), (u_lo, u_hi): (&DVector<f64>, &DVector<f64>)| {
+            let (u, t) = if large {
+                let guess = u_lo + (u_hi - u_lo) * ((h - lo) / (hi - lo));
+                self.correct_on_arc_from(&ua, &t0, h, guess)?
+            } else {
+                let u = self.correct_on_arc(&ua, &t0, h)?;
+                let t = self.tangent_at(&u, &t0);
+                (u, t)
+            };
             let p = self.point(&u, t, h, 0);
-            Some((event(self, &p), p))
+            Some((event(self, &p), p, u))
         };
         let (mut lo, mut glo) = (0.0, event(self, a));
         let (mut hi, mut ghi) = (h1, event(self, b));
@@ -355,7 +508,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
         let mut side = 0;
         for _ in 0..80 {
             let h = (lo * ghi - hi * glo) / (ghi - glo);
-            let (g, p) = eval(h)?;
+            let (g, p, u) = eval(h, (lo, hi), (&u_lo, &u_hi))?;
             best = p;
             if g == 0.0 {
                 break;
@@ -363,6 +516,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
             if g.signum() == glo.signum() {
                 lo = h;
                 glo = g;
+                u_lo = u;
                 if side == -1 {
                     ghi *= 0.5;
                 }
@@ -370,6 +524,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
             } else {
                 hi = h;
                 ghi = g;
+                u_hi = u;
                 if side == 1 {
                     glo *= 0.5;
                 }
@@ -384,5 +539,57 @@ impl<'p, 'a> Tracer<'p, 'a> {
 
     pub fn jacobian_evaluations(&self) -> usize {
         self.jacobians.get()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::reference::system_b;
+    use crate::model::system::ForceOn;
+    use crate::solve::continuation::sweep;
+    use crate::solve::continuation::NoObserver;
+
+    impl Tracer<'_, '_> {
+        /// The tracer with its unknowns in the order of the variables `order` (as a large
+        /// system's are put), so that a small system can be solved both ways.
+        fn with_order(self, order: Vec<usize>) -> Self {
+            {
+                let mut work = self.work.borrow_mut();
+                let m = self.problem.dim();
+                work.order = Some(order);
+                work.structure = self.problem.jacobian_structure();
+                work.keep = unknowns(m / 3, work.order.as_deref(), false);
+                work.place = (0..m).map(|i| work.keep.iter().position(|&k| k == i).unwrap_or(usize::MAX)).collect();
+                work.qr = work.new_qr();
+            }
+            self
+        }
+    }
+
+    #[test]
+    fn reordered_unknowns_and_the_qr_bordered_step_agree_with_the_natural_lu_ones() {
+        let system = system_b(3, ForceOn::Engine);
+        let problem = HbmProblem::new(&system, 250.0);
+        let settings = ContinuationSettings::default();
+        let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+        let natural = Tracer::new(&problem, s.scales.clone(), settings.clone());
+        let n = system.dim();
+        let reordered = Tracer::new(&problem, s.scales.clone(), settings.clone()).with_order((0..n).rev().collect());
+        for i in (0..s.points.len() - 1).step_by(17) {
+            let (a, b) = (&s.points[i], &s.points[i + 1]);
+            let ua = natural.scaled_of(a);
+            let h = 0.5 * a.tangent.dot(&(natural.scaled_of(b) - &ua));
+            let lu = natural.correct_on_arc(&ua, &a.tangent, h).unwrap();
+            let qr = reordered.correct_on_arc(&ua, &a.tangent, h).unwrap();
+            assert!((&lu - &qr).amax() < 1e-12 * lu.amax(), "point {i}: {lu} vs {qr}");
+            assert!((a.tangent.dot(&(&qr - &ua)) - h).abs() < 1e-12, "on the arc");
+            let (t_lu, t_qr) = (natural.tangent_at(&lu, &a.tangent), reordered.tangent_at(&lu, &a.tangent));
+            assert!((&t_lu - &t_qr).amax() < 1e-12, "point {i}: tangents {t_lu} vs {t_qr}");
+            let pred = &ua + &a.tangent * (2.0 * h);
+            let (c_lu, _, _) = natural.correct(pred.clone(), &a.tangent).unwrap();
+            let (c_qr, _, _) = reordered.correct(pred, &a.tangent).unwrap();
+            assert!((&c_lu - &c_qr).amax() < 1e-12 * c_lu.amax(), "point {i}: corrected {c_lu} vs {c_qr}");
+        }
     }
 }
