@@ -179,3 +179,119 @@ fn sampled_stability_is_that_of_every_point_on_every_paper_case_and_on_chains() 
     }
     eprintln!("{cases} cases: {:.0} % of the points computed on average", 100.0 * share / cases as f64);
 }
+
+/// The backward error of `lambda` as an eigenvalue of `P(lambda) = sum_j lambda^j P_j`:
+/// `sigma_min(P(lambda)) / sum_j |lambda|^j |P_j|` (Frobenius norms), each row and column of the
+/// `P_j` first brought to a largest entry of one over the powers at `|lambda|` (force rows in N
+/// against displacements in m differ by orders of magnitude).
+fn backward_error(coeffs: &[nalgebra::DMatrix<f64>], lambda: nalgebra::Complex<f64>) -> f64 {
+    use nalgebra::{Complex, DMatrix};
+    let m = coeffs[0].nrows();
+    let size = DMatrix::from_fn(m, m, |r, c| {
+        coeffs.iter().zip(0..).map(|(p, j)| p[(r, c)].abs() * lambda.norm().powi(j)).sum::<f64>()
+    });
+    let inv = |v: f64| if v > 0.0 { 1.0 / v } else { 1.0 };
+    let rows: Vec<f64> = (0..m).map(|r| inv(size.row(r).max())).collect();
+    let cols: Vec<f64> = (0..m).map(|c| inv((0..m).map(|r| rows[r] * size[(r, c)]).fold(0.0, f64::max))).collect();
+    let mut p = DMatrix::<Complex<f64>>::zeros(m, m);
+    let mut scale = 0.0;
+    let mut lk = Complex::new(1.0, 0.0);
+    for pj in coeffs {
+        let scaled = DMatrix::from_fn(m, m, |r, c| rows[r] * pj[(r, c)] * cols[c]);
+        scale += scaled.norm() * lk.norm();
+        p += scaled.map(|v| Complex::new(v, 0.0)) * lk;
+        lk *= lambda;
+    }
+    p.singular_values().iter().copied().fold(f64::INFINITY, f64::min) / scale
+}
+
+/// The counts of a point.
+fn counts(p: &mountfrf::solve::stability::PointStability) -> (bool, usize, usize, usize) {
+    (p.stable(), p.unstable_real, p.unstable_complex_pairs, p.fast_unstable_pairs)
+}
+
+/// Every point of `s`: the eigenvalues block by block (`point_stability`: diagonal blocks, the
+/// Hessenberg QR) against those of the whole pencil by nalgebra's Schur form
+/// (`point_stability_whole`): the same number, each within `1e-7` of the larger of `w` and the
+/// largest `|lambda|`, the same counts and the same sign of the largest slow real part. Returns
+/// how many points were split into more than one block.
+fn blocks_match_the_whole_pencil(name: &str, problem: &HbmProblem, s: &Sweep) -> usize {
+    use mountfrf::solve::stability::{diagonal_blocks, perturbation_coefficients, point_stability, point_stability_whole};
+    let mut split = 0;
+    for (i, p) in s.points.iter().enumerate() {
+        if diagonal_blocks(&perturbation_coefficients(problem, &p.xi, p.w)).len() > 1 {
+            split += 1;
+        }
+        let (a, b) = (point_stability(problem, &p.xi, p.w), point_stability_whole(problem, &p.xi, p.w));
+        let at = format!("{name}: point {i} of {} ({} Hz)", s.points.len(), p.freq_hz());
+        assert_eq!(counts(&a), counts(&b), "{at}");
+        assert_eq!(a.max_real_part.is_nan(), b.max_real_part.is_nan(), "{at}");
+        assert_eq!(a.eigenvalues.len(), b.eigenvalues.len(), "{at}: {:?} vs {:?}", a.eigenvalues, b.eigenvalues);
+        let scale = b.eigenvalues.iter().map(|l| l.norm()).fold(p.w, f64::max);
+        let mut used = vec![false; b.eigenvalues.len()];
+        for l in &a.eigenvalues {
+            let k = (0..used.len())
+                .filter(|&k| !used[k])
+                .min_by(|&x, &y| (b.eigenvalues[x] - l).norm().total_cmp(&(b.eigenvalues[y] - l).norm()))
+                .expect("as many");
+            used[k] = true;
+            let far = (b.eigenvalues[k] - l).norm() > 1e-7 * scale;
+            // Apart by more: an ill-conditioned eigenvalue (a near-double one), which each
+            // method places to its rounding; both must then be eigenvalues to working
+            // accuracy (backward error), the new one no worse than the reference's.
+            if far {
+                let coeffs = perturbation_coefficients(problem, &p.xi, p.w);
+                let (ours, theirs) = (backward_error(&coeffs, *l), backward_error(&coeffs, b.eigenvalues[k]));
+                assert!(
+                    ours <= 1e-11 && ours <= 100.0 * theirs.max(1e-14),
+                    "{at}: {l} (backward error {ours:.1e}) vs {} ({theirs:.1e})",
+                    b.eigenvalues[k]
+                );
+            }
+        }
+    }
+    split
+}
+
+#[test]
+fn block_by_block_eigenvalues_are_the_whole_pencils_on_paper_cases_chains_and_duffing_models() {
+    let (mut cases, mut split, mut points) = (0, 0, 0);
+    each_paper_sweep(|name, x, sys, force, s| {
+        split += blocks_match_the_whole_pencil(&format!("{name} X_max {x}"), &HbmProblem::new(sys, force), s);
+        points += s.points.len();
+        cases += 1;
+    });
+    assert!(cases >= 30, "only {cases} cases");
+    // On the paper's branches there is no mean response: every point splits (mean, harmonics).
+    assert_eq!(split, points, "paper cases: {split} of {points} points split");
+    let band =
+        mountfrf::solve::continuation::ContinuationSettings { freq_from_hz: 1.0, freq_to_hz: 100.0, ..settings() };
+    for n in [4, 8] {
+        let model = mountfrf::app::model_file::model_from_text(
+            &mountfrf::analysis::chain::chain_model_text(n),
+            std::path::Path::new("chain.toml"),
+            None,
+        )
+        .unwrap();
+        let problem = HbmProblem::new(&model.system, model.first_force_n);
+        let s = mountfrf::solve::continuation::sweep(&problem, &band, &mut mountfrf::solve::continuation::NoObserver)
+            .unwrap();
+        assert!(s.stop.is_completed(), "chain {n}: {:?}", s.stop);
+        blocks_match_the_whole_pencil(&format!("chain of {n}"), &problem, &s);
+    }
+    // Hardening and softening single masses down to small damping (folds, an unstable middle
+    // branch); 10 Hz, 2 % to 0.1 % damping.
+    let k: f64 = 3947.841760435743;
+    for (zeta, b) in [(0.02, 1e5), (0.005, 1e5), (0.001, 3e4), (0.02, -2e4), (0.005, -1e4)] {
+        let sys = mountfrf::model::reference::duffing_like(1.0, 2.0 * zeta * k.sqrt(), k, b);
+        let problem = HbmProblem::new(&sys, 0.3);
+        let band = mountfrf::solve::continuation::ContinuationSettings {
+            freq_from_hz: 5.0,
+            freq_to_hz: 25.0,
+            ..settings()
+        };
+        let s = mountfrf::solve::continuation::sweep(&problem, &band, &mut mountfrf::solve::continuation::NoObserver)
+            .unwrap();
+        blocks_match_the_whole_pencil(&format!("duffing zeta {zeta} b {b}"), &problem, &s);
+    }
+}

@@ -17,6 +17,8 @@
 use crate::model::system::{System, VariableKind};
 use nalgebra::{Complex, DMatrix};
 
+pub mod real_eigenvalues;
+
 /// The largest system (variables) whose modes are computed: the companion matrix of a larger
 /// one (`n K` squared, dense) outgrows the time of a sweep by far.
 pub const MAX_MODES_DIM: usize = 1500;
@@ -80,10 +82,17 @@ pub fn damped_modes(a: &[Vec<f64>], n: usize) -> Vec<Mode> {
     }
     // A shift that is no root: the system's roots lie in the left half-plane or near the
     // imaginary axis; two tries in case one lands on a root.
+    // The zero rows `Z` of `B` (a mount row without the highest power of `s`): with
+    // `X = (A - sigma B)^-1` and `R` the other rows, `X B = X[:, R] B[R, :]`, whose nonzero
+    // eigenvalues are those of `B[R, :] X[:, R]` (`AB` and `BA` share them), a matrix without
+    // the infinite eigenvalues the zero rows bring (no residual test for them, no Jordan chain
+    // for the QR).
+    let rows: Vec<usize> = (0..size).filter(|&r| big_b.row(r).iter().any(|v| *v != 0.0)).collect();
+    let unit_rows = DMatrix::from_fn(size, rows.len(), |i, k| if i == rows[k] { 1.0 } else { 0.0 });
     for sigma in [0.7319, -2.113] {
         let lu = (&big_a - &big_b * sigma).lu();
-        let Some(c) = lu.solve(&big_b) else { continue };
-        let roots = c.complex_eigenvalues();
+        let Some(x_r) = lu.solve(&unit_rows) else { continue };
+        let roots = real_eigenvalues::eigenvalues(big_b.select_rows(&rows) * x_r);
         let mut out: Vec<Mode> = roots
             .iter()
             .filter(|mu| mu.norm() > 0.0)

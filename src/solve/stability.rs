@@ -50,7 +50,7 @@
 
 use crate::solve::continuation::Sweep;
 use crate::solve::hbm::{d_matrix, HbmProblem};
-use crate::solve::modes::eliminate_constant_columns;
+use crate::solve::modes::{eliminate_constant_columns, real_eigenvalues};
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
 
@@ -122,12 +122,104 @@ pub fn slow_flow_matrix(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> DMat
 }
 
 /// The finite eigenvalues of the matrix polynomial `P(lambda) = sum_j lambda^j P_j`
-/// (`coeffs = [P_0, P_1, ..]`), from a companion pencil `C_0 + lambda C_1` built on the column
-/// degrees (column `c` of degree `d_c` brings the states `v_c, lambda v_c, .., lambda^(d_c-1) v_c`,
-/// so a variable without a third derivative adds no spurious infinite chain), and a real shift
-/// `sigma ~ w`: `mu = 1 / (sigma - lambda)` are the eigenvalues of `(C_0 + sigma C_1)^{-1} C_1`,
-/// `mu = 0` the infinite ones. `None` if no shift makes `C_0 + sigma C_1` invertible.
+/// (`coeffs = [P_0, P_1, ..]`), block by block: where a symmetric permutation makes every `P_j`
+/// block upper triangular (the strongly connected components of the pattern of `sum_j |P_j|`,
+/// [`diagonal_blocks`]), `det P = prod det P_ii`, so the finite eigenvalues, with their
+/// multiplicities, are those of the diagonal blocks taken one by one
+/// ([`block_eigenvalues`]). On a branch without a mean response the mean and the harmonic
+/// unknowns form such blocks (a third and two thirds of the size: a third of the work of the
+/// whole). `None` if a block has no shift that makes its pencil invertible (then neither has
+/// the whole).
 pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Complex<f64>>> {
+    let blocks = diagonal_blocks(coeffs);
+    if blocks.len() <= 1 {
+        return block_eigenvalues(coeffs, w, real_eigenvalues::eigenvalues, true);
+    }
+    let mut out = Vec::new();
+    for b in &blocks {
+        let sub: Vec<DMatrix<f64>> = coeffs.iter().map(|p| p.select_rows(b).select_columns(b)).collect();
+        out.extend(block_eigenvalues(&sub, w, real_eigenvalues::eigenvalues, true)?);
+    }
+    Some(out)
+}
+
+/// [`polynomial_eigenvalues`] of the whole pencil at once by nalgebra's Schur form: the
+/// reference the block-by-block eigenvalues are checked against.
+pub fn polynomial_eigenvalues_whole(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Complex<f64>>> {
+    block_eigenvalues(coeffs, w, |m| m.complex_eigenvalues().iter().copied().collect(), false)
+}
+
+/// The unknowns of each diagonal block of `P(lambda)` under the symmetric permutation that
+/// makes it block upper triangular: the strongly connected components of the graph with an
+/// edge `r -> c` wherever some `P_j[(r, c)] != 0` (Tarjan's algorithm, iterative). One block of
+/// every unknown where everything couples.
+pub fn diagonal_blocks(coeffs: &[DMatrix<f64>]) -> Vec<Vec<usize>> {
+    let m = coeffs[0].nrows();
+    let edges: Vec<Vec<usize>> =
+        (0..m).map(|r| (0..m).filter(|&c| c != r && coeffs.iter().any(|p| p[(r, c)] != 0.0)).collect()).collect();
+    const NONE: usize = usize::MAX;
+    let (mut index, mut low, mut on_stack) = (vec![NONE; m], vec![0; m], vec![false; m]);
+    let (mut stack, mut blocks, mut next) = (Vec::new(), Vec::new(), 0);
+    for root in 0..m {
+        if index[root] != NONE {
+            continue;
+        }
+        // (node, next edge to look at)
+        let mut calls = vec![(root, 0)];
+        index[root] = next;
+        low[root] = next;
+        next += 1;
+        stack.push(root);
+        on_stack[root] = true;
+        while let Some(&mut (v, ref mut e)) = calls.last_mut() {
+            if let Some(&u) = edges[v].get(*e) {
+                *e += 1;
+                if index[u] == NONE {
+                    index[u] = next;
+                    low[u] = next;
+                    next += 1;
+                    stack.push(u);
+                    on_stack[u] = true;
+                    calls.push((u, 0));
+                } else if on_stack[u] {
+                    low[v] = low[v].min(index[u]);
+                }
+                continue;
+            }
+            calls.pop();
+            if let Some(&(parent, _)) = calls.last() {
+                low[parent] = low[parent].min(low[v]);
+            }
+            if low[v] == index[v] {
+                let mut block = Vec::new();
+                while let Some(u) = stack.pop() {
+                    on_stack[u] = false;
+                    block.push(u);
+                    if u == v {
+                        break;
+                    }
+                }
+                block.sort_unstable();
+                blocks.push(block);
+            }
+        }
+    }
+    blocks
+}
+
+/// The finite eigenvalues of one block `P(lambda) = sum_j lambda^j P_j`, from a companion
+/// pencil `C_0 + lambda C_1` built on the column degrees (column `c` of degree `d_c` brings the
+/// states `v_c, lambda v_c, .., lambda^(d_c-1) v_c`, so a variable without a third derivative
+/// adds no spurious infinite chain), and a real shift `sigma ~ w`: `mu = 1 / (sigma - lambda)`
+/// are the eigenvalues of `(C_0 + sigma C_1)^{-1} C_1` (by `eigenvalues_of`), `mu = 0` the
+/// infinite ones (`by_rows`: from the smaller matrix on the nonzero rows of `C_1` where that is
+/// smaller). `None` if no shift makes `C_0 + sigma C_1` invertible.
+fn block_eigenvalues(
+    coeffs: &[DMatrix<f64>],
+    w: f64,
+    eigenvalues_of: impl Fn(DMatrix<f64>) -> Vec<Complex<f64>>,
+    by_rows: bool,
+) -> Option<Vec<Complex<f64>>> {
     let coeffs = eliminate_constant_columns(equilibrated(coeffs, w));
     let m = coeffs[0].nrows();
     let degree = |c: usize| coeffs.iter().rposition(|p| p.column(c).iter().any(|v| *v != 0.0)).unwrap_or(0);
@@ -164,18 +256,30 @@ pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Com
     // A zero column of `C_1` is a zero column of `(C_0 + sigma C_1)^{-1} C_1`: with the states
     // ordered so, that matrix is block lower triangular with a zero block, whose `mu = 0` (the
     // infinite `lambda` of a variable without derivatives, such as a Kelvin-Voigt mount's force)
-    // need no Schur form. Only the block of the other states is decomposed.
+    // need no Schur form. Only the block of the other states (`K`) is decomposed.
     let keep: Vec<usize> = (0..size).filter(|&c| c1.column(c).iter().any(|v| *v != 0.0)).collect();
     if keep.is_empty() {
         return Some(Vec::new());
     }
-    let c1_kept = c1.select_columns(&keep);
+    // Likewise the zero rows of `C_1`: with `X = (C_0 + sigma C_1)^{-1}` and `R` the nonzero rows,
+    // `X C_1 = X[:, R] C_1[R, :]`, whose nonzero eigenvalues are those of `C_1[R, :] X[:, R]`
+    // (`AB` and `BA` share them), of size `|R|`. A mount row without the highest derivative of
+    // its columns is such a row: on the paper's systems `|R|` is the number of finite
+    // eigenvalues, so the smaller matrix has no `mu = 0` (no Jordan chain for the QR to creep
+    // along) at all. Where `|R| < |K|` (and `by_rows`) that one is decomposed.
+    let rows: Vec<usize> = (0..size).filter(|&r| c1.row(r).iter().any(|v| *v != 0.0)).collect();
+    let by_rows = by_rows && rows.len() < keep.len();
+    let right = match by_rows {
+        true => DMatrix::from_fn(size, rows.len(), |i, k| if i == rows[k] { 1.0 } else { 0.0 }),
+        false => c1.select_columns(&keep),
+    };
     for sigma in [w, 2.7183 * w, 0.3679 * w] {
-        let Some(shifted) = (&c0 + &c1 * sigma).lu().solve(&c1_kept) else { continue };
-        if shifted.iter().any(|v| !v.is_finite()) {
+        let Some(solved) = (&c0 + &c1 * sigma).lu().solve(&right) else { continue };
+        if solved.iter().any(|v| !v.is_finite()) {
             continue;
         }
-        let mus = shifted.select_rows(&keep).complex_eigenvalues();
+        let small = if by_rows { c1.select_rows(&rows) * solved } else { solved.select_rows(&keep) };
+        let mus = eigenvalues_of(small);
         let tiny = INFINITE_EIGENVALUE * mus.iter().map(|mu| mu.norm()).fold(0.0, f64::max);
         return Some(mus.iter().filter(|mu| mu.norm() > tiny).map(|mu| Complex::new(sigma, 0.0) - mu.inv()).collect());
     }
@@ -198,9 +302,26 @@ fn equilibrated(coeffs: &[DMatrix<f64>], w: f64) -> Vec<DMatrix<f64>> {
 /// The stability of the converged point `(xi, w)`: the eigenvalues of
 /// `(J + sum_(j>=1) lambda^j P_j) v = 0`.
 pub fn point_stability(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> PointStability {
+    let eigenvalues = polynomial_eigenvalues(&perturbation_coefficients(problem, xi, w), w).unwrap_or_default();
+    stability_of(eigenvalues, w)
+}
+
+/// [`point_stability`] from the whole pencil by nalgebra's Schur form
+/// ([`polynomial_eigenvalues_whole`]): the reference the block-by-block one is checked against.
+pub fn point_stability_whole(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> PointStability {
+    let eigenvalues = polynomial_eigenvalues_whole(&perturbation_coefficients(problem, xi, w), w).unwrap_or_default();
+    stability_of(eigenvalues, w)
+}
+
+/// `[J, P_1, .., P_K]` of the perturbation equation at `(xi, w)`.
+pub fn perturbation_coefficients(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> Vec<DMatrix<f64>> {
     let mut coeffs = vec![problem.linearise(xi, w).d_xi];
     coeffs.extend((1..=problem.system.order()).map(|j| perturbation_matrix(problem, xi, w, j)));
-    let eigenvalues = polynomial_eigenvalues(&coeffs, w).unwrap_or_default();
+    coeffs
+}
+
+/// The counts of a point whose finite eigenvalues at `w` are `eigenvalues`.
+fn stability_of(eigenvalues: Vec<Complex<f64>>, w: f64) -> PointStability {
     let slow = |l: &&Complex<f64>| l.im.abs() < 0.5 * w;
     // No eigenvalue at all (no invertible shift) leaves the point undecided: NaN, not stable;
     // no slow one means nothing slow can grow.

@@ -1,0 +1,376 @@
+//! Every eigenvalue of a small dense real matrix, without Schur vectors: the matrix balanced by
+//! powers of two (an exact similarity), reduced to upper Hessenberg form by Householder
+//! reflections, then Francis double-shift QR (EISPACK's `hqr`) on the active window only.
+//!
+//! The stability of every branch point and the modes that label maxima need the eigenvalues
+//! alone; nalgebra's Schur form updates the whole matrix at every bulge step and goes through
+//! generic reflections, about three times the work here. Where the QR iteration does not
+//! converge, nalgebra's Schur form is the fallback ([`eigenvalues`]).
+
+use nalgebra::{Complex, DMatrix};
+
+/// The eigenvalues of `a` (each complex pair as two conjugate entries), in no particular order.
+pub fn eigenvalues(a: DMatrix<f64>) -> Vec<Complex<f64>> {
+    if a.iter().any(|v| !v.is_finite()) {
+        return a.complex_eigenvalues().iter().copied().collect();
+    }
+    match hessenberg_qr(&a) {
+        Some(e) => e,
+        None => a.complex_eigenvalues().iter().copied().collect(),
+    }
+}
+
+/// [`eigenvalues`] by the Hessenberg QR alone: `None` where it does not converge.
+pub fn hessenberg_qr(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    let n = a.nrows();
+    let mut h = Square { n, v: a.as_slice().to_vec() };
+    balance(&mut h);
+    hessenberg(&mut h);
+    hessenberg_eigenvalues(&mut h)
+}
+
+/// A square matrix, column-major.
+struct Square {
+    n: usize,
+    v: Vec<f64>,
+}
+
+impl Square {
+    #[inline(always)]
+    fn at(&self, i: usize, j: usize) -> f64 {
+        self.v[i + j * self.n]
+    }
+    #[inline(always)]
+    fn at_mut(&mut self, i: usize, j: usize) -> &mut f64 {
+        &mut self.v[i + j * self.n]
+    }
+}
+
+/// Diagonal similarity by powers of two (no rounding) that brings each row's and column's
+/// off-diagonal sums within a factor of two (EISPACK's `balanc`): the eigenvalues' rounding
+/// errors scale with the norm, which this lowers.
+fn balance(a: &mut Square) {
+    let n = a.n;
+    const RADIX: f64 = 2.0;
+    for _ in 0..100 {
+        let mut done = true;
+        for i in 0..n {
+            let (mut r, mut c) = (0.0, 0.0);
+            for j in (0..n).filter(|&j| j != i) {
+                c += a.at(j, i).abs();
+                r += a.at(i, j).abs();
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0;
+            let mut g = r / RADIX;
+            while c < g {
+                f *= RADIX;
+                c *= RADIX * RADIX;
+            }
+            g = r * RADIX;
+            while c > g {
+                f /= RADIX;
+                c /= RADIX * RADIX;
+            }
+            if (c + r) / f < 0.95 * s {
+                done = false;
+                let g = 1.0 / f;
+                for j in 0..n {
+                    *a.at_mut(i, j) *= g;
+                }
+                for j in 0..n {
+                    *a.at_mut(j, i) *= f;
+                }
+            }
+        }
+        if done {
+            break;
+        }
+    }
+}
+
+/// Upper Hessenberg form by Householder reflections (an orthogonal similarity).
+fn hessenberg(a: &mut Square) {
+    let n = a.n;
+    let mut v = vec![0.0; n];
+    let mut s = vec![0.0; n];
+    for k in 0..n.saturating_sub(2) {
+        let norm = (k + 1..n).map(|i| a.at(i, k) * a.at(i, k)).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            continue;
+        }
+        let x0 = a.at(k + 1, k);
+        let alpha = if x0 > 0.0 { -norm } else { norm };
+        for i in k + 1..n {
+            v[i] = a.at(i, k);
+        }
+        v[k + 1] -= alpha;
+        let vv: f64 = (k + 1..n).map(|i| v[i] * v[i]).sum();
+        if vv == 0.0 {
+            continue;
+        }
+        let beta = 2.0 / vv;
+        // From the left, on rows k+1.. and columns k..: A <- (I - beta v v^T) A.
+        for j in k + 1..n {
+            let col = &mut a.v[j * n..(j + 1) * n];
+            let d: f64 = (k + 1..n).map(|i| v[i] * col[i]).sum::<f64>() * beta;
+            for i in k + 1..n {
+                col[i] -= d * v[i];
+            }
+        }
+        *a.at_mut(k + 1, k) = alpha;
+        for i in k + 2..n {
+            *a.at_mut(i, k) = 0.0;
+        }
+        // From the right, on every row and columns k+1..: A <- A (I - beta v v^T).
+        s.iter_mut().for_each(|x| *x = 0.0);
+        for j in k + 1..n {
+            let col = &a.v[j * n..(j + 1) * n];
+            for i in 0..n {
+                s[i] += col[i] * v[j];
+            }
+        }
+        for j in k + 1..n {
+            let f = beta * v[j];
+            let col = &mut a.v[j * n..(j + 1) * n];
+            for i in 0..n {
+                col[i] -= f * s[i];
+            }
+        }
+    }
+}
+
+/// The eigenvalues of an upper Hessenberg matrix by Francis double-shift QR on the unreduced
+/// window only (EISPACK's `hqr`, as in Numerical Recipes), with exceptional shifts at the 10th
+/// and 20th iteration; `None` if an eigenvalue takes more than 60 iterations.
+///
+/// Long: one algorithm (deflation, shifts, bulge chase) whose scalars are shared across its
+/// steps, kept in the reference's form so that it can be read against it; split, its pieces
+/// would pass a dozen scalars each.
+#[allow(clippy::many_single_char_names)]
+fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
+    let n = a.n;
+    let mut out = vec![Complex::new(0.0, 0.0); n];
+    if n == 0 {
+        return Some(out);
+    }
+    // 1-based indices as in the reference: a(i, j) is row i, column j.
+    macro_rules! m {
+        ($i:expr, $j:expr) => {
+            a.v[($i - 1) + ($j - 1) * n]
+        };
+    }
+    let mut anorm = 0.0;
+    for i in 1..=n {
+        for j in i.saturating_sub(1).max(1)..=n {
+            anorm += m!(i, j).abs();
+        }
+    }
+    let mut nn = n;
+    let mut t = 0.0;
+    let (mut p, mut q, mut r, mut s, mut w, mut x, mut y, mut z): (f64, f64, f64, f64, f64, f64, f64, f64);
+    while nn >= 1 {
+        let mut its = 0;
+        loop {
+            let mut l = nn;
+            while l >= 2 {
+                s = m!(l - 1, l - 1).abs() + m!(l, l).abs();
+                if s == 0.0 {
+                    s = anorm;
+                }
+                if m!(l, l - 1).abs() + s == s {
+                    m!(l, l - 1) = 0.0;
+                    break;
+                }
+                l -= 1;
+            }
+            x = m!(nn, nn);
+            if l == nn {
+                out[nn - 1] = Complex::new(x + t, 0.0);
+                nn -= 1;
+                break;
+            }
+            y = m!(nn - 1, nn - 1);
+            w = m!(nn, nn - 1) * m!(nn - 1, nn);
+            if l == nn - 1 {
+                p = 0.5 * (y - x);
+                q = p * p + w;
+                z = q.abs().sqrt();
+                x += t;
+                if q >= 0.0 {
+                    z = p + if p >= 0.0 { z } else { -z };
+                    let lo = x + z;
+                    let hi = if z != 0.0 { x - w / z } else { lo };
+                    out[nn - 2] = Complex::new(lo, 0.0);
+                    out[nn - 1] = Complex::new(hi, 0.0);
+                } else {
+                    out[nn - 2] = Complex::new(x + p, -z);
+                    out[nn - 1] = Complex::new(x + p, z);
+                }
+                nn = nn.saturating_sub(2);
+                break;
+            }
+            if its == 60 {
+                return None;
+            }
+            if its == 10 || its == 20 {
+                t += x;
+                for i in 1..=nn {
+                    m!(i, i) -= x;
+                }
+                s = m!(nn, nn - 1).abs() + m!(nn - 1, nn - 2).abs();
+                x = 0.75 * s;
+                y = x;
+                w = -0.4375 * s * s;
+            }
+            its += 1;
+            let mut mm = nn - 2;
+            loop {
+                z = m!(mm, mm);
+                r = x - z;
+                s = y - z;
+                p = (r * s - w) / m!(mm + 1, mm) + m!(mm, mm + 1);
+                q = m!(mm + 1, mm + 1) - z - r - s;
+                r = m!(mm + 2, mm + 1);
+                s = p.abs() + q.abs() + r.abs();
+                p /= s;
+                q /= s;
+                r /= s;
+                if mm == l {
+                    break;
+                }
+                let u = m!(mm, mm - 1).abs() * (q.abs() + r.abs());
+                let v = p.abs() * (m!(mm - 1, mm - 1).abs() + z.abs() + m!(mm + 1, mm + 1).abs());
+                if u + v == v {
+                    break;
+                }
+                mm -= 1;
+            }
+            for i in mm + 2..=nn {
+                m!(i, i - 2) = 0.0;
+                if i != mm + 2 {
+                    m!(i, i - 3) = 0.0;
+                }
+            }
+            for k in mm..nn {
+                if k != mm {
+                    p = m!(k, k - 1);
+                    q = m!(k + 1, k - 1);
+                    r = if k != nn - 1 { m!(k + 2, k - 1) } else { 0.0 };
+                    x = p.abs() + q.abs() + r.abs();
+                    if x != 0.0 {
+                        p /= x;
+                        q /= x;
+                        r /= x;
+                    }
+                }
+                s = (p * p + q * q + r * r).sqrt();
+                if p < 0.0 {
+                    s = -s;
+                }
+                if s == 0.0 {
+                    continue;
+                }
+                if k == mm {
+                    if l != mm {
+                        m!(k, k - 1) = -m!(k, k - 1);
+                    }
+                } else {
+                    m!(k, k - 1) = -s * x;
+                }
+                p += s;
+                x = p / s;
+                y = q / s;
+                z = r / s;
+                q /= p;
+                r /= p;
+                for j in k..=nn {
+                    p = m!(k, j) + q * m!(k + 1, j);
+                    if k != nn - 1 {
+                        p += r * m!(k + 2, j);
+                        m!(k + 2, j) -= p * z;
+                    }
+                    m!(k + 1, j) -= p * y;
+                    m!(k, j) -= p * x;
+                }
+                let mmin = nn.min(k + 3);
+                for i in l..=mmin {
+                    p = x * m!(i, k) + y * m!(i, k + 1);
+                    if k != nn - 1 {
+                        p += z * m!(i, k + 2);
+                        m!(i, k + 2) -= p * r;
+                    }
+                    m!(i, k + 1) -= p * q;
+                    m!(i, k) -= p;
+                }
+            }
+            if l >= nn - 1 {
+                break;
+            }
+        }
+    }
+    Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each of `a` matched to a distinct one of `b` within `tol` (greedy nearest).
+    fn same_multiset(a: &[Complex<f64>], b: &[Complex<f64>], tol: f64) -> bool {
+        if a.len() != b.len() {
+            return false;
+        }
+        let mut used = vec![false; b.len()];
+        a.iter().all(|x| {
+            let best = (0..b.len()).filter(|&k| !used[k]).min_by(|&i, &j| (b[i] - x).norm().total_cmp(&(b[j] - x).norm()));
+            best.is_some_and(|k| {
+                used[k] = true;
+                (b[k] - x).norm() <= tol
+            })
+        })
+    }
+
+    #[test]
+    fn the_eigenvalues_of_random_matrices_are_nalgebras() {
+        // A small linear congruential generator: reproducible matrices of every size up to 40,
+        // entries of mixed magnitude (as the equilibrated pencils have).
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for n in 1..=40 {
+            for _ in 0..3 {
+                let a = DMatrix::from_fn(n, n, |_, _| {
+                    let v = next();
+                    v * 10f64.powi((3.0 * next()) as i32)
+                });
+                let norm = a.norm();
+                let ours = eigenvalues(a.clone());
+                let theirs: Vec<_> = a.complex_eigenvalues().iter().copied().collect();
+                assert!(same_multiset(&ours, &theirs, 1e-8 * norm), "n = {n}: {ours:?} vs {theirs:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn known_spectra_are_found() {
+        // A companion matrix of (x - 1)(x - 2)(x^2 + 2x + 5) = x^4 - x^3 + x^2 - 11x + 10
+        // ... roots 1, 2, -1 +- 2i; a rotation block; a diagonal with zeros (a Jordan-like block
+        // of zeros, as the infinite eigenvalues give).
+        let c = DMatrix::from_row_slice(4, 4, &[1.0, -1.0, 11.0, -10.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+        let expected = [Complex::new(1.0, 0.0), Complex::new(2.0, 0.0), Complex::new(-1.0, 2.0), Complex::new(-1.0, -2.0)];
+        assert!(same_multiset(&eigenvalues(c), &expected, 1e-12), "companion");
+        let jordan = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+        let e = eigenvalues(jordan);
+        assert_eq!(e.len(), 3);
+        assert!(e.iter().all(|l| l.norm() < 1e-12), "{e:?}");
+        let rot = DMatrix::from_row_slice(2, 2, &[0.0, -3.0, 3.0, 0.0]);
+        assert!(same_multiset(&eigenvalues(rot), &[Complex::new(0.0, 3.0), Complex::new(0.0, -3.0)], 1e-14));
+        assert!(eigenvalues(DMatrix::zeros(0, 0)).is_empty());
+    }
+}
