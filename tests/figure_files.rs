@@ -10,7 +10,7 @@ use mountfrf::model::mount::QuasiLinearMount;
 use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
 use mountfrf::model::table::{paper_table, MountKind};
 use mountfrf::sinks::files::export::{csv_documents, write_figure_files, ExportError};
-use mountfrf::sinks::files::plot::{image_size, render_png, render_svg};
+use mountfrf::sinks::files::plot::{image_size, render_png, render_rgba, render_svg};
 use mountfrf::solve::linear::{linear_frf, linspace};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -328,6 +328,11 @@ fn check_png(fig: &Figure, path: &std::path::Path) {
     let info = reader.next_frame(&mut buf).unwrap();
     assert_eq!((info.width, info.height), image_size(fig), "{}", path.display());
     let px = &buf[..info.buffer_size()];
+    // Written from the SVG drawn once, with the fast (lossless) encoder: the file holds exactly
+    // the pixels of the figure rasterised on its own.
+    let (rgba, size) = render_rgba(fig).unwrap();
+    assert_eq!((info.width, info.height), size, "{}", path.display());
+    assert!(px == &rgba[..], "{}: the decoded pixels differ from the rasterised figure", path.display());
     let channels = px.len() / (info.width as usize * info.height as usize);
     let pixels: Vec<&[u8]> = px.chunks(channels).collect();
     let non_white = pixels.iter().filter(|p| p[..3].iter().any(|&c| c < 250)).count();

@@ -261,7 +261,8 @@ pub fn write_figure_files(fig: &Figure, dir: &Path) -> Result<Vec<PathBuf>, Expo
         write(&svg_path, svg.as_bytes())?;
         written.push(svg_path);
         let png_path = dir.join(format!("{}.png", image.id));
-        let png = plot::render_png_bytes(image, &png_path)?;
+        // The SVG just written, rasterised (the pixels of `render_png_bytes`, drawn once).
+        let png = plot::svg_to_png_bytes(&svg, plot::image_size(image), &png_path)?;
         write(&png_path, &png)?;
         written.push(png_path);
     }

@@ -1,4 +1,5 @@
-//! The figure (or any SVG) as PNG: the SVG rendered by resvg with the bundled font.
+//! The figure (or any SVG) as PNG: the SVG rendered by resvg with the bundled font, encoded with
+//! the `png` crate's fast setting (fdeflate, adaptive filters).
 
 use super::error::PlotError;
 use super::font::font_options;
@@ -11,31 +12,43 @@ use std::path::Path;
 /// rendered by resvg with the bundled font, so the PNG shows exactly what the SVG does.
 pub fn render_rgba(fig: &Figure) -> Result<(Vec<u8>, (u32, u32)), PlotError> {
     let svg = render_svg(fig)?;
-    let err = |m: String| PlotError::Draw { figure: fig.id.clone(), what: "the PNG".into(), message: m };
-    let tree = resvg::usvg::Tree::from_str(&svg, font_options()).map_err(|e| err(e.to_string()))?;
-    let (w, h) = image_size(fig);
-    let mut pixmap = resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| err(format!("bad image size {w}x{h}")))?;
-    pixmap.fill(resvg::tiny_skia::Color::WHITE);
-    resvg::render(&tree, resvg::tiny_skia::Transform::default(), &mut pixmap.as_mut());
-    // Opaque white background: premultiplied and straight alpha agree.
-    Ok((pixmap.take(), (w, h)))
+    let size = image_size(fig);
+    let rgba = rasterise(&svg, size)
+        .map_err(|m| PlotError::Draw { figure: fig.id.clone(), what: "the PNG".into(), message: m })?;
+    Ok((rgba, size))
 }
 
-/// The figure as PNG file contents (`path_for_errors` names the file in errors).
-pub fn render_png_bytes(fig: &Figure, path_for_errors: &Path) -> Result<Vec<u8>, PlotError> {
-    let (rgba, (w, h)) = render_rgba(fig)?;
-    let enc_err =
-        |e: png::EncodingError| PlotError::Encode { path: path_for_errors.to_path_buf(), message: e.to_string() };
+/// An SVG document as `w x h` RGBA pixels on opaque white (premultiplied and straight alpha
+/// agree there), rendered by resvg with the bundled font.
+fn rasterise(svg: &str, (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
+    let tree = resvg::usvg::Tree::from_str(svg, font_options()).map_err(|e| e.to_string())?;
+    let mut pixmap = resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| format!("bad image size {w}x{h}"))?;
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    resvg::render(&tree, resvg::tiny_skia::Transform::default(), &mut pixmap.as_mut());
+    Ok(pixmap.take())
+}
+
+/// RGBA pixels as PNG file contents. `Compression::Fast` (fdeflate with adaptive filters) is
+/// lossless like every PNG setting: the decoded pixels are the same as with the default
+/// (zlib level 6) encoding, at about a tenth of its time, in files about twice as large.
+fn encode_png(rgba: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingError> {
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, w, h);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
-        let mut writer = enc.write_header().map_err(enc_err)?;
-        writer.write_image_data(&rgba).map_err(enc_err)?;
-        writer.finish().map_err(enc_err)?;
+        enc.set_compression(png::Compression::Fast);
+        let mut writer = enc.write_header()?;
+        writer.write_image_data(rgba)?;
+        writer.finish()?;
     }
     Ok(out)
+}
+
+/// The figure as PNG file contents (`path_for_errors` names the file in errors).
+pub fn render_png_bytes(fig: &Figure, path_for_errors: &Path) -> Result<Vec<u8>, PlotError> {
+    let (rgba, size) = render_rgba(fig)?;
+    encode_png(&rgba, size).map_err(|e| PlotError::Encode { path: path_for_errors.to_path_buf(), message: e.to_string() })
 }
 
 /// Draws the figure into a PNG file at `path`.
@@ -45,21 +58,11 @@ pub fn render_png(fig: &Figure, path: &Path) -> Result<(), PlotError> {
 }
 
 /// Any SVG document of the given size as PNG file contents, rendered like the figures (resvg,
-/// the bundled font, opaque white); `path_for_errors` names the file in errors.
-pub fn svg_to_png_bytes(svg: &str, (w, h): (u32, u32), path_for_errors: &Path) -> Result<Vec<u8>, PlotError> {
+/// the bundled font, opaque white): for a figure, `svg_to_png_bytes(&render_svg(fig)?,
+/// image_size(fig), ..)` is [`render_png_bytes`] without drawing the SVG a second time;
+/// `path_for_errors` names the file in errors.
+pub fn svg_to_png_bytes(svg: &str, size: (u32, u32), path_for_errors: &Path) -> Result<Vec<u8>, PlotError> {
     let err = |m: String| PlotError::Encode { path: path_for_errors.to_path_buf(), message: m };
-    let tree = resvg::usvg::Tree::from_str(svg, font_options()).map_err(|e| err(e.to_string()))?;
-    let mut pixmap = resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| err(format!("bad image size {w}x{h}")))?;
-    pixmap.fill(resvg::tiny_skia::Color::WHITE);
-    resvg::render(&tree, resvg::tiny_skia::Transform::default(), &mut pixmap.as_mut());
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, w, h);
-        enc.set_color(png::ColorType::Rgba);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut writer = enc.write_header().map_err(|e| err(e.to_string()))?;
-        writer.write_image_data(pixmap.data()).map_err(|e| err(e.to_string()))?;
-        writer.finish().map_err(|e| err(e.to_string()))?;
-    }
-    Ok(out)
+    let rgba = rasterise(svg, size).map_err(err)?;
+    encode_png(&rgba, size).map_err(|e| err(e.to_string()))
 }
