@@ -87,15 +87,19 @@ pub fn run_scenarios(scenarios: Vec<Scenario>, out: &OutputArgs, recording_name:
     install_interrupt_handler();
     let mut recording = RecordingSink::new(rec);
     recording.active_tab = out.open_tab.clone();
+    // Without a viewer the recording is written in bulk, off the compute path.
+    recording.live = out.connect.is_some() || out.spawn;
     // The layout goes first, so that a live viewer is readable from the first curve.
     let planned: Vec<FigureStart> =
         scenarios.iter().filter(|s| s.study.is_none()).map(mountfrf::app::figure_start).collect();
     recording.plan(&planned);
     let mut terminal = TerminalProgress::new(out.quiet);
-    let outcome = compute_all(&scenarios, out, &mut terminal, &mut recording);
-    // The final layout, with the axis ranges of the computed panels (planned at the start).
+    let (mut outcome, writers) = compute_all(&scenarios, out, &mut terminal, &mut recording);
+    // The final layout, with the axis ranges of the computed panels (planned at the start); the
+    // recording completed (footer and all) while the last figures' files are still written.
     recording.send_blueprint();
-    recording.flush();
+    recording.finish();
+    join_writers(writers, &mut outcome);
     if !out.quiet {
         eprint!("{}", terminal.summary());
     }
@@ -134,17 +138,20 @@ struct Outcome {
     computed: usize,
 }
 
+/// The threads writing the figures' report files: each gives the number of files or an error.
+type Writers = Vec<std::thread::JoinHandle<Result<usize, String>>>;
+
 /// Computes the figures in order until the end or Ctrl-C, each one's report files rendered in
-/// the background while the next computes.
+/// the background while the next computes (joined by [`join_writers`]).
 fn compute_all(
     scenarios: &[Scenario],
     out: &OutputArgs,
     terminal: &mut TerminalProgress,
     recording: &mut RecordingSink,
-) -> Outcome {
+) -> (Outcome, Writers) {
     let mut outcome = Outcome { failures: Vec::new(), input_error: false, written: 0, computed: 0 };
     let mut workspace = Workspace::default();
-    let mut writers = Vec::new();
+    let mut writers: Writers = Vec::new();
     for scenario in scenarios {
         if scenario.study.is_some() {
             // A study has its own figure and recording (timeline `study_step`).
@@ -193,6 +200,11 @@ fn compute_all(
         // What is computed so far is on disk (or in the viewer) whatever happens next.
         recording.flush();
     }
+    (outcome, writers)
+}
+
+/// Waits for the report files, counting them and their failures (in the figures' order).
+fn join_writers(writers: Writers, outcome: &mut Outcome) {
     for w in writers {
         match w.join() {
             Ok(Ok(n)) => outcome.written += n,
@@ -200,7 +212,6 @@ fn compute_all(
             Err(_) => outcome.failures.push("a report writer failed".into()),
         }
     }
-    outcome
 }
 
 /// Reports what went wrong and gives the exit code: 130 interrupted, 2 bad input, 1 a figure

@@ -86,7 +86,16 @@ pub struct RecordingSink {
     pub active_tab: Option<String>,
     /// Steps the rig has played per stepped-sine panel (the down-sweep continues the up-sweep).
     rig_steps: std::collections::HashMap<String, i64>,
+    /// A viewer may be watching (the default): continuation steps go out every 50 ms and before
+    /// each curve, and every figure is flushed before the run goes on, so that it sees each curve
+    /// grow. `false` for a recording that is only saved: the steps go out in bulk at each
+    /// figure's end (the same rows in far fewer chunks, which the file's writer and its footer
+    /// index handle at a fraction of the cost) and flushes do not wait for the writer.
+    pub live: bool,
 }
+
+/// Steps buffered at most before they are sent, when no viewer watches (`live` false).
+const BULK_STEPS: usize = 16_384;
 
 const ABOUT: &str = "# mountfrf recording\n\nNonlinear frequency responses of quarter-vehicle models with \
 amplitude-sensitive hydraulic engine mounts (Lee & Singh), by one-term harmonic balance and pseudo-arclength \
@@ -141,6 +150,7 @@ impl RecordingSink {
             errors: Vec::new(),
             active_tab: None,
             rig_steps: std::collections::HashMap::new(),
+            live: true,
         }
     }
 
@@ -503,11 +513,34 @@ impl RecordingSink {
         self.check(r);
     }
 
-    /// Flushes everything to the sink (the file stays valid at any point after this).
+    /// Flushes everything to the sink (the file stays valid at any point after this); without a
+    /// viewer (`live` false) the stream's writer is asked to flush and the run goes on while it
+    /// writes.
     pub fn flush(&mut self) {
         self.flush_steps();
-        if let Err(e) = self.rec.flush_with_timeout(std::time::Duration::from_secs(10)) {
+        self.flush_stream();
+    }
+
+    fn flush_stream(&mut self) {
+        let flushed = if self.live {
+            self.rec.flush_with_timeout(std::time::Duration::from_secs(10))
+        } else {
+            self.rec.flush_async()
+        };
+        if let Err(e) = flushed {
             self.errors.push(e.to_string());
+        }
+    }
+
+    /// Ends the recording: everything flushed and waited for, and a file's footer (its index)
+    /// written, so that the file is complete before it is given its final name. A flush that
+    /// fails (a writer stuck on a full disk) is an error and nothing more is waited for: the
+    /// footer would wait for that writer for ever.
+    pub fn finish(&mut self) {
+        self.flush_steps();
+        match self.rec.flush_with_timeout(std::time::Duration::from_secs(10)) {
+            Ok(()) => self.rec.finalize_deferred_sinks(),
+            Err(e) => self.errors.push(e.to_string()),
         }
     }
 }
@@ -526,13 +559,21 @@ impl RunObserver for RecordingSink {
 
     fn step(&mut self, context: &str, record: &StepRecord) {
         self.pending.push((context.to_string(), record.clone()));
-        if self.pending.len() >= 256 || self.last_flush.elapsed() >= std::time::Duration::from_millis(50) {
+        let due = if self.live {
+            self.pending.len() >= 256 || self.last_flush.elapsed() >= std::time::Duration::from_millis(50)
+        } else {
+            self.pending.len() >= BULK_STEPS
+        };
+        if due {
             self.flush_steps();
         }
     }
 
     fn series_done(&mut self, figure_id: &str, panel: &Panel, series: &Series) {
-        self.flush_steps();
+        // A live viewer sees a curve's steps before the curve.
+        if self.live {
+            self.flush_steps();
+        }
         let r = self.log_series(figure_id, panel, series);
         self.check(r);
         if series.role == SeriesRole::Stepped {
@@ -613,9 +654,7 @@ impl RunObserver for RecordingSink {
             Some(entry) => entry.1 = node,
             None => self.figures.push((figure.id.clone(), node)),
         }
-        if let Err(e) = self.rec.flush_with_timeout(std::time::Duration::from_secs(10)) {
-            self.errors.push(e.to_string());
-        }
+        self.flush_stream();
     }
 }
 

@@ -13,8 +13,11 @@ use std::path::Path;
 pub fn render_rgba(fig: &Figure) -> Result<(Vec<u8>, (u32, u32)), PlotError> {
     let svg = render_svg(fig)?;
     let size = image_size(fig);
-    let rgba = rasterise(&svg, size)
-        .map_err(|m| PlotError::Draw { figure: fig.id.clone(), what: "the PNG".into(), message: m })?;
+    let rgba = rasterise(&svg, size).map_err(|m| PlotError::Draw {
+        figure: fig.id.clone(),
+        what: "the PNG".into(),
+        message: m,
+    })?;
     Ok((rgba, size))
 }
 
@@ -48,7 +51,8 @@ fn encode_png(rgba: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingE
 /// The figure as PNG file contents (`path_for_errors` names the file in errors).
 pub fn render_png_bytes(fig: &Figure, path_for_errors: &Path) -> Result<Vec<u8>, PlotError> {
     let (rgba, size) = render_rgba(fig)?;
-    encode_png(&rgba, size).map_err(|e| PlotError::Encode { path: path_for_errors.to_path_buf(), message: e.to_string() })
+    encode_png(&rgba, size)
+        .map_err(|e| PlotError::Encode { path: path_for_errors.to_path_buf(), message: e.to_string() })
 }
 
 /// Draws the figure into a PNG file at `path`.
