@@ -58,7 +58,10 @@ fn read(path: &Path) -> Held {
             if entity.starts_with("/monitor/") {
                 held.monitor_chunks += 1;
             }
-            *held.entity_rows.entry(entity.clone()).or_default() += chunk.num_rows();
+            // Static rows: the store keeps the last one of an entity (a figure's notes are
+            // logged twice), in however many rows the writer batched them: the entity counts.
+            let rows = if chunk.is_static() { 0 } else { chunk.num_rows() };
+            *held.entity_rows.entry(entity.clone()).or_default() += rows;
             let Some(c) = chunk.components_identifiers().find(|c| c.as_str().ends_with("scalars")) else { continue };
             let values: Vec<Vec<u64>> =
                 chunk.iter_slices::<f64>(c).map(|s| s.iter().map(|v| v.to_bits()).collect()).collect();
@@ -91,7 +94,7 @@ fn a_saved_only_recording_holds_the_live_ones_rows_in_fewer_chunks() {
     for (key, rows) in &live.rows {
         assert!(rows == &bulk.rows[key], "{key:?}: the rows differ");
     }
-    assert_eq!(live.entity_rows, bulk.entity_rows, "rows per entity (notes, logs, level sets too)");
+    assert_eq!(live.entity_rows, bulk.entity_rows, "the entities and their temporal rows (logs, level sets too)");
     assert!(
         bulk.monitor_chunks * 4 <= live.monitor_chunks,
         "monitor chunks: {} in bulk, {} live",
