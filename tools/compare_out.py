@@ -4,7 +4,7 @@
 Usage: tools/compare_out.py BEFORE AFTER [--rel 1e-9]
 
 Every CSV cell, JSON number and number in a markdown file is compared; text must match
-exactly. Prints, per file, the largest relative difference |a - b| / max(|a|, |b|, floor) and
+exactly; PNG images by their decoded pixels where Pillow is there (else by their bytes). Prints, per file, the largest relative difference |a - b| / max(|a|, |b|, floor) and
 where it is; exits 1 if a file is missing, a row count or a text differs, or a difference
 exceeds --rel. The floor (1e-12 of the column's largest magnitude in a CSV) keeps values that
 are zero up to roundoff from counting as relative changes.
@@ -118,6 +118,16 @@ def cmp_text(pa, pb):
     return worst, where
 
 
+def same_pixels(pa, pb):
+    """Whether two PNG files decode to the same mode, size and pixels (None without Pillow)."""
+    try:
+        from PIL import Image
+    except ImportError:
+        return None
+    with Image.open(pa) as a, Image.open(pb) as b:
+        return a.mode == b.mode and a.size == b.size and a.tobytes() == b.tobytes()
+
+
 def main():
     args = sys.argv[1:]
     tol = 1e-9
@@ -144,6 +154,13 @@ def main():
             worst, where = cmp_json(pa, pb)
         elif f.endswith(".md") or f.endswith(".txt"):
             worst, where = cmp_text(pa, pb)
+        elif f.endswith(".png") and same_pixels(pa, pb) is not None:
+            # An encoder's setting changes the file, not the image: the pixels are compared.
+            if same_pixels(pa, pb):
+                continue
+            print(f"{f}: pixels differ")
+            bad += 1
+            continue
         else:
             print(f"{f}: bytes differ")
             bad += 1

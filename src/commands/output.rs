@@ -178,6 +178,10 @@ pub(super) fn complete_recording<E: std::fmt::Display>(
         // dropped (dropping it would join them), so the process can still exit.
         std::mem::forget(rec.clone());
     }
+    if flushed.is_ok() {
+        // The file's footer (its index) is written before the file takes its final name.
+        rec.finalize_deferred_sinks();
+    }
     let path = saved.path.display();
     match (written, flushed) {
         (Ok(()), Ok(())) => finish(saved),
