@@ -188,7 +188,8 @@ impl TallQr {
             }
             // v_k from row k down, as stored: rows k..=reach[k] and the bottom one.
             let col = &data[k * rows..(k + 1) * rows];
-            let reflector = Reflector { v: &col[k..=self.reach[k]], bottom: col[rows - 1], tau, first: k, last: rows - 1 };
+            let reflector =
+                Reflector { v: &col[k..=self.reach[k]], bottom: col[rows - 1], tau, first: k, last: rows - 1 };
             reflector.apply(y);
         }
     }

@@ -78,8 +78,12 @@ impl HbmScratch {
     /// zeroed whole again).
     pub fn structured(problem: &HbmProblem) -> Self {
         let m = problem.dim();
-        let structural =
-            problem.jacobian_structure().iter().enumerate().flat_map(|(c, rows)| rows.iter().map(move |&r| c * m + r)).collect();
+        let structural = problem
+            .jacobian_structure()
+            .iter()
+            .enumerate()
+            .flat_map(|(c, rows)| rows.iter().map(move |&r| c * m + r))
+            .collect();
         HbmScratch { structural, ..Default::default() }
     }
 }
