@@ -216,7 +216,9 @@ fn counts(p: &mountfrf::solve::stability::PointStability) -> (bool, usize, usize
 /// largest `|lambda|`, the same counts and the same sign of the largest slow real part. Returns
 /// how many points were split into more than one block.
 fn blocks_match_the_whole_pencil(name: &str, problem: &HbmProblem, s: &Sweep) -> usize {
-    use mountfrf::solve::stability::{diagonal_blocks, perturbation_coefficients, point_stability, point_stability_whole};
+    use mountfrf::solve::stability::{
+        diagonal_blocks, perturbation_coefficients, point_stability, point_stability_whole,
+    };
     let mut split = 0;
     for (i, p) in s.points.iter().enumerate() {
         if diagonal_blocks(&perturbation_coefficients(problem, &p.xi, p.w)).len() > 1 {
@@ -285,11 +287,8 @@ fn block_by_block_eigenvalues_are_the_whole_pencils_on_paper_cases_chains_and_du
     for (zeta, b) in [(0.02, 1e5), (0.005, 1e5), (0.001, 3e4), (0.02, -2e4), (0.005, -1e4)] {
         let sys = mountfrf::model::reference::duffing_like(1.0, 2.0 * zeta * k.sqrt(), k, b);
         let problem = HbmProblem::new(&sys, 0.3);
-        let band = mountfrf::solve::continuation::ContinuationSettings {
-            freq_from_hz: 5.0,
-            freq_to_hz: 25.0,
-            ..settings()
-        };
+        let band =
+            mountfrf::solve::continuation::ContinuationSettings { freq_from_hz: 5.0, freq_to_hz: 25.0, ..settings() };
         let s = mountfrf::solve::continuation::sweep(&problem, &band, &mut mountfrf::solve::continuation::NoObserver)
             .unwrap();
         blocks_match_the_whole_pencil(&format!("duffing zeta {zeta} b {b}"), &problem, &s);

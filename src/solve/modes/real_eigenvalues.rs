@@ -326,7 +326,8 @@ mod tests {
         }
         let mut used = vec![false; b.len()];
         a.iter().all(|x| {
-            let best = (0..b.len()).filter(|&k| !used[k]).min_by(|&i, &j| (b[i] - x).norm().total_cmp(&(b[j] - x).norm()));
+            let best =
+                (0..b.len()).filter(|&k| !used[k]).min_by(|&i, &j| (b[i] - x).norm().total_cmp(&(b[j] - x).norm()));
             best.is_some_and(|k| {
                 used[k] = true;
                 (b[k] - x).norm() <= tol
@@ -362,8 +363,13 @@ mod tests {
         // A companion matrix of (x - 1)(x - 2)(x^2 + 2x + 5) = x^4 - x^3 + x^2 - 11x + 10
         // ... roots 1, 2, -1 +- 2i; a rotation block; a diagonal with zeros (a Jordan-like block
         // of zeros, as the infinite eigenvalues give).
-        let c = DMatrix::from_row_slice(4, 4, &[1.0, -1.0, 11.0, -10.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
-        let expected = [Complex::new(1.0, 0.0), Complex::new(2.0, 0.0), Complex::new(-1.0, 2.0), Complex::new(-1.0, -2.0)];
+        let c = DMatrix::from_row_slice(
+            4,
+            4,
+            &[1.0, -1.0, 11.0, -10.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        );
+        let expected =
+            [Complex::new(1.0, 0.0), Complex::new(2.0, 0.0), Complex::new(-1.0, 2.0), Complex::new(-1.0, -2.0)];
         assert!(same_multiset(&eigenvalues(c), &expected, 1e-12), "companion");
         let jordan = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
         let e = eigenvalues(jordan);
