@@ -98,7 +98,7 @@ fn bench_one_case(repeat: usize) -> Result<f64, Failure> {
         "\nsystem B, inertia track n = 3, force on the engine, X_max = 1.5 mm p-p (F = {:.3} N), 0.5-50 Hz:",
         inverse.force
     );
-    outln!("  continuation sweep: median {:.3} ms (best {:.3} ms) over {repeat} runs; {points} points, {:.2} us per point  [target <= 2 ms]", ms(m), ms(best), ms(m) * 1e3 / points as f64);
+    outln!("  continuation sweep: median {:.3} ms (best {:.3} ms) over {repeat} runs; {points} points, {:.2} us per point  [target <= 2 ms, <= 2.5 us per point]", ms(m), ms(best), ms(m) * 1e3 / points as f64);
     bench_level_set(&system, inverse.force, repeat);
     outln!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
     Ok(ms(m) * 1e3 / points as f64)
@@ -158,9 +158,19 @@ fn bench_study() -> Result<(), Failure> {
     outln!("\nstudies of system B (inertia track n = 3, F = 200 N unless varied, 0.5-50 Hz) on {threads} threads:");
     let grid = ["m_e_kg=100:160:40", "k_c_n_per_m=15e3:25e3:25"];
     let runs = [
-        (Check::Residual, grid.to_vec(), "m_e x k_c, check residual ", true),
-        (Check::LevelSet, vec!["m_e_kg=100:160:4", "k_c_n_per_m=15e3:25e3:25"], "m_e x k_c, check level-set", false),
-        (Check::LevelSet, vec!["force_n=100:250:200"], "force alone, check level-set (one grid)", false),
+        (Check::Residual, grid.to_vec(), "m_e x k_c, check residual ", "  [target: 1000 cases <= 2000 ms]"),
+        (
+            Check::LevelSet,
+            vec!["m_e_kg=100:160:4", "k_c_n_per_m=15e3:25e3:25"],
+            "m_e x k_c, check level-set",
+            "  [target: 1000 cases <= 4 s]",
+        ),
+        (
+            Check::LevelSet,
+            vec!["force_n=100:250:200"],
+            "force alone, check level-set (one grid)",
+            "  [target: 1000 cases <= 4 s]",
+        ),
     ];
     for (check, vary, name, target) in runs {
         let vary = vary.iter().map(|v| Vary::parse(v)).collect::<Result<Vec<_>, _>>().map_err(anyhow::Error::from)?;
@@ -189,7 +199,7 @@ fn bench_study() -> Result<(), Failure> {
             cpu.map_or("CPU ?".into(), |c| format!("CPU {:.0} ms = {:.0} % of {threads} cores", c * 1e3, 100.0 * c / (elapsed.as_secs_f64() * threads as f64))),
             ms(elapsed) * threads as f64 / n as f64,
             elapsed.as_secs_f64() * 1000.0 / n as f64,
-            if target { "  [target: 1000 cases <= 2000 ms]" } else { "" }
+            target
         );
     }
     Ok(())
@@ -315,7 +325,7 @@ fn bench_paper_run(paper_repeat: usize) -> Result<(), Failure> {
     let rrd = std::fs::metadata(dir.join("paper.rrd")).map(|m| m.len()).unwrap_or(0);
     let files = std::fs::read_dir(&dir).map(|d| d.count()).unwrap_or(0);
     outln!(
-        "  `mountfrf paper` (recording, SVG, PNG, CSV, JSON, markdown): median {:.1} ms wall over {} runs  [target <= 2000 ms]; {files} files, paper.rrd {:.0} KiB; peak memory {}",
+        "  `mountfrf paper` (recording, SVG, PNG, CSV, JSON, markdown): median {:.1} ms wall over {} runs  [target <= 1000 ms]; {files} files, paper.rrd {:.0} KiB; peak memory {}",
         ms(median(wall)),
         paper_repeat,
         rrd as f64 / 1024.0,
