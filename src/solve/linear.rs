@@ -61,10 +61,7 @@ impl<'a> Frozen<'a> {
 
     /// `G(w, X)`: the force (N 0-p) for mount amplitude `X` at `w`.
     pub fn level(&self, w: f64, x_pp_m: f64) -> f64 {
-        match self.receptance(&self.system.amplitude, w) {
-            Some(h) if h.norm() > 0.0 => 0.5 * x_pp_m / h.norm(),
-            _ => f64::INFINITY,
-        }
+        level_of(self.receptance(&self.system.amplitude, w), x_pp_m)
     }
 }
 
@@ -99,8 +96,30 @@ pub fn solve_values<A: AsRef<[f64]>>(system: &System, a: &[A], w: f64, z: &mut [
             None => false,
         };
     }
-    // Small systems: Gaussian elimination with partial pivoting on the stack.
-    let mut m = [[Complex::new(0.0, 0.0); STACK_DIM + 1]; STACK_DIM];
+    // Small systems: Gaussian elimination with partial pivoting on the stack, sized to the
+    // system (the same operations in the same order for every size).
+    match n {
+        1 => solve_small::<1, 2, A>(system, a, s, z),
+        2 => solve_small::<2, 3, A>(system, a, s, z),
+        3 => solve_small::<3, 4, A>(system, a, s, z),
+        4 => solve_small::<4, 5, A>(system, a, s, z),
+        5 => solve_small::<5, 6, A>(system, a, s, z),
+        6 => solve_small::<6, 7, A>(system, a, s, z),
+        7 => solve_small::<7, 8, A>(system, a, s, z),
+        _ => solve_small::<STACK_DIM, { STACK_DIM + 1 }, A>(system, a, s, z),
+    }
+}
+
+/// [`solve_values`] for a system of `N <= STACK_DIM` unknowns (`M = N + 1`: the matrix with
+/// its right-hand side), on the stack.
+fn solve_small<const N: usize, const M: usize, A: AsRef<[f64]>>(
+    system: &System,
+    a: &[A],
+    s: Complex<f64>,
+    z: &mut [Complex<f64>],
+) -> bool {
+    let n = N;
+    let mut m = [[Complex::new(0.0, 0.0); M]; N];
     let mut sk = Complex::new(1.0, 0.0);
     for ak in a {
         let ak = ak.as_ref();
@@ -134,6 +153,7 @@ pub fn solve_values<A: AsRef<[f64]>>(system: &System, a: &[A], w: f64, z: &mut [
             }
         }
     }
+    let z = &mut z[..n];
     for r in (0..n).rev() {
         let mut acc = m[r][n];
         for k in r + 1..n {
@@ -144,20 +164,69 @@ pub fn solve_values<A: AsRef<[f64]>>(system: &System, a: &[A], w: f64, z: &mut [
     z.iter().all(|v| v.re.is_finite() && v.im.is_finite())
 }
 
+/// The one-shot functions below evaluate the coefficients on the stack where all the
+/// matrices' entries (orders x unknowns^2) fit this many values, up to [`STACK_ORDERS`]
+/// matrices, for systems up to [`STACK_DIM`] unknowns.
+const STACK_VALUES: usize = 128;
+const STACK_ORDERS: usize = 8;
+
+/// `f` of the coefficients' values at `x_pp_m` (as [`Frozen::new`] evaluates them), on the
+/// stack where the system is small enough, else in a [`Frozen`]'s vectors.
+fn with_values<R>(system: &System, x_pp_m: f64, f: impl FnOnce(&[&[f64]]) -> R, big: impl FnOnce(&Frozen) -> R) -> R {
+    let (n, orders) = (system.dim(), system.coeffs.len());
+    if n == 0 || n > STACK_DIM || orders > STACK_ORDERS || orders * n * n > STACK_VALUES {
+        return big(&Frozen::new(system, x_pp_m));
+    }
+    let mut values = [0.0; STACK_VALUES];
+    for (ak, pk) in values.chunks_exact_mut(n * n).zip(&system.coeffs) {
+        for (v, p) in ak.iter_mut().zip(pk) {
+            *v = p.eval(x_pp_m);
+        }
+    }
+    let mut a: [&[f64]; STACK_ORDERS] = [&[]; STACK_ORDERS];
+    for (ak, chunk) in a.iter_mut().zip(values.chunks_exact(n * n)).take(orders) {
+        *ak = chunk;
+    }
+    f(&a[..orders])
+}
+
+/// `selector . Z` at `w` from coefficient values (as [`Frozen::receptance`]).
+fn receptance_of<A: AsRef<[f64]>>(system: &System, a: &[A], selector: &[f64], w: f64) -> Option<Complex<f64>> {
+    let n = system.dim();
+    let mut z = [Complex::new(0.0, 0.0); STACK_DIM];
+    if !solve_values(system, a, w, &mut z[..n]) {
+        return None;
+    }
+    Some(selector.iter().zip(&z[..n]).map(|(&b, zi)| zi * b).sum())
+}
+
 /// Complex response `Z` of every variable to a unit force `1 cos wt`, with the parameters frozen
 /// at `x_pp_m`: `sum_k (i w)^k A_k(X) Z = forcing`. `None` where the matrix is singular.
 pub fn unit_response(system: &System, w: f64, x_pp_m: f64) -> Option<DVector<Complex<f64>>> {
-    Frozen::new(system, x_pp_m).unit_response(w)
+    let solve = |a: &[&[f64]]| {
+        let mut z = vec![Complex::new(0.0, 0.0); system.dim()];
+        solve_values(system, a, w, &mut z).then(|| DVector::from_vec(z))
+    };
+    with_values(system, x_pp_m, solve, |f| f.unit_response(w))
 }
 
 /// `selector . Z`: receptance of one response (m/N), complex.
 pub fn receptance(system: &System, selector: &[f64], w: f64, x_pp_m: f64) -> Option<Complex<f64>> {
-    Frozen::new(system, x_pp_m).receptance(selector, w)
+    with_values(system, x_pp_m, |a| receptance_of(system, a, selector, w), |f| f.receptance(selector, w))
 }
 
 /// Force amplitude (N, 0-p) at which the mount amplitude is `x_pp_m` at `w`.
 pub fn level_function(system: &System, w: f64, x_pp_m: f64) -> f64 {
-    Frozen::new(system, x_pp_m).level(w, x_pp_m)
+    let h = receptance(system, &system.amplitude, w, x_pp_m);
+    level_of(h, x_pp_m)
+}
+
+/// `G` from the mount's receptance `h` at amplitude `x_pp_m` (infinite where there is none).
+fn level_of(h: Option<Complex<f64>>, x_pp_m: f64) -> f64 {
+    match h {
+        Some(h) if h.norm() > 0.0 => 0.5 * x_pp_m / h.norm(),
+        _ => f64::INFINITY,
+    }
 }
 
 /// One point of a linear FRF.
