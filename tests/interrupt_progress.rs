@@ -46,6 +46,15 @@ fn interrupt(args: &[&str], after: Duration) -> (Option<i32>, Duration, String) 
     (status.code(), signalled.elapsed(), reader.join().unwrap())
 }
 
+/// A chain of `n` masses on hardening mounts in `dir`: 12 make a sweep of about a second, 16 of
+/// a few (the shipped two-mass chain now takes about 0.15 s, too quick to interrupt or to show
+/// progress).
+fn long_model(dir: &Path, n: usize) -> PathBuf {
+    let path = dir.join(format!("chain{n}.toml"));
+    std::fs::write(&path, mountfrf::analysis::chain::chain_model_text(n)).unwrap();
+    path
+}
+
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("the JSON is written")).expect("and parses")
 }
@@ -54,10 +63,12 @@ fn json(path: &Path) -> serde_json::Value {
 fn ctrl_c_during_a_two_mount_sweep_writes_what_is_computed_and_exits_130() {
     let dir = temp_dir("two_mass");
     let (json_path, csv_path) = (dir.join("s.json"), dir.join("s.csv"));
+    // Interrupted in its continuation or level set (both stop within a step or a block).
+    let model = long_model(&dir, 12);
     let args = [
         "sweep",
         "--model",
-        "data/models/two_mass_chain_hardening.toml",
+        model.to_str().unwrap(),
         "--x-max",
         "1.5",
         "--json",
@@ -65,7 +76,7 @@ fn ctrl_c_during_a_two_mount_sweep_writes_what_is_computed_and_exits_130() {
         "--csv",
         csv_path.to_str().unwrap(),
     ];
-    let (code, took, stderr) = interrupt(&args, Duration::from_millis(300));
+    let (code, took, stderr) = interrupt(&args, Duration::from_millis(200));
     assert_eq!(code, Some(130), "{stderr}");
     assert!(took < Duration::from_secs(1), "stopped {took:?} after Ctrl-C\n{stderr}");
     assert!(stderr.contains("interrupted"), "told on the terminal: {stderr}");
@@ -91,6 +102,10 @@ fn ctrl_c_during_a_3d_sweep_keeps_a_finished_recording_and_its_figures() {
         "data/models/powertrain_3d.toml",
         "--x-max",
         "1.5",
+        "--from",
+        "0.2",
+        "--to",
+        "400",
         "--json",
         json_path.to_str().unwrap(),
         "--save",
@@ -98,7 +113,8 @@ fn ctrl_c_during_a_3d_sweep_keeps_a_finished_recording_and_its_figures() {
         "--figures",
         dir.to_str().unwrap(),
     ];
-    let (code, took, stderr) = interrupt(&args, Duration::from_millis(300));
+    // The 3-D sweep takes about 0.3 s here: Ctrl-C comes early in it.
+    let (code, took, stderr) = interrupt(&args, Duration::from_millis(80));
     assert_eq!(code, Some(130), "{stderr}");
     assert!(took < Duration::from_secs(1), "stopped {took:?} after Ctrl-C\n{stderr}");
     assert_eq!(json(&json_path)["interrupted"], true);
@@ -111,9 +127,11 @@ fn ctrl_c_during_a_3d_sweep_keeps_a_finished_recording_and_its_figures() {
 
 #[test]
 fn a_long_sweep_tells_its_phases_on_stderr_and_a_quiet_one_says_nothing() {
+    let dir = temp_dir("progress");
+    let model = long_model(&dir, 16);
     let run = |quiet: bool| {
         let mut cmd = Command::new(bin());
-        cmd.args(["sweep", "--model", "data/models/two_mass_chain_hardening.toml", "--x-max", "1.5"]);
+        cmd.args(["sweep", "--model", model.to_str().unwrap(), "--x-max", "1.5"]);
         if quiet {
             cmd.arg("--quiet");
         }
@@ -124,17 +142,15 @@ fn a_long_sweep_tells_its_phases_on_stderr_and_a_quiet_one_says_nothing() {
     };
     let (stderr, took) = run(false);
     let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("  sweep: ")).collect();
-    if took > Duration::from_millis(1500) {
-        assert!(lines.len() >= 2, "a {took:?} sweep shows progress: {stderr}");
-        assert!(lines.last().unwrap().contains("computed in"), "{stderr}");
-        let phases = [Phase::IsolatedBranches, Phase::Stability, Phase::Stepped];
-        assert!(
-            lines.iter().any(|l| phases.iter().any(|p| l.contains(p.describe()))),
-            "the phases are named: {stderr}"
-        );
-    }
+    // A log says nothing for a case's first second: the case must run longer than that.
+    assert!(took > Duration::from_millis(1200), "the case is long enough to show progress: {took:?}");
+    assert!(lines.len() >= 2, "a {took:?} sweep shows progress: {stderr}");
+    assert!(lines.last().unwrap().contains("computed in"), "{stderr}");
+    let phases = [Phase::Continuation, Phase::LevelSet, Phase::IsolatedBranches, Phase::Stability, Phase::Stepped];
+    assert!(lines.iter().any(|l| phases.iter().any(|p| l.contains(p.describe()))), "the phases are named: {stderr}");
     let (quiet, _) = run(true);
     assert!(!quiet.lines().any(|l| l.starts_with("  sweep: ")), "--quiet: {quiet}");
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// Stops after `steps` continuation steps, and remembers the phases it was told.
