@@ -4,8 +4,76 @@
 //! ([`AppError`]), so that the binary can map them to its exit codes.
 
 use crate::analysis::report::Forcing;
+use crate::model::mount::QuasiLinearMount;
+use crate::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
 use crate::model::table::{paper_table, MountKind, MountTable};
 use std::path::{Path, PathBuf};
+
+/// A quarter-vehicle model of Fig. 1 on the paper's mount table or the user's (`table`).
+#[derive(Clone, Debug)]
+pub struct QuarterRequest {
+    pub kind: SystemKind,
+    pub mount: MountKind,
+    pub order: usize,
+    pub table: Option<PathBuf>,
+    pub force_on: ForceOn,
+}
+
+/// The system a request is of (`sweep`, `study`).
+#[derive(Clone, Debug)]
+pub enum SystemRequest {
+    Quarter(QuarterRequest),
+    /// A model file, following mount `target_mount` (default: the first), its forces scaled by
+    /// one factor (`force_scale`, or found for `--x-max`).
+    Model {
+        path: PathBuf,
+        target_mount: Option<String>,
+        force_scale: Option<f64>,
+    },
+}
+
+/// A quarter-vehicle request, checked: its table, the system on the table's fit and the forcing.
+pub struct QuarterInputs {
+    pub table: MountTable,
+    pub table_name: String,
+    pub system: System,
+    pub forcing: Forcing,
+}
+
+/// The table, the mount's fit, the placement of the force, the band, the force level and a
+/// `--x-max` target checked in that order (the order of the errors is the user's).
+pub fn quarter_inputs(
+    q: &QuarterRequest,
+    band_hz: (f64, f64),
+    x_max_pp_mm: Option<f64>,
+    force_n: Option<f64>,
+) -> Result<QuarterInputs, AppError> {
+    let (table, table_name) = load_table(q.mount, q.table.as_deref())?;
+    let mount = QuasiLinearMount::from_table(&table, q.order, &table_name)
+        .map_err(|e| AppError::from_error(ErrorKind::BadInput, &e))?;
+    if matches!(q.kind, SystemKind::A) && matches!(q.force_on, ForceOn::Chassis) {
+        return Err(AppError::bad_input("--force-on chassis: system A has no chassis; use --system b"));
+    }
+    check_band_hz(band_hz.0, band_hz.1)?;
+    let forcing = forcing_of(x_max_pp_mm, force_n)?;
+    let system = quarter_vehicle(q.kind, &mount, &Bodies::default(), q.force_on);
+    check_x_max(&system, x_max_pp_mm, &format!("order-{}", q.order), "--order")?;
+    Ok(QuarterInputs { table, table_name, system, forcing })
+}
+
+/// A `--x-max` target where the fit is non-physical is the input's fault, as in a scenario; one
+/// that no force reaches for other reasons is found out only by solving. `fit` and `change`
+/// name the fit and what to change in the message.
+pub fn check_x_max(system: &System, x_max_pp_mm: Option<f64>, fit: &str, change: &str) -> Result<(), AppError> {
+    let Some(x) = x_max_pp_mm else { return Ok(()) };
+    if let Some((name, _)) = system.violated_constraint(x * 1e-3) {
+        let limit = system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);
+        return Err(AppError::bad_input(format!(
+            "--x-max {x}: X_max = {x} mm p-p lies where {name} <= 0 (the {fit} fit is positive only below {limit:.3} mm p-p): lower the target or change {change}"
+        )));
+    }
+    Ok(())
+}
 
 /// What kind of failure an [`AppError`] is (the binary's exit codes follow it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

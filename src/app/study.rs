@@ -3,32 +3,23 @@
 //! comes with its JSON document (the cases and the inputs), its figure and, where a recording
 //! is asked for, the figure with its backbones.
 
-use super::inputs::{check_band_hz, check_output, forcing_of, load_table, model_inputs, table_input};
-use super::inputs::{AppError, ErrorKind};
+use super::inputs::{check_band_hz, check_output, forcing_of, load_table, model_inputs, quarter_inputs, table_input};
+use super::inputs::{AppError, ErrorKind, QuarterInputs, QuarterRequest, SystemRequest};
 use super::model_study::{ModelForcing, ModelStudy};
 use super::scenario::Scenario;
 use crate::analysis::report::Forcing;
 use crate::analysis::study::{Check, Study, StudyBase, StudyResult, Vary};
 use crate::figure::study::StudyFigure;
 use crate::model::mount::QuasiLinearMount;
-use crate::model::system::{quarter_vehicle, Bodies, ForceOn, SystemKind};
+use crate::model::system::{Bodies, ForceOn, SystemKind};
 use crate::model::table::MountKind;
 use crate::solve::continuation::ContinuationSettings;
 use std::path::{Path, PathBuf};
 
-/// The system a study varies.
-#[derive(Clone, Debug)]
-pub enum StudySystem {
-    /// A quarter-vehicle model of Fig. 1 on the paper's mount table or the user's (`table`).
-    Quarter { kind: SystemKind, mount: MountKind, order: usize, table: Option<PathBuf>, force_on: ForceOn },
-    /// A model file, its numbers varied by path; mount `target_mount` sets `X_max`.
-    Model { path: PathBuf, target_mount: Option<String>, force_scale: Option<f64> },
-}
-
 /// Everything one study is asked for. The flags' names appear in the errors, as the user gave them.
 #[derive(Clone, Debug)]
 pub struct StudyRequest {
-    pub system: StudySystem,
+    pub system: SystemRequest,
     /// `--x-max`, mm p-p, or `--force`, N 0-p (or the model's `force_scale`).
     pub x_max_pp_mm: Option<f64>,
     pub force_n: Option<f64>,
@@ -74,8 +65,8 @@ pub struct StudyOutcome {
 /// One study as `request` asks, watched by `watch`.
 pub fn study(request: &StudyRequest, watch: &dyn StudyWatch) -> Result<StudyOutcome, AppError> {
     match &request.system {
-        StudySystem::Quarter { .. } => quarter_study(request, watch),
-        StudySystem::Model { path, target_mount, force_scale } => {
+        SystemRequest::Quarter(q) => quarter_study(request, q, watch),
+        SystemRequest::Model { path, target_mount, force_scale } => {
             model_study(request, (path, target_mount.as_deref(), *force_scale), watch)
         }
     }
@@ -87,38 +78,20 @@ fn settings_of(band_hz: (f64, f64)) -> ContinuationSettings {
 }
 
 /// The study of a quarter-vehicle system, checked; errors name the flag and value.
-fn build_quarter(request: &StudyRequest) -> Result<Study, AppError> {
-    let StudySystem::Quarter { kind, mount: mount_kind, order, table, force_on } = &request.system else {
-        unreachable!("build_quarter is called for StudySystem::Quarter")
-    };
-    let (table, table_name) = load_table(*mount_kind, table.as_deref())?;
-    let mount = QuasiLinearMount::from_table(&table, *order, &table_name)
-        .map_err(|e| AppError::from_error(ErrorKind::BadInput, &e))?;
-    if matches!(kind, SystemKind::A) && matches!(force_on, ForceOn::Chassis) {
-        return Err(AppError::bad_input("--force-on chassis: system A has no chassis; use --system b"));
-    }
-    check_band_hz(request.band_hz.0, request.band_hz.1)?;
-    let forcing = forcing_of(request.x_max_pp_mm, request.force_n)?;
-    if let Some(x) = request.x_max_pp_mm {
-        let system = quarter_vehicle(*kind, &mount, &Bodies::default(), *force_on);
-        if let Some((name, _)) = system.violated_constraint(x * 1e-3) {
-            let limit = system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);
-            return Err(AppError::bad_input(format!(
-                "--x-max {x}: X_max = {x} mm p-p lies where {name} <= 0 (the order-{order} fit is positive only below {limit:.3} mm p-p): lower the target or change --order"
-            )));
-        }
-    }
+fn build_quarter(request: &StudyRequest, q: &QuarterRequest) -> Result<Study, AppError> {
+    let QuarterInputs { table, table_name, forcing, .. } =
+        quarter_inputs(q, request.band_hz, request.x_max_pp_mm, request.force_n)?;
     let vary = request
         .vary
         .iter()
         .map(|v| Vary::parse(v).map_err(|e| AppError::bad_input(format!("--vary {e}"))))
         .collect::<Result<Vec<_>, _>>()?;
     let base = StudyBase {
-        system: *kind,
+        system: q.kind,
         table,
         table_name,
-        order: *order,
-        force_on: *force_on,
+        order: q.order,
+        force_on: q.force_on,
         bodies: Bodies::default(),
         forcing,
         settings: settings_of(request.band_hz),
@@ -127,13 +100,12 @@ fn build_quarter(request: &StudyRequest) -> Result<Study, AppError> {
     Study::new(base, vary).map_err(|e| AppError::bad_input(format!("--vary {e}")))
 }
 
-fn quarter_study(request: &StudyRequest, watch: &dyn StudyWatch) -> Result<StudyOutcome, AppError> {
-    let study = build_quarter(request)?;
-    let StudySystem::Quarter { table, .. } = &request.system else { unreachable!("a quarter-vehicle study") };
-    check_output_paths(request, &table_input(table.as_deref()))?;
+fn quarter_study(request: &StudyRequest, q: &QuarterRequest, watch: &dyn StudyWatch) -> Result<StudyOutcome, AppError> {
+    let study = build_quarter(request, q)?;
+    check_output_paths(request, &table_input(q.table.as_deref()))?;
     let result = run_on_pool(request, study.len(), watch, &|progress, cancelled| study.run_until(progress, cancelled))?;
     let mut document = serde_json::to_value(&result).map_err(|e| AppError::new(ErrorKind::Failed, e.to_string()))?;
-    document["inputs"] = quarter_inputs(request, &study);
+    document["inputs"] = inputs_of(request, q, &study);
     let figure = StudyFigure::new("study", &format!("Study: {}", study.base.table_name), &result);
     let figure = StudyFigure { title: title_of(&study), ..figure };
     let recording_figure = request.recording.then(|| {
@@ -221,10 +193,7 @@ fn run_on_pool(
         .num_threads(request.threads.unwrap_or(0))
         .build()
         .map_err(|e| AppError::new(ErrorKind::Failed, format!("cannot start the worker threads: {e}")))?;
-    watch.started(cases);
-    let result = pool.install(|| run(&|done| watch.done(done), &|| watch.cancelled()));
-    watch.finished(result.cases.len() - result.interrupted);
-    Ok(result)
+    Ok(pool.install(|| run_watched(cases, watch, run)))
 }
 
 /// `--json` and the files `--figures` will hold, before any case is solved: none an input, each
@@ -299,12 +268,11 @@ fn title_of(study: &Study) -> String {
 }
 
 /// What the study was asked, as `sweep`'s JSON writes `inputs`.
-fn quarter_inputs(request: &StudyRequest, study: &Study) -> serde_json::Value {
-    let StudySystem::Quarter { kind, order, .. } = &request.system else { unreachable!("a quarter-vehicle study") };
+fn inputs_of(request: &StudyRequest, q: &QuarterRequest, study: &Study) -> serde_json::Value {
     serde_json::json!({
-        "system": format!("{kind:?}").to_lowercase(),
+        "system": format!("{:?}", q.kind).to_lowercase(),
         "mount": study.base.table.mount.label(),
-        "order": order,
+        "order": q.order,
         "force_on": study.base.force_on.label(),
         "x_max_pp_mm": request.x_max_pp_mm,
         "force_n": request.force_n,

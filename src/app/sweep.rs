@@ -4,8 +4,8 @@
 //! tables. Every input and every output path is checked before anything is computed; the
 //! result is plain data for the terminal and the files.
 
-use super::inputs::{check_band_hz, check_output, forcing_of, load_table, model_inputs, table_input};
-use super::inputs::{AppError, ErrorKind};
+use super::inputs::{check_band_hz, check_output, check_x_max, forcing_of, model_inputs, quarter_inputs, table_input};
+use super::inputs::{AppError, ErrorKind, QuarterInputs, QuarterRequest, SystemRequest};
 use crate::analysis::decoupling::{decoupling_table, DecouplingTable};
 use crate::analysis::report::{analyse_watched, Case, CaseReport, Forcing};
 use crate::analysis::response_quantity::{add_to_case, Quantity};
@@ -16,24 +16,14 @@ use crate::analysis::{AnalysisError, ConvergenceRow};
 use crate::model::file::Model;
 use crate::model::mount::QuasiLinearMount;
 use crate::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
-use crate::model::table::{MountKind, MountTable};
+use crate::model::table::MountTable;
 use crate::solve::continuation::ContinuationSettings;
 use std::path::{Path, PathBuf};
-
-/// The system a sweep is of.
-#[derive(Clone, Debug)]
-pub enum SweepSystem {
-    /// A quarter-vehicle model of Fig. 1 on the paper's mount table or the user's (`table`).
-    Quarter { kind: SystemKind, mount: MountKind, order: usize, table: Option<PathBuf>, force_on: ForceOn },
-    /// A model file, following mount `target_mount` (default: the first), its forces scaled by
-    /// one factor (`force_scale`, or found for `--x-max`).
-    Model { path: PathBuf, target_mount: Option<String>, force_scale: Option<f64> },
-}
 
 /// Everything one sweep is asked for. The flags' names appear in the errors, as the user gave them.
 #[derive(Clone, Debug)]
 pub struct SweepRequest {
-    pub system: SweepSystem,
+    pub system: SystemRequest,
     /// `--x-max`, mm p-p (the force is solved for), or `--force`, N 0-p.
     pub x_max_pp_mm: Option<f64>,
     pub force_n: Option<f64>,
@@ -97,8 +87,8 @@ impl SweepResult {
 /// One sweep as `request` asks, watched by `watch`.
 pub fn sweep(request: &SweepRequest, watch: &mut dyn SweepWatch) -> Result<SweepResult, AppError> {
     match &request.system {
-        SweepSystem::Quarter { .. } => quarter_sweep(request, watch),
-        SweepSystem::Model { path, target_mount, force_scale } => {
+        SystemRequest::Quarter(q) => quarter_sweep(request, q, watch),
+        SystemRequest::Model { path, target_mount, force_scale } => {
             model_sweep(request, (path, target_mount.as_deref(), *force_scale), watch)
         }
     }
@@ -112,36 +102,28 @@ fn settings_of(request: &SweepRequest) -> ContinuationSettings {
 
 /// Long: one flat sequence, in the order the checks, the solve and the additions run (the
 /// order of the errors and notes is the user's).
-fn quarter_sweep(request: &SweepRequest, watch: &mut dyn SweepWatch) -> Result<SweepResult, AppError> {
-    let SweepSystem::Quarter { kind: system_kind, mount: kind, order, table: table_path, force_on } = &request.system
-    else {
-        unreachable!("quarter_sweep is called for SweepSystem::Quarter")
-    };
-    let (order, force_on, system_kind) = (*order, *force_on, *system_kind);
-    let (table, name) = load_table(*kind, table_path.as_deref())?;
-    let mount = QuasiLinearMount::from_table(&table, order, &name)
-        .map_err(|e| AppError::from_error(ErrorKind::BadInput, &e))?;
-    if matches!(system_kind, SystemKind::A) && matches!(force_on, ForceOn::Chassis) {
-        return Err(AppError::bad_input("--force-on chassis: system A has no chassis; use --system b"));
-    }
-    check_band_hz(request.band_hz.0, request.band_hz.1)?;
-    let forcing = forcing_of(request.x_max_pp_mm, request.force_n)?;
-    let system = quarter_vehicle(system_kind, &mount, &Bodies::default(), force_on);
-    check_target(&system, request, &format!("order-{order}"), "--order")?;
+fn quarter_sweep(
+    request: &SweepRequest,
+    q: &QuarterRequest,
+    watch: &mut dyn SweepWatch,
+) -> Result<SweepResult, AppError> {
+    let (order, force_on, system_kind) = (q.order, q.force_on, q.kind);
+    let QuarterInputs { table, table_name: name, system, forcing } =
+        quarter_inputs(q, request.band_hz, request.x_max_pp_mm, request.force_n)?;
     let letter = format!("{system_kind:?}");
     if request.recording {
         return Err(AppError::bad_input(format!(
             "--save/--connect/--spawn: a sweep's recording is the 3-D view of a 6-DOF model file (--model); for system {letter} use `mountfrf run` with a scenario (data/scenarios/fig8.toml, say) or `mountfrf paper` for its recording"
         )));
     }
-    let inputs_read = table_input(table_path.as_deref());
+    let inputs_read = table_input(q.table.as_deref());
     check_outputs(request, &inputs_read)?;
     check_step(request, &inputs_read)?;
     let settings = settings_of(request);
     let (from, to) = request.band_hz;
     let inputs = serde_json::json!({
         "system": letter.to_lowercase(),
-        "mount": kind.label(),
+        "mount": q.mount.label(),
         "order": order,
         "force_on": force_on.label(),
         "x_max_pp_mm": request.x_max_pp_mm,
@@ -196,7 +178,7 @@ fn model_sweep(
         _ => forcing_of(request.x_max_pp_mm, request.force_n)?,
     };
     let system = model.system.clone();
-    check_target(&system, request, "target mount's", "the mount's `order`")?;
+    check_x_max(&system, request.x_max_pp_mm, "target mount's", "the mount's `order`")?;
     check_model_outputs(request, path, &model)?;
     check_step(request, &model_inputs(path))?;
     let settings = settings_of(request);
@@ -292,20 +274,6 @@ fn sorted((from, to): (f64, f64)) -> (f64, f64) {
 /// The bootstrap's sample count and seed, unless the sweep was interrupted.
 fn wanted_bootstrap(request: &SweepRequest, case: &Case) -> Option<(usize, u64)> {
     request.uncertainty.filter(|_| !case.report.interrupted)
-}
-
-/// A target where the fit is non-physical is the input's fault, as in a scenario; one that no
-/// force reaches for other reasons is found out only by solving. `fit` and `change` name the
-/// fit and what to change in the message.
-fn check_target(system: &System, request: &SweepRequest, fit: &str, change: &str) -> Result<(), AppError> {
-    let Some(x) = request.x_max_pp_mm else { return Ok(()) };
-    if let Some((name, _)) = system.violated_constraint(x * 1e-3) {
-        let limit = system.amplitude_limit(x * 1e-3).map_or(0.0, |l| l.0 * 1e3);
-        return Err(AppError::bad_input(format!(
-            "--x-max {x}: X_max = {x} mm p-p lies where {name} <= 0 (the {fit} fit is positive only below {limit:.3} mm p-p): lower the target or change {change}"
-        )));
-    }
-    Ok(())
 }
 
 /// `--json` and `--csv`: no input, and writable.

@@ -6,7 +6,8 @@
 use super::system_flags::{ForceOnArg, SystemArg, SystemFlags};
 use super::{app_failure, bad_input, Failure, MountArg};
 use mountfrf::analysis::study::{Check, StudyCase, StudyResult, Vary};
-use mountfrf::app::study::{StudyOutcome, StudyRequest, StudySystem, StudyWatch};
+use mountfrf::app::inputs::{QuarterRequest, SystemRequest};
+use mountfrf::app::study::{StudyOutcome, StudyRequest, StudyWatch};
 use mountfrf::figure::study::StudyFigure;
 use mountfrf::model::system::{ForceOn, SystemKind};
 use mountfrf::sinks::terminal::StudyProgress;
@@ -93,9 +94,13 @@ fn request(args: &StudyArgs) -> Result<StudyRequest, Failure> {
                     "--mount, --order and --table belong to --system: a model file names each mount's table and order"
                 )));
             }
-            StudySystem::Model { path: path.clone(), target_mount: f.target_mount.clone(), force_scale: f.force_scale }
+            SystemRequest::Model {
+                path: path.clone(),
+                target_mount: f.target_mount.clone(),
+                force_scale: f.force_scale,
+            }
         }
-        None => StudySystem::Quarter {
+        None => SystemRequest::Quarter(QuarterRequest {
             kind: match f.system {
                 Some(SystemArg::A) | None => SystemKind::A,
                 Some(SystemArg::B) => SystemKind::B,
@@ -107,7 +112,7 @@ fn request(args: &StudyArgs) -> Result<StudyRequest, Failure> {
                 ForceOnArg::Engine => ForceOn::Engine,
                 ForceOnArg::Chassis => ForceOn::Chassis,
             },
-        },
+        }),
     };
     Ok(StudyRequest {
         system,

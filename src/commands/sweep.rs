@@ -7,7 +7,8 @@ use super::system_flags::{ForceOnArg, SystemArg};
 use super::{app_failure, bad_input, Failure, MountArg};
 use mountfrf::analysis::report::CaseReport;
 use mountfrf::analysis::watch::{Phase, Watch};
-use mountfrf::app::sweep::{SweepRequest, SweepResult, SweepSystem, SweepWatch};
+use mountfrf::app::inputs::{QuarterRequest, SystemRequest};
+use mountfrf::app::sweep::{SweepRequest, SweepResult, SweepWatch};
 use mountfrf::model::system::{ForceOn, SystemKind};
 use mountfrf::sinks::progress::CaseProgress;
 use mountfrf::solve::continuation::StepRecord;
@@ -145,13 +146,13 @@ fn request(args: &SweepArgs) -> Result<SweepRequest, Failure> {
                     "--mount and --order belong to --system: a model file names each mount's table and order"
                 )));
             }
-            SweepSystem::Model {
+            SystemRequest::Model {
                 path: path.clone(),
                 target_mount: args.target_mount.clone(),
                 force_scale: args.force_scale,
             }
         }
-        None => SweepSystem::Quarter {
+        None => SystemRequest::Quarter(QuarterRequest {
             kind: match args.system {
                 Some(SystemArg::A) | None => SystemKind::A,
                 Some(SystemArg::B) => SystemKind::B,
@@ -163,7 +164,7 @@ fn request(args: &SweepArgs) -> Result<SweepRequest, Failure> {
                 Some(ForceOnArg::Engine) | None => ForceOn::Engine,
                 Some(ForceOnArg::Chassis) => ForceOn::Chassis,
             },
-        },
+        }),
     };
     Ok(SweepRequest {
         system,
