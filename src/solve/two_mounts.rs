@@ -5,7 +5,11 @@
 //! refined), and the force is again a function of one amplitude, `G(w, X_t) = X_t / (2 |H_t|)`,
 //! which the level-set grid contours as for one mount. The search is sound (to the grid's
 //! resolution) where `X_o` is unique; where a node has several consistent `X_o` (several
-//! sheets), the caller is told and should not claim a search.
+//! sheets), the caller is told and should not claim a search. Where the row update applies
+//! (below), uniqueness is not left to the scan: the consistency condition is a real polynomial
+//! in `X_o`, whose roots on the scanned range are counted ([`root_count`]), so a pair of roots
+//! between two scanned amplitudes, or a double root, makes the node one with several. Systems
+//! solved whole at each `X_o` have the scan alone.
 //!
 //! Only the other mount's row of the frozen system depends on `X_o`, so each node is factorised
 //! once and every scanned (and refined) `X_o` is a closed-form update of that row
@@ -15,10 +19,12 @@ use crate::model::system::System;
 use crate::solve::levelset::root_with_ends;
 use crate::solve::linear::solve_values;
 use nalgebra::Complex;
+use root_count::RootCount;
 use row_update::{RowUpdate, RowValues};
 use std::cell::RefCell;
 use std::sync::Mutex;
 
+mod root_count;
 mod row_update;
 #[cfg(test)]
 mod update_tests;
@@ -171,7 +177,14 @@ impl TwoMountLevel {
     fn solve_node(&self, w: f64, x_t: f64) -> Option<(f64, f64)> {
         if let Some(node) = self.update_node(w, x_t) {
             let (update, _) = self.update.as_ref().expect("a node has its update");
-            let x_o = self.pick(w, x_t, self.roots_by_update(&node, x_t))?;
+            // Two roots between neighbouring scanned amplitudes, or a double root, are found by
+            // the count alone.
+            let counted = self.count_by_update(&node, x_t);
+            if matches!(counted, Some(RootCount::Cluster)) || matches!(counted, Some(RootCount::Exactly(c)) if c > 1) {
+                self.note_several(w, x_t);
+            }
+            let roots = self.roots_counted(&node, x_t, counted);
+            let x_o = self.pick(w, x_t, roots)?;
             let ratio = node.ratio(&update.row_values(x_o), x_t, x_o)?;
             return Some((x_o, ratio.h_t().norm()));
         }
@@ -220,6 +233,54 @@ impl TwoMountLevel {
         self.scan_roots(&value, &row_update::Ratio::sign, &row_update::Ratio::ln, &g)
     }
 
+    /// The consistent amplitudes at the row update's `node`, counted on the scan's range from
+    /// the polynomial whose sign the scan reads ([`row_update::Node::consistency_poly`]), so
+    /// that a pair of roots between two scanned amplitudes is not missed; `None` where the
+    /// count does not apply (then the scan's roots stand alone).
+    fn count_by_update(&self, node: &row_update::Node, x_t: f64) -> Option<RootCount> {
+        let (update, _) = self.update.as_ref().expect("a node has its update");
+        let (lo, hi) = (self.scan_pp_m[0], self.scan_pp_m[SCAN_POINTS - 1]);
+        let mut coeffs = [0.0; root_count::MAX_DEGREE + 1];
+        let degree = node.consistency_poly(update, x_t, hi, &mut coeffs)?;
+        root_count::roots_between(&coeffs[..=degree], lo / hi, 1.0)
+    }
+
+    /// [`Self::roots_by_update`]'s roots, found with fewer of the scan's values where the count
+    /// says there is at most one root: none (the scan's ends of one sign), or one (its ends of
+    /// opposite signs: the scanned interval with the sign change is found by bisection on the
+    /// scan, and refined from the same ends' values, so the root is the scan's to the bit). A
+    /// root exactly on a scanned amplitude, a singular system on the way, or ends at odds with
+    /// the count: the whole scan.
+    fn roots_counted(&self, node: &row_update::Node, x_t: f64, counted: Option<RootCount>) -> Vec<f64> {
+        let Some(RootCount::Exactly(count @ (0 | 1))) = counted else { return self.roots_by_update(node, x_t) };
+        let (update, rows) = self.update.as_ref().expect("a node has its update");
+        let value = |k: usize| node.ratio(&rows[k], x_t, self.scan_pp_m[k]).filter(|r| r.sign() != 0.0);
+        let last = SCAN_POINTS - 1;
+        let (Some(first), Some(end)) = (value(0), value(last)) else { return self.roots_by_update(node, x_t) };
+        let side = first.sign().signum();
+        match (count, side == end.sign().signum()) {
+            (0, true) => return Vec::new(),
+            (1, false) => {}
+            _ => return self.roots_by_update(node, x_t),
+        }
+        let ((mut i, mut at_i), (mut j, mut at_j)) = ((0, first), (last, end));
+        while j - i > 1 {
+            let k = (i + j) / 2;
+            let Some(v) = value(k) else { return self.roots_by_update(node, x_t) };
+            if v.sign().signum() == side {
+                (i, at_i) = (k, v);
+            } else {
+                (j, at_j) = (k, v);
+            }
+        }
+        let g = |l: f64| {
+            let x_o = l.exp();
+            node.ratio(&update.row_values(x_o), x_t, x_o).map_or(f64::NAN, |r| r.ln())
+        };
+        let (la, lb) = (self.scan_pp_m[i].ln(), self.scan_pp_m[j].ln());
+        vec![root_with_ends(&g, la, lb, at_i.ln(), at_j.ln()).exp()]
+    }
+
     /// The roots of `g` (the log ratio `ln r` in `ln X_o`) bracketed by sign changes on the
     /// scan (`value(k)` at scanned amplitude `k`, of the sign of `sign(value)`), refined from
     /// the brackets' ends' `ln(value)`; the values computed once each, in order.
@@ -251,14 +312,19 @@ impl TwoMountLevel {
     /// The root nearest `X_t` in `ln X`; several: the lowest such node noted.
     fn pick(&self, w: f64, x_t: f64, roots: Vec<f64>) -> Option<f64> {
         if roots.len() > 1 {
-            // The lowest such node (by frequency, then X), whatever order the nodes run in.
-            let here = (w / std::f64::consts::TAU, x_t);
-            let mut several = self.several.lock().expect("not poisoned");
-            if several.is_none_or(|s| (here.0, here.1) < (s.0, s.1)) {
-                *several = Some(here);
-            }
+            self.note_several(w, x_t);
         }
         roots.into_iter().min_by(|a, b| (a / x_t).ln().abs().total_cmp(&(b / x_t).ln().abs()))
+    }
+
+    /// Notes a node with several consistent amplitudes: the lowest such node (by frequency,
+    /// then X) is kept, whatever order the nodes run in.
+    fn note_several(&self, w: f64, x_t: f64) {
+        let here = (w / std::f64::consts::TAU, x_t);
+        let mut several = self.several.lock().expect("not poisoned");
+        if several.is_none_or(|s| (here.0, here.1) < (s.0, s.1)) {
+            *several = Some(here);
+        }
     }
 
     /// Both mounts' amplitudes at a point of the level set (for a continuation start there).

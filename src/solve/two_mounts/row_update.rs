@@ -264,6 +264,54 @@ impl Node {
     }
 }
 
+impl Node {
+    /// The polynomial in `u = X_o / x_scale_pp_m` whose sign is [`Ratio::sign`]'s at every
+    /// `X_o`: `u^2 |H_t c.y|^2 - (X_t / x_scale)^2 |H_o c.y|^2` (the ratio's `above - below`
+    /// over `x_scale^2`), monomial coefficients from the constant up into `out`; `None` if its
+    /// degree exceeds `out`. The row's entries are polynomials in `X_o`, so `c . p` and `c . y`
+    /// are complex polynomials, and so are both scaled receptances.
+    pub(super) fn consistency_poly(
+        &self,
+        update: &RowUpdate,
+        x_t_pp_m: f64,
+        x_scale_pp_m: f64,
+        out: &mut [f64],
+    ) -> Option<usize> {
+        let bank = &update.row_polys;
+        let terms = bank.coeffs.len() / bank.count.max(1);
+        let degree = 2 * terms; // of the result: 2 (terms - 1) + 2
+        if bank.count != self.entries || degree >= out.len() {
+            return None;
+        }
+        let zero = C::new(0.0, 0.0);
+        let (mut t, mut o) = ([zero; MAX_ENTRIES], [zero; MAX_ENTRIES]);
+        let mut power = 1.0;
+        for d in 0..terms {
+            let by_entry = &bank.coeffs[d * bank.count..(d + 1) * bank.count];
+            let (mut cp, mut cy) = (zero, zero);
+            for (e, &v) in by_entry.iter().enumerate() {
+                cp += self.p_powers[e] * v;
+                cy += self.y_powers[e] * v;
+            }
+            let (cp, cy) = (cp * power, cy * power);
+            // `H (c . y) = H_p (c . y) + (F_r - c . p) H_y`, term by term in `u`.
+            let u = if d == 0 { self.f_row - cp } else { -cp };
+            t[d] = self.target.0 * cy + u * self.target.1;
+            o[d] = self.other.0 * cy + u * self.other.1;
+            power *= x_scale_pp_m;
+        }
+        let ratio = x_t_pp_m / x_scale_pp_m;
+        out[..=degree].fill(0.0);
+        for i in 0..terms {
+            for j in 0..terms {
+                out[i + j + 2] += (t[i] * t[j].conj()).re;
+                out[i + j] -= ratio * ratio * (o[i] * o[j].conj()).re;
+            }
+        }
+        Some(degree)
+    }
+}
+
 /// Complex force weight of row `i`: `forcing - i forcing_sin` (as the whole-system solve).
 fn force_weight(system: &System, i: usize) -> C {
     let s = system.forcing_sin.get(i).copied().unwrap_or(0.0);

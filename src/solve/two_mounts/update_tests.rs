@@ -2,7 +2,7 @@
 //! isolated-branch search computes: the same consistent amplitudes (so the same verdict on
 //! whether the other mount's amplitude is unique), and the same `G`.
 
-use super::TwoMountLevel;
+use super::{RootCount, TwoMountLevel};
 use crate::model::file::ModelFile;
 use crate::model::system::System;
 use crate::solve::levelset::{GridSettings, LevelGrid};
@@ -172,8 +172,10 @@ fn a_finer_scan_changes_no_verdict() {
         let (update, _) = level.update.as_ref().unwrap();
         let (lo, hi) = (level.scan_pp_m[0], level.scan_pp_m[super::SCAN_POINTS - 1]);
         let fine = 10 * (super::SCAN_POINTS - 1) + 1;
-        // (nodes, nodes with several by the 28 points, finer finds more, finer finds fewer)
-        let tally = Mutex::new([0usize; 4]);
+        // (nodes, nodes with several by the 28 points, finer finds more, finer finds fewer,
+        // the count below the finer scan's, the count says several where the 28 points do not,
+        // the roots found with the count not the scan's)
+        let tally = Mutex::new([0usize; 7]);
         let node = |w: f64, x: f64| {
             let n = level.update_node(w, x).unwrap();
             let coarse = level.roots_by_update(&n, x).len();
@@ -186,20 +188,35 @@ fn a_finer_scan_changes_no_verdict() {
                 }
                 before = here;
             }
+            let counted = level.count_by_update(&n, x).expect("the count applies");
             let mut t = tally.lock().unwrap();
             t[0] += 1;
             t[1] += (coarse > 1) as usize;
             t[2] += (changes > coarse) as usize;
             t[3] += (changes < coarse) as usize;
+            if let RootCount::Exactly(c) = counted {
+                // Sign changes are roots: a count below them would be wrong.
+                t[4] += (c < changes) as usize;
+            }
+            t[5] += (coarse <= 1 && counted != RootCount::Exactly(coarse)) as usize;
+            // The roots found with the count's help are the whole scan's, to the bit.
+            let (all, fewer) = (level.roots_by_update(&n, x), level.roots_counted(&n, x, Some(counted)));
+            t[6] += (all.iter().map(|r| r.to_bits()).ne(fewer.iter().map(|r| r.to_bits()))) as usize;
             0.0
         };
         LevelGrid::from_level(&GridSettings::default(), top, &node);
         let t = tally.into_inner().unwrap();
-        eprintln!("{name}: {t:?} (nodes, several, finer finds more, finer finds fewer)");
+        eprintln!("{name}: {t:?} (nodes, several, finer finds more, finer finds fewer, count below finer, count finds more, roots differ)");
         assert_eq!(t[3], 0, "{name}");
+        assert_eq!(t[4], 0, "{name}: the count is below the roots a scan sees");
+        assert_eq!(t[6], 0, "{name}: the roots found with the count differ from the scan's");
         assert_eq!(t[1] == 0, sound, "{name}");
         if sound {
             assert_eq!(t[2], 0, "{name}");
+            assert_eq!(t[5], 0, "{name}: the count finds roots the scans do not");
+        } else {
+            // The count finds at least every node the finer scan adds.
+            assert!(t[5] >= t[2], "{name}: {t:?}");
         }
     }
 }
