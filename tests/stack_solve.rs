@@ -68,3 +68,98 @@ fn one_shot_solves_are_the_frozen_systems_bit_for_bit_and_agree_with_lu() {
     }
     assert!(compared >= 11 * 7 * 40, "{compared} solves compared");
 }
+
+/// The elimination as it was before its matrix was summed by real and imaginary parts apart and
+/// its dead column dropped (issue 19): complex products of every nonzero coefficient, every
+/// column of a pivot's row eliminated.
+fn reference_elimination(system: &System, w: f64, x: f64) -> Option<Vec<Complex<f64>>> {
+    let n = system.dim();
+    let s = Complex::new(0.0, w);
+    let mut m = vec![vec![Complex::new(0.0, 0.0); n + 1]; n];
+    let mut sk = Complex::new(1.0, 0.0);
+    for ak in &system.coeffs {
+        for i in 0..n {
+            for j in 0..n {
+                let v = ak[i * n + j].eval(x);
+                if v != 0.0 {
+                    m[i][j] += sk * v;
+                }
+            }
+        }
+        sk *= s;
+    }
+    for (i, row) in m.iter_mut().enumerate() {
+        let sin = system.forcing_sin.get(i).copied().unwrap_or(0.0);
+        row[n] = Complex::new(system.forcing[i], if sin == 0.0 { 0.0 } else { -sin });
+    }
+    for c in 0..n {
+        let p = (c..n).max_by(|&x, &y| m[x][c].norm_sqr().total_cmp(&m[y][c].norm_sqr())).unwrap();
+        if m[p][c].norm_sqr() == 0.0 {
+            return None;
+        }
+        m.swap(c, p);
+        let inv = m[c][c].inv();
+        for r in c + 1..n {
+            let f = m[r][c] * inv;
+            if f != Complex::new(0.0, 0.0) {
+                for k in c..=n {
+                    let v = m[c][k];
+                    m[r][k] -= f * v;
+                }
+            }
+        }
+    }
+    let mut z = vec![Complex::new(0.0, 0.0); n];
+    for r in (0..n).rev() {
+        let mut acc = m[r][n];
+        for k in r + 1..n {
+            acc -= m[r][k] * z[k];
+        }
+        z[r] = acc / m[r][r];
+    }
+    z.iter().all(|v| v.re.is_finite() && v.im.is_finite()).then_some(z)
+}
+
+#[test]
+fn the_stack_elimination_gives_the_complex_eliminations_numbers_bit_for_bit() {
+    let bits = |z: &[Complex<f64>]| z.iter().map(|c| (c.re.to_bits(), c.im.to_bits())).collect::<Vec<_>>();
+    let mut compared = 0;
+    for (name, system) in systems().into_iter().filter(|(_, s)| s.dim() <= 8) {
+        for kx in 0..7 {
+            let x = 1e-5 * 3f64.powi(kx);
+            // The band, a static solve (w = 0) and frequencies whose powers overflow.
+            let ws = (0..40).map(|kf| 2.0 * std::f64::consts::PI * (0.5 + 0.77 * kf as f64 * (1.0 + kf as f64 * 0.01)));
+            for w in ws.chain([0.0, 1e-3, 1e80, 1e103, 1e160, 1e300]) {
+                let old = reference_elimination(&system, w, x);
+                let new = unit_response(&system, w, x);
+                assert_eq!(
+                    old.as_deref().map(bits),
+                    new.as_ref().map(|z| bits(z.as_slice())),
+                    "{name} at {w} rad/s, {x} m"
+                );
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared >= 8 * 7 * 46, "{compared} solves compared");
+}
+
+#[test]
+fn the_level_function_with_kept_amplitudes_is_the_one_shot_one_bit_for_bit() {
+    use mountfrf::solve::linear::LevelAt;
+    let mut compared = 0;
+    for (name, system) in systems() {
+        let at = LevelAt::new(&system);
+        // Amplitudes met again, in a different order, the way the searches come back to them.
+        let xs = [1e-4, 1e-4, 3e-4, 1e-4, 2e-3, 3e-4, 3e-4, 1e-4, 7e-3, 2e-3];
+        for (k, &x) in xs.iter().enumerate() {
+            for kf in 0..12 {
+                let w = 2.0 * std::f64::consts::PI * (0.5 + 4.1 * kf as f64 + 0.37 * k as f64);
+                let (g, kept) = (level_function(&system, w, x), at.level(w, x));
+                assert_eq!(g.to_bits(), kept.to_bits(), "{name} at {w} rad/s, {x} m: {g} vs {kept}");
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared >= 11 * 10 * 12, "{compared} levels compared");
+}

@@ -6,7 +6,7 @@
 //! can reach.
 
 use crate::model::system::System;
-use crate::solve::linear::{level_function, receptance};
+use crate::solve::linear::{level_function, receptance, LevelAt};
 use serde::Serialize;
 use std::collections::HashMap;
 
@@ -145,7 +145,9 @@ impl LevelGrid {
 
     /// All branches of `G = force` on the grid.
     pub fn branches(&self, system: &System, force: f64) -> Vec<LevelBranch> {
-        self.branches_with(&|w, x| level_function(system, w, x), force)
+        // Each horizontal edge's root is searched at one amplitude.
+        let at = LevelAt::new(system);
+        self.branches_with(&|w, x| at.level(w, x), force)
     }
 
     /// [`branches`](Self::branches) of any level function `G(w, X)` (N 0-p at `w` rad/s and
@@ -453,8 +455,10 @@ pub fn amplitude_on_level(system: &System, force: f64, freq_hz: f64, x_guess: f6
 /// level set's tangent, corrected back onto it along the gradient), which works at sharp tips
 /// next to folds where `X(w)` is not single-valued.
 pub fn refine_mount_peak(system: &System, force: f64, freq_hz: f64, x_pp_m: f64, reach: f64) -> Option<LevelPoint> {
-    // Coordinates q = (f in Hz, ln X); h(q) = ln G - ln F.
-    let h = |q: [f64; 2]| (level_function(system, TWO_PI * q[0], q[1].exp()) / force).ln();
+    // Coordinates q = (f in Hz, ln X); h(q) = ln G - ln F (the differences in frequency at
+    // the amplitude of q itself).
+    let at = LevelAt::new(system);
+    let h = |q: [f64; 2]| (at.level(TWO_PI * q[0], q[1].exp()) / force).ln();
     let grad = |q: [f64; 2]| {
         let (ef, el) = (1e-7 * q[0].abs().max(1e-3), 1e-7);
         [
@@ -518,7 +522,8 @@ pub fn refine_mount_peak(system: &System, force: f64, freq_hz: f64, x_pp_m: f64,
 /// `ln G = ln F` and `d(ln G)/df = 0`, by Newton with central differences. `None` if Newton
 /// does not converge within a few steps or wanders off.
 pub fn refine_fold_tip(system: &System, force: f64, freq_hz: f64, x_pp_m: f64) -> Option<LevelPoint> {
-    let h = |q: [f64; 2]| (level_function(system, TWO_PI * q[0], q[1].exp()) / force).ln();
+    let at = LevelAt::new(system);
+    let h = |q: [f64; 2]| (at.level(TWO_PI * q[0], q[1].exp()) / force).ln();
     let (ef, el) = (1e-5 * freq_hz.abs().max(1e-3), 1e-5);
     let h_f = |q: [f64; 2]| (h([q[0] + ef, q[1]]) - h([q[0] - ef, q[1]])) / (2.0 * ef);
     let mut q = [freq_hz, x_pp_m.ln()];

@@ -119,21 +119,27 @@ fn solve_small<const N: usize, const M: usize, A: AsRef<[f64]>>(
     z: &mut [Complex<f64>],
 ) -> bool {
     let n = N;
-    let mut m = [[Complex::new(0.0, 0.0); M]; N];
+    // Real and imaginary parts apart: each `s^k` is real or imaginary (its other part a
+    // signed zero), and a sum that starts at +0 is left bit for bit as it is by adding a
+    // zero, so only the nonzero part's products are summed (the same numbers as summing the
+    // complex products, with a quarter of the multiplications).
+    let (mut re, mut im) = ([[0.0f64; N]; N], [[0.0f64; N]; N]);
     let mut sk = Complex::new(1.0, 0.0);
     for ak in a {
-        let ak = ak.as_ref();
-        for i in 0..n {
-            for j in 0..n {
-                let v = ak[i * n + j];
-                if v != 0.0 {
-                    m[i][j] += sk * v;
-                }
-            }
+        let ak = &ak.as_ref()[..n * n];
+        if sk.re != 0.0 {
+            add_scaled(&mut re, ak, sk.re);
+        }
+        if sk.im != 0.0 {
+            add_scaled(&mut im, ak, sk.im);
         }
         sk *= s;
     }
+    let mut m = [[Complex::new(0.0, 0.0); M]; N];
     for i in 0..n {
+        for j in 0..n {
+            m[i][j] = Complex::new(re[i][j], im[i][j]);
+        }
         m[i][n] = rhs(system, i);
     }
     for c in 0..n {
@@ -146,9 +152,11 @@ fn solve_small<const N: usize, const M: usize, A: AsRef<[f64]>>(
         for r in c + 1..n {
             let f = m[r][c] * inv;
             if f != Complex::new(0.0, 0.0) {
-                for k in c..=n {
-                    let v = m[c][k];
-                    m[r][k] -= f * v;
+                // Column c below the pivot is never read again: only the columns right of it.
+                let (top, bottom) = m.split_at_mut(r);
+                let (pivot_row, row) = (&top[c], &mut bottom[0]);
+                for k in c + 1..=n {
+                    row[k] -= f * pivot_row[k];
                 }
             }
         }
@@ -162,6 +170,18 @@ fn solve_small<const N: usize, const M: usize, A: AsRef<[f64]>>(
         z[r] = acc / m[r][r];
     }
     z.iter().all(|v| v.re.is_finite() && v.im.is_finite())
+}
+
+/// `part[i][j] += scale * a[i * N + j]` over the nonzero entries of `a` (an entry that is zero
+/// adds nothing to the complex sum either: the zero products are skipped there too).
+fn add_scaled<const N: usize>(part: &mut [[f64; N]; N], a: &[f64], scale: f64) {
+    for (row, a_row) in part.iter_mut().zip(a.chunks_exact(N)) {
+        for (v, &x) in row.iter_mut().zip(a_row) {
+            if x != 0.0 {
+                *v += scale * x;
+            }
+        }
+    }
 }
 
 /// The one-shot functions below evaluate the coefficients on the stack where all the
@@ -219,6 +239,60 @@ pub fn receptance(system: &System, selector: &[f64], w: f64, x_pp_m: f64) -> Opt
 pub fn level_function(system: &System, w: f64, x_pp_m: f64) -> f64 {
     let h = receptance(system, &system.amplitude, w, x_pp_m);
     level_of(h, x_pp_m)
+}
+
+/// [`level_function`] of one system for a search that comes back to the same amplitudes (a
+/// root along a grid edge of constant `X`, central differences in frequency): the
+/// coefficients' values at the last two amplitudes are kept, so that each is evaluated once.
+/// The same numbers, bit for bit, as [`level_function`] (the same values, the same solve).
+pub struct LevelAt<'a> {
+    system: &'a System,
+    /// The amplitudes' bits and their coefficients' values (as [`with_values`] lays them
+    /// out); `None` for a system too large for the stack.
+    slots: Option<std::cell::RefCell<Slots>>,
+}
+
+/// Two amplitudes' coefficient values, and which slot holds the newer.
+struct Slots {
+    keys: [Option<u64>; 2],
+    values: [[f64; STACK_VALUES]; 2],
+    newest: usize,
+}
+
+impl<'a> LevelAt<'a> {
+    pub fn new(system: &'a System) -> Self {
+        let (n, orders) = (system.dim(), system.coeffs.len());
+        let small = n > 0 && n <= STACK_DIM && orders <= STACK_ORDERS && orders * n * n <= STACK_VALUES;
+        let empty = Slots { keys: [None; 2], values: [[0.0; STACK_VALUES]; 2], newest: 0 };
+        LevelAt { system, slots: small.then(|| std::cell::RefCell::new(empty)) }
+    }
+
+    /// `G(w, X)`, N 0-p.
+    pub fn level(&self, w: f64, x_pp_m: f64) -> f64 {
+        let Some(slots) = &self.slots else { return level_function(self.system, w, x_pp_m) };
+        let system = self.system;
+        let (n, orders) = (system.dim(), system.coeffs.len());
+        let key = Some(x_pp_m.to_bits());
+        let mut slots = slots.borrow_mut();
+        let slots = &mut *slots;
+        if slots.keys[slots.newest] != key {
+            // The other slot: it holds the amplitude, or it is the older one, refilled.
+            slots.newest = 1 - slots.newest;
+            if slots.keys[slots.newest] != key {
+                slots.keys[slots.newest] = key;
+                for (ak, pk) in slots.values[slots.newest].chunks_exact_mut(n * n).zip(&system.coeffs) {
+                    for (v, p) in ak.iter_mut().zip(pk) {
+                        *v = p.eval(x_pp_m);
+                    }
+                }
+            }
+        }
+        let mut a: [&[f64]; STACK_ORDERS] = [&[]; STACK_ORDERS];
+        for (ak, chunk) in a.iter_mut().zip(slots.values[slots.newest].chunks_exact(n * n)).take(orders) {
+            *ak = chunk;
+        }
+        level_of(receptance_of(system, &a[..orders], &system.amplitude, w), x_pp_m)
+    }
 }
 
 /// `G` from the mount's receptance `h` at amplitude `x_pp_m` (infinite where there is none).

@@ -110,7 +110,12 @@ impl Blocks {
     /// neighbours); every block with a corner where `G` is not finite.
     fn near_contour(&self, g: &[f64], force: f64) -> Vec<bool> {
         let (nbf, nbx, nx) = (self.nbf, self.nbx, self.nx);
-        let c = |ki: usize, kj: usize| (g[coarse(ki, self.nf) * nx + coarse(kj, nx)] / force).ln();
+        // ln(G / F) at each coarse node, once (a node is the corner of up to four blocks).
+        let ln: Vec<f64> = (0..=nbf)
+            .flat_map(|ki| (0..=nbx).map(move |kj| (ki, kj)))
+            .map(|(ki, kj)| (g[coarse(ki, self.nf) * nx + coarse(kj, nx)] / force).ln())
+            .collect();
+        let c = |ki: usize, kj: usize| ln[ki * (nbx + 1) + kj];
         // Each block's coarse corners, and the largest coarse step of ln G on its four edges.
         let corners: Vec<[f64; 4]> = (0..nbf * nbx)
             .map(|b| {
@@ -168,13 +173,23 @@ impl Blocks {
         if todo.is_empty() {
             return;
         }
+        // The coefficients at each amplitude the blocks need, once (blocks above one another
+        // share their columns' amplitudes).
+        let mut frozen: Vec<Option<Frozen>> = (0..nx).map(|_| None).collect();
+        for (_, columns) in &todo {
+            for (j, _) in columns {
+                if frozen[*j].is_none() {
+                    frozen[*j] = Some(Frozen::new(&self.system, xs_pp_m[*j]));
+                }
+            }
+        }
         use rayon::prelude::*;
         let values: Vec<Vec<(usize, f64)>> = todo
             .par_iter()
             .map(|(_, columns)| {
                 let mut out = Vec::new();
                 for (j, rows) in columns {
-                    let frozen = Frozen::new(&self.system, xs_pp_m[*j]);
+                    let frozen = frozen[*j].as_ref().expect("every column's coefficients are evaluated");
                     out.extend(rows.iter().map(|&i| (i * nx + j, frozen.level(TWO_PI * freqs_hz[i], xs_pp_m[*j]))));
                 }
                 out
