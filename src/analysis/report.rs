@@ -264,23 +264,45 @@ pub fn analyse_watched(
     let xm = sweep_x_max_checked(&problem, &sweep_result, settings);
     let (x_max_freq_hz, x_max) = (xm.freq_hz, xm.x_pp_m);
     let modes = linear_modes_hz(system, labelling_amplitude_pp_m(system));
-    let labeller = ModeLabeller::new(system);
-    let maxima =
-        MaximumEntry::labelled(&labeller, system, &local_maxima(&problem, &sweep_result, &system.amplitude, settings));
-    let response_maxima = peaks_labelled(&problem, &sweep_result, settings, &labeller);
-    let mut phases = Phases { watch, left_out: Vec::new() };
     let max = (x_max, x_max_freq_hz, xm.refined);
-    let (branches, agreement, isolated, mut notes, isolated_notes) = if system.is_multi_mount() {
-        several_mounts_side(&problem, &sweep_result, settings, max, &mut phases)
-    } else {
-        let side = level_set_side(&problem, &sweep_result, settings, grid, max, &mut phases);
-        (side.0, side.1, side.2, Vec::new(), side.3)
-    };
-    let mut branches = branches;
-    let (stability, stepped) = stability_and_stepped(&problem, &sweep_result, settings, &mut branches, &mut phases);
-    let interrupted = connected.interrupted || !phases.left_out.is_empty() || watch.cancelled();
+    // The checks on the connected branch do not depend on each other: the level set's (or the
+    // frozen mounts') on one side; the maxima, the stability and the stepped sine on the other.
+    // Each side is computed as it would be alone, so the results do not depend on the threads.
+    let (checks, others) = rayon::join(
+        || {
+            let mut phases = Phases { watch, left_out: Vec::new() };
+            let side = if system.is_multi_mount() {
+                several_mounts_side(&problem, &sweep_result, settings, max, &mut phases)
+            } else {
+                let side = level_set_side(&problem, &sweep_result, settings, grid, max, &mut phases);
+                (side.0, side.1, side.2, Vec::new(), side.3)
+            };
+            (side, phases.left_out)
+        },
+        || {
+            let labeller = ModeLabeller::new(system);
+            let maxima = MaximumEntry::labelled(
+                &labeller,
+                system,
+                &local_maxima(&problem, &sweep_result, &system.amplitude, settings),
+            );
+            let response_maxima = peaks_labelled(&problem, &sweep_result, settings, &labeller);
+            let mut phases = Phases { watch, left_out: Vec::new() };
+            let stability_stepped = stability_and_stepped(&problem, &sweep_result, settings, &mut phases);
+            (maxima, response_maxima, stability_stepped, phases.left_out)
+        },
+    );
+    let ((mut branches, agreement, isolated, mut notes, isolated_notes), mut left_out) = checks;
+    let (maxima, response_maxima, (stability, stepped), left_later) = others;
+    left_out.extend(left_later);
+    if stability.points.len() == sweep_result.points.len() {
+        for (i, p) in branches[0].points.iter_mut().enumerate() {
+            p.insert("stable".into(), Value::from(stability.stable(i)));
+        }
+    }
+    let interrupted = connected.interrupted || !left_out.is_empty() || watch.cancelled();
     if interrupted {
-        notes.push(interrupted_note(&connected.trial, &phases.left_out));
+        notes.push(interrupted_note(&connected.trial, &left_out));
     }
     let report = CaseReport {
         system: system.name.clone(),
@@ -323,13 +345,12 @@ pub fn analyse_watched(
     Ok(Case { report, sweep: sweep_result, stability, isolated })
 }
 
-/// The slow-flow stability of every point (marked on the connected branch's points) and the
-/// stepped sine on it, each unless the run is stopped before it starts.
+/// The slow-flow stability of every point and the stepped sine on it, each unless the run is
+/// stopped before it starts.
 fn stability_and_stepped(
     problem: &HbmProblem,
     sweep_result: &Sweep,
     settings: &ContinuationSettings,
-    branches: &mut [BranchEntry],
     phases: &mut Phases,
 ) -> (BranchStability, crate::analysis::stepped::SteppedSine) {
     let stability = if phases.run(Phase::Stability) {
@@ -337,11 +358,6 @@ fn stability_and_stepped(
     } else {
         BranchStability { points: Vec::new(), changes: Vec::new() }
     };
-    if stability.points.len() == sweep_result.points.len() {
-        for (i, p) in branches[0].points.iter_mut().enumerate() {
-            p.insert("stable".into(), Value::from(stability.stable(i)));
-        }
-    }
     let stepped = if phases.run(Phase::Stepped) {
         stepped_sine(problem, sweep_result, &stability, settings)
     } else {
