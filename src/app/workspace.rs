@@ -259,6 +259,14 @@ pub fn system_of(spec: &ModelSpec, mount: &QuasiLinearMount) -> System {
     quarter_vehicle(spec.system.unwrap_or(SystemKind::A), mount, &bodies, spec.force_on.unwrap_or(ForceOn::Engine))
 }
 
+/// Cases still solving when the workspace goes (a run interrupted, or ended before a case it
+/// started ahead was asked for) stop at their next step instead of holding the cores.
+impl Drop for Workspace {
+    fn drop(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
 impl Workspace {
     pub fn model(&mut self, scenario: &Scenario, spec: &ModelSpec, field: &str) -> Result<Arc<Model>, FigureError> {
         let path = scenario.source.display().to_string();

@@ -152,7 +152,13 @@ fn compute_all(
     let mut outcome = Outcome { failures: Vec::new(), input_error: false, written: 0, computed: 0 };
     let mut workspace = Workspace::default();
     let mut writers: Writers = Vec::new();
-    for scenario in scenarios {
+    for (i, scenario) in scenarios.iter().enumerate() {
+        // This scenario's cases, then the next one's, start in the background (in the panels'
+        // order, as the panels would ask for them): the next figure's sweeps use the cores
+        // while this figure's serial parts run.
+        for s in scenarios[i..].iter().take(2).filter(|s| s.study.is_none()) {
+            mountfrf::app::panels::prefetch_scenario(s, &mut workspace);
+        }
         if scenario.study.is_some() {
             // A study has its own figure and recording (timeline `study_step`).
             match super::study::run_scenario_study(scenario, &out.out, out.quiet) {

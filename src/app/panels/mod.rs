@@ -135,6 +135,55 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     }
 }
 
+/// Starts solving, in the background, the nonlinear cases a scenario's panels will ask for, with
+/// the same levels and options as each panel's own request and in the panels' order (so each
+/// case is first asked for as the panels would ask for it, and gives the same result): a run
+/// that starts the next scenario's cases while it computes this one keeps both cores busy
+/// through the panels' serial parts. A panel whose model or levels are refused is left to
+/// report that when it is built; nothing after it is started.
+pub fn prefetch_scenario(scenario: &Scenario, workspace: &mut Workspace) {
+    let settings = settings_for(scenario);
+    for spec in &scenario.panels {
+        let model_spec = spec.model.over(&scenario.model);
+        let Ok(model) = workspace.model(scenario, &model_spec, &format!("panel {}", spec.id)) else { return };
+        let sound = |x: &f64| model.system.violated_constraint(x * 1e-3).is_none();
+        if matches!(spec.kind, PanelKind::Nonlinear | PanelKind::AdHoc | PanelKind::Stepped)
+            && !spec.x_max_pp_mm.iter().all(sound)
+        {
+            return;
+        }
+        let (levels, is_force) =
+            if spec.x_max_pp_mm.is_empty() { (spec.force_n.clone(), true) } else { (spec.x_max_pp_mm.clone(), false) };
+        match spec.kind {
+            PanelKind::Nonlinear => {
+                let with_isolated = (spec.isolated || scenario.level_set) && model.system.mounts.len() <= 2;
+                workspace.prefetch(&model, &settings, &levels, is_force, with_isolated);
+            }
+            PanelKind::Stepped => workspace.prefetch(&model, &settings, &levels, is_force, false),
+            PanelKind::AdHoc => {
+                let first = spec.x_max_pp_mm.first().map_or(&[][..], std::slice::from_ref);
+                workspace.prefetch(&model, &settings, first, false, false)
+            }
+            PanelKind::Backbone => {
+                let (levels, is_force) = if spec.force_n.is_empty() {
+                    (spec.x_max_pp_mm.clone(), false)
+                } else {
+                    (spec.force_n.clone(), true)
+                };
+                for (k, bb) in spec.backbones.iter().enumerate() {
+                    let field = format!("panel {} backbones[{k}]", spec.id);
+                    let Ok(m) = workspace.model(scenario, &bb.model.over(&model_spec), &field) else { return };
+                    if m.system.response(&bb.response).is_none() {
+                        return;
+                    }
+                    workspace.prefetch(&m, &settings, &levels, is_force, false);
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
 pub fn settings_for(scenario: &Scenario) -> ContinuationSettings {
     ContinuationSettings { freq_from_hz: scenario.band.from_hz, freq_to_hz: scenario.band.to_hz, ..Default::default() }
 }
