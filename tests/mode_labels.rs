@@ -96,3 +96,51 @@ fn maxima_of_one_response_never_share_a_mode_and_labels_hold_under_small_force_c
     }
     assert!(labelled_peaks > 50, "{labelled_peaks} labelled maxima");
 }
+
+/// One labeller for every response of a sweep (each peak's roots, responses and path solved
+/// once and shared) gives every response the labels a labeller of that response alone gives,
+/// in any order of the responses: on the paper cases at their smallest and largest `X_max` and
+/// on chains of 4 and 8 masses (2N responses peaking together at each resonance).
+#[test]
+fn a_shared_labeller_gives_each_response_the_labels_it_gets_alone() {
+    use mountfrf::analysis::mode_labels::ModeLabeller;
+    let settings = common::settings();
+    let mut cases: Vec<(String, System, f64, ContinuationSettings)> = Vec::new();
+    for (name, sys, targets) in common::paper_cases() {
+        for x in [targets[0], targets[targets.len() - 1]] {
+            match force_for_x_max(&sys, x * 1e-3, &settings) {
+                Ok(r) => cases.push((format!("{name} X_max {x}"), sys.clone(), r.force, settings.clone())),
+                Err(AnalysisError::Unreachable { .. }) => continue,
+                Err(e) => panic!("{name} X_max {x}: {e}"),
+            }
+        }
+    }
+    let band = ContinuationSettings { freq_from_hz: 1.0, freq_to_hz: 100.0, ..settings.clone() };
+    for n in [4, 8] {
+        let text = mountfrf::analysis::chain::chain_model_text(n);
+        let m = mountfrf::app::model_file::model_from_text(&text, std::path::Path::new("chain.toml"), None).unwrap();
+        cases.push((format!("chain of {n}"), m.system, m.first_force_n, band.clone()));
+    }
+    let (mut labelled_peaks, mut responses) = (0, 0);
+    for (name, sys, force, settings) in &cases {
+        let problem = HbmProblem::new(sys, *force);
+        let s = sweep(&problem, settings, &mut NoObserver).unwrap();
+        let maxima: Vec<_> = sys.responses.iter().map(|r| local_maxima(&problem, &s, &r.selector, settings)).collect();
+        let alone: Vec<Vec<Option<usize>>> =
+            sys.responses.iter().zip(&maxima).map(|(r, m)| mode_labels(sys, m, &r.selector)).collect();
+        for order in [false, true] {
+            let shared = ModeLabeller::new(sys);
+            let mut idx: Vec<usize> = (0..sys.responses.len()).collect();
+            if order {
+                idx.reverse();
+            }
+            for i in idx {
+                let got = shared.labels(&maxima[i], &sys.responses[i].selector);
+                assert_eq!(got, alone[i], "{name} {} (reversed: {order})", sys.responses[i].name);
+            }
+        }
+        labelled_peaks += alone.iter().flatten().filter(|l| l.is_some()).count();
+        responses += sys.responses.len();
+    }
+    assert!(labelled_peaks > 100, "{labelled_peaks} labelled maxima over {responses} responses");
+}

@@ -85,7 +85,7 @@ fn stability_changes_at_the_folds_and_the_middle_response_is_unstable_on_every_p
         }
         jumps += rig.jumps.len();
         unstable += st.unstable_count();
-        fast += st.points.iter().filter(|p| p.fast_unstable_pairs > 0).count();
+        fast += st.points.iter().filter(|p| p.fast_unstable_pairs.is_some_and(|k| k > 0)).count();
         points += s.points.len();
         folds += s.turning_points.len();
         cases += 1;
@@ -124,36 +124,58 @@ fn system_a_at_2_5_mm_jumps_up_and_down_between_its_folds() {
 }
 
 /// The sampled stability (eigenvalues where the counts can change) against the eigenvalues of
-/// every point: the same counts at every point, the same changes. Returns the share of points
-/// computed.
-fn sampled_matches_every_point(name: &str, problem: &HbmProblem, s: &Sweep) -> f64 {
-    let (sampled, every) = (branch_stability(problem, s), branch_stability_every_point(problem, s));
-    assert!(every.points.iter().all(|p| p.computed));
-    for (i, (a, b)) in sampled.points.iter().zip(&every.points).enumerate() {
-        let counts = |p: &mountfrf::solve::stability::PointStability| {
-            (p.stable(), p.unstable_real, p.unstable_complex_pairs, p.fast_unstable_pairs)
-        };
-        assert_eq!(counts(a), counts(b), "{name}: point {i} of {} ({} Hz)", s.points.len(), s.points[i].freq_hz());
-        if a.computed {
-            assert_eq!(a.eigenvalues, b.eigenvalues, "{name}: point {i}");
+/// every point: the same slow-flow verdicts at every point (stable or not, unstable real
+/// eigenvalues, unstable slow pairs), the same changes, and the same count of fast growing
+/// pairs wherever the sampled one gives a count (every computed point, and those the computed
+/// points on either side certify). Both as `branch_stability` samples this system and sampled
+/// from every 16th point whatever its size (the samples' test on the small systems too).
+/// Returns the share of points computed by `branch_stability`, and counts the points whose
+/// fast count is left open and the stretches with a fast growing pair in `fast`.
+fn sampled_matches_every_point(name: &str, problem: &HbmProblem, s: &Sweep, open: &mut [usize; 2]) -> f64 {
+    use mountfrf::solve::stability::{branch_stability_sampled, PointStability, SAMPLE_STRIDE};
+    let every = branch_stability_every_point(problem, s);
+    assert!(every.points.iter().all(|p| p.computed && p.fast_unstable_pairs.is_some()));
+    let mut share = 0.0;
+    for (how, sampled) in [
+        ("as sampled", branch_stability(problem, s)),
+        ("from every 16th", branch_stability_sampled(problem, s, SAMPLE_STRIDE)),
+    ] {
+        for (i, (a, b)) in sampled.points.iter().zip(&every.points).enumerate() {
+            let slow = |p: &PointStability| (p.stable(), p.unstable_real, p.unstable_complex_pairs);
+            let at = format!("{name} {how}: point {i} of {} ({} Hz)", s.points.len(), s.points[i].freq_hz());
+            assert_eq!(slow(a), slow(b), "{at}");
+            match a.fast_unstable_pairs {
+                Some(k) => assert_eq!(Some(k), b.fast_unstable_pairs, "{at}: fast pairs"),
+                None => {
+                    assert!(!a.computed, "{at}: a computed point without its fast count");
+                    open[0] += 1;
+                    open[1] += usize::from(b.fast_unstable_pairs.is_some_and(|k| k > 0));
+                }
+            }
+            if a.computed {
+                assert_eq!(a.eigenvalues, b.eigenvalues, "{at}");
+            }
+        }
+        let key = |c: &mountfrf::solve::stability::StabilityChange| (c.after_index, c.kind, c.becomes_stable);
+        assert_eq!(
+            sampled.changes.iter().map(key).collect::<Vec<_>>(),
+            every.changes.iter().map(key).collect::<Vec<_>>(),
+            "{name} {how}"
+        );
+        let computed = sampled.points.iter().filter(|p| p.computed).count() as f64 / s.points.len() as f64;
+        eprintln!("{name} {how}: {:.0} % of {} points computed", 100.0 * computed, s.points.len());
+        if how == "as sampled" {
+            share = computed;
         }
     }
-    let key = |c: &mountfrf::solve::stability::StabilityChange| (c.after_index, c.kind, c.becomes_stable);
-    assert_eq!(
-        sampled.changes.iter().map(key).collect::<Vec<_>>(),
-        every.changes.iter().map(key).collect::<Vec<_>>(),
-        "{name}"
-    );
-    let share = sampled.points.iter().filter(|p| p.computed).count() as f64 / s.points.len() as f64;
-    eprintln!("{name}: {:.0} % of {} points computed", 100.0 * share, s.points.len());
     share
 }
 
 #[test]
 fn sampled_stability_is_that_of_every_point_on_every_paper_case_and_on_chains() {
-    let (mut cases, mut share) = (0, 0.0);
+    let (mut cases, mut share, mut open) = (0, 0.0, [0, 0]);
     each_paper_sweep(|name, x, sys, force, s| {
-        share += sampled_matches_every_point(&format!("{name} X_max {x}"), &HbmProblem::new(sys, force), s);
+        share += sampled_matches_every_point(&format!("{name} X_max {x}"), &HbmProblem::new(sys, force), s, &mut open);
         cases += 1;
     });
     assert!(cases >= 30, "only {cases} cases");
@@ -168,16 +190,21 @@ fn sampled_stability_is_that_of_every_point_on_every_paper_case_and_on_chains() 
     };
     let band =
         mountfrf::solve::continuation::ContinuationSettings { freq_from_hz: 1.0, freq_to_hz: 100.0, ..settings() };
-    for n in [4, 6, 8] {
+    for n in [4, 6, 8, 16] {
         let model = text(n).unwrap();
         let problem = HbmProblem::new(&model.system, model.first_force_n);
         let s = mountfrf::solve::continuation::sweep(&problem, &band, &mut mountfrf::solve::continuation::NoObserver)
             .unwrap();
         assert!(s.stop.is_completed() && s.turning_points.len() >= 2, "chain {n}: {:?}", s.stop);
-        share += sampled_matches_every_point(&format!("chain of {n}"), &problem, &s);
+        share += sampled_matches_every_point(&format!("chain of {n}"), &problem, &s, &mut open);
         cases += 1;
     }
-    eprintln!("{cases} cases: {:.0} % of the points computed on average", 100.0 * share / cases as f64);
+    eprintln!(
+        "{cases} cases: {:.0} % of the points computed on average; {} points without a count of fast pairs ({} of them with a fast growing pair)",
+        100.0 * share / cases as f64,
+        open[0],
+        open[1]
+    );
 }
 
 /// The backward error of `lambda` as an eigenvalue of `P(lambda) = sum_j lambda^j P_j`:
@@ -206,7 +233,7 @@ fn backward_error(coeffs: &[nalgebra::DMatrix<f64>], lambda: nalgebra::Complex<f
 }
 
 /// The counts of a point.
-fn counts(p: &mountfrf::solve::stability::PointStability) -> (bool, usize, usize, usize) {
+fn counts(p: &mountfrf::solve::stability::PointStability) -> (bool, usize, usize, Option<usize>) {
     (p.stable(), p.unstable_real, p.unstable_complex_pairs, p.fast_unstable_pairs)
 }
 

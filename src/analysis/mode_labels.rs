@@ -70,14 +70,23 @@ pub struct ModeLabeller<'a> {
 }
 
 /// What one peak's maxima share: the mount amplitudes, the oscillatory roots there, the
-/// response of every variable just off each root and its conjugate, and where each root
-/// followed to the labelling amplitude ends (`None`: not followed yet).
+/// response of every variable just off each root and its conjugate, where each root followed
+/// to the labelling amplitude ends (`None`: not followed yet), and the roots at every place of
+/// the path to it solved so far ([`Path`]).
 struct Peak {
     at: Vec<f64>,
     roots: Vec<Complex<f64>>,
     near: Vec<Option<(DVector<Complex<f64>>, DVector<Complex<f64>>)>>,
     ends: Vec<Option<Complex<f64>>>,
+    path: Path,
 }
+
+/// The roots at the places `t` of a peak's path to the labelling amplitude that were solved,
+/// by the bits of `t`. The places are dyadic fractions (a step is `1 / PATH_STEPS` halved), so
+/// a later following of other roots of the same peak meets the same `t` exactly and takes the
+/// same roots without solving again: the roots followed, and hence the labels, are those of a
+/// path solved anew.
+type Path = std::collections::HashMap<u64, Vec<Complex<f64>>>;
 
 impl<'a> ModeLabeller<'a> {
     pub fn new(system: &'a System) -> Self {
@@ -110,8 +119,12 @@ impl<'a> ModeLabeller<'a> {
             let first = order.first().map_or(0.0, |&r| terms[r]);
             order.retain(|&r| terms[r] >= NEXT_MODE_SHARE * first);
             let missing: Vec<usize> = order.iter().copied().filter(|&r| peak.ends[r].is_none()).collect();
-            let followed =
-                follow_roots(self.system, &peak.at, &self.reference, missing.iter().map(|&r| peak.roots[r]).collect());
+            let followed = follow_roots(
+                self.system,
+                (&peak.at, &self.reference),
+                missing.iter().map(|&r| peak.roots[r]).collect(),
+                &mut peak.path,
+            );
             for (&r, end) in missing.iter().zip(followed) {
                 peak.ends[r] = Some(end);
             }
@@ -144,7 +157,7 @@ impl<'a> ModeLabeller<'a> {
         let frozen = Frozen::at_amplitudes(self.system, at);
         let roots = roots_of(&frozen);
         let near = roots.iter().map(|&s| responses_near(&frozen, s)).collect();
-        peaks.push(Peak { at: at.to_vec(), ends: vec![None; roots.len()], roots, near });
+        peaks.push(Peak { at: at.to_vec(), ends: vec![None; roots.len()], roots, near, path: Path::new() });
         peaks.len() - 1
     }
 }
@@ -209,16 +222,22 @@ fn modal_term(
 }
 /// Each root of the system at `from` followed along the straight path of amplitudes to `to`
 /// (nearest root at each step; a step halves where that is ambiguous). Where a root cannot be
-/// followed (it turns real, say), its last place stands in.
-fn follow_roots(system: &System, from: &[f64], to: &[f64], mut roots: Vec<Complex<f64>>) -> Vec<Complex<f64>> {
+/// followed (it turns real, say), its last place stands in. The roots at each place come from
+/// `path` where solved before, and are kept there.
+fn follow_roots(
+    system: &System,
+    (from, to): (&[f64], &[f64]),
+    mut roots: Vec<Complex<f64>>,
+    path: &mut Path,
+) -> Vec<Complex<f64>> {
     let at = |t: f64| -> Vec<f64> { from.iter().zip(to).map(|(a, b)| a + t * (b - a)).collect() };
     let mut done = vec![false; roots.len()];
     let (mut t, mut dt) = (0.0_f64, 1.0 / PATH_STEPS as f64);
     let mut halvings = 0;
     while t < 1.0 && done.iter().any(|d| !d) {
         let next_t = (t + dt).min(1.0);
-        let next = roots_at(system, &at(next_t));
-        let matched: Vec<Option<Complex<f64>>> = roots.iter().map(|&r| unambiguous_match(&next, r)).collect();
+        let next = path.entry(next_t.to_bits()).or_insert_with(|| roots_at(system, &at(next_t)));
+        let matched: Vec<Option<Complex<f64>>> = roots.iter().map(|&r| unambiguous_match(next, r)).collect();
         if matched.iter().zip(&done).any(|(m, d)| m.is_none() && !d) && halvings < MAX_HALVINGS {
             dt *= 0.5;
             halvings += 1;

@@ -122,8 +122,14 @@ pub struct CaseReport {
     pub stability_changes: Vec<StabilityChange>,
     /// Points of the connected branch with a growing eigenvalue pair outside the slow band
     /// (`|Im lambda| >= w / 2`), where the describing function has no amplitude to follow: reported,
-    /// not counted as unstable.
+    /// not counted as unstable. Counted where the count of such pairs is known
+    /// (`fast_growing_points_basis`).
     pub fast_growing_points: usize,
+    /// Where `fast_growing_points` was counted: "every point", or on a large system, whose
+    /// eigenvalues are computed only where the slow-flow counts can change, the points whose
+    /// eigenvalues were computed or whose count of fast pairs the computed points on either side
+    /// certify, "K of M points".
+    pub fast_growing_points_basis: String,
     /// The jumps of an upward and a downward stepped-sine sweep at this force.
     pub jumps: Vec<Jump>,
     /// The responses those sweeps record.
@@ -307,7 +313,8 @@ pub fn analyse_watched(
         force_scale: None,
         notes,
         stability_changes: stability.changes.clone(),
-        fast_growing_points: stability.points.iter().filter(|p| p.fast_unstable_pairs > 0).count(),
+        fast_growing_points: stability.points.iter().filter(|p| p.fast_unstable_pairs.is_some_and(|k| k > 0)).count(),
+        fast_growing_points_basis: fast_growing_basis(&stability),
         jumps: stepped.jumps,
         stepped: stepped.stepped,
         stepped_notes: stepped.notes,
@@ -619,5 +626,18 @@ fn isolated_entry(system: &System, force: f64, b: &IsolatedBranch) -> BranchEntr
                 m
             })
             .collect(),
+    }
+}
+
+/// [`CaseReport::fast_growing_points_basis`]: the points where the count of fast growing pairs
+/// is known.
+fn fast_growing_basis(stability: &BranchStability) -> String {
+    let (known, all) =
+        (stability.points.iter().filter(|p| p.fast_unstable_pairs.is_some()).count(), stability.points.len());
+    match known == all {
+        true => "every point".to_string(),
+        false => format!(
+            "{known} of {all} points (eigenvalues computed, or the count of fast pairs certified by the computed points on either side)"
+        ),
     }
 }

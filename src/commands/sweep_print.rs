@@ -212,10 +212,11 @@ fn print_jumps(r: &CaseReport) {
         return; // interrupted before the stability and stepped-sine phases (the notes say so)
     }
     outln!("  stability: {unstable} of {} points of the connected branch unstable", r.stats.points);
-    if r.fast_growing_points > 0 {
+    if r.fast_growing_points > 0 || r.fast_growing_points_basis != "every point" {
         outln!(
-            "    ({} points have a growing pair with |Im| >= w/2, outside the slow-flow criterion: not counted)",
-            r.fast_growing_points
+            "    ({} points have a growing pair with |Im| >= w/2, outside the slow-flow criterion: not counted; counted at {})",
+            r.fast_growing_points,
+            r.fast_growing_points_basis
         );
     }
     // A growing oscillating pair (Hopf-like) is told once, by the stepped-sine note on the

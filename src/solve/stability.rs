@@ -73,8 +73,11 @@ pub struct PointStability {
     /// Slow complex pairs with a positive real part.
     pub unstable_complex_pairs: usize,
     /// Pairs with `|Im lambda| >= w / 2` and a positive real part: modulations faster than the
-    /// amplitude the describing function depends on is defined; reported, not used.
-    pub fast_unstable_pairs: usize,
+    /// amplitude the describing function depends on is defined; reported, not used. `None` at
+    /// a point whose eigenvalues were not computed and whose count of them the computed points
+    /// on either side do not certify ([`same_fast_count_throughout`]): they never decide the
+    /// counts above, so the samples do not chase them.
+    pub fast_unstable_pairs: Option<usize>,
     /// Whether the eigenvalues of this point were computed; `false` where the counts are those
     /// of the computed points on either side ([`branch_stability`]): no eigenvalues then, and
     /// `max_real_part` that of the computed point before.
@@ -342,7 +345,7 @@ fn stability_of(eigenvalues: Vec<Complex<f64>>, w: f64) -> PointStability {
         max_real_part,
         unstable_real,
         unstable_complex_pairs,
-        fast_unstable_pairs,
+        fast_unstable_pairs: Some(fast_unstable_pairs),
         computed: true,
     }
 }
@@ -403,6 +406,12 @@ pub fn branch_stability_every_point(problem: &HbmProblem, sweep: &Sweep) -> Bran
     classified(sweep, stability_samples(problem, sweep, 1))
 }
 
+/// [`branch_stability`] sampled from every `stride`-th point whatever the system's size: the
+/// samples' test on the small systems too.
+pub fn branch_stability_sampled(problem: &HbmProblem, sweep: &Sweep, stride: usize) -> BranchStability {
+    classified(sweep, stability_samples(problem, sweep, stride))
+}
+
 /// Points apart of the first eigenvalue computations along a branch (then halved where the
 /// counts may change between two computed points).
 pub const SAMPLE_STRIDE: usize = 16;
@@ -411,8 +420,9 @@ pub const SAMPLE_STRIDE: usize = 16;
 /// pencils are small, and the samples' test ([`same_counts_throughout`]) judges from the two
 /// ends of a stretch, so an eigenvalue that crosses an axis and returns between them unseen
 /// is missed (on system B with the inertia track, force on the chassis, at 2 mm p-p a fast pair
-/// grows at one point alone, 21.3 Hz). From this size on, the eigenvalues of every point cost
-/// more than the sweep.
+/// grows at one point alone, 21.3 Hz: the slow counts do not see it, but every point's count of
+/// fast pairs is exact on these systems). From this size on, the eigenvalues of every point
+/// cost more than the sweep.
 pub const SAMPLED_FROM_DIM: usize = 12;
 
 /// The stability of every point of `sweep`, the eigenvalues computed at every `stride`-th point,
@@ -420,7 +430,8 @@ pub const SAMPLED_FROM_DIM: usize = 12;
 /// computed points whose counts differ or whose eigenvalues come close to a boundary of the
 /// counts ([`same_counts_throughout`]). A point inside a stretch that passes is
 /// `computed: false`, with the counts and `max_real_part` of the computed point before it and
-/// no eigenvalues. Computed in parallel rounds, collected in order: the result does not depend
+/// no eigenvalues; its count of fast pairs too where the stretch passes
+/// [`same_fast_count_throughout`], else none. Computed in parallel rounds, collected in order: the result does not depend
 /// on the threads.
 fn stability_samples(problem: &HbmProblem, sweep: &Sweep, stride: usize) -> Vec<PointStability> {
     use rayon::prelude::*;
@@ -455,51 +466,69 @@ fn stability_samples(problem: &HbmProblem, sweep: &Sweep, stride: usize) -> Vec<
             .map(|g| (g[0] + g[1]) / 2)
             .collect();
     }
-    let mut last: Option<&PointStability> = None;
+    // Every point between two computed ones takes the counts of the one before; its count of
+    // fast pairs only where the two ends certify it.
     let mut out = Vec::with_capacity(n);
-    for k in &known {
-        match k {
-            Some(st) => {
-                last = Some(st);
-                out.push(st.clone());
-            }
-            None => {
-                let from = last.expect("the first point is computed");
-                out.push(PointStability { eigenvalues: Vec::new(), computed: false, ..from.clone() });
-            }
+    let mut last: Option<(usize, bool)> = None;
+    for i in 0..n {
+        if let Some(st) = &known[i] {
+            out.push(st.clone());
+            let next = (i + 1..n).find(|&j| known[j].is_some());
+            last = Some((
+                i,
+                next.is_some_and(|j| {
+                    let b = known[j].as_ref().expect("computed");
+                    same_fast_count_throughout((st, sweep.points[i].w), (b, sweep.points[j].w))
+                }),
+            ));
+            continue;
         }
+        let (from, fast_certified) = last.expect("the first point is computed");
+        let from = known[from].as_ref().expect("computed");
+        out.push(PointStability {
+            eigenvalues: Vec::new(),
+            computed: false,
+            fast_unstable_pairs: from.fast_unstable_pairs.filter(|_| fast_certified),
+            ..from.clone()
+        });
     }
     out
 }
 
-/// Whether the counts of two computed points hold at every point between them: the counts are
-/// equal, and every boundary they depend on is, at both ends, farther from the eigenvalues than
-/// the eigenvalues move between them. The boundaries: `Re lambda = 0` for every eigenvalue; for
-/// those with `Re lambda > 0` also `|Im lambda| = w / 2` (slow or fast), `Im lambda = 0` for a
-/// complex one (a pair that turns into two real ones) and the next positive real eigenvalue for
-/// a real one (two real ones that turn into a pair). Each is compared as the sorted list of the
-/// eigenvalues' distances to it at the two ends: sorting moves no entry by more than the
-/// eigenvalues move, whatever the matching of the eigenvalues between the ends.
+/// Whether the slow-flow counts of two computed points (stable or not, unstable real
+/// eigenvalues, unstable slow pairs) hold at every point between them: the counts are equal,
+/// and every boundary they depend on is, at both ends, farther from the eigenvalues than the
+/// eigenvalues move between them. The boundaries: that of the slow growing region
+/// `U = {Re lambda > 0, |Im lambda| < w / 2}` for every eigenvalue (its signed distance to `U`:
+/// `Re lambda` for a slow one outside, the distance to the corner `(0, w / 2)` for a fast
+/// decaying one, `w / 2 - |Im lambda|` for a fast growing one), and for those in `U` also
+/// `Im lambda = 0` for a complex one (a pair that turns into two real ones) and the next
+/// positive real eigenvalue for a real one (two real ones that turn into a pair). Each is
+/// compared as the sorted list of the eigenvalues' distances to it at the two ends: sorting
+/// moves no entry by more than the eigenvalues move, whatever the matching of the eigenvalues
+/// between the ends, and the distance to `U` moves by no more than the eigenvalue and `w / 2`.
+/// A fast pair crossing `Re lambda = 0` far from the strip (the count of fast pairs, which
+/// decides nothing) does not fail the test: [`same_fast_count_throughout`] tells whether that
+/// count holds too.
 pub fn same_counts_throughout(a: (&PointStability, f64), b: (&PointStability, f64)) -> bool {
     let ((pa, wa), (pb, wb)) = (a, b);
-    let signature = |p: &PointStability| {
-        (p.eigenvalues.len(), p.stable(), p.unstable_real, p.unstable_complex_pairs, p.fast_unstable_pairs)
-    };
+    let signature = |p: &PointStability| (p.eigenvalues.len(), p.stable(), p.unstable_real, p.unstable_complex_pairs);
     if !pa.computed || !pb.computed || pa.eigenvalues.is_empty() || signature(pa) != signature(pb) {
         return false;
     }
-    let real_parts = |p: &PointStability| p.eigenvalues.iter().map(|l| l.re).collect::<Vec<f64>>();
-    if !apart(real_parts(pa), real_parts(pb)) {
+    let to_u = |p: &PointStability, w: f64| p.eigenvalues.iter().map(|l| distance_into(l, w, false)).collect();
+    if !apart(to_u(pa, wa), to_u(pb, wb)) {
         return false;
     }
-    let growing = |p: &PointStability| p.eigenvalues.iter().filter(|l| l.re > 0.0).copied().collect::<Vec<_>>();
-    let (ga, gb) = (growing(pa), growing(pb));
+    let growing = |p: &PointStability, w: f64| {
+        p.eigenvalues.iter().filter(|l| distance_into(l, w, false) > 0.0).copied().collect::<Vec<_>>()
+    };
+    let (ga, gb) = (growing(pa, wa), growing(pb, wb));
     if ga.is_empty() && gb.is_empty() {
         return true;
     }
     let scale = |p: &PointStability, w: f64| p.eigenvalues.iter().map(|l| l.norm()).fold(w, f64::max);
     let (sa, sb) = (scale(pa, wa), scale(pb, wb));
-    let strip = |g: &[Complex<f64>], w: f64| g.iter().map(|l| l.im.abs() - 0.5 * w).collect::<Vec<f64>>();
     let is_real = |l: &Complex<f64>, s: f64| l.im.abs() <= 1e-9 * s;
     let off_axis =
         |g: &[Complex<f64>], s: f64| g.iter().filter(|l| !is_real(l, s)).map(|l| l.im.abs()).collect::<Vec<f64>>();
@@ -508,9 +537,39 @@ pub fn same_counts_throughout(a: (&PointStability, f64), b: (&PointStability, f6
         r.sort_by(f64::total_cmp);
         r.windows(2).map(|w| w[1] - w[0]).collect::<Vec<f64>>()
     };
-    apart(strip(&ga, wa), strip(&gb, wb))
-        && apart(off_axis(&ga, sa), off_axis(&gb, sb))
-        && apart(real_gaps(&ga, sa), real_gaps(&gb, sb))
+    apart(off_axis(&ga, sa), off_axis(&gb, sb)) && apart(real_gaps(&ga, sa), real_gaps(&gb, sb))
+}
+
+/// Whether the count of fast growing pairs of two computed points holds at every point
+/// between them, by the test of [`same_counts_throughout`] on the fast growing region
+/// `F = {Re lambda > 0, |Im lambda| >= w / 2}`: the same count, and every eigenvalue's signed
+/// distance to `F` keeps its sign and moves by less than a quarter of itself.
+pub fn same_fast_count_throughout(a: (&PointStability, f64), b: (&PointStability, f64)) -> bool {
+    let ((pa, wa), (pb, wb)) = (a, b);
+    if !pa.computed || !pb.computed || pa.eigenvalues.len() != pb.eigenvalues.len() {
+        return false;
+    }
+    if pa.fast_unstable_pairs.is_none() || pa.fast_unstable_pairs != pb.fast_unstable_pairs {
+        return false;
+    }
+    let to_f = |p: &PointStability, w: f64| p.eigenvalues.iter().map(|l| distance_into(l, w, true)).collect();
+    apart(to_f(pa, wa), to_f(pb, wb))
+}
+
+/// The signed distance of `l` to the growing region of the slow strip (`fast: false`,
+/// `{Re > 0, |Im| < w / 2}`) or outside it (`fast: true`, `{Re > 0, |Im| >= w / 2}`): positive
+/// inside (the distance to its boundary), negative outside (the distance to the region). Both
+/// regions are a quadrant or a strip of the right half-plane, so either distance is that to the
+/// nearer edge inside, and to the nearer edge or the corner `(0, w / 2)` outside.
+fn distance_into(l: &Complex<f64>, w: f64, fast: bool) -> f64 {
+    let (re, edge) = (l.re, l.im.abs() - 0.5 * w); // edge > 0: outside the slow strip
+    let edge = if fast { edge } else { -edge }; // edge > 0: on the region's side of |Im| = w / 2
+    match (re > 0.0, edge > 0.0) {
+        (true, true) => re.min(edge),
+        (true, false) => edge,
+        (false, true) => re,
+        (false, false) => -re.hypot(edge),
+    }
 }
 
 /// Two lists of signed distances to a boundary, sorted, entry by entry: the same sign, and the
