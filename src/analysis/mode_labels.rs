@@ -18,7 +18,7 @@
 //! needs no coordinates' units (a MAC of mixed displacements and mount forces would).
 //!
 //! The responses of one sweep peak together: the maxima of a chain's 2N responses lie on its
-//! N resonances, each within a fraction of a per cent of the same amplitudes. A
+//! N resonances, each within a per cent of the same amplitudes. A
 //! [`ModeLabeller`] therefore does the work of one peak once: maxima whose amplitudes lie
 //! within [`SAME_PEAK`] of a peak already seen use its roots, the responses of every variable
 //! near them (a response's modal term is a dot product with those) and the roots followed from
@@ -50,8 +50,12 @@ const MATCH_RATIO: f64 = 0.5;
 const CANDIDATES: usize = 3;
 const NEXT_MODE_SHARE: f64 = 0.25;
 /// Maxima whose mount amplitudes differ by less than this fraction of the largest are on the
-/// same peak (the path's steps are a sixteenth of the way to the labelling amplitude).
-const SAME_PEAK: f64 = 1e-3;
+/// same peak (the path's steps are a sixteenth of the way to the labelling amplitude). A
+/// hundredth: the responses of a hardening chain turn each at its own point near the fold, more
+/// than a thousandth apart (with `1e-3` a chain of 16 masses spends about twice as long on its
+/// labels), and the labels are those of `1e-3` on the paper cases and on chains of 8 and 16
+/// masses.
+const SAME_PEAK: f64 = 1e-2;
 
 /// The mode (1, 2, ... in the order of `linear_modes_hz` at [`labelling_amplitude_pp_m`]) of
 /// each maximum of the response `selector` of one sweep; `None` where no mode is left or the
