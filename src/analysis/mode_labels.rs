@@ -18,7 +18,7 @@
 //! needs no coordinates' units (a MAC of mixed displacements and mount forces would).
 //!
 //! The responses of one sweep peak together: the maxima of a chain's 2N responses lie on its
-//! N resonances, each within a fraction of a per cent of the same amplitudes. A
+//! N resonances, each within a per cent of the same amplitudes. A
 //! [`ModeLabeller`] therefore does the work of one peak once: maxima whose amplitudes lie
 //! within [`SAME_PEAK`] of a peak already seen use its roots, the responses of every variable
 //! near them (a response's modal term is a dot product with those) and the roots followed from
@@ -50,8 +50,12 @@ const MATCH_RATIO: f64 = 0.5;
 const CANDIDATES: usize = 3;
 const NEXT_MODE_SHARE: f64 = 0.25;
 /// Maxima whose mount amplitudes differ by less than this fraction of the largest are on the
-/// same peak (the path's steps are a sixteenth of the way to the labelling amplitude).
-const SAME_PEAK: f64 = 1e-3;
+/// same peak (the path's steps are a sixteenth of the way to the labelling amplitude). A
+/// hundredth: the responses of a hardening chain turn each at its own point near the fold, more
+/// than a thousandth apart (with `1e-3` a chain of 16 masses spends about twice as long on its
+/// labels), and the labels are those of `1e-3` on the paper cases and on chains of 8 and 16
+/// masses.
+const SAME_PEAK: f64 = 1e-2;
 
 /// The mode (1, 2, ... in the order of `linear_modes_hz` at [`labelling_amplitude_pp_m`]) of
 /// each maximum of the response `selector` of one sweep; `None` where no mode is left or the
@@ -70,14 +74,23 @@ pub struct ModeLabeller<'a> {
 }
 
 /// What one peak's maxima share: the mount amplitudes, the oscillatory roots there, the
-/// response of every variable just off each root and its conjugate, and where each root
-/// followed to the labelling amplitude ends (`None`: not followed yet).
+/// response of every variable just off each root and its conjugate, where each root followed
+/// to the labelling amplitude ends (`None`: not followed yet), and the roots at every place of
+/// the path to it solved so far ([`Path`]).
 struct Peak {
     at: Vec<f64>,
     roots: Vec<Complex<f64>>,
     near: Vec<Option<(DVector<Complex<f64>>, DVector<Complex<f64>>)>>,
     ends: Vec<Option<Complex<f64>>>,
+    path: Path,
 }
+
+/// The roots at the places `t` of a peak's path to the labelling amplitude that were solved,
+/// by the bits of `t`. The places are dyadic fractions (a step is `1 / PATH_STEPS` halved), so
+/// a later following of other roots of the same peak meets the same `t` exactly and takes the
+/// same roots without solving again: the roots followed, and hence the labels, are those of a
+/// path solved anew.
+type Path = std::collections::HashMap<u64, Vec<Complex<f64>>>;
 
 impl<'a> ModeLabeller<'a> {
     pub fn new(system: &'a System) -> Self {
@@ -110,8 +123,12 @@ impl<'a> ModeLabeller<'a> {
             let first = order.first().map_or(0.0, |&r| terms[r]);
             order.retain(|&r| terms[r] >= NEXT_MODE_SHARE * first);
             let missing: Vec<usize> = order.iter().copied().filter(|&r| peak.ends[r].is_none()).collect();
-            let followed =
-                follow_roots(self.system, &peak.at, &self.reference, missing.iter().map(|&r| peak.roots[r]).collect());
+            let followed = follow_roots(
+                self.system,
+                (&peak.at, &self.reference),
+                missing.iter().map(|&r| peak.roots[r]).collect(),
+                &mut peak.path,
+            );
             for (&r, end) in missing.iter().zip(followed) {
                 peak.ends[r] = Some(end);
             }
@@ -144,7 +161,7 @@ impl<'a> ModeLabeller<'a> {
         let frozen = Frozen::at_amplitudes(self.system, at);
         let roots = roots_of(&frozen);
         let near = roots.iter().map(|&s| responses_near(&frozen, s)).collect();
-        peaks.push(Peak { at: at.to_vec(), ends: vec![None; roots.len()], roots, near });
+        peaks.push(Peak { at: at.to_vec(), ends: vec![None; roots.len()], roots, near, path: Path::new() });
         peaks.len() - 1
     }
 }
@@ -209,16 +226,22 @@ fn modal_term(
 }
 /// Each root of the system at `from` followed along the straight path of amplitudes to `to`
 /// (nearest root at each step; a step halves where that is ambiguous). Where a root cannot be
-/// followed (it turns real, say), its last place stands in.
-fn follow_roots(system: &System, from: &[f64], to: &[f64], mut roots: Vec<Complex<f64>>) -> Vec<Complex<f64>> {
+/// followed (it turns real, say), its last place stands in. The roots at each place come from
+/// `path` where solved before, and are kept there.
+fn follow_roots(
+    system: &System,
+    (from, to): (&[f64], &[f64]),
+    mut roots: Vec<Complex<f64>>,
+    path: &mut Path,
+) -> Vec<Complex<f64>> {
     let at = |t: f64| -> Vec<f64> { from.iter().zip(to).map(|(a, b)| a + t * (b - a)).collect() };
     let mut done = vec![false; roots.len()];
     let (mut t, mut dt) = (0.0_f64, 1.0 / PATH_STEPS as f64);
     let mut halvings = 0;
     while t < 1.0 && done.iter().any(|d| !d) {
         let next_t = (t + dt).min(1.0);
-        let next = roots_at(system, &at(next_t));
-        let matched: Vec<Option<Complex<f64>>> = roots.iter().map(|&r| unambiguous_match(&next, r)).collect();
+        let next = path.entry(next_t.to_bits()).or_insert_with(|| roots_at(system, &at(next_t)));
+        let matched: Vec<Option<Complex<f64>>> = roots.iter().map(|&r| unambiguous_match(next, r)).collect();
         if matched.iter().zip(&done).any(|(m, d)| m.is_none() && !d) && halvings < MAX_HALVINGS {
             dt *= 0.5;
             halvings += 1;
