@@ -4,6 +4,10 @@
 //! analytic Jacobians in `xi` and in `w`. Each row's coefficients take the amplitude of the
 //! mount the row belongs to (`System::row_mount`), so several mounts each see their own `X_i`.
 
+mod harmonic;
+
+pub use harmonic::HarmonicKernel;
+
 use crate::model::poly::Poly;
 use crate::model::system::System;
 use nalgebra::{DMatrix, DVector};

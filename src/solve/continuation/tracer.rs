@@ -5,7 +5,7 @@
 use super::BranchPoint;
 use super::ContinuationSettings;
 use crate::solve::dense::{banded_order, TallQr};
-use crate::solve::hbm::{HbmProblem, HbmScratch, Linearisation};
+use crate::solve::hbm::{HarmonicKernel, HbmProblem, HbmScratch, Linearisation};
 use crate::solve::linear::Frozen;
 use nalgebra::{DMatrix, DVector};
 use std::cell::RefCell;
@@ -60,6 +60,10 @@ struct Workspace {
     /// Large systems: the rows of each column of `d rho / d xi` that can be nonzero
     /// ([`HbmProblem::jacobian_structure`]); the rest are exact zeros, not read.
     structure: Vec<Vec<usize>>,
+    /// Small systems: the harmonic unknowns' scaled system straight from the coefficients,
+    /// while the means are zero (the same numbers as through `lin`, without the whole
+    /// Jacobian).
+    harmonic: Option<HarmonicKernel>,
 }
 
 /// From this many variables on, the unknowns are put in banded order.
@@ -105,7 +109,13 @@ impl Workspace {
                     .enumerate()
                     .all(|(c, rows)| rows.iter().all(|&r| (r % 3 == 0) == (c % 3 == 0) || d[c * m + r] == 0.0))
             };
-        let kept = if decoupled { 2 * n } else { m };
+        self.keep_unknowns(n, decoupled);
+    }
+
+    /// Keeps the unknowns of `n` variables, without the means where `decoupled`, and sizes
+    /// the buffers to them (where they change).
+    fn keep_unknowns(&mut self, n: usize, decoupled: bool) {
+        let (m, kept) = (3 * n, if decoupled { 2 * n } else { 3 * n });
         if self.keep.len() != kept {
             self.keep = unknowns(n, self.order.as_deref(), decoupled);
             self.place = vec![usize::MAX; m];
@@ -218,6 +228,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
             du: DVector::zeros(m + 1),
             place: Vec::new(),
             structure: if order.is_some() { problem.jacobian_structure() } else { Vec::new() },
+            harmonic: order.is_none().then(|| HarmonicKernel::new(problem)),
             order,
         };
         work.place = (0..m).map(|i| work.keep.iter().position(|&k| k == i).unwrap_or(usize::MAX)).collect();
@@ -344,6 +355,9 @@ impl<'p, 'a> Tracer<'p, 'a> {
         self.jacobians.set(self.jacobians.get() + 1);
         let m = u.len() - 1;
         let w = self.unscale_into(u, &mut work.xi);
+        if self.harmonic_system_into(u, w, work, also) {
+            return;
+        }
         self.problem.linearise_into(&work.xi, w, &mut work.lin, &mut work.scratch);
         work.choose_unknowns(u, also);
         let (sx, sw) = (self.scales.xi.as_slice(), self.scales.w);
@@ -378,6 +392,28 @@ impl<'p, 'a> Tracer<'p, 'a> {
         for (p, &r) in work.keep.iter().enumerate() {
             work.res[p] = work.lin.residual[r] * self.scales.rows[r];
         }
+    }
+
+    /// A small system's [`scaled_system_into`](Self::scaled_system_into) by its
+    /// [`HarmonicKernel`], where every mean (of `u` and of `also`) is zero: `false` where it
+    /// does not serve (a large system, a mean not zero, a number not finite).
+    fn harmonic_system_into(
+        &self,
+        u: &DVector<f64>,
+        w: f64,
+        work: &mut Workspace,
+        also: Option<&DVector<f64>>,
+    ) -> bool {
+        let n = (u.len() - 1) / 3;
+        let means_zero = (0..n).all(|j| u[3 * j] == 0.0 && also.is_none_or(|t| t[3 * j] == 0.0));
+        if work.harmonic.is_none() || !means_zero {
+            return false;
+        }
+        // The unknowns choose_unknowns keeps where the means decouple.
+        work.keep_unknowns(n, true);
+        let scales = (self.scales.xi.as_slice(), self.scales.w, self.scales.rows.as_slice());
+        let kernel = work.harmonic.as_mut().expect("a small system's kernel");
+        kernel.scaled_system_into((work.xi.as_slice(), w), scales, (work.qr.a.as_mut_slice(), work.res.as_mut_slice()))
     }
 
     /// Bordered corrector at arc length `h` from `u0` along `t0`: solves `rho = 0`,
@@ -558,6 +594,7 @@ mod tests {
                 let mut work = self.work.borrow_mut();
                 let m = self.problem.dim();
                 work.order = Some(order);
+                work.harmonic = None;
                 work.structure = self.problem.jacobian_structure();
                 work.keep = unknowns(m / 3, work.order.as_deref(), false);
                 work.place = (0..m).map(|i| work.keep.iter().position(|&k| k == i).unwrap_or(usize::MAX)).collect();
