@@ -5,6 +5,32 @@
 
 use nalgebra::{DMatrix, DVector};
 
+/// `$call` with the const `$r` equal to `$rows`, for the sizes of the small systems' harmonic
+/// unknowns (`2n + 1` rows, `n < 12`): `true` where it ran, `false` for any other size.
+macro_rules! fixed_rows {
+    ($rows:expr, $r:ident => $call:expr) => {
+        match $rows {
+            3 => fixed_rows!(@ $r 3 $call),
+            5 => fixed_rows!(@ $r 5 $call),
+            7 => fixed_rows!(@ $r 7 $call),
+            9 => fixed_rows!(@ $r 9 $call),
+            11 => fixed_rows!(@ $r 11 $call),
+            13 => fixed_rows!(@ $r 13 $call),
+            15 => fixed_rows!(@ $r 15 $call),
+            17 => fixed_rows!(@ $r 17 $call),
+            19 => fixed_rows!(@ $r 19 $call),
+            21 => fixed_rows!(@ $r 21 $call),
+            23 => fixed_rows!(@ $r 23 $call),
+            _ => false,
+        }
+    };
+    (@ $r:ident $n:literal $call:expr) => {{
+        const $r: usize = $n;
+        $call;
+        true
+    }};
+}
+
 /// `A = J^T = Q R` by Householder reflections `H_k = I - tau_k v_k v_k^T`, in place: `R`
 /// above the diagonal of `a` (its diagonal apart, in `diag`), each `v_k` on and below it.
 #[derive(Clone, Debug)]
@@ -128,6 +154,9 @@ impl TallQr {
     pub fn factorise(&mut self) {
         let (rows, m) = self.a.shape();
         let last = rows - 1;
+        if self.lowest.is_none() && fixed_rows!(rows, R => self.factorise_fixed::<R>()) {
+            return;
+        }
         let data = self.a.as_mut_slice();
         let mut bound = 0;
         for k in 0..m {
@@ -177,9 +206,46 @@ impl TallQr {
         }
     }
 
+    /// [`factorise`](Self::factorise) of a small `a` whose size `R` (rows) the compiler knows:
+    /// every row of each column, the ones `reach` would skip being exact zeros (adding their
+    /// products leaves every sum as it is), so the same numbers.
+    fn factorise_fixed<const R: usize>(&mut self) {
+        let data = &mut self.a.as_mut_slice()[..R * (R - 1)];
+        let last = R - 1;
+        for k in 0..R - 1 {
+            self.reach[k] = last - 1;
+            let (done, rest) = data.split_at_mut((k + 1) * R);
+            let col = &mut done[k * R..];
+            let x0 = col[k];
+            let mut sq = 0.0;
+            for x in &col[k..last] {
+                sq += x * x;
+            }
+            let norm = (sq + col[last] * col[last]).sqrt();
+            if norm == 0.0 {
+                self.tau[k] = 0.0;
+                self.diag[k] = 0.0;
+                continue;
+            }
+            let alpha = if x0 >= 0.0 { -norm } else { norm };
+            let v0 = x0 - alpha;
+            col[k] = v0;
+            let tau = -1.0 / (alpha * v0);
+            self.tau[k] = tau;
+            self.diag[k] = alpha;
+            let col: &[f64] = col;
+            for other in rest.chunks_exact_mut(R) {
+                reflect_fixed::<R>(col, tau, k, other);
+            }
+        }
+    }
+
     /// `y <- H_k y` for `k = last, ..., 0`: `y <- Q y`.
     fn apply_q(&self, y: &mut [f64]) {
         let rows = self.a.nrows();
+        if self.lowest.is_none() && fixed_rows!(rows, R => self.apply_q_fixed::<R>(y)) {
+            return;
+        }
         let data = self.a.as_slice();
         for k in (0..self.equations()).rev() {
             let tau = self.tau[k];
@@ -191,6 +257,16 @@ impl TallQr {
             let reflector =
                 Reflector { v: &col[k..=self.reach[k]], bottom: col[rows - 1], tau, first: k, last: rows - 1 };
             reflector.apply(y);
+        }
+    }
+
+    /// [`apply_q`](Self::apply_q) after [`factorise_fixed`](Self::factorise_fixed).
+    fn apply_q_fixed<const R: usize>(&self, y: &mut [f64]) {
+        let data = &self.a.as_slice()[..R * (R - 1)];
+        for k in (0..R - 1).rev() {
+            if self.tau[k] != 0.0 {
+                reflect_fixed::<R>(&data[k * R..(k + 1) * R], self.tau[k], k, y);
+            }
         }
     }
 
@@ -240,6 +316,23 @@ impl TallQr {
         self.work = y;
         finite.then_some(())
     }
+}
+
+/// `x <- x - tau (v . x) v` with `v = col[k..]` (`R` rows): [`Reflector::apply`] over every
+/// row from `k`, the same sums in the same order.
+#[inline(always)]
+fn reflect_fixed<const R: usize>(col: &[f64], tau: f64, k: usize, x: &mut [f64]) {
+    let (col, x) = (&col[..R], &mut x[..R]);
+    let last = R - 1;
+    let mut s = 0.0;
+    for i in k..last {
+        s += col[i] * x[i];
+    }
+    let s = tau * (s + col[last] * x[last]);
+    for i in k..last {
+        x[i] -= s * col[i];
+    }
+    x[last] -= s * col[last];
 }
 
 /// An order of the nodes of a graph (`neighbours[i]`: the nodes coupled to `i`, either way)
@@ -342,12 +435,25 @@ mod tests {
 
     #[test]
     fn skipping_exact_zeros_gives_the_plain_factorisation_to_the_bit() {
-        let cases = [jacobian(9, 11), jacobian(14, 12), jacobian(5, 17), banded(40, 3, 13), banded(64, 5, 14), {
-            let mut j = banded(30, 2, 15);
-            j[(29, 0)] = 0.7; // one entry far off the band: the bound must cover it
-            j[(3, 3)] = 0.0;
-            j
-        }];
+        // Among them sizes of the fixed-size path (2n + 1 rows: 3, 7, 11, 15, 23), dense and
+        // banded, against the plain loops and the path told every row.
+        let cases = [
+            jacobian(9, 11),
+            jacobian(14, 12),
+            jacobian(5, 17),
+            jacobian(2, 18),
+            jacobian(6, 19),
+            jacobian(10, 20),
+            banded(22, 2, 21),
+            banded(40, 3, 13),
+            banded(64, 5, 14),
+            {
+                let mut j = banded(30, 2, 15);
+                j[(29, 0)] = 0.7; // one entry far off the band: the bound must cover it
+                j[(3, 3)] = 0.0;
+                j
+            },
+        ];
         for j in cases {
             let m = j.nrows();
             let mut qr = TallQr::new(m);

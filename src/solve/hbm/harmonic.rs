@@ -13,13 +13,24 @@
 
 use super::HbmProblem;
 
-/// One nonzero entry of an `A_k`: its place, `k`, its polynomial's coefficients
-/// (`coeffs[start..start + len]`, lowest power first) and the mount whose amplitude it takes.
+/// One nonzero entry of an `A_k`: its place (row `i`, column `j`, block `i n + j`), `k`,
+/// `D_k`'s harmonic part ([`d_sign`]), and whether it varies with its mount's amplitude.
 #[derive(Clone, Debug)]
 struct Entry {
     k: usize,
     i: usize,
     j: usize,
+    block: usize,
+    odd: bool,
+    sign: f64,
+    varies: bool,
+}
+
+/// A varying entry's polynomial: its coefficients `coeffs[start..start + len]` (lowest power
+/// first), the mount whose amplitude it takes and its entry's index.
+#[derive(Clone, Debug)]
+struct Varying {
+    entry: usize,
     start: usize,
     len: usize,
     mount: usize,
@@ -32,7 +43,10 @@ pub struct HarmonicKernel {
     /// In the order of [`HbmProblem`]'s pattern (`k`, then column, then row): the order of
     /// the whole path's sums.
     entries: Vec<Entry>,
+    varying: Vec<Varying>,
     coeffs: Vec<f64>,
+    /// Whether every constant entry is finite (else the kernel never serves).
+    constants_finite: bool,
     /// Each mount's nonzero selector weights `(j, b)`.
     selectors: Vec<Vec<(usize, f64)>>,
     row_mount: Vec<usize>,
@@ -58,17 +72,20 @@ impl HarmonicKernel {
     pub fn new(problem: &HbmProblem) -> Self {
         let system = problem.system;
         let n = system.dim();
-        let mut coeffs = Vec::new();
-        let entries = problem
-            .pattern
-            .iter()
-            .zip(&problem.entries)
-            .map(|(&(k, i, j), &(poly, mount))| {
-                let start = coeffs.len();
+        let (mut coeffs, mut varying, mut values) = (Vec::new(), Vec::new(), Vec::new());
+        let mut entries = Vec::new();
+        for (index, (&(k, i, j), &(poly, mount))) in problem.pattern.iter().zip(&problem.entries).enumerate() {
+            let (odd, sign) = d_sign(k);
+            let varies = poly.coeffs.len() > 1;
+            entries.push(Entry { k, i, j, block: i * n + j, odd, sign, varies });
+            // A constant's Horner value is itself and its derivative zero, at any finite X.
+            values.push((poly.coeffs[0], 0.0));
+            if varies {
+                varying.push(Varying { entry: index, start: coeffs.len(), len: poly.coeffs.len(), mount });
                 coeffs.extend_from_slice(&poly.coeffs);
-                Entry { k, i, j, start, len: poly.coeffs.len(), mount }
-            })
-            .collect();
+            }
+        }
+        let constants_finite = entries.iter().zip(&values).all(|(e, v)| e.varies || v.0.is_finite());
         let selectors = system
             .mounts
             .iter()
@@ -77,12 +94,14 @@ impl HarmonicKernel {
         HarmonicKernel {
             n,
             entries,
+            varying,
             coeffs,
+            constants_finite,
             selectors,
             row_mount: system.row_mount.clone(),
             phi: (0..n).map(|i| (problem.phi[3 * i + 1], problem.phi[3 * i + 2])).collect(),
             harmonics: vec![(0.0, 0.0, 0.0, 0.0); system.mounts.len()],
-            values: vec![(0.0, 0.0); problem.pattern.len()],
+            values,
             powers: vec![(0.0, 0.0); system.order() + 1],
             blocks: vec![(0.0, 0.0); n * n],
             rows: vec![[0.0; 6]; n],
@@ -118,7 +137,7 @@ impl HarmonicKernel {
         // Values and derivatives by Horner (Poly::eval_with_derivative); `x * 0` is zero
         // exactly when `x` is finite.
         let mut finite = 0.0;
-        for (value, e) in self.values.iter_mut().zip(&self.entries) {
+        for e in &self.varying {
             let x = self.harmonics[e.mount].3;
             let (mut p, mut dp) = (0.0, 0.0);
             for &c in self.coeffs[e.start..e.start + e.len].iter().rev() {
@@ -126,9 +145,9 @@ impl HarmonicKernel {
                 p = p * x + c;
             }
             finite += p * 0.0 + dp * 0.0;
-            *value = (p, dp);
+            self.values[e.entry] = (p, dp);
         }
-        if finite != 0.0 {
+        if finite != 0.0 || !self.constants_finite {
             return false;
         }
         for (k, pw) in self.powers.iter_mut().enumerate() {
@@ -141,24 +160,28 @@ impl HarmonicKernel {
         // here, which changes no finite sum that starts at +0).
         for (e, &(v, dv)) in self.entries.iter().zip(&self.values) {
             let (wk, wk_w) = self.powers[e.k];
-            let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
-            let (odd, sign) = d_sign(e.k);
+            let a0 = v * wk;
             let (qs, qc) = (xi[3 * e.j + 1], xi[3 * e.j + 2]);
-            let (dq_s, dq_c) = if odd { (-sign * qc, sign * qs) } else { (sign * qs, sign * qc) };
+            let (dq_s, dq_c) = if e.odd { (-e.sign * qc, e.sign * qs) } else { (e.sign * qs, e.sign * qc) };
             let row = &mut self.rows[e.i];
             row[0] += a0 * dq_s;
             row[1] += a0 * dq_c;
             if e.k > 0 {
+                let a_w = v * wk_w;
                 row[2] += a_w * dq_s;
                 row[3] += a_w * dq_c;
             }
-            row[4] += a_d * dq_s;
-            row[5] += a_d * dq_c;
-            let block = &mut self.blocks[e.i * n + e.j];
-            if odd {
-                block.1 += a0 * sign;
+            // A constant's `dv` is zero: its terms of `v` are exact zeros.
+            if e.varies {
+                let a_d = dv * wk;
+                row[4] += a_d * dq_s;
+                row[5] += a_d * dq_c;
+            }
+            let block = &mut self.blocks[e.block];
+            if e.odd {
+                block.1 += a0 * e.sign;
             } else {
-                block.0 += a0 * sign;
+                block.0 += a0 * e.sign;
             }
         }
         let m2 = 2 * n;
