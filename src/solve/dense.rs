@@ -171,25 +171,9 @@ impl TallQr {
             let r = self.reach[k];
             let (done, rest) = data.split_at_mut((k + 1) * rows);
             let col = &mut done[k * rows..];
-            let x0 = col[k];
-            let mut sq = 0.0;
-            for x in &col[k..=r] {
-                sq += x * x;
-            }
-            let norm = (sq + col[last] * col[last]).sqrt();
-            if norm == 0.0 {
-                self.tau[k] = 0.0;
-                self.diag[k] = 0.0;
+            let Some(tau) = Self::reflector_of(col, k, r, (&mut self.tau[k], &mut self.diag[k])) else {
                 continue;
-            }
-            // alpha = -sign(x0) |x|: v = x - alpha e_k cannot cancel. v is kept unscaled (no
-            // division per entry): v . v = -2 alpha v0, so tau = 2 / (v . v) = -1 / (alpha v0).
-            let alpha = if x0 >= 0.0 { -norm } else { norm };
-            let v0 = x0 - alpha;
-            col[k] = v0;
-            let tau = -1.0 / (alpha * v0);
-            self.tau[k] = tau;
-            self.diag[k] = alpha;
+            };
             let reflector = Reflector { v: &col[k..=r], bottom: col[last], tau, first: k, last };
             // Four columns at a time: their sums are independent chains that overlap, each
             // added in the same order as alone (the same bits).
@@ -206,6 +190,32 @@ impl TallQr {
         }
     }
 
+    /// Column `k`'s reflector, made in place from its rows `k..=r` and the bottom one (`col`
+    /// holds the whole column): `v` over them with `v_k` in `col[k]`, `tau` and `R`'s diagonal
+    /// entry `diag`; `None` (`tau = 0`) for a zero column.
+    #[inline(always)]
+    fn reflector_of(col: &mut [f64], k: usize, r: usize, (tau_k, diag_k): (&mut f64, &mut f64)) -> Option<f64> {
+        let last = col.len() - 1;
+        let x0 = col[k];
+        let mut sq = 0.0;
+        for x in &col[k..=r] {
+            sq += x * x;
+        }
+        let norm = (sq + col[last] * col[last]).sqrt();
+        if norm == 0.0 {
+            (*tau_k, *diag_k) = (0.0, 0.0);
+            return None;
+        }
+        // alpha = -sign(x0) |x|: v = x - alpha e_k cannot cancel. v is kept unscaled (no
+        // division per entry): v . v = -2 alpha v0, so tau = 2 / (v . v) = -1 / (alpha v0).
+        let alpha = if x0 >= 0.0 { -norm } else { norm };
+        let v0 = x0 - alpha;
+        col[k] = v0;
+        let tau = -1.0 / (alpha * v0);
+        (*tau_k, *diag_k) = (tau, alpha);
+        Some(tau)
+    }
+
     /// [`factorise`](Self::factorise) of a small `a` whose size `R` (rows) the compiler knows:
     /// every row of each column, the ones `reach` would skip being exact zeros (adding their
     /// products leaves every sum as it is), so the same numbers.
@@ -216,23 +226,9 @@ impl TallQr {
             self.reach[k] = last - 1;
             let (done, rest) = data.split_at_mut((k + 1) * R);
             let col = &mut done[k * R..];
-            let x0 = col[k];
-            let mut sq = 0.0;
-            for x in &col[k..last] {
-                sq += x * x;
-            }
-            let norm = (sq + col[last] * col[last]).sqrt();
-            if norm == 0.0 {
-                self.tau[k] = 0.0;
-                self.diag[k] = 0.0;
+            let Some(tau) = Self::reflector_of(col, k, last - 1, (&mut self.tau[k], &mut self.diag[k])) else {
                 continue;
-            }
-            let alpha = if x0 >= 0.0 { -norm } else { norm };
-            let v0 = x0 - alpha;
-            col[k] = v0;
-            let tau = -1.0 / (alpha * v0);
-            self.tau[k] = tau;
-            self.diag[k] = alpha;
+            };
             let col: &[f64] = col;
             for other in rest.chunks_exact_mut(R) {
                 reflect_fixed::<R>(col, tau, k, other);

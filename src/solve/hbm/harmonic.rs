@@ -47,8 +47,10 @@ pub struct HarmonicKernel {
     coeffs: Vec<f64>,
     /// Whether every constant entry is finite (else the kernel never serves).
     constants_finite: bool,
-    /// Each mount's nonzero selector weights `(j, b)`.
+    /// Each mount's nonzero selector weights `(j, b)`, and a buffer beside each for
+    /// `(dX/dq_s, dX/dq_c)` of variable `j` (`2 s / h b`, `2 c / h b`).
     selectors: Vec<Vec<(usize, f64)>>,
+    slopes: Vec<Vec<(f64, f64)>>,
     row_mount: Vec<usize>,
     /// The force's sine and cosine rows.
     phi: Vec<(f64, f64)>,
@@ -86,7 +88,7 @@ impl HarmonicKernel {
             }
         }
         let constants_finite = entries.iter().zip(&values).all(|(e, v)| e.varies || v.0.is_finite());
-        let selectors = system
+        let selectors: Vec<Vec<(usize, f64)>> = system
             .mounts
             .iter()
             .map(|m| m.selector.iter().enumerate().filter(|(_, &b)| b != 0.0).map(|(j, &b)| (j, b)).collect())
@@ -97,6 +99,7 @@ impl HarmonicKernel {
             varying,
             coeffs,
             constants_finite,
+            slopes: selectors.iter().map(|sel| vec![(0.0, 0.0); sel.len()]).collect(),
             selectors,
             row_mount: system.row_mount.clone(),
             phi: (0..n).map(|i| (problem.phi[3 * i + 1], problem.phi[3 * i + 2])).collect(),
@@ -113,6 +116,10 @@ impl HarmonicKernel {
     /// `w` column, times `sw`), over the harmonic unknowns `r = 3 i + 1 + p % 2` of equation
     /// `p = 2 i + ..` and `c` of unknown `q` alike, at a state `xi` whose means are zero.
     /// `false` (nothing meant) where a number is not finite: the whole path then decides.
+    ///
+    /// Long: one pass that must make every sum in the whole path's order (amplitudes,
+    /// coefficients, the entries' terms, then each row's amplitude terms and scaling); split,
+    /// its buffers would be handed from piece to piece for no gain in reading.
     pub fn scaled_system_into(
         &mut self,
         (xi, w): (&[f64], f64),
@@ -133,6 +140,14 @@ impl HarmonicKernel {
             }
             let hyp = s.hypot(c);
             *h = (s, c, hyp, 2.0 * hyp);
+        }
+        // The amplitudes' slopes, once per mount (the same products linearise_into makes per row).
+        for ((slopes, sel), &(s, c, h, _)) in self.slopes.iter_mut().zip(&self.selectors).zip(&self.harmonics) {
+            if h > 0.0 {
+                for (slope, &(_, b)) in slopes.iter_mut().zip(sel) {
+                    *slope = (2.0 * s / h * b, 2.0 * c / h * b);
+                }
+            }
         }
         // Values and derivatives by Horner (Poly::eval_with_derivative); `x * 0` is zero
         // exactly when `x` is finite.
@@ -199,11 +214,8 @@ impl HarmonicKernel {
             }
             // The amplitude terms of row i's mount, after the block's sum.
             let mi = self.row_mount[i];
-            let (s, c, h, _) = self.harmonics[mi];
-            if h > 0.0 {
-                for &(j, b) in &self.selectors[mi] {
-                    let dx_ds = 2.0 * s / h * b;
-                    let dx_dc = 2.0 * c / h * b;
+            if self.harmonics[mi].2 > 0.0 {
+                for (&(j, _), &(dx_ds, dx_dc)) in self.selectors[mi].iter().zip(&self.slopes[mi]) {
                     col_s[2 * j] += row[4] * dx_ds;
                     col_s[2 * j + 1] += row[4] * dx_dc;
                     col_c[2 * j] += row[5] * dx_ds;
