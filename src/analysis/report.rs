@@ -271,35 +271,9 @@ pub fn analyse_watched(
     let (x_max_freq_hz, x_max) = (xm.freq_hz, xm.x_pp_m);
     let modes = linear_modes_hz(system, labelling_amplitude_pp_m(system));
     let max = (x_max, x_max_freq_hz, xm.refined);
-    // The checks on the connected branch do not depend on each other: the level set's (or the
-    // frozen mounts') on one side; the maxima, the stability and the stepped sine on the other.
-    // Each side is computed as it would be alone, so the results do not depend on the threads.
-    let (checks, others) = rayon::join(
-        || {
-            let mut phases = Phases { watch, left_out: Vec::new() };
-            let side = if system.is_multi_mount() {
-                several_mounts_side(&problem, &sweep_result, settings, max, &mut phases)
-            } else {
-                let side = level_set_side(&problem, &sweep_result, settings, grid, max, &mut phases);
-                (side.0, side.1, side.2, Vec::new(), side.3)
-            };
-            (side, phases.left_out)
-        },
-        || {
-            let labeller = ModeLabeller::new(system);
-            let maxima = MaximumEntry::labelled(
-                &labeller,
-                system,
-                &local_maxima(&problem, &sweep_result, &system.amplitude, settings),
-            );
-            let response_maxima = peaks_labelled(&problem, &sweep_result, settings, &labeller);
-            let mut phases = Phases { watch, left_out: Vec::new() };
-            let stability_stepped = stability_and_stepped(&problem, &sweep_result, settings, &mut phases);
-            (maxima, response_maxima, stability_stepped, phases.left_out)
-        },
-    );
+    let (checks, others) = branch_checks(&problem, &sweep_result, settings, grid, max, watch);
     let ((mut branches, agreement, isolated, mut notes, isolated_notes), mut left_out) = checks;
-    let (maxima, response_maxima, (stability, stepped), left_later) = others;
+    let ((maxima, response_maxima, (stability, stepped)), left_later) = others;
     left_out.extend(left_later);
     if stability.points.len() == sweep_result.points.len() {
         for (i, p) in branches[0].points.iter_mut().enumerate() {
@@ -350,6 +324,51 @@ pub fn analyse_watched(
         stepped_grid: None,
     };
     Ok(Case { report, sweep: sweep_result, stability, isolated })
+}
+
+/// The checks of a single-mount case's level set, or of a several-mount case's frozen mounts.
+type SideChecks = (Vec<BranchEntry>, Option<Agreement>, Vec<IsolatedBranch>, Vec<String>, Vec<String>);
+
+/// The maxima with their labels, the stability and the stepped sine.
+type OtherChecks = (Vec<MaximumEntry>, Vec<Peak>, (BranchStability, crate::analysis::stepped::SteppedSine));
+
+/// The checks on the connected branch, which do not depend on each other, on both cores: the
+/// level set's (or the frozen mounts') on one side; the maxima, the stability and the stepped
+/// sine on the other. Each side is computed as it would be alone, so the results do not depend
+/// on the threads; each side's left-out phases come with it, in the order they would run.
+fn branch_checks(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    settings: &ContinuationSettings,
+    grid: Option<&LevelGrid>,
+    max: (f64, f64, bool),
+    watch: &dyn Watch,
+) -> ((SideChecks, Vec<&'static str>), (OtherChecks, Vec<&'static str>)) {
+    let system = problem.system;
+    rayon::join(
+        || {
+            let mut phases = Phases { watch, left_out: Vec::new() };
+            let side = if system.is_multi_mount() {
+                several_mounts_side(problem, sweep_result, settings, max, &mut phases)
+            } else {
+                let side = level_set_side(problem, sweep_result, settings, grid, max, &mut phases);
+                (side.0, side.1, side.2, Vec::new(), side.3)
+            };
+            (side, phases.left_out)
+        },
+        || {
+            let labeller = ModeLabeller::new(system);
+            let maxima = MaximumEntry::labelled(
+                &labeller,
+                system,
+                &local_maxima(problem, sweep_result, &system.amplitude, settings),
+            );
+            let response_maxima = peaks_labelled(problem, sweep_result, settings, &labeller);
+            let mut phases = Phases { watch, left_out: Vec::new() };
+            let stability_stepped = stability_and_stepped(problem, sweep_result, settings, &mut phases);
+            ((maxima, response_maxima, stability_stepped), phases.left_out)
+        },
+    )
 }
 
 /// The slow-flow stability of every point and the stepped sine on it, each unless the run is
