@@ -140,8 +140,7 @@ fn backbone_points(
     } else {
         linear_modes_hz(&model.system, x_lo)
     };
-    let (levels, is_force) =
-        if cx.spec.force_n.is_empty() { (cx.spec.x_max_pp_mm.clone(), false) } else { (cx.spec.force_n.clone(), true) };
+    let (levels, is_force) = super::backbone_levels(cx.spec);
     cx.workspace.prefetch(&model, &cx.settings, &levels, is_force, false);
     let mut pts: Vec<[f64; 2]> = Vec::new();
     for &x in &levels {

@@ -152,11 +152,10 @@ pub fn prefetch_scenario(scenario: &Scenario, workspace: &mut Workspace) {
         {
             return;
         }
-        let (levels, is_force) =
-            if spec.x_max_pp_mm.is_empty() { (spec.force_n.clone(), true) } else { (spec.x_max_pp_mm.clone(), false) };
+        let (levels, is_force) = panel_levels(spec);
         match spec.kind {
             PanelKind::Nonlinear => {
-                let with_isolated = (spec.isolated || scenario.level_set) && model.system.mounts.len() <= 2;
+                let with_isolated = searches_isolated(spec, scenario, &model.system);
                 workspace.prefetch(&model, &settings, &levels, is_force, with_isolated);
             }
             PanelKind::Stepped => workspace.prefetch(&model, &settings, &levels, is_force, false),
@@ -165,11 +164,7 @@ pub fn prefetch_scenario(scenario: &Scenario, workspace: &mut Workspace) {
                 workspace.prefetch(&model, &settings, first, false, false)
             }
             PanelKind::Backbone => {
-                let (levels, is_force) = if spec.force_n.is_empty() {
-                    (spec.x_max_pp_mm.clone(), false)
-                } else {
-                    (spec.force_n.clone(), true)
-                };
+                let (levels, is_force) = backbone_levels(spec);
                 for (k, bb) in spec.backbones.iter().enumerate() {
                     let field = format!("panel {} backbones[{k}]", spec.id);
                     let Ok(m) = workspace.model(scenario, &bb.model.over(&model_spec), &field) else { return };
@@ -182,6 +177,33 @@ pub fn prefetch_scenario(scenario: &Scenario, workspace: &mut Workspace) {
             _ => {}
         }
     }
+}
+
+/// The levels a nonlinear or stepped panel sweeps and whether they are forces: its `X_max`
+/// targets where it has them, else its forces.
+pub(super) fn panel_levels(spec: &PanelSpec) -> (Vec<f64>, bool) {
+    if spec.x_max_pp_mm.is_empty() {
+        (spec.force_n.clone(), true)
+    } else {
+        (spec.x_max_pp_mm.clone(), false)
+    }
+}
+
+/// The levels a backbone panel traces and whether they are forces: its forces where it has
+/// them, else its `X_max` targets.
+pub(super) fn backbone_levels(spec: &PanelSpec) -> (Vec<f64>, bool) {
+    if spec.force_n.is_empty() {
+        (spec.x_max_pp_mm.clone(), false)
+    } else {
+        (spec.force_n.clone(), true)
+    }
+}
+
+/// Whether a nonlinear panel's cases search isolated branches: asked for (by the panel or the
+/// scenario's level set) and possible (one mount's level set, or two mounts' own; more: no
+/// search, and the panel's note says so).
+pub(super) fn searches_isolated(spec: &PanelSpec, scenario: &Scenario, system: &System) -> bool {
+    (spec.isolated || scenario.level_set) && system.mounts.len() <= 2
 }
 
 pub fn settings_for(scenario: &Scenario) -> ContinuationSettings {

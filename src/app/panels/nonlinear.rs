@@ -51,14 +51,9 @@ pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let motion = quantity.motion(cx.spec.accel_unit).map(|q| Motion { q, rotation: is_rotation(system, &selector) });
     let y = response_axis(quantity, motion.as_ref(), (&response, label), system, &selector);
     let quantity = if motion.is_some() { Quantity::Amplitude } else { quantity };
-    let (levels, is_force) = if cx.spec.x_max_pp_mm.is_empty() {
-        (cx.spec.force_n.clone(), true)
-    } else {
-        (cx.spec.x_max_pp_mm.clone(), false)
-    };
+    let (levels, is_force) = super::panel_levels(cx.spec);
     let modes = linear_modes_hz(system, system.data_range_pp_m.map_or(1e-3, |r| r.0));
-    // Two mounts: their own level set; more: no search (the note says so).
-    let with_isolated = (cx.spec.isolated || cx.scenario.level_set) && system.mounts.len() <= 2;
+    let with_isolated = super::searches_isolated(cx.spec, cx.scenario, system);
     cx.workspace.prefetch(&model, &cx.settings, &levels, is_force, with_isolated);
     let mut out = PanelOutput::default();
     let _ = writeln!(out.markdown, "System: {}; response {}.\n", system.name, response_label(&response));

@@ -17,11 +17,7 @@ use std::sync::Arc;
 
 pub fn build(cx: &mut PanelContext) -> Result<PanelOutput, FigureError> {
     let model = cx.model()?;
-    let (levels, is_force) = if cx.spec.x_max_pp_mm.is_empty() {
-        (cx.spec.force_n.clone(), true)
-    } else {
-        (cx.spec.x_max_pp_mm.clone(), false)
-    };
+    let (levels, is_force) = super::panel_levels(cx.spec);
     cx.workspace.prefetch(&model, &cx.settings, &levels, is_force, false);
     let mut out = PanelOutput::default();
     let _ = writeln!(out.markdown, "System: {}; stepped-sine sweeps at constant force.\n", model.system.name);
