@@ -664,15 +664,19 @@ fn isolated_entry(system: &System, force: f64, b: &IsolatedBranch) -> BranchEntr
     }
 }
 
+/// `fast_growing_points_basis` where every point of the branch has its count of fast pairs.
+pub const FAST_COUNTED_EVERYWHERE: &str = "every point";
+
 /// [`CaseReport::fast_growing_points_basis`]: the points where the count of fast growing pairs
 /// is known.
 fn fast_growing_basis(stability: &BranchStability) -> String {
     let (known, all) =
         (stability.points.iter().filter(|p| p.fast_unstable_pairs.is_some()).count(), stability.points.len());
-    match known == all {
-        true => "every point".to_string(),
-        false => format!(
+    if known == all {
+        FAST_COUNTED_EVERYWHERE.to_string()
+    } else {
+        format!(
             "{known} of {all} points (eigenvalues computed, or the count of fast pairs certified by the computed points on either side)"
-        ),
+        )
     }
 }

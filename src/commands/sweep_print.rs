@@ -212,7 +212,7 @@ fn print_jumps(r: &CaseReport) {
         return; // interrupted before the stability and stepped-sine phases (the notes say so)
     }
     outln!("  stability: {unstable} of {} points of the connected branch unstable", r.stats.points);
-    if r.fast_growing_points > 0 || r.fast_growing_points_basis != "every point" {
+    if r.fast_growing_points > 0 || r.fast_growing_points_basis != mountfrf::analysis::report::FAST_COUNTED_EVERYWHERE {
         outln!(
             "    ({} points have a growing pair with |Im| >= w/2, outside the slow-flow criterion: not counted; counted at {})",
             r.fast_growing_points,
