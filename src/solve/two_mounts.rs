@@ -224,12 +224,9 @@ impl TwoMountLevel {
     /// [`Self::roots_by_solves`] from the row update's `node`: the same scan and refinement
     /// (the sign of `ln r` read without a logarithm, its value taken at the brackets' ends only).
     fn roots_by_update(&self, node: &row_update::Node, x_t: f64) -> Vec<f64> {
-        let (update, rows) = self.update.as_ref().expect("a node has its update");
+        let (_, rows) = self.update.as_ref().expect("a node has its update");
         let value = |k: usize| node.ratio(&rows[k], x_t, self.scan_pp_m[k]);
-        let g = |l: f64| {
-            let x_o = l.exp();
-            node.ratio(&update.row_values(x_o), x_t, x_o).map_or(f64::NAN, |r| r.ln())
-        };
+        let g = |l: f64| self.ln_ratio_by_update(node, x_t, l);
         self.scan_roots(&value, &row_update::Ratio::sign, &row_update::Ratio::ln, &g)
     }
 
@@ -245,6 +242,14 @@ impl TwoMountLevel {
         root_count::roots_between(&coeffs[..=degree], lo / hi, 1.0)
     }
 
+    /// The log ratio at the row update's `node` at `ln X_o = l` (NaN where singular): the
+    /// function the scan's brackets are refined on.
+    fn ln_ratio_by_update(&self, node: &row_update::Node, x_t: f64, l: f64) -> f64 {
+        let (update, _) = self.update.as_ref().expect("a node has its update");
+        let x_o = l.exp();
+        node.ratio(&update.row_values(x_o), x_t, x_o).map_or(f64::NAN, |r| r.ln())
+    }
+
     /// [`Self::roots_by_update`]'s roots, found with fewer of the scan's values where the count
     /// says there is at most one root: none (the scan's ends of one sign), or one (its ends of
     /// opposite signs: the scanned interval with the sign change is found by bisection on the
@@ -253,7 +258,7 @@ impl TwoMountLevel {
     /// the count: the whole scan.
     fn roots_counted(&self, node: &row_update::Node, x_t: f64, counted: Option<RootCount>) -> Vec<f64> {
         let Some(RootCount::Exactly(count @ (0 | 1))) = counted else { return self.roots_by_update(node, x_t) };
-        let (update, rows) = self.update.as_ref().expect("a node has its update");
+        let (_, rows) = self.update.as_ref().expect("a node has its update");
         let value = |k: usize| node.ratio(&rows[k], x_t, self.scan_pp_m[k]).filter(|r| r.sign() != 0.0);
         let last = SCAN_POINTS - 1;
         let (Some(first), Some(end)) = (value(0), value(last)) else { return self.roots_by_update(node, x_t) };
@@ -273,10 +278,7 @@ impl TwoMountLevel {
                 (j, at_j) = (k, v);
             }
         }
-        let g = |l: f64| {
-            let x_o = l.exp();
-            node.ratio(&update.row_values(x_o), x_t, x_o).map_or(f64::NAN, |r| r.ln())
-        };
+        let g = |l: f64| self.ln_ratio_by_update(node, x_t, l);
         let (la, lb) = (self.scan_pp_m[i].ln(), self.scan_pp_m[j].ln());
         vec![root_with_ends(&g, la, lb, at_i.ln(), at_j.ln()).exp()]
     }
