@@ -193,21 +193,38 @@ const STACK_ORDERS: usize = 8;
 /// `f` of the coefficients' values at `x_pp_m` (as [`Frozen::new`] evaluates them), on the
 /// stack where the system is small enough, else in a [`Frozen`]'s vectors.
 fn with_values<R>(system: &System, x_pp_m: f64, f: impl FnOnce(&[&[f64]]) -> R, big: impl FnOnce(&Frozen) -> R) -> R {
-    let (n, orders) = (system.dim(), system.coeffs.len());
-    if n == 0 || n > STACK_DIM || orders > STACK_ORDERS || orders * n * n > STACK_VALUES {
+    if !fits_stack(system) {
         return big(&Frozen::new(system, x_pp_m));
     }
     let mut values = [0.0; STACK_VALUES];
+    fill_values(system, x_pp_m, &mut values);
+    f(&value_slices(system, &values)[..system.coeffs.len()])
+}
+
+/// Whether the system's coefficient values fit [`STACK_VALUES`] (and its solve the stack).
+fn fits_stack(system: &System) -> bool {
+    let (n, orders) = (system.dim(), system.coeffs.len());
+    n > 0 && n <= STACK_DIM && orders <= STACK_ORDERS && orders * n * n <= STACK_VALUES
+}
+
+/// The coefficients' values at `x_pp_m`, `A_k`'s entry `i * n + j` at `k * n * n + i * n + j`.
+fn fill_values(system: &System, x_pp_m: f64, values: &mut [f64; STACK_VALUES]) {
+    let n = system.dim();
     for (ak, pk) in values.chunks_exact_mut(n * n).zip(&system.coeffs) {
         for (v, p) in ak.iter_mut().zip(pk) {
             *v = p.eval(x_pp_m);
         }
     }
+}
+
+/// [`fill_values`]'s values as one slice per `A_k` (the first `coeffs.len()` are the system's).
+fn value_slices<'v>(system: &System, values: &'v [f64; STACK_VALUES]) -> [&'v [f64]; STACK_ORDERS] {
+    let n = system.dim();
     let mut a: [&[f64]; STACK_ORDERS] = [&[]; STACK_ORDERS];
-    for (ak, chunk) in a.iter_mut().zip(values.chunks_exact(n * n)).take(orders) {
+    for (ak, chunk) in a.iter_mut().zip(values.chunks_exact(n * n)).take(system.coeffs.len()) {
         *ak = chunk;
     }
-    f(&a[..orders])
+    a
 }
 
 /// `selector . Z` at `w` from coefficient values (as [`Frozen::receptance`]).
@@ -261,8 +278,7 @@ struct Slots {
 
 impl<'a> LevelAt<'a> {
     pub fn new(system: &'a System) -> Self {
-        let (n, orders) = (system.dim(), system.coeffs.len());
-        let small = n > 0 && n <= STACK_DIM && orders <= STACK_ORDERS && orders * n * n <= STACK_VALUES;
+        let small = fits_stack(system);
         let empty = Slots { keys: [None; 2], values: [[0.0; STACK_VALUES]; 2], newest: 0 };
         LevelAt { system, slots: small.then(|| std::cell::RefCell::new(empty)) }
     }
@@ -271,7 +287,6 @@ impl<'a> LevelAt<'a> {
     pub fn level(&self, w: f64, x_pp_m: f64) -> f64 {
         let Some(slots) = &self.slots else { return level_function(self.system, w, x_pp_m) };
         let system = self.system;
-        let (n, orders) = (system.dim(), system.coeffs.len());
         let key = Some(x_pp_m.to_bits());
         let mut slots = slots.borrow_mut();
         let slots = &mut *slots;
@@ -280,18 +295,11 @@ impl<'a> LevelAt<'a> {
             slots.newest = 1 - slots.newest;
             if slots.keys[slots.newest] != key {
                 slots.keys[slots.newest] = key;
-                for (ak, pk) in slots.values[slots.newest].chunks_exact_mut(n * n).zip(&system.coeffs) {
-                    for (v, p) in ak.iter_mut().zip(pk) {
-                        *v = p.eval(x_pp_m);
-                    }
-                }
+                fill_values(system, x_pp_m, &mut slots.values[slots.newest]);
             }
         }
-        let mut a: [&[f64]; STACK_ORDERS] = [&[]; STACK_ORDERS];
-        for (ak, chunk) in a.iter_mut().zip(slots.values[slots.newest].chunks_exact(n * n)).take(orders) {
-            *ak = chunk;
-        }
-        level_of(receptance_of(system, &a[..orders], &system.amplitude, w), x_pp_m)
+        let a = value_slices(system, &slots.values[slots.newest]);
+        level_of(receptance_of(system, &a[..system.coeffs.len()], &system.amplitude, w), x_pp_m)
     }
 }
 
