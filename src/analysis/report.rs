@@ -357,16 +357,24 @@ fn branch_checks(
             (side, phases.left_out)
         },
         || {
-            let labeller = ModeLabeller::new(system);
-            let maxima = MaximumEntry::labelled(
-                &labeller,
-                system,
-                &local_maxima(problem, sweep_result, &system.amplitude, settings),
+            // The labels follow roots one peak after another; the stability's points run on
+            // whatever core the labels leave (on a chain of 32 masses each is seconds).
+            let ((maxima, response_maxima), (stability_stepped, left_out)) = rayon::join(
+                || {
+                    let labeller = ModeLabeller::new(system);
+                    let maxima = MaximumEntry::labelled(
+                        &labeller,
+                        system,
+                        &local_maxima(problem, sweep_result, &system.amplitude, settings),
+                    );
+                    (maxima, peaks_labelled(problem, sweep_result, settings, &labeller))
+                },
+                || {
+                    let mut phases = Phases { watch, left_out: Vec::new() };
+                    (stability_and_stepped(problem, sweep_result, settings, &mut phases), phases.left_out)
+                },
             );
-            let response_maxima = peaks_labelled(problem, sweep_result, settings, &labeller);
-            let mut phases = Phases { watch, left_out: Vec::new() };
-            let stability_stepped = stability_and_stepped(problem, sweep_result, settings, &mut phases);
-            ((maxima, response_maxima, stability_stepped), phases.left_out)
+            ((maxima, response_maxima, stability_stepped), left_out)
         },
     )
 }
