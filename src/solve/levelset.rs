@@ -180,7 +180,7 @@ impl LevelGrid {
         let (segments, adjacency) = self.crossing_segments(nodes, force);
         let chains = chain_segments(&segments, &adjacency);
         // Place every vertex exactly on its edge.
-        let mut cache: HashMap<usize, LevelPoint> = HashMap::new();
+        let mut cache: EdgeMap<LevelPoint> = EdgeMap::default();
         let mut vertex = |e: usize| -> LevelPoint {
             cache.entry(e).or_insert_with(|| self.edge_point(nodes, level, force, e)).clone()
         };
@@ -207,14 +207,14 @@ impl LevelGrid {
     /// Marching squares: the segments of `G = force` in every cell, each joining two edge ids
     /// (horizontal (i,j)-(i+1,j) -> 2*(i*nx+j); vertical (i,j)-(i,j+1) -> 2*(i*nx+j)+1), and
     /// for each edge id the segments that touch it.
-    fn crossing_segments(&self, nodes: &Nodes, force: f64) -> (Vec<(usize, usize)>, HashMap<usize, Vec<usize>>) {
+    fn crossing_segments(&self, nodes: &Nodes, force: f64) -> (Vec<(usize, usize)>, EdgeMap<Touching>) {
         let nf = self.freqs_hz.len();
         let nx = self.xs_pp_m.len();
         let at = |i: usize, j: usize| nodes.g[i * nx + j];
         let above = |i: usize, j: usize| at(i, j) > force;
         let h_edge = |i: usize, j: usize| 2 * (i * nx + j);
         let v_edge = |i: usize, j: usize| 2 * (i * nx + j) + 1;
-        let mut adjacency: HashMap<usize, Vec<usize>> = HashMap::new();
+        let mut adjacency: EdgeMap<Touching> = EdgeMap::default();
         let mut segments: Vec<(usize, usize)> = Vec::new();
         for i in 0..nf - 1 {
             for j in 0..nx - 1 {
@@ -322,12 +322,61 @@ impl Nodes<'_> {
     }
 }
 
+/// Edge ids as hash keys: small distinct integers, spread by one multiplication (the keys are
+/// the grid's own, so SipHash's defence against chosen keys buys nothing here). Only looked up
+/// by key, never iterated: the contour does not depend on the table's order.
+#[derive(Clone, Copy, Default)]
+struct EdgeHasher(u64);
+
+impl std::hash::Hasher for EdgeHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+
+    fn write_u64(&mut self, i: u64) {
+        // The product's high bits are the well-mixed ones; the table indexes by the low bits.
+        self.0 = (self.0 ^ i).wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(32);
+    }
+
+    fn write_usize(&mut self, i: usize) {
+        self.write_u64(i as u64);
+    }
+}
+
+type EdgeMap<V> = HashMap<usize, V, std::hash::BuildHasherDefault<EdgeHasher>>;
+
+/// The segments at one edge id, in the order they were found: at most two (an edge borders two
+/// cells, and a cell's segments use each of its edges once), kept without an allocation.
+#[derive(Clone, Copy, Debug, Default)]
+struct Touching {
+    ids: [usize; 2],
+    count: usize,
+}
+
+impl Touching {
+    fn push(&mut self, s: usize) {
+        assert!(self.count < 2, "an edge borders two cells: at most two segments touch it");
+        self.ids[self.count] = s;
+        self.count += 1;
+    }
+
+    fn segments(&self) -> &[usize] {
+        &self.ids[..self.count]
+    }
+}
+
 /// Chains segments (edge-id pairs, with the segments at each edge id) into polylines of edge
 /// ids, open chains started at their ends; each with whether it closes on itself.
-fn chain_segments(segments: &[(usize, usize)], adjacency: &HashMap<usize, Vec<usize>>) -> Vec<(Vec<usize>, bool)> {
+fn chain_segments(segments: &[(usize, usize)], adjacency: &EdgeMap<Touching>) -> Vec<(Vec<usize>, bool)> {
     let mut used = vec![false; segments.len()];
     let mut chains: Vec<(Vec<usize>, bool)> = Vec::new();
-    let degree = |e: usize| adjacency.get(&e).map_or(0, |v| v.len());
+    let degree = |e: usize| adjacency.get(&e).map_or(0, |v| v.segments().len());
     let mut order: Vec<usize> = (0..segments.len()).collect();
     // Start open chains at their ends first.
     order.sort_by_key(|&s| (degree(segments[s].0).min(degree(segments[s].1)) != 1) as u8);
@@ -341,7 +390,7 @@ fn chain_segments(segments: &[(usize, usize)], adjacency: &HashMap<usize, Vec<us
         let mut chain = vec![start, cur];
         let mut closed = false;
         loop {
-            let next = adjacency[&cur].iter().copied().find(|&s| !used[s]);
+            let next = adjacency[&cur].segments().iter().copied().find(|&s| !used[s]);
             let Some(s) = next else { break };
             used[s] = true;
             let (p, q) = segments[s];

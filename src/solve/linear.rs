@@ -274,13 +274,52 @@ struct Slots {
     keys: [Option<u64>; 2],
     values: [[f64; STACK_VALUES]; 2],
     newest: usize,
+    /// The values of the constant coefficients, the same at every positive finite amplitude,
+    /// laid out as [`fill_values`] lays them out (zero where the coefficient is not constant).
+    constant: [f64; STACK_VALUES],
+    /// Where the other coefficients go: (value index, order, entry).
+    varying: Vec<(usize, usize, usize)>,
+}
+
+impl Slots {
+    /// [`fill_values`] into slot `slot`: the constants copied where `x_pp_m` is positive and
+    /// finite (Horner on a constant `c` gives `0 x + c`, which is `+0 + c` there: `c`, or +0
+    /// for a signed zero, as the copy holds it), the other polynomials evaluated.
+    fn fill(&mut self, system: &System, slot: usize, x_pp_m: f64) {
+        if !(x_pp_m > 0.0 && x_pp_m.is_finite()) {
+            fill_values(system, x_pp_m, &mut self.values[slot]);
+            return;
+        }
+        let len = system.coeffs.len() * system.dim() * system.dim();
+        let values = &mut self.values[slot];
+        values[..len].copy_from_slice(&self.constant[..len]);
+        for &(v, k, ij) in &self.varying {
+            values[v] = system.coeffs[k][ij].eval(x_pp_m);
+        }
+    }
 }
 
 impl<'a> LevelAt<'a> {
     pub fn new(system: &'a System) -> Self {
         let small = fits_stack(system);
-        let empty = Slots { keys: [None; 2], values: [[0.0; STACK_VALUES]; 2], newest: 0 };
-        LevelAt { system, slots: small.then(|| std::cell::RefCell::new(empty)) }
+        LevelAt { system, slots: small.then(|| std::cell::RefCell::new(Self::slots(system))) }
+    }
+
+    /// Empty slots, with the system's constant coefficients' values and where the others go.
+    fn slots(system: &System) -> Slots {
+        let nn = system.dim() * system.dim();
+        let mut constant = [0.0; STACK_VALUES];
+        let mut varying = Vec::new();
+        for (k, ak) in system.coeffs.iter().enumerate() {
+            for (ij, p) in ak.iter().enumerate() {
+                match p.coeffs.as_slice() {
+                    [] => constant[k * nn + ij] = 0.0,
+                    [c] => constant[k * nn + ij] = 0.0 + c,
+                    _ => varying.push((k * nn + ij, k, ij)),
+                }
+            }
+        }
+        Slots { keys: [None; 2], values: [[0.0; STACK_VALUES]; 2], newest: 0, constant, varying }
     }
 
     /// `G(w, X)`, N 0-p.
@@ -295,7 +334,8 @@ impl<'a> LevelAt<'a> {
             slots.newest = 1 - slots.newest;
             if slots.keys[slots.newest] != key {
                 slots.keys[slots.newest] = key;
-                fill_values(system, x_pp_m, &mut slots.values[slots.newest]);
+                let newest = slots.newest;
+                slots.fill(system, newest, x_pp_m);
             }
         }
         let a = value_slices(system, &slots.values[slots.newest]);
@@ -305,8 +345,9 @@ impl<'a> LevelAt<'a> {
 
 /// `G` from the mount's receptance `h` at amplitude `x_pp_m` (infinite where there is none).
 fn level_of(h: Option<Complex<f64>>, x_pp_m: f64) -> f64 {
-    match h {
-        Some(h) if h.norm() > 0.0 => 0.5 * x_pp_m / h.norm(),
+    // One `hypot` (the norm is the same number both times it is read).
+    match h.map(|h| h.norm()) {
+        Some(norm) if norm > 0.0 => 0.5 * x_pp_m / norm,
         _ => f64::INFINITY,
     }
 }
