@@ -163,3 +163,27 @@ fn the_level_function_with_kept_amplitudes_is_the_one_shot_one_bit_for_bit() {
     }
     assert!(compared >= 11 * 10 * 12, "{compared} levels compared");
 }
+
+#[test]
+fn kept_amplitudes_copy_constant_coefficients_as_horner_evaluates_them() {
+    use mountfrf::solve::linear::LevelAt;
+    // A signed-zero constant (Horner gives +0 at a positive amplitude, -0 + -0 at a negative
+    // one), a zero amplitude, a subnormal, a huge one and no amplitude at all.
+    let systems = [reference::duffing_like(2.0, -0.0, 4e4, 3e5), reference::duffing_like(2.0, 30.0, 4e4, 3e5)];
+    let xs = [1e-3, -1e-3, 0.0, -0.0, 1e-310, 1e300, f64::INFINITY, f64::NAN, 2e-3];
+    let mut compared = 0;
+    for system in &systems {
+        let at = LevelAt::new(system);
+        for &x in &xs {
+            for w in [3.0, 141.0, 400.0] {
+                let (g, kept) = (level_function(system, w, x), at.level(w, x));
+                assert!(
+                    g.to_bits() == kept.to_bits() || g.is_nan() && kept.is_nan(),
+                    "{w} rad/s, {x} m: {g} vs {kept}"
+                );
+                compared += 1;
+            }
+        }
+    }
+    assert_eq!(compared, 2 * 9 * 3);
+}

@@ -93,6 +93,18 @@ pub fn compare_methods(
     })
 }
 
+/// Each vertex's `|X - X_v| / X_v` against the sweep's branch (as [`compare_methods`] measures
+/// it: the vertex's HBM state projected on the branch from its nearest point), `None` where a
+/// vertex has no projection.
+pub fn vertex_differences(
+    problem: &HbmProblem,
+    s: &Sweep,
+    settings: &ContinuationSettings,
+    vertices: &[LevelPoint],
+) -> Vec<Option<f64>> {
+    VertexProjection::new(problem, s, settings).relative_x_differences(vertices)
+}
+
 /// The largest mount amplitude on `G = force` near the level set's highest point `top`,
 /// placed by Newton on the level set's equations (`ln G = ln F`, `d(ln G)/df = 0`) from it,
 /// or by a search along the curve reaching ten times as far as a vertex's own (the tip of a
@@ -244,9 +256,54 @@ impl<'p, 'a> VertexProjection<'p, 'a> {
         let scaled = &self.scaled;
         let t = &self.sweep.points[k].tangent;
         let h = t.dot(&(&u_v - &scaled[k]));
-        let u = tracer.correct_on_arc(&scaled[k], t, h)?;
+        let guess = self.along_branch(k, h).unwrap_or_else(|| &scaled[k] + t * h);
+        let u = tracer.correct_on_arc_guess(&scaled[k], t, h, guess)?;
         let p = tracer.point(&u, t.clone(), h, 0);
         Some((p.x_pp_m - v.x_pp_m).abs() / v.x_pp_m)
+    }
+
+    /// Where the branch between point `k` and its neighbour on the side of `h` crosses the
+    /// hyperplane `t_k . (u - u_k) = h`, on the cubic Hermite curve through both points with
+    /// their unit tangents scaled by the chord: a start for the corrector off the branch by
+    /// the fourth power of the step, where the tangent's point is off by its square. Built
+    /// from the branch's own points only (never from the vertex), so the corrector still
+    /// finds the branch's solution on the hyperplane. `None` where the neighbour does not lie
+    /// beyond the hyperplane (the tangent's point serves there).
+    fn along_branch(&self, k: usize, h: f64) -> Option<nalgebra::DVector<f64>> {
+        let j = if h > 0.0 { k.checked_add(1).filter(|&j| j < self.scaled.len())? } else { k.checked_sub(1)? };
+        let sigma = if j > k { 1.0 } else { -1.0 };
+        let (uk, uj) = (&self.scaled[k], &self.scaled[j]);
+        let (tk, tj) = (&self.sweep.points[k].tangent, &self.sweep.points[j].tangent);
+        let chord = uj - uk;
+        let len = chord.norm();
+        let d = tk.dot(&chord);
+        // The neighbour beyond the hyperplane, on the side the tangent points to.
+        if !(h / d > 0.0 && h / d <= 1.0) {
+            return None;
+        }
+        let (a, e) = (sigma * len * tk.dot(tk), sigma * len * tk.dot(tj));
+        // t_k . (p(tau) - u_k) - h on the Hermite basis (h01: chord, h10: D0, h11: D1).
+        let phi = |tau: f64| {
+            let (t2, t3) = (tau * tau, tau * tau * tau);
+            let v = (3.0 * t2 - 2.0 * t3) * d + (t3 - 2.0 * t2 + tau) * a + (t3 - t2) * e - h;
+            let dv = (6.0 * tau - 6.0 * t2) * d + (3.0 * t2 - 4.0 * tau + 1.0) * a + (3.0 * t2 - 2.0 * tau) * e;
+            (v, dv)
+        };
+        let mut tau = h / d;
+        for _ in 0..8 {
+            let (v, dv) = phi(tau);
+            let step = v / dv;
+            tau -= step;
+            if !(tau.is_finite() && (-0.5..=1.5).contains(&tau)) {
+                return None;
+            }
+            if step.abs() < 1e-15 {
+                break;
+            }
+        }
+        let (t2, t3) = (tau * tau, tau * tau * tau);
+        let (h01, h10, h11) = (3.0 * t2 - 2.0 * t3, t3 - 2.0 * t2 + tau, t3 - t2);
+        Some(uk + chord * h01 + tk * (sigma * len * h10) + tj * (sigma * len * h11))
     }
 }
 

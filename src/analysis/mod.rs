@@ -35,7 +35,9 @@ pub use inverse::{
     force_for_x_max, force_for_x_max_observed, force_for_x_max_or_interrupted, ForceForXMax, InverseEnd,
 };
 pub use isolated::{isolated_branches, validate_isolated_branches, BranchNote, IsolatedBranch};
-pub use level_set_check::{check_against_level_set, compare_methods, level_grid_for, level_grid_taller};
+pub use level_set_check::{
+    check_against_level_set, compare_methods, level_grid_for, level_grid_taller, vertex_differences,
+};
 pub use mode_labels::{labelling_amplitude_pp_m, mode_labels};
 pub use peaks::{linear_modes_hz, nearest_mode, peaks_labelled, peaks_of, response_modes_hz, Peak};
 pub use x_max::{mount_x_maxima, sweep_observed, sweep_x_max, sweep_x_max_checked, x_max_of, XMax};

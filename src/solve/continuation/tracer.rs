@@ -419,8 +419,20 @@ impl<'p, 'a> Tracer<'p, 'a> {
     /// Bordered corrector at arc length `h` from `u0` along `t0`: solves `rho = 0`,
     /// `t0 . (u - u0) = h` (used to place events exactly).
     pub fn correct_on_arc(&self, u0: &DVector<f64>, t0: &DVector<f64>, h: f64) -> Option<DVector<f64>> {
+        self.correct_on_arc_guess(u0, t0, h, u0 + t0 * h)
+    }
+
+    /// [`correct_on_arc`](Self::correct_on_arc) from `guess` instead of the tangent's point
+    /// (one nearer the branch, say from its neighbouring points): the same Newton iteration on
+    /// the same hyperplane to the same tolerance, in fewer steps.
+    pub fn correct_on_arc_guess(
+        &self,
+        u0: &DVector<f64>,
+        t0: &DVector<f64>,
+        h: f64,
+        mut u: DVector<f64>,
+    ) -> Option<DVector<f64>> {
         let m = u0.len() - 1;
-        let mut u = u0 + t0 * h;
         for _ in 0..30 {
             // Over the unknowns the corrector keeps (the bordering row's dropped entries,
             // the direction's means, must be zero too): the same numbers as the whole system.
