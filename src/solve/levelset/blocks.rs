@@ -153,56 +153,57 @@ impl Blocks {
     /// the lock itself.
     fn compute(&self, freqs_hz: &[f64], xs_pp_m: &[f64], needed: &[bool]) {
         let (nf, nx, nbx) = (self.nf, self.nx, self.nbx);
-        // Per block to do, its columns and the rows of each still missing.
-        let todo: Vec<(usize, Vec<(usize, Vec<usize>)>)> = {
+        // The blocks to do, and the nodes still missing in them, each once (a node on the side
+        // two blocks share is listed by the first), block by block, column by column.
+        let (blocks, nodes): (Vec<usize>, Vec<usize>) = {
             let store = self.store.read().expect("level-set grid lock");
-            (0..needed.len())
-                .filter(|&b| needed[b] && !store.done[b])
-                .map(|b| {
-                    let (i0, j0) = ((b / nbx) * BLOCK, (b % nbx) * BLOCK);
-                    let columns = (j0..=(j0 + BLOCK).min(nx - 1))
-                        .map(|j| {
-                            (j, (i0..=(i0 + BLOCK).min(nf - 1)).filter(|&i| store.g[i * nx + j].is_nan()).collect())
-                        })
-                        .filter(|(_, rows): &(usize, Vec<usize>)| !rows.is_empty())
-                        .collect();
-                    (b, columns)
-                })
-                .collect()
+            let blocks: Vec<usize> = (0..needed.len()).filter(|&b| needed[b] && !store.done[b]).collect();
+            let mut listed = vec![false; nf * nx];
+            let mut nodes = Vec::new();
+            for &b in &blocks {
+                let (i0, j0) = ((b / nbx) * BLOCK, (b % nbx) * BLOCK);
+                for j in j0..=(j0 + BLOCK).min(nx - 1) {
+                    for i in i0..=(i0 + BLOCK).min(nf - 1) {
+                        let k = i * nx + j;
+                        if store.g[k].is_nan() && !listed[k] {
+                            listed[k] = true;
+                            nodes.push(k);
+                        }
+                    }
+                }
+            }
+            (blocks, nodes)
         };
-        if todo.is_empty() {
+        if blocks.is_empty() {
             return;
         }
-        // The coefficients at each amplitude the blocks need, once (blocks above one another
+        // The coefficients at each amplitude the nodes need, once (blocks above one another
         // share their columns' amplitudes).
         let mut frozen: Vec<Option<Frozen>> = (0..nx).map(|_| None).collect();
-        for (_, columns) in &todo {
-            for (j, _) in columns {
-                if frozen[*j].is_none() {
-                    frozen[*j] = Some(Frozen::new(&self.system, xs_pp_m[*j]));
-                }
+        for &k in &nodes {
+            let j = k % nx;
+            if frozen[j].is_none() {
+                frozen[j] = Some(Frozen::new(&self.system, xs_pp_m[j]));
             }
         }
         use rayon::prelude::*;
-        let values: Vec<Vec<(usize, f64)>> = todo
+        let values: Vec<f64> = nodes
             .par_iter()
-            .map(|(_, columns)| {
-                let mut out = Vec::new();
-                for (j, rows) in columns {
-                    let frozen = frozen[*j].as_ref().expect("every column's coefficients are evaluated");
-                    out.extend(rows.iter().map(|&i| (i * nx + j, frozen.level(TWO_PI * freqs_hz[i], xs_pp_m[*j]))));
-                }
-                out
+            .with_min_len(32)
+            .map(|&k| {
+                let (i, j) = (k / nx, k % nx);
+                let frozen = frozen[j].as_ref().expect("every column's coefficients are evaluated");
+                frozen.level(TWO_PI * freqs_hz[i], xs_pp_m[j])
             })
             .collect();
         let mut store = self.store.write().expect("level-set grid lock");
-        for (k, v) in values.into_iter().flatten() {
+        for (&k, v) in nodes.iter().zip(values) {
             // Another contour may have computed it meanwhile: the same value, kept.
             if store.g[k].is_nan() {
                 store.g[k] = v;
             }
         }
-        for (b, _) in todo {
+        for b in blocks {
             store.done[b] = true;
         }
     }
