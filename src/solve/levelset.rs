@@ -217,10 +217,7 @@ impl LevelGrid {
         let mut adjacency: EdgeMap<Touching> = EdgeMap::default();
         let mut segments: Vec<(usize, usize)> = Vec::new();
         for i in 0..nf - 1 {
-            for j in 0..nx - 1 {
-                if !nodes.computed(i, j) {
-                    continue;
-                }
+            for j in nodes.computed_in_row(i, nx - 1) {
                 let c = [above(i, j), above(i + 1, j), above(i + 1, j + 1), above(i, j + 1)];
                 if c[0] == c[1] && c[1] == c[2] && c[2] == c[3] {
                     continue;
@@ -319,6 +316,17 @@ impl Nodes<'_> {
     /// Whether cell `(i, j)`'s corners are computed for this contour.
     fn computed(&self, i: usize, j: usize) -> bool {
         self.blocks.is_none_or(|(b, needed)| needed[b.block_of(i, j)])
+    }
+
+    /// The cells `(i, j)`, `j < cells`, of row `i` whose corners are computed, in the order of
+    /// `j`: a block's cells of a row share its block, so blocks not computed are passed over
+    /// whole.
+    fn computed_in_row(&self, i: usize, cells: usize) -> impl Iterator<Item = usize> + '_ {
+        let width = if self.blocks.is_some() { blocks::BLOCK } else { cells.max(1) };
+        (0..cells)
+            .step_by(width)
+            .filter(move |&j0| self.computed(i, j0))
+            .flat_map(move |j0| j0..(j0 + width).min(cells))
     }
 }
 
