@@ -180,7 +180,7 @@ impl LevelGrid {
         let (segments, adjacency) = self.crossing_segments(nodes, force);
         let chains = chain_segments(&segments, &adjacency);
         // Place every vertex exactly on its edge.
-        let mut cache: HashMap<usize, LevelPoint> = HashMap::new();
+        let mut cache: EdgeMap<LevelPoint> = EdgeMap::default();
         let mut vertex = |e: usize| -> LevelPoint {
             cache.entry(e).or_insert_with(|| self.edge_point(nodes, level, force, e)).clone()
         };
@@ -207,20 +207,17 @@ impl LevelGrid {
     /// Marching squares: the segments of `G = force` in every cell, each joining two edge ids
     /// (horizontal (i,j)-(i+1,j) -> 2*(i*nx+j); vertical (i,j)-(i,j+1) -> 2*(i*nx+j)+1), and
     /// for each edge id the segments that touch it.
-    fn crossing_segments(&self, nodes: &Nodes, force: f64) -> (Vec<(usize, usize)>, HashMap<usize, Vec<usize>>) {
+    fn crossing_segments(&self, nodes: &Nodes, force: f64) -> (Vec<(usize, usize)>, EdgeMap<Touching>) {
         let nf = self.freqs_hz.len();
         let nx = self.xs_pp_m.len();
         let at = |i: usize, j: usize| nodes.g[i * nx + j];
         let above = |i: usize, j: usize| at(i, j) > force;
         let h_edge = |i: usize, j: usize| 2 * (i * nx + j);
         let v_edge = |i: usize, j: usize| 2 * (i * nx + j) + 1;
-        let mut adjacency: HashMap<usize, Vec<usize>> = HashMap::new();
+        let mut adjacency: EdgeMap<Touching> = EdgeMap::default();
         let mut segments: Vec<(usize, usize)> = Vec::new();
         for i in 0..nf - 1 {
-            for j in 0..nx - 1 {
-                if !nodes.computed(i, j) {
-                    continue;
-                }
+            for j in nodes.computed_in_row(i, nx - 1) {
                 let c = [above(i, j), above(i + 1, j), above(i + 1, j + 1), above(i, j + 1)];
                 if c[0] == c[1] && c[1] == c[2] && c[2] == c[3] {
                     continue;
@@ -271,8 +268,8 @@ impl LevelGrid {
         } else {
             (self.freqs_hz[i], self.xs_pp_m[j], self.freqs_hz[i], self.xs_pp_m[j + 1])
         };
-        // ln G is nearly linear along an edge: regula falsi on it from the known
-        // node values converges in a few evaluations.
+        // ln G is nearly linear along an edge: Brent's method on it from the known node
+        // values converges in a few evaluations.
         let g = |t: f64| {
             let f = f_a + (f_b - f_a) * t;
             let x = x_a * (x_b / x_a).powf(t);
@@ -280,7 +277,7 @@ impl LevelGrid {
         };
         let at = |i: usize, j: usize| nodes.g[i * nx + j];
         let (ga, gb) = if e % 2 == 0 { (at(i, j), at(i + 1, j)) } else { (at(i, j), at(i, j + 1)) };
-        let t = root_with_ends(&g, 0.0, 1.0, (ga / force).ln(), (gb / force).ln());
+        let t = edge_root(&g, (ga / force).ln(), (gb / force).ln());
         LevelPoint { freq_hz: f_a + (f_b - f_a) * t, x_pp_m: x_a * (x_b / x_a).powf(t) }
     }
 
@@ -320,14 +317,74 @@ impl Nodes<'_> {
     fn computed(&self, i: usize, j: usize) -> bool {
         self.blocks.is_none_or(|(b, needed)| needed[b.block_of(i, j)])
     }
+
+    /// The cells `(i, j)`, `j < cells`, of row `i` whose corners are computed, in the order of
+    /// `j`: a block's cells of a row share its block, so blocks not computed are passed over
+    /// whole.
+    fn computed_in_row(&self, i: usize, cells: usize) -> impl Iterator<Item = usize> + '_ {
+        let width = if self.blocks.is_some() { blocks::BLOCK } else { cells.max(1) };
+        (0..cells)
+            .step_by(width)
+            .filter(move |&j0| self.computed(i, j0))
+            .flat_map(move |j0| j0..(j0 + width).min(cells))
+    }
+}
+
+/// Edge ids as hash keys: small distinct integers, spread by one multiplication (the keys are
+/// the grid's own, so SipHash's defence against chosen keys buys nothing here). Only looked up
+/// by key, never iterated: the contour does not depend on the table's order.
+#[derive(Clone, Copy, Default)]
+struct EdgeHasher(u64);
+
+impl std::hash::Hasher for EdgeHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+
+    fn write_u64(&mut self, i: u64) {
+        // The product's high bits are the well-mixed ones; the table indexes by the low bits.
+        self.0 = (self.0 ^ i).wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(32);
+    }
+
+    fn write_usize(&mut self, i: usize) {
+        self.write_u64(i as u64);
+    }
+}
+
+type EdgeMap<V> = HashMap<usize, V, std::hash::BuildHasherDefault<EdgeHasher>>;
+
+/// The segments at one edge id, in the order they were found: at most two (an edge borders two
+/// cells, and a cell's segments use each of its edges once), kept without an allocation.
+#[derive(Clone, Copy, Debug, Default)]
+struct Touching {
+    ids: [usize; 2],
+    count: usize,
+}
+
+impl Touching {
+    fn push(&mut self, s: usize) {
+        assert!(self.count < 2, "an edge borders two cells: at most two segments touch it");
+        self.ids[self.count] = s;
+        self.count += 1;
+    }
+
+    fn segments(&self) -> &[usize] {
+        &self.ids[..self.count]
+    }
 }
 
 /// Chains segments (edge-id pairs, with the segments at each edge id) into polylines of edge
 /// ids, open chains started at their ends; each with whether it closes on itself.
-fn chain_segments(segments: &[(usize, usize)], adjacency: &HashMap<usize, Vec<usize>>) -> Vec<(Vec<usize>, bool)> {
+fn chain_segments(segments: &[(usize, usize)], adjacency: &EdgeMap<Touching>) -> Vec<(Vec<usize>, bool)> {
     let mut used = vec![false; segments.len()];
     let mut chains: Vec<(Vec<usize>, bool)> = Vec::new();
-    let degree = |e: usize| adjacency.get(&e).map_or(0, |v| v.len());
+    let degree = |e: usize| adjacency.get(&e).map_or(0, |v| v.segments().len());
     let mut order: Vec<usize> = (0..segments.len()).collect();
     // Start open chains at their ends first.
     order.sort_by_key(|&s| (degree(segments[s].0).min(degree(segments[s].1)) != 1) as u8);
@@ -341,7 +398,7 @@ fn chain_segments(segments: &[(usize, usize)], adjacency: &HashMap<usize, Vec<us
         let mut chain = vec![start, cur];
         let mut closed = false;
         loop {
-            let next = adjacency[&cur].iter().copied().find(|&s| !used[s]);
+            let next = adjacency[&cur].segments().iter().copied().find(|&s| !used[s]);
             let Some(s) = next else { break };
             used[s] = true;
             let (p, q) = segments[s];
@@ -412,6 +469,70 @@ pub fn root_with_ends(g: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64, mut ga: f6
     } else {
         b
     }
+}
+
+/// The root of `g` on the edge `[0, 1]` from its known end values `g(0) = ga`, `g(1) = gb`:
+/// Brent's method where they bracket a root cleanly (inverse quadratic and secant steps inside
+/// the bracket, bisection where those stall, a step of the tolerance to close it), stopped
+/// once the bracket is narrower than 1e-13 of the edge, as [`root_with_ends`] is; that one
+/// where they do not (an infinite `G` at a singular node: it evaluates the ends again).
+pub fn edge_root(g: &dyn Fn(f64) -> f64, ga: f64, gb: f64) -> f64 {
+    if !(ga.is_finite() && gb.is_finite()) || ga.signum() == gb.signum() || ga == 0.0 || gb == 0.0 {
+        return root_with_ends(g, 0.0, 1.0, ga, gb);
+    }
+    // Brent (1973) as in Numerical Recipes' zbrent: `b` the best estimate, `c` the bracket's
+    // other end, `a` the previous `b`. It returns once [b, c] is within
+    // 2 tol1 = TOL + 4 eps |b| <= 1e-13 (|b| <= 1).
+    const TOL: f64 = 1e-13 - 4.0 * f64::EPSILON;
+    let (mut a, mut b, mut c) = (0.0, 1.0, 1.0);
+    let (mut fa, mut fb, mut fc) = (ga, gb, gb);
+    let (mut d, mut e) = (1.0f64, 1.0f64);
+    for _ in 0..200 {
+        if (fb > 0.0) == (fc > 0.0) {
+            (c, fc) = (a, fa);
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            (a, b, c) = (b, c, b);
+            (fa, fb, fc) = (fb, fc, fb);
+        }
+        let tol1 = 2.0 * f64::EPSILON * b.abs() + 0.5 * TOL;
+        let xm = 0.5 * (c - b);
+        if xm.abs() <= tol1 || fb == 0.0 {
+            return b;
+        }
+        if e.abs() >= tol1 && fa.abs() > fb.abs() {
+            // Inverse quadratic interpolation (a secant step where two of the points agree).
+            let s = fb / fa;
+            let (mut p, mut q) = if a == c {
+                (2.0 * xm * s, 1.0 - s)
+            } else {
+                let (qa, r) = (fa / fc, fb / fc);
+                (s * (2.0 * xm * qa * (qa - r) - (b - a) * (r - 1.0)), (qa - 1.0) * (r - 1.0) * (s - 1.0))
+            };
+            if p > 0.0 {
+                q = -q;
+            } else {
+                p = -p;
+            }
+            // Accepted if it stays inside the bracket and shrinks faster than bisection would.
+            if 2.0 * p < (3.0 * xm * q - (tol1 * q).abs()).min((e * q).abs()) {
+                e = d;
+                d = p / q;
+            } else {
+                d = xm;
+                e = d;
+            }
+        } else {
+            d = xm;
+            e = d;
+        }
+        (a, fa) = (b, fb);
+        b += if d.abs() > tol1 { d } else { tol1.copysign(xm) };
+        fb = g(b);
+    }
+    b
 }
 
 /// Central-difference partial derivatives of `G` in `w` (rad/s) and `X` (m).
