@@ -97,6 +97,31 @@ fn maxima_of_one_response_never_share_a_mode_and_labels_hold_under_small_force_c
     assert!(labelled_peaks > 50, "{labelled_peaks} labelled maxima");
 }
 
+/// A sweep to label: name, system, force (N) and settings.
+type Case = (String, System, f64, ContinuationSettings);
+
+/// Every paper case at the forces of its smallest and largest `X_max`, and chains of `chains`
+/// masses at 1 N over 1-100 Hz.
+fn paper_cases_and_chains(settings: &ContinuationSettings, chains: &[usize]) -> Vec<Case> {
+    let mut cases: Vec<Case> = Vec::new();
+    for (name, sys, targets) in common::paper_cases() {
+        for x in [targets[0], targets[targets.len() - 1]] {
+            match force_for_x_max(&sys, x * 1e-3, settings) {
+                Ok(r) => cases.push((format!("{name} X_max {x}"), sys.clone(), r.force, settings.clone())),
+                Err(AnalysisError::Unreachable { .. }) => continue,
+                Err(e) => panic!("{name} X_max {x}: {e}"),
+            }
+        }
+    }
+    let band = ContinuationSettings { freq_from_hz: 1.0, freq_to_hz: 100.0, ..settings.clone() };
+    for &n in chains {
+        let text = mountfrf::analysis::chain::chain_model_text(n);
+        let m = mountfrf::app::model_file::model_from_text(&text, std::path::Path::new("chain.toml"), None).unwrap();
+        cases.push((format!("chain of {n}"), m.system, m.first_force_n, band.clone()));
+    }
+    cases
+}
+
 /// One labeller for every response of a sweep (each peak's roots, responses and path solved
 /// once and shared) gives every response the labels a labeller of that response alone gives,
 /// in any order of the responses: on the paper cases at their smallest and largest `X_max` and
@@ -105,22 +130,7 @@ fn maxima_of_one_response_never_share_a_mode_and_labels_hold_under_small_force_c
 fn a_shared_labeller_gives_each_response_the_labels_it_gets_alone() {
     use mountfrf::analysis::mode_labels::ModeLabeller;
     let settings = common::settings();
-    let mut cases: Vec<(String, System, f64, ContinuationSettings)> = Vec::new();
-    for (name, sys, targets) in common::paper_cases() {
-        for x in [targets[0], targets[targets.len() - 1]] {
-            match force_for_x_max(&sys, x * 1e-3, &settings) {
-                Ok(r) => cases.push((format!("{name} X_max {x}"), sys.clone(), r.force, settings.clone())),
-                Err(AnalysisError::Unreachable { .. }) => continue,
-                Err(e) => panic!("{name} X_max {x}: {e}"),
-            }
-        }
-    }
-    let band = ContinuationSettings { freq_from_hz: 1.0, freq_to_hz: 100.0, ..settings.clone() };
-    for n in [4, 8] {
-        let text = mountfrf::analysis::chain::chain_model_text(n);
-        let m = mountfrf::app::model_file::model_from_text(&text, std::path::Path::new("chain.toml"), None).unwrap();
-        cases.push((format!("chain of {n}"), m.system, m.first_force_n, band.clone()));
-    }
+    let cases = paper_cases_and_chains(&settings, &[4, 8]);
     let (mut labelled_peaks, mut responses) = (0, 0);
     for (name, sys, force, settings) in &cases {
         let problem = HbmProblem::new(sys, *force);
@@ -143,4 +153,48 @@ fn a_shared_labeller_gives_each_response_the_labels_it_gets_alone() {
         responses += sys.responses.len();
     }
     assert!(labelled_peaks > 100, "{labelled_peaks} labelled maxima over {responses} responses");
+}
+
+/// The labeller's shortcuts (the responses near each root from the system without its
+/// constant columns, the last place of each path taken from the labelling amplitude's roots)
+/// give the labels of the long way ([`ModeLabeller::long_way`]: the whole system, every place
+/// solved) on every paper case at its smallest and largest `X_max`, on chains of 8 and 16
+/// masses (Kelvin-Voigt mounts: constant columns, 2N responses) and on every shipped model at
+/// its file's forces.
+#[test]
+fn the_labellers_shortcuts_give_the_labels_of_the_long_way() {
+    use mountfrf::analysis::mode_labels::ModeLabeller;
+    let settings = common::settings();
+    let mut cases = paper_cases_and_chains(&settings, &[8, 16]);
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/models");
+    let mut files: Vec<_> = std::fs::read_dir(&models)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 8, "{files:?}");
+    for file in files {
+        let m = load_model(&file, None).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        // The band of `sweep --model` by default.
+        let band = ContinuationSettings { freq_from_hz: 0.5, freq_to_hz: 50.0, ..settings.clone() };
+        cases.push((file.display().to_string(), m.system, m.first_force_n, band));
+    }
+    let (mut labelled_peaks, mut chain_peaks) = (0, 0);
+    for (name, sys, force, settings) in &cases {
+        let problem = HbmProblem::new(sys, *force);
+        let s = sweep(&problem, settings, &mut NoObserver).unwrap();
+        let (short, long) = (ModeLabeller::new(sys), ModeLabeller::long_way(sys));
+        for r in &sys.responses {
+            let maxima = local_maxima(&problem, &s, &r.selector, settings);
+            let got = short.labels(&maxima, &r.selector);
+            assert_eq!(got, long.labels(&maxima, &r.selector), "{name} {}", r.name);
+            let labelled = got.iter().filter(|l| l.is_some()).count();
+            labelled_peaks += labelled;
+            if name.starts_with("chain") {
+                chain_peaks += labelled;
+            }
+        }
+    }
+    assert!(labelled_peaks > 500 && chain_peaks > 350, "{labelled_peaks} labelled maxima, {chain_peaks} on chains");
 }

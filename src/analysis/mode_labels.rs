@@ -27,7 +27,7 @@
 use crate::model::system::System;
 use crate::solve::continuation::Maximum;
 use crate::solve::linear::Frozen;
-use crate::solve::modes::damped_modes;
+use crate::solve::modes::{damped_modes, ConstantColumns};
 use nalgebra::{Complex, DMatrix, DVector};
 use std::cell::RefCell;
 
@@ -71,6 +71,7 @@ pub struct ModeLabeller<'a> {
     reference: Vec<f64>,
     ref_roots: Vec<Complex<f64>>,
     peaks: RefCell<Vec<Peak>>,
+    long_way: bool,
 }
 
 /// What one peak's maxima share: the mount amplitudes, the oscillatory roots there, the
@@ -80,7 +81,7 @@ pub struct ModeLabeller<'a> {
 struct Peak {
     at: Vec<f64>,
     roots: Vec<Complex<f64>>,
-    near: Vec<Option<(DVector<Complex<f64>>, DVector<Complex<f64>>)>>,
+    near: Vec<Near>,
     ends: Vec<Option<Complex<f64>>>,
     path: Path,
 }
@@ -96,7 +97,15 @@ impl<'a> ModeLabeller<'a> {
     pub fn new(system: &'a System) -> Self {
         let reference = vec![labelling_amplitude_pp_m(system); system.mounts.len().max(1)];
         let ref_roots = roots_at(system, &reference);
-        ModeLabeller { system, reference, ref_roots, peaks: RefCell::new(Vec::new()) }
+        ModeLabeller { system, reference, ref_roots, peaks: RefCell::new(Vec::new()), long_way: false }
+    }
+
+    /// The same labels the long way, for tests of the shortcuts of [`ModeLabeller::new`]: every
+    /// response near a root from the whole system ([`responses_near`] without
+    /// [`ConstantColumns`]), and the last place of every path solved anew rather than taken
+    /// from the labelling amplitude's roots.
+    pub fn long_way(system: &'a System) -> Self {
+        ModeLabeller { long_way: true, ..ModeLabeller::new(system) }
     }
 
     /// The labels of `maxima` of the response `selector` (see [`mode_labels`]).
@@ -123,9 +132,10 @@ impl<'a> ModeLabeller<'a> {
             let first = order.first().map_or(0.0, |&r| terms[r]);
             order.retain(|&r| terms[r] >= NEXT_MODE_SHARE * first);
             let missing: Vec<usize> = order.iter().copied().filter(|&r| peak.ends[r].is_none()).collect();
+            let known_end = (!self.long_way).then_some(self.ref_roots.as_slice());
             let followed = follow_roots(
                 self.system,
-                (&peak.at, &self.reference),
+                (&peak.at, &self.reference, known_end),
                 missing.iter().map(|&r| peak.roots[r]).collect(),
                 &mut peak.path,
             );
@@ -160,7 +170,8 @@ impl<'a> ModeLabeller<'a> {
         }
         let frozen = Frozen::at_amplitudes(self.system, at);
         let roots = roots_of(&frozen);
-        let near = roots.iter().map(|&s| responses_near(&frozen, s)).collect();
+        let solver = NearSolver::new(&frozen, !self.long_way);
+        let near = roots.iter().map(|&s| solver.responses_near(s)).collect();
         peaks.push(Peak { at: at.to_vec(), ends: vec![None; roots.len()], roots, near, path: Path::new() });
         peaks.len() - 1
     }
@@ -182,29 +193,91 @@ fn roots_of(frozen: &Frozen) -> Vec<Complex<f64>> {
         .collect()
 }
 
-/// The response `P(s)^-1 f` of every variable of the frozen system just off the root `s`
-/// (at `s + eps`, `eps = 1e-7 s`) and just off its conjugate (at the conjugate point), from one
-/// factorisation: `P` has real coefficients, so `P(conj x)^-1 f = conj(P(x)^-1 conj f)`.
-fn responses_near(frozen: &Frozen, s: Complex<f64>) -> Option<(DVector<Complex<f64>>, DVector<Complex<f64>>)> {
-    let system = frozen.system;
-    let n = system.dim();
-    let x = s + s * 1e-7;
-    let mut p = DMatrix::<Complex<f64>>::zeros(n, n);
+/// The responses of one frozen system near its roots ([`NearSolver::responses_near`]): on the
+/// smaller system without its constant columns where it has them (a chain of Kelvin-Voigt
+/// mounts: half the size, an eighth of the work per root), else on the whole.
+struct NearSolver<'f, 'a> {
+    frozen: &'f Frozen<'a>,
+    reduced: Option<Reduced>,
+}
+
+/// [`ConstantColumns`] of a frozen system with what a solve needs: the smaller system's
+/// coefficients `Q_k`, the rows `P_k[R, K]` and the factorised `P_0[R, Z]`.
+struct Reduced {
+    cols: ConstantColumns,
+    q: Vec<DMatrix<f64>>,
+    p_rk: Vec<DMatrix<f64>>,
+    lu_rz: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+}
+
+type Near = Option<(DVector<Complex<f64>>, DVector<Complex<f64>>)>;
+
+impl<'f, 'a> NearSolver<'f, 'a> {
+    fn new(frozen: &'f Frozen<'a>, reduce: bool) -> Self {
+        let n = frozen.system.dim();
+        let reduced = reduce.then(|| frozen.a.iter().map(|ak| DMatrix::from_row_slice(n, n, ak)).collect::<Vec<_>>());
+        let reduced = reduced.and_then(|coeffs| {
+            let cols = ConstantColumns::of(&coeffs)?;
+            let lu_rz = coeffs[0].select_rows(&cols.r).select_columns(&cols.z).lu();
+            let p_rk = coeffs.iter().map(|p| p.select_rows(&cols.r).select_columns(&cols.k)).collect();
+            Some(Reduced { q: cols.reduce(&coeffs), p_rk, lu_rz, cols })
+        });
+        NearSolver { frozen, reduced }
+    }
+
+    /// The response `P(s)^-1 f` of every variable of the frozen system just off the root `s`
+    /// (at `s + eps`, `eps = 1e-7 s`) and just off its conjugate (at the conjugate point), from
+    /// one factorisation: `P` has real coefficients, so `P(conj x)^-1 f = conj(P(x)^-1 conj f)`.
+    fn responses_near(&self, s: Complex<f64>) -> Near {
+        let system = self.frozen.system;
+        let n = system.dim();
+        let x = s + s * 1e-7;
+        let rhs = DVector::from_iterator(
+            n,
+            (0..n).map(|i| Complex::new(system.forcing[i], -system.forcing_sin.get(i).copied().unwrap_or(0.0))),
+        );
+        let rhs_conj = rhs.map(|v| v.conj());
+        let Some(red) = &self.reduced else {
+            let lu = at_point(self.frozen.a.iter().map(|ak| DMatrix::from_row_slice(n, n, ak)), x).lu();
+            return Some((lu.solve(&rhs)?, lu.solve(&rhs_conj)?.map(|v| v.conj())));
+        };
+        let cols = &red.cols;
+        let lu = at_point(red.q.iter().cloned(), x).lu();
+        let p_rk = at_point(red.p_rk.iter().cloned(), x);
+        let x_c = red.cols.x.map(|v| Complex::new(v, 0.0));
+        // y_K from Q(x) y_K = f_S - X f_R, then y_Z = P_0[R, Z]^-1 (f_R - P(x)[R, K] y_K).
+        let solve = |f: &DVector<Complex<f64>>| -> Option<DVector<Complex<f64>>> {
+            let (f_r, f_s) = (f.select_rows(&cols.r), f.select_rows(&cols.s));
+            let y_k = lu.solve(&(f_s - &x_c * &f_r))?;
+            let g = f_r - &p_rk * &y_k;
+            let parts = DMatrix::from_fn(g.len(), 2, |i, c| if c == 0 { g[i].re } else { g[i].im });
+            let y_zp = red.lu_rz.solve(&parts)?;
+            let mut y = DVector::<Complex<f64>>::zeros(n);
+            for (j, &c) in cols.k.iter().enumerate() {
+                y[c] = y_k[j];
+            }
+            for (j, &c) in cols.z.iter().enumerate() {
+                y[c] = Complex::new(y_zp[(j, 0)], y_zp[(j, 1)]);
+            }
+            Some(y)
+        };
+        Some((solve(&rhs)?, solve(&rhs_conj)?.map(|v| v.conj())))
+    }
+}
+
+/// `sum_k x^k C_k` of real coefficients `C_k`.
+fn at_point(coeffs: impl Iterator<Item = DMatrix<f64>>, x: Complex<f64>) -> DMatrix<Complex<f64>> {
+    let mut out: Option<DMatrix<Complex<f64>>> = None;
     let mut xk = Complex::new(1.0, 0.0);
-    for ak in &frozen.a {
-        for ij in 0..n * n {
-            p[(ij / n, ij % n)] += xk * ak[ij];
-        }
+    for c in coeffs {
+        let term = c.map(|v| xk * v);
+        out = Some(match out {
+            Some(o) => o + term,
+            None => term,
+        });
         xk *= x;
     }
-    let rhs = DVector::from_iterator(
-        n,
-        (0..n).map(|i| Complex::new(system.forcing[i], -system.forcing_sin.get(i).copied().unwrap_or(0.0))),
-    );
-    let lu = p.lu();
-    let z = lu.solve(&rhs)?;
-    let z_conj = lu.solve(&rhs.map(|v| v.conj()))?.map(|v| v.conj());
-    Some((z, z_conj))
+    out.unwrap_or_else(|| DMatrix::zeros(0, 0))
 }
 
 /// `|c / (i w - s)^2 + c' / (i w - conj s)^2|`: how fast the part of the response that the
@@ -212,12 +285,7 @@ fn responses_near(frozen: &Frozen, s: Complex<f64>) -> Option<(DVector<Complex<f
 /// from the responses there, [`responses_near`]). A maximum is where the response turns: the
 /// mode that turns it is the one whose term changes fastest there, not the largest term (a low
 /// mode's tail can outweigh a high mode's peak).
-fn modal_term(
-    near: &Option<(DVector<Complex<f64>>, DVector<Complex<f64>>)>,
-    selector: &[f64],
-    s: Complex<f64>,
-    w: f64,
-) -> f64 {
+fn modal_term(near: &Near, selector: &[f64], s: Complex<f64>, w: f64) -> f64 {
     let Some((z, z_conj)) = near else { return f64::NAN };
     let iw = Complex::new(0.0, w);
     let h = |z: &DVector<Complex<f64>>| -> Complex<f64> { selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum() };
@@ -227,10 +295,11 @@ fn modal_term(
 /// Each root of the system at `from` followed along the straight path of amplitudes to `to`
 /// (nearest root at each step; a step halves where that is ambiguous). Where a root cannot be
 /// followed (it turns real, say), its last place stands in. The roots at each place come from
-/// `path` where solved before, and are kept there.
+/// `path` where solved before, and are kept there; those of the last place from `to_roots`
+/// (the roots at `to`) where that place is `to` to the bit, as it is unless rounding moved it.
 fn follow_roots(
     system: &System,
-    (from, to): (&[f64], &[f64]),
+    (from, to, to_roots): (&[f64], &[f64], Option<&[Complex<f64>]>),
     mut roots: Vec<Complex<f64>>,
     path: &mut Path,
 ) -> Vec<Complex<f64>> {
@@ -240,7 +309,13 @@ fn follow_roots(
     let mut halvings = 0;
     while t < 1.0 && done.iter().any(|d| !d) {
         let next_t = (t + dt).min(1.0);
-        let next = path.entry(next_t.to_bits()).or_insert_with(|| roots_at(system, &at(next_t)));
+        let next = path.entry(next_t.to_bits()).or_insert_with(|| {
+            let place = at(next_t);
+            match to_roots {
+                Some(known) if place == to => known.to_vec(),
+                _ => roots_at(system, &place),
+            }
+        });
         let matched: Vec<Option<Complex<f64>>> = roots.iter().map(|&r| unambiguous_match(next, r)).collect();
         if matched.iter().zip(&done).any(|(m, d)| m.is_none() && !d) && halvings < MAX_HALVINGS {
             dt *= 0.5;
@@ -273,4 +348,37 @@ fn unambiguous_match(roots: &[Complex<f64>], r: Complex<f64>) -> Option<Complex<
 /// Index of the root of `roots` nearest `r`.
 fn nearest_root(roots: &[Complex<f64>], r: Complex<f64>) -> Option<usize> {
     (0..roots.len()).min_by(|&a, &b| (roots[a] - r).norm().total_cmp(&(roots[b] - r).norm()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::file::ModelFile;
+
+    /// The responses near every root of a chain of Kelvin-Voigt mounts (frozen at unequal
+    /// amplitudes) from the smaller system without its constant columns are those from the
+    /// whole system, to the accuracy a solve this close to a root has (`1e-7` off it: the
+    /// condition is about `1e7`), and the smaller system is the one used.
+    #[test]
+    fn responses_near_roots_without_the_constant_columns_are_those_of_the_whole_system() {
+        let text = crate::analysis::chain::chain_model_text(6);
+        let no_tables = |p: &str| Err(format!("no table {p}"));
+        let model =
+            ModelFile::from_toml_str(&text, "chain.toml").unwrap().build("chain.toml", None, &no_tables).unwrap();
+        let system = &model.system;
+        let at: Vec<f64> = (0..system.mounts.len()).map(|i| 1e-3 * (1.0 + 0.7 * i as f64)).collect();
+        let frozen = Frozen::at_amplitudes(system, &at);
+        let roots = roots_of(&frozen);
+        assert_eq!(roots.len(), 6, "{roots:?}");
+        let (short, long) = (NearSolver::new(&frozen, true), NearSolver::new(&frozen, false));
+        assert!(short.reduced.as_ref().is_some_and(|r| r.q[0].nrows() == 6) && long.reduced.is_none());
+        for s in roots {
+            let (a, a_conj) = short.responses_near(s).unwrap();
+            let (b, b_conj) = long.responses_near(s).unwrap();
+            for (x, y) in [(a, b), (a_conj, b_conj)] {
+                let err = (&x - &y).norm() / y.norm();
+                assert!(err < 1e-8, "root {s}: relative difference {err:e}");
+            }
+        }
+    }
 }

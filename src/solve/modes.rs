@@ -137,43 +137,71 @@ fn without_constant_columns(a: Vec<Vec<f64>>, n: usize) -> (Vec<Vec<f64>>, usize
 /// so the finite roots are the same and the pencil smaller. Unchanged where there is no such
 /// column or its block is singular.
 pub fn eliminate_constant_columns(coeffs: Vec<DMatrix<f64>>) -> Vec<DMatrix<f64>> {
-    let m = coeffs[0].nrows();
-    let constant = |c: usize| coeffs[1..].iter().all(|p| p.column(c).iter().all(|v| *v == 0.0));
-    let (z, k): (Vec<usize>, Vec<usize>) = (0..m).partition(|&c| constant(c));
-    let nz = z.len();
-    if nz == 0 || nz == m {
-        return coeffs;
+    match ConstantColumns::of(&coeffs) {
+        Some(c) => c.reduce(&coeffs),
+        None => coeffs,
     }
-    // Pivot rows of P_0[:, Z] by Gaussian elimination with partial pivoting.
-    let mut a = coeffs[0].select_columns(&z);
-    let mut rows: Vec<usize> = (0..m).collect();
-    for j in 0..nz {
-        let p = (j..m).max_by(|&x, &y| a[(x, j)].abs().total_cmp(&a[(y, j)].abs())).expect("rows left");
-        if a[(p, j)] == 0.0 {
-            return coeffs;
+}
+
+/// The split [`eliminate_constant_columns`] makes: the constant columns `z` and the others `k`,
+/// the pivot rows `r` of `P_0[:, z]` and the others `s`, and `x = P_0[S, Z] P_0[R, Z]^{-1}`.
+/// A solve `P(s) y = f` is the smaller one `Q(s) y_K = f_S - x f_R` and then
+/// `y_Z = P_0[R, Z]^{-1} (f_R - P(s)[R, K] y_K)`.
+pub struct ConstantColumns {
+    pub z: Vec<usize>,
+    pub k: Vec<usize>,
+    pub r: Vec<usize>,
+    pub s: Vec<usize>,
+    pub x: DMatrix<f64>,
+}
+
+impl ConstantColumns {
+    /// `None` where `coeffs` has no constant column, only such columns, or a singular block.
+    pub fn of(coeffs: &[DMatrix<f64>]) -> Option<ConstantColumns> {
+        let m = coeffs[0].nrows();
+        let constant = |c: usize| coeffs[1..].iter().all(|p| p.column(c).iter().all(|v| *v == 0.0));
+        let (z, k): (Vec<usize>, Vec<usize>) = (0..m).partition(|&c| constant(c));
+        let nz = z.len();
+        if nz == 0 || nz == m {
+            return None;
         }
-        a.swap_rows(j, p);
-        rows.swap(j, p);
-        for r in j + 1..m {
-            let f = a[(r, j)] / a[(j, j)];
-            for c in j..nz {
-                a[(r, c)] -= f * a[(j, c)];
+        // Pivot rows of P_0[:, Z] by Gaussian elimination with partial pivoting.
+        let mut a = coeffs[0].select_columns(&z);
+        let mut rows: Vec<usize> = (0..m).collect();
+        for j in 0..nz {
+            let p = (j..m).max_by(|&x, &y| a[(x, j)].abs().total_cmp(&a[(y, j)].abs())).expect("rows left");
+            if a[(p, j)] == 0.0 {
+                return None;
+            }
+            a.swap_rows(j, p);
+            rows.swap(j, p);
+            for r in j + 1..m {
+                let f = a[(r, j)] / a[(j, j)];
+                for c in j..nz {
+                    a[(r, c)] -= f * a[(j, c)];
+                }
             }
         }
+        let s = rows.split_off(nz);
+        let r = rows;
+        let p_rz = coeffs[0].select_rows(&r).select_columns(&z);
+        let p_sz = coeffs[0].select_rows(&s).select_columns(&z);
+        // X^T = P_0[R, Z]^{-T} P_0[S, Z]^T.
+        let xt = p_rz.transpose().lu().solve(&p_sz.transpose())?;
+        if xt.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        Some(ConstantColumns { z, k, r, s, x: xt.transpose() })
     }
-    let (r_rows, s_rows) = rows.split_at(nz);
-    let p_rz = coeffs[0].select_rows(r_rows).select_columns(&z);
-    let p_sz = coeffs[0].select_rows(s_rows).select_columns(&z);
-    // X^T = P_0[R, Z]^{-T} P_0[S, Z]^T.
-    let Some(xt) = p_rz.transpose().lu().solve(&p_sz.transpose()) else { return coeffs };
-    if xt.iter().any(|v| !v.is_finite()) {
-        return coeffs;
+
+    /// The coefficients `Q_k` of the smaller polynomial.
+    pub fn reduce(&self, coeffs: &[DMatrix<f64>]) -> Vec<DMatrix<f64>> {
+        let (r, s, k) = (&self.r, &self.s, &self.k);
+        coeffs
+            .iter()
+            .map(|p| p.select_rows(s).select_columns(k) - &self.x * p.select_rows(r).select_columns(k))
+            .collect()
     }
-    let x = xt.transpose();
-    coeffs
-        .iter()
-        .map(|p| p.select_rows(s_rows).select_columns(&k) - &x * p.select_rows(r_rows).select_columns(&k))
-        .collect()
 }
 
 /// Rows and columns scaled to unit largest entry over every power (the roots do not change).
