@@ -35,17 +35,6 @@ struct Square {
     v: Vec<f64>,
 }
 
-impl Square {
-    #[inline(always)]
-    fn at(&self, i: usize, j: usize) -> f64 {
-        self.v[i + j * self.n]
-    }
-    #[inline(always)]
-    fn at_mut(&mut self, i: usize, j: usize) -> &mut f64 {
-        &mut self.v[i + j * self.n]
-    }
-}
-
 /// Diagonal similarity by powers of two (no rounding) that brings each row's and column's
 /// off-diagonal sums within a factor of two (EISPACK's `balanc`): the eigenvalues' rounding
 /// errors scale with the norm, which this lowers.
@@ -55,10 +44,18 @@ fn balance(a: &mut Square) {
     for _ in 0..100 {
         let mut done = true;
         for i in 0..n {
+            // Column i off its diagonal, then row i off its diagonal, each summed in the order
+            // of j: the sums of EISPACK's loop, which interleaves them.
             let (mut r, mut c) = (0.0, 0.0);
-            for j in (0..n).filter(|&j| j != i) {
-                c += a.at(j, i).abs();
-                r += a.at(i, j).abs();
+            for (j, x) in a.v[i * n..(i + 1) * n].iter().enumerate() {
+                if j != i {
+                    c += x.abs();
+                }
+            }
+            for (j, x) in a.v[i..].iter().step_by(n).enumerate() {
+                if j != i {
+                    r += x.abs();
+                }
             }
             if c == 0.0 || r == 0.0 {
                 continue;
@@ -78,12 +75,8 @@ fn balance(a: &mut Square) {
             if (c + r) / f < 0.95 * s {
                 done = false;
                 let g = 1.0 / f;
-                for j in 0..n {
-                    *a.at_mut(i, j) *= g;
-                }
-                for j in 0..n {
-                    *a.at_mut(j, i) *= f;
-                }
+                a.v[i..].iter_mut().step_by(n).for_each(|x| *x *= g);
+                a.v[i * n..(i + 1) * n].iter_mut().for_each(|x| *x *= f);
             }
         }
         if done {
@@ -98,47 +91,38 @@ fn hessenberg(a: &mut Square) {
     let mut v = vec![0.0; n];
     let mut s = vec![0.0; n];
     for k in 0..n.saturating_sub(2) {
-        let norm = (k + 1..n).map(|i| a.at(i, k) * a.at(i, k)).sum::<f64>().sqrt();
+        let col_k = &a.v[k * n..(k + 1) * n];
+        let norm = col_k[k + 1..].iter().map(|x| x * x).sum::<f64>().sqrt();
         if norm == 0.0 {
             continue;
         }
-        let x0 = a.at(k + 1, k);
+        let x0 = col_k[k + 1];
         let alpha = if x0 > 0.0 { -norm } else { norm };
-        for i in k + 1..n {
-            v[i] = a.at(i, k);
-        }
+        v[k + 1..].copy_from_slice(&col_k[k + 1..]);
         v[k + 1] -= alpha;
-        let vv: f64 = (k + 1..n).map(|i| v[i] * v[i]).sum();
+        let vk = &v[k + 1..];
+        let vv: f64 = vk.iter().map(|x| x * x).sum();
         if vv == 0.0 {
             continue;
         }
         let beta = 2.0 / vv;
         // From the left, on rows k+1.. and columns k..: A <- (I - beta v v^T) A.
-        for j in k + 1..n {
-            let col = &mut a.v[j * n..(j + 1) * n];
-            let d: f64 = (k + 1..n).map(|i| v[i] * col[i]).sum::<f64>() * beta;
-            for i in k + 1..n {
-                col[i] -= d * v[i];
-            }
+        for col in a.v[(k + 1) * n..].chunks_exact_mut(n) {
+            let col = &mut col[k + 1..];
+            let d: f64 = vk.iter().zip(col.iter()).map(|(v, c)| v * c).sum::<f64>() * beta;
+            col.iter_mut().zip(vk).for_each(|(c, v)| *c -= d * v);
         }
-        *a.at_mut(k + 1, k) = alpha;
-        for i in k + 2..n {
-            *a.at_mut(i, k) = 0.0;
-        }
+        let col_k = &mut a.v[k * n..(k + 1) * n];
+        col_k[k + 1] = alpha;
+        col_k[k + 2..].iter_mut().for_each(|x| *x = 0.0);
         // From the right, on every row and columns k+1..: A <- A (I - beta v v^T).
         s.iter_mut().for_each(|x| *x = 0.0);
-        for j in k + 1..n {
-            let col = &a.v[j * n..(j + 1) * n];
-            for i in 0..n {
-                s[i] += col[i] * v[j];
-            }
+        for (col, vj) in a.v[(k + 1) * n..].chunks_exact(n).zip(vk) {
+            s.iter_mut().zip(col).for_each(|(s, c)| *s += c * vj);
         }
-        for j in k + 1..n {
-            let f = beta * v[j];
-            let col = &mut a.v[j * n..(j + 1) * n];
-            for i in 0..n {
-                col[i] -= f * s[i];
-            }
+        for (col, vj) in a.v[(k + 1) * n..].chunks_exact_mut(n).zip(vk) {
+            let f = beta * vj;
+            col.iter_mut().zip(&s).for_each(|(c, s)| *c -= f * s);
         }
     }
 }
@@ -287,25 +271,9 @@ fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
                 z = r / s;
                 q /= p;
                 r /= p;
-                for j in k..=nn {
-                    p = m!(k, j) + q * m!(k + 1, j);
-                    if k != nn - 1 {
-                        p += r * m!(k + 2, j);
-                        m!(k + 2, j) -= p * z;
-                    }
-                    m!(k + 1, j) -= p * y;
-                    m!(k, j) -= p * x;
-                }
-                let mmin = nn.min(k + 3);
-                for i in l..=mmin {
-                    p = x * m!(i, k) + y * m!(i, k + 1);
-                    if k != nn - 1 {
-                        p += z * m!(i, k + 2);
-                        m!(i, k + 2) -= p * r;
-                    }
-                    m!(i, k + 1) -= p * q;
-                    m!(i, k) -= p;
-                }
+                let three = k != nn - 1;
+                reflect_rows(&mut a.v, n, k - 1, k - 1..nn, three, [x, y, z], [q, r]);
+                reflect_columns(&mut a.v, n, k - 1, l - 1..nn.min(k + 3), three, [x, y, z], [q, r]);
             }
             if l >= nn - 1 {
                 break;
@@ -313,6 +281,70 @@ fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
         }
     }
     Some(out)
+}
+
+/// The bulge chase's reflection from the left on rows `row, row + 1` (and `row + 2` if
+/// `three`), columns `cols` (0-based): per column `p = a0 + q a1 (+ r a2)`, then
+/// `a2 -= p z`, `a1 -= p y`, `a0 -= p x`, in the reference's order of operations.
+fn reflect_rows(
+    v: &mut [f64],
+    n: usize,
+    row: usize,
+    cols: std::ops::Range<usize>,
+    three: bool,
+    [x, y, z]: [f64; 3],
+    [q, r]: [f64; 2],
+) {
+    let columns = v[cols.start * n..cols.end * n].chunks_exact_mut(n);
+    if three {
+        for col in columns {
+            let [a0, a1, a2] = <&mut [f64; 3]>::try_from(&mut col[row..row + 3]).expect("three rows");
+            let mut p = *a0 + q * *a1;
+            p += r * *a2;
+            *a2 -= p * z;
+            *a1 -= p * y;
+            *a0 -= p * x;
+        }
+    } else {
+        for col in columns {
+            let [a0, a1] = <&mut [f64; 2]>::try_from(&mut col[row..row + 2]).expect("two rows");
+            let p = *a0 + q * *a1;
+            *a1 -= p * y;
+            *a0 -= p * x;
+        }
+    }
+}
+
+/// The bulge chase's reflection from the right on columns `col, col + 1` (and `col + 2` if
+/// `three`), rows `rows` (0-based): per row `p = x a0 + y a1 (+ z a2)`, then `a2 -= p r`,
+/// `a1 -= p q`, `a0 -= p`, in the reference's order of operations.
+fn reflect_columns(
+    v: &mut [f64],
+    n: usize,
+    col: usize,
+    rows: std::ops::Range<usize>,
+    three: bool,
+    [x, y, z]: [f64; 3],
+    [q, r]: [f64; 2],
+) {
+    let (c0, rest) = v[col * n..].split_at_mut(n);
+    let (c1, c2) = rest.split_at_mut(n);
+    let (c0, c1) = (&mut c0[rows.clone()], &mut c1[rows.clone()]);
+    if three {
+        for ((a0, a1), a2) in c0.iter_mut().zip(c1.iter_mut()).zip(c2[rows].iter_mut()) {
+            let mut p = x * *a0 + y * *a1;
+            p += z * *a2;
+            *a2 -= p * r;
+            *a1 -= p * q;
+            *a0 -= p;
+        }
+    } else {
+        for (a0, a1) in c0.iter_mut().zip(c1.iter_mut()) {
+            let p = x * *a0 + y * *a1;
+            *a1 -= p * q;
+            *a0 -= p;
+        }
+    }
 }
 
 #[cfg(test)]
