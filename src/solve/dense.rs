@@ -2,6 +2,11 @@
 //! that is reused from point to point: it gives the tangent (the last column of `Q`, Eq. 24)
 //! and the Moore-Penrose step `J^+ rho = Q_1 R^-T rho` (Eq. 25) from one factorisation,
 //! without forming `Q` or `J J^T`.
+//!
+//! Also [`Lu`]: nalgebra's LU with partial pivoting, the same pivots and the same operations in
+//! the same order (so the same bits), on column slices, with a solve for columns of the identity
+//! that skips the leading zeros of the forward substitution (the shift-and-invert of the
+//! stability pencils and of the modes solves for many such columns).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -366,6 +371,121 @@ pub fn banded_order(neighbours: &[Vec<usize>]) -> Vec<usize> {
     order
 }
 
+/// `P A = L U` by partial pivoting, operation for operation that of `nalgebra::LU::new` (the
+/// first largest `|a_ri|` as pivot, a column without one left as it is, the column of `L`
+/// multiplied by `1 / u_ii`, each later column updated by `a_rk += (-u_ik) l_r`), and its solves
+/// those of `LU::solve`: the results are nalgebra's to the bit, without its generic views.
+#[derive(Clone, Debug)]
+pub struct Lu {
+    n: usize,
+    /// `L` below the diagonal (unit diagonal implied), `U` on and above, column-major.
+    lu: Vec<f64>,
+    /// The row swaps `(i, pivot)`, in order.
+    swaps: Vec<(usize, usize)>,
+    /// Whether every entry of `L` and `U` is finite: only then do the leading zeros of a column
+    /// of the identity stay zeros through the forward substitution (`0 * inf` is NaN).
+    finite: bool,
+}
+
+impl Lu {
+    /// Factorises the square matrix `a`.
+    pub fn new(a: DMatrix<f64>) -> Self {
+        let n = a.nrows();
+        assert_eq!(n, a.ncols(), "LU of a non-square matrix");
+        let mut lu: Vec<f64> = a.data.into();
+        let mut swaps = Vec::new();
+        for i in 0..n {
+            let col = &lu[i * n..(i + 1) * n];
+            let (mut piv, mut largest) = (i, col[i].abs());
+            for (r, v) in col.iter().enumerate().skip(i + 1) {
+                if v.abs() > largest {
+                    (piv, largest) = (r, v.abs());
+                }
+            }
+            let diag = col[piv];
+            if diag == 0.0 {
+                continue;
+            }
+            if piv != i {
+                swaps.push((i, piv));
+                for c in lu.chunks_exact_mut(n) {
+                    c.swap(i, piv);
+                }
+            }
+            let inv_diag = 1.0 / diag;
+            let (left, right) = lu.split_at_mut((i + 1) * n);
+            let coeffs = &mut left[i * n + i + 1..];
+            coeffs.iter_mut().for_each(|l| *l *= inv_diag);
+            for col in right.chunks_exact_mut(n) {
+                let u = col[i];
+                col[i + 1..].iter_mut().zip(coeffs.iter()).for_each(|(y, l)| *y += -u * l);
+            }
+        }
+        let finite = lu.iter().all(|v| v.is_finite());
+        Lu { n, lu, swaps, finite }
+    }
+
+    /// `A^-1 B`; `None` where `U` has a zero on its diagonal.
+    pub fn solve(&self, b: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        assert_eq!(b.nrows(), self.n, "LU solve: mismatched rows");
+        let mut x = b.clone();
+        for col in x.as_mut_slice().chunks_exact_mut(self.n.max(1)) {
+            for &(i, p) in &self.swaps {
+                col.swap(i, p);
+            }
+            self.forward(col, 0);
+        }
+        self.backward(x.as_mut_slice()).then_some(x)
+    }
+
+    /// `A^-1 [e_r1, e_r2, ..]`, the columns of the inverse at `rows`; `None` where `U` has a zero
+    /// on its diagonal. The same bits as [`Lu::solve`] of those columns of the identity.
+    pub fn solve_unit_columns(&self, rows: &[usize]) -> Option<DMatrix<f64>> {
+        let n = self.n;
+        let mut x = DMatrix::zeros(n, rows.len());
+        for (col, &r) in x.as_mut_slice().chunks_exact_mut(n.max(1)).zip(rows) {
+            // Where the swaps take row r.
+            let at = self.swaps.iter().fold(r, |at, &(i, p)| match at {
+                _ if at == i => p,
+                _ if at == p => i,
+                _ => at,
+            });
+            col[at] = 1.0;
+            // Above `at` the column is +0 and stays so (each step adds a signed zero to +0).
+            self.forward(col, if self.finite { at } else { 0 });
+        }
+        self.backward(x.as_mut_slice()).then_some(x)
+    }
+
+    /// `L^-1 b` in place from row `from` on (nalgebra's column-oriented substitution).
+    fn forward(&self, b: &mut [f64], from: usize) {
+        let n = self.n;
+        for i in from..n.saturating_sub(1) {
+            let coeff = b[i];
+            let l = &self.lu[i * n + i + 1..(i + 1) * n];
+            b[i + 1..].iter_mut().zip(l).for_each(|(y, l)| *y += -coeff * l);
+        }
+    }
+
+    /// `U^-1 b` in place for every column of `b` (nalgebra's column-oriented substitution);
+    /// `false` at a zero on the diagonal.
+    fn backward(&self, b: &mut [f64]) -> bool {
+        let n = self.n;
+        for col in b.chunks_exact_mut(n.max(1)) {
+            for i in (0..n).rev() {
+                let u = &self.lu[i * n..i * n + i + 1];
+                if u[i] == 0.0 {
+                    return false;
+                }
+                let coeff = col[i] / u[i];
+                col[i] = coeff;
+                col[..i].iter_mut().zip(&u[..i]).for_each(|(y, u)| *y += -coeff * u);
+            }
+        }
+        true
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -560,5 +680,46 @@ mod tests {
             None => {}
             Some(()) => assert!(du.amax() > 1e10, "{du}"),
         }
+    }
+
+    /// Bits of every entry (NaN payloads apart, none arise here).
+    fn bits(m: &DMatrix<f64>) -> Vec<u64> {
+        m.iter().map(|v| v.to_bits()).collect()
+    }
+
+    #[test]
+    fn lu_solves_are_nalgebras_to_the_bit() {
+        // Matrices of every size up to 40 with entries of mixed magnitude, exact zeros (as
+        // the companion pencils have, whole zero columns below the diagonal included), and
+        // repeated magnitudes (ties between pivot candidates).
+        let mut s = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for n in 1..=40 {
+            for trial in 0..4 {
+                let a = DMatrix::from_fn(n, n, |_, _| match (next() * 4.0) as i32 {
+                    0 => 0.0,
+                    1 if trial == 3 => 0.5,
+                    _ => next() * 10f64.powi((3.0 * next()) as i32),
+                });
+                let rows: Vec<usize> = (0..n).filter(|_| next() > -0.3).collect();
+                let b = DMatrix::from_fn(n, 3, |_, _| next());
+                let ours = Lu::new(a.clone());
+                let theirs = a.clone().lu();
+                let (x, y) = (ours.solve(&b), theirs.solve(&b));
+                assert_eq!(x.as_ref().map(bits), y.as_ref().map(bits), "n = {n}, trial {trial}: solve");
+                let unit = DMatrix::from_fn(n, rows.len(), |i, k| if i == rows[k] { 1.0 } else { 0.0 });
+                let (x, y) = (ours.solve_unit_columns(&rows), theirs.solve(&unit));
+                assert_eq!(x.as_ref().map(bits), y.as_ref().map(bits), "n = {n}, trial {trial}: unit columns");
+            }
+        }
+        // Singular: a zero column gives no solve, as nalgebra's.
+        let mut a = DMatrix::from_fn(5, 5, |i, j| (i * 5 + j) as f64 + 1.0);
+        a.column_mut(2).fill(0.0);
+        assert!(Lu::new(a.clone()).solve(&DMatrix::identity(5, 5)).is_none());
+        assert!(a.clone().lu().solve(&DMatrix::identity(5, 5)).is_none());
+        assert!(Lu::new(a).solve_unit_columns(&[0, 3]).is_none());
     }
 }

@@ -15,6 +15,7 @@
 //! factorial in `n` (47 s at 14 coordinates).
 
 use crate::model::system::{System, VariableKind};
+use crate::solve::dense::Lu;
 use nalgebra::{Complex, DMatrix};
 
 pub mod real_eigenvalues;
@@ -88,10 +89,8 @@ pub fn damped_modes(a: &[Vec<f64>], n: usize) -> Vec<Mode> {
     // the infinite eigenvalues the zero rows bring (no residual test for them, no Jordan chain
     // for the QR).
     let rows: Vec<usize> = (0..size).filter(|&r| big_b.row(r).iter().any(|v| *v != 0.0)).collect();
-    let unit_rows = DMatrix::from_fn(size, rows.len(), |i, k| if i == rows[k] { 1.0 } else { 0.0 });
     for sigma in [0.7319, -2.113] {
-        let lu = (&big_a - &big_b * sigma).lu();
-        let Some(x_r) = lu.solve(&unit_rows) else { continue };
+        let Some(x_r) = Lu::new(&big_a - &big_b * sigma).solve_unit_columns(&rows) else { continue };
         let roots = real_eigenvalues::eigenvalues(big_b.select_rows(&rows) * x_r);
         let mut out: Vec<Mode> = roots
             .iter()
@@ -165,7 +164,7 @@ pub fn eliminate_constant_columns(coeffs: Vec<DMatrix<f64>>) -> Vec<DMatrix<f64>
     let p_rz = coeffs[0].select_rows(r_rows).select_columns(&z);
     let p_sz = coeffs[0].select_rows(s_rows).select_columns(&z);
     // X^T = P_0[R, Z]^{-T} P_0[S, Z]^T.
-    let Some(xt) = p_rz.transpose().lu().solve(&p_sz.transpose()) else { return coeffs };
+    let Some(xt) = Lu::new(p_rz.transpose()).solve(&p_sz.transpose()) else { return coeffs };
     if xt.iter().any(|v| !v.is_finite()) {
         return coeffs;
     }

@@ -49,6 +49,7 @@
 //! `lambda = sigma - 1 / mu`.
 
 use crate::solve::continuation::Sweep;
+use crate::solve::dense::Lu;
 use crate::solve::hbm::{d_matrix, HbmProblem};
 use crate::solve::modes::{eliminate_constant_columns, real_eigenvalues};
 use nalgebra::{Complex, DMatrix, DVector};
@@ -94,8 +95,13 @@ impl PointStability {
 /// `sum_(k >= j) C(k, j) w^(k-j) (A_k(X) (x) I3)(I_n (x) D_(k-j))`, `X` the point's amplitude.
 /// `j = 1` is the slow-flow matrix `B`.
 pub fn perturbation_matrix(problem: &HbmProblem, xi: &DVector<f64>, w: f64, j: usize) -> DMatrix<f64> {
-    let n = problem.system.dim();
     let (a, _) = problem.coefficient_matrices_at(&problem.mount_amplitudes_pp(xi));
+    perturbation_matrix_of(&a, w, j)
+}
+
+/// [`perturbation_matrix`] from the evaluated coefficients `a = [A_0(X), A_1(X), ..]`.
+fn perturbation_matrix_of(a: &[DMatrix<f64>], w: f64, j: usize) -> DMatrix<f64> {
+    let n = a.first().map_or(0, |a0| a0.nrows());
     let binomial = |k: usize, j: usize| (0..j).fold(1.0, |acc, i| acc * (k - i) as f64 / (i + 1) as f64);
     let mut b = DMatrix::zeros(3 * n, 3 * n);
     for (k, ak) in a.iter().enumerate().skip(j) {
@@ -272,12 +278,13 @@ fn block_eigenvalues(
     // along) at all. Where `|R| < |K|` (and `by_rows`) that one is decomposed.
     let rows: Vec<usize> = (0..size).filter(|&r| c1.row(r).iter().any(|v| *v != 0.0)).collect();
     let by_rows = by_rows && rows.len() < keep.len();
-    let right = match by_rows {
-        true => DMatrix::from_fn(size, rows.len(), |i, k| if i == rows[k] { 1.0 } else { 0.0 }),
-        false => c1.select_columns(&keep),
-    };
+    // By rows, the right-hand sides are the columns `rows` of the identity.
+    let right = (!by_rows).then(|| c1.select_columns(&keep));
     for sigma in [w, 2.7183 * w, 0.3679 * w] {
-        let Some(solved) = (&c0 + &c1 * sigma).lu().solve(&right) else { continue };
+        let lu = Lu::new(&c0 + &c1 * sigma);
+        let Some(solved) = right.as_ref().map_or_else(|| lu.solve_unit_columns(&rows), |b| lu.solve(b)) else {
+            continue;
+        };
         if solved.iter().any(|v| !v.is_finite()) {
             continue;
         }
@@ -294,12 +301,25 @@ fn block_eigenvalues(
 /// magnitude); the eigenvalues do not change, their rounding errors shrink.
 fn equilibrated(coeffs: &[DMatrix<f64>], w: f64) -> Vec<DMatrix<f64>> {
     let m = coeffs[0].nrows();
-    let size =
-        DMatrix::from_fn(m, m, |r, c| coeffs.iter().zip(0..).map(|(p, j)| p[(r, c)].abs() * w.powi(j)).sum::<f64>());
+    let powers: Vec<f64> = (0..coeffs.len() as i32).map(|j| w.powi(j)).collect();
+    let mut size = DMatrix::zeros(m, m);
+    for (i, s) in size.as_mut_slice().iter_mut().enumerate() {
+        *s = coeffs.iter().zip(&powers).map(|(p, wj)| p.as_slice()[i].abs() * wj).sum::<f64>();
+    }
     let inv = |v: f64| if v > 0.0 { 1.0 / v } else { 1.0 };
     let rows: Vec<f64> = (0..m).map(|r| inv(size.row(r).max())).collect();
-    let cols: Vec<f64> = (0..m).map(|c| inv((0..m).map(|r| rows[r] * size[(r, c)]).fold(0.0, f64::max))).collect();
-    coeffs.iter().map(|p| DMatrix::from_fn(m, m, |r, c| rows[r] * p[(r, c)] * cols[c])).collect()
+    let cols: Vec<f64> =
+        size.column_iter().map(|c| inv(c.iter().zip(&rows).map(|(s, r)| r * s).fold(0.0, f64::max))).collect();
+    coeffs
+        .iter()
+        .map(|p| {
+            let mut out = p.clone();
+            for (mut col, cc) in out.column_iter_mut().zip(&cols) {
+                col.iter_mut().zip(&rows).for_each(|(v, r)| *v = r * *v * cc);
+            }
+            out
+        })
+        .collect()
 }
 
 /// The stability of the converged point `(xi, w)`: the eigenvalues of
@@ -319,7 +339,9 @@ pub fn point_stability_whole(problem: &HbmProblem, xi: &DVector<f64>, w: f64) ->
 /// `[J, P_1, .., P_K]` of the perturbation equation at `(xi, w)`.
 pub fn perturbation_coefficients(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> Vec<DMatrix<f64>> {
     let mut coeffs = vec![problem.linearise(xi, w).d_xi];
-    coeffs.extend((1..=problem.system.order()).map(|j| perturbation_matrix(problem, xi, w, j)));
+    // The mounts' coefficients evaluated once for every power of lambda.
+    let (a, _) = problem.coefficient_matrices_at(&problem.mount_amplitudes_pp(xi));
+    coeffs.extend((1..=problem.system.order()).map(|j| perturbation_matrix_of(&a, w, j)));
     coeffs
 }
 

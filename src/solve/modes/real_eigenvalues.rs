@@ -8,6 +8,7 @@
 //! converge, nalgebra's Schur form is the fallback ([`eigenvalues`]).
 
 use nalgebra::{Complex, DMatrix};
+use std::ops::Range;
 
 /// The eigenvalues of `a` (each complex pair as two conjugate entries), in no particular order.
 pub fn eigenvalues(a: DMatrix<f64>) -> Vec<Complex<f64>> {
@@ -136,6 +137,18 @@ fn hessenberg(a: &mut Square) {
 /// would pass a dozen scalars each.
 #[allow(clippy::many_single_char_names)]
 fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
+    hessenberg_eigenvalues_by(a, reflect_rows, reflect_columns)
+}
+
+/// [`hessenberg_eigenvalues`] with the bulge chase's two reflections given (the tests give the
+/// reference's indexed loops, to check the sliced ones against them to the bit).
+#[allow(clippy::many_single_char_names)]
+#[inline(always)]
+fn hessenberg_eigenvalues_by(
+    a: &mut Square,
+    rows: impl Fn(&mut [f64], usize, usize, Range<usize>, bool, [f64; 3], [f64; 2]),
+    columns: impl Fn(&mut [f64], usize, usize, Range<usize>, bool, [f64; 3], [f64; 2]),
+) -> Option<Vec<Complex<f64>>> {
     let n = a.n;
     let mut out = vec![Complex::new(0.0, 0.0); n];
     if n == 0 {
@@ -272,8 +285,8 @@ fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
                 q /= p;
                 r /= p;
                 let three = k != nn - 1;
-                reflect_rows(&mut a.v, n, k - 1, k - 1..nn, three, [x, y, z], [q, r]);
-                reflect_columns(&mut a.v, n, k - 1, l - 1..nn.min(k + 3), three, [x, y, z], [q, r]);
+                rows(&mut a.v, n, k - 1, k - 1..nn, three, [x, y, z], [q, r]);
+                columns(&mut a.v, n, k - 1, l - 1..nn.min(k + 3), three, [x, y, z], [q, r]);
             }
             if l >= nn - 1 {
                 break;
@@ -286,6 +299,7 @@ fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
 /// The bulge chase's reflection from the left on rows `row, row + 1` (and `row + 2` if
 /// `three`), columns `cols` (0-based): per column `p = a0 + q a1 (+ r a2)`, then
 /// `a2 -= p z`, `a1 -= p y`, `a0 -= p x`, in the reference's order of operations.
+#[inline(always)]
 fn reflect_rows(
     v: &mut [f64],
     n: usize,
@@ -318,6 +332,7 @@ fn reflect_rows(
 /// The bulge chase's reflection from the right on columns `col, col + 1` (and `col + 2` if
 /// `three`), rows `rows` (0-based): per row `p = x a0 + y a1 (+ z a2)`, then `a2 -= p r`,
 /// `a1 -= p q`, `a0 -= p`, in the reference's order of operations.
+#[inline(always)]
 fn reflect_columns(
     v: &mut [f64],
     n: usize,
@@ -410,5 +425,183 @@ mod tests {
         let rot = DMatrix::from_row_slice(2, 2, &[0.0, -3.0, 3.0, 0.0]);
         assert!(same_multiset(&eigenvalues(rot), &[Complex::new(0.0, 3.0), Complex::new(0.0, -3.0)], 1e-14));
         assert!(eigenvalues(DMatrix::zeros(0, 0)).is_empty());
+    }
+
+    /// The reference's loops, indexed as EISPACK writes them (row `i`, column `j`, 1-based).
+    mod reference {
+        use super::super::Square;
+        use std::ops::Range;
+
+        pub fn balance(a: &mut Square) {
+            let n = a.n;
+            let at = |a: &Square, i: usize, j: usize| a.v[i + j * n];
+            for _ in 0..100 {
+                let mut done = true;
+                for i in 0..n {
+                    let (mut r, mut c) = (0.0, 0.0);
+                    for j in (0..n).filter(|&j| j != i) {
+                        c += at(a, j, i).abs();
+                        r += at(a, i, j).abs();
+                    }
+                    if c == 0.0 || r == 0.0 {
+                        continue;
+                    }
+                    let (s, mut f) = (c + r, 1.0);
+                    while c < r / 2.0 {
+                        f *= 2.0;
+                        c *= 4.0;
+                    }
+                    while c > r * 2.0 {
+                        f /= 2.0;
+                        c /= 4.0;
+                    }
+                    if (c + r) / f < 0.95 * s {
+                        done = false;
+                        (0..n).for_each(|j| a.v[i + j * n] *= 1.0 / f);
+                        (0..n).for_each(|j| a.v[j + i * n] *= f);
+                    }
+                }
+                if done {
+                    break;
+                }
+            }
+        }
+
+        pub fn hessenberg(a: &mut Square) {
+            let n = a.n;
+            let (mut v, mut s) = (vec![0.0; n], vec![0.0; n]);
+            for k in 0..n.saturating_sub(2) {
+                let norm = (k + 1..n).map(|i| a.v[i + k * n] * a.v[i + k * n]).sum::<f64>().sqrt();
+                if norm == 0.0 {
+                    continue;
+                }
+                let alpha = if a.v[k + 1 + k * n] > 0.0 { -norm } else { norm };
+                (k + 1..n).for_each(|i| v[i] = a.v[i + k * n]);
+                v[k + 1] -= alpha;
+                let vv: f64 = (k + 1..n).map(|i| v[i] * v[i]).sum();
+                if vv == 0.0 {
+                    continue;
+                }
+                let beta = 2.0 / vv;
+                for j in k + 1..n {
+                    let d: f64 = (k + 1..n).map(|i| v[i] * a.v[i + j * n]).sum::<f64>() * beta;
+                    (k + 1..n).for_each(|i| a.v[i + j * n] -= d * v[i]);
+                }
+                a.v[k + 1 + k * n] = alpha;
+                (k + 2..n).for_each(|i| a.v[i + k * n] = 0.0);
+                s.iter_mut().for_each(|x| *x = 0.0);
+                for j in k + 1..n {
+                    (0..n).for_each(|i| s[i] += a.v[i + j * n] * v[j]);
+                }
+                for j in k + 1..n {
+                    let f = beta * v[j];
+                    (0..n).for_each(|i| a.v[i + j * n] -= f * s[i]);
+                }
+            }
+        }
+
+        /// One line (a column for the reflection from the left, a row for the one from the
+        /// right) of the bulge chase as the reference writes it, at the 0-based indices `at`:
+        /// `p = c0 a0 + c1 a1 (+ c2 a2)`, `a2 -= p d2`, `a1 -= p d1`, `a0 -= p d0`, where a
+        /// coefficient of one is the reference's missing factor (multiplying by one is exact).
+        fn reflect(v: &mut [f64], at: [usize; 3], three: bool, [c0, c1, c2]: [f64; 3], [d0, d1, d2]: [f64; 3]) {
+            let mut p = c0 * v[at[0]] + c1 * v[at[1]];
+            if three {
+                p += c2 * v[at[2]];
+                v[at[2]] -= p * d2;
+            }
+            v[at[1]] -= p * d1;
+            v[at[0]] -= p * d0;
+        }
+
+        /// [`super::super::reflect_rows`] by the reference's 1-based loop: rows `k, k + 1, k + 2`
+        /// with `k = row + 1`, columns `cols.start + 1..=cols.end`.
+        pub fn rows(
+            v: &mut [f64],
+            n: usize,
+            row: usize,
+            cols: Range<usize>,
+            three: bool,
+            xyz: [f64; 3],
+            [q, r]: [f64; 2],
+        ) {
+            let k = row + 1;
+            for j in cols.start + 1..=cols.end {
+                let at = [0, 1, 2].map(|t| (k + t - 1) + (j - 1) * n);
+                reflect(v, at, three, [1.0, q, r], xyz);
+            }
+        }
+
+        /// [`super::super::reflect_columns`] by the reference's 1-based loop: columns
+        /// `k, k + 1, k + 2` with `k = col + 1`, rows `rows.start + 1..=rows.end`.
+        pub fn columns(
+            v: &mut [f64],
+            n: usize,
+            col: usize,
+            rows: Range<usize>,
+            three: bool,
+            xyz: [f64; 3],
+            [q, r]: [f64; 2],
+        ) {
+            let k = col + 1;
+            for i in rows.start + 1..=rows.end {
+                let at = [0, 1, 2].map(|t| (i - 1) + (k + t - 1) * n);
+                reflect(v, at, three, xyz, [1.0, q, r]);
+            }
+        }
+    }
+
+    #[test]
+    fn the_sliced_kernel_gives_the_bits_of_the_reference_loops() {
+        // Random matrices of every size up to 64 and shift-inverted companion pencils (a chain
+        // of ones above blocks of mixed magnitude, exact zeros, as the stability pencils have):
+        // balancing, the Hessenberg reduction and the eigenvalues, each to the bit.
+        let mut state = 0x5851_f42d_4c95_7f2d_u64;
+        let mut next = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+        let cbits = |e: &Option<Vec<Complex<f64>>>| {
+            e.as_ref().map(|e| e.iter().flat_map(|c| [c.re.to_bits(), c.im.to_bits()]).collect::<Vec<u64>>())
+        };
+        let mut cases = 0;
+        for n in 1..=64 {
+            for kind in 0..2 {
+                let a = match kind {
+                    0 => DMatrix::from_fn(n, n, |_, _| next() * 10f64.powi((3.0 * next()) as i32)),
+                    _ => {
+                        let m = (n / 3).max(1);
+                        let c = DMatrix::from_fn(n, n, |i, j| match i < n - m {
+                            true => f64::from(u8::from(j == i + 1)),
+                            false if next() < -0.4 => 0.0,
+                            false => next() * 10f64.powi((4.0 * next()) as i32),
+                        });
+                        let shifted = &c + DMatrix::identity(n, n) * 1.7;
+                        match shifted.lu().solve(&DMatrix::identity(n, n)) {
+                            Some(inv) if inv.iter().all(|v| v.is_finite()) => inv,
+                            _ => continue,
+                        }
+                    }
+                };
+                let (mut ours, mut theirs) =
+                    (Square { n, v: a.as_slice().to_vec() }, Square { n, v: a.as_slice().to_vec() });
+                balance(&mut ours);
+                reference::balance(&mut theirs);
+                assert_eq!(bits(&ours.v), bits(&theirs.v), "n = {n}, kind {kind}: balance");
+                hessenberg(&mut ours);
+                reference::hessenberg(&mut theirs);
+                assert_eq!(bits(&ours.v), bits(&theirs.v), "n = {n}, kind {kind}: Hessenberg form");
+                let e = hessenberg_eigenvalues(&mut ours);
+                let r = hessenberg_eigenvalues_by(&mut theirs, reference::rows, reference::columns);
+                assert!(e.is_some(), "n = {n}, kind {kind}: no convergence");
+                assert_eq!(cbits(&e), cbits(&r), "n = {n}, kind {kind}: eigenvalues");
+                // And the eigenvalues are right: nalgebra's within rounding.
+                let theirs: Vec<_> = a.complex_eigenvalues().iter().copied().collect();
+                assert!(same_multiset(&e.unwrap(), &theirs, 1e-7 * a.norm()), "n = {n}, kind {kind}");
+                cases += 1;
+            }
+        }
+        assert!(cases > 120, "{cases} cases");
     }
 }
