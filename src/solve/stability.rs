@@ -146,7 +146,8 @@ pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Com
     }
     let mut out = Vec::new();
     for b in &blocks {
-        let sub: Vec<DMatrix<f64>> = coeffs.iter().map(|p| p.select_rows(b).select_columns(b)).collect();
+        let sub: Vec<DMatrix<f64>> =
+            coeffs.iter().map(|p| DMatrix::from_fn(b.len(), b.len(), |i, j| p[(b[i], b[j])])).collect();
         out.extend(block_eigenvalues(&sub, w, real_eigenvalues::eigenvalues, true)?);
     }
     Some(out)
@@ -164,8 +165,12 @@ pub fn polynomial_eigenvalues_whole(coeffs: &[DMatrix<f64>], w: f64) -> Option<V
 /// every unknown where everything couples.
 pub fn diagonal_blocks(coeffs: &[DMatrix<f64>]) -> Vec<Vec<usize>> {
     let m = coeffs[0].nrows();
-    let edges: Vec<Vec<usize>> =
-        (0..m).map(|r| (0..m).filter(|&c| c != r && coeffs.iter().any(|p| p[(r, c)] != 0.0)).collect()).collect();
+    // The pattern column by column (contiguous), then each row's edges by increasing column.
+    let mut coupled = vec![false; m * m];
+    for p in coeffs {
+        coupled.iter_mut().zip(p.as_slice()).for_each(|(e, v)| *e |= *v != 0.0);
+    }
+    let edges: Vec<Vec<usize>> = (0..m).map(|r| (0..m).filter(|&c| c != r && coupled[r + c * m]).collect()).collect();
     const NONE: usize = usize::MAX;
     let (mut index, mut low, mut on_stack) = (vec![NONE; m], vec![0; m], vec![false; m]);
     let (mut stack, mut blocks, mut next) = (Vec::new(), Vec::new(), 0);
