@@ -382,9 +382,6 @@ pub struct Lu {
     lu: Vec<f64>,
     /// The row swaps `(i, pivot)`, in order.
     swaps: Vec<(usize, usize)>,
-    /// Whether every entry of `L` and `U` is finite: only then do the leading zeros of a column
-    /// of the identity stay zeros through the forward substitution (`0 * inf` is NaN).
-    finite: bool,
 }
 
 impl Lu {
@@ -421,8 +418,7 @@ impl Lu {
                 col[i + 1..].iter_mut().zip(coeffs.iter()).for_each(|(y, l)| *y += -u * l);
             }
         }
-        let finite = lu.iter().all(|v| v.is_finite());
-        Lu { n, lu, swaps, finite }
+        Lu { n, lu, swaps }
     }
 
     /// `A^-1 B`; `None` where `U` has a zero on its diagonal.
@@ -442,6 +438,10 @@ impl Lu {
     /// on its diagonal. The same bits as [`Lu::solve`] of those columns of the identity.
     pub fn solve_unit_columns(&self, rows: &[usize]) -> Option<DMatrix<f64>> {
         let n = self.n;
+        // The leading zeros of a column stay zeros only where `L` is finite (`0 * inf` is NaN):
+        // skipped through the first columns of `L` that are.
+        let finite_columns =
+            (0..n).position(|i| self.lu[i * n + i + 1..(i + 1) * n].iter().any(|l| !l.is_finite())).unwrap_or(n);
         let mut x = DMatrix::zeros(n, rows.len());
         for (col, &r) in x.as_mut_slice().chunks_exact_mut(n.max(1)).zip(rows) {
             // Where the swaps take row r.
@@ -452,7 +452,7 @@ impl Lu {
             });
             col[at] = 1.0;
             // Above `at` the column is +0 and stays so (each step adds a signed zero to +0).
-            self.forward(col, if self.finite { at } else { 0 });
+            self.forward(col, at.min(finite_columns));
         }
         self.backward(x.as_mut_slice()).then_some(x)
     }
@@ -682,28 +682,33 @@ mod tests {
         }
     }
 
-    /// Bits of every entry (NaN payloads apart, none arise here).
+    /// Bits of every entry, every NaN as one (their payloads are not part of the result).
     fn bits(m: &DMatrix<f64>) -> Vec<u64> {
-        m.iter().map(|v| v.to_bits()).collect()
+        m.iter().map(|v| if v.is_nan() { f64::NAN.to_bits() } else { v.to_bits() }).collect()
     }
 
     #[test]
     fn lu_solves_are_nalgebras_to_the_bit() {
         // Matrices of every size up to 40 with entries of mixed magnitude, exact zeros (as
-        // the companion pencils have, whole zero columns below the diagonal included), and
-        // repeated magnitudes (ties between pivot candidates).
+        // the companion pencils have, whole zero columns below the diagonal included),
+        // repeated magnitudes (ties between pivot candidates) and an infinite entry.
         let mut s = 0x9e37_79b9_7f4a_7c15_u64;
         let mut next = move || {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
         for n in 1..=40 {
-            for trial in 0..4 {
-                let a = DMatrix::from_fn(n, n, |_, _| match (next() * 4.0) as i32 {
+            for trial in 0..5 {
+                let mut a = DMatrix::from_fn(n, n, |_, _| match (next() * 4.0) as i32 {
                     0 => 0.0,
                     1 if trial == 3 => 0.5,
                     _ => next() * 10f64.powi((3.0 * next()) as i32),
                 });
+                // An infinite entry: no leading zeros may be skipped past the column of `L` it
+                // makes infinite.
+                if trial == 4 {
+                    a[(n - 1, n / 2)] = f64::INFINITY;
+                }
                 let rows: Vec<usize> = (0..n).filter(|_| next() > -0.3).collect();
                 let b = DMatrix::from_fn(n, 3, |_, _| next());
                 let ours = Lu::new(a.clone());

@@ -131,17 +131,16 @@ fn hessenberg(a: &mut Square) {
 /// The eigenvalues of an upper Hessenberg matrix by Francis double-shift QR on the unreduced
 /// window only (EISPACK's `hqr`, as in Numerical Recipes), with exceptional shifts at the 10th
 /// and 20th iteration; `None` if an eigenvalue takes more than 60 iterations.
-///
-/// Long: one algorithm (deflation, shifts, bulge chase) whose scalars are shared across its
-/// steps, kept in the reference's form so that it can be read against it; split, its pieces
-/// would pass a dozen scalars each.
-#[allow(clippy::many_single_char_names)]
 fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
     hessenberg_eigenvalues_by(a, reflect_rows, reflect_columns)
 }
 
 /// [`hessenberg_eigenvalues`] with the bulge chase's two reflections given (the tests give the
 /// reference's indexed loops, to check the sliced ones against them to the bit).
+///
+/// Long: one algorithm (deflation, shifts, bulge chase) whose scalars are shared across its
+/// steps, kept in the reference's form so that it can be read against it; split, its pieces
+/// would pass a dozen scalars each.
 #[allow(clippy::many_single_char_names)]
 #[inline(always)]
 fn hessenberg_eigenvalues_by(
