@@ -425,23 +425,33 @@ impl Lu {
     pub fn solve(&self, b: &DMatrix<f64>) -> Option<DMatrix<f64>> {
         assert_eq!(b.nrows(), self.n, "LU solve: mismatched rows");
         let mut x = b.clone();
+        let finite_columns = self.finite_columns();
         for col in x.as_mut_slice().chunks_exact_mut(self.n.max(1)) {
             for &(i, p) in &self.swaps {
                 col.swap(i, p);
             }
-            self.forward(col, 0);
+            // A column without -0 keeps its leading +0 through the steps above its first nonzero
+            // entry, and every other entry too (each step adds a signed zero to it): those steps
+            // are skipped. A -0 would become +0 there, so such a column is solved whole.
+            let negative_zero = col.iter().any(|v| v.to_bits() == (-0.0f64).to_bits());
+            let first = if negative_zero { 0 } else { col.iter().position(|v| *v != 0.0).unwrap_or(self.n) };
+            self.forward(col, first.min(finite_columns));
         }
         self.backward(x.as_mut_slice()).then_some(x)
+    }
+
+    /// How many of the first columns of `L` are finite: through those the forward substitution
+    /// may skip a column's leading zeros (`0 * inf` is NaN, not zero).
+    fn finite_columns(&self) -> usize {
+        let n = self.n;
+        (0..n).position(|i| self.lu[i * n + i + 1..(i + 1) * n].iter().any(|l| !l.is_finite())).unwrap_or(n)
     }
 
     /// `A^-1 [e_r1, e_r2, ..]`, the columns of the inverse at `rows`; `None` where `U` has a zero
     /// on its diagonal. The same bits as [`Lu::solve`] of those columns of the identity.
     pub fn solve_unit_columns(&self, rows: &[usize]) -> Option<DMatrix<f64>> {
         let n = self.n;
-        // The leading zeros of a column stay zeros only where `L` is finite (`0 * inf` is NaN):
-        // skipped through the first columns of `L` that are.
-        let finite_columns =
-            (0..n).position(|i| self.lu[i * n + i + 1..(i + 1) * n].iter().any(|l| !l.is_finite())).unwrap_or(n);
+        let finite_columns = self.finite_columns();
         let mut x = DMatrix::zeros(n, rows.len());
         for (col, &r) in x.as_mut_slice().chunks_exact_mut(n.max(1)).zip(rows) {
             // Where the swaps take row r.
@@ -710,7 +720,13 @@ mod tests {
                     a[(n - 1, n / 2)] = f64::INFINITY;
                 }
                 let rows: Vec<usize> = (0..n).filter(|_| next() > -0.3).collect();
-                let b = DMatrix::from_fn(n, 3, |_, _| next());
+                // Right-hand sides with exact zeros of both signs (a -0 must not be skipped).
+                let b = DMatrix::from_fn(n, 4, |_, j| match (next() * 3.0) as i32 {
+                    _ if j == 1 && next() < 0.6 => 0.0,
+                    0 if j > 0 => 0.0,
+                    1 if j == 3 => -0.0,
+                    _ => next(),
+                });
                 let ours = Lu::new(a.clone());
                 let theirs = a.clone().lu();
                 let (x, y) = (ours.solve(&b), theirs.solve(&b));
@@ -720,6 +736,13 @@ mod tests {
                 assert_eq!(x.as_ref().map(bits), y.as_ref().map(bits), "n = {n}, trial {trial}: unit columns");
             }
         }
+        // A -0 below a leading +0: nalgebra's first step turns it into +0 (-0 + (-0 * -0.5)),
+        // which a solve skipping the leading zero would not.
+        let a = DMatrix::from_row_slice(3, 3, &[2.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+        let b = DMatrix::from_column_slice(3, 1, &[0.0, -0.0, 5.0]);
+        let (x, y) = (Lu::new(a.clone()).solve(&b).unwrap(), a.lu().solve(&b).unwrap());
+        assert_eq!(bits(&x), bits(&y), "signed zeros: {x} vs {y}");
+        assert_eq!(x[1].to_bits(), 0, "nalgebra's +0");
         // Singular: a zero column gives no solve, as nalgebra's.
         let mut a = DMatrix::from_fn(5, 5, |i, j| (i * 5 + j) as f64 + 1.0);
         a.column_mut(2).fill(0.0);
