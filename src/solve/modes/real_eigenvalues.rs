@@ -466,6 +466,8 @@ mod tests {
             }
         }
 
+        // Indexed as the reference is: the point of the copy.
+        #[allow(clippy::needless_range_loop)]
         pub fn hessenberg(a: &mut Square) {
             let n = a.n;
             let (mut v, mut s) = (vec![0.0; n], vec![0.0; n]);
