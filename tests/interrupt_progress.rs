@@ -211,3 +211,43 @@ fn an_interrupted_analysis_keeps_the_points_computed_so_far_and_runs_no_later_ph
     let note = cut.report.notes.iter().find(|n| n.starts_with("interrupted")).unwrap();
     assert!(note.contains(&format!("trial force F = {:.6} N", cut.report.force_n)), "{note}");
 }
+
+/// Cancels as soon as the stability phase is announced: the phase gives up at its next point.
+struct StopAtStability {
+    started: std::sync::atomic::AtomicBool,
+}
+
+impl Watch for StopAtStability {
+    fn phase(&self, phase: Phase) {
+        if phase == Phase::Stability {
+            self.started.store(true, Ordering::SeqCst);
+        }
+    }
+    fn cancelled(&self) -> bool {
+        self.started.load(Ordering::SeqCst)
+    }
+}
+
+#[test]
+fn a_stop_during_the_stability_phase_leaves_it_out_and_runs_no_stepped_sine() {
+    // A chain of 12 masses (36 unknowns a harmonic, the sampled stability of large systems).
+    let model = std::env::temp_dir().join(format!("mountfrf_interrupt_chain_{}.toml", std::process::id()));
+    let out = Command::new("python3")
+        .args([Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/chain_model.py").to_str().unwrap(), "12"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    std::fs::write(&model, &out.stdout).unwrap();
+    let model_file = mountfrf::app::model_file::load_model(&model, None).unwrap();
+    std::fs::remove_file(&model).ok();
+    let (system, force) = (model_file.system, model_file.first_force_n);
+    let settings = ContinuationSettings::default();
+    let watch = StopAtStability { started: std::sync::atomic::AtomicBool::new(false) };
+    let cut =
+        analyse_watched(&system, Forcing::ForceN(force), &settings, None, serde_json::Value::Null, &watch).unwrap();
+    let r = &cut.report;
+    assert!(r.interrupted, "a stop inside a phase marks the case interrupted");
+    assert!(!cut.sweep.points.is_empty() && cut.stability.points.is_empty(), "no stability from a stopped phase");
+    let note = r.notes.iter().find(|n| n.starts_with("interrupted")).expect("a note");
+    assert!(note.contains("stability") && note.contains("stepped sine"), "{note}");
+}

@@ -13,7 +13,7 @@ use crate::model::system::{System, VariableKind};
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, Sweep, SweepStats};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{BranchKind, GridSettings, LevelGrid};
-use crate::solve::stability::{branch_stability, BranchStability, StabilityChange};
+use crate::solve::stability::{branch_stability_unless, BranchStability, StabilityChange};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -387,10 +387,15 @@ fn stability_and_stepped(
     settings: &ContinuationSettings,
     phases: &mut Phases,
 ) -> (BranchStability, crate::analysis::stepped::SteppedSine) {
+    let none = || BranchStability { points: Vec::new(), changes: Vec::new() };
     let stability = if phases.run(Phase::Stability) {
-        branch_stability(problem, sweep_result)
+        let watch = phases.watch;
+        branch_stability_unless(problem, sweep_result, &|| watch.cancelled()).unwrap_or_else(|| {
+            phases.left_out.push(Phase::Stability.describe());
+            none()
+        })
     } else {
-        BranchStability { points: Vec::new(), changes: Vec::new() }
+        none()
     };
     let stepped = if phases.run(Phase::Stepped) {
         stepped_sine(problem, sweep_result, &stability, settings)

@@ -423,20 +423,31 @@ impl BranchStability {
 /// where the counts can change ([`stability_samples`]); the other points take the counts of
 /// the computed points around them.
 pub fn branch_stability(problem: &HbmProblem, sweep: &Sweep) -> BranchStability {
+    branch_stability_unless(problem, sweep, &|| false).expect("never cancelled")
+}
+
+/// [`branch_stability`] that gives up (`None`) as soon as `cancelled` says so: asked before
+/// each point's eigenvalues, so a Ctrl-C on a large model waits for one pencil, not for the
+/// whole branch's (seconds on a chain of 32 masses).
+pub fn branch_stability_unless(
+    problem: &HbmProblem,
+    sweep: &Sweep,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Option<BranchStability> {
     let stride = if problem.system.dim() >= SAMPLED_FROM_DIM { SAMPLE_STRIDE } else { 1 };
-    classified(sweep, stability_samples(problem, sweep, stride))
+    Some(classified(sweep, stability_samples(problem, sweep, stride, cancelled)?))
 }
 
 /// [`branch_stability`] with the eigenvalues of every point: the reference the sampled one is
 /// checked against.
 pub fn branch_stability_every_point(problem: &HbmProblem, sweep: &Sweep) -> BranchStability {
-    classified(sweep, stability_samples(problem, sweep, 1))
+    classified(sweep, stability_samples(problem, sweep, 1, &|| false).expect("never cancelled"))
 }
 
 /// [`branch_stability`] sampled from every `stride`-th point whatever the system's size: the
 /// samples' test on the small systems too.
 pub fn branch_stability_sampled(problem: &HbmProblem, sweep: &Sweep, stride: usize) -> BranchStability {
-    classified(sweep, stability_samples(problem, sweep, stride))
+    classified(sweep, stability_samples(problem, sweep, stride, &|| false).expect("never cancelled"))
 }
 
 /// Points apart of the first eigenvalue computations along a branch (then halved where the
@@ -458,14 +469,19 @@ pub const SAMPLED_FROM_DIM: usize = 12;
 /// counts ([`same_counts_throughout`]). A point inside a stretch that passes is
 /// `computed: false`, with the counts and `max_real_part` of the computed point before it and
 /// no eigenvalues; its count of fast pairs too where the stretch passes
-/// [`same_fast_count_throughout`], else none. Computed in parallel rounds, collected in order: the result does not depend
-/// on the threads.
-fn stability_samples(problem: &HbmProblem, sweep: &Sweep, stride: usize) -> Vec<PointStability> {
+/// [`same_fast_count_throughout`], else none. Computed in parallel rounds, collected in order:
+/// the result does not depend on the threads. `None` where `cancelled` says so before a point.
+fn stability_samples(
+    problem: &HbmProblem,
+    sweep: &Sweep,
+    stride: usize,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Option<Vec<PointStability>> {
     use rayon::prelude::*;
     let n = sweep.points.len();
     let mut known: Vec<Option<PointStability>> = vec![None; n];
     if n == 0 {
-        return Vec::new();
+        return Some(Vec::new());
     }
     let mut todo: Vec<usize> = (0..n).step_by(stride.max(1)).collect();
     todo.push(n - 1);
@@ -476,8 +492,10 @@ fn stability_samples(problem: &HbmProblem, sweep: &Sweep, stride: usize) -> Vec<
         todo.sort_unstable();
         todo.dedup();
         todo.retain(|&i| known[i].is_none());
-        let new: Vec<PointStability> =
-            todo.par_iter().map(|&i| point_stability(problem, &sweep.points[i].xi, sweep.points[i].w)).collect();
+        let new: Vec<PointStability> = todo
+            .par_iter()
+            .map(|&i| (!cancelled()).then(|| point_stability(problem, &sweep.points[i].xi, sweep.points[i].w)))
+            .collect::<Option<_>>()?;
         for (&i, st) in todo.iter().zip(new) {
             known[i] = Some(st);
         }
@@ -519,7 +537,7 @@ fn stability_samples(problem: &HbmProblem, sweep: &Sweep, stride: usize) -> Vec<
             ..from.clone()
         });
     }
-    out
+    Some(out)
 }
 
 /// Whether the slow-flow counts of two computed points (stable or not, unstable real
