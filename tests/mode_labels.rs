@@ -198,3 +198,40 @@ fn the_labellers_shortcuts_give_the_labels_of_the_long_way() {
     }
     assert!(labelled_peaks > 500 && chain_peaks > 350, "{labelled_peaks} labelled maxima, {chain_peaks} on chains");
 }
+
+/// A labeller told to stop labels no further maximum and says so; `peaks_labelled` with it
+/// locates no further response; one told at the third maximum keeps the first two labels.
+#[test]
+fn a_stopped_labeller_leaves_the_maxima_after_the_stop_unlabelled_and_says_so() {
+    use mountfrf::analysis::mode_labels::ModeLabeller;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/models/two_mass_chain_hardening.toml");
+    let model = load_model(&path, None).unwrap();
+    let system = &model.system;
+    let settings = ContinuationSettings::default();
+    let problem = HbmProblem::new(system, model.first_force_n);
+    let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+    let r = &system.responses[0];
+    let maxima = local_maxima(&problem, &s, &r.selector, &settings);
+    assert!(maxima.len() >= 2, "{} maxima", maxima.len());
+    let full = mode_labels(system, &maxima, &r.selector);
+    assert!(full.iter().all(|m| m.is_some()), "{full:?}");
+
+    let always = || true;
+    let stopped = ModeLabeller::unless(system, &always);
+    assert!(stopped.labels(&maxima, &r.selector).iter().all(|m| m.is_none()));
+    assert!(stopped.stopped());
+    assert!(mountfrf::analysis::peaks_labelled(&problem, &s, &settings, &stopped).is_empty());
+
+    // Asked once per maximum: stop from the second on.
+    let asked = AtomicUsize::new(0);
+    let after_one = || asked.fetch_add(1, Ordering::SeqCst) >= 1;
+    let cut = ModeLabeller::unless(system, &after_one);
+    let labels = cut.labels(&maxima, &r.selector);
+    assert!(cut.stopped() && labels[1..].iter().all(|m| m.is_none()), "{labels:?}");
+    assert!(labels[0].is_some(), "the maximum before the stop keeps a label: {labels:?}");
+
+    let never = ModeLabeller::unless(system, &|| false);
+    assert_eq!(never.labels(&maxima, &r.selector), full);
+    assert!(!never.stopped());
+}

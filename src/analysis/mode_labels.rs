@@ -29,7 +29,7 @@ use crate::solve::continuation::Maximum;
 use crate::solve::linear::Frozen;
 use crate::solve::modes::{damped_modes, ConstantColumns};
 use nalgebra::{Complex, DMatrix, DVector};
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 
 /// The amplitude (m p-p) every mount is frozen at for the linear modes that label maxima: the
 /// smallest amplitude of the mount data, or 1 mm p-p where the system has none.
@@ -72,7 +72,18 @@ pub struct ModeLabeller<'a> {
     ref_roots: Vec<Complex<f64>>,
     peaks: RefCell<Vec<Peak>>,
     long_way: bool,
+    /// Asked before each maximum: once it says stop, the maxima left get no label
+    /// ([`ModeLabeller::unless`]), and [`ModeLabeller::stopped`] tells so.
+    stop: &'a (dyn Fn() -> bool + Sync),
+    cut: Cell<bool>,
 }
+
+fn never() -> bool {
+    false
+}
+
+/// A labeller's stop that never stops.
+const NEVER: &(dyn Fn() -> bool + Sync) = &never;
 
 /// What one peak's maxima share: the mount amplitudes, the oscillatory roots there, the
 /// response of every variable just off each root and its conjugate, where each root followed
@@ -97,7 +108,30 @@ impl<'a> ModeLabeller<'a> {
     pub fn new(system: &'a System) -> Self {
         let reference = vec![labelling_amplitude_pp_m(system); system.mounts.len().max(1)];
         let ref_roots = roots_at(system, &reference);
-        ModeLabeller { system, reference, ref_roots, peaks: RefCell::new(Vec::new()), long_way: false }
+        ModeLabeller {
+            system,
+            reference,
+            ref_roots,
+            peaks: RefCell::new(Vec::new()),
+            long_way: false,
+            stop: NEVER,
+            cut: Cell::new(false),
+        }
+    }
+
+    /// A labeller that labels no further maximum once `stop` says so (a Ctrl-C on a large
+    /// model, whose peaks take seconds to follow): the maxima left keep no label.
+    pub fn unless(system: &'a System, stop: &'a (dyn Fn() -> bool + Sync)) -> Self {
+        ModeLabeller { stop, ..ModeLabeller::new(system) }
+    }
+
+    /// Whether the stop was asked for: some maxima then have no label, and a caller that
+    /// labels response after response stops there too.
+    pub fn stopped(&self) -> bool {
+        if !self.cut.get() && (self.stop)() {
+            self.cut.set(true);
+        }
+        self.cut.get()
     }
 
     /// The same labels the long way, for tests of the shortcuts of [`ModeLabeller::new`]: every
@@ -114,6 +148,9 @@ impl<'a> ModeLabeller<'a> {
         // (share of the change of the response, peak, mode index in the reference list)
         let mut choices: Vec<(f64, usize, usize)> = Vec::new();
         for (p, m) in maxima.iter().enumerate() {
+            if self.stopped() {
+                break;
+            }
             let at: Vec<f64> =
                 if m.mount_x_pp_m.len() == mounts { m.mount_x_pp_m.clone() } else { vec![m.x_pp_m; mounts] };
             let k = self.peak_of(&at);

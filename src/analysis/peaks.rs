@@ -41,6 +41,10 @@ pub fn peaks_labelled(
 ) -> Vec<Peak> {
     let mut out = Vec::new();
     for r in &problem.system.responses {
+        // A labeller told to stop: the responses left are not located either.
+        if labeller.stopped() {
+            break;
+        }
         let maxima = local_maxima(problem, s, &r.selector, settings);
         let modes = labeller.labels(&maxima, &r.selector);
         let rotation = problem.system.picks_rotations_only(&r.selector);

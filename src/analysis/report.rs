@@ -167,6 +167,10 @@ pub struct CaseReport {
     pub stepped_grid: Option<crate::analysis::rig::grid::SteppedGrid>,
 }
 
+/// What an interrupt during the mode labels leaves out (in the interrupted note's list).
+pub const LABELS_LEFT_OUT: &str =
+    "mode labels of the maxima from where it stopped, and the maxima of the responses after it";
+
 /// The note of a several-mount model, whose level set is not defined.
 pub const NO_ISOLATED_SEARCH: &str = "isolated branches were not searched: the level set G(w, X) = F needs one mount amplitude, this model has several (every point is checked with all mounts frozen at their X_i instead)";
 
@@ -359,21 +363,26 @@ fn branch_checks(
         || {
             // The labels follow roots one peak after another; the stability's points run on
             // whatever core the labels leave (on a chain of 32 masses each is seconds).
-            let ((maxima, response_maxima), (stability_stepped, left_out)) = rayon::join(
+            let (((maxima, response_maxima), labels_cut), (stability_stepped, mut left_out)) = rayon::join(
                 || {
-                    let labeller = ModeLabeller::new(system);
+                    let stop = || watch.cancelled();
+                    let labeller = ModeLabeller::unless(system, &stop);
                     let maxima = MaximumEntry::labelled(
                         &labeller,
                         system,
                         &local_maxima(problem, sweep_result, &system.amplitude, settings),
                     );
-                    (maxima, peaks_labelled(problem, sweep_result, settings, &labeller))
+                    let peaks = peaks_labelled(problem, sweep_result, settings, &labeller);
+                    ((maxima, peaks), labeller.stopped())
                 },
                 || {
                     let mut phases = Phases { watch, left_out: Vec::new() };
                     (stability_and_stepped(problem, sweep_result, settings, &mut phases), phases.left_out)
                 },
             );
+            if labels_cut {
+                left_out.insert(0, LABELS_LEFT_OUT);
+            }
             ((maxima, response_maxima, stability_stepped), left_out)
         },
     )
