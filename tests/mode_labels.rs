@@ -218,7 +218,7 @@ fn a_stopped_labeller_leaves_the_maxima_after_the_stop_unlabelled_and_says_so() 
     assert!(full.iter().all(|m| m.is_some()), "{full:?}");
 
     let always = || true;
-    let stopped = ModeLabeller::unless(system, &always);
+    let stopped = ModeLabeller::until(system, &always);
     assert!(stopped.labels(&maxima, &r.selector).iter().all(|m| m.is_none()));
     assert!(stopped.stopped());
     assert!(mountfrf::analysis::peaks_labelled(&problem, &s, &settings, &stopped).is_empty());
@@ -226,12 +226,12 @@ fn a_stopped_labeller_leaves_the_maxima_after_the_stop_unlabelled_and_says_so() 
     // Asked once per maximum: stop from the second on.
     let asked = AtomicUsize::new(0);
     let after_one = || asked.fetch_add(1, Ordering::SeqCst) >= 1;
-    let cut = ModeLabeller::unless(system, &after_one);
+    let cut = ModeLabeller::until(system, &after_one);
     let labels = cut.labels(&maxima, &r.selector);
     assert!(cut.stopped() && labels[1..].iter().all(|m| m.is_none()), "{labels:?}");
     assert!(labels[0].is_some(), "the maximum before the stop keeps a label: {labels:?}");
 
-    let never = ModeLabeller::unless(system, &|| false);
+    let never = ModeLabeller::until(system, &|| false);
     assert_eq!(never.labels(&maxima, &r.selector), full);
     assert!(!never.stopped());
 }

@@ -72,9 +72,9 @@ pub struct ModeLabeller<'a> {
     ref_roots: Vec<Complex<f64>>,
     peaks: RefCell<Vec<Peak>>,
     long_way: bool,
-    /// Asked before each maximum: once it says stop, the maxima left get no label
-    /// ([`ModeLabeller::unless`]), and [`ModeLabeller::stopped`] tells so.
-    stop: &'a (dyn Fn() -> bool + Sync),
+    /// Asked before each maximum: once it says so, the maxima left get no label
+    /// ([`ModeLabeller::until`]), and [`ModeLabeller::stopped`] tells so.
+    cancelled: &'a (dyn Fn() -> bool + Sync),
     cut: Cell<bool>,
 }
 
@@ -82,7 +82,7 @@ fn never() -> bool {
     false
 }
 
-/// A labeller's stop that never stops.
+/// A labeller's `cancelled` that never is.
 const NEVER: &(dyn Fn() -> bool + Sync) = &never;
 
 /// What one peak's maxima share: the mount amplitudes, the oscillatory roots there, the
@@ -114,21 +114,21 @@ impl<'a> ModeLabeller<'a> {
             ref_roots,
             peaks: RefCell::new(Vec::new()),
             long_way: false,
-            stop: NEVER,
+            cancelled: NEVER,
             cut: Cell::new(false),
         }
     }
 
-    /// A labeller that labels no further maximum once `stop` says so (a Ctrl-C on a large
-    /// model, whose peaks take seconds to follow): the maxima left keep no label.
-    pub fn unless(system: &'a System, stop: &'a (dyn Fn() -> bool + Sync)) -> Self {
-        ModeLabeller { stop, ..ModeLabeller::new(system) }
+    /// A labeller that labels no further maximum once `cancelled` says so (a Ctrl-C on a
+    /// large model, whose peaks take seconds to follow): the maxima left keep no label.
+    pub fn until(system: &'a System, cancelled: &'a (dyn Fn() -> bool + Sync)) -> Self {
+        ModeLabeller { cancelled, ..ModeLabeller::new(system) }
     }
 
-    /// Whether the stop was asked for: some maxima then have no label, and a caller that
-    /// labels response after response stops there too.
+    /// Whether `cancelled` said so: some maxima then have no label, and a caller that labels
+    /// response after response stops there too.
     pub fn stopped(&self) -> bool {
-        if !self.cut.get() && (self.stop)() {
+        if !self.cut.get() && (self.cancelled)() {
             self.cut.set(true);
         }
         self.cut.get()

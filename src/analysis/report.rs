@@ -13,7 +13,7 @@ use crate::model::system::{System, VariableKind};
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, Sweep, SweepStats};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{BranchKind, GridSettings, LevelGrid};
-use crate::solve::stability::{branch_stability_unless, BranchStability, StabilityChange};
+use crate::solve::stability::{branch_stability_until, BranchStability, StabilityChange};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -366,7 +366,7 @@ fn branch_checks(
             let (((maxima, response_maxima), labels_cut), (stability_stepped, mut left_out)) = rayon::join(
                 || {
                     let stop = || watch.cancelled();
-                    let labeller = ModeLabeller::unless(system, &stop);
+                    let labeller = ModeLabeller::until(system, &stop);
                     let maxima = MaximumEntry::labelled(
                         &labeller,
                         system,
@@ -399,7 +399,7 @@ fn stability_and_stepped(
     let none = || BranchStability { points: Vec::new(), changes: Vec::new() };
     let stability = if phases.run(Phase::Stability) {
         let watch = phases.watch;
-        branch_stability_unless(problem, sweep_result, &|| watch.cancelled()).unwrap_or_else(|| {
+        branch_stability_until(problem, sweep_result, &|| watch.cancelled()).unwrap_or_else(|| {
             phases.left_out.push(Phase::Stability.describe());
             none()
         })

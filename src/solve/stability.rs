@@ -423,13 +423,13 @@ impl BranchStability {
 /// where the counts can change ([`stability_samples`]); the other points take the counts of
 /// the computed points around them.
 pub fn branch_stability(problem: &HbmProblem, sweep: &Sweep) -> BranchStability {
-    branch_stability_unless(problem, sweep, &|| false).expect("never cancelled")
+    branch_stability_until(problem, sweep, &|| false).expect("never cancelled")
 }
 
 /// [`branch_stability`] that gives up (`None`) as soon as `cancelled` says so: asked before
 /// each point's eigenvalues, so a Ctrl-C on a large model waits for one pencil, not for the
 /// whole branch's (seconds on a chain of 32 masses).
-pub fn branch_stability_unless(
+pub fn branch_stability_until(
     problem: &HbmProblem,
     sweep: &Sweep,
     cancelled: &(dyn Fn() -> bool + Sync),
