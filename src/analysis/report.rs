@@ -363,18 +363,8 @@ fn branch_checks(
         || {
             // The labels follow roots one peak after another; the stability's points run on
             // whatever core the labels leave (on a chain of 32 masses each is seconds).
-            let (((maxima, response_maxima), labels_cut), (stability_stepped, mut left_out)) = rayon::join(
-                || {
-                    let stop = || watch.cancelled();
-                    let labeller = ModeLabeller::until(system, &stop);
-                    let maxima = MaximumEntry::labelled(
-                        &labeller,
-                        system,
-                        &local_maxima(problem, sweep_result, &system.amplitude, settings),
-                    );
-                    let peaks = peaks_labelled(problem, sweep_result, settings, &labeller);
-                    ((maxima, peaks), labeller.stopped())
-                },
+            let ((maxima, response_maxima, labels_cut), (stability_stepped, mut left_out)) = rayon::join(
+                || labelled_maxima(problem, sweep_result, settings, watch),
                 || {
                     let mut phases = Phases { watch, left_out: Vec::new() };
                     (stability_and_stepped(problem, sweep_result, settings, &mut phases), phases.left_out)
@@ -386,6 +376,24 @@ fn branch_checks(
             ((maxima, response_maxima, stability_stepped), left_out)
         },
     )
+}
+
+/// The maxima of the amplitude and of every response with their mode labels, and whether the
+/// watch stopped the labels (the maxima from there on unlabelled, the responses after it not
+/// located).
+fn labelled_maxima(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    settings: &ContinuationSettings,
+    watch: &dyn Watch,
+) -> (Vec<MaximumEntry>, Vec<Peak>, bool) {
+    let system = problem.system;
+    let cancelled = || watch.cancelled();
+    let labeller = ModeLabeller::until(system, &cancelled);
+    let maxima =
+        MaximumEntry::labelled(&labeller, system, &local_maxima(problem, sweep_result, &system.amplitude, settings));
+    let peaks = peaks_labelled(problem, sweep_result, settings, &labeller);
+    (maxima, peaks, labeller.stopped())
 }
 
 /// The slow-flow stability of every point and the stepped sine on it, each unless the run is
