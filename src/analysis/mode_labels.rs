@@ -239,9 +239,10 @@ struct NearSolver<'f, 'a> {
 }
 
 /// [`ConstantColumns`] of a frozen system with what a solve needs: the smaller system's
-/// coefficients `Q_k`, the rows `P_k[R, K]` and the factorised `P_0[R, Z]`.
+/// coefficients `Q_k`, the rows `P_k[R, K]`, the factorised `P_0[R, Z]` and `X` as complex.
 struct Reduced {
     cols: ConstantColumns,
+    x_c: DMatrix<Complex<f64>>,
     q: Vec<DMatrix<f64>>,
     p_rk: Vec<DMatrix<f64>>,
     lu_rz: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
@@ -257,7 +258,8 @@ impl<'f, 'a> NearSolver<'f, 'a> {
             let cols = ConstantColumns::of(&coeffs)?;
             let lu_rz = coeffs[0].select_rows(&cols.r).select_columns(&cols.z).lu();
             let p_rk = coeffs.iter().map(|p| p.select_rows(&cols.r).select_columns(&cols.k)).collect();
-            Some(Reduced { q: cols.reduce(&coeffs), p_rk, lu_rz, cols })
+            let x_c = cols.x.map(|v| Complex::new(v, 0.0));
+            Some(Reduced { q: cols.reduce(&coeffs), p_rk, lu_rz, x_c, cols })
         });
         NearSolver { frozen, reduced }
     }
@@ -281,11 +283,10 @@ impl<'f, 'a> NearSolver<'f, 'a> {
         let cols = &red.cols;
         let lu = at_point(red.q.iter().cloned(), x).lu();
         let p_rk = at_point(red.p_rk.iter().cloned(), x);
-        let x_c = red.cols.x.map(|v| Complex::new(v, 0.0));
         // y_K from Q(x) y_K = f_S - X f_R, then y_Z = P_0[R, Z]^-1 (f_R - P(x)[R, K] y_K).
         let solve = |f: &DVector<Complex<f64>>| -> Option<DVector<Complex<f64>>> {
             let (f_r, f_s) = (f.select_rows(&cols.r), f.select_rows(&cols.s));
-            let y_k = lu.solve(&(f_s - &x_c * &f_r))?;
+            let y_k = lu.solve(&(f_s - &red.x_c * &f_r))?;
             let g = f_r - &p_rk * &y_k;
             let parts = DMatrix::from_fn(g.len(), 2, |i, c| if c == 0 { g[i].re } else { g[i].im });
             let y_zp = red.lu_rz.solve(&parts)?;
