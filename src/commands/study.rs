@@ -3,13 +3,11 @@
 //! every case solved like `sweep`, a table on the terminal, progress on stderr and everything as
 //! JSON. The arguments become one [`StudyRequest`] for [`mountfrf::app::study::study`].
 
-use super::system_flags::{ForceOnArg, SystemArg, SystemFlags};
-use super::{app_failure, bad_input, Failure, MountArg};
+use super::system_flags::SystemFlags;
+use super::{app_failure, bad_input, Failure};
 use mountfrf::analysis::study::{Check, StudyCase, StudyResult, Vary};
-use mountfrf::app::inputs::{QuarterRequest, SystemRequest};
 use mountfrf::app::study::{StudyOutcome, StudyRequest, StudyWatch};
 use mountfrf::figure::study::StudyFigure;
-use mountfrf::model::system::{ForceOn, SystemKind};
 use mountfrf::sinks::terminal::StudyProgress;
 use std::path::{Path, PathBuf};
 
@@ -87,33 +85,7 @@ pub fn run(args: &StudyArgs) -> Result<u8, Failure> {
 /// The request the arguments make.
 fn request(args: &StudyArgs) -> Result<StudyRequest, Failure> {
     let f = &args.flags;
-    let system = match &f.model {
-        Some(path) => {
-            if f.order != 3 || f.mount != MountArg::InertiaTrack || f.table.is_some() {
-                return Err(bad_input(anyhow::anyhow!(
-                    "--mount, --order and --table belong to --system: a model file names each mount's table and order"
-                )));
-            }
-            SystemRequest::Model {
-                path: path.clone(),
-                target_mount: f.target_mount.clone(),
-                force_scale: f.force_scale,
-            }
-        }
-        None => SystemRequest::Quarter(QuarterRequest {
-            kind: match f.system {
-                Some(SystemArg::A) | None => SystemKind::A,
-                Some(SystemArg::B) => SystemKind::B,
-            },
-            mount: f.mount.into(),
-            order: f.order,
-            table: f.table.clone(),
-            force_on: match f.force_on {
-                ForceOnArg::Engine => ForceOn::Engine,
-                ForceOnArg::Chassis => ForceOn::Chassis,
-            },
-        }),
-    };
+    let system = f.request("--mount, --order and --table")?;
     Ok(StudyRequest {
         system,
         x_max_pp_mm: f.x_max,

@@ -3,13 +3,11 @@
 //! to the terminal (`sweep_print`), the files and, for a 6-DOF model, a recording.
 
 use super::sweep_print::{print_case, print_model_case, print_stepped_grid};
-use super::system_flags::{ForceOnArg, SystemArg};
+use super::system_flags::{ForceOnArg, SystemArg, SystemFlags};
 use super::{app_failure, bad_input, Failure, MountArg};
 use mountfrf::analysis::report::CaseReport;
 use mountfrf::analysis::watch::{Phase, Watch};
-use mountfrf::app::inputs::{QuarterRequest, SystemRequest};
 use mountfrf::app::sweep::{SweepRequest, SweepResult, SweepWatch};
-use mountfrf::model::system::{ForceOn, SystemKind};
 use mountfrf::sinks::progress::CaseProgress;
 use mountfrf::solve::continuation::StepRecord;
 use std::path::{Path, PathBuf};
@@ -139,33 +137,8 @@ pub fn run(args: &SweepArgs) -> Result<u8, Failure> {
 
 /// The request the arguments make.
 fn request(args: &SweepArgs) -> Result<SweepRequest, Failure> {
-    let system = match &args.model {
-        Some(path) => {
-            if args.order != 3 || args.mount != MountArg::InertiaTrack {
-                return Err(bad_input(anyhow::anyhow!(
-                    "--mount and --order belong to --system: a model file names each mount's table and order"
-                )));
-            }
-            SystemRequest::Model {
-                path: path.clone(),
-                target_mount: args.target_mount.clone(),
-                force_scale: args.force_scale,
-            }
-        }
-        None => SystemRequest::Quarter(QuarterRequest {
-            kind: match args.system {
-                Some(SystemArg::A) | None => SystemKind::A,
-                Some(SystemArg::B) => SystemKind::B,
-            },
-            mount: args.mount.into(),
-            order: args.order,
-            table: args.table.clone(),
-            force_on: match args.force_on {
-                Some(ForceOnArg::Engine) | None => ForceOn::Engine,
-                Some(ForceOnArg::Chassis) => ForceOn::Chassis,
-            },
-        }),
-    };
+    // `--table` conflicts with `--model` here (clap), so only these two can be given beside it.
+    let system = args.system_flags().request("--mount and --order")?;
     Ok(SweepRequest {
         system,
         x_max_pp_mm: args.x_max,
@@ -181,6 +154,26 @@ fn request(args: &SweepArgs) -> Result<SweepRequest, Failure> {
         save: args.save.clone(),
         notes: args.response.notes(),
     })
+}
+
+impl SweepArgs {
+    /// The system flags, as `study` takes them (`--force-on` engine when not given).
+    fn system_flags(&self) -> SystemFlags {
+        SystemFlags {
+            system: self.system,
+            model: self.model.clone(),
+            target_mount: self.target_mount.clone(),
+            force_scale: self.force_scale,
+            mount: self.mount,
+            order: self.order,
+            force_on: self.force_on.unwrap_or(ForceOnArg::Engine),
+            x_max: self.x_max,
+            force: self.force,
+            from: self.from,
+            to: self.to,
+            table: self.table.clone(),
+        }
+    }
 }
 
 /// The case's progress on stderr until it is solved (Ctrl-C stops it).

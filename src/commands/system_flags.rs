@@ -1,8 +1,11 @@
-//! The system flags `study` shares with the paper's systems (`--system a|b`, mount, order,
-//! force location, `--x-max | --force`, band, table); `app::inputs` checks them.
+//! The system flags `sweep` and `study` share (`--system a|b` or `--model`, mount, order,
+//! force location, `--x-max | --force`, band, table), and their one mapping to the app's
+//! [`SystemRequest`]; `app::inputs` checks them.
 
-use super::MountArg;
+use super::{bad_input, Failure, MountArg};
 use clap::ValueEnum;
+use mountfrf::app::inputs::{QuarterRequest, SystemRequest};
+use mountfrf::model::system::{ForceOn, SystemKind};
 use std::path::PathBuf;
 
 /// `--system`: the quarter-vehicle models of Fig. 1.
@@ -19,7 +22,8 @@ pub enum ForceOnArg {
     Chassis,
 }
 
-/// The model and forcing flags `sweep` and `study` share.
+/// The model and forcing flags of `study`; `sweep` takes the same under its own help texts and
+/// makes one of these ([`SystemFlags::request`] maps both).
 #[derive(clap::Args)]
 // Negative numbers are values (and get the flag's own message), not unknown flags.
 #[command(allow_negative_numbers = true)]
@@ -62,4 +66,50 @@ pub struct SystemFlags {
     /// A mount table of your own (TOML, as written by `mountfrf estimate`).
     #[arg(long)]
     pub table: Option<PathBuf>,
+}
+
+impl From<SystemArg> for SystemKind {
+    fn from(s: SystemArg) -> Self {
+        match s {
+            SystemArg::A => SystemKind::A,
+            SystemArg::B => SystemKind::B,
+        }
+    }
+}
+
+impl From<ForceOnArg> for ForceOn {
+    fn from(f: ForceOnArg) -> Self {
+        match f {
+            ForceOnArg::Engine => ForceOn::Engine,
+            ForceOnArg::Chassis => ForceOn::Chassis,
+        }
+    }
+}
+
+impl SystemFlags {
+    /// The system the flags name: a model file, or a quarter vehicle of Fig. 1 (system A when
+    /// `--system` is not given). A model file names each mount's table and order, so the flags of
+    /// `--system` are refused beside it; `quarter_flags` names them in the message as the command
+    /// takes them (`--mount and --order`).
+    pub fn request(&self, quarter_flags: &str) -> Result<SystemRequest, Failure> {
+        let Some(path) = &self.model else {
+            return Ok(SystemRequest::Quarter(QuarterRequest {
+                kind: self.system.map_or(SystemKind::A, SystemKind::from),
+                mount: self.mount.into(),
+                order: self.order,
+                table: self.table.clone(),
+                force_on: self.force_on.into(),
+            }));
+        };
+        if self.order != 3 || self.mount != MountArg::InertiaTrack || self.table.is_some() {
+            return Err(bad_input(anyhow::anyhow!(
+                "{quarter_flags} belong to --system: a model file names each mount's table and order"
+            )));
+        }
+        Ok(SystemRequest::Model {
+            path: path.clone(),
+            target_mount: self.target_mount.clone(),
+            force_scale: self.force_scale,
+        })
+    }
 }
