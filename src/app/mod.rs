@@ -1,7 +1,8 @@
 //! The app layer: scenario files, the workspace that solves and caches their cases, one module
 //! per panel kind, and [`compute_figure`], which turns a scenario into a [`Figure`] (plain data
-//! for every sink) while a [`RunObserver`] watches; also the paper's compiled-in scenarios and
-//! the `estimate` fit figure, and the reading of model files from disk.
+//! for every sink) while a [`RunObserver`] watches; the run of many scenarios (`run`); also the
+//! paper's compiled-in scenarios and the `estimate` fit figure, and the reading of model files
+//! from disk.
 
 pub mod estimate_figure;
 pub mod inputs;
@@ -11,6 +12,7 @@ pub mod panels;
 pub mod paper;
 pub mod rig;
 pub mod rig_record;
+pub mod run;
 pub mod scenario;
 pub mod study;
 pub mod sweep;

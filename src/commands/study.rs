@@ -104,13 +104,13 @@ fn request(args: &StudyArgs) -> Result<StudyRequest, Failure> {
 }
 
 /// The study's bar on stderr, made once the number of cases is known; Ctrl-C stops it.
-struct Progress {
+pub(super) struct Progress {
     quiet: bool,
     bar: std::sync::OnceLock<StudyProgress>,
 }
 
 impl Progress {
-    fn new(quiet: bool) -> Self {
+    pub(super) fn new(quiet: bool) -> Self {
         Progress { quiet, bar: std::sync::OnceLock::new() }
     }
 }
@@ -242,15 +242,15 @@ fn case_line(vary: &[Vary], c: &StudyCase) -> String {
     )
 }
 
-/// A scenario's `[study]` (`app::study::scenario_study`), written into `out_dir` as
+/// A scenario's `[study]` (solved by `app::study::scenario_study`), written into `out_dir` as
 /// `<id>.json`, `<id>.svg` / `<id>.png` and the recording `<id>_study.rrd` (apart from the
 /// run's). Returns the number of files written and the study's exit code (as `mountfrf study`).
-pub fn run_scenario_study(
+pub fn write_scenario_study(
     scenario: &mountfrf::app::scenario::Scenario,
+    outcome: &StudyOutcome,
     out_dir: &std::path::Path,
     quiet: bool,
 ) -> Result<(usize, u8), Failure> {
-    let outcome = mountfrf::app::study::scenario_study(scenario, &Progress::new(quiet)).map_err(app_failure)?;
     std::fs::create_dir_all(out_dir)
         .map_err(|e| bad_input(anyhow::anyhow!("cannot create {}: {e}", out_dir.display())))?;
     write_json(&out_dir.join(format!("{}.json", scenario.id)), &outcome.document)?;
