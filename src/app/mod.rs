@@ -4,6 +4,7 @@
 //! paper's compiled-in scenarios and the `estimate` fit figure, and the reading of model files
 //! from disk.
 
+pub mod estimate;
 pub mod estimate_figure;
 pub mod inputs;
 pub mod model_file;

@@ -1,13 +1,15 @@
 //! `mountfrf estimate`: measured spectra `K(w, X)` in, a parameter table (the format of
 //! Tables 1 and 3) and a JSON summary out, with a readable report on stdout, and the fit figure
 //! (measured spectra beside the estimated model, like the paper's Figs. 3 and 11) as SVG, PNG,
-//! CSV, JSON and markdown, optionally recorded to a Rerun `.rrd`. The work is
-//! [`mountfrf::estimate`] and [`mountfrf::app::estimate_figure`]; this module reads and writes files
-//! and formats the report.
+//! CSV, JSON and markdown, optionally recorded to a Rerun `.rrd`. The arguments become one
+//! [`EstimateRequest`] for [`mountfrf::app::estimate::estimate`]; this module writes what it
+//! gives and formats the report.
 
+use super::app_failure;
 use anyhow::Context;
-use mountfrf::app::estimate_figure::{fit_figure, FitFigure};
-use mountfrf::estimate::{estimate, Estimate, Spectra};
+use mountfrf::app::estimate::EstimateRequest;
+use mountfrf::app::estimate_figure::FitFigure;
+use mountfrf::estimate::Estimate;
 use mountfrf::figure::Figure;
 use mountfrf::figure::RunObserver;
 use mountfrf::sinks::recording::RecordingSink;
@@ -43,71 +45,31 @@ pub struct EstimateArgs {
     pub save: Option<PathBuf>,
 }
 
-impl EstimateArgs {
-    pub fn order(&self) -> usize {
-        self.order.unwrap_or(match self.mount {
-            MountArg::InertiaTrack => 3,
-            MountArg::FreeDecoupler => 2,
-        })
-    }
-
-    pub fn out_path(&self) -> PathBuf {
-        self.out.clone().unwrap_or_else(|| default_out_path(&self.spectra))
-    }
-
-    pub fn figures_dir(&self) -> PathBuf {
-        self.figures.clone().unwrap_or_else(|| default_figures_dir(&self.out_path()))
-    }
-}
-
-/// `dir/name.params.toml` (or `dir/name.toml`) -> `dir/name_fit/`.
-pub fn default_figures_dir(table: &Path) -> PathBuf {
-    let stem = table.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "estimate".into());
-    let stem = stem.strip_suffix(".params").unwrap_or(&stem).to_string();
-    table.with_file_name(format!("{stem}_fit"))
-}
-
-/// `dir/name.csv` -> `dir/name.params.toml`.
-pub fn default_out_path(spectra: &Path) -> PathBuf {
-    let stem = spectra.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "spectra".into());
-    spectra.with_file_name(format!("{stem}.params.toml"))
-}
-
 pub fn run(args: &EstimateArgs) -> Result<u8, super::Failure> {
-    let path = args.spectra.display().to_string();
-    let text = std::fs::read_to_string(&args.spectra)
-        .with_context(|| format!("reading spectra {path}"))
-        .map_err(super::bad_input)?;
-    let spectra = Spectra::from_csv_str(&text, &path).map_err(super::bad_input)?;
-    let est = estimate(&spectra, args.mount.into(), args.order()).map_err(super::bad_input)?;
-    out!("{}", format_report(&est));
-
-    let out = args.out_path();
-    let table = est.to_table();
-    table.validate(&out.display().to_string())?;
-    let toml = format!(
-        "# Quasi-linear {} mount parameters estimated by `mountfrf estimate` from {path}.\n\
-         # One column per amplitude; units in the key names (N/mm, N s/m, kg; mm p-p).\n\
-         # Per-amplitude confidence, residuals and the order-{} polynomial fits are in the report{}.\n{}",
-        est.mount.label(),
-        est.order,
-        args.json.as_ref().map(|j| format!(" and {}", j.display())).unwrap_or_default(),
-        table.to_toml_string()
-    );
+    let request = EstimateRequest {
+        spectra: args.spectra.clone(),
+        mount: args.mount.into(),
+        order: args.order,
+        out: args.out.clone(),
+        json: args.json.clone(),
+        figures: args.figures.clone(),
+    };
+    let outcome = mountfrf::app::estimate::estimate(&request).map_err(app_failure)?;
+    out!("{}", format_report(&outcome.estimate));
+    let out = request.table_path();
+    let toml = outcome.table_toml.map_err(app_failure)?;
     mountfrf::sinks::files::atomic::write_atomic(&out, toml)
         .with_context(|| format!("writing parameter table {}", out.display()))?;
     outln!("parameter table: {}", out.display());
-    if let Some(json) = &args.json {
-        let value = with_unit_keys(serde_json::to_value(&est).context("serialising the estimate")?);
-        let text = serde_json::to_string_pretty(&value).context("serialising the estimate")?;
-        mountfrf::sinks::files::atomic::write_atomic(json, text + "\n")
+    if let (Some(json), Some(text)) = (&args.json, outcome.json) {
+        mountfrf::sinks::files::atomic::write_atomic(json, text.map_err(app_failure)?)
             .with_context(|| format!("writing JSON summary {}", json.display()))?;
         outln!("JSON summary:    {}", json.display());
     }
 
-    let fit = fit_figure(&spectra, &est).map_err(super::bad_input)?;
+    let fit = outcome.fit.map_err(app_failure)?;
     out!("{}", format_misfits(&fit));
-    let dir = args.figures_dir();
+    let dir = request.figures_dir();
     if dir.exists() && !dir.is_dir() {
         return Err(anyhow::anyhow!(
             "the fit figure's folder {} exists and is not a folder (choose another --figures)",
@@ -242,33 +204,4 @@ fn sig(v: f64) -> String {
     } else {
         format!("{v:.3e}")
     }
-}
-
-/// Beside each parameter of `amplitudes[]` (and its `std_error`, `ci95`) the same value under a
-/// key with its unit (`k_r_n_per_mm`, `c_r_n_s_per_m`, `m_ie_kg` ...), from the JSON's `units`;
-/// the bare keys stay for scripts that read them (deprecated in the README).
-fn with_unit_keys(mut v: serde_json::Value) -> serde_json::Value {
-    let suffix = |unit: &str| unit.to_lowercase().replace('/', "_per_").replace(' ', "_");
-    let units: Vec<(String, String)> = v["units"]
-        .as_object()
-        .map(|u| u.iter().filter_map(|(k, u)| Some((k.clone(), format!("{k}_{}", suffix(u.as_str()?))))).collect())
-        .unwrap_or_default();
-    let add = |m: &mut serde_json::Map<String, serde_json::Value>| {
-        for (key, with_unit) in &units {
-            if let Some(x) = m.get(key).cloned() {
-                m.insert(with_unit.clone(), x);
-            }
-        }
-    };
-    for a in v["amplitudes"].as_array_mut().into_iter().flatten() {
-        if let Some(m) = a.as_object_mut() {
-            add(m);
-            for part in ["std_error", "ci95"] {
-                if let Some(p) = m.get_mut(part).and_then(|p| p.as_object_mut()) {
-                    add(p);
-                }
-            }
-        }
-    }
-    v
 }
