@@ -89,7 +89,7 @@ pub enum ErrorKind {
 }
 
 /// An error of a request, in words, with its kind.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct AppError {
     pub kind: ErrorKind,
     pub message: String,

@@ -6,6 +6,7 @@
 
 pub mod estimate;
 pub mod estimate_figure;
+pub mod fit;
 pub mod inputs;
 pub mod model_file;
 pub mod model_study;

@@ -33,10 +33,8 @@ pub mod sweep_print;
 pub mod system_flags;
 
 use clap::ValueEnum;
-use mountfrf::model::mount::QuasiLinearMount;
-use mountfrf::model::table::{MountKind, MountTable};
+use mountfrf::model::table::MountKind;
 use std::io::Write;
-use std::path::Path;
 
 /// Whether stdout stopped taking output, and why (`None` for a reader that closed the pipe).
 static STDOUT_GONE: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
@@ -106,13 +104,4 @@ impl From<MountArg> for MountKind {
             MountArg::FreeDecoupler => MountKind::FreeDecoupler,
         }
     }
-}
-
-/// The shipped table of a mount kind, or a user's table file (`app::inputs::load_table`).
-pub fn load_table(kind: MountKind, path: Option<&Path>) -> Result<(MountTable, String), Failure> {
-    mountfrf::app::inputs::load_table(kind, path).map_err(app_failure)
-}
-
-pub fn build_mount(table: &MountTable, order: usize, name: &str) -> Result<QuasiLinearMount, Failure> {
-    QuasiLinearMount::from_table(table, order, name).map_err(bad_input)
 }
