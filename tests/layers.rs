@@ -1,8 +1,10 @@
 //! The architecture holds: every module imports only from its own layer or a lower one, the
 //! peer layers (analysis and estimate; app and sinks) do not import each other, no files import
 //! each other (round a loop either), `anyhow` stays in the binary's `commands/`, no file runs past
-//! 900 lines, no function past about 80 without saying why, and no command builds, solves,
-//! bootstraps or makes a JSON document itself (it maps its arguments to one request of the app).
+//! 900 lines, no function past about 80 without saying why, no command builds, solves,
+//! bootstraps, reads scenarios or makes a JSON document itself (it maps its arguments to one
+//! request of the app), and a command names of the solvers and models only their records and
+//! the kinds a flag chooses.
 
 use std::path::{Path, PathBuf};
 
@@ -467,20 +469,30 @@ fn the_cycle_scan_reads_use_trees_and_finds_a_loop() {
     assert_eq!(cycles(&edges), [vec![a, b, c]]);
 }
 
-/// The calls that build a system, solve it, bootstrap it or make a JSON document: the app's
-/// (`app::sweep`, `app::study`, `app::rig`), not a command's.
-const APP_WORK: [&str; 11] = [
+/// The calls that build a system, solve it, bootstrap it, make a JSON document, read scenarios
+/// or spectra, schedule a run's figures or fit a mount: the app's (`app::sweep`, `app::study`,
+/// `app::rig`, `app::run`, `app::estimate`, `app::fit`), not a command's.
+const APP_WORK: [&str; 20] = [
     "quarter_vehicle(",
     "analyse_watched(",
     "analyse(",
     "bootstrap(",
     "bootstrap_tables(",
     "json!(",
+    "to_value(",
     "Study::new(",
     "ModelStudy::new(",
     "load_model(",
     "calibrate(",
     "predict(",
+    "compute_figure(",
+    "prefetch_scenario(",
+    "Workspace::default(",
+    "from_file(",
+    "from_toml_str(",
+    "from_csv_str(",
+    "fit_figure(",
+    "from_table(",
 ];
 
 /// The places of [`APP_WORK`] in a command's code (comments left out).
@@ -526,4 +538,67 @@ fn the_app_work_scan_finds_a_call_and_not_a_longer_name() {
     let text = "let s = quarter_vehicle(a, b);\nlet t = app::study::study(&r); // Study::new(\nlet d = serde_json::json!({});\n";
     assert_eq!(app_work_in(text), vec![(1, "quarter_vehicle("), (3, "json!(")]);
     assert!(app_work_in("let x = my_predict(y);").is_empty());
+    let run = "let f = mountfrf::app::compute_figure(s, &mut w, &mut o);\nlet r = RunRequest::from_files(&p);\n";
+    assert_eq!(app_work_in(run), vec![(1, "compute_figure(")]);
+}
+
+/// What a command (but `bench`, which times the solvers themselves) may name of the solvers and
+/// the models: the records that observers and reports carry, and the kinds a flag chooses.
+/// Anything else of `solve/` or `model/` is the app's to call.
+const COMMANDS_SEE_OF_SOLVE_AND_MODEL: [&str; 7] = [
+    "solve::continuation::StepRecord",
+    "solve::stability::ChangeKind",
+    "model::system::ForceOn",
+    "model::system::SystemKind",
+    "model::table::MountKind",
+    "model::mount::QuasiLinearMount",
+    "model::space::is_rotation",
+];
+
+/// The paths into `solve/` and `model/` that `code` names from `mountfrf::`, beyond `allowed`
+/// (and what is inside an allowed item).
+fn solver_and_model_paths(code: &str, allowed: &[&str]) -> Vec<(usize, String)> {
+    let lines: Vec<String> = code_lines(code).into_iter().map(|(c, _)| c).collect();
+    named_paths(&lines.join("\n"))
+        .into_iter()
+        .filter(|(_, p)| p[0] == "mountfrf" && p.get(1).is_some_and(|l| l == "solve" || l == "model"))
+        .map(|(n, p)| (n, p[1..].join("::")))
+        // An allowed type's variants and items are allowed with it (`ChangeKind::RealNotAtFold`).
+        .filter(|(_, p)| !allowed.iter().any(|a| p == a || p.starts_with(&format!("{a}::"))))
+        .collect()
+}
+
+#[test]
+fn commands_see_the_solvers_and_models_only_through_their_records() {
+    let mut files = Vec::new();
+    rust_files(&src().join("commands"), &mut files);
+    let mut offenders = Vec::new();
+    let mut scanned = 0;
+    for f in files.iter().filter(|f| f.file_name().is_none_or(|n| n != "bench.rs")) {
+        let text = std::fs::read_to_string(f).unwrap();
+        scanned += usize::from(text.contains("mountfrf::"));
+        for (line, path) in solver_and_model_paths(&text, &COMMANDS_SEE_OF_SOLVE_AND_MODEL) {
+            offenders.push(format!("{}:{line}: mountfrf::{path}", f.display()));
+        }
+    }
+    assert!(scanned > 5, "only {scanned} command files name the library: is the scan reading the sources?");
+    assert!(
+        offenders.is_empty(),
+        "commands naming the solvers' or the models' insides (the app's to call):\n{}",
+        offenders.join("\n")
+    );
+}
+
+#[test]
+fn the_solver_scan_finds_a_solver_call_and_passes_a_record() {
+    let text = "use mountfrf::solve::continuation::{sweep, StepRecord};\nlet s = mountfrf::model::system::quarter_vehicle(k); // mountfrf::solve::x\nlet k = mountfrf::solve::continuation::StepRecord::default();\nlet t = mountfrf::solve::continuation::StepRecorder::new();\n";
+    let allowed = ["solve::continuation::StepRecord"];
+    assert_eq!(
+        solver_and_model_paths(text, &allowed),
+        vec![
+            (1, "solve::continuation::sweep".to_string()),
+            (2, "model::system::quarter_vehicle".to_string()),
+            (4, "solve::continuation::StepRecorder::new".to_string())
+        ]
+    );
 }
