@@ -164,21 +164,27 @@ impl ConstantColumns {
         if nz == 0 || nz == m {
             return None;
         }
-        // Pivot rows of P_0[:, Z] by Gaussian elimination with partial pivoting.
-        let mut a = coeffs[0].select_columns(&z);
+        // Pivot rows of P_0[:, Z] by Gaussian elimination with partial pivoting, on the
+        // columns (m entries each, contiguous): row r less f_r times the pivot row, column by
+        // column (the pivot row does not change meanwhile: the same pivots as row by row).
+        let mut a: Vec<f64> = coeffs[0].select_columns(&z).data.into();
         let mut rows: Vec<usize> = (0..m).collect();
+        let mut f = vec![0.0; m];
         for j in 0..nz {
-            let p = (j..m).max_by(|&x, &y| a[(x, j)].abs().total_cmp(&a[(y, j)].abs())).expect("rows left");
-            if a[(p, j)] == 0.0 {
+            let col = &a[j * m..(j + 1) * m];
+            let p = (j..m).max_by(|&x, &y| col[x].abs().total_cmp(&col[y].abs())).expect("rows left");
+            if col[p] == 0.0 {
                 return None;
             }
-            a.swap_rows(j, p);
+            a.chunks_exact_mut(m).for_each(|c| c.swap(j, p));
             rows.swap(j, p);
-            for r in j + 1..m {
-                let f = a[(r, j)] / a[(j, j)];
-                for c in j..nz {
-                    a[(r, c)] -= f * a[(j, c)];
-                }
+            let col = &a[j * m..(j + 1) * m];
+            let pivot = col[j];
+            f[j + 1..].iter_mut().zip(&col[j + 1..]).for_each(|(f, v)| *f = v / pivot);
+            // Column j is not looked at again.
+            for c in a[(j + 1) * m..].chunks_exact_mut(m) {
+                let top = c[j];
+                c[j + 1..].iter_mut().zip(&f[j + 1..]).for_each(|(v, f)| *v -= f * top);
             }
         }
         let s = rows.split_off(nz);

@@ -107,8 +107,18 @@ fn hessenberg(a: &mut Square) {
             continue;
         }
         let beta = 2.0 / vv;
-        // From the left, on rows k+1.. and columns k..: A <- (I - beta v v^T) A.
-        for col in a.v[(k + 1) * n..].chunks_exact_mut(n) {
+        // From the left, on rows k+1.. and columns k..: A <- (I - beta v v^T) A. Four columns at
+        // a time: their dot products interleaved, each summed in its own order (the same bits,
+        // four independent chains of additions instead of one waiting on the last).
+        let mut quads = a.v[(k + 1) * n..].chunks_exact_mut(4 * n);
+        for quad in &mut quads {
+            let (c0, rest) = quad.split_at_mut(n);
+            let (c1, rest) = rest.split_at_mut(n);
+            let (c2, c3) = rest.split_at_mut(n);
+            let cols = [&mut c0[k + 1..], &mut c1[k + 1..], &mut c2[k + 1..], &mut c3[k + 1..]];
+            reflect_four_columns(vk, beta, cols);
+        }
+        for col in quads.into_remainder().chunks_exact_mut(n) {
             let col = &mut col[k + 1..];
             let d: f64 = vk.iter().zip(col.iter()).map(|(v, c)| v * c).sum::<f64>() * beta;
             col.iter_mut().zip(vk).for_each(|(c, v)| *c -= d * v);
@@ -117,14 +127,51 @@ fn hessenberg(a: &mut Square) {
         col_k[k + 1] = alpha;
         col_k[k + 2..].iter_mut().for_each(|x| *x = 0.0);
         // From the right, on every row and columns k+1..: A <- A (I - beta v v^T).
+        // `s = A v`, four columns a pass over `s`, each row's sum in the order of the columns
+        // (the same bits, a quarter of the loads and stores of `s`).
         s.iter_mut().for_each(|x| *x = 0.0);
-        for (col, vj) in a.v[(k + 1) * n..].chunks_exact(n).zip(vk) {
+        let mut quads = a.v[(k + 1) * n..].chunks_exact(4 * n);
+        let mut v4 = vk.chunks_exact(4);
+        for (quad, vj) in (&mut quads).zip(&mut v4) {
+            let (c0, rest) = quad.split_at(n);
+            let (c1, rest) = rest.split_at(n);
+            let (c2, c3) = rest.split_at(n);
+            for ((((s, a0), a1), a2), a3) in s.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
+                let mut x = *s + a0 * vj[0];
+                x += a1 * vj[1];
+                x += a2 * vj[2];
+                *s = x + a3 * vj[3];
+            }
+        }
+        for (col, vj) in quads.remainder().chunks_exact(n).zip(v4.remainder()) {
             s.iter_mut().zip(col).for_each(|(s, c)| *s += c * vj);
         }
         for (col, vj) in a.v[(k + 1) * n..].chunks_exact_mut(n).zip(vk) {
             let f = beta * vj;
             col.iter_mut().zip(&s).for_each(|(c, s)| *c -= f * s);
         }
+    }
+}
+
+/// `c <- c - beta (v . c) v` for four columns `c` of equal length, their dot products summed
+/// side by side, each in the order of its rows: the bits of one column at a time.
+#[inline(always)]
+fn reflect_four_columns(v: &[f64], beta: f64, [c0, c1, c2, c3]: [&mut [f64]; 4]) {
+    let mut d = [0.0; 4];
+    for ((((v, a0), a1), a2), a3) in v.iter().zip(c0.iter()).zip(c1.iter()).zip(c2.iter()).zip(c3.iter()) {
+        d[0] += v * a0;
+        d[1] += v * a1;
+        d[2] += v * a2;
+        d[3] += v * a3;
+    }
+    let d = d.map(|d| d * beta);
+    for ((((v, a0), a1), a2), a3) in
+        v.iter().zip(c0.iter_mut()).zip(c1.iter_mut()).zip(c2.iter_mut()).zip(c3.iter_mut())
+    {
+        *a0 -= d[0] * v;
+        *a1 -= d[1] * v;
+        *a2 -= d[2] * v;
+        *a3 -= d[3] * v;
     }
 }
 
