@@ -6,6 +6,12 @@
 //! alone; nalgebra's Schur form updates the whole matrix at every bulge step and goes through
 //! generic reflections, about three times the work here. Where the QR iteration does not
 //! converge, nalgebra's Schur form is the fallback ([`eigenvalues`]).
+//!
+//! Aggressive early deflation (LAPACK's `dlaqr2`: a trailing window's Schur form, its spike
+//! tested, its eigenvalues the next shifts) was tried on the 128 x 128 pencils of a chain of 32
+//! masses: a fifth fewer double-shift sweeps per eigenvalue, but 1.5 times the instructions with
+//! the window's Schur vectors and re-reduction (LAPACK itself starts it at `n = 75` and pays with
+//! many shifts per sweep); the plain iteration stays.
 
 use nalgebra::{Complex, DMatrix};
 use std::ops::Range;
