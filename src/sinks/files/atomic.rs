@@ -2,6 +2,12 @@
 //! is renamed over the old file when complete, so that a run that is killed or fails midway
 //! leaves the earlier file as it was (a rename within one folder replaces a file at once). A
 //! recording, written while a run computes, is `NAME.rrd.partial` until it is finished.
+//!
+//! The files are not `fsync`ed before the rename: the guarantee is against a run that is killed
+//! or fails (the kernel keeps every byte written before the rename, whatever becomes of the
+//! process), not against a power cut, as for the recording. An fsync per file cost `paper` about
+//! 15 ms a file on this machine's disk (109 files, 1.7 s of writer threads blocked, the last
+//! figure's on the run's critical path) for a guarantee nobody asked of regenerable outputs.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -26,7 +32,7 @@ pub fn write_atomic(path: &Path, bytes: impl AsRef<[u8]>) -> std::io::Result<()>
 }
 
 /// Writes `path` with `fill` through a temporary file in the same folder, renamed over `path`
-/// when `fill` succeeded and the data is on disk; when anything fails the temporary file is
+/// when `fill` succeeded and the file is closed; when anything fails the temporary file is
 /// removed and `path` is left untouched.
 pub fn write_atomic_with(
     path: &Path,
@@ -40,7 +46,6 @@ pub fn write_atomic_with(
     let result = (|| {
         let mut file = std::fs::File::create(&tmp)?;
         fill(&mut file)?;
-        file.sync_all()?;
         drop(file);
         std::fs::rename(&tmp, path)
     })();

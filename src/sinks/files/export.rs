@@ -109,18 +109,11 @@ pub fn csv_documents(fig: &Figure) -> Vec<(String, String)> {
             for s in &p.series {
                 let role = role_name(s.role);
                 for (k, piece) in s.pieces.iter().enumerate() {
+                    // The columns a piece's rows share, quoted once for all of them.
+                    let prefix = format!("{},{},{},{role},{k},", field(&p.id), field(&s.name), field(&s.label));
                     for pt in piece {
-                        let _ = writeln!(
-                            text,
-                            "{},{},{},{},{},{},{}",
-                            field(&p.id),
-                            field(&s.name),
-                            field(&s.label),
-                            role,
-                            k,
-                            pt[0],
-                            pt[1]
-                        );
+                        text.push_str(&prefix);
+                        let _ = writeln!(text, "{},{}", pt[0], pt[1]);
                     }
                 }
             }
@@ -132,15 +125,10 @@ pub fn csv_documents(fig: &Figure) -> Vec<(String, String)> {
         for (i, ls) in fig.level_sets.iter().enumerate() {
             for (j, level) in ls.levels.iter().enumerate() {
                 for (k, (iso, branch)) in level.branches.iter().enumerate() {
+                    let prefix = format!("{i},{j},{},{},{k},{iso},", field(&level.label), level.force_n);
                     for pt in branch {
-                        let _ = writeln!(
-                            text,
-                            "{i},{j},{},{},{k},{iso},{},{}",
-                            field(&level.label),
-                            level.force_n,
-                            pt[0],
-                            pt[1]
-                        );
+                        text.push_str(&prefix);
+                        let _ = writeln!(text, "{},{}", pt[0], pt[1]);
                     }
                 }
             }

@@ -1,5 +1,5 @@
 //! The figure (or any SVG) as PNG: the SVG rendered by resvg with the bundled font, encoded with
-//! the `png` crate's fast setting (fdeflate, adaptive filters).
+//! the `png` crate's fast setting (fdeflate, Paeth filter).
 
 use super::error::PlotError;
 use super::font::font_options;
@@ -26,14 +26,18 @@ pub fn render_rgba(fig: &Figure) -> Result<(Vec<u8>, (u32, u32)), PlotError> {
 fn rasterise(svg: &str, (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
     let tree = resvg::usvg::Tree::from_str(svg, font_options()).map_err(|e| e.to_string())?;
     let mut pixmap = resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| format!("bad image size {w}x{h}"))?;
-    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    // Opaque white is 255 in every byte, premultiplied or not: one memset, where
+    // `Pixmap::fill(Color::WHITE)` stores it pixel by pixel (1.7 % of `paper`'s CPU).
+    pixmap.data_mut().fill(u8::MAX);
     resvg::render(&tree, resvg::tiny_skia::Transform::default(), &mut pixmap.as_mut());
     Ok(pixmap.take())
 }
 
-/// RGBA pixels as PNG file contents. `Compression::Fast` (fdeflate with adaptive filters) is
-/// lossless like every PNG setting: the decoded pixels are the same as with the default
-/// (zlib level 6) encoding, at about a tenth of its time, in files about twice as large.
+/// RGBA pixels as PNG file contents: fdeflate (`Compression::Fast`) with the Paeth filter on
+/// every row, lossless like every PNG setting (the decoded pixels are those of any other
+/// encoding). On the paper's 23 images, the `Fast` default (each row's filter chosen by trying
+/// all five) took 165 ms for 4.48 MB, Paeth 111 ms for 4.67 MB, `Up` (`Fastest`) 99 ms for
+/// 10.3 MB.
 fn encode_png(rgba: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingError> {
     let mut out = Vec::new();
     {
@@ -41,6 +45,7 @@ fn encode_png(rgba: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingE
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_compression(png::Compression::Fast);
+        enc.set_filter(png::Filter::Paeth);
         let mut writer = enc.write_header()?;
         writer.write_image_data(rgba)?;
         writer.finish()?;
