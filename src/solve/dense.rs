@@ -391,33 +391,7 @@ impl Lu {
         assert_eq!(n, a.ncols(), "LU of a non-square matrix");
         let mut lu: Vec<f64> = a.data.into();
         let mut swaps = Vec::new();
-        for i in 0..n {
-            let col = &lu[i * n..(i + 1) * n];
-            let (mut piv, mut largest) = (i, col[i].abs());
-            for (r, v) in col.iter().enumerate().skip(i + 1) {
-                if v.abs() > largest {
-                    (piv, largest) = (r, v.abs());
-                }
-            }
-            let diag = col[piv];
-            if diag == 0.0 {
-                continue;
-            }
-            if piv != i {
-                swaps.push((i, piv));
-                for c in lu.chunks_exact_mut(n) {
-                    c.swap(i, piv);
-                }
-            }
-            let inv_diag = 1.0 / diag;
-            let (left, right) = lu.split_at_mut((i + 1) * n);
-            let coeffs = &mut left[i * n + i + 1..];
-            coeffs.iter_mut().for_each(|l| *l *= inv_diag);
-            for col in right.chunks_exact_mut(n) {
-                let u = col[i];
-                col[i + 1..].iter_mut().zip(coeffs.iter()).for_each(|(y, l)| *y += -u * l);
-            }
-        }
+        factorise_lu(&mut lu, n, |i, piv| swaps.push((i, piv)));
         Lu { n, lu, swaps }
     }
 
@@ -469,31 +443,82 @@ impl Lu {
 
     /// `L^-1 b` in place from row `from` on (nalgebra's column-oriented substitution).
     fn forward(&self, b: &mut [f64], from: usize) {
-        let n = self.n;
-        for i in from..n.saturating_sub(1) {
-            let coeff = b[i];
-            let l = &self.lu[i * n + i + 1..(i + 1) * n];
-            b[i + 1..].iter_mut().zip(l).for_each(|(y, l)| *y += -coeff * l);
-        }
+        forward_lu(&self.lu, self.n, b, from);
     }
 
     /// `U^-1 b` in place for every column of `b` (nalgebra's column-oriented substitution);
     /// `false` at a zero on the diagonal.
     fn backward(&self, b: &mut [f64]) -> bool {
-        let n = self.n;
-        for col in b.chunks_exact_mut(n.max(1)) {
-            for i in (0..n).rev() {
-                let u = &self.lu[i * n..i * n + i + 1];
-                if u[i] == 0.0 {
-                    return false;
-                }
-                let coeff = col[i] / u[i];
-                col[i] = coeff;
-                col[..i].iter_mut().zip(&u[..i]).for_each(|(y, u)| *y += -coeff * u);
+        b.chunks_exact_mut(self.n.max(1)).all(|col| backward_lu(&self.lu, self.n, col))
+    }
+}
+
+/// [`Lu::new`]'s factorisation of the column-major `n x n` matrix `lu`, in place; `on_swap(i,
+/// pivot)` is told each row swap as it is made.
+fn factorise_lu(lu: &mut [f64], n: usize, mut on_swap: impl FnMut(usize, usize)) {
+    for i in 0..n {
+        let col = &lu[i * n..(i + 1) * n];
+        let (mut piv, mut largest) = (i, col[i].abs());
+        for (r, v) in col.iter().enumerate().skip(i + 1) {
+            if v.abs() > largest {
+                (piv, largest) = (r, v.abs());
             }
         }
-        true
+        let diag = col[piv];
+        if diag == 0.0 {
+            continue;
+        }
+        if piv != i {
+            on_swap(i, piv);
+            for c in lu.chunks_exact_mut(n) {
+                c.swap(i, piv);
+            }
+        }
+        let inv_diag = 1.0 / diag;
+        let (left, right) = lu.split_at_mut((i + 1) * n);
+        let coeffs = &mut left[i * n + i + 1..];
+        coeffs.iter_mut().for_each(|l| *l *= inv_diag);
+        for col in right.chunks_exact_mut(n) {
+            let u = col[i];
+            col[i + 1..].iter_mut().zip(coeffs.iter()).for_each(|(y, l)| *y += -u * l);
+        }
     }
+}
+
+/// `L^-1 b` in place from row `from` on, `L` the unit lower factor in `lu`.
+fn forward_lu(lu: &[f64], n: usize, b: &mut [f64], from: usize) {
+    for i in from..n.saturating_sub(1) {
+        let coeff = b[i];
+        let l = &lu[i * n + i + 1..(i + 1) * n];
+        b[i + 1..].iter_mut().zip(l).for_each(|(y, l)| *y += -coeff * l);
+    }
+}
+
+/// `U^-1 b` in place for one column `b`, `U` the upper factor in `lu`; `false` at a zero on
+/// the diagonal.
+fn backward_lu(lu: &[f64], n: usize, b: &mut [f64]) -> bool {
+    for i in (0..n).rev() {
+        let u = &lu[i * n..i * n + i + 1];
+        if u[i] == 0.0 {
+            return false;
+        }
+        let coeff = b[i] / u[i];
+        b[i] = coeff;
+        b[..i].iter_mut().zip(&u[..i]).for_each(|(y, u)| *y += -coeff * u);
+    }
+    true
+}
+
+/// `A x = b` in place for the column-major `n x n` matrix `a` (overwritten by its factors) and
+/// one right-hand side `b` (overwritten by `x`): [`Lu::new`] and [`Lu::solve`] (so
+/// `nalgebra`'s `a.lu().solve(&b)`, to the bit) without a single allocation, for a caller that
+/// solves in a loop. `false` at a zero on `U`'s diagonal (where nalgebra gives `None`).
+pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+    // The swaps go to `b` as they are made: `solve` applies the same ones in the same order
+    // before its substitutions, and nothing else touches `b` meanwhile.
+    factorise_lu(a, n, |i, piv| b.swap(i, piv));
+    forward_lu(a, n, b, 0);
+    backward_lu(a, n, b)
 }
 
 #[cfg(test)]
@@ -749,5 +774,49 @@ mod tests {
         assert!(Lu::new(a.clone()).solve(&DMatrix::identity(5, 5)).is_none());
         assert!(a.clone().lu().solve(&DMatrix::identity(5, 5)).is_none());
         assert!(Lu::new(a).solve_unit_columns(&[0, 3]).is_none());
+    }
+
+    /// Matrices with exact zeros of both signs, ties in `|a_ri|`, whole zero columns and
+    /// singular ones: the in-place solve gives nalgebra's `LU::solve` to the bit (and `None`
+    /// where it does), so the bordered corrector's numbers are those it always had.
+    #[test]
+    fn the_in_place_lu_solve_is_nalgebras_to_the_bit() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed >> 11
+        };
+        let (mut solved, mut singular) = (0, 0);
+        for trial in 0..4000 {
+            let n = 1 + trial % 9;
+            let mut a = DMatrix::from_fn(n, n, |_, _| match next() % 8 {
+                0 => 0.0,
+                1 => -0.0,
+                2 => 1.0,
+                3 => -1.0,
+                _ => (next() as f64 / (1u64 << 53) as f64) * 2.0 - 1.0,
+            });
+            if trial % 13 == 0 {
+                let c = (next() as usize) % n;
+                a.column_mut(c).fill(0.0);
+            }
+            let b = DVector::from_fn(n, |_, _| if next() % 5 == 0 { -0.0 } else { next() as f64 / 1e15 - 4.0 });
+            let mut lu = a.as_slice().to_vec();
+            let mut x = b.as_slice().to_vec();
+            let ok = lu_solve_in_place(&mut lu, n, &mut x);
+            match a.clone().lu().solve(&b) {
+                Some(want) => {
+                    assert!(ok, "trial {trial}: nalgebra solves {a}");
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&x), bits(want.as_slice()), "trial {trial}: {a} {b}");
+                    solved += 1;
+                }
+                None => {
+                    assert!(!ok, "trial {trial}: nalgebra finds {a} singular");
+                    singular += 1;
+                }
+            }
+        }
+        assert!(solved > 2000 && singular > 200, "{solved} solved, {singular} singular");
     }
 }

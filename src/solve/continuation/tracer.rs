@@ -4,10 +4,10 @@
 
 use super::BranchPoint;
 use super::ContinuationSettings;
-use crate::solve::dense::{banded_order, TallQr};
+use crate::solve::dense::{banded_order, lu_solve_in_place, TallQr};
 use crate::solve::hbm::{HarmonicKernel, HbmProblem, HbmScratch, Linearisation};
 use crate::solve::linear::Frozen;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 use std::cell::RefCell;
 
 /// Variable and row scales of a sweep.
@@ -64,6 +64,10 @@ struct Workspace {
     /// while the means are zero (the same numbers as through `lin`, without the whole
     /// Jacobian).
     harmonic: Option<HarmonicKernel>,
+    /// The bordered corrector's matrix (column-major) and step, and `u - u0`.
+    bordered: Vec<f64>,
+    step: DVector<f64>,
+    diff: DVector<f64>,
 }
 
 /// From this many variables on, the unknowns are put in banded order.
@@ -163,23 +167,33 @@ impl Workspace {
 }
 
 /// The step of the bordered system `[J; t0^T] du = [rho; gap]` over the kept unknowns, by LU
-/// of the whole bordered matrix (small systems: the numbers as they always were).
-fn bordered_by_lu(work: &Workspace, t0: &DVector<f64>, gap: f64) -> Option<DVector<f64>> {
+/// of the whole bordered matrix (small systems: the numbers as they always were), into
+/// `work.step`; `None` where the matrix is singular. The matrix is built in `work.bordered`
+/// and factorised there: no allocation per corrector iteration.
+fn bordered_by_lu(work: &mut Workspace, t0: &DVector<f64>, gap: f64) -> Option<()> {
     let (k, m) = (work.keep.len(), t0.len() - 1);
+    let n = k + 1;
     let jt = &work.qr.a;
-    let a = DMatrix::from_fn(k + 1, k + 1, |r, c| {
-        if r < k {
-            jt[(c, r)]
-        } else if c < k {
-            t0[work.keep[c]]
-        } else {
-            t0[m]
+    let a = &mut work.bordered;
+    a.clear();
+    // Column-major, as `DMatrix::from_fn` fills it.
+    for c in 0..n {
+        for r in 0..n {
+            a.push(if r < k {
+                jt[(c, r)]
+            } else if c < k {
+                t0[work.keep[c]]
+            } else {
+                t0[m]
+            });
         }
-    });
-    let mut b = DVector::zeros(k + 1);
-    b.rows_mut(0, k).copy_from(&work.res);
-    b[k] = gap;
-    a.lu().solve(&b)
+    }
+    if work.step.len() != n {
+        work.step = DVector::zeros(n);
+    }
+    work.step.rows_mut(0, k).copy_from(&work.res);
+    work.step[k] = gap;
+    lu_solve_in_place(a, n, work.step.as_mut_slice()).then_some(())
 }
 
 /// The same step from the QR of `J^T` (large systems, whose banded QR is cheap where a dense
@@ -230,6 +244,9 @@ impl<'p, 'a> Tracer<'p, 'a> {
             structure: if order.is_some() { problem.jacobian_structure() } else { Vec::new() },
             harmonic: order.is_none().then(|| HarmonicKernel::new(problem)),
             order,
+            bordered: Vec::new(),
+            step: DVector::zeros(0),
+            diff: DVector::zeros(m + 1),
         };
         work.place = (0..m).map(|i| work.keep.iter().position(|&k| k == i).unwrap_or(usize::MAX)).collect();
         work.qr = work.new_qr();
@@ -440,8 +457,15 @@ impl<'p, 'a> Tracer<'p, 'a> {
             let work = &mut *guard;
             self.scaled_system_into(&u, work, Some(t0));
             let k = work.keep.len();
-            let gap = t0.dot(&(&u - u0)) - h;
-            let du = if work.order.is_some() { bordered_by_qr(work, t0, gap)? } else { bordered_by_lu(work, t0, gap)? };
+            work.diff.copy_from(&u);
+            work.diff -= u0;
+            let gap = t0.dot(&work.diff) - h;
+            if work.order.is_some() {
+                work.step = bordered_by_qr(work, t0, gap)?;
+            } else {
+                bordered_by_lu(work, t0, gap)?;
+            }
+            let du = &work.step;
             for (p, &i) in work.keep.iter().enumerate() {
                 u[i] -= du[p];
             }
