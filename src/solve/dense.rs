@@ -455,6 +455,7 @@ impl Lu {
 
 /// [`Lu::new`]'s factorisation of the column-major `n x n` matrix `lu`, in place; `on_swap(i,
 /// pivot)` is told each row swap as it is made.
+#[inline(always)]
 fn factorise_lu(lu: &mut [f64], n: usize, mut on_swap: impl FnMut(usize, usize)) {
     for i in 0..n {
         let col = &lu[i * n..(i + 1) * n];
@@ -486,6 +487,7 @@ fn factorise_lu(lu: &mut [f64], n: usize, mut on_swap: impl FnMut(usize, usize))
 }
 
 /// `L^-1 b` in place from row `from` on, `L` the unit lower factor in `lu`.
+#[inline(always)]
 fn forward_lu(lu: &[f64], n: usize, b: &mut [f64], from: usize) {
     for i in from..n.saturating_sub(1) {
         let coeff = b[i];
@@ -496,6 +498,7 @@ fn forward_lu(lu: &[f64], n: usize, b: &mut [f64], from: usize) {
 
 /// `U^-1 b` in place for one column `b`, `U` the upper factor in `lu`; `false` at a zero on
 /// the diagonal.
+#[inline(always)]
 fn backward_lu(lu: &[f64], n: usize, b: &mut [f64]) -> bool {
     for i in (0..n).rev() {
         let u = &lu[i * n..i * n + i + 1];
@@ -514,6 +517,26 @@ fn backward_lu(lu: &[f64], n: usize, b: &mut [f64]) -> bool {
 /// `nalgebra`'s `a.lu().solve(&b)`, to the bit) without a single allocation, for a caller that
 /// solves in a loop. `false` at a zero on `U`'s diagonal (where nalgebra gives `None`).
 pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+    // The corrector's bordered systems have 3 to 9 unknowns: loops of a size known at compile
+    // time (unrolled, without bounds checks) for those, the same operations in the same order.
+    match n {
+        3 => lu_solve_sized::<3>(a, b),
+        4 => lu_solve_sized::<4>(a, b),
+        5 => lu_solve_sized::<5>(a, b),
+        6 => lu_solve_sized::<6>(a, b),
+        7 => lu_solve_sized::<7>(a, b),
+        9 => lu_solve_sized::<9>(a, b),
+        _ => lu_solve_n(a, n, b),
+    }
+}
+
+/// [`lu_solve_n`] for `N` unknowns.
+fn lu_solve_sized<const N: usize>(a: &mut [f64], b: &mut [f64]) -> bool {
+    lu_solve_n(&mut a[..N * N], N, &mut b[..N])
+}
+
+#[inline(always)]
+fn lu_solve_n(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
     // The swaps go to `b` as they are made: `solve` applies the same ones in the same order
     // before its substitutions, and nothing else touches `b` meanwhile.
     factorise_lu(a, n, |i, piv| b.swap(i, piv));

@@ -175,18 +175,13 @@ fn bordered_by_lu(work: &mut Workspace, t0: &DVector<f64>, gap: f64) -> Option<(
     let n = k + 1;
     let jt = &work.qr.a;
     let a = &mut work.bordered;
-    a.clear();
-    // Column-major, as `DMatrix::from_fn` fills it.
-    for c in 0..n {
-        for r in 0..n {
-            a.push(if r < k {
-                jt[(c, r)]
-            } else if c < k {
-                t0[work.keep[c]]
-            } else {
-                t0[m]
-            });
+    a.resize(n * n, 0.0);
+    // Column-major: column `c` is row `c` of `J^T` over the equations, then `t0`'s entry.
+    for (c, col) in a.chunks_exact_mut(n).enumerate() {
+        for (r, v) in col[..k].iter_mut().enumerate() {
+            *v = jt[(c, r)];
         }
+        col[k] = if c < k { t0[work.keep[c]] } else { t0[m] };
     }
     if work.step.len() != n {
         work.step = DVector::zeros(n);
