@@ -34,8 +34,9 @@ impl<'a> Frozen<'a> {
         Frozen { system, a }
     }
 
-    /// Complex response of every variable to the unit force at `w` (written into `z`).
-    fn solve_into(&self, w: f64, z: &mut [Complex<f64>]) -> bool {
+    /// Complex response of every variable to the unit force at `w` (written into `z`, of the
+    /// system's size); `false` where the matrix is singular.
+    pub fn solve_into(&self, w: f64, z: &mut [Complex<f64>]) -> bool {
         solve_values(self.system, &self.a, w, z)
     }
 

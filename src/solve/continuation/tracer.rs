@@ -7,7 +7,7 @@ use super::ContinuationSettings;
 use crate::solve::dense::{banded_order, lu_solve_in_place, TallQr};
 use crate::solve::hbm::{HarmonicKernel, HbmProblem, HbmScratch, Linearisation};
 use crate::solve::linear::Frozen;
-use nalgebra::DVector;
+use nalgebra::{Complex, DVector};
 use std::cell::RefCell;
 
 /// Variable and row scales of a sweep.
@@ -260,9 +260,11 @@ impl<'p, 'a> Tracer<'p, 'a> {
         }
         let (w_lo, w_hi) = (band.0.min(band.1), band.0.max(band.1));
         let frozen = Frozen::new(problem.system, x0);
+        // One buffer for the 201 responses (a sweep's start, a level-set vertex's projection).
+        let mut z = vec![Complex::new(0.0, 0.0); n];
         for k in 0..=200 {
             let wk = w_lo * (w_hi / w_lo).powf(k as f64 / 200.0);
-            if let Some(z) = frozen.unit_response(wk) {
+            if frozen.solve_into(wk, &mut z) {
                 for j in 0..n {
                     amp[j] = amp[j].max(z[j].norm() * problem.force);
                 }
