@@ -1,7 +1,9 @@
 //! The level-set check projects every vertex on the continuation branch by correcting from the
 //! branch's own points. The corrector starts on the cubic Hermite curve through the nearest
-//! point and its neighbour (not at the nearest point's tangent): it must land on the same
-//! solution as the tangent's start, the way the check always measured it, to rounding, on
+//! point and its neighbour (not at the nearest point's tangent), and stops where Newton's own
+//! convergence puts the next update below 1e-16 (`Tracer::correct_on_arc_converged`): it must
+//! land on the same solution as the tangent's start with the `1e-13` rule, the way the check
+//! always measured it, to rounding, on
 //! every paper case and on a strongly hardening single mass whose branch folds.
 
 mod common;

@@ -7,7 +7,7 @@ use crate::analysis::x_max::sweep_x_max;
 use crate::model::system::System;
 use crate::solve::continuation::{ContinuationSettings, Sweep, Tracer, TWO_PI};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::{branch_mount_maxima, BranchKind, LevelBranch, LevelGrid, LevelPoint};
+use crate::solve::levelset::{branch_mount_maxima_amplitudes, BranchKind, LevelBranch, LevelGrid, LevelPoint};
 use crate::solve::linear::level_function;
 
 /// Compares a continuation sweep with the connected level-set branch at the same force
@@ -63,7 +63,9 @@ pub fn compare_methods(
     let (_, xm_cont) = sweep_x_max(problem, s, settings);
     let top = std::iter::once(connected)
         .chain(pieces.iter().copied())
-        .flat_map(|b| branch_mount_maxima(system, force, b).into_iter().chain(end_peaks(system, force, b, s)))
+        .flat_map(|b| {
+            branch_mount_maxima_amplitudes(system, force, b).into_iter().chain(end_peaks(system, force, b, s))
+        })
         .chain(pieces.iter().flat_map(|b| b.points.iter().cloned()))
         .max_by(|a, b| a.x_pp_m.total_cmp(&b.x_pp_m));
     let mut xm_level = top.as_ref().map_or(0.0, |p| p.x_pp_m);
@@ -257,7 +259,7 @@ impl<'p, 'a> VertexProjection<'p, 'a> {
         let t = &self.sweep.points[k].tangent;
         let h = t.dot(&(&u_v - &scaled[k]));
         let guess = self.along_branch(k, h).unwrap_or_else(|| &scaled[k] + t * h);
-        let u = tracer.correct_on_arc_guess(&scaled[k], t, h, guess)?;
+        let u = tracer.correct_on_arc_converged(&scaled[k], t, h, guess)?;
         let p = tracer.point(&u, t.clone(), h, 0);
         Some((p.x_pp_m - v.x_pp_m).abs() / v.x_pp_m)
     }

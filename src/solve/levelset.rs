@@ -576,6 +576,60 @@ pub fn amplitude_on_level(system: &System, force: f64, freq_hz: f64, x_guess: f6
 /// level set's tangent, corrected back onto it along the gradient), which works at sharp tips
 /// next to folds where `X(w)` is not single-valued.
 pub fn refine_mount_peak(system: &System, force: f64, freq_hz: f64, x_pp_m: f64, reach: f64) -> Option<LevelPoint> {
+    along_level_curve(system, force, [freq_hz, x_pp_m], |objective| {
+        let (a, b) = golden_section(objective, (-reach, reach), 1e-13 * reach);
+        0.5 * (a + b)
+    })
+}
+
+/// The amplitude of [`refine_mount_peak`]'s peak, found in about a third of its level
+/// evaluations, where only the amplitude is wanted (the highest point of the level set that the
+/// check compares with the sweep's). Near the peak `ln X` is `ln X* - k (s - s*)^2` along the
+/// curve, so the place is fixed only to about `sqrt(1e-14 / k)` (1e-8 of the frequency: what
+/// two searches of one peak differ by) while the amplitude is fixed to its last bits. The
+/// golden section narrows the same bracket as [`refine_mount_peak`]'s, the same steps in the
+/// same order, to `1e-4` of its width, where the curve is a parabola to `1e-12` of its depth
+/// there; the parabola through three points of it then places the top, and the highest point
+/// evaluated is the result. Where that parabola does not serve (a value not finite, its top
+/// outside the bracket or not the highest), the golden section goes on to `refine_mount_peak`'s
+/// end.
+pub fn refine_mount_peak_amplitude(
+    system: &System,
+    force: f64,
+    freq_hz: f64,
+    x_pp_m: f64,
+    reach: f64,
+) -> Option<LevelPoint> {
+    along_level_curve(system, force, [freq_hz, x_pp_m], |objective| {
+        let (a, b) = golden_section(objective, (-reach, reach), 1e-5 * reach);
+        let m = 0.5 * (a + b);
+        let (sa, sm, sb) = (a + 0.25 * (b - a), m, b - 0.25 * (b - a));
+        let (fa, fm, fb) = (objective(sa), objective(sm), objective(sb));
+        // The top of the parabola through the three equally spaced points.
+        let curvature = fa - 2.0 * fm + fb;
+        let top = sm - 0.5 * (sb - sm) * (fb - fa) / curvature;
+        let finite = fa.is_finite() && fm.is_finite() && fb.is_finite() && curvature < 0.0;
+        if finite && top > a && top < b {
+            let ft = objective(top);
+            if ft >= fa.max(fm).max(fb) {
+                return top;
+            }
+        }
+        let (a, b) = golden_section(objective, (a, b), 1e-13 * reach);
+        0.5 * (a + b)
+    })
+}
+
+/// A point of the level curve `h(f, ln X) = ln G - ln F = 0` through the vertex `(f, X)`,
+/// placed by `search` along it: `search` is handed `ln X` at arc `s` along the curve (a step
+/// along the tangent at the vertex's corrected point, corrected back onto the curve along the
+/// gradient; `-inf` where that fails) and returns the arc of the point wanted.
+fn along_level_curve(
+    system: &System,
+    force: f64,
+    [freq_hz, x_pp_m]: [f64; 2],
+    search: impl FnOnce(&dyn Fn(f64) -> f64) -> f64,
+) -> Option<LevelPoint> {
     // Coordinates q = (f in Hz, ln X); h(q) = ln G - ln F (the differences in frequency at
     // the amplitude of q itself).
     let at = LevelAt::new(system);
@@ -611,13 +665,19 @@ pub fn refine_mount_peak(system: &System, force: f64, freq_hz: f64, x_pp_m: f64,
     let t = [-g0[1] / n0, g0[0] / n0];
     let at = |s: f64| correct([q0[0] + s * t[0], q0[1] + s * t[1]]);
     let objective = |s: f64| at(s).map_or(f64::NEG_INFINITY, |q| q[1]);
+    let q = at(search(&objective))?;
+    Some(LevelPoint { freq_hz: q[0], x_pp_m: q[1].exp() })
+}
+
+/// Golden-section search for the largest `objective` in `bracket`, until narrower than `width`:
+/// the last bracket.
+fn golden_section(objective: &dyn Fn(f64) -> f64, (mut a, mut b): (f64, f64), width: f64) -> (f64, f64) {
     let phi = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut a, mut b) = (-reach, reach);
     let mut c = b - phi * (b - a);
     let mut d = a + phi * (b - a);
     let (mut fc, mut fd) = (objective(c), objective(d));
     for _ in 0..200 {
-        if (b - a) < 1e-13 * reach {
+        if (b - a) < width {
             break;
         }
         if fc > fd {
@@ -634,8 +694,7 @@ pub fn refine_mount_peak(system: &System, force: f64, freq_hz: f64, x_pp_m: f64,
             fd = objective(d);
         }
     }
-    let q = at(0.5 * (a + b))?;
-    Some(LevelPoint { freq_hz: q[0], x_pp_m: q[1].exp() })
+    (a, b)
 }
 
 /// The largest mount amplitude on `G = force` at a fold tip near `(freq_hz, x_pp_m)`, exactly:
@@ -685,12 +744,30 @@ fn peak_reach(branch: &LevelBranch, before: &LevelPoint, at: &LevelPoint, after:
 
 /// Local maxima of the mount amplitude along a level-set branch, refined.
 pub fn branch_mount_maxima(system: &System, force: f64, branch: &LevelBranch) -> Vec<LevelPoint> {
+    branch_mount_maxima_by(system, force, branch, refine_mount_peak)
+}
+
+/// The amplitudes of [`branch_mount_maxima`] (their places only to about 1e-8), refined by
+/// [`refine_mount_peak_amplitude`].
+pub fn branch_mount_maxima_amplitudes(system: &System, force: f64, branch: &LevelBranch) -> Vec<LevelPoint> {
+    branch_mount_maxima_by(system, force, branch, refine_mount_peak_amplitude)
+}
+
+/// A refinement of a vertex peak: system, force, the vertex's frequency and amplitude, reach.
+type PeakRefinement = fn(&System, f64, f64, f64, f64) -> Option<LevelPoint>;
+
+fn branch_mount_maxima_by(
+    system: &System,
+    force: f64,
+    branch: &LevelBranch,
+    refine: PeakRefinement,
+) -> Vec<LevelPoint> {
     let p = &branch.points;
     let mut out = Vec::new();
     for k in 1..p.len().saturating_sub(1) {
         if p[k].x_pp_m >= p[k - 1].x_pp_m && p[k].x_pp_m > p[k + 1].x_pp_m {
             let reach = peak_reach(branch, &p[k - 1], &p[k], &p[k + 1]);
-            let refined = refine_mount_peak(system, force, p[k].freq_hz, p[k].x_pp_m, reach);
+            let refined = refine(system, force, p[k].freq_hz, p[k].x_pp_m, reach);
             out.push(refined.filter(|r| r.x_pp_m >= p[k].x_pp_m * (1.0 - 1e-12)).unwrap_or_else(|| p[k].clone()));
         }
     }
@@ -699,7 +776,7 @@ pub fn branch_mount_maxima(system: &System, force: f64, branch: &LevelBranch) ->
         let n = p.len() - 1;
         if p[0].x_pp_m >= p[n - 1].x_pp_m && p[0].x_pp_m > p[1].x_pp_m {
             let reach = peak_reach(branch, &p[n - 1], &p[0], &p[1]);
-            let refined = refine_mount_peak(system, force, p[0].freq_hz, p[0].x_pp_m, reach);
+            let refined = refine(system, force, p[0].freq_hz, p[0].x_pp_m, reach);
             out.push(refined.filter(|r| r.x_pp_m >= p[0].x_pp_m * (1.0 - 1e-12)).unwrap_or_else(|| p[0].clone()));
         }
     }

@@ -430,9 +430,37 @@ impl<'p, 'a> Tracer<'p, 'a> {
         u0: &DVector<f64>,
         t0: &DVector<f64>,
         h: f64,
+        u: DVector<f64>,
+    ) -> Option<DVector<f64>> {
+        self.newton_on_arc(u0, t0, h, u, false)
+    }
+
+    /// [`correct_on_arc_guess`](Self::correct_on_arc_guess) that also stops where Newton's
+    /// own convergence says the next update is below `1e-16`: in its quadratic regime an update
+    /// `d_k` after `d_(k-1)` is followed by about `d_k^3 / d_(k-1)^2` (`d_k ~ c d_(k-1)^2`), so
+    /// the step that the `1e-13` rule would still take changes the result in its last bits
+    /// only. It saves that step (one of about three) where the result is wanted to its
+    /// accuracy and not to its bits: a level-set vertex projected on the branch.
+    pub fn correct_on_arc_converged(
+        &self,
+        u0: &DVector<f64>,
+        t0: &DVector<f64>,
+        h: f64,
+        u: DVector<f64>,
+    ) -> Option<DVector<f64>> {
+        self.newton_on_arc(u0, t0, h, u, true)
+    }
+
+    fn newton_on_arc(
+        &self,
+        u0: &DVector<f64>,
+        t0: &DVector<f64>,
+        h: f64,
         mut u: DVector<f64>,
+        predicted_stop: bool,
     ) -> Option<DVector<f64>> {
         let m = u0.len() - 1;
+        let mut last = f64::INFINITY;
         for _ in 0..30 {
             // Over the unknowns the corrector keeps (the bordering row's dropped entries,
             // the direction's means, must be zero too): the same numbers as the whole system.
@@ -446,9 +474,16 @@ impl<'p, 'a> Tracer<'p, 'a> {
                 u[i] -= du[p];
             }
             u[m] -= du[k];
-            if du.amax() < 1e-13 {
+            let d = du.amax();
+            if d < 1e-13 {
                 return Some(u);
             }
+            // From the second update on: quadratic convergence under way (the update fell by
+            // far more than its own size) and the next update predicted below 1e-16.
+            if predicted_stop && last.is_finite() && d < 1e-6 && d < 1e-3 * last && d * d * d < 1e-16 * last * last {
+                return Some(u);
+            }
+            last = d;
         }
         None
     }
