@@ -163,19 +163,45 @@ impl Workspace {
 }
 
 /// The step of the bordered system `[J; t0^T] du = [rho; gap]` over the kept unknowns, by LU
-/// of the whole bordered matrix (small systems: the numbers as they always were).
+/// of the whole bordered matrix (small systems: the numbers as they always were). The sizes of
+/// one to four degrees of freedom (harmonics alone, `2n + 1`) are solved on the stack: nalgebra's
+/// LU is one generic algorithm, so a fixed-size matrix gets the same operations in the same
+/// order (the same bits, tested) without the heap.
 fn bordered_by_lu(work: &Workspace, t0: &DVector<f64>, gap: f64) -> Option<DVector<f64>> {
+    // One arm a fixed size (nalgebra's LU of a const size wants its dimension as a type).
+    macro_rules! on_the_stack {
+        ($($n:literal),*) => {
+            match work.keep.len() + 1 {
+                $($n => {
+                    let a = nalgebra::SMatrix::<f64, $n, $n>::from_fn(|r, c| bordered_entry(work, t0, r, c));
+                    let mut b = nalgebra::SVector::<f64, $n>::zeros();
+                    b.rows_mut(0, $n - 1).copy_from(&work.res);
+                    b[$n - 1] = gap;
+                    a.lu().solve(&b).map(|x| DVector::from_column_slice(x.as_slice()))
+                })*
+                _ => bordered_by_lu_dynamic(work, t0, gap),
+            }
+        };
+    }
+    on_the_stack!(3, 5, 7, 9)
+}
+
+/// Entry `(r, c)` of the bordered matrix: `J` over the kept unknowns (row `r` of `J` is
+/// column `r` of the stored `J^T`), then `t0` over them.
+fn bordered_entry(work: &Workspace, t0: &DVector<f64>, r: usize, c: usize) -> f64 {
     let (k, m) = (work.keep.len(), t0.len() - 1);
-    let jt = &work.qr.a;
-    let a = DMatrix::from_fn(k + 1, k + 1, |r, c| {
-        if r < k {
-            jt[(c, r)]
-        } else if c < k {
-            t0[work.keep[c]]
-        } else {
-            t0[m]
-        }
-    });
+    if r < k {
+        work.qr.a[(c, r)]
+    } else if c < k {
+        t0[work.keep[c]]
+    } else {
+        t0[m]
+    }
+}
+
+fn bordered_by_lu_dynamic(work: &Workspace, t0: &DVector<f64>, gap: f64) -> Option<DVector<f64>> {
+    let k = work.keep.len();
+    let a = DMatrix::from_fn(k + 1, k + 1, |r, c| bordered_entry(work, t0, r, c));
     let mut b = DVector::zeros(k + 1);
     b.rows_mut(0, k).copy_from(&work.res);
     b[k] = gap;
@@ -675,5 +701,63 @@ mod tests {
             let (c_qr, _, _) = reordered.correct(pred, &a.tangent).unwrap();
             assert!((&c_lu - &c_qr).amax() < 1e-12 * c_lu.amax(), "point {i}: corrected {c_lu} vs {c_qr}");
         }
+    }
+
+    #[test]
+    fn the_bordered_step_on_the_stack_is_the_heap_s_to_the_bit() {
+        let system = system_b(3, ForceOn::Engine);
+        let problem = HbmProblem::new(&system, 250.0);
+        let settings = ContinuationSettings::default();
+        let s = sweep(&problem, &settings, &mut NoObserver).unwrap();
+        let tracer = Tracer::new(&problem, s.scales.clone(), settings.clone());
+        let mut compared = 0;
+        for (i, p) in s.points.iter().enumerate() {
+            let u = tracer.scaled_of(p);
+            // Off the branch, so that the residual is not noise.
+            let u = &u + &p.tangent.map(|t| 1e-3 * t.abs());
+            let mut work = tracer.work.borrow_mut();
+            tracer.scaled_system_into(&u, &mut work, Some(&p.tangent));
+            assert!([3, 5, 7, 9].contains(&(work.keep.len() + 1)), "a size solved on the stack");
+            let stack = bordered_by_lu(&work, &p.tangent, 0.25).expect("regular");
+            let heap = bordered_by_lu_dynamic(&work, &p.tangent, 0.25).expect("regular");
+            assert_eq!(stack.as_slice(), heap.as_slice(), "point {i}");
+            compared += 1;
+        }
+        // And the other sizes: random bordered systems of 1 to 4 degrees of freedom.
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in [3, 5, 7, 9] {
+            for _ in 0..50 {
+                let a = DMatrix::from_fn(n, n, |_, _| next());
+                let b = DVector::from_fn(n, |_, _| next());
+                let heap = a.clone().lu().solve(&b).expect("regular");
+                let stack = match n {
+                    3 => nalgebra::SMatrix::<f64, 3, 3>::from_fn(|r, c| a[(r, c)])
+                        .lu()
+                        .solve(&nalgebra::SVector::<f64, 3>::from_fn(|r, _| b[r]))
+                        .map(|x| x.as_slice().to_vec()),
+                    5 => nalgebra::SMatrix::<f64, 5, 5>::from_fn(|r, c| a[(r, c)])
+                        .lu()
+                        .solve(&nalgebra::SVector::<f64, 5>::from_fn(|r, _| b[r]))
+                        .map(|x| x.as_slice().to_vec()),
+                    7 => nalgebra::SMatrix::<f64, 7, 7>::from_fn(|r, c| a[(r, c)])
+                        .lu()
+                        .solve(&nalgebra::SVector::<f64, 7>::from_fn(|r, _| b[r]))
+                        .map(|x| x.as_slice().to_vec()),
+                    _ => nalgebra::SMatrix::<f64, 9, 9>::from_fn(|r, c| a[(r, c)])
+                        .lu()
+                        .solve(&nalgebra::SVector::<f64, 9>::from_fn(|r, _| b[r]))
+                        .map(|x| x.as_slice().to_vec()),
+                };
+                assert_eq!(stack.expect("regular"), heap.as_slice(), "size {n}");
+                compared += 1;
+            }
+        }
+        assert!(compared > 300, "{compared}");
     }
 }
