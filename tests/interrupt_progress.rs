@@ -22,6 +22,27 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// How long `mountfrf args` takes when left alone (its files written as the run writes them).
+fn time_alone(args: &[&str]) -> Duration {
+    let started = Instant::now();
+    let out = Command::new(bin()).args(args).stdout(Stdio::null()).stderr(Stdio::piped()).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    started.elapsed()
+}
+
+/// Runs `mountfrf args` and sends SIGINT at `share` of the time it takes alone (measured first:
+/// the Ctrl-C comes inside the run however fast this machine or the program is), and gives the
+/// exit code, the time from the signal to the exit and stderr. The run alone's `outputs` are
+/// removed before the interrupted run, so that what is read after it is what it wrote.
+fn interrupt_within(args: &[&str], share: f64, outputs: &[&Path]) -> (Option<i32>, Duration, String) {
+    let alone = time_alone(args);
+    for path in outputs {
+        assert!(path.exists(), "the run alone writes {}", path.display());
+        std::fs::remove_file(path).unwrap();
+    }
+    interrupt(args, alone.mul_f64(share))
+}
+
 /// Runs `mountfrf args`, sends SIGINT after `after`, and gives the exit code, the time from
 /// the signal to the exit and stderr.
 fn interrupt(args: &[&str], after: Duration) -> (Option<i32>, Duration, String) {
@@ -76,7 +97,7 @@ fn ctrl_c_during_a_two_mount_sweep_writes_what_is_computed_and_exits_130() {
         "--csv",
         csv_path.to_str().unwrap(),
     ];
-    let (code, took, stderr) = interrupt(&args, Duration::from_millis(200));
+    let (code, took, stderr) = interrupt_within(&args, 0.3, &[&json_path, &csv_path]);
     assert_eq!(code, Some(130), "{stderr}");
     assert!(took < Duration::from_secs(1), "stopped {took:?} after Ctrl-C\n{stderr}");
     assert!(stderr.contains("interrupted"), "told on the terminal: {stderr}");
@@ -113,8 +134,8 @@ fn ctrl_c_during_a_3d_sweep_keeps_a_finished_recording_and_its_figures() {
         "--figures",
         dir.to_str().unwrap(),
     ];
-    // The 3-D sweep takes about 0.3 s here: Ctrl-C comes early in it.
-    let (code, took, stderr) = interrupt(&args, Duration::from_millis(80));
+    // Ctrl-C comes early in the 3-D sweep.
+    let (code, took, stderr) = interrupt_within(&args, 0.25, &[&json_path, &rrd, &dir.join("decoupling.svg")]);
     assert_eq!(code, Some(130), "{stderr}");
     assert!(took < Duration::from_secs(1), "stopped {took:?} after Ctrl-C\n{stderr}");
     assert_eq!(json(&json_path)["interrupted"], true);
@@ -128,7 +149,16 @@ fn ctrl_c_during_a_3d_sweep_keeps_a_finished_recording_and_its_figures() {
 #[test]
 fn a_long_sweep_tells_its_phases_on_stderr_and_a_quiet_one_says_nothing() {
     let dir = temp_dir("progress");
-    let model = long_model(&dir, 16);
+    // A chain long enough to run for more than the log's quiet first second on this machine
+    // (16 masses took about 1.4 s in December 2026; more where the program has become faster).
+    let model = [16, 20, 24, 32]
+        .into_iter()
+        .map(|n| long_model(&dir, n))
+        .find(|m| {
+            time_alone(&["sweep", "--model", m.to_str().unwrap(), "--x-max", "1.5", "--quiet"])
+                > Duration::from_millis(1500)
+        })
+        .expect("a chain of at most 32 masses runs for more than 1.5 s");
     let run = |quiet: bool| {
         let mut cmd = Command::new(bin());
         cmd.args(["sweep", "--model", model.to_str().unwrap(), "--x-max", "1.5"]);
