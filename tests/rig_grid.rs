@@ -42,6 +42,22 @@ fn json(path: &Path) -> serde_json::Value {
 
 const MODEL: &str = "data/rig/engine_mount.toml";
 
+/// `compare --model model --force-scale 1 --measured record`: its responses (exit 0 asserted).
+fn compared(model: &Path, record: &Path, out: &Path) -> Vec<serde_json::Value> {
+    let c = bin()
+        .arg("compare")
+        .arg("--model")
+        .arg(model)
+        .args(["--force-scale", "1", "--measured"])
+        .arg(record)
+        .arg("--json")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert_eq!(c.status.code(), Some(0), "{}", String::from_utf8_lossy(&c.stderr));
+    json(out)["comparison"]["responses"].as_array().unwrap().clone()
+}
+
 #[test]
 fn a_stepped_record_compares_to_itself_lies_on_the_level_set_and_jumps_at_the_fold() {
     let (csv, sweep_json, cmp_json) = (tmp("stepped.csv"), tmp("sweep.json"), tmp("cmp.json"));
@@ -63,15 +79,7 @@ fn a_stepped_record_compares_to_itself_lies_on_the_level_set_and_jumps_at_the_fo
     assert_eq!((rows["up"][0].0, rows["up"][3].0, rows["up"][160].0), (4.0, 4.15, 12.0));
 
     // compare on the sweep's own record: the same prediction, to round-off.
-    let c = bin()
-        .args(["compare", "--model", MODEL, "--force-scale", "1", "--measured"])
-        .arg(&csv)
-        .arg("--json")
-        .arg(&cmp_json)
-        .output()
-        .unwrap();
-    assert_eq!(c.status.code(), Some(0), "{}", String::from_utf8_lossy(&c.stderr));
-    let responses = json(&cmp_json)["comparison"]["responses"].as_array().unwrap().clone();
+    let responses = compared(Path::new(MODEL), &csv, &cmp_json);
     assert_eq!(responses.len(), 2 * grid["columns"].as_array().unwrap().len(), "every column, up and down");
     for r in &responses {
         assert_eq!(r["points"], 161, "{r}");
@@ -160,4 +168,42 @@ fn a_bad_step_is_exit_2_naming_the_flag() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--step-hz"));
     let out = bin().args(["sweep", "--system", "b", "--x-max", "1.5", "--stepped-csv", "x.csv"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2), "--stepped-csv needs --step-hz");
+}
+
+#[test]
+fn a_mount_named_with_a_comma_and_quotes_is_one_column_written_and_read_back() {
+    // The rig's model with its mount renamed: the name becomes column names of both CSVs.
+    let text = std::fs::read_to_string(MODEL).unwrap().replace("\"lower\"", "\"lower, \\\"front\\\"\"");
+    assert!(text.contains("name = \"lower, \\\"front\\\"\""), "renamed");
+    let model = tmp("comma.toml");
+    std::fs::write(&model, text).unwrap();
+    let (csv, stepped, cmp_json) = (tmp("comma_sweep.csv"), tmp("comma_stepped.csv"), tmp("comma_cmp.json"));
+    let out = bin()
+        .arg("sweep")
+        .arg("--model")
+        .arg(&model)
+        .args(["--force-scale", "1", "--from", "4", "--to", "12", "--step-hz", "0.1", "--csv"])
+        .arg(&csv)
+        .arg("--stepped-csv")
+        .arg(&stepped)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    // Every row of the sweep's CSV has the header's cells, one of them the mount's amplitude.
+    let mut reader = csv::ReaderBuilder::new().from_path(&csv).unwrap();
+    let header = reader.headers().unwrap().clone();
+    assert!(header.iter().any(|h| h == "lower, \"front\"_pp_mm"), "{header:?}");
+    let mut rows = 0;
+    for r in reader.records() {
+        assert_eq!(r.unwrap().len(), header.len());
+        rows += 1;
+    }
+    assert!(rows > 50, "{rows} rows");
+    // The stepped record reads back as the rig record it is: the same prediction.
+    let responses = compared(&model, &stepped, &cmp_json);
+    assert!(!responses.is_empty());
+    for r in &responses {
+        assert_eq!(r["points"], 81, "{r}");
+        assert!(r["rms_db"].as_f64().unwrap() < 1e-9, "{r}");
+    }
 }

@@ -39,12 +39,11 @@ pub fn parse_record(text: &str, path: &str, system: &System) -> Result<RigRecord
         column: column.map(str::to_string),
         message,
     };
-    let mut lines =
-        text.lines().enumerate().map(|(n, l)| (n + 1, l.trim())).filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let Some((header_line, header)) = lines.next() else {
+    let mut lines = records(text).map(|r| r.map_err(|(line, message)| err(line, None, message)));
+    let Some((header_line, header)) = lines.next().transpose()? else {
         return Err(err(1, None, "no header: the record is empty".into()));
     };
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let names: Vec<&str> = header.iter().collect();
     let freq_col = names
         .iter()
         .position(|n| *n == "freq_hz")
@@ -66,8 +65,9 @@ pub fn parse_record(text: &str, path: &str, system: &System) -> Result<RigRecord
     }
     let mut sweeps: Vec<RigSweep> = Vec::new();
     let mut rows = 0;
-    for (line, row) in lines {
-        let cells: Vec<&str> = row.split(',').map(str::trim).collect();
+    for row in lines {
+        let (line, row) = row?;
+        let cells: Vec<&str> = row.iter().collect();
         if cells.len() != names.len() {
             return Err(err(line, None, format!("{} cells, the header has {}", cells.len(), names.len())));
         }
@@ -127,6 +127,24 @@ pub fn parse_record(text: &str, path: &str, system: &System) -> Result<RigRecord
     Ok(RigRecord { path: path.to_string(), columns: columns.into_iter().map(|(_, c)| c).collect(), sweeps })
 }
 
+/// The record's non-empty, non-comment lines as CSV records (RFC 4180: a name with a comma or
+/// a quote is quoted, as the program writes it and as a spreadsheet or a rig's software may),
+/// each cell trimmed, with its line number; a line that is not CSV says why. A record is one
+/// line (a rig's rows are).
+fn records(text: &str) -> impl Iterator<Item = Result<(usize, csv::StringRecord), (usize, String)>> + '_ {
+    let mut csv_line = csv::ReaderBuilder::new();
+    csv_line.has_headers(false).flexible(true).trim(csv::Trim::All);
+    text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#')).map(
+        move |(n, l)| {
+            let mut cells = csv::StringRecord::new();
+            match csv_line.from_reader(l.as_bytes()).read_record(&mut cells) {
+                Ok(_) => Ok((n + 1, cells)),
+                Err(e) => Err((n + 1, format!("not a CSV line: {e}"))),
+            }
+        },
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -158,5 +176,15 @@ mod tests {
         assert_eq!(e.column.as_deref(), Some("nobody_pp_mm"), "{e}");
         let e = record("freq_hz,speed\n1,1\n").unwrap_err();
         assert!(e.message.contains("unknown column"), "{e}");
+        // Quoted as a spreadsheet writes it, indented comments, blank lines: the same record.
+        let quoted = format!("  # a rig\n\"freq_hz\",\"direction\",\"{names}_pp_mm\"\n\n1,up,0.1\n2,up,\"0.2\"\n3,up,0.3\n  # down\n3,down,0.3\n2,down,0.2\n1,down,0.1\n");
+        let q = record(&quoted).unwrap();
+        assert_eq!(
+            (q.sweeps[0].freq_hz.clone(), q.sweeps[0].values.clone()),
+            (r.sweeps[0].freq_hz.clone(), r.sweeps[0].values.clone())
+        );
+        assert_eq!(q.sweeps[1].lines[0], 8, "lines counted in the file");
+        let e = record(&format!("{head}1,up,0.1,\"x\n")).unwrap_err();
+        assert!(e.to_string().contains("r.csv:"), "{e}");
     }
 }

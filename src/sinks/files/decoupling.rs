@@ -100,7 +100,8 @@ pub fn render_svg(title: &str, t: &DecouplingTable) -> (String, (u32, u32)) {
 
 /// `mode,freq_hz,<coordinate>...` with the energy fractions.
 pub fn csv(t: &DecouplingTable) -> String {
-    let mut out = format!("mode,freq_hz,{}\n", t.coordinates.join(","));
+    let names: Vec<String> = t.coordinates.iter().map(|c| super::export::field(c)).collect();
+    let mut out = format!("mode,freq_hz,{}\n", names.join(","));
     for (k, (m, row)) in t.modes.iter().zip(&t.energy).enumerate() {
         let cells: Vec<String> = row.iter().map(|e| format!("{e}")).collect();
         let _ = writeln!(out, "{},{},{}", k + 1, m.freq_hz, cells.join(","));

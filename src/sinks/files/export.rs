@@ -70,7 +70,9 @@ fn unit_slug(unit: &str) -> String {
 }
 
 /// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180).
-fn field(s: &str) -> String {
+/// A CSV cell (RFC 4180): quoted, its quotes doubled, where it holds a comma, a quote or a line
+/// break (a model's names are column names: a mount `front, left`).
+pub(crate) fn field(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {

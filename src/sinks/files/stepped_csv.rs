@@ -25,7 +25,7 @@ pub fn stepped_csv(grid: &SteppedGrid, what: &str) -> String {
     out.push_str("freq_hz,direction");
     for c in &grid.columns {
         out.push(',');
-        out.push_str(c);
+        out.push_str(&super::export::field(c));
     }
     out.push('\n');
     for s in &grid.sweeps {

@@ -8,6 +8,7 @@
 //! `NAME_velocity_mrad_s_0p`, `NAME_accel_rad_s2_0p`). A cell the
 //! branch does not have (isolated branches carry no phases) is empty.
 
+use super::export::field;
 use crate::analysis::report::CaseReport;
 use serde_json::{Map, Value};
 
@@ -67,7 +68,8 @@ pub fn branches_csv(report: &CaseReport) -> String {
             }
         }
     }
-    let mut out = format!("branch,kind,method,force_n,{}\n", columns.join(","));
+    let header: Vec<String> = columns.iter().map(|c| field(c)).collect();
+    let mut out = format!("branch,kind,method,force_n,{}\n", header.join(","));
     for (i, kind, method, c) in rows {
         let line: Vec<String> = columns
             .iter()
