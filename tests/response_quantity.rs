@@ -368,11 +368,16 @@ fn the_3d_recording_of_sweep_response_has_each_coordinates_acceleration() {
     );
     let logged = recorded_scalars(&rrd);
     let points = v["branches"][0]["points"].as_array().unwrap();
-    for (map, name) in [("coordinates_accel_m_s2_0p", "powertrain.x"), ("coordinates_accel_rad_s2_0p", "powertrain.ry")]
-    {
+    // Each coordinate's acceleration, and (under `space/curves`) each mount axis's X.
+    let mount_axis = points[0]["mounts_pp_mm"].as_object().unwrap().keys().next().unwrap().clone();
+    for (map, name, entity_map) in [
+        ("coordinates_accel_m_s2_0p", "powertrain.x", "coordinates_accel_m_s2_0p"),
+        ("coordinates_accel_rad_s2_0p", "powertrain.ry", "coordinates_accel_rad_s2_0p"),
+        ("mounts_pp_mm", mount_axis.as_str(), "space/curves"),
+    ] {
         let entity = logged
             .iter()
-            .find(|(k, _)| k.contains(map) && k.ends_with(name))
+            .find(|(k, _)| k.contains(entity_map) && k.ends_with(name))
             .unwrap_or_else(|| panic!("{map}/{name} in {:?}", logged.keys().collect::<Vec<_>>()));
         let json: Vec<f64> = points.iter().map(|p| p[map][name].as_f64().unwrap()).collect();
         assert_eq!(entity.1.len(), json.len(), "{}", entity.0);

@@ -82,31 +82,3 @@ pub fn print_quantity_maxima(r: &CaseReport) {
         );
     }
 }
-
-/// `--save` of a 6-DOF model: each coordinate's quantity along the connected branch, one view
-/// for the translations and one for the rotations (`coordinates_accel_g_0p` ...).
-pub fn recording_curves(r: &CaseReport) -> Vec<mountfrf::sinks::space_recording::CurveSet> {
-    let (Some(q), Some(branch)) = (&r.response_quantity, r.branches.first()) else { return Vec::new() };
-    let mut out = Vec::new();
-    for (key, unit, what) in [("key", "unit", "translations"), ("key_of_rotations", "unit_of_rotations", "rotations")] {
-        let (Some(key), Some(unit)) = (q[key].as_str(), q[unit].as_str()) else { continue };
-        let entity = format!("coordinates_{key}");
-        let Some(names) = branch.points.first().and_then(|p| p.get(&entity)).and_then(|m| m.as_object()) else {
-            continue;
-        };
-        let curves = names
-            .keys()
-            .map(|name| {
-                let pts = branch
-                    .points
-                    .iter()
-                    .filter_map(|p| Some([p["freq_hz"].as_f64()?, p[&entity][name].as_f64()?]))
-                    .collect();
-                (name.clone(), pts)
-            })
-            .collect();
-        let view = format!("{what}: {} ({unit})", q["quantity"].as_str().unwrap_or("?"));
-        out.push(mountfrf::sinks::space_recording::CurveSet { view, entity, unit: unit.to_string(), curves });
-    }
-    out
-}

@@ -263,7 +263,6 @@ fn write_model_outputs(args: &SweepArgs, result: &SweepResult) -> Result<(), Fai
     let case = &result.case;
     let fig =
         mountfrf::figure::space::SpaceFigure::new(&title, geometry, &m.model.system, &case.sweep, m.decoupling.clone());
-    let curves = axis_curves(&case.report);
     let out = super::output::OutputArgs::recording_only(
         args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
         args.save.clone(),
@@ -273,32 +272,8 @@ fn write_model_outputs(args: &SweepArgs, result: &SweepResult) -> Result<(), Fai
     );
     let name = m.path.file_stem().map_or("model".into(), |s| s.to_string_lossy().to_string());
     let (rec, destination, saved) = super::output::open_recording(&out, &name)?;
-    let quantities = super::response_flags::recording_curves(&case.report);
-    let written = mountfrf::sinks::space_recording::record_space_with(&rec, &fig, &curves, &quantities);
+    let written = mountfrf::sinks::space_recording::record_space_case(&rec, &fig, &case.report);
     super::output::complete_recording(&rec, &saved, written)?;
     outln!("  recording {destination} (displacements magnified {}x in the 3-D view)", fig.magnification);
     Ok(())
-}
-
-/// Each mount axis's X (mm p-p) along the connected branch, from the report's points.
-fn axis_curves(r: &CaseReport) -> Vec<(String, Vec<[f64; 2]>)> {
-    let Some(branch) = r.branches.first() else { return Vec::new() };
-    let names: Vec<String> = branch
-        .points
-        .first()
-        .and_then(|p| p.get("mounts_pp_mm"))
-        .and_then(|m| m.as_object())
-        .map(|m| m.keys().cloned().collect())
-        .unwrap_or_default();
-    names
-        .into_iter()
-        .map(|name| {
-            let pts = branch
-                .points
-                .iter()
-                .filter_map(|p| Some([p["freq_hz"].as_f64()?, p["mounts_pp_mm"][&name].as_f64()?]))
-                .collect();
-            (name, pts)
-        })
-        .collect()
 }

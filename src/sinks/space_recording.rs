@@ -6,6 +6,7 @@
 //! the decoupling table and each mount axis's amplitude against frequency are beside it; more
 //! curve sets (`sweep --response`: each coordinate's velocity or acceleration) go to a second tab.
 
+use crate::analysis::report::{BranchEntry, CaseReport};
 use crate::figure::space::{corners, displaced, OdsFrame, SpaceFigure};
 use crate::sinks::blueprint::{self, Node, ViewSpec};
 use crate::sinks::recording::FREQUENCY_TIMELINE;
@@ -185,6 +186,51 @@ pub struct CurveSet {
     pub unit: String,
     /// Name and `(freq_hz, value)` points.
     pub curves: Vec<(String, Vec<[f64; 2]>)>,
+}
+
+/// A sweep's case in the recording: [`record_space_with`] of each mount axis's X along its
+/// connected branch and, with `sweep --response`, each coordinate's quantity (two views, the
+/// translations' and the rotations'), all read from the report's points.
+pub fn record_space_case(rec: &RecordingStream, fig: &SpaceFigure, report: &CaseReport) -> R {
+    let curves = report.branches.first().map_or_else(Vec::new, |b| named_curves(b, "mounts_pp_mm"));
+    record_space_with(rec, fig, &curves, &quantity_curves(report))
+}
+
+/// Each name's `(freq_hz, value)` along `branch` of the points' object `entity`
+/// (`mounts_pp_mm`, `coordinates_accel_g_0p`), in the first point's order.
+fn named_curves(branch: &BranchEntry, entity: &str) -> Vec<(String, Vec<[f64; 2]>)> {
+    let Some(names) = branch.points.first().and_then(|p| p.get(entity)).and_then(|m| m.as_object()) else {
+        return Vec::new();
+    };
+    names
+        .keys()
+        .map(|name| {
+            let pts = branch
+                .points
+                .iter()
+                .filter_map(|p| Some([p["freq_hz"].as_f64()?, p[entity][name].as_f64()?]))
+                .collect();
+            (name.clone(), pts)
+        })
+        .collect()
+}
+
+/// `sweep --response`'s quantity of each coordinate along the connected branch, one set for the
+/// translations and one for the rotations (`coordinates_accel_g_0p` ...).
+fn quantity_curves(r: &CaseReport) -> Vec<CurveSet> {
+    let (Some(q), Some(branch)) = (&r.response_quantity, r.branches.first()) else { return Vec::new() };
+    let mut out = Vec::new();
+    for (key, unit, what) in [("key", "unit", "translations"), ("key_of_rotations", "unit_of_rotations", "rotations")] {
+        let (Some(key), Some(unit)) = (q[key].as_str(), q[unit].as_str()) else { continue };
+        let entity = format!("coordinates_{key}");
+        if branch.points.first().and_then(|p| p.get(&entity)).and_then(|m| m.as_object()).is_none() {
+            continue;
+        }
+        let curves = named_curves(branch, &entity);
+        let view = format!("{what}: {} ({unit})", q["quantity"].as_str().unwrap_or("?"));
+        out.push(CurveSet { view, entity, unit: unit.to_string(), curves });
+    }
+    out
 }
 
 /// Logs the figure, each mount axis's amplitude against frequency (`curves`: name and
