@@ -512,27 +512,33 @@ fn backward_lu(lu: &[f64], n: usize, b: &mut [f64]) -> bool {
     true
 }
 
-/// `A x = b` in place for the column-major `n x n` matrix `a` (overwritten by its factors) and
-/// one right-hand side `b` (overwritten by `x`): [`Lu::new`] and [`Lu::solve`] (so
-/// `nalgebra`'s `a.lu().solve(&b)`, to the bit) without a single allocation, for a caller that
-/// solves in a loop. `false` at a zero on `U`'s diagonal (where nalgebra gives `None`).
+/// `A x = b` in place for the column-major `n x n` matrix `a` (scratch: overwritten) and one
+/// right-hand side `b` (overwritten by `x`): [`Lu::new`] and [`Lu::solve`] (so `nalgebra`'s
+/// `a.lu().solve(&b)`, to the bit) without a single allocation, for a caller that solves in a
+/// loop. `false` at a zero on `U`'s diagonal (where nalgebra gives `None`).
 pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
-    // The corrector's bordered systems have 3 to 9 unknowns: loops of a size known at compile
-    // time (unrolled, without bounds checks) for those, the same operations in the same order.
-    match n {
-        3 => lu_solve_sized::<3>(a, b),
-        4 => lu_solve_sized::<4>(a, b),
-        5 => lu_solve_sized::<5>(a, b),
-        6 => lu_solve_sized::<6>(a, b),
-        7 => lu_solve_sized::<7>(a, b),
-        9 => lu_solve_sized::<9>(a, b),
-        _ => lu_solve_n(a, n, b),
+    // The corrector's bordered systems have 3 to 9 unknowns: nalgebra's LU of a fixed-size
+    // matrix on the stack for those (the one generic algorithm, so the same operations in the
+    // same order; unrolled, it costs about 1.9 K instructions at 5 unknowns, the loops below
+    // 2.4 K).
+    macro_rules! on_the_stack {
+        ($($n:literal),*) => {
+            match n {
+                $($n => {
+                    let m = nalgebra::SMatrix::<f64, $n, $n>::from_column_slice(&a[..$n * $n]);
+                    match m.lu().solve(&nalgebra::SVector::<f64, $n>::from_column_slice(&b[..$n])) {
+                        Some(x) => {
+                            b[..$n].copy_from_slice(x.as_slice());
+                            true
+                        }
+                        None => false,
+                    }
+                })*
+                _ => lu_solve_n(a, n, b),
+            }
+        };
     }
-}
-
-/// [`lu_solve_n`] for `N` unknowns.
-fn lu_solve_sized<const N: usize>(a: &mut [f64], b: &mut [f64]) -> bool {
-    lu_solve_n(&mut a[..N * N], N, &mut b[..N])
+    on_the_stack!(3, 4, 5, 6, 7, 8, 9)
 }
 
 #[inline(always)]
