@@ -192,17 +192,16 @@ pub struct CurveSet {
 /// connected branch and, with `sweep --response`, each coordinate's quantity (two views, the
 /// translations' and the rotations'), all read from the report's points.
 pub fn record_space_case(rec: &RecordingStream, fig: &SpaceFigure, report: &CaseReport) -> R {
-    let curves = report.branches.first().map_or_else(Vec::new, |b| named_curves(b, "mounts_pp_mm"));
+    let curves = report.branches.first().and_then(|b| named_curves(b, "mounts_pp_mm")).unwrap_or_default();
     record_space_with(rec, fig, &curves, &quantity_curves(report))
 }
 
 /// Each name's `(freq_hz, value)` along `branch` of the points' object `entity`
-/// (`mounts_pp_mm`, `coordinates_accel_g_0p`), in the first point's order.
-fn named_curves(branch: &BranchEntry, entity: &str) -> Vec<(String, Vec<[f64; 2]>)> {
-    let Some(names) = branch.points.first().and_then(|p| p.get(entity)).and_then(|m| m.as_object()) else {
-        return Vec::new();
-    };
-    names
+/// (`mounts_pp_mm`, `coordinates_accel_g_0p`), in the first point's order; `None` where the
+/// points have no such object.
+fn named_curves(branch: &BranchEntry, entity: &str) -> Option<Vec<(String, Vec<[f64; 2]>)>> {
+    let names = branch.points.first()?.get(entity)?.as_object()?;
+    let curves = names
         .keys()
         .map(|name| {
             let pts = branch
@@ -212,7 +211,8 @@ fn named_curves(branch: &BranchEntry, entity: &str) -> Vec<(String, Vec<[f64; 2]
                 .collect();
             (name.clone(), pts)
         })
-        .collect()
+        .collect();
+    Some(curves)
 }
 
 /// `sweep --response`'s quantity of each coordinate along the connected branch, one set for the
@@ -223,10 +223,7 @@ fn quantity_curves(r: &CaseReport) -> Vec<CurveSet> {
     for (key, unit, what) in [("key", "unit", "translations"), ("key_of_rotations", "unit_of_rotations", "rotations")] {
         let (Some(key), Some(unit)) = (q[key].as_str(), q[unit].as_str()) else { continue };
         let entity = format!("coordinates_{key}");
-        if branch.points.first().and_then(|p| p.get(&entity)).and_then(|m| m.as_object()).is_none() {
-            continue;
-        }
-        let curves = named_curves(branch, &entity);
+        let Some(curves) = named_curves(branch, &entity) else { continue };
         let view = format!("{what}: {} ({unit})", q["quantity"].as_str().unwrap_or("?"));
         out.push(CurveSet { view, entity, unit: unit.to_string(), curves });
     }

@@ -512,8 +512,9 @@ fn backward_lu(lu: &[f64], n: usize, b: &mut [f64]) -> bool {
     true
 }
 
-/// `A x = b` in place for the column-major `n x n` matrix `a` (scratch: overwritten) and one
-/// right-hand side `b` (overwritten by `x`): [`Lu::new`] and [`Lu::solve`] (so `nalgebra`'s
+/// `A x = b` in place for the column-major `n x n` matrix `a` (scratch: left as it is or
+/// overwritten by its factors, the caller reads neither) and one right-hand side `b`
+/// (overwritten by `x`): [`Lu::new`] and [`Lu::solve`] (so `nalgebra`'s
 /// `a.lu().solve(&b)`, to the bit) without a single allocation, for a caller that solves in a
 /// loop. `false` at a zero on `U`'s diagonal (where nalgebra gives `None`).
 pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {

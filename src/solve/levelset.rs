@@ -582,17 +582,16 @@ pub fn refine_mount_peak(system: &System, force: f64, freq_hz: f64, x_pp_m: f64,
     })
 }
 
-/// The amplitude of [`refine_mount_peak`]'s peak, found in about a third of its level
-/// evaluations, where only the amplitude is wanted (the highest point of the level set that the
-/// check compares with the sweep's). Near the peak `ln X` is `ln X* - k (s - s*)^2` along the
-/// curve, so the place is fixed only to about `sqrt(1e-14 / k)` (1e-8 of the frequency: what
-/// two searches of one peak differ by) while the amplitude is fixed to its last bits. The
-/// golden section narrows the same bracket as [`refine_mount_peak`]'s, the same steps in the
-/// same order, to `1e-4` of its width, where the curve is a parabola to `1e-12` of its depth
-/// there; the parabola through three points of it then places the top, and the highest point
-/// evaluated is the result. Where that parabola does not serve (a value not finite, its top
-/// outside the bracket or not the highest), the golden section goes on to `refine_mount_peak`'s
-/// end.
+/// The amplitude of [`refine_mount_peak`]'s peak, in about half its level evaluations, where
+/// only the amplitude is wanted (the highest point of the level set that the check compares
+/// with the sweep's). Near the peak `ln X` is `ln X* - k (s - s*)^2` along the curve, so the
+/// place is fixed only to about `sqrt(1e-14 / k)` (1e-8 of the frequency: what two searches of
+/// one peak differ by) while the amplitude is fixed to its last bits. The golden section takes
+/// [`refine_mount_peak`]'s steps until its bracket is `1e-5` of its start; the parabola through
+/// three points of that bracket then places the top, which is the result where it is the
+/// highest point evaluated. Where that parabola does not serve (a value not finite, no top
+/// inside the bracket, or not the highest), a golden section of that bracket goes on to
+/// `refine_mount_peak`'s width.
 pub fn refine_mount_peak_amplitude(
     system: &System,
     force: f64,
@@ -602,8 +601,7 @@ pub fn refine_mount_peak_amplitude(
 ) -> Option<LevelPoint> {
     along_level_curve(system, force, [freq_hz, x_pp_m], |objective| {
         let (a, b) = golden_section(objective, (-reach, reach), 1e-5 * reach);
-        let m = 0.5 * (a + b);
-        let (sa, sm, sb) = (a + 0.25 * (b - a), m, b - 0.25 * (b - a));
+        let (sa, sm, sb) = (a + 0.25 * (b - a), 0.5 * (a + b), b - 0.25 * (b - a));
         let (fa, fm, fb) = (objective(sa), objective(sm), objective(sb));
         // The top of the parabola through the three equally spaced points.
         let curvature = fa - 2.0 * fm + fb;
