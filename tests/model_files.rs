@@ -446,6 +446,9 @@ fn what_a_new_user_gets_wrong_in_a_model_file_is_bad_input_naming_the_field() {
     };
     let cases = [
         (r("name = \"rear\"", "name = \"front\""), "mount[1].name", "unique"),
+        (r("name = \"rear\"", "name = \"re\\nar\""), "mount[1].name", "control character '\\n'"),
+        (r("name = \"engine\"", "name = \"eng\\tine\""), "body[0].name", "control character '\\t'"),
+        (r("name = \"two mounts\"", "name = \"two\\u0007mounts\""), "field `name`", "control character '\\u{7}'"),
         (TWO_MOUNTS.to_string() + "[[body]]\nname = \"engine\"\nmass_kg = 10.0\n", "body[1].name", "unique"),
         (r("x_m = -0.3 }, \"ground\"]", "x_m = -0.3 }, \"ground\", \"nosuch\"]"), "mount[1].between", "3 endpoints"),
         (

@@ -267,7 +267,33 @@ impl ModelFile {
 
     /// Parses TOML text strictly (unknown fields are errors); `path` names it in messages.
     pub fn from_toml_str(text: &str, path: &str) -> Result<Self, ModelFileError> {
-        toml::from_str(text).map_err(|e| ModelFileError::Parse { path: path.into(), message: e.to_string() })
+        let file: Self =
+            toml::from_str(text).map_err(|e| ModelFileError::Parse { path: path.into(), message: e.to_string() })?;
+        file.check_names(path)?;
+        Ok(file)
+    }
+
+    /// Every name the outputs carry (the model's, each body's and mount's) printable on one
+    /// line: a name goes into CSV headers, record comments, terminal tables and the viewer's
+    /// entity paths, where a newline or another control character would split or garble it
+    /// (a stepped record's comment line would end inside it).
+    fn check_names(&self, path: &str) -> Result<(), ModelFileError> {
+        let named = std::iter::once(("name".to_string(), &self.name))
+            .chain(self.body.iter().enumerate().map(|(i, b)| (format!("body[{i}].name"), &b.name)))
+            .chain(self.mount.iter().enumerate().map(|(i, m)| (format!("mount[{i}].name"), &m.name)));
+        for (field, name) in named {
+            if let Some(c) = name.chars().find(|c| c.is_control()) {
+                return Err(ModelFileError::Invalid {
+                    path: path.into(),
+                    field,
+                    message: format!(
+                        "{name:?} holds the control character {:?}: names go into CSV headers, record comments and the viewer's paths on one line; use letters, digits, spaces and punctuation",
+                        c
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The mount tables the file names, as written (planar mounts and the axes of 6-DOF ones).
