@@ -331,22 +331,40 @@ fn response_quantities_are_refused_where_they_do_not_apply() {
 
 /// Every scalar series of a recording by entity path (as `tests/runner.rs` reads them).
 fn recorded_scalars(path: &std::path::Path) -> std::collections::HashMap<String, Vec<f64>> {
+    let mut out: std::collections::HashMap<String, Vec<f64>> = Default::default();
+    for_each_chunk(path, |chunk| {
+        let Some(c) = chunk.components_identifiers().find(|c| c.as_str().ends_with("scalars")) else { return };
+        let values = chunk.iter_slices::<f64>(c).flat_map(|s| s.to_vec());
+        out.entry(chunk.entity_path().to_string()).or_default().extend(values);
+    });
+    out
+}
+
+/// Every colour (RGBA) logged, by entity path.
+fn recorded_colours(path: &std::path::Path) -> std::collections::HashMap<String, Vec<u32>> {
+    let mut out: std::collections::HashMap<String, Vec<u32>> = Default::default();
+    for_each_chunk(path, |chunk| {
+        let Some(c) = chunk.components_identifiers().find(|c| c.as_str().ends_with("colors")) else { return };
+        let values = chunk.iter_slices::<u32>(c).flat_map(|s| s.to_vec());
+        out.entry(chunk.entity_path().to_string()).or_default().extend(values);
+    });
+    out
+}
+
+/// `f` of every data chunk of a recording (its blueprint left out).
+fn for_each_chunk(path: &std::path::Path, mut f: impl FnMut(&rerun::log::Chunk)) {
     use rerun::dataframe::external::re_chunk_store::{ChunkStore, ChunkStoreConfig};
     use rerun::external::re_log_types::StoreKind;
     let file = std::fs::File::open(path).unwrap();
     let stores = ChunkStore::handle_from_rrd_reader(&ChunkStoreConfig::DEFAULT, file).expect("a valid .rrd");
-    let mut out: std::collections::HashMap<String, Vec<f64>> = Default::default();
     for (id, store) in stores {
         if id.kind() == StoreKind::Blueprint {
             continue;
         }
         for chunk in store.read().iter_physical_chunks() {
-            let Some(c) = chunk.components_identifiers().find(|c| c.as_str().ends_with("scalars")) else { continue };
-            let values = chunk.iter_slices::<f64>(c).flat_map(|s| s.to_vec());
-            out.entry(chunk.entity_path().to_string()).or_default().extend(values);
+            f(chunk);
         }
     }
-    out
 }
 
 #[test]
@@ -384,5 +402,13 @@ fn the_3d_recording_of_sweep_response_has_each_coordinates_acceleration() {
         for (a, b) in entity.1.iter().zip(&json) {
             assert!((a - b).abs() <= 1e-12 * b.abs().max(1e-300), "{}: {a} vs {b}", entity.0);
         }
+    }
+    // Every curve beside the 3-D view shows on the viewer's dark background: none is black
+    // (the palette's seventh colour, which the viewer draws light grey; 7 mount axes here).
+    let colours = recorded_colours(&rrd);
+    let curves: Vec<_> = colours.iter().filter(|(k, _)| k.starts_with("/space/curves")).collect();
+    assert!(curves.len() >= 7, "{:?}", colours.keys().collect::<Vec<_>>());
+    for (entity, rgba) in curves {
+        assert!(rgba.iter().all(|c| c >> 8 != 0), "{entity}: a black curve {rgba:x?}");
     }
 }

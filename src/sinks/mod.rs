@@ -16,6 +16,16 @@ pub mod space_recording;
 pub mod study_recording;
 pub mod terminal;
 
+/// The figure palette's colour `i` on the viewer's dark background: black becomes light grey
+/// (the one change the viewer may make: a black curve would vanish there).
+#[cfg(feature = "recording")]
+pub(crate) fn viewer_colour(i: usize) -> [u8; 3] {
+    match crate::figure::colour(i) {
+        [0, 0, 0] => [230, 230, 230],
+        c => c,
+    }
+}
+
 /// An entity-path-safe name: letters, digits and `_`.
 pub fn slug(s: &str) -> String {
     // Non-ASCII characters keep their code point so that `b` and `b′` stay apart.

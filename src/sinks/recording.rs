@@ -4,16 +4,8 @@
 //! a 2D level-set picture, and at the end a blueprint lays out one tab per figure.
 
 use super::blueprint::{self, Node, ViewSpec};
-use super::slug;
-use crate::figure::colour;
+use super::{slug, viewer_colour};
 
-/// The figure palette on the viewer's dark background: black becomes light grey.
-fn viewer_colour(i: usize) -> [u8; 3] {
-    match colour(i) {
-        [0, 0, 0] => [230, 230, 230],
-        c => c,
-    }
-}
 use crate::figure::{Figure, LevelSetPicture, Panel, Series, SeriesRole};
 use crate::figure::{FigureStart, RunObserver};
 use crate::solve::continuation::StepRecord;

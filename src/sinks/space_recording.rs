@@ -119,7 +119,9 @@ fn log_static(rec: &RecordingStream, fig: &SpaceFigure) -> R {
         .with_fill_mode(rerun::FillMode::Solid)
         .with_labels(["ground"]),
     )?;
-    let (mut origins, mut vectors, mut colours, mut labels) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    // No labels on the arrows: a mount's three arrows start at its marker, whose label names
+    // it, and theirs fell on top of it and of each other (the notes give the colours' key).
+    let (mut origins, mut vectors, mut colours) = (Vec::new(), Vec::new(), Vec::new());
     let axis_colour = [Color::from_rgb(200, 60, 60), Color::from_rgb(60, 160, 60), Color::from_rgb(60, 90, 210)];
     for m in &fig.mounts {
         for (k, axis) in m.axes.iter().enumerate() {
@@ -128,7 +130,6 @@ fn log_static(rec: &RecordingStream, fig: &SpaceFigure) -> R {
             origins.push(f32s(m.at_m));
             vectors.push(axis.map(|v| (v * 0.12) as f32));
             colours.push(if given { axis_colour[k] } else { Color::from_unmultiplied_rgba(150, 150, 150, 120) });
-            labels.push(if given { format!("{}.{key}", m.name) } else { String::new() });
         }
     }
     rec.log_static(
@@ -136,7 +137,6 @@ fn log_static(rec: &RecordingStream, fig: &SpaceFigure) -> R {
         &rerun::Arrows3D::from_vectors(vectors)
             .with_origins(origins)
             .with_colors(colours)
-            .with_labels(labels)
             .with_radii([Radius::new_ui_points(1.0)]),
     )?;
     for b in &fig.bodies {
@@ -153,7 +153,7 @@ fn log_static(rec: &RecordingStream, fig: &SpaceFigure) -> R {
 /// The decoupling table and the drawing's magnification, as markdown.
 pub fn notes_markdown(fig: &SpaceFigure) -> String {
     let mut md = format!(
-        "# {}\n\nThe bodies are drawn at rest (faint), in orange at the target axis's largest amplitude (the phase of largest motion), and in grey in their operating deflection shape at the frequency on the `{FREQUENCY_TIMELINE}` timeline (1 s stands for 1 Hz): the in-phase part of the response, **displacements magnified {}x**. The timeline `{CYCLE_TIMELINE}` plays one cycle at {:.3} Hz, where the target axis is largest. Each mount is coloured by its largest axis amplitude over that axis's largest on the branch (blue 0 %, red 100 %).\n",
+        "# {}\n\nThe bodies are drawn at rest (faint), in orange at the target axis's largest amplitude (the phase of largest motion), and in grey in their operating deflection shape at the frequency on the `{FREQUENCY_TIMELINE}` timeline (1 s stands for 1 Hz): the in-phase part of the response, **displacements magnified {}x**. The timeline `{CYCLE_TIMELINE}` plays one cycle at {:.3} Hz, where the target axis is largest. Each mount is coloured by its largest axis amplitude over that axis's largest on the branch (blue 0 %, red 100 %); its arrows are its local axes u (red), v (green) and w (blue), grey where the model gives that axis no law.\n",
         fig.title,
         fig.magnification,
         fig.frames.get(fig.peak_frame).map_or(f64::NAN, |f| f.freq_hz)
@@ -313,7 +313,7 @@ pub fn record_space_with(
 fn log_curves(rec: &RecordingStream, prefix: &str, letter: &str, unit: &str, curves: &[(String, Vec<[f64; 2]>)]) -> R {
     for (k, (name, points)) in curves.iter().enumerate() {
         let path = format!("{prefix}/{name}");
-        let c = crate::figure::colour(k);
+        let c = super::viewer_colour(k);
         rec.log_static(
             path.clone(),
             &rerun::SeriesLines::new()

@@ -6,8 +6,8 @@
 //! timeline (1 s stands for 1 Hz), in a second tab, as that view is empty on `study_step`.
 
 use crate::analysis::study::{StudyCase, StudyResult};
+use crate::figure::colour_along;
 use crate::figure::study::StudyFigure;
-use crate::figure::{colour, colour_along};
 use crate::sinks::blueprint::{self, Node, ViewSpec};
 use crate::sinks::files::study_plot::ticks;
 use crate::sinks::recording::FREQUENCY_TIMELINE;
@@ -91,10 +91,7 @@ fn viewer_along(t: f64) -> [u8; 3] {
 }
 
 fn mode_colour(mode: Option<usize>) -> [u8; 3] {
-    match colour(mode.unwrap_or(0).saturating_sub(1)) {
-        [0, 0, 0] => [230, 230, 230],
-        c => c,
-    }
+    super::viewer_colour(mode.unwrap_or(0).saturating_sub(1))
 }
 
 /// Logs the whole study and sends its layout.
