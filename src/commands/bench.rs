@@ -24,6 +24,9 @@ pub struct BenchArgs {
     /// Only the 1000-case study.
     #[arg(long)]
     pub study_only: bool,
+    /// Only the continuation sweeps (system B's and the 6-DOF powertrain's).
+    #[arg(long)]
+    pub sweep_only: bool,
     /// Only the cost as the system grows: chains of N 2 kg masses on N hardening Kelvin-Voigt
     /// mounts (1 N on the last, 1-100 Hz, every check of `sweep --model`), for each N given
     /// (default 4,8,16,32).
@@ -31,9 +34,14 @@ pub struct BenchArgs {
     pub chain: Option<Vec<usize>>,
 }
 
-fn median(mut v: Vec<Duration>) -> Duration {
+fn median(v: Vec<Duration>) -> Duration {
+    percentile(v, 0.5)
+}
+
+/// The `q`-quantile of `v` (nearest rank; `v` not empty).
+fn percentile(mut v: Vec<Duration>, q: f64) -> Duration {
     v.sort();
-    v[v.len() / 2]
+    v[((v.len() as f64 * q) as usize).min(v.len() - 1)]
 }
 
 fn ms(d: Duration) -> f64 {
@@ -67,8 +75,11 @@ pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
     if let Some(sizes) = &args.chain {
         return bench_chains(if sizes.is_empty() { &[4, 8, 16, 32] } else { sizes }).map(|()| 0);
     }
-    let per_point_b = bench_one_case(repeat)?;
+    let per_point_b = bench_one_case(repeat, !args.sweep_only)?;
     bench_space(repeat, per_point_b)?;
+    if args.sweep_only {
+        return Ok(0);
+    }
     bench_study()?;
     let scenarios: Vec<Scenario> = mountfrf::app::paper::SCENARIOS
         .iter()
@@ -84,7 +95,8 @@ pub fn run(args: &BenchArgs) -> Result<u8, Failure> {
 }
 
 /// System B, inertia track n = 3, X_max = 1.5 mm p-p: the sweep, the level set, the inverse problem.
-fn bench_one_case(repeat: usize) -> Result<f64, Failure> {
+/// `all`: also the level set and the inverse problem's time.
+fn bench_one_case(repeat: usize, all: bool) -> Result<f64, Failure> {
     let system = mountfrf::model::reference::system_b(3, ForceOn::Engine);
     let settings = ContinuationSettings::default();
     let t = Instant::now();
@@ -92,30 +104,140 @@ fn bench_one_case(repeat: usize) -> Result<f64, Failure> {
     let inverse_time = t.elapsed();
     let problem = HbmProblem::new(&system, inverse.force);
     let (times, points) = time_sweeps(&problem, &settings, repeat)?;
-    let m = median(times.clone());
-    let best = *times.iter().min().unwrap();
+    let timings = Timings::of(&times);
+    let m = timings.headline();
     outln!(
         "\nsystem B, inertia track n = 3, force on the engine, X_max = 1.5 mm p-p (F = {:.3} N), 0.5-50 Hz:",
         inverse.force
     );
-    outln!("  continuation sweep: median {:.3} ms (best {:.3} ms) over {repeat} runs; {points} points, {:.2} us per point  [target <= 2 ms, <= 2.5 us per point]", ms(m), ms(best), ms(m) * 1e3 / points as f64);
-    bench_level_set(&system, inverse.force, repeat);
-    outln!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
+    outln!(
+        "  continuation sweep: {} over {repeat} runs after {WARM_UP_RUNS} untimed; {points} points, {:.2} us per point (wall {:.2})  [target <= 2 ms, <= 2.5 us per point]",
+        timings.describe(),
+        ms(m) * 1e3 / points as f64,
+        ms(timings.wall_median) * 1e3 / points as f64
+    );
+    if all {
+        bench_level_set(&system, inverse.force, repeat);
+        outln!("  inverse problem (F for X_max): {:.3} ms, {} sweeps", ms(inverse_time), inverse.sweeps_run);
+    }
     Ok(ms(m) * 1e3 / points as f64)
 }
 
-/// `repeat` sweeps of `problem`: each one's time, and the points of a sweep.
+/// Sweeps run before the timed ones (caches, branch predictors, the allocator's free lists and
+/// the core's clock settle), not counted.
+const WARM_UP_RUNS: usize = 5;
+
+/// One timed run: its wall time, and from the thread's scheduler statistics its time on a core
+/// and its time spent runnable but waiting for one (another process had the core).
+#[derive(Clone, Copy)]
+struct Timed {
+    wall: Duration,
+    on_cpu: Option<Duration>,
+    waited: Option<Duration>,
+}
+
+/// The calling thread's clocks: its time on a core (`CLOCK_THREAD_CPUTIME_ID`, exact to the
+/// nanosecond) and its time spent runnable but waiting for a core (Linux
+/// `/proc/thread-self/schedstat`, brought up to date at each context switch: a run that never
+/// waited reads an unchanged figure), the file kept open and re-read at offset 0.
+struct SchedClock(Option<std::fs::File>);
+
+impl SchedClock {
+    fn open() -> Self {
+        SchedClock(std::fs::File::open("/proc/thread-self/schedstat").ok())
+    }
+
+    /// Nanoseconds on a core and waiting for one, so far.
+    fn read(&self) -> Option<(u64, u64)> {
+        use std::os::unix::fs::FileExt;
+        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: clock_gettime writes one timespec to the pointer it is given, a local here.
+        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) } != 0 {
+            return None;
+        }
+        let on_cpu = ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64;
+        let mut buf = [0u8; 96];
+        let n = self.0.as_ref()?.read_at(&mut buf, 0).ok()?;
+        let text = std::str::from_utf8(&buf[..n]).ok()?;
+        let waited = text.split_whitespace().nth(1)?.parse::<u64>().ok()?;
+        Some((on_cpu, waited))
+    }
+}
+
+/// The timed runs' figures: medians of the wall time and of the time on a core, the best wall
+/// time, and how many runs waited for a core.
+struct Timings {
+    wall_median: Duration,
+    wall_best: Duration,
+    cpu_median: Option<Duration>,
+    /// The tenth and ninetieth percentiles of the time on a core.
+    cpu_spread: Option<(Duration, Duration)>,
+    waited_runs: usize,
+    runs: usize,
+}
+
+impl Timings {
+    fn of(runs: &[Timed]) -> Self {
+        let cpu: Option<Vec<Duration>> = runs.iter().map(|r| r.on_cpu).collect();
+        Timings {
+            wall_median: median(runs.iter().map(|r| r.wall).collect()),
+            wall_best: runs.iter().map(|r| r.wall).min().unwrap_or_default(),
+            cpu_spread: cpu.as_ref().map(|c| (percentile(c.clone(), 0.1), percentile(c.clone(), 0.9))),
+            cpu_median: cpu.map(median),
+            // A wait below 20 us is the scheduler's own bookkeeping, not another process.
+            waited_runs: runs.iter().filter(|r| r.waited.is_some_and(|w| w > Duration::from_micros(20))).count(),
+            runs: runs.len(),
+        }
+    }
+
+    /// The headline: the median time on a core where the scheduler tells it (the machine may
+    /// be shared: a run that waits for a core meanwhile is not slower code), else the median
+    /// wall time.
+    fn headline(&self) -> Duration {
+        self.cpu_median.unwrap_or(self.wall_median)
+    }
+
+    fn describe(&self) -> String {
+        let wall = format!(
+            "wall median {:.3} ms, best {:.3} ms; {} of {} runs waited for a core",
+            ms(self.wall_median),
+            ms(self.wall_best),
+            self.waited_runs,
+            self.runs
+        );
+        match self.cpu_median {
+            Some(c) => {
+                let (p10, p90) = self.cpu_spread.unwrap_or((c, c));
+                format!("median {:.3} ms on a core (10-90 %: {:.3}-{:.3} ms; {wall})", ms(c), ms(p10), ms(p90))
+            }
+            None => format!("median {:.3} ms wall (best {:.3} ms)", ms(self.wall_median), ms(self.wall_best)),
+        }
+    }
+}
+
+/// `repeat` sweeps of `problem` after [`WARM_UP_RUNS`] untimed ones: each one's times, and
+/// the points of a sweep.
 fn time_sweeps(
     problem: &HbmProblem,
     settings: &ContinuationSettings,
     repeat: usize,
-) -> Result<(Vec<Duration>, usize), Failure> {
+) -> Result<(Vec<Timed>, usize), Failure> {
+    for _ in 0..WARM_UP_RUNS {
+        sweep(problem, settings, &mut NoObserver)?;
+    }
+    let clock = SchedClock::open();
     let mut times = Vec::with_capacity(repeat);
     let mut points = 0;
     for _ in 0..repeat {
+        let before = clock.read();
         let t = Instant::now();
         let s = sweep(problem, settings, &mut NoObserver)?;
-        times.push(t.elapsed());
+        let wall = t.elapsed();
+        let after = clock.read();
+        let delta = before.zip(after).map(|((c0, w0), (c1, w1))| {
+            (Duration::from_nanos(c1.saturating_sub(c0)), Duration::from_nanos(w1.saturating_sub(w0)))
+        });
+        times.push(Timed { wall, on_cpu: delta.map(|d| d.0), waited: delta.map(|d| d.1) });
         points = s.points.len();
     }
     Ok((times, points))
@@ -131,7 +253,8 @@ fn bench_space(repeat: usize, per_point_b_us: f64) -> Result<(), Failure> {
     let inverse = mountfrf::analysis::force_for_x_max(system, 1e-3, &settings)?;
     let problem = HbmProblem::new(system, inverse.force);
     let (times, points) = time_sweeps(&problem, &settings, repeat)?;
-    let m = median(times);
+    let timings = Timings::of(&times);
+    let m = timings.headline();
     let per_point = ms(m) * 1e3 / points as f64;
     outln!(
         "
@@ -140,8 +263,8 @@ fn bench_space(repeat: usize, per_point_b_us: f64) -> Result<(), Failure> {
         inverse.force / model.first_force_n
     );
     outln!(
-        "  continuation sweep: median {:.3} ms over {repeat} runs; {points} points, {per_point:.2} us per point = {:.2}x system B's  [target <= 3x]",
-        ms(m),
+        "  continuation sweep: {} over {repeat} runs; {points} points, {per_point:.2} us per point = {:.2}x system B's  [target <= 3x]",
+        timings.describe(),
         per_point / per_point_b_us
     );
     Ok(())

@@ -295,6 +295,10 @@ impl TallQr {
     /// singular (a zero pivot) or the result is not finite.
     pub fn min_norm_solve(&mut self, rho: &DVector<f64>, du: &mut DVector<f64>) -> Option<()> {
         let m = self.equations();
+        let mut fixed = None;
+        if self.lowest.is_none() && fixed_rows!(m + 1, R => fixed = self.min_norm_solve_fixed::<R>(rho, du)) {
+            return fixed;
+        }
         let mut y = std::mem::take(&mut self.work);
         // R^T y = rho, forward: R[k][i] is a[(k, i)] above the diagonal, diag[i] on it.
         let rows = self.a.nrows();
@@ -315,6 +319,31 @@ impl TallQr {
         let finite = y.iter().all(|v| v.is_finite());
         du.as_mut_slice().copy_from_slice(&y);
         self.work = y;
+        finite.then_some(())
+    }
+}
+
+impl TallQr {
+    /// [`min_norm_solve`](Self::min_norm_solve) after
+    /// [`factorise_fixed`](Self::factorise_fixed): the same substitution and reflections, on
+    /// the stack.
+    fn min_norm_solve_fixed<const R: usize>(&self, rho: &DVector<f64>, du: &mut DVector<f64>) -> Option<()> {
+        let m = R - 1;
+        let data = &self.a.as_slice()[..R * m];
+        let mut y = [0.0f64; R];
+        for i in 0..m {
+            let mut s = rho[i];
+            for (r, yk) in data[i * R..i * R + i].iter().zip(&y[..i]) {
+                s -= r * yk;
+            }
+            if self.diag[i] == 0.0 {
+                return None;
+            }
+            y[i] = s / self.diag[i];
+        }
+        self.apply_q_fixed::<R>(&mut y);
+        let finite = y.iter().all(|v| v.is_finite());
+        du.as_mut_slice().copy_from_slice(&y);
         finite.then_some(())
     }
 }
@@ -657,6 +686,13 @@ mod tests {
                 told.set_transpose_of(&j);
                 told.factorise();
                 assert_eq!((&told.a, &told.tau, &told.diag), (&qr.a, &qr.tau, &qr.diag), "m = {m}");
+                // The minimum-norm step of the fixed-size path (qr) and of the general one
+                // (told): the same bits.
+                let rho = DVector::from_fn(m, |i, _| (0.7 * i as f64 + 0.3).cos());
+                let (mut du, mut du_told) = (DVector::zeros(m + 1), DVector::zeros(m + 1));
+                assert_eq!(qr.min_norm_solve(&rho, &mut du), told.min_norm_solve(&rho, &mut du_told));
+                let bits = |v: &DVector<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&du), bits(&du_told), "m = {m}: minimum-norm step");
             }
             let mut y = vec![0.0; m + 1];
             y[m] = 1.0;

@@ -468,7 +468,10 @@ impl Follow<'_, '_, '_> {
         // Below a small step the curve is resolved anyway (near-cusps where branches meet).
         let turn_ok = t.dot(t_last) >= self.cos_max || h <= 1e-4;
         // A corrected point must lie ahead along the arc, not fall back.
-        let ahead = t_last.dot(&(&u - &u_last)) > 0.25 * h;
+        // (`u - u_last` in u_last's buffer: the same differences, no allocation.)
+        let mut moved = u_last;
+        moved.zip_apply(&u, |a, b| *a = b - *a);
+        let ahead = t_last.dot(&moved) > 0.25 * h;
         match (turn_ok, ahead) {
             (true, true) => Attempt::Converged { u, iters, tangent: t },
             (false, _) => Attempt::Rejected { why: Rejection::TurnTooLarge, nonphysical: None },

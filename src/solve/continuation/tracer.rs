@@ -299,8 +299,8 @@ impl<'p, 'a> Tracer<'p, 'a> {
     /// returned.
     fn unscale_into(&self, u: &DVector<f64>, xi: &mut DVector<f64>) -> f64 {
         let m = u.len() - 1;
-        for i in 0..m {
-            xi[i] = u[i] * self.scales.xi[i];
+        for ((x, u), s) in xi.as_mut_slice().iter_mut().zip(&u.as_slice()[..m]).zip(self.scales.xi.as_slice()) {
+            *x = u * s;
         }
         u[m] * self.scales.w
     }
