@@ -14,6 +14,9 @@ use std::time::{Duration, Instant};
 const QUIET_START: Duration = Duration::from_secs(1);
 /// A log gets a line at most this often within one phase.
 const LOG_EVERY: Duration = Duration::from_secs(2);
+/// A spinner's message follows the steps at most this often (it is drawn every 120 ms): a
+/// sweep's step costs microseconds, formatting its place for every one would cost as much.
+const BAR_EVERY: Duration = Duration::from_millis(40);
 
 /// The progress of one case, and whether to stop (asked of `cancelled`, the command's Ctrl-C).
 pub struct CaseProgress {
@@ -39,7 +42,11 @@ struct State {
     /// Sweeps begun (the inverse problem runs several) and the last step's index.
     sweeps: usize,
     last_step: usize,
-    place: String,
+    /// The last step's frequency (Hz), mount amplitude (mm p-p) and index, formatted only
+    /// when shown.
+    place: Option<(f64, f64, usize)>,
+    /// When the spinner's message was last set.
+    drawn: Option<Instant>,
     /// The phase of the last log line and when it was written.
     logged: Option<(Phase, Instant)>,
 }
@@ -70,7 +77,8 @@ impl CaseProgress {
                 phase: Phase::Continuation,
                 sweeps: 0,
                 last_step: 0,
-                place: String::new(),
+                place: None,
+                drawn: None,
                 logged: None,
             }),
         });
@@ -85,7 +93,7 @@ impl CaseProgress {
                     if inner.done.load(Ordering::Relaxed) {
                         break;
                     }
-                    inner.show(&mut inner.state());
+                    inner.show(&mut inner.state(), false);
                 }
             })
         });
@@ -127,18 +135,28 @@ impl Inner {
 
     /// The line of the current phase: `continuation (sweep 3): 12.345 Hz, X = 1.2345 mm p-p`.
     fn text(state: &State) -> String {
+        let place = || {
+            state.place.map_or(String::new(), |(freq_hz, x_pp_mm, step)| {
+                format!("{freq_hz:.3} Hz, X = {x_pp_mm:.4} mm p-p, step {step}")
+            })
+        };
         match state.phase {
             Phase::Continuation if state.sweeps > 1 => {
-                format!("continuation (sweep {} of the search for the force): {}", state.sweeps, state.place)
+                format!("continuation (sweep {} of the search for the force): {}", state.sweeps, place())
             }
-            Phase::Continuation => format!("continuation: {}", state.place),
+            Phase::Continuation => format!("continuation: {}", place()),
             phase => phase.describe().to_string(),
         }
     }
 
-    fn show(&self, state: &mut State) {
+    /// The spinner's message and the log's line, where due (`step`: told of a step, whose
+    /// message may wait [`BAR_EVERY`]).
+    fn show(&self, state: &mut State, step: bool) {
         if let Some(bar) = &self.bar {
-            bar.set_message(Self::text(state));
+            if !step || state.drawn.is_none_or(|at| at.elapsed() >= BAR_EVERY) {
+                bar.set_message(Self::text(state));
+                state.drawn = Some(Instant::now());
+            }
         }
         if !self.log || self.started.elapsed() < QUIET_START {
             return;
@@ -158,7 +176,7 @@ impl Watch for CaseProgress {
     fn phase(&self, phase: Phase) {
         let mut state = self.inner.state();
         state.phase = phase;
-        self.inner.show(&mut state);
+        self.inner.show(&mut state, false);
     }
 
     fn step(&self, record: &StepRecord) {
@@ -167,11 +185,47 @@ impl Watch for CaseProgress {
             state.sweeps += 1;
         }
         state.last_step = record.step_index;
-        state.place = format!("{:.3} Hz, X = {:.4} mm p-p, step {}", record.freq_hz, record.x_pp_mm, record.step_index);
-        self.inner.show(&mut state);
+        state.place = Some((record.freq_hz, record.x_pp_mm, record.step_index));
+        self.inner.show(&mut state, true);
     }
 
     fn cancelled(&self) -> bool {
         (self.inner.cancelled)()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(step_index: usize, freq_hz: f64) -> StepRecord {
+        StepRecord {
+            step_index,
+            freq_hz,
+            x_pp_mm: 1.23456,
+            step_length: 0.01,
+            newton_iters: 3,
+            accepted: true,
+            rejected: None,
+        }
+    }
+
+    /// The place is kept as numbers and formatted when shown: the line says the last step's,
+    /// and which sweep of an inverse problem it belongs to.
+    #[test]
+    fn the_line_shows_the_last_steps_place() {
+        let progress = CaseProgress::new("sweep", true, || false);
+        assert_eq!(Inner::text(&progress.inner.state()), "continuation: ");
+        progress.step(&record(6, 12.0));
+        progress.step(&record(7, 12.34567));
+        assert_eq!(Inner::text(&progress.inner.state()), "continuation: 12.346 Hz, X = 1.2346 mm p-p, step 7");
+        // A step index that falls back starts the next sweep.
+        progress.step(&record(1, 0.5));
+        assert_eq!(
+            Inner::text(&progress.inner.state()),
+            "continuation (sweep 2 of the search for the force): 0.500 Hz, X = 1.2346 mm p-p, step 1"
+        );
+        progress.phase(Phase::Stability);
+        assert_eq!(Inner::text(&progress.inner.state()), Phase::Stability.describe());
     }
 }
