@@ -10,6 +10,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
+mod banded;
+pub use banded::banded_order;
+
 /// `$call` with the const `$r` equal to `$rows`, for the sizes of the small systems' harmonic
 /// unknowns (`2n + 1` rows, `n < 12`): `true` where it ran, `false` for any other size.
 macro_rules! fixed_rows {
@@ -235,7 +238,14 @@ impl TallQr {
                 continue;
             };
             let col: &[f64] = col;
-            for other in rest.chunks_exact_mut(R) {
+            // Two columns at a time: one load of each `v_i` serves both sums, each added in
+            // the same order as alone (the same bits), and the two chains overlap.
+            let mut pairs = rest.chunks_exact_mut(2 * R);
+            for pair in &mut pairs {
+                let (x, y) = pair.split_at_mut(R);
+                reflect2_fixed::<R>(col, tau, k, (x, y));
+            }
+            for other in pairs.into_remainder().chunks_exact_mut(R) {
                 reflect_fixed::<R>(col, tau, k, other);
             }
         }
@@ -269,6 +279,28 @@ impl TallQr {
                 reflect_fixed::<R>(&data[k * R..(k + 1) * R], self.tau[k], k, y);
             }
         }
+    }
+
+    /// [`min_norm_solve`](Self::min_norm_solve) after [`factorise_fixed`](Self::factorise_fixed):
+    /// the same substitution and reflections, on the stack.
+    fn min_norm_solve_fixed<const R: usize>(&self, rho: &DVector<f64>, du: &mut DVector<f64>) -> Option<()> {
+        let m = R - 1;
+        let data = &self.a.as_slice()[..R * m];
+        let mut y = [0.0f64; R];
+        for i in 0..m {
+            let mut s = rho[i];
+            for (r, yk) in data[i * R..i * R + i].iter().zip(&y[..i]) {
+                s -= r * yk;
+            }
+            if self.diag[i] == 0.0 {
+                return None;
+            }
+            y[i] = s / self.diag[i];
+        }
+        self.apply_q_fixed::<R>(&mut y);
+        let finite = y.iter().all(|v| v.is_finite());
+        du.as_mut_slice().copy_from_slice(&y);
+        finite.then_some(())
     }
 
     /// The unit null vector of `J`: `Q e_m`, the last column of `Q`.
@@ -323,31 +355,6 @@ impl TallQr {
     }
 }
 
-impl TallQr {
-    /// [`min_norm_solve`](Self::min_norm_solve) after
-    /// [`factorise_fixed`](Self::factorise_fixed): the same substitution and reflections, on
-    /// the stack.
-    fn min_norm_solve_fixed<const R: usize>(&self, rho: &DVector<f64>, du: &mut DVector<f64>) -> Option<()> {
-        let m = R - 1;
-        let data = &self.a.as_slice()[..R * m];
-        let mut y = [0.0f64; R];
-        for i in 0..m {
-            let mut s = rho[i];
-            for (r, yk) in data[i * R..i * R + i].iter().zip(&y[..i]) {
-                s -= r * yk;
-            }
-            if self.diag[i] == 0.0 {
-                return None;
-            }
-            y[i] = s / self.diag[i];
-        }
-        self.apply_q_fixed::<R>(&mut y);
-        let finite = y.iter().all(|v| v.is_finite());
-        du.as_mut_slice().copy_from_slice(&y);
-        finite.then_some(())
-    }
-}
-
 /// `x <- x - tau (v . x) v` with `v = col[k..]` (`R` rows): [`Reflector::apply`] over every
 /// row from `k`, the same sums in the same order.
 #[inline(always)]
@@ -365,39 +372,23 @@ fn reflect_fixed<const R: usize>(col: &[f64], tau: f64, k: usize, x: &mut [f64])
     x[last] -= s * col[last];
 }
 
-/// An order of the nodes of a graph (`neighbours[i]`: the nodes coupled to `i`, either way)
-/// that keeps coupled nodes close (reverse Cuthill-McKee): each component from a node of least
-/// degree, breadth first, neighbours by increasing degree, the whole reversed. A chain's
-/// variables, ordered so, give a banded Jacobian for [`TallQr::factorise`].
-pub fn banded_order(neighbours: &[Vec<usize>]) -> Vec<usize> {
-    let n = neighbours.len();
-    let degree = |i: usize| neighbours[i].len();
-    let mut seen = vec![false; n];
-    let mut order = Vec::with_capacity(n);
-    let mut by_degree: Vec<usize> = (0..n).collect();
-    by_degree.sort_by_key(|&i| (degree(i), i));
-    for &root in &by_degree {
-        if seen[root] {
-            continue;
-        }
-        seen[root] = true;
-        let start = order.len();
-        order.push(root);
-        let mut head = start;
-        while head < order.len() {
-            let node = order[head];
-            head += 1;
-            let mut next: Vec<usize> = neighbours[node].iter().copied().filter(|&j| !seen[j]).collect();
-            next.sort_by_key(|&j| (degree(j), j));
-            next.dedup();
-            for j in next {
-                seen[j] = true;
-                order.push(j);
-            }
-        }
+/// [`reflect_fixed`] of two columns `x` and `y` together, each one's sums in the same order.
+#[inline(always)]
+fn reflect2_fixed<const R: usize>(col: &[f64], tau: f64, k: usize, (x, y): (&mut [f64], &mut [f64])) {
+    let (col, x, y) = (&col[..R], &mut x[..R], &mut y[..R]);
+    let last = R - 1;
+    let (mut sx, mut sy) = (0.0, 0.0);
+    for i in k..last {
+        sx += col[i] * x[i];
+        sy += col[i] * y[i];
     }
-    order.reverse();
-    order
+    let (sx, sy) = (tau * (sx + col[last] * x[last]), tau * (sy + col[last] * y[last]));
+    for i in k..last {
+        x[i] -= sx * col[i];
+        y[i] -= sy * col[i];
+    }
+    x[last] -= sx * col[last];
+    y[last] -= sy * col[last];
 }
 
 /// `P A = L U` by partial pivoting, operation for operation that of `nalgebra::LU::new` (the
@@ -686,8 +677,7 @@ mod tests {
                 told.set_transpose_of(&j);
                 told.factorise();
                 assert_eq!((&told.a, &told.tau, &told.diag), (&qr.a, &qr.tau, &qr.diag), "m = {m}");
-                // The minimum-norm step of the fixed-size path (qr) and of the general one
-                // (told): the same bits.
+                // The fixed-size path's minimum-norm step (qr) is the general one's (told).
                 let rho = DVector::from_fn(m, |i, _| (0.7 * i as f64 + 0.3).cos());
                 let (mut du, mut du_told) = (DVector::zeros(m + 1), DVector::zeros(m + 1));
                 assert_eq!(qr.min_norm_solve(&rho, &mut du), told.min_norm_solve(&rho, &mut du_told));
@@ -700,32 +690,6 @@ mod tests {
             assert_eq!(qr.null_direction(), &y[..]);
             let t = qr.null_vector();
             assert!((&j * &t).amax() < 1e-12, "m = {m}: J t = {}", (&j * &t).amax());
-        }
-    }
-
-    #[test]
-    fn the_banded_order_of_a_shuffled_chain_is_a_chain() {
-        // A path 0 - 1 - ... - 19 with its labels shuffled: the order must walk it end to end.
-        let n = 20;
-        let label: Vec<usize> = (0..n).map(|i| (i * 7) % n).collect();
-        let mut neighbours = vec![Vec::new(); n];
-        for i in 0..n - 1 {
-            neighbours[label[i]].push(label[i + 1]);
-            neighbours[label[i + 1]].push(label[i]);
-        }
-        let order = banded_order(&neighbours);
-        let mut sorted = order.clone();
-        sorted.sort();
-        assert_eq!(sorted, (0..n).collect::<Vec<_>>());
-        let place: Vec<usize> = {
-            let mut p = vec![0; n];
-            for (pos, &node) in order.iter().enumerate() {
-                p[node] = pos;
-            }
-            p
-        };
-        for i in 0..n - 1 {
-            assert_eq!(place[label[i]].abs_diff(place[label[i + 1]]), 1, "{order:?}");
         }
     }
 
