@@ -219,7 +219,7 @@ fn oriented(t: DVector<f64>, orient: &DVector<f64>) -> DVector<f64> {
 }
 
 fn nonfinite(v: &DVector<f64>) -> bool {
-    v.iter().any(|x| !x.is_finite())
+    v.as_slice().iter().any(|x| !x.is_finite())
 }
 
 impl<'p, 'a> Tracer<'p, 'a> {
@@ -338,7 +338,9 @@ impl<'p, 'a> Tracer<'p, 'a> {
             }
             work.qr.factorise();
             work.qr.min_norm_solve(&work.res, &mut work.du)?;
-            let size = work.du.amax();
+            // The largest |du_i| (min_norm_solve has made every du_i finite): over the slice,
+            // the same value as amax.
+            let size = work.du.as_slice().iter().fold(0.0f64, |a, x| a.max(x.abs()));
             if !size.is_finite() || (it > 3 && size > 0.5 * last) {
                 return None;
             }
