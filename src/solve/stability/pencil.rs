@@ -1,0 +1,375 @@
+//! The finite eigenvalues of a matrix polynomial `P(lambda) = sum_j lambda^j P_j`, the
+//! perturbation equation of [`super`]: its diagonal blocks (the mean and the harmonics on a
+//! branch without a mean response), each equilibrated and linearised into a companion pencil
+//! whose infinite eigenvalues a real shift removes; the shift-inverted matrix on the nonzero
+//! rows of the leading coefficient from an LU of `P(sigma)` alone.
+
+use crate::solve::dense::Lu;
+use crate::solve::modes::{eliminate_constant_columns, real_eigenvalues};
+use nalgebra::{Complex, DMatrix};
+
+/// `|mu|` below this fraction of `|(C_0 + sigma C_1)^{-1} C_1|` counts as an infinite `lambda`.
+/// The infinite eigenvalues form Jordan chains (the leading coefficient has rank 1 or 2), so
+/// rounding moves them off zero by about `eps^(1/2)` to `eps^(1/3)` of the norm, far above
+/// `eps`; the finite ones lie at `|mu| = 1 / |sigma - lambda|`, a few orders above this.
+const INFINITE_EIGENVALUE: f64 = 1e-6;
+
+/// The finite eigenvalues of the matrix polynomial `P(lambda) = sum_j lambda^j P_j`
+/// (`coeffs = [P_0, P_1, ..]`), block by block: where a symmetric permutation makes every `P_j`
+/// block upper triangular (the strongly connected components of the pattern of `sum_j |P_j|`,
+/// [`diagonal_blocks`]), `det P = prod det P_ii`, so the finite eigenvalues, with their
+/// multiplicities, are those of the diagonal blocks taken one by one
+/// ([`block_eigenvalues`]). On a branch without a mean response the mean and the harmonic
+/// unknowns form such blocks (a third and two thirds of the size: a third of the work of the
+/// whole). `None` if a block has no shift that makes its pencil invertible (then neither has
+/// the whole).
+pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Complex<f64>>> {
+    let blocks = diagonal_blocks(coeffs);
+    if blocks.len() <= 1 {
+        return block_eigenvalues(coeffs, w, real_eigenvalues::eigenvalues, true);
+    }
+    let mut out = Vec::new();
+    for b in &blocks {
+        let sub: Vec<DMatrix<f64>> =
+            coeffs.iter().map(|p| DMatrix::from_fn(b.len(), b.len(), |i, j| p[(b[i], b[j])])).collect();
+        out.extend(block_eigenvalues(&sub, w, real_eigenvalues::eigenvalues, true)?);
+    }
+    Some(out)
+}
+
+/// [`polynomial_eigenvalues`] of the whole pencil at once by nalgebra's Schur form: the
+/// reference the block-by-block eigenvalues are checked against.
+pub fn polynomial_eigenvalues_whole(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Complex<f64>>> {
+    block_eigenvalues(coeffs, w, |m| m.complex_eigenvalues().iter().copied().collect(), false)
+}
+
+/// The unknowns of each diagonal block of `P(lambda)` under the symmetric permutation that
+/// makes it block upper triangular: the strongly connected components of the graph with an
+/// edge `r -> c` wherever some `P_j[(r, c)] != 0` (Tarjan's algorithm, iterative). One block of
+/// every unknown where everything couples.
+pub fn diagonal_blocks(coeffs: &[DMatrix<f64>]) -> Vec<Vec<usize>> {
+    let m = coeffs[0].nrows();
+    // The pattern column by column (contiguous), then each row's edges by increasing column.
+    let mut coupled = vec![false; m * m];
+    for p in coeffs {
+        coupled.iter_mut().zip(p.as_slice()).for_each(|(e, v)| *e |= *v != 0.0);
+    }
+    let edges: Vec<Vec<usize>> = (0..m).map(|r| (0..m).filter(|&c| c != r && coupled[r + c * m]).collect()).collect();
+    const NONE: usize = usize::MAX;
+    let (mut index, mut low, mut on_stack) = (vec![NONE; m], vec![0; m], vec![false; m]);
+    let (mut stack, mut blocks, mut next) = (Vec::new(), Vec::new(), 0);
+    for root in 0..m {
+        if index[root] != NONE {
+            continue;
+        }
+        // (node, next edge to look at)
+        let mut calls = vec![(root, 0)];
+        index[root] = next;
+        low[root] = next;
+        next += 1;
+        stack.push(root);
+        on_stack[root] = true;
+        while let Some(&mut (v, ref mut e)) = calls.last_mut() {
+            if let Some(&u) = edges[v].get(*e) {
+                *e += 1;
+                if index[u] == NONE {
+                    index[u] = next;
+                    low[u] = next;
+                    next += 1;
+                    stack.push(u);
+                    on_stack[u] = true;
+                    calls.push((u, 0));
+                } else if on_stack[u] {
+                    low[v] = low[v].min(index[u]);
+                }
+                continue;
+            }
+            calls.pop();
+            if let Some(&(parent, _)) = calls.last() {
+                low[parent] = low[parent].min(low[v]);
+            }
+            if low[v] == index[v] {
+                let mut block = Vec::new();
+                while let Some(u) = stack.pop() {
+                    on_stack[u] = false;
+                    block.push(u);
+                    if u == v {
+                        break;
+                    }
+                }
+                block.sort_unstable();
+                blocks.push(block);
+            }
+        }
+    }
+    blocks
+}
+
+/// The finite eigenvalues of one block `P(lambda) = sum_j lambda^j P_j`, from a companion
+/// pencil `C_0 + lambda C_1` built on the column degrees (column `c` of degree `d_c` brings the
+/// states `v_c, lambda v_c, .., lambda^(d_c-1) v_c`, so a variable without a third derivative
+/// adds no spurious infinite chain), and a real shift `sigma ~ w`: `mu = 1 / (sigma - lambda)`
+/// are the eigenvalues of `(C_0 + sigma C_1)^{-1} C_1` (by `eigenvalues_of`), `mu = 0` the
+/// infinite ones (`by_rows`: from the smaller matrix on the nonzero rows of `C_1` where that is
+/// smaller). `None` if no shift makes `C_0 + sigma C_1` invertible.
+fn block_eigenvalues(
+    coeffs: &[DMatrix<f64>],
+    w: f64,
+    eigenvalues_of: impl Fn(DMatrix<f64>) -> Vec<Complex<f64>>,
+    by_rows: bool,
+) -> Option<Vec<Complex<f64>>> {
+    let coeffs = eliminate_constant_columns(equilibrated(coeffs, w));
+    let m = coeffs[0].nrows();
+    let degree = |c: usize| coeffs.iter().rposition(|p| p.column(c).iter().any(|v| *v != 0.0)).unwrap_or(0);
+    let degrees: Vec<usize> = (0..m).map(degree).collect();
+    let size = degrees.iter().map(|&d| d.max(1)).sum::<usize>();
+    // A zero column of `C_1` is a zero column of `(C_0 + sigma C_1)^{-1} C_1`: with the states
+    // ordered so, that matrix is block lower triangular with a zero block, whose `mu = 0` (the
+    // infinite `lambda` of a variable without derivatives, such as a Kelvin-Voigt mount's force)
+    // need no Schur form. Only the block of the other states (`K`) is decomposed. The nonzero
+    // columns of `C_1` are the states of the columns of degree one or more (a chain state has
+    // its one, the top state `lambda^(d_c-1) v_c` the column's nonzero `P_(d_c)[:, c]`).
+    let kept = degrees.iter().filter(|&&d| d > 0).sum::<usize>();
+    if kept == 0 {
+        return Some(Vec::new());
+    }
+    // Likewise the zero rows of `C_1`: with `X = (C_0 + sigma C_1)^{-1}` and `R` the nonzero rows,
+    // `X C_1 = X[:, R] C_1[R, :]`, whose nonzero eigenvalues are those of `C_1[R, :] X[:, R]`
+    // (`AB` and `BA` share them), of size `|R|`. A mount row without the highest derivative of
+    // its columns is such a row: on the paper's systems `|R|` is the number of finite
+    // eigenvalues, so the smaller matrix has no `mu = 0` (no Jordan chain for the QR to creep
+    // along) at all. Where `|R| < |K|` (and `by_rows`) that one is decomposed
+    // ([`shift_inverted_by_rows`]). `R`: every chain row, and the rows `r` of `P(lambda) v` with a
+    // top coefficient `P_(d_c)[r, c] != 0`.
+    let top_rows: Vec<usize> =
+        (0..m).filter(|&r| degrees.iter().enumerate().any(|(c, &d)| d > 0 && coeffs[d][(r, c)] != 0.0)).collect();
+    let chain_rows = size - m;
+    if by_rows && chain_rows + top_rows.len() < kept {
+        for sigma in [w, 2.7183 * w, 0.3679 * w] {
+            let Some(small) = shift_inverted_by_rows(&coeffs, &degrees, &top_rows, sigma) else {
+                continue;
+            };
+            return Some(finite_lambdas(&eigenvalues_of(small), sigma));
+        }
+        return None;
+    }
+    let (c0, c1) = companion(&coeffs, &degrees);
+    let keep: Vec<usize> = (0..size).filter(|&c| c1.column(c).iter().any(|v| *v != 0.0)).collect();
+    debug_assert_eq!(keep.len(), kept);
+    let right = c1.select_columns(&keep);
+    for sigma in [w, 2.7183 * w, 0.3679 * w] {
+        let Some(solved) = Lu::new(&c0 + &c1 * sigma).solve(&right) else {
+            continue;
+        };
+        if solved.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        return Some(finite_lambdas(&eigenvalues_of(solved.select_rows(&keep)), sigma));
+    }
+    None
+}
+
+/// Where the states of each column start: state `(c, i) = lambda^i v_c` for `i < max(d_c, 1)`
+/// is number `first[c] + i`; and how many there are.
+fn first_states(degrees: &[usize]) -> (Vec<usize>, usize) {
+    let mut first = Vec::with_capacity(degrees.len());
+    let mut size = 0;
+    for &d in degrees {
+        first.push(size);
+        size += d.max(1);
+    }
+    (first, size)
+}
+
+/// The companion pencil `C_0 + lambda C_1` of [`block_eigenvalues`] on the column degrees:
+/// first the chain rows `lambda (lambda^i v_c) - lambda^(i+1) v_c = 0`, then the `m` rows of
+/// `P(lambda) v`.
+fn companion(coeffs: &[DMatrix<f64>], degrees: &[usize]) -> (DMatrix<f64>, DMatrix<f64>) {
+    let m = degrees.len();
+    let (first, size) = first_states(degrees);
+    let mut c0 = DMatrix::zeros(size, size);
+    let mut c1 = DMatrix::zeros(size, size);
+    let mut row = 0;
+    for (c, &d) in degrees.iter().enumerate() {
+        for i in 0..d.saturating_sub(1) {
+            c1[(row, first[c] + i)] = 1.0;
+            c0[(row, first[c] + i + 1)] = -1.0;
+            row += 1;
+        }
+    }
+    debug_assert_eq!(row, size - m);
+    for r in 0..m {
+        for (c, &d) in degrees.iter().enumerate() {
+            for (j, pj) in coeffs.iter().enumerate().take(d.max(1)) {
+                c0[(row + r, first[c] + j)] = pj[(r, c)];
+            }
+            if d > 0 {
+                c1[(row + r, first[c] + d - 1)] = coeffs[d][(r, c)];
+            }
+        }
+    }
+    (c0, c1)
+}
+
+/// `lambda = sigma - 1 / mu` of the eigenvalues `mus` of a shift-inverted pencil, those with
+/// `|mu|` below [`INFINITE_EIGENVALUE`] of the largest (the infinite `lambda`) left out.
+fn finite_lambdas(mus: &[Complex<f64>], sigma: f64) -> Vec<Complex<f64>> {
+    let tiny = INFINITE_EIGENVALUE * mus.iter().map(|mu| mu.norm()).fold(0.0, f64::max);
+    mus.iter().filter(|mu| mu.norm() > tiny).map(|mu| Complex::new(sigma, 0.0) - mu.inv()).collect()
+}
+
+/// `C_1[R, :] (C_0 + sigma C_1)^{-1}[:, R]` of [`block_eigenvalues`]' companion pencil, from an
+/// LU of the `m x m` matrix `P(sigma)` instead of the companion's: `R` is every chain row and
+/// the rows `top_rows` of `P(lambda) v`. Solving `(C_0 + sigma C_1) y = b` along the chain rows
+/// (`sigma y_(c,i) - y_(c,i+1) = b_(c,i)`) gives `y_(c,j) = sigma^j v_c - t_(c,j)` with
+/// `t_(c,0) = 0`, `t_(c,j+1) = sigma t_(c,j) + b_(c,j)`; the rows of `P(lambda) v` then read
+/// `P(sigma) v = b_P + sum_c (sum_(j<d_c) P_j[:, c] t_(c,j) + sigma P_(d_c)[:, c] t_(c,d_c-1))`.
+/// For `b` the unit vector of chain row `(c, i)` that sum is
+/// `sum_(j=i+1..=d_c) sigma^(j-1-i) P_j[:, c]` and `t_(c,j) = sigma^(j-1-i)` for `j > i`; for the
+/// unit vector of a row of `P(lambda) v` it is zero. Row `(c, i)` of `C_1 y` is `y_(c,i)`, row
+/// `r` of `P(lambda) v` is `sum_c P_(d_c)[r, c] y_(c,d_c-1)`. `None` where `P(sigma)` (so the
+/// companion: `det (C_0 + sigma C_1) = +-det P(sigma)`) is singular.
+fn shift_inverted_by_rows(
+    coeffs: &[DMatrix<f64>],
+    degrees: &[usize],
+    top_rows: &[usize],
+    sigma: f64,
+) -> Option<DMatrix<f64>> {
+    let m = degrees.len();
+    let chain: Vec<(usize, usize)> =
+        degrees.iter().enumerate().flat_map(|(c, &d)| (0..d.saturating_sub(1)).map(move |i| (c, i))).collect();
+    let (nc, nr) = (chain.len(), chain.len() + top_rows.len());
+    if nr == 0 {
+        return Some(DMatrix::zeros(0, 0));
+    }
+    let top = degrees.iter().copied().max().unwrap_or(0);
+    let pow: Vec<f64> = (0..=top as i32).map(|j| sigma.powi(j)).collect();
+    // Column c of P_j, contiguous.
+    let column = |j: usize, c: usize| &coeffs[j].as_slice()[c * m..(c + 1) * m];
+    let mut at_sigma = DMatrix::zeros(m, m);
+    for (c, col) in at_sigma.as_mut_slice().chunks_exact_mut(m).enumerate() {
+        for j in 0..=degrees[c] {
+            col.iter_mut().zip(column(j, c)).for_each(|(a, p)| *a += pow[j] * p);
+        }
+    }
+    let mut f = DMatrix::zeros(m, nr);
+    for (col, &(c, i)) in f.as_mut_slice().chunks_exact_mut(m).zip(&chain) {
+        for j in i + 1..=degrees[c] {
+            col.iter_mut().zip(column(j, c)).for_each(|(a, p)| *a += pow[j - 1 - i] * p);
+        }
+    }
+    for (k, &r) in top_rows.iter().enumerate() {
+        f[(r, nc + k)] = 1.0;
+    }
+    let v = Lu::new(at_sigma).solve(&f)?;
+    if v.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    // The states y_(c,j) of one right-hand side, at `first[c] + j`.
+    let (first, size) = first_states(degrees);
+    // Each column of degree one or more, with its top state, and the top coefficients on the
+    // rows `top_rows`, row by row.
+    let lifted: Vec<(usize, usize)> =
+        (0..m).filter(|&c| degrees[c] > 0).map(|c| (c, first[c] + degrees[c] - 1)).collect();
+    let tops: Vec<f64> =
+        top_rows.iter().flat_map(|&r| lifted.iter().map(move |&(c, _)| coeffs[degrees[c]][(r, c)])).collect();
+    let mut y = vec![0.0; size];
+    let mut out = DMatrix::zeros(nr, nr);
+    for (k, (out_k, v_k)) in out.as_mut_slice().chunks_exact_mut(nr).zip(v.as_slice().chunks_exact(m)).enumerate() {
+        for (c, &d) in degrees.iter().enumerate() {
+            for (y, p) in y[first[c]..first[c] + d.max(1)].iter_mut().zip(&pow) {
+                *y = p * v_k[c];
+            }
+        }
+        if let Some(&(c, i)) = chain.get(k) {
+            for j in i + 1..degrees[c] {
+                y[first[c] + j] -= pow[j - 1 - i];
+            }
+        }
+        for (o, &(c, i)) in out_k.iter_mut().zip(&chain) {
+            *o = y[first[c] + i];
+        }
+        for (o, row) in out_k[nc..].iter_mut().zip(tops.chunks_exact(lifted.len())) {
+            *o = row.iter().zip(&lifted).map(|(t, &(_, at))| t * y[at]).sum();
+        }
+    }
+    Some(out)
+}
+
+/// `R P_j C` with diagonal `R, C` that bring every row and column of `sum_j |P_j| w^j` to a
+/// largest entry of one (force rows in N against displacement columns in m differ by orders of
+/// magnitude); the eigenvalues do not change, their rounding errors shrink.
+fn equilibrated(coeffs: &[DMatrix<f64>], w: f64) -> Vec<DMatrix<f64>> {
+    let m = coeffs[0].nrows();
+    let powers: Vec<f64> = (0..coeffs.len() as i32).map(|j| w.powi(j)).collect();
+    let mut size = DMatrix::zeros(m, m);
+    for (i, s) in size.as_mut_slice().iter_mut().enumerate() {
+        *s = coeffs.iter().zip(&powers).map(|(p, wj)| p.as_slice()[i].abs() * wj).sum::<f64>();
+    }
+    let inv = |v: f64| if v > 0.0 { 1.0 / v } else { 1.0 };
+    let rows: Vec<f64> = (0..m).map(|r| inv(size.row(r).max())).collect();
+    let cols: Vec<f64> =
+        size.column_iter().map(|c| inv(c.iter().zip(&rows).map(|(s, r)| r * s).fold(0.0, f64::max))).collect();
+    coeffs
+        .iter()
+        .map(|p| {
+            let mut out = p.clone();
+            for (mut col, cc) in out.column_iter_mut().zip(&cols) {
+                col.iter_mut().zip(&rows).for_each(|(v, r)| *v = r * *v * cc);
+            }
+            out
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shift_inverted_rows_are_those_of_the_companions_lu() {
+        // Random polynomial matrices of mixed column degrees (0 to 3), some top coefficients
+        // zero in some rows (rows outside R), entries of mixed magnitude: the structured
+        // C_1[R, :] (C_0 + sigma C_1)^{-1}[:, R] against the companion's LU, entry by entry.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut cases = 0;
+        for m in 1..=7 {
+            for _ in 0..6 {
+                let degrees: Vec<usize> = (0..m).map(|_| ((next() + 1.0) * 2.0) as usize).collect();
+                let top = degrees.iter().copied().max().unwrap_or(0);
+                let zero_row = (m > 1).then(|| ((next() + 1.0) * 0.5 * m as f64) as usize % m);
+                let coeffs: Vec<DMatrix<f64>> = (0..=top)
+                    .map(|j| {
+                        DMatrix::from_fn(m, m, |r, c| match (j > degrees[c], j == degrees[c] && j > 0) {
+                            (true, _) => 0.0,
+                            (_, true) if Some(r) == zero_row => 0.0,
+                            (_, true) if r == c => 1.0 + next().abs(),
+                            _ => next() * 10f64.powi((2.0 * next()) as i32),
+                        })
+                    })
+                    .collect();
+                let top_rows: Vec<usize> = (0..m)
+                    .filter(|&r| degrees.iter().enumerate().any(|(c, &d)| d > 0 && coeffs[d][(r, c)] != 0.0))
+                    .collect();
+                let (c0, c1) = companion(&coeffs, &degrees);
+                let rows: Vec<usize> = (0..c1.nrows()).filter(|&r| c1.row(r).iter().any(|v| *v != 0.0)).collect();
+                for sigma in [0.7, 1.9, -1.3] {
+                    let Some(ours) = shift_inverted_by_rows(&coeffs, &degrees, &top_rows, sigma) else {
+                        continue;
+                    };
+                    let x = Lu::new(&c0 + &c1 * sigma).solve_unit_columns(&rows).expect("invertible");
+                    let theirs = c1.select_rows(&rows) * x;
+                    assert_eq!(ours.shape(), theirs.shape(), "m = {m}, degrees {degrees:?}");
+                    let err = (&ours - &theirs).norm();
+                    assert!(err <= 1e-10 * theirs.norm().max(1.0), "m = {m}, degrees {degrees:?}: {err:e}");
+                    cases += 1;
+                }
+            }
+        }
+        assert!(cases > 100, "{cases} cases");
+    }
+}
