@@ -169,24 +169,18 @@ fn block_eigenvalues(
     None
 }
 
-/// Where the states of each column start: state `(c, i) = lambda^i v_c` for `i < max(d_c, 1)`
-/// is number `first[c] + i`; and how many there are.
-fn first_states(degrees: &[usize]) -> (Vec<usize>, usize) {
-    let mut first = Vec::with_capacity(degrees.len());
-    let mut size = 0;
-    for &d in degrees {
-        first.push(size);
-        size += d.max(1);
-    }
-    (first, size)
-}
-
 /// The companion pencil `C_0 + lambda C_1` of [`block_eigenvalues`] on the column degrees:
 /// first the chain rows `lambda (lambda^i v_c) - lambda^(i+1) v_c = 0`, then the `m` rows of
 /// `P(lambda) v`.
 fn companion(coeffs: &[DMatrix<f64>], degrees: &[usize]) -> (DMatrix<f64>, DMatrix<f64>) {
     let m = degrees.len();
-    let (first, size) = first_states(degrees);
+    // State (c, i) = lambda^i v_c for i < max(d_c, 1) is number first[c] + i.
+    let mut first = Vec::with_capacity(m);
+    let mut size = 0;
+    for &d in degrees {
+        first.push(size);
+        size += d.max(1);
+    }
     let mut c0 = DMatrix::zeros(size, size);
     let mut c1 = DMatrix::zeros(size, size);
     let mut row = 0;
@@ -265,32 +259,27 @@ fn shift_inverted_by_rows(
     if v.iter().any(|x| !x.is_finite()) {
         return None;
     }
-    // The states y_(c,j) of one right-hand side, at `first[c] + j`.
-    let (first, size) = first_states(degrees);
-    // Each column of degree one or more, with its top state, and the top coefficients on the
-    // rows `top_rows`, row by row.
-    let lifted: Vec<(usize, usize)> =
-        (0..m).filter(|&c| degrees[c] > 0).map(|c| (c, first[c] + degrees[c] - 1)).collect();
+    // The columns of degree one or more and the top coefficients on the rows `top_rows`, row by
+    // row.
+    let lifted: Vec<usize> = (0..m).filter(|&c| degrees[c] > 0).collect();
     let tops: Vec<f64> =
-        top_rows.iter().flat_map(|&r| lifted.iter().map(move |&(c, _)| coeffs[degrees[c]][(r, c)])).collect();
-    let mut y = vec![0.0; size];
+        top_rows.iter().flat_map(|&r| lifted.iter().map(move |&c| coeffs[degrees[c]][(r, c)])).collect();
     let mut out = DMatrix::zeros(nr, nr);
     for (k, (out_k, v_k)) in out.as_mut_slice().chunks_exact_mut(nr).zip(v.as_slice().chunks_exact(m)).enumerate() {
-        for (c, &d) in degrees.iter().enumerate() {
-            for (y, p) in y[first[c]..first[c] + d.max(1)].iter_mut().zip(&pow) {
-                *y = p * v_k[c];
-            }
-        }
-        if let Some(&(c, i)) = chain.get(k) {
-            for j in i + 1..degrees[c] {
-                y[first[c] + j] -= pow[j - 1 - i];
-            }
-        }
+        // y_(c,j) of the k-th right-hand side.
+        let source = chain.get(k).copied();
+        let y = |c: usize, j: usize| {
+            let t = match source {
+                Some((c0, i0)) if c0 == c && j > i0 => pow[j - 1 - i0],
+                _ => 0.0,
+            };
+            pow[j] * v_k[c] - t
+        };
         for (o, &(c, i)) in out_k.iter_mut().zip(&chain) {
-            *o = y[first[c] + i];
+            *o = y(c, i);
         }
         for (o, row) in out_k[nc..].iter_mut().zip(tops.chunks_exact(lifted.len())) {
-            *o = row.iter().zip(&lifted).map(|(t, &(_, at))| t * y[at]).sum();
+            *o = row.iter().zip(&lifted).map(|(t, &c)| t * y(c, degrees[c] - 1)).sum();
         }
     }
     Some(out)
@@ -302,19 +291,21 @@ fn shift_inverted_by_rows(
 fn equilibrated(coeffs: &[DMatrix<f64>], w: f64) -> Vec<DMatrix<f64>> {
     let m = coeffs[0].nrows();
     let powers: Vec<f64> = (0..coeffs.len() as i32).map(|j| w.powi(j)).collect();
-    let mut size = DMatrix::zeros(m, m);
-    for (i, s) in size.as_mut_slice().iter_mut().enumerate() {
-        *s = coeffs.iter().zip(&powers).map(|(p, wj)| p.as_slice()[i].abs() * wj).sum::<f64>();
+    // Column-major, as the coefficients; each entry summed over j in order.
+    let mut size = vec![0.0; m * m];
+    for (p, wj) in coeffs.iter().zip(&powers) {
+        size.iter_mut().zip(p.as_slice()).for_each(|(s, v)| *s += v.abs() * wj);
     }
     let inv = |v: f64| if v > 0.0 { 1.0 / v } else { 1.0 };
-    let rows: Vec<f64> = (0..m).map(|r| inv(size.row(r).max())).collect();
+    let rows: Vec<f64> =
+        (0..m).map(|r| inv(size[r..].iter().step_by(m).fold(f64::NEG_INFINITY, |a, &b| a.max(b)))).collect();
     let cols: Vec<f64> =
-        size.column_iter().map(|c| inv(c.iter().zip(&rows).map(|(s, r)| r * s).fold(0.0, f64::max))).collect();
+        size.chunks_exact(m.max(1)).map(|c| inv(c.iter().zip(&rows).map(|(s, r)| r * s).fold(0.0, f64::max))).collect();
     coeffs
         .iter()
         .map(|p| {
             let mut out = p.clone();
-            for (mut col, cc) in out.column_iter_mut().zip(&cols) {
+            for (col, cc) in out.as_mut_slice().chunks_exact_mut(m.max(1)).zip(&cols) {
                 col.iter_mut().zip(&rows).for_each(|(v, r)| *v = r * *v * cc);
             }
             out
