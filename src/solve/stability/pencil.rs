@@ -14,6 +14,11 @@ use nalgebra::{Complex, DMatrix};
 /// `eps`; the finite ones lie at `|mu| = 1 / |sigma - lambda|`, a few orders above this.
 const INFINITE_EIGENVALUE: f64 = 1e-6;
 
+/// The shifts `sigma / w` tried in turn until `C_0 + sigma C_1` is invertible: one, then about
+/// `e` and `1 / e` (these rounded values, not the constants).
+#[allow(clippy::approx_constant)]
+const SHIFTS: [f64; 3] = [1.0, 2.7183, 0.3679];
+
 /// The finite eigenvalues of the matrix polynomial `P(lambda) = sum_j lambda^j P_j`
 /// (`coeffs = [P_0, P_1, ..]`), block by block: where a symmetric permutation makes every `P_j`
 /// block upper triangular (the strongly connected components of the pattern of `sum_j |P_j|`,
@@ -145,7 +150,7 @@ fn block_eigenvalues(
         (0..m).filter(|&r| degrees.iter().enumerate().any(|(c, &d)| d > 0 && coeffs[d][(r, c)] != 0.0)).collect();
     let chain_rows = size - m;
     if by_rows && chain_rows + top_rows.len() < kept {
-        for sigma in [w, 2.7183 * w, 0.3679 * w] {
+        for sigma in SHIFTS.map(|s| s * w) {
             let Some(small) = shift_inverted_by_rows(&coeffs, &degrees, &top_rows, sigma) else {
                 continue;
             };
@@ -157,7 +162,7 @@ fn block_eigenvalues(
     let keep: Vec<usize> = (0..size).filter(|&c| c1.column(c).iter().any(|v| *v != 0.0)).collect();
     debug_assert_eq!(keep.len(), kept);
     let right = c1.select_columns(&keep);
-    for sigma in [w, 2.7183 * w, 0.3679 * w] {
+    for sigma in SHIFTS.map(|s| s * w) {
         let Some(solved) = Lu::new(&c0 + &c1 * sigma).solve(&right) else {
             continue;
         };
@@ -242,8 +247,8 @@ fn shift_inverted_by_rows(
     let column = |j: usize, c: usize| &coeffs[j].as_slice()[c * m..(c + 1) * m];
     let mut at_sigma = DMatrix::zeros(m, m);
     for (c, col) in at_sigma.as_mut_slice().chunks_exact_mut(m).enumerate() {
-        for j in 0..=degrees[c] {
-            col.iter_mut().zip(column(j, c)).for_each(|(a, p)| *a += pow[j] * p);
+        for (j, s) in pow.iter().enumerate().take(degrees[c] + 1) {
+            col.iter_mut().zip(column(j, c)).for_each(|(a, p)| *a += s * p);
         }
     }
     let mut f = DMatrix::zeros(m, nr);
