@@ -45,51 +45,125 @@ struct Square {
 /// Diagonal similarity by powers of two (no rounding) that brings each row's and column's
 /// off-diagonal sums within a factor of two (EISPACK's `balanc`): the eigenvalues' rounding
 /// errors scale with the norm, which this lowers.
+///
+/// The same scalings as EISPACK's loop, which sums row `i` and column `i` afresh at every
+/// visit (about 14 sweeps of `2 n^2` additions on a chain's pencils, for some 40 scalings): here
+/// every sum is kept up to date through the scalings (`O(n)` each, exact but for rounding) with
+/// a bound on its error, and a visit sums afresh only where the decision could differ anywhere
+/// within that bound ([`settled`]); the decision is a function of the two sums alone, so the
+/// scalings, and the bits, are the loop's.
 fn balance(a: &mut Square) {
     let n = a.n;
-    const RADIX: f64 = 2.0;
+    if n == 0 {
+        return;
+    }
+    // Column sums (each contiguous) and row sums (accumulated column by column: each row's
+    // in the order of j, as the loop sums it), off the diagonal.
+    let mut col: Vec<f64> = (0..n).map(|i| off_diagonal_column_sum(a, i)).collect();
+    let mut row = vec![0.0; n];
+    for (j, c) in a.v.chunks_exact(n).enumerate() {
+        for (i, (r, x)) in row.iter_mut().zip(c).enumerate() {
+            if i != j {
+                *r += x.abs();
+            }
+        }
+    }
+    // Bounds on |estimate - sum of the moduli|.
+    let fresh = |s: f64| SUM_ERROR * n as f64 * s;
+    let mut col_err: Vec<f64> = col.iter().map(|&s| fresh(s)).collect();
+    let mut row_err: Vec<f64> = row.iter().map(|&s| fresh(s)).collect();
     for _ in 0..100 {
         let mut done = true;
         for i in 0..n {
-            // Column i off its diagonal, then row i off its diagonal, each summed in the order
-            // of j: the sums of EISPACK's loop, which interleaves them.
-            let (mut r, mut c) = (0.0, 0.0);
-            for (j, x) in a.v[i * n..(i + 1) * n].iter().enumerate() {
-                if j != i {
-                    c += x.abs();
+            let decision = match settled((col[i], col_err[i]), (row[i], row_err[i]), n) {
+                Some(d) => d,
+                None => {
+                    // Column i off its diagonal, then row i off its diagonal, each summed in the
+                    // order of j: the sums of EISPACK's loop, which interleaves them.
+                    let c = off_diagonal_column_sum(a, i);
+                    let r = a.v[i..].iter().step_by(n).enumerate().filter(|&(j, _)| j != i).map(|(_, x)| x.abs());
+                    let r = r.fold(0.0, |s, x| s + x);
+                    (col[i], row[i], col_err[i], row_err[i]) = (c, r, fresh(c), fresh(r));
+                    balance_step(c, r)
                 }
-            }
-            for (j, x) in a.v[i..].iter().step_by(n).enumerate() {
+            };
+            let Some(f) = decision else { continue };
+            done = false;
+            let g = 1.0 / f;
+            // Row i times g changes column j's sum by |a(i, j)| (g - 1); column i times f row
+            // j's by |a(j, i)| (f - 1).
+            for (j, x) in a.v[i..].iter_mut().step_by(n).enumerate() {
                 if j != i {
-                    r += x.abs();
+                    let d = x.abs() * (g - 1.0);
+                    col[j] += d;
+                    col_err[j] += SUM_ERROR * (col[j].abs() + 2.0 * d.abs()) + f64::MIN_POSITIVE;
                 }
+                *x *= g;
             }
-            if c == 0.0 || r == 0.0 {
-                continue;
+            for (j, x) in a.v[i * n..(i + 1) * n].iter_mut().enumerate() {
+                if j != i {
+                    let d = x.abs() * (f - 1.0);
+                    row[j] += d;
+                    row_err[j] += SUM_ERROR * (row[j].abs() + 2.0 * d.abs()) + f64::MIN_POSITIVE;
+                }
+                *x *= f;
             }
-            let s = c + r;
-            let mut f = 1.0;
-            let mut g = r / RADIX;
-            while c < g {
-                f *= RADIX;
-                c *= RADIX * RADIX;
-            }
-            g = r * RADIX;
-            while c > g {
-                f /= RADIX;
-                c /= RADIX * RADIX;
-            }
-            if (c + r) / f < 0.95 * s {
-                done = false;
-                let g = 1.0 / f;
-                a.v[i..].iter_mut().step_by(n).for_each(|x| *x *= g);
-                a.v[i * n..(i + 1) * n].iter_mut().for_each(|x| *x *= f);
-            }
+            (col[i], col_err[i], row[i], row_err[i]) = (col[i] * f, col_err[i] * f, row[i] * g, row_err[i] * g);
         }
         if done {
             break;
         }
     }
+}
+
+/// A generous unit of rounding for the error bounds of [`balance`]'s kept sums (twice `f64`'s).
+const SUM_ERROR: f64 = 2.0 * f64::EPSILON;
+
+/// Column `i`'s moduli off the diagonal, summed in the order of the rows.
+fn off_diagonal_column_sum(a: &Square, i: usize) -> f64 {
+    let n = a.n;
+    let c = &a.v[i * n..(i + 1) * n];
+    c[..i].iter().chain(&c[i + 1..]).fold(0.0, |s, x| s + x.abs())
+}
+
+/// EISPACK's decision for one row and column from their off-diagonal sums `c` (column) and `r`
+/// (row): the power of two `f` to scale the column by (and the row by `1 / f`), `None` where
+/// they are left.
+fn balance_step(mut c: f64, r: f64) -> Option<f64> {
+    const RADIX: f64 = 2.0;
+    if c == 0.0 || r == 0.0 {
+        return None;
+    }
+    let s = c + r;
+    let mut f = 1.0;
+    let mut g = r / RADIX;
+    while c < g {
+        f *= RADIX;
+        c *= RADIX * RADIX;
+    }
+    g = r * RADIX;
+    while c > g {
+        f /= RADIX;
+        c /= RADIX * RADIX;
+    }
+    ((c + r) / f < 0.95 * s).then_some(f)
+}
+
+/// [`balance_step`] where it is the same for every pair of sums within the bounds of the kept
+/// estimates `(c, c_err)`, `(r, r_err)` (widened by the rounding of a fresh sum of `n` terms and
+/// a margin): `Some(decision)`, else `None` (sum afresh). The decision depends on the ratio
+/// `c / r` alone (up to rounding), and each of its values holds on one interval of the ratio (the
+/// power `f` falls as the ratio grows; for each `f`, scaling holds on one side of a threshold),
+/// so the same decision at the least and the largest ratio is the decision throughout.
+fn settled((c, c_err): (f64, f64), (r, r_err): (f64, f64), n: usize) -> Option<Option<f64>> {
+    let wide = |s: f64, e: f64| 2.0 * (e + SUM_ERROR * n as f64 * (s + e)) + 1e-12 * s;
+    let (dc, dr) = (wide(c, c_err), wide(r, r_err));
+    let (c_lo, r_lo) = (c - dc, r - dr);
+    if !(c_lo > 0.0 && r_lo > 0.0 && (c + dc).is_finite() && (r + dr).is_finite()) {
+        return None;
+    }
+    let least = balance_step(c_lo, r + dr);
+    (least == balance_step(c + dc, r_lo)).then_some(least)
 }
 
 /// Upper Hessenberg form by Householder reflections (an orthogonal similarity).
@@ -657,5 +731,63 @@ mod tests {
             }
         }
         assert!(cases > 120, "{cases} cases");
+    }
+
+    /// Balancing keeps its row and column sums through the scalings and sums afresh only where
+    /// the decision is close; matrices whose sums tie with the thresholds exactly (entries small
+    /// powers of two and zeros: ratios of exactly 1/2, 2, ...) and of widely mixed magnitude,
+    /// up to 130 (the size of a chain's pencils), give the reference loop's bits.
+    #[test]
+    fn balancing_with_kept_sums_gives_the_bits_of_the_loop() {
+        let mut state = 0x2d35_8dcc_aa6c_78a5_u64;
+        let mut next = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+        let mut scaled = 0;
+        for n in (1..=40).chain([64, 97, 130]) {
+            for kind in 0..3 {
+                let a = DMatrix::from_fn(n, n, |_, _| match kind {
+                    0 => [0.0, 0.0, 0.5, 1.0, 1.0, 2.0, 4.0, -1.0][((next() + 1.0) * 4.0) as usize % 8],
+                    1 => next() * 10f64.powi((12.0 * next()) as i32),
+                    _ => next().signum() * 2f64.powi((20.0 * next()) as i32),
+                });
+                let (mut ours, mut theirs) =
+                    (Square { n, v: a.as_slice().to_vec() }, Square { n, v: a.as_slice().to_vec() });
+                balance(&mut ours);
+                reference::balance(&mut theirs);
+                assert_eq!(bits(&ours.v), bits(&theirs.v), "n = {n}, kind {kind}");
+                scaled += usize::from(ours.v != a.as_slice());
+            }
+        }
+        assert!(scaled > 60, "{scaled} matrices scaled");
+    }
+
+    /// A decision taken from kept sums is the one of every pair of sums within their bounds:
+    /// sums at and next to the decision's thresholds (ratios 1/2 and 2 of the power's choice,
+    /// the 0.95 rule's for f = 2 and 1/2) are left to a fresh sum, and far from them settled.
+    #[test]
+    fn a_settled_decision_holds_within_the_bounds() {
+        let n = 100;
+        let (mut settled_count, mut fresh_count) = (0, 0);
+        for ratio in [0.5, 2.0, 0.125, 8.0, 0.9 / 2.1, 0.525 / 0.225, 1.0, 0.3, 5.0, 1e-3, 1e3] {
+            for r in [1.0, 3.7e-5, 6.1e8] {
+                for k in -8..=8 {
+                    let c = ratio * r * (1.0 + k as f64 * 1e-15);
+                    let (ce, re) = (1e-14 * c, 3e-15 * r);
+                    let Some(d) = settled((c, ce), (r, re), n) else {
+                        fresh_count += 1;
+                        continue;
+                    };
+                    settled_count += 1;
+                    let (dc, dr) = (ce + 2.0 * f64::EPSILON * n as f64 * c, re + 2.0 * f64::EPSILON * n as f64 * r);
+                    for (x, y) in [(c - dc, r + dr), (c + dc, r - dr), (c - dc, r - dr), (c + dc, r + dr), (c, r)] {
+                        assert_eq!(balance_step(x, y), d, "ratio {ratio}, c {c}, r {r}");
+                    }
+                }
+            }
+        }
+        assert!(settled_count > 150 && fresh_count > 20, "{settled_count} settled, {fresh_count} fresh");
     }
 }
