@@ -11,6 +11,28 @@ mod commands;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// glibc returns freed memory at the top of a heap to the system once more than a few hundred
+/// kB are free there (and serves blocks from 128 kB up by `mmap`), so a loop that allocates and
+/// frees the same matrices (a chain's stability pencils, 128 kB to 300 kB each) takes fresh
+/// pages, each faulted in and zeroed, at every pass: 7 % of a chain of 32 masses' time went to
+/// page faults. Freed memory is kept for reuse instead (blocks up to 32 MB from the heap, the
+/// heap trimmed only past 256 MB free); the peak in use does not change.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        extern "C" {
+            fn mallopt(param: std::ffi::c_int, value: std::ffi::c_int) -> std::ffi::c_int;
+        }
+        const M_TRIM_THRESHOLD: std::ffi::c_int = -1;
+        const M_MMAP_THRESHOLD: std::ffi::c_int = -3;
+        // SAFETY: mallopt only sets two of the allocator's tunables, before any thread starts.
+        unsafe {
+            mallopt(M_MMAP_THRESHOLD, 32 << 20);
+            mallopt(M_TRIM_THRESHOLD, 256 << 20);
+        }
+    }
+}
+
 #[derive(Parser)]
 #[command(
     name = "mountfrf",
@@ -51,6 +73,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    keep_freed_memory();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Fit(args) => commands::fit::run(args),
