@@ -83,8 +83,11 @@ pub fn solve_values<A: AsRef<[f64]>>(system: &System, a: &[A], w: f64, z: &mut [
         let mut sk = Complex::new(1.0, 0.0);
         for ak in a {
             let ak = ak.as_ref();
-            for ij in 0..n * n {
-                m[(ij / n, ij % n)] += sk * ak[ij];
+            // Column by column (m is column-major): no division per entry to find its place.
+            for (j, mut col) in m.column_iter_mut().enumerate() {
+                for (i, x) in col.iter_mut().enumerate() {
+                    *x += sk * ak[i * n + j];
+                }
             }
             sk *= s;
         }
