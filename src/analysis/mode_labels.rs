@@ -125,6 +125,11 @@ impl<'a> ModeLabeller<'a> {
         ModeLabeller { cancelled, ..ModeLabeller::new(system) }
     }
 
+    /// What the labeller asks before each maximum whether to stop (for work done beside it).
+    pub fn cancelled(&self) -> &'a (dyn Fn() -> bool + Sync) {
+        self.cancelled
+    }
+
     /// Whether `cancelled` said so: some maxima then have no label, and a caller that labels
     /// response after response stops there too.
     pub fn stopped(&self) -> bool {

@@ -39,13 +39,21 @@ pub fn peaks_labelled(
     settings: &ContinuationSettings,
     labeller: &ModeLabeller,
 ) -> Vec<Peak> {
+    use rayon::prelude::*;
+    // Every response's maxima located at once on the cores (each independent of the labels),
+    // then labelled in order: the labels follow roots one peak after another, and the maxima of
+    // a chain's 2N responses take a third as long again. A labeller told to stop: the responses
+    // left are neither located nor labelled.
+    let cancelled = labeller.cancelled();
+    let located: Vec<Option<Vec<Maximum>>> = problem
+        .system
+        .responses
+        .par_iter()
+        .map(|r| (!cancelled()).then(|| local_maxima(problem, s, &r.selector, settings)))
+        .collect();
     let mut out = Vec::new();
-    for r in &problem.system.responses {
-        // A labeller told to stop: the responses left are not located either.
-        if labeller.stopped() {
-            break;
-        }
-        let maxima = local_maxima(problem, s, &r.selector, settings);
+    for (r, maxima) in problem.system.responses.iter().zip(located) {
+        let Some(maxima) = maxima.filter(|_| !labeller.stopped()) else { break };
         let modes = labeller.labels(&maxima, &r.selector);
         let rotation = problem.system.picks_rotations_only(&r.selector);
         for (m, mode) in maxima.iter().zip(modes) {
