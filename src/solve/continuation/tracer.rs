@@ -513,32 +513,21 @@ impl<'p, 'a> Tracer<'p, 'a> {
 
     /// [`correct_on_arc`](Self::correct_on_arc) of a large system from `guess`, with the
     /// tangent (along `t0`) from the QR of its last iterate (the last update is below
-    /// `1e-13`, so the tangent at the result differs by as little).
+    /// `1e-13`, so the tangent at the result differs by as little): the same Newton iteration
+    /// as [`newton_on_arc`](Self::newton_on_arc), whose last bordered step (a large system's
+    /// is by QR) leaves that factorisation in the workspace.
     fn correct_on_arc_from(
         &self,
         u0: &DVector<f64>,
         t0: &DVector<f64>,
         h: f64,
-        mut u: DVector<f64>,
+        u: DVector<f64>,
     ) -> Option<(DVector<f64>, DVector<f64>)> {
-        let m = u0.len() - 1;
-        let mut guard = self.work.borrow_mut();
-        let work = &mut *guard;
-        for _ in 0..30 {
-            self.scaled_system_into(&u, work, Some(t0));
-            let k = work.keep.len();
-            let gap = t0.dot(&(&u - u0)) - h;
-            let du = bordered_by_qr(work, t0, gap)?;
-            for (p, &i) in work.keep.iter().enumerate() {
-                u[i] -= du[p];
-            }
-            u[m] -= du[k];
-            if du.amax() < 1e-13 {
-                let t = oriented(work.tangent(m), t0);
-                return Some((u, t));
-            }
-        }
-        None
+        let u = self.newton_on_arc(u0, t0, h, u, false)?;
+        let mut work = self.work.borrow_mut();
+        debug_assert!(work.order.is_some(), "only a large system's step factorises J^T by QR");
+        let t = oriented(work.tangent(u0.len() - 1), t0);
+        Some((u, t))
     }
 
     /// Newton at a fixed frequency (Eq. 22) from a guess.
