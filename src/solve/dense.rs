@@ -576,11 +576,8 @@ mod tests {
     use super::*;
 
     fn jacobian(m: usize, seed: u64) -> DMatrix<f64> {
-        let mut s = seed;
-        DMatrix::from_fn(m, m + 1, |_, _| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        })
+        let mut lcg = crate::solve::test_random::Lcg::new(seed);
+        DMatrix::from_fn(m, m + 1, |_, _| lcg.signed())
     }
 
     /// The factorisation as it was before exact zeros were skipped: every row, two columns
@@ -757,11 +754,8 @@ mod tests {
         // Matrices of every size up to 40 with entries of mixed magnitude, exact zeros (as
         // the companion pencils have, whole zero columns below the diagonal included),
         // repeated magnitudes (ties between pivot candidates) and an infinite entry.
-        let mut s = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = move || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut lcg = crate::solve::test_random::Lcg::new(0x9e37_79b9_7f4a_7c15_u64);
+        let mut next = move || lcg.signed();
         for n in 1..=40 {
             for trial in 0..5 {
                 let mut a = DMatrix::from_fn(n, n, |_, _| match (next() * 4.0) as i32 {
@@ -811,11 +805,8 @@ mod tests {
     /// where it does), so the bordered corrector's numbers are those it always had.
     #[test]
     fn the_in_place_lu_solve_is_nalgebras_to_the_bit() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            seed >> 11
-        };
+        let mut lcg = crate::solve::test_random::Lcg::new(0x9e37_79b9_7f4a_7c15u64);
+        let mut next = move || lcg.bits();
         let (mut solved, mut singular) = (0, 0);
         for trial in 0..4000 {
             let n = 1 + trial % 9;

@@ -10,4 +10,6 @@ pub mod levelset;
 pub mod linear;
 pub mod modes;
 pub mod stability;
+#[cfg(test)]
+mod test_random;
 pub mod two_mounts;

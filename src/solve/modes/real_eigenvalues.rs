@@ -512,11 +512,8 @@ mod tests {
     fn the_eigenvalues_of_random_matrices_are_nalgebras() {
         // A small linear congruential generator: reproducible matrices of every size up to 40,
         // entries of mixed magnitude (as the equilibrated pencils have).
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut lcg = crate::solve::test_random::Lcg::new(0x2545_f491_4f6c_dd1d_u64);
+        let mut next = move || lcg.signed();
         for n in 1..=40 {
             for _ in 0..3 {
                 let a = DMatrix::from_fn(n, n, |_, _| {
@@ -684,11 +681,8 @@ mod tests {
         // Random matrices of every size up to 64 and shift-inverted companion pencils (a chain
         // of ones above blocks of mixed magnitude, exact zeros, as the stability pencils have):
         // balancing, the Hessenberg reduction and the eigenvalues, each to the bit.
-        let mut state = 0x5851_f42d_4c95_7f2d_u64;
-        let mut next = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut lcg = crate::solve::test_random::Lcg::new(0x5851_f42d_4c95_7f2d_u64);
+        let mut next = move || lcg.signed();
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
         let cbits = |e: &Option<Vec<Complex<f64>>>| {
             e.as_ref().map(|e| e.iter().flat_map(|c| [c.re.to_bits(), c.im.to_bits()]).collect::<Vec<u64>>())
@@ -739,11 +733,8 @@ mod tests {
     /// up to 130 (the size of a chain's pencils), give the reference loop's bits.
     #[test]
     fn balancing_with_kept_sums_gives_the_bits_of_the_loop() {
-        let mut state = 0x2d35_8dcc_aa6c_78a5_u64;
-        let mut next = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut lcg = crate::solve::test_random::Lcg::new(0x2d35_8dcc_aa6c_78a5_u64);
+        let mut next = move || lcg.signed();
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
         let mut scaled = 0;
         for n in (1..=40).chain([64, 97, 130]) {

@@ -327,11 +327,8 @@ mod tests {
         // Random polynomial matrices of mixed column degrees (0 to 3), some top coefficients
         // zero in some rows (rows outside R), entries of mixed magnitude: the structured
         // C_1[R, :] (C_0 + sigma C_1)^{-1}[:, R] against the companion's LU, entry by entry.
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut lcg = crate::solve::test_random::Lcg::new(0x9e37_79b9_7f4a_7c15_u64);
+        let mut next = move || lcg.signed();
         let mut cases = 0;
         for m in 1..=7 {
             for _ in 0..6 {

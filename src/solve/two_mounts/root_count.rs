@@ -197,11 +197,8 @@ mod tests {
     /// Against the sign changes of a dense scan, on polynomials with random roots well apart.
     #[test]
     fn agrees_with_a_dense_scan_where_roots_are_apart() {
-        let mut seed = 12345_u64;
-        let mut rand = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut lcg = crate::solve::test_random::Lcg::new(12345_u64);
+        let mut rand = move || lcg.unit();
         for _ in 0..300 {
             let count = (rand() * 7.0) as usize;
             let mut roots: Vec<f64> = (0..count).map(|_| 1e-5_f64 * 1e5_f64.powf(rand() * 1.2)).collect();
