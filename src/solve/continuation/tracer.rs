@@ -192,21 +192,26 @@ fn bordered_by_lu(work: &mut Workspace, t0: &DVector<f64>, gap: f64) -> Option<(
 }
 
 /// The same step from the QR of `J^T` (large systems, whose banded QR is cheap where a dense
-/// LU is not): every solution of `J du = rho` is the minimum-norm one plus a multiple of the
-/// null vector `n`, and `t0 . du = gap` fixes the multiple.
-fn bordered_by_qr(work: &mut Workspace, t0: &DVector<f64>, gap: f64) -> Option<DVector<f64>> {
+/// LU is not), into `work.step` as [`bordered_by_lu`]'s: every solution of `J du = rho` is the
+/// minimum-norm one plus a multiple of the null vector `n`, and `t0 . du = gap` fixes the
+/// multiple.
+fn bordered_by_qr(work: &mut Workspace, t0: &DVector<f64>, gap: f64) -> Option<()> {
     let (k, m) = (work.keep.len(), t0.len() - 1);
     work.qr.factorise();
-    let mut du = DVector::zeros(k + 1);
-    work.qr.min_norm_solve(&work.res, &mut du)?;
+    if work.step.len() != k + 1 {
+        work.step = DVector::zeros(k + 1);
+    }
+    let du = &mut work.step;
+    work.qr.min_norm_solve(&work.res, du)?;
     let null = work.qr.null_direction();
     let along = |v: &[f64]| work.keep.iter().enumerate().map(|(p, &i)| t0[i] * v[p]).sum::<f64>() + t0[m] * v[k];
     let alpha = (gap - along(du.as_slice())) / along(null);
     if !alpha.is_finite() {
         return None;
     }
-    du.axpy(alpha, &DVector::from_column_slice(null), 1.0);
-    Some(du)
+    // `du + alpha n` (as nalgebra's axpy with factor 1 forms it: alpha n_i + 1 du_i).
+    du.as_mut_slice().iter_mut().zip(null).for_each(|(d, &n)| *d = alpha * n + *d);
+    Some(())
 }
 
 /// `t` flipped, if need be, so that `t . orient > 0`.
@@ -488,7 +493,7 @@ impl<'p, 'a> Tracer<'p, 'a> {
             work.diff -= u0;
             let gap = t0.dot(&work.diff) - h;
             if work.order.is_some() {
-                work.step = bordered_by_qr(work, t0, gap)?;
+                bordered_by_qr(work, t0, gap)?;
             } else {
                 bordered_by_lu(work, t0, gap)?;
             }
