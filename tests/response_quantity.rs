@@ -329,42 +329,37 @@ fn response_quantities_are_refused_where_they_do_not_apply() {
     }
 }
 
-/// Every scalar series of a recording by entity path (as `tests/runner.rs` reads them).
-fn recorded_scalars(path: &std::path::Path) -> std::collections::HashMap<String, Vec<f64>> {
-    let mut out: std::collections::HashMap<String, Vec<f64>> = Default::default();
-    for_each_chunk(path, |chunk| {
-        let Some(c) = chunk.components_identifiers().find(|c| c.as_str().ends_with("scalars")) else { return };
-        let values = chunk.iter_slices::<f64>(c).flat_map(|s| s.to_vec());
-        out.entry(chunk.entity_path().to_string()).or_default().extend(values);
-    });
-    out
+/// A recording's scalar series (as `tests/runner.rs` reads them) and colours (RGBA), by entity
+/// path, its blueprint left out.
+struct Recorded {
+    scalars: std::collections::HashMap<String, Vec<f64>>,
+    colours: std::collections::HashMap<String, Vec<u32>>,
 }
 
-/// Every colour (RGBA) logged, by entity path.
-fn recorded_colours(path: &std::path::Path) -> std::collections::HashMap<String, Vec<u32>> {
-    let mut out: std::collections::HashMap<String, Vec<u32>> = Default::default();
-    for_each_chunk(path, |chunk| {
-        let Some(c) = chunk.components_identifiers().find(|c| c.as_str().ends_with("colors")) else { return };
-        let values = chunk.iter_slices::<u32>(c).flat_map(|s| s.to_vec());
-        out.entry(chunk.entity_path().to_string()).or_default().extend(values);
-    });
-    out
-}
-
-/// `f` of every data chunk of a recording (its blueprint left out).
-fn for_each_chunk(path: &std::path::Path, mut f: impl FnMut(&rerun::log::Chunk)) {
+fn recorded(path: &std::path::Path) -> Recorded {
     use rerun::dataframe::external::re_chunk_store::{ChunkStore, ChunkStoreConfig};
     use rerun::external::re_log_types::StoreKind;
     let file = std::fs::File::open(path).unwrap();
     let stores = ChunkStore::handle_from_rrd_reader(&ChunkStoreConfig::DEFAULT, file).expect("a valid .rrd");
+    let mut out = Recorded { scalars: Default::default(), colours: Default::default() };
     for (id, store) in stores {
         if id.kind() == StoreKind::Blueprint {
             continue;
         }
         for chunk in store.read().iter_physical_chunks() {
-            f(chunk);
+            let entity = chunk.entity_path().to_string();
+            for c in chunk.components_identifiers() {
+                if c.as_str().ends_with("scalars") {
+                    let values = chunk.iter_slices::<f64>(c).flat_map(|s| s.to_vec());
+                    out.scalars.entry(entity.clone()).or_default().extend(values);
+                } else if c.as_str().ends_with("colors") {
+                    let values = chunk.iter_slices::<u32>(c).flat_map(|s| s.to_vec());
+                    out.colours.entry(entity.clone()).or_default().extend(values);
+                }
+            }
         }
     }
+    out
 }
 
 #[test]
@@ -384,7 +379,7 @@ fn the_3d_recording_of_sweep_response_has_each_coordinates_acceleration() {
         ],
         "p3d_accel.json",
     );
-    let logged = recorded_scalars(&rrd);
+    let Recorded { scalars: logged, colours } = recorded(&rrd);
     let points = v["branches"][0]["points"].as_array().unwrap();
     // Each coordinate's acceleration, and (under `space/curves`) each mount axis's X.
     let mount_axis = points[0]["mounts_pp_mm"].as_object().unwrap().keys().next().unwrap().clone();
@@ -405,7 +400,6 @@ fn the_3d_recording_of_sweep_response_has_each_coordinates_acceleration() {
     }
     // Every curve beside the 3-D view shows on the viewer's dark background: none is black
     // (the palette's seventh colour, which the viewer draws light grey; 7 mount axes here).
-    let colours = recorded_colours(&rrd);
     let curves: Vec<_> = colours.iter().filter(|(k, _)| k.starts_with("/space/curves")).collect();
     assert!(curves.len() >= 7, "{:?}", colours.keys().collect::<Vec<_>>());
     for (entity, rgba) in curves {
