@@ -115,3 +115,32 @@ fn a_grid_shared_by_forces_gives_each_the_contour_it_gives_alone() {
         same(&shared.branches(&system, f), &alone, &format!("{f} N"));
     }
 }
+
+#[test]
+fn a_contour_stopped_while_its_nodes_compute_leaves_a_grid_that_still_contours_right() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let system = reference::system_b(3, mountfrf::model::system::ForceOn::Engine);
+    let force = 282.79;
+    let alone = LevelGrid::new(&system, &GridSettings::default()).branches(&system, force);
+    let full = LevelGrid::new(&system, &GridSettings::default());
+    full.branches(&system, force);
+    let (needed, _) = full.nodes_computed();
+
+    // Stopped after 300 nodes (the question is asked once a node).
+    let grid = LevelGrid::new(&system, &GridSettings::default());
+    let (coarse, _) = grid.nodes_computed();
+    let asked = AtomicUsize::new(0);
+    let stop = || asked.fetch_add(1, Ordering::SeqCst) >= 300;
+    assert!(grid.branches_until(&system, force, &stop).is_none(), "a stopped contour gives no branches");
+    let (done, _) = grid.nodes_computed();
+    assert!(done >= coarse && done <= coarse + 300, "{done} nodes after the stop ({coarse} coarse)");
+    assert!(done < needed, "the stop spared work: {done} of the {needed} nodes the contour needs");
+    // The nodes computed before the stop are kept and its blocks are not taken as complete: the
+    // next contour computes the rest and is the one a fresh grid gives.
+    same(&grid.branches(&system, force), &alone, "after a stop");
+    assert_eq!(grid.nodes_computed().0, needed);
+
+    // Never stopped: the branches of `branches`.
+    let never = LevelGrid::new(&system, &GridSettings::default());
+    same(&never.branches_until(&system, force, &|| false).expect("not stopped"), &alone, "not stopped");
+}

@@ -350,10 +350,26 @@ pub fn check_against_level_set(
     settings: &ContinuationSettings,
     x_max_pp_m: f64,
 ) -> (Option<Agreement>, Vec<LevelBranch>) {
+    check_against_level_set_given(problem, s, grid, settings, x_max_pp_m, None)
+}
+
+/// [`check_against_level_set`] with `grid`'s branches at the problem's force already computed
+/// (`on_grid`, `grid.branches(system, force)`: taken unless the sweep needs a taller grid).
+pub fn check_against_level_set_given(
+    problem: &HbmProblem,
+    s: &Sweep,
+    grid: &LevelGrid,
+    settings: &ContinuationSettings,
+    x_max_pp_m: f64,
+    on_grid: Option<Vec<LevelBranch>>,
+) -> (Option<Agreement>, Vec<LevelBranch>) {
     let (system, force) = (problem.system, problem.force);
     let taller = level_grid_taller(system, settings, grid, x_max_pp_m);
+    let branches = match (&taller, on_grid) {
+        (None, Some(b)) => b,
+        _ => taller.as_ref().unwrap_or(grid).branches(system, force),
+    };
     let grid = taller.as_ref().unwrap_or(grid);
-    let branches = grid.branches(system, force);
     let agreement = compare_methods(problem, s, &branches, settings);
     if agreement.as_ref().is_none_or(|a| a.within_tolerance) {
         return (agreement, branches);

@@ -145,22 +145,43 @@ impl LevelGrid {
 
     /// All branches of `G = force` on the grid.
     pub fn branches(&self, system: &System, force: f64) -> Vec<LevelBranch> {
+        self.branches_until(system, force, &|| false).expect("never cancelled")
+    }
+
+    /// [`branches`](Self::branches), or `None` once `cancelled` says so while the grid's nodes
+    /// compute (the nodes computed by then are kept; a block is complete only when all its
+    /// nodes are).
+    pub fn branches_until(
+        &self,
+        system: &System,
+        force: f64,
+        cancelled: &(dyn Fn() -> bool + Sync),
+    ) -> Option<Vec<LevelBranch>> {
         // Each horizontal edge's root is searched at one amplitude.
         let at = LevelAt::new(system);
-        self.branches_with(&|w, x| at.level(w, x), force)
+        self.branches_with_until(&|w, x| at.level(w, x), force, cancelled)
     }
 
     /// [`branches`](Self::branches) of any level function `G(w, X)` (N 0-p at `w` rad/s and
     /// `X` m p-p): the one the grid was filled with.
     pub fn branches_with(&self, level: &dyn Fn(f64, f64) -> f64, force: f64) -> Vec<LevelBranch> {
-        match &self.values {
+        self.branches_with_until(level, force, &|| false).expect("never cancelled")
+    }
+
+    fn branches_with_until(
+        &self,
+        level: &dyn Fn(f64, f64) -> f64,
+        force: f64,
+        cancelled: &(dyn Fn() -> bool + Sync),
+    ) -> Option<Vec<LevelBranch>> {
+        Some(match &self.values {
             Values::Full(g) => self.contour(&Nodes { g, blocks: None }, level, force),
             Values::Blocks(blocks) => {
-                let needed = blocks.fill_for(&self.freqs_hz, &self.xs_pp_m, force);
+                let needed = blocks.fill_for(&self.freqs_hz, &self.xs_pp_m, force, cancelled)?;
                 let store = blocks.store.read().expect("level-set grid lock");
                 self.contour(&Nodes { g: &store.g, blocks: Some((blocks, &needed)) }, level, force)
             }
-        }
+        })
     }
 
     /// How many of the grid's nodes are computed so far, of how many.

@@ -86,18 +86,26 @@ impl Blocks {
     }
 
     /// Computes the blocks the contour `G = force` can cross and returns which they are
-    /// (indexed as [`block_of`](Self::block_of)).
-    pub fn fill_for(&self, freqs_hz: &[f64], xs_pp_m: &[f64], force: f64) -> Vec<bool> {
+    /// (indexed as [`block_of`](Self::block_of)); `None` once `cancelled` says so.
+    pub fn fill_for(
+        &self,
+        freqs_hz: &[f64],
+        xs_pp_m: &[f64],
+        force: f64,
+        cancelled: &(dyn Fn() -> bool + Sync),
+    ) -> Option<Vec<bool>> {
         let mut needed = {
             let store = self.store.read().expect("level-set grid lock");
             self.near_contour(&store.g, force)
         };
         loop {
-            self.compute(freqs_hz, xs_pp_m, &needed);
+            if !self.compute(freqs_hz, xs_pp_m, &needed, cancelled) {
+                return None;
+            }
             let store = self.store.read().expect("level-set grid lock");
             let more = self.leaving(&store.g, force, &needed);
             if more.is_empty() {
-                return needed;
+                return Some(needed);
             }
             for b in more {
                 needed[b] = true;
@@ -150,8 +158,15 @@ impl Blocks {
     /// The fine nodes of the blocks `needed` not computed yet, the blocks in parallel. No lock
     /// is held while they compute: a worker waiting in the parallel loop may run another
     /// contour of this grid (a shared grid, contoured by several curves at once), which needs
-    /// the lock itself.
-    fn compute(&self, freqs_hz: &[f64], xs_pp_m: &[f64], needed: &[bool]) {
+    /// the lock itself. `false` where `cancelled` stopped it: the nodes computed are kept, and
+    /// no block is marked complete.
+    fn compute(
+        &self,
+        freqs_hz: &[f64],
+        xs_pp_m: &[f64],
+        needed: &[bool],
+        cancelled: &(dyn Fn() -> bool + Sync),
+    ) -> bool {
         let (nf, nx, nbx) = (self.nf, self.nx, self.nbx);
         // The blocks to do, and the nodes still missing in them, each once (a node on the side
         // two blocks share is listed by the first), block by block, column by column.
@@ -175,7 +190,7 @@ impl Blocks {
             (blocks, nodes)
         };
         if blocks.is_empty() {
-            return;
+            return true;
         }
         // The coefficients at each amplitude the nodes need, once (blocks above one another
         // share their columns' amplitudes).
@@ -187,15 +202,20 @@ impl Blocks {
             }
         }
         use rayon::prelude::*;
+        // A node left out once cancelled is NaN: not computed, as before.
         let values: Vec<f64> = nodes
             .par_iter()
             .with_min_len(32)
             .map(|&k| {
+                if cancelled() {
+                    return f64::NAN;
+                }
                 let (i, j) = (k / nx, k % nx);
                 let frozen = frozen[j].as_ref().expect("every column's coefficients are evaluated");
                 frozen.level(TWO_PI * freqs_hz[i], xs_pp_m[j])
             })
             .collect();
+        let complete = !values.iter().any(|v| v.is_nan());
         let mut store = self.store.write().expect("level-set grid lock");
         for (&k, v) in nodes.iter().zip(values) {
             // Another contour may have computed it meanwhile: the same value, kept.
@@ -203,9 +223,12 @@ impl Blocks {
                 store.g[k] = v;
             }
         }
-        for b in blocks {
-            store.done[b] = true;
+        if complete {
+            for b in blocks {
+                store.done[b] = true;
+            }
         }
+        complete
     }
 
     /// Blocks not in `needed` that the contour enters from one that is: a sign change of
