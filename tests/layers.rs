@@ -602,3 +602,29 @@ fn the_solver_scan_finds_a_solver_call_and_passes_a_record() {
         ]
     );
 }
+
+/// What opens, streams or saves a Rerun recording: `sinks/opened.rs`'s, not a command's.
+const RECORDING_PLUMBING: [&str; 5] =
+    ["RecordingStreamBuilder", "rerun::sink::", "rerun::spawn", "FileSink", "GrpcSink"];
+
+#[test]
+fn commands_leave_opening_and_completing_recordings_to_the_sinks() {
+    let mut files = Vec::new();
+    rust_files(&src().join("commands"), &mut files);
+    let mut offenders = Vec::new();
+    for f in &files {
+        for (code, line) in code_lines(&std::fs::read_to_string(f).unwrap()) {
+            for p in RECORDING_PLUMBING.iter().filter(|p| code.contains(*p)) {
+                offenders.push(format!("{}:{line}: {p}", f.display()));
+            }
+        }
+    }
+    assert!(files.len() > 5, "only {} command files read", files.len());
+    assert!(
+        offenders.is_empty(),
+        "commands opening recordings themselves (sinks::opened does):\n{}",
+        offenders.join("\n")
+    );
+    let opened = std::fs::read_to_string(src().join("sinks/opened.rs")).unwrap();
+    assert!(RECORDING_PLUMBING[..3].iter().all(|p| opened.contains(p)), "the scan's words are the ones the sink uses");
+}

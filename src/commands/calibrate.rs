@@ -150,8 +150,8 @@ impl Streamed {
     fn new(opened: Option<OpenRecording>, record: &mountfrf::analysis::rig::RigRecord, free: &[FreeParameter]) -> Self {
         let starts = free.iter().map(|f| (f.path.clone(), f.start)).collect();
         let mut s = Streamed { opened, record: record.clone(), starts, error: None };
-        if let Some((rec, ..)) = &s.opened {
-            let r = mountfrf::sinks::rig_recording::record_fit_points(rec, &s.record);
+        if let Some(opened) = &s.opened {
+            let r = mountfrf::sinks::rig_recording::record_fit_points(&opened.stream, &s.record);
             s.keep(r);
         }
         s
@@ -164,8 +164,8 @@ impl Streamed {
     }
 
     fn iteration(&mut self, it: &mountfrf::analysis::rig::calibrate::IterationRecord) {
-        if let Some((rec, ..)) = self.opened.as_ref().filter(|_| self.error.is_none()) {
-            let r = mountfrf::sinks::rig_recording::record_iteration(rec, &self.record, &self.starts, it);
+        if let Some(opened) = self.opened.as_ref().filter(|_| self.error.is_none()) {
+            let r = mountfrf::sinks::rig_recording::record_iteration(&opened.stream, &self.record, &self.starts, it);
             self.keep(r);
         }
     }

@@ -152,7 +152,7 @@ pub fn print_comparison(c: &Comparison) {
 }
 
 /// An open recording: the stream, where it goes, and the file to finish.
-pub type OpenRecording = (rerun::RecordingStream, String, mountfrf::sinks::files::atomic::InProgress);
+pub type OpenRecording = mountfrf::sinks::opened::Opened;
 
 /// The recording of `--save`/`--connect`/`--spawn`, if one is asked for.
 pub fn open_rig_recording(args: &RigArgs) -> Result<Option<OpenRecording>, Failure> {
@@ -181,9 +181,9 @@ pub fn write_outputs(
             outln!("  wrote {}", p.display());
         }
     }
-    let Some((rec, destination, saved)) = opened else { return Ok(()) };
-    let written = mountfrf::sinks::rig_recording::record_rig(&rec, &title, comparison, calibration);
-    super::output::complete_recording(&rec, &saved, written)?;
-    outln!("  recording {destination}");
+    let Some(opened) = opened else { return Ok(()) };
+    let written = mountfrf::sinks::rig_recording::record_rig(&opened.stream, &title, comparison, calibration);
+    super::output::complete_recording(&opened, written)?;
+    outln!("  recording {}", opened.destination);
     Ok(())
 }

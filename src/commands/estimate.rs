@@ -10,11 +10,8 @@ use anyhow::Context;
 use mountfrf::app::estimate::EstimateRequest;
 use mountfrf::app::estimate_figure::FitFigure;
 use mountfrf::estimate::Estimate;
-use mountfrf::figure::Figure;
-use mountfrf::figure::RunObserver;
-use mountfrf::sinks::recording::RecordingSink;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use super::MountArg;
 
@@ -84,7 +81,7 @@ pub fn run(args: &EstimateArgs) -> Result<u8, super::Failure> {
         .with_context(|| format!("writing the fit figure to {}", dir.display()))?;
     outln!("fit figure:      {} ({} files: {})", dir.display(), files.len(), file_names(&files));
     if let Some(rrd) = &args.save {
-        record(&fit.figure, rrd)?;
+        super::output::save_figure(&fit.figure, rrd)?;
         outln!("recording:       {}", rrd.display());
     }
     Ok(0)
@@ -95,33 +92,6 @@ fn file_names(files: &[PathBuf]) -> String {
 }
 
 /// Records the fit figure to a `.rrd`: one tab with a view per panel, opened on that tab.
-fn record(fig: &Figure, rrd: &Path) -> Result<(), super::Failure> {
-    if let Some(parent) = rrd.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).with_context(|| {
-            format!("cannot create the folder of the recording {} (choose another --save)", rrd.display())
-        })?;
-    }
-    let saved = super::output::SavedRecording::new(rrd);
-    let rec = rerun::RecordingStreamBuilder::new("mountfrf")
-        .save(&saved.partial)
-        .with_context(|| format!("cannot write the recording {} (choose another --save)", rrd.display()))?;
-    let mut sink = RecordingSink::new(rec);
-    sink.active_tab = Some(fig.title.clone());
-    for panel in &fig.panels {
-        for series in &panel.series {
-            sink.series_done(&fig.id, panel, series);
-        }
-    }
-    sink.figure_done(fig);
-    sink.send_blueprint();
-    sink.flush();
-    if !sink.errors().is_empty() {
-        return Err(anyhow::anyhow!("writing the recording {}: {}", rrd.display(), sink.errors().join("; ")).into());
-    }
-    super::output::finish(&saved)
-}
-
-/// How far the model a sweep will use lies from the measured points, per amplitude.
 pub fn format_misfits(fit: &FitFigure) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "\nmodel vs measured (relative to |K|): per-amplitude fit rms, quasi-linear model rms and max");

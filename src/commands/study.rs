@@ -161,10 +161,10 @@ fn write_figure_and_recording(args: &StudyArgs, outcome: &StudyOutcome) -> Resul
         args.spawn,
         args.quiet,
     );
-    let (rec, destination, saved) = super::output::open_recording(&out, "study")?;
-    let written = mountfrf::sinks::study_recording::record_study(&rec, fig, &outcome.result);
-    super::output::complete_recording(&rec, &saved, written)?;
-    outln!("  recording {destination}");
+    let opened = super::output::open_recording(&out, "study")?;
+    let written = mountfrf::sinks::study_recording::record_study(&opened.stream, fig, &outcome.result);
+    super::output::complete_recording(&opened, written)?;
+    outln!("  recording {}", opened.destination);
     Ok(())
 }
 
@@ -257,12 +257,9 @@ pub fn write_scenario_study(
     let fig: &StudyFigure = &outcome.figure;
     let mut files = mountfrf::sinks::files::study_plot::write_files(fig, out_dir)?.len() + 1;
     let rrd = out_dir.join(format!("{}_study.rrd", scenario.id));
-    let saved = super::output::SavedRecording::new(&rrd);
-    let rec = rerun::RecordingStreamBuilder::new("mountfrf")
-        .save(&saved.partial)
-        .map_err(|e| bad_input(anyhow::anyhow!("cannot write the recording {}: {e}", rrd.display())))?;
-    let written = mountfrf::sinks::study_recording::record_study(&rec, fig, &outcome.result);
-    super::output::complete_recording(&rec, &saved, written)?;
+    let opened = super::output::save_recording(&rrd)?;
+    let written = mountfrf::sinks::study_recording::record_study(&opened.stream, fig, &outcome.result);
+    super::output::complete_recording(&opened, written)?;
     files += 1;
     let result = &outcome.result;
     if !quiet {

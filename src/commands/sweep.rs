@@ -271,9 +271,9 @@ fn write_model_outputs(args: &SweepArgs, result: &SweepResult) -> Result<(), Fai
         true,
     );
     let name = m.path.file_stem().map_or("model".into(), |s| s.to_string_lossy().to_string());
-    let (rec, destination, saved) = super::output::open_recording(&out, &name)?;
-    let written = mountfrf::sinks::space_recording::record_space_case(&rec, &fig, &case.report);
-    super::output::complete_recording(&rec, &saved, written)?;
-    outln!("  recording {destination} (displacements magnified {}x in the 3-D view)", fig.magnification);
+    let opened = super::output::open_recording(&out, &name)?;
+    let written = mountfrf::sinks::space_recording::record_space_case(&opened.stream, &fig, &case.report);
+    super::output::complete_recording(&opened, written)?;
+    outln!("  recording {} (displacements magnified {}x in the 3-D view)", opened.destination, fig.magnification);
     Ok(())
 }

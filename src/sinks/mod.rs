@@ -5,6 +5,8 @@
 #[cfg(feature = "recording")]
 pub mod blueprint;
 pub mod files;
+#[cfg(feature = "recording")]
+pub mod opened;
 pub mod progress;
 #[cfg(feature = "recording")]
 pub mod recording;
