@@ -281,3 +281,36 @@ fn a_stop_during_the_stability_phase_leaves_it_out_and_runs_no_stepped_sine() {
     let note = r.notes.iter().find(|n| n.starts_with("interrupted")).expect("a note");
     assert!(note.contains("stability") && note.contains("stepped sine"), "{note}");
 }
+
+/// Cancels as soon as the level-set phase is announced: its grid stops at its next node.
+struct StopAtLevelSet {
+    started: std::sync::atomic::AtomicBool,
+}
+
+impl Watch for StopAtLevelSet {
+    fn phase(&self, phase: Phase) {
+        if phase == Phase::LevelSet {
+            self.started.store(true, Ordering::SeqCst);
+        }
+    }
+    fn cancelled(&self) -> bool {
+        self.started.load(Ordering::SeqCst)
+    }
+}
+
+#[test]
+fn a_stop_while_the_level_set_grid_computes_leaves_the_check_out_and_says_so() {
+    use mountfrf::model::reference::paper_system;
+    use mountfrf::model::system::{ForceOn, SystemKind};
+    use mountfrf::model::table::MountKind;
+    let system = paper_system(SystemKind::B, MountKind::InertiaTrack, 3, ForceOn::Engine);
+    let settings = ContinuationSettings::default();
+    let watch = StopAtLevelSet { started: std::sync::atomic::AtomicBool::new(false) };
+    let cut =
+        analyse_watched(&system, Forcing::ForceN(282.79), &settings, None, serde_json::Value::Null, &watch).unwrap();
+    let r = &cut.report;
+    assert!(r.interrupted && !cut.sweep.points.is_empty());
+    assert!(r.agreement.is_none() && r.branches.len() == 1, "no level-set check and no isolated branch");
+    let note = r.notes.iter().find(|n| n.starts_with("interrupted")).expect("a note");
+    assert!(note.contains("level set check") && note.contains("isolated-branch search"), "{note}");
+}

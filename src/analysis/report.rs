@@ -6,14 +6,14 @@ use crate::analysis::mode_labels::ModeLabeller;
 use crate::analysis::stepped::{stepped_sine, Jump, Stepped};
 use crate::analysis::watch::{Phase, Steps, Unwatched, Watch};
 use crate::analysis::{
-    force_for_x_max_or_interrupted, isolated_branches, labelling_amplitude_pp_m, level_grid_for, linear_modes_hz,
-    peaks_labelled, sweep_x_max_checked, validate_isolated_branches, Agreement, AnalysisError, InverseEnd,
-    IsolatedBranch, Peak,
+    force_for_x_max_or_interrupted, isolated_branches, labelling_amplitude_pp_m, level_grid_for, level_grid_taller,
+    linear_modes_hz, peaks_labelled, sweep_x_max_checked, validate_isolated_branches, Agreement, AnalysisError,
+    InverseEnd, IsolatedBranch, Peak,
 };
 use crate::model::system::{System, VariableKind};
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, Sweep, SweepStats};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::{BranchKind, LevelBranch, LevelGrid};
+use crate::solve::levelset::{BranchKind, LevelGrid};
 use crate::solve::stability::{branch_stability_until, BranchStability, StabilityChange};
 use serde::Serialize;
 use serde_json::{Map, Value};
@@ -269,20 +269,14 @@ pub fn analyse_watched(
     watch: &dyn Watch,
 ) -> Result<Case, AnalysisError> {
     watch.phase(Phase::Continuation);
-    // The level set's grid and its branches at a given force do not depend on the sweep: they
-    // are computed beside it, on the other core, instead of after it.
-    let (connected, early) = rayon::join(
-        || connected_sweep(system, forcing, settings, watch),
-        || early_level_set(system, forcing, settings, grid, watch),
-    );
-    let connected = connected?;
+    let connected = connected_sweep(system, forcing, settings, watch)?;
     let (force, sweep_result, runs) = (connected.force, connected.sweep, connected.runs);
     let problem = HbmProblem::new(system, force);
     let xm = sweep_x_max_checked(&problem, &sweep_result, settings);
     let (x_max_freq_hz, x_max) = (xm.freq_hz, xm.x_pp_m);
     let modes = linear_modes_hz(system, labelling_amplitude_pp_m(system));
     let max = (x_max, x_max_freq_hz, xm.refined);
-    let (checks, others) = branch_checks(&problem, &sweep_result, settings, (grid, early), max, watch);
+    let (checks, others) = branch_checks(&problem, &sweep_result, settings, grid, max, watch);
     let ((mut branches, agreement, isolated, mut notes, isolated_notes), mut left_out) = checks;
     let ((maxima, response_maxima, (stability, stepped)), left_later) = others;
     left_out.extend(left_later);
@@ -351,7 +345,7 @@ fn branch_checks(
     problem: &HbmProblem,
     sweep_result: &Sweep,
     settings: &ContinuationSettings,
-    grid: (Option<&LevelGrid>, EarlyLevelSet),
+    grid: Option<&LevelGrid>,
     max: (f64, f64, bool),
     watch: &dyn Watch,
 ) -> ((SideChecks, Vec<&'static str>), (OtherChecks, Vec<&'static str>)) {
@@ -535,7 +529,7 @@ fn level_set_side(
     problem: &HbmProblem,
     sweep_result: &Sweep,
     settings: &ContinuationSettings,
-    (grid, early): (Option<&LevelGrid>, EarlyLevelSet),
+    grid: Option<&LevelGrid>,
     max: (f64, f64, bool),
     phases: &mut Phases,
 ) -> (Vec<BranchEntry>, Option<Agreement>, Vec<IsolatedBranch>, Vec<String>) {
@@ -546,15 +540,25 @@ fn level_set_side(
         return (branches, None, Vec::new(), Vec::new());
     }
     let owned_grid;
-    let grid = match (grid, early.grid) {
-        (Some(g), _) => g,
-        (None, made) => {
-            owned_grid = made.unwrap_or_else(|| level_grid_for(system, settings));
+    let grid = match grid {
+        Some(g) => g,
+        None => {
+            owned_grid = level_grid_for(system, settings);
             &owned_grid
         }
     };
+    let taller = level_grid_taller(system, settings, grid, x_max);
+    let grid = taller.as_ref().unwrap_or(grid);
+    // The grid's nodes stop computing once the run is stopped: a large model's grid takes
+    // seconds, and Ctrl-C must not wait for it.
+    let watch = phases.watch;
+    let Some(on_grid) = grid.branches_until(system, force, &|| watch.cancelled()) else {
+        phases.left_out.push(Phase::LevelSet.describe());
+        phases.run(Phase::IsolatedBranches);
+        return (branches, None, Vec::new(), Vec::new());
+    };
     let (agreement, level) =
-        super::check_against_level_set_given(problem, sweep_result, grid, settings, x_max, early.branches);
+        super::check_against_level_set_given(problem, sweep_result, grid, settings, x_max, Some(on_grid));
     if !phases.run(Phase::IsolatedBranches) {
         return (branches, agreement, Vec::new(), Vec::new());
     }
@@ -568,37 +572,6 @@ fn level_set_side(
         branches.push(isolated_entry(system, force, b));
     }
     (branches, agreement, isolated, isolated_notes)
-}
-
-/// What of a single-mount case's level set is computed beside its sweep: the band's grid
-/// (unless the caller shares one) and, where the force is given, the branches of `G = F` on it.
-#[derive(Default)]
-struct EarlyLevelSet {
-    grid: Option<LevelGrid>,
-    branches: Option<Vec<LevelBranch>>,
-}
-
-/// [`EarlyLevelSet`] of a case, nothing for a model with several mounts (its checks freeze the
-/// mounts at the sweep's points) or once `watch` is cancelled (also while the grid's nodes
-/// compute: a large model's grid takes seconds, and Ctrl-C must not wait for it). The grid's branches are those the
-/// check takes after the sweep unless the sweep's `X_max` rises above the grid (a taller grid is
-/// made then, and these are not used).
-fn early_level_set(
-    system: &System,
-    forcing: Forcing,
-    settings: &ContinuationSettings,
-    grid: Option<&LevelGrid>,
-    watch: &dyn Watch,
-) -> EarlyLevelSet {
-    if system.is_multi_mount() || watch.cancelled() {
-        return EarlyLevelSet::default();
-    }
-    let made = grid.is_none().then(|| level_grid_for(system, settings));
-    let branches = match forcing {
-        Forcing::ForceN(f) => grid.or(made.as_ref()).and_then(|g| g.branches_until(system, f, &|| watch.cancelled())),
-        Forcing::XMaxPpMm(_) => None,
-    };
-    EarlyLevelSet { grid: made, branches }
 }
 
 /// The connected branch of a case: its force, its sweep, how many sweeps that took, whether
