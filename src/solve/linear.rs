@@ -5,22 +5,29 @@
 use crate::model::system::System;
 use nalgebra::{Complex, DMatrix, DVector};
 
+mod small;
+use small::{Dense, STACK_DIM, STACK_ORDERS, STACK_VALUES};
+
 /// The system with its coefficients evaluated at one amplitude: `A_k(X)` as plain numbers,
 /// so that many frequencies can be solved without evaluating polynomials again.
 pub struct Frozen<'a> {
     pub system: &'a System,
     /// `a[k][i * n + j]`
     pub a: Vec<Vec<f64>>,
+    /// `a` as a small system's solve reads it (`None` for a large system).
+    dense: Option<Dense>,
 }
-
-/// Systems up to this size are solved on the stack (a body with pitch, a second body and two
-/// mounts make 5 unknowns).
-const STACK_DIM: usize = 8;
 
 impl<'a> Frozen<'a> {
     pub fn new(system: &'a System, x_pp_m: f64) -> Self {
         let a = system.coeffs.iter().map(|ak| ak.iter().map(|p| p.eval(x_pp_m)).collect()).collect();
-        Frozen { system, a }
+        Self::of_values(system, a)
+    }
+
+    /// The frozen system of the coefficient values `a` (also kept on the stack where small).
+    fn of_values(system: &'a System, a: Vec<Vec<f64>>) -> Self {
+        let dense = Dense::of(system.dim(), &a, &rhs_vector(system));
+        Frozen { system, a, dense }
     }
 
     /// Every mount frozen at its own amplitude: row `i` at `x_pp_m[row_mount[i]]`.
@@ -31,27 +38,32 @@ impl<'a> Frozen<'a> {
             .iter()
             .map(|ak| (0..n * n).map(|ij| ak[ij].eval(x_pp_m[system.row_mount[ij / n]])).collect())
             .collect();
-        Frozen { system, a }
+        Self::of_values(system, a)
     }
 
     /// Complex response of every variable to the unit force at `w` (written into `z`, of the
     /// system's size); `false` where the matrix is singular.
     pub fn solve_into(&self, w: f64, z: &mut [Complex<f64>]) -> bool {
-        solve_values(self.system, &self.a, w, z)
+        let dense = self.dense.as_ref().and_then(|d| d.solve(w, z));
+        dense.unwrap_or_else(|| solve_values(self.system, &self.a, w, z))
     }
 
     /// `selector . Z` at `w`, m/N.
     pub fn receptance(&self, selector: &[f64], w: f64) -> Option<Complex<f64>> {
-        let mut z = [Complex::new(0.0, 0.0); 16];
         let n = self.system.dim();
+        if n <= STACK_DIM {
+            let mut z = [Complex::new(0.0, 0.0); STACK_DIM];
+            return self.solve_into(w, &mut z[..n]).then(|| select(selector, &z[..n]));
+        }
+        let mut z = [Complex::new(0.0, 0.0); 16];
         if n > 16 {
             let z = self.unit_response(w)?;
-            return Some(selector.iter().zip(z.iter()).map(|(&b, zi)| zi * b).sum());
+            return Some(select(selector, z.as_slice()));
         }
         if !self.solve_into(w, &mut z[..n]) {
             return None;
         }
-        Some(selector.iter().zip(&z[..n]).map(|(&b, zi)| zi * b).sum())
+        Some(select(selector, &z[..n]))
     }
 
     pub fn unit_response(&self, w: f64) -> Option<DVector<Complex<f64>>> {
@@ -70,6 +82,15 @@ impl<'a> Frozen<'a> {
 fn rhs(system: &System, i: usize) -> Complex<f64> {
     let s = system.forcing_sin.get(i).copied().unwrap_or(0.0);
     Complex::new(system.forcing[i], if s == 0.0 { 0.0 } else { -s })
+}
+
+/// [`rhs`] of every row of a system of up to [`STACK_DIM`] unknowns (zero beyond).
+fn rhs_vector(system: &System) -> [Complex<f64>; STACK_DIM] {
+    let mut out = [Complex::new(0.0, 0.0); STACK_DIM];
+    for (i, v) in out.iter_mut().enumerate().take(system.dim()) {
+        *v = rhs(system, i);
+    }
+    out
 }
 
 /// Complex response of every variable to the unit force at `w` (written into `z`), with the
@@ -102,97 +123,12 @@ pub fn solve_values<A: AsRef<[f64]>>(system: &System, a: &[A], w: f64, z: &mut [
     }
     // Small systems: Gaussian elimination with partial pivoting on the stack, sized to the
     // system (the same operations in the same order for every size).
-    match n {
-        1 => solve_small::<1, 2, A>(system, a, s, z),
-        2 => solve_small::<2, 3, A>(system, a, s, z),
-        3 => solve_small::<3, 4, A>(system, a, s, z),
-        4 => solve_small::<4, 5, A>(system, a, s, z),
-        5 => solve_small::<5, 6, A>(system, a, s, z),
-        6 => solve_small::<6, 7, A>(system, a, s, z),
-        7 => solve_small::<7, 8, A>(system, a, s, z),
-        _ => solve_small::<STACK_DIM, { STACK_DIM + 1 }, A>(system, a, s, z),
-    }
+    small::solve_stack(n, a, |i| rhs(system, i), s, z)
 }
 
-/// [`solve_values`] for a system of `N <= STACK_DIM` unknowns (`M = N + 1`: the matrix with
-/// its right-hand side), on the stack.
-fn solve_small<const N: usize, const M: usize, A: AsRef<[f64]>>(
-    system: &System,
-    a: &[A],
-    s: Complex<f64>,
-    z: &mut [Complex<f64>],
-) -> bool {
-    let n = N;
-    // Real and imaginary parts apart: each `s^k` is real or imaginary (its other part a
-    // signed zero), and a sum that starts at +0 is left bit for bit as it is by adding a
-    // zero, so only the nonzero part's products are summed (the same numbers as summing the
-    // complex products, with a quarter of the multiplications).
-    let (mut re, mut im) = ([[0.0f64; N]; N], [[0.0f64; N]; N]);
-    let mut sk = Complex::new(1.0, 0.0);
-    for ak in a {
-        let ak = &ak.as_ref()[..n * n];
-        if sk.re != 0.0 {
-            add_scaled(&mut re, ak, sk.re);
-        }
-        if sk.im != 0.0 {
-            add_scaled(&mut im, ak, sk.im);
-        }
-        sk *= s;
-    }
-    let mut m = [[Complex::new(0.0, 0.0); M]; N];
-    for i in 0..n {
-        for j in 0..n {
-            m[i][j] = Complex::new(re[i][j], im[i][j]);
-        }
-        m[i][n] = rhs(system, i);
-    }
-    for c in 0..n {
-        let p = (c..n).max_by(|&x, &y| m[x][c].norm_sqr().total_cmp(&m[y][c].norm_sqr())).unwrap();
-        if m[p][c].norm_sqr() == 0.0 {
-            return false;
-        }
-        m.swap(c, p);
-        let inv = m[c][c].inv();
-        for r in c + 1..n {
-            let f = m[r][c] * inv;
-            if f != Complex::new(0.0, 0.0) {
-                // Column c below the pivot is never read again: only the columns right of it.
-                let (top, bottom) = m.split_at_mut(r);
-                let (pivot_row, row) = (&top[c], &mut bottom[0]);
-                for k in c + 1..=n {
-                    row[k] -= f * pivot_row[k];
-                }
-            }
-        }
-    }
-    let z = &mut z[..n];
-    for r in (0..n).rev() {
-        let mut acc = m[r][n];
-        for k in r + 1..n {
-            acc -= m[r][k] * z[k];
-        }
-        z[r] = acc / m[r][r];
-    }
-    z.iter().all(|v| v.re.is_finite() && v.im.is_finite())
-}
-
-/// `part[i][j] += scale * a[i * N + j]` over the nonzero entries of `a` (an entry that is zero
-/// adds nothing to the complex sum either: the zero products are skipped there too).
-fn add_scaled<const N: usize>(part: &mut [[f64; N]; N], a: &[f64], scale: f64) {
-    for (row, a_row) in part.iter_mut().zip(a.chunks_exact(N)) {
-        for (v, &x) in row.iter_mut().zip(a_row) {
-            if x != 0.0 {
-                *v += scale * x;
-            }
-        }
-    }
-}
-
-/// The one-shot functions below evaluate the coefficients on the stack where all the
-/// matrices' entries (orders x unknowns^2) fit this many values, up to [`STACK_ORDERS`]
-/// matrices, for systems up to [`STACK_DIM`] unknowns.
-const STACK_VALUES: usize = 128;
-const STACK_ORDERS: usize = 8;
+// The one-shot functions below evaluate the coefficients on the stack where all the
+// matrices' entries fit [`STACK_VALUES`], up to [`STACK_ORDERS`] matrices, for systems up to
+// [`STACK_DIM`] unknowns.
 
 /// `f` of the coefficients' values at `x_pp_m` (as [`Frozen::new`] evaluates them), on the
 /// stack where the system is small enough, else in a [`Frozen`]'s vectors.
@@ -238,7 +174,12 @@ fn receptance_of<A: AsRef<[f64]>>(system: &System, a: &[A], selector: &[f64], w:
     if !solve_values(system, a, w, &mut z[..n]) {
         return None;
     }
-    Some(selector.iter().zip(&z[..n]).map(|(&b, zi)| zi * b).sum())
+    Some(select(selector, &z[..n]))
+}
+
+/// `selector . z`.
+fn select(selector: &[f64], z: &[Complex<f64>]) -> Complex<f64> {
+    selector.iter().zip(z).map(|(&b, zi)| zi * b).sum()
 }
 
 /// Complex response `Z` of every variable to a unit force `1 cos wt`, with the parameters frozen
@@ -276,7 +217,8 @@ pub struct LevelAt<'a> {
 /// Two amplitudes' coefficient values, and which slot holds the newer.
 struct Slots {
     keys: [Option<u64>; 2],
-    values: [[f64; STACK_VALUES]; 2],
+    /// The values, as [`fill_values`] lays them out.
+    values: [Dense; 2],
     newest: usize,
     /// The values of the constant coefficients, the same at every positive finite amplitude,
     /// laid out as [`fill_values`] lays them out (zero where the coefficient is not constant).
@@ -290,27 +232,33 @@ impl Slots {
     /// finite (Horner on a constant `c` gives `0 x + c`, which is `+0 + c` there: `c`, or +0
     /// for a signed zero, as the copy holds it), the other polynomials evaluated.
     fn fill(&mut self, system: &System, slot: usize, x_pp_m: f64) {
+        let dense = &mut self.values[slot];
+        let values = &mut dense.values;
         if !(x_pp_m > 0.0 && x_pp_m.is_finite()) {
-            fill_values(system, x_pp_m, &mut self.values[slot]);
-            return;
+            fill_values(system, x_pp_m, values);
+        } else {
+            let len = system.coeffs.len() * system.dim() * system.dim();
+            values[..len].copy_from_slice(&self.constant[..len]);
+            for &(v, k, ij) in &self.varying {
+                values[v] = system.coeffs[k][ij].eval(x_pp_m);
+            }
         }
-        let len = system.coeffs.len() * system.dim() * system.dim();
-        let values = &mut self.values[slot];
-        values[..len].copy_from_slice(&self.constant[..len]);
-        for &(v, k, ij) in &self.varying {
-            values[v] = system.coeffs[k][ij].eval(x_pp_m);
-        }
+        dense.checked();
     }
 }
 
 impl<'a> LevelAt<'a> {
     pub fn new(system: &'a System) -> Self {
-        let small = fits_stack(system);
-        LevelAt { system, slots: small.then(|| std::cell::RefCell::new(Self::slots(system))) }
+        LevelAt { system, slots: Self::slots(system).map(std::cell::RefCell::new) }
     }
 
-    /// Empty slots, with the system's constant coefficients' values and where the others go.
-    fn slots(system: &System) -> Slots {
+    /// Empty slots, with the system's constant coefficients' values and where the others go
+    /// (`None` for a system too large for the stack).
+    fn slots(system: &System) -> Option<Slots> {
+        if !fits_stack(system) {
+            return None;
+        }
+        let empty = Dense::new(system.dim(), system.coeffs.len(), &rhs_vector(system))?;
         let nn = system.dim() * system.dim();
         let mut constant = [0.0; STACK_VALUES];
         let mut varying = Vec::new();
@@ -323,7 +271,7 @@ impl<'a> LevelAt<'a> {
                 }
             }
         }
-        Slots { keys: [None; 2], values: [[0.0; STACK_VALUES]; 2], newest: 0, constant, varying }
+        Some(Slots { keys: [None; 2], values: [empty.clone(), empty], newest: 0, constant, varying })
     }
 
     /// `G(w, X)`, N 0-p.
@@ -342,8 +290,16 @@ impl<'a> LevelAt<'a> {
                 slots.fill(system, newest, x_pp_m);
             }
         }
-        let a = value_slices(system, &slots.values[slots.newest]);
-        level_of(receptance_of(system, &a[..system.coeffs.len()], &system.amplitude, w), x_pp_m)
+        let n = system.dim();
+        let mut z = [Complex::new(0.0, 0.0); STACK_DIM];
+        let h = match slots.values[slots.newest].solve(w, &mut z[..n]) {
+            Some(solved) => solved.then(|| select(&system.amplitude, &z[..n])),
+            None => {
+                let a = value_slices(system, &slots.values[slots.newest].values);
+                receptance_of(system, &a[..system.coeffs.len()], &system.amplitude, w)
+            }
+        };
+        level_of(h, x_pp_m)
     }
 }
 
