@@ -225,25 +225,38 @@ struct Slots {
     constant: [f64; STACK_VALUES],
     /// Where the other coefficients go: (value index, order, entry).
     varying: Vec<(usize, usize, usize)>,
+    /// Whether every constant value is finite.
+    constant_finite: bool,
+    /// Whether each slot's constant values are `constant`'s (they stay while the slot is
+    /// refilled at positive finite amplitudes).
+    holds_constants: [bool; 2],
 }
 
 impl Slots {
     /// [`fill_values`] into slot `slot`: the constants copied where `x_pp_m` is positive and
     /// finite (Horner on a constant `c` gives `0 x + c`, which is `+0 + c` there: `c`, or +0
-    /// for a signed zero, as the copy holds it), the other polynomials evaluated.
+    /// for a signed zero, as the copy holds it) unless the slot holds them already, the other
+    /// polynomials evaluated.
     fn fill(&mut self, system: &System, slot: usize, x_pp_m: f64) {
         let dense = &mut self.values[slot];
         let values = &mut dense.values;
         if !(x_pp_m > 0.0 && x_pp_m.is_finite()) {
             fill_values(system, x_pp_m, values);
-        } else {
+            self.holds_constants[slot] = false;
+            dense.checked();
+            return;
+        }
+        if !self.holds_constants[slot] {
             let len = system.coeffs.len() * system.dim() * system.dim();
             values[..len].copy_from_slice(&self.constant[..len]);
-            for &(v, k, ij) in &self.varying {
-                values[v] = system.coeffs[k][ij].eval(x_pp_m);
-            }
+            self.holds_constants[slot] = true;
         }
-        dense.checked();
+        let mut finite = self.constant_finite;
+        for &(v, k, ij) in &self.varying {
+            values[v] = system.coeffs[k][ij].eval(x_pp_m);
+            finite &= values[v].is_finite();
+        }
+        dense.set_finite(finite);
     }
 }
 
@@ -271,7 +284,16 @@ impl<'a> LevelAt<'a> {
                 }
             }
         }
-        Some(Slots { keys: [None; 2], values: [empty.clone(), empty], newest: 0, constant, varying })
+        let constant_finite = constant.iter().all(|v| v.is_finite());
+        Some(Slots {
+            keys: [None; 2],
+            values: [empty.clone(), empty],
+            newest: 0,
+            constant,
+            varying,
+            constant_finite,
+            holds_constants: [false; 2],
+        })
     }
 
     /// `G(w, X)`, N 0-p.

@@ -60,6 +60,12 @@ impl Dense {
         self.finite = self.values[..len].iter().all(|v| v.is_finite());
     }
 
+    /// [`checked`](Self::checked) where the owner knows the answer (it wrote only some values
+    /// and checked those).
+    pub fn set_finite(&mut self, finite: bool) {
+        self.finite = finite;
+    }
+
     /// The response of the unknowns at `w` (written into `z`), as [`solve_small`] gives it from
     /// these values: `Some(false)` where the matrix is singular, `None` where summing every
     /// entry could give other numbers (a value not finite, or `w` so large that a power of `s`
