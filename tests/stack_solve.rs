@@ -144,6 +144,13 @@ fn the_stack_elimination_gives_the_complex_eliminations_numbers_bit_for_bit() {
     assert!(compared >= 8 * 7 * 46, "{compared} solves compared");
 }
 
+/// A response's bits (signed zeros and NaN payloads told apart).
+fn bits(z: &Option<DVector<Complex<f64>>>) -> Option<Vec<(u64, u64)>> {
+    z.as_ref().map(|z| z.iter().map(|c| (c.re.to_bits(), c.im.to_bits())).collect())
+}
+
+/// The level function and the unit response of a [`LevelAt`] (coefficients kept for the last
+/// two amplitudes, constants copied) are the one-shot ones, bit for bit.
 #[test]
 fn the_level_function_with_kept_amplitudes_is_the_one_shot_one_bit_for_bit() {
     use mountfrf::solve::linear::LevelAt;
@@ -157,6 +164,8 @@ fn the_level_function_with_kept_amplitudes_is_the_one_shot_one_bit_for_bit() {
                 let w = 2.0 * std::f64::consts::PI * (0.5 + 4.1 * kf as f64 + 0.37 * k as f64);
                 let (g, kept) = (level_function(&system, w, x), at.level(w, x));
                 assert_eq!(g.to_bits(), kept.to_bits(), "{name} at {w} rad/s, {x} m: {g} vs {kept}");
+                let (z, z_kept) = (unit_response(&system, w, x), at.unit_response(w, x));
+                assert_eq!(bits(&z), bits(&z_kept), "{name} at {w} rad/s, {x} m: unit response");
                 compared += 1;
             }
         }
@@ -181,6 +190,8 @@ fn kept_amplitudes_copy_constant_coefficients_as_horner_evaluates_them() {
                     g.to_bits() == kept.to_bits() || g.is_nan() && kept.is_nan(),
                     "{w} rad/s, {x} m: {g} vs {kept}"
                 );
+                let (z, z_kept) = (unit_response(system, w, x), at.unit_response(w, x));
+                assert_eq!(bits(&z), bits(&z_kept), "{w} rad/s, {x} m: unit response");
                 compared += 1;
             }
         }

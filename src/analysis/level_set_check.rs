@@ -8,7 +8,7 @@ use crate::model::system::System;
 use crate::solve::continuation::{ContinuationSettings, Sweep, Tracer, TWO_PI};
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{branch_mount_maxima_amplitudes, BranchKind, LevelBranch, LevelGrid, LevelPoint};
-use crate::solve::linear::level_function;
+use crate::solve::linear::LevelAt;
 
 /// Compares a continuation sweep with the connected level-set branch at the same force
 /// (`None` where the level set has none). Pieces of the connected branch that the grid cut
@@ -25,8 +25,9 @@ pub fn compare_methods(
     let system = problem.system;
     let force = problem.force;
     let mut max_level_residual: f64 = 0.0;
+    let at = LevelAt::new(system);
     for p in &s.points {
-        let g = level_function(system, p.w, p.x_pp_m);
+        let g = at.level(p.w, p.x_pp_m);
         max_level_residual = max_level_residual.max((g - force).abs() / force);
     }
     let project = VertexProjection::new(problem, s, settings);
@@ -45,7 +46,7 @@ pub fn compare_methods(
     for b in branches.iter().filter(|b| b.kind != BranchKind::Connected && !b.points.is_empty()) {
         // Every vertex on the continuation branch, or the loop is not a piece of it (most
         // loops fail at their first vertex, so it is tried alone first).
-        if project.relative_x_difference(&lone, &b.points[0]).is_none_or(|d| d > tol) {
+        if project.relative_x_difference(&lone, &at, &b.points[0]).is_none_or(|d| d > tol) {
             continue;
         }
         let ds: Option<Vec<f64>> =
@@ -190,13 +191,17 @@ impl<'p, 'a> VertexProjection<'p, 'a> {
     }
 
     /// [`relative_x_difference`](Self::relative_x_difference) of each vertex, in order, the
-    /// vertices shared among the cores (a tracer each: its buffers are its own).
+    /// vertices shared among the cores (a tracer and a kept amplitude each: their buffers are
+    /// their own).
     fn relative_x_differences(&self, vertices: &[LevelPoint]) -> Vec<Option<f64>> {
         use rayon::prelude::*;
         vertices
             .par_iter()
             .with_min_len(16)
-            .map_init(|| self.tracer(), |tracer, v| self.relative_x_difference(tracer, v))
+            .map_init(
+                || (self.tracer(), LevelAt::new(self.problem.system)),
+                |(tracer, at), v| self.relative_x_difference(tracer, at, v),
+            )
             .collect()
     }
 
@@ -247,10 +252,11 @@ impl<'p, 'a> VertexProjection<'p, 'a> {
     }
 
     /// `|X - X_v| / X_v` between the vertex and its projection (corrected with `tracer`, one
-    /// of this projection's problem and scales); `None` where it has none.
-    fn relative_x_difference(&self, tracer: &Tracer, v: &LevelPoint) -> Option<f64> {
+    /// of this projection's problem and scales; the vertex's response from `at`, of its
+    /// system); `None` where it has none.
+    fn relative_x_difference(&self, tracer: &Tracer, at: &LevelAt, v: &LevelPoint) -> Option<f64> {
         let w = TWO_PI * v.freq_hz;
-        let z = crate::solve::linear::unit_response(self.problem.system, w, v.x_pp_m)?;
+        let z = at.unit_response(w, v.x_pp_m)?;
         let zf: Vec<_> = z.iter().map(|c| c * self.problem.force).collect();
         let xi_v = self.problem.state_from_complex(&zf);
         let u_v = tracer.to_scaled(&xi_v, w);

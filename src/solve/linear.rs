@@ -298,10 +298,31 @@ impl<'a> LevelAt<'a> {
 
     /// `G(w, X)`, N 0-p.
     pub fn level(&self, w: f64, x_pp_m: f64) -> f64 {
-        let Some(slots) = &self.slots else { return level_function(self.system, w, x_pp_m) };
+        let n = self.system.dim();
+        let mut z = [Complex::new(0.0, 0.0); STACK_DIM];
+        match self.solve_kept(w, x_pp_m, &mut z[..n.min(STACK_DIM)]) {
+            Some(solved) => level_of(solved.then(|| select(&self.system.amplitude, &z[..n])), x_pp_m),
+            None => level_function(self.system, w, x_pp_m),
+        }
+    }
+
+    /// The complex response of every variable to the unit force at `w` and `X` (the same
+    /// numbers as [`unit_response`]), `None` where the matrix is singular.
+    pub fn unit_response(&self, w: f64, x_pp_m: f64) -> Option<DVector<Complex<f64>>> {
+        if self.slots.is_none() {
+            return unit_response(self.system, w, x_pp_m);
+        }
+        let mut z = vec![Complex::new(0.0, 0.0); self.system.dim()];
+        self.solve_kept(w, x_pp_m, &mut z)?.then(|| DVector::from_vec(z))
+    }
+
+    /// The response at `w` and `X` into `z` from the kept amplitudes' values (the amplitude's
+    /// slot refilled where it is not kept): whether the matrix is regular, `None` for a system
+    /// too large for the slots.
+    fn solve_kept(&self, w: f64, x_pp_m: f64, z: &mut [Complex<f64>]) -> Option<bool> {
         let system = self.system;
         let key = Some(x_pp_m.to_bits());
-        let mut slots = slots.borrow_mut();
+        let mut slots = self.slots.as_ref()?.borrow_mut();
         let slots = &mut *slots;
         if slots.keys[slots.newest] != key {
             // The other slot: it holds the amplitude, or it is the older one, refilled.
@@ -312,16 +333,11 @@ impl<'a> LevelAt<'a> {
                 slots.fill(system, newest, x_pp_m);
             }
         }
-        let n = system.dim();
-        let mut z = [Complex::new(0.0, 0.0); STACK_DIM];
-        let h = match slots.values[slots.newest].solve(w, &mut z[..n]) {
-            Some(solved) => solved.then(|| select(&system.amplitude, &z[..n])),
-            None => {
-                let a = value_slices(system, &slots.values[slots.newest].values);
-                receptance_of(system, &a[..system.coeffs.len()], &system.amplitude, w)
-            }
-        };
-        level_of(h, x_pp_m)
+        let dense = &slots.values[slots.newest];
+        Some(dense.solve(w, z).unwrap_or_else(|| {
+            let a = value_slices(system, &dense.values);
+            solve_values(system, &a[..system.coeffs.len()], w, z)
+        }))
     }
 }
 
