@@ -23,7 +23,7 @@ pub fn render_rgba(fig: &Figure) -> Result<(Vec<u8>, (u32, u32)), PlotError> {
 
 /// An SVG document as `w x h` RGBA pixels on opaque white (premultiplied and straight alpha
 /// agree there), rendered by resvg with the bundled font.
-fn rasterise(svg: &str, (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
+pub(super) fn rasterise(svg: &str, (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
     let tree = resvg::usvg::Tree::from_str(svg, font_options()).map_err(|e| e.to_string())?;
     let mut pixmap = resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| format!("bad image size {w}x{h}"))?;
     // Opaque white is 255 in every byte, premultiplied or not: one memset, where

@@ -1,4 +1,5 @@
-//! The figure as one SVG document, every series and legend its own `<g>` group.
+//! The figure as one SVG document: the frame (background, headings, grid, axes, tick labels)
+//! one `<g class="frame">` drawn with crisp edges, every series and legend its own `<g>` group.
 
 use super::error::PlotError;
 use super::font::ensure_font;
@@ -7,6 +8,7 @@ use super::layout::layout;
 use super::lines::draw_ops;
 use crate::figure::Figure;
 use plotters::prelude::*;
+use std::fmt::Write;
 use std::path::Path;
 
 /// The figure as an SVG document (one image, all panels).
@@ -21,6 +23,7 @@ pub fn render_svg(fig: &Figure) -> Result<String, PlotError> {
         layers = draw_frame(&root, fig, &lay)?;
         root.present().map_err(|e| err(e.to_string()))?;
     }
+    let mut doc = crisp_frame(&doc).map_err(|e| err(e.into()))?;
     let mut groups = String::new();
     for layer in &layers {
         let mut part = String::new();
@@ -38,6 +41,77 @@ pub fn render_svg(fig: &Figure) -> Result<String, PlotError> {
     Ok(doc)
 }
 
+/// The frame as one group drawn with crisp edges, its grid lines merged by [`merge_grid_lines`].
+/// Every line of the frame is axis-aligned on whole pixels: anti-aliased, a 1 px line centred
+/// on a pixel edge is smeared over two pixels at half strength (and cost resvg a hairline pass
+/// each, 0.65 G of the 14.2 G instructions of `paper`); crisp, it is one pixel in its colour.
+/// Text keeps its anti-aliasing (`shape-rendering` applies to shapes, not to text).
+fn crisp_frame(doc: &str) -> Result<String, &'static str> {
+    let open = doc.find("<svg").ok_or("plotters wrote no <svg>")?;
+    let body = doc[open..].find(">\n").map(|j| open + j + 2).ok_or("plotters wrote no <svg> tag")?;
+    let close = doc.rfind("</svg>").ok_or("plotters wrote no closing </svg>")?;
+    let mut out = String::with_capacity(doc.len());
+    out.push_str(&doc[..body]);
+    out.push_str("<g class=\"frame\" shape-rendering=\"crispEdges\">\n");
+    out.push_str(&merge_grid_lines(&doc[body..close]));
+    out.push_str("</g>\n");
+    out.push_str(&doc[close..]);
+    Ok(out)
+}
+
+/// The grid lines of a frame (its `<line>` elements: plotters draws the mesh, and nothing else
+/// of the frame, with `draw_line`), each run of consecutive ones as one `<path>` per stroke
+/// style, in the order the styles first appear. plotters draws a panel's light lines, then its
+/// bold ones, so the order of painting and the pixels stay the same (the test renders both),
+/// with one element to parse and fill instead of hundreds.
+fn merge_grid_lines(body: &str) -> String {
+    let mut out = String::with_capacity(body.len());
+    // (the style's attributes, the path data of its lines) of the current run.
+    let mut run: Vec<(&str, String)> = Vec::new();
+    let flush = |run: &mut Vec<(&str, String)>, out: &mut String| {
+        for (style, d) in run.drain(..) {
+            let _ = writeln!(out, "<path fill=\"none\"{style} d=\"{d}\"/>");
+        }
+    };
+    for element in body.split_inclusive('\n') {
+        let Some((style, [x1, y1, x2, y2])) = grid_line(element) else {
+            flush(&mut run, &mut out);
+            out.push_str(element);
+            continue;
+        };
+        let k = match run.iter().position(|(s, _)| *s == style) {
+            Some(k) => k,
+            None => {
+                run.push((style, String::new()));
+                run.len() - 1
+            }
+        };
+        let _ = write!(run[k].1, "M{x1} {y1}L{x2} {y2}");
+    }
+    flush(&mut run, &mut out);
+    out
+}
+
+/// `<line STYLE x1="a" y1="b" x2="c" y2="d"/>` as plotters writes it (on a line of its own,
+/// whole-pixel coordinates): STYLE (the attributes before `x1`, with their leading space) and
+/// the four coordinates; `None` for any other element, which is then kept as it is.
+fn grid_line(element: &str) -> Option<(&str, [i32; 4])> {
+    let rest = element.strip_prefix("<line")?.trim_end().strip_suffix("/>")?;
+    if !rest.starts_with(' ') {
+        return None;
+    }
+    let at = rest.find(" x1=\"")?;
+    let (style, mut coords) = rest.split_at(at);
+    let mut v = [0; 4];
+    for (k, name) in ["x1", "y1", "x2", "y2"].into_iter().enumerate() {
+        coords = coords.strip_prefix(' ')?.strip_prefix(name)?.strip_prefix("=\"")?;
+        let end = coords.find('"')?;
+        v[k] = coords[..end].parse().ok()?;
+        coords = &coords[end + 1..];
+    }
+    coords.is_empty().then_some((style, v))
+}
+
 /// The inside of an `<svg>` document written by plotters (without its opening and closing tag).
 fn svg_body(doc: &str) -> &str {
     let start = doc.find("<svg").and_then(|i| doc[i..].find('>').map(|j| i + j + 1)).unwrap_or(0);
@@ -49,4 +123,101 @@ fn svg_body(doc: &str) -> &str {
 pub fn write_svg(fig: &Figure, path: &Path) -> Result<(), PlotError> {
     let svg = render_svg(fig)?;
     std::fs::write(path, svg).map_err(|source| PlotError::Write { path: path.to_path_buf(), source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_lines_are_read_as_plotters_writes_them() {
+        let line =
+            "<line opacity=\"1\" stroke=\"#EEEEEE\" stroke-width=\"1\" x1=\"124\" y1=\"505\" x2=\"124\" y2=\"96\"/>\n";
+        assert_eq!(
+            grid_line(line),
+            Some((" opacity=\"1\" stroke=\"#EEEEEE\" stroke-width=\"1\"", [124, 505, 124, 96]))
+        );
+        assert_eq!(grid_line("<polyline fill=\"none\" points=\"1,2 3,4 \"/>\n"), None);
+        assert_eq!(grid_line("<line stroke=\"#000000\" x1=\"1.5\" y1=\"2\" x2=\"3\" y2=\"4\"/>\n"), None);
+        assert_eq!(grid_line("<line stroke=\"#000000\" x1=\"1\" y1=\"2\" x2=\"3\"/>\n"), None);
+    }
+
+    #[test]
+    fn runs_of_grid_lines_become_one_path_per_style_in_order() {
+        let l = |c: &str, x: i32| {
+            format!("<line opacity=\"1\" stroke=\"{c}\" stroke-width=\"1\" x1=\"{x}\" y1=\"9\" x2=\"{x}\" y2=\"1\"/>\n")
+        };
+        let body =
+            [l("#EEEEEE", 1), l("#EEEEEE", 2), l("#C8C8C8", 3), "<text x=\"0\">\n7\n</text>\n".into(), l("#EEEEEE", 4)]
+                .concat();
+        let style = |c: &str| format!("<path fill=\"none\" opacity=\"1\" stroke=\"{c}\" stroke-width=\"1\" d=\"");
+        let expected = format!(
+            "{}M1 9L1 1M2 9L2 1\"/>\n{}M3 9L3 1\"/>\n<text x=\"0\">\n7\n</text>\n{}M4 9L4 1\"/>\n",
+            style("#EEEEEE"),
+            style("#C8C8C8"),
+            style("#EEEEEE")
+        );
+        assert_eq!(merge_grid_lines(&body), expected);
+    }
+
+    #[test]
+    fn the_frame_is_one_crisp_group_inside_the_svg() {
+        let doc = "<svg width=\"4\" height=\"4\">\n<rect x=\"0\"/>\n</svg>\n";
+        assert_eq!(
+            crisp_frame(doc).unwrap(),
+            "<svg width=\"4\" height=\"4\">\n<g class=\"frame\" shape-rendering=\"crispEdges\">\n<rect x=\"0\"/>\n</g>\n</svg>\n"
+        );
+        assert!(crisp_frame("<rect/>").is_err());
+    }
+
+    /// A frame of light and bold grid lines crossing each other and an axis line, as plotters
+    /// writes it (12 x 12 px).
+    fn small_frame() -> String {
+        let mut doc = String::from(
+            "<svg width=\"12\" height=\"12\" viewBox=\"0 0 12 12\" xmlns=\"http://www.w3.org/2000/svg\">\n",
+        );
+        let line = |c: &str, [x1, y1, x2, y2]: [i32; 4]| {
+            format!("<line opacity=\"1\" stroke=\"{c}\" stroke-width=\"1\" x1=\"{x1}\" y1=\"{y1}\" x2=\"{x2}\" y2=\"{y2}\"/>\n")
+        };
+        for x in [3, 5, 9] {
+            doc.push_str(&line("#EEEEEE", [x, 11, x, 1]));
+        }
+        doc.push_str(&line("#EEEEEE", [1, 4, 11, 4]));
+        doc.push_str(&line("#C8C8C8", [7, 11, 7, 1]));
+        doc.push_str(&line("#C8C8C8", [1, 8, 11, 8]));
+        doc.push_str(
+            "<polyline fill=\"none\" opacity=\"1\" stroke=\"#3C3C3C\" stroke-width=\"1\" points=\"1,1 1,11 \"/>\n",
+        );
+        doc.push_str("</svg>\n");
+        doc
+    }
+
+    #[test]
+    fn merged_grid_lines_give_the_same_pixels() {
+        let doc = small_frame();
+        let merged = crisp_frame(&doc).unwrap();
+        assert_eq!(merged.matches("<line").count(), 0);
+        assert_eq!(merged.matches("<path").count(), 2);
+        // The same crisp frame with its lines kept one by one.
+        let one_by_one =
+            doc.replacen(">\n", ">\n<g shape-rendering=\"crispEdges\">\n", 1).replace("</svg>", "</g>\n</svg>");
+        let a = super::super::raster::rasterise(&merged, (12, 12)).unwrap();
+        let b = super::super::raster::rasterise(&one_by_one, (12, 12)).unwrap();
+        assert!(a == b, "merging the grid lines changed pixels");
+    }
+
+    #[test]
+    fn crisp_grid_lines_are_one_pixel_in_their_colour() {
+        let px = super::super::raster::rasterise(&crisp_frame(&small_frame()).unwrap(), (12, 12)).unwrap();
+        let at = |x: usize, y: usize| px[(y * 12 + x) * 4];
+        // Row 10 crosses the vertical lines only (light at 3, 5 and 9, bold at 7, the axis at 1):
+        // each is one pixel wide in its full colour, the pixels beside it white.
+        let row: Vec<u8> = (0..12).map(|x| at(x, 10)).collect();
+        let grey = |x: usize| row[x] != 255;
+        assert_eq!((0..12).filter(|&x| grey(x)).count(), 5, "{row:?}");
+        for (x, v) in [(3, 0xEE), (5, 0xEE), (9, 0xEE), (7, 0xC8), (1, 0x3C)] {
+            let hit = [x - 1, x].into_iter().find(|&c| grey(c)).unwrap_or_else(|| panic!("no line at {x}: {row:?}"));
+            assert_eq!(row[hit], v, "line at {x}: {row:?}");
+        }
+    }
 }
