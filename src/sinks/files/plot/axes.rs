@@ -47,6 +47,20 @@ fn round_125(v: f64, up: bool) -> f64 {
     k * p
 }
 
+/// The points of a panel inside the ranges `(lo, hi, log)` (positive on log axes), walked where
+/// they lie.
+fn points_inside(
+    p: &Panel,
+    (x0, x1, x_log): (f64, f64, bool),
+    (y0, y1, y_log): (f64, f64, bool),
+) -> impl Iterator<Item = [f64; 2]> + '_ {
+    let inside = |v: f64, lo: f64, hi: f64, log: bool| v.is_finite() && (!log || v > 0.0) && v >= lo && v <= hi;
+    p.series
+        .iter()
+        .flat_map(|s| s.pieces.iter().flatten().copied())
+        .filter(move |q| inside(q[0], x0, x1, x_log) && inside(q[1], y0, y1, y_log))
+}
+
 /// The axes a panel is drawn with. A log axis is narrowed to its data, padded to the next
 /// 1, 2 or 5 x 10^k, so that no empty decade is left (the range given stays the outer limit);
 /// linear axes keep their range. The flags say whether every value on the axis is a whole
@@ -56,28 +70,27 @@ fn round_125(v: f64, up: bool) -> f64 {
 pub(super) fn view_axes(fig: &Figure, panel: &Panel) -> (Axis, Axis, bool, bool) {
     let (x0, x1) = sane_range(&panel.x);
     let (y0, y1) = sane_range(&panel.y);
-    let inside = |v: f64, lo: f64, hi: f64, log: bool| v.is_finite() && (!log || v > 0.0) && v >= lo && v <= hi;
     let same = |a: &Axis, b: &Axis| a.label == b.label && a.unit == b.unit && a.log == b.log && a.range == b.range;
-    let points_of = |p: &Panel| -> Vec<[f64; 2]> {
-        p.series
-            .iter()
-            .flat_map(|s| s.pieces.iter().flatten().copied())
-            .filter(|q| inside(q[0], x0, x1, panel.x.log) && inside(q[1], y0, y1, panel.y.log))
-            .collect()
-    };
-    let points: Vec<[f64; 2]> = points_of(panel);
-    let shared: Vec<[f64; 2]> = fig
+    let points_of = |p| points_inside(p, (x0, x1, panel.x.log), (y0, y1, panel.y.log));
+    // The extent of the points of every panel with the same axes as this one (this one included).
+    let (mut dmin, mut dmax) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let mut shared_any = false;
+    for q in fig
         .panels
         .iter()
         .filter(|p| std::ptr::eq(*p, panel) || (same(&p.x, &panel.x) && same(&p.y, &panel.y)))
         .flat_map(points_of)
-        .collect();
-    let shared = if shared.is_empty() { points.clone() } else { shared };
+    {
+        shared_any = true;
+        for k in 0..2 {
+            dmin[k] = dmin[k].min(q[k]);
+            dmax[k] = dmax[k].max(q[k]);
+        }
+    }
     let narrowed = |axis: &Axis, (lo, hi): (f64, f64), k: usize| {
         let mut a = Axis { range: [lo, hi], ..axis.clone() };
-        if axis.log && !shared.is_empty() {
-            let dmin = shared.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min);
-            let dmax = shared.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max);
+        if axis.log && shared_any {
+            let (dmin, dmax) = (dmin[k], dmax[k]);
             // A little room so that curves do not run along the frame.
             let (nlo, nhi) = (round_125(dmin * 0.97, false).max(lo), round_125(dmax * 1.03, true).min(hi));
             if nlo < nhi && nlo <= dmin && nhi >= dmax {
@@ -86,10 +99,17 @@ pub(super) fn view_axes(fig: &Figure, panel: &Panel) -> (Axis, Axis, bool, bool)
         }
         a
     };
+    // At least two points, all whole numbers (below 10^6), not all the same.
     let whole = |k: usize| {
-        points.len() >= 2
-            && points.iter().all(|p| (p[k] - p[k].round()).abs() < 1e-9 && p[k].abs() < 1e6)
-            && points.iter().any(|p| p[k] != points[0][k])
+        let mut points = points_of(panel);
+        let Some(first) = points.next() else { return false };
+        let integral = |v: f64| (v - v.round()).abs() < 1e-9 && v.abs() < 1e6;
+        let (mut all, mut differ) = (integral(first[k]), false);
+        for q in points {
+            all &= integral(q[k]);
+            differ |= q[k] != first[k];
+        }
+        all && differ
     };
     (narrowed(&panel.x, (x0, x1), 0), narrowed(&panel.y, (y0, y1), 1), whole(0), whole(1))
 }

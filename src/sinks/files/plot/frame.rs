@@ -43,7 +43,7 @@ pub(super) fn draw_frame<DB: DrawingBackend>(
             let c = (((plot.rect[0] + plot.rect[1]) / 2.0) as i32, ((plot.rect[2] + plot.rect[3]) / 2.0) as i32);
             root.draw_text("no data", &st, c).map_err(|e| err(&what, e.to_string()))?;
         }
-        let mapper = Mapper::new(fig, panel, &plot);
+        let mapper = Mapper::new(panel, &plot);
         // Bands under everything, lines, isolated branches over them (they often run along
         // another level's curve), markers on top.
         for s in panel.series.iter().filter(|s| s.role == SeriesRole::Band) {

@@ -8,14 +8,17 @@ use super::lines::{arrow_heads, line_ops, marker_op, Layer, Op};
 use super::style::palette;
 use super::text::{role_name, svg_id};
 use super::ticks::{log_tick_label, tick_label};
-use crate::figure::{Figure, Panel, Series, SeriesRole};
+use crate::figure::{Axis, Figure, Panel, Series, SeriesRole};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-/// What a panel's frame pass found: where its plot lies in pixels.
+/// What a panel's frame pass found: where its plot lies in pixels, and the axes it drew.
 pub(super) struct PlotBox {
     /// Left, right, top, bottom (px): where the axis ranges' ends fall.
     pub(super) rect: [f64; 4],
+    /// The axes of [`view_axes`] (log axes narrowed to the data), which the data are mapped by.
+    x_axis: Axis,
+    y_axis: Axis,
 }
 
 pub(super) fn frame_panel<DB: DrawingBackend>(
@@ -57,7 +60,7 @@ pub(super) fn frame_panel<DB: DrawingBackend>(
         .map_err(|e| e.to_string())?;
     let (l, b) = chart.backend_coord(&(corners.0[0], corners.0[1]));
     let (r, t) = chart.backend_coord(&(corners.1[0], corners.1[1]));
-    Ok(PlotBox { rect: [l as f64, r as f64, t as f64, b as f64] })
+    Ok(PlotBox { rect: [l as f64, r as f64, t as f64, b as f64], x_axis, y_axis })
 }
 
 /// Maps data to pixels like the panel's axes (affine in `x` or `log10 x`).
@@ -68,10 +71,9 @@ pub(super) struct Mapper {
 }
 
 impl Mapper {
-    pub(super) fn new(fig: &Figure, panel: &Panel, plot: &PlotBox) -> Self {
-        let (x_axis, y_axis, _, _) = view_axes(fig, panel);
-        let (x0, x1) = sane_range(&x_axis);
-        let (y0, y1) = sane_range(&y_axis);
+    pub(super) fn new(panel: &Panel, plot: &PlotBox) -> Self {
+        let (x0, x1) = sane_range(&plot.x_axis);
+        let (y0, y1) = sane_range(&plot.y_axis);
         let u = |v: f64, log: bool| if log { v.log10() } else { v };
         Mapper {
             rect: plot.rect,
