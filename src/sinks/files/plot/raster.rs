@@ -75,3 +75,60 @@ pub fn svg_to_png_bytes(svg: &str, size: (u32, u32), path_for_errors: &Path) -> 
     let rgba = rasterise(svg, size).map_err(err)?;
     encode_png(&rgba, size).map_err(|e| err(e.to_string()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::svg::crisp_frame;
+    use super::*;
+
+    /// A frame of light and bold grid lines crossing each other and an axis line, as plotters
+    /// writes it (12 x 12 px).
+    fn small_frame() -> String {
+        let mut doc = String::from(
+            "<svg width=\"12\" height=\"12\" viewBox=\"0 0 12 12\" xmlns=\"http://www.w3.org/2000/svg\">\n",
+        );
+        let line = |c: &str, [x1, y1, x2, y2]: [i32; 4]| {
+            format!("<line opacity=\"1\" stroke=\"{c}\" stroke-width=\"1\" x1=\"{x1}\" y1=\"{y1}\" x2=\"{x2}\" y2=\"{y2}\"/>\n")
+        };
+        for x in [3, 5, 9] {
+            doc.push_str(&line("#EEEEEE", [x, 11, x, 1]));
+        }
+        doc.push_str(&line("#EEEEEE", [1, 4, 11, 4]));
+        doc.push_str(&line("#C8C8C8", [7, 11, 7, 1]));
+        doc.push_str(&line("#C8C8C8", [1, 8, 11, 8]));
+        doc.push_str(
+            "<polyline fill=\"none\" opacity=\"1\" stroke=\"#3C3C3C\" stroke-width=\"1\" points=\"1,1 1,11 \"/>\n",
+        );
+        doc.push_str("</svg>\n");
+        doc
+    }
+
+    #[test]
+    fn merged_grid_lines_give_the_same_pixels() {
+        let doc = small_frame();
+        let merged = crisp_frame(&doc).unwrap();
+        assert_eq!(merged.matches("<line").count(), 0);
+        assert_eq!(merged.matches("<path").count(), 2);
+        // The same crisp frame with its lines kept one by one.
+        let one_by_one =
+            doc.replacen(">\n", ">\n<g shape-rendering=\"crispEdges\">\n", 1).replace("</svg>", "</g>\n</svg>");
+        let a = rasterise(&merged, (12, 12)).unwrap();
+        let b = rasterise(&one_by_one, (12, 12)).unwrap();
+        assert!(a == b, "merging the grid lines changed pixels");
+    }
+
+    #[test]
+    fn crisp_grid_lines_are_one_pixel_in_their_colour() {
+        let px = rasterise(&crisp_frame(&small_frame()).unwrap(), (12, 12)).unwrap();
+        let at = |x: usize, y: usize| px[(y * 12 + x) * 4];
+        // Row 10 crosses the vertical lines only (light at 3, 5 and 9, bold at 7, the axis at 1):
+        // each is one pixel wide in its full colour, the pixels beside it white.
+        let row: Vec<u8> = (0..12).map(|x| at(x, 10)).collect();
+        let grey = |x: usize| row[x] != 255;
+        assert_eq!((0..12).filter(|&x| grey(x)).count(), 5, "{row:?}");
+        for (x, v) in [(3, 0xEE), (5, 0xEE), (9, 0xEE), (7, 0xC8), (1, 0x3C)] {
+            let hit = [x - 1, x].into_iter().find(|&c| grey(c)).unwrap_or_else(|| panic!("no line at {x}: {row:?}"));
+            assert_eq!(row[hit], v, "line at {x}: {row:?}");
+        }
+    }
+}
