@@ -5,7 +5,7 @@ use super::error::PlotError;
 use super::font::ensure_font;
 use super::frame::draw_frame;
 use super::layout::layout;
-use super::lines::draw_ops;
+use super::lines::{draw_ops, Op};
 use crate::figure::Figure;
 use plotters::prelude::*;
 use std::fmt::Write;
@@ -26,19 +26,53 @@ pub fn render_svg(fig: &Figure) -> Result<String, PlotError> {
     let mut doc = crisp_frame(&doc).map_err(|e| err(e.into()))?;
     let mut groups = String::new();
     for layer in &layers {
-        let mut part = String::new();
-        {
-            let root = SVGBackend::with_string(&mut part, lay.size).into_drawing_area();
-            draw_ops(&root, &layer.ops).map_err(err)?;
-            root.present().map_err(|e| err(e.to_string()))?;
-        }
         groups.push_str(&format!("<g id=\"{}\" class=\"{}\">\n", layer.id, layer.class));
-        groups.push_str(svg_body(&part));
+        draw_layer(&mut groups, &layer.ops, lay.size).map_err(err)?;
         groups.push_str("</g>\n");
     }
     let close = doc.rfind("</svg>").ok_or_else(|| err("plotters wrote no closing </svg>".into()))?;
     doc.insert_str(close, &groups);
     Ok(doc)
+}
+
+/// A layer's operations, in their order, appended to `out`: its lines written here, as the
+/// `<polyline>` plotters' SVG backend writes for them (the same bytes, without building each
+/// point's text and then copying it character by character), the other operations drawn by
+/// plotters.
+fn draw_layer(out: &mut String, ops: &[Op], size: (u32, u32)) -> Result<(), String> {
+    let mut k = 0;
+    while k < ops.len() {
+        if let Op::Path { points, colour, width } = &ops[k] {
+            write_polyline(out, points, *colour, *width, size);
+            k += 1;
+            continue;
+        }
+        let end = ops[k..].iter().position(|op| matches!(op, Op::Path { .. })).map_or(ops.len(), |j| k + j);
+        let mut part = String::new();
+        {
+            let root = SVGBackend::with_string(&mut part, size).into_drawing_area();
+            draw_ops(&root, &ops[k..end])?;
+            root.present().map_err(|e| e.to_string())?;
+        }
+        out.push_str(svg_body(&part));
+        k = end;
+    }
+    Ok(())
+}
+
+/// An opaque line as plotters writes a `PathElement` of this colour and width on a root drawing
+/// area of `size`: its points moved into the area (`0..=w`, `0..=h`), as plotters does.
+fn write_polyline(out: &mut String, points: &[(i32, i32)], colour: RGBColor, width: u32, (w, h): (u32, u32)) {
+    let RGBColor(r, g, b) = colour;
+    let _ = write!(
+        out,
+        "<polyline fill=\"none\" opacity=\"1\" stroke=\"#{r:02X}{g:02X}{b:02X}\" stroke-width=\"{width}\" points=\""
+    );
+    for &(x, y) in points {
+        let (x, y) = (x.min(w as i32).max(0), y.min(h as i32).max(0));
+        let _ = write!(out, "{x},{y} ");
+    }
+    out.push_str("\"/>\n");
 }
 
 /// The frame as one group drawn with crisp edges, its grid lines merged by [`merge_grid_lines`].
@@ -158,6 +192,30 @@ mod tests {
             style("#EEEEEE")
         );
         assert_eq!(merge_grid_lines(&body), expected);
+    }
+
+    #[test]
+    fn lines_are_written_as_plotters_writes_them() {
+        let ops = vec![
+            Op::Path {
+                points: vec![(106, 150), (-3, 149), (207, -148), (200, 200), (107, 148)],
+                colour: RGBColor(0, 114, 178),
+                width: 3,
+            },
+            Op::Circle { centre: (5, 6), radius: 4, colour: RGBColor(213, 94, 0), width: 2, filled: false },
+            Op::Path { points: vec![(1, 2)], colour: RGBColor(255, 255, 255), width: 5 },
+            Op::Path { points: vec![], colour: RGBColor(7, 8, 9), width: 1 },
+        ];
+        let mut part = String::new();
+        {
+            let root = SVGBackend::with_string(&mut part, (200, 200)).into_drawing_area();
+            draw_ops(&root, &ops).unwrap();
+            root.present().unwrap();
+        }
+        let mut ours = String::new();
+        draw_layer(&mut ours, &ops, (200, 200)).unwrap();
+        assert_eq!(ours, svg_body(&part));
+        assert_eq!(ours.matches("<polyline").count(), 3);
     }
 
     #[test]
