@@ -10,24 +10,37 @@
 //! with the zero means), so this kernel writes the kept entries only, each the very same sum
 //! in the very same order as the whole path makes it (the same bits, tested): per block
 //! `(i, j)`, `sum_k w^k A_k[i][j] D_k` in increasing `k`, then the row's amplitude term.
+//!
+//! Every sum belongs to one row `i` (its block sums and its `y`, `y_w`, `v`), so the entries
+//! are taken row by row, each row's in the whole path's order (`k`, then column): the same
+//! sums, with the row's six running sums in registers and its blocks in a small buffer that
+//! its columns of `J^T` are written from at once.
 
 use super::HbmProblem;
 
-/// One nonzero entry of an `A_k`: its row `i`, `k`, the flat index `slot` of the block sum it
-/// adds to (`2 (i n + j)` for `alpha`, `+ 1` for `beta`) with `D_k`'s harmonic sign
-/// ([`d_sign`]), and the two components of `D_k q_j` it multiplies: `sign_s xi[from_s]` and
-/// `sign_c xi[from_c]` (for even `k` `(sign q_s, sign q_c)`, for odd `k` `(-sign q_c, sign q_s)`:
-/// products with `+-1`, exact).
+/// The largest `k` + 1 the kernel serves (`w^k` in a fixed table: no bounds check per entry).
+const POWERS: usize = 8;
+/// The table sizes for variables `j < 32` (the corrector takes the kernel for `n < 12`):
+/// `D_k q_j` by `j` and `k mod 4`, and a row's blocks by `2 j + (k odd)`; indices are masked
+/// into them.
+const SIGNED: usize = 128;
+const ROW_BLOCKS: usize = 64;
+/// The most variables the fixed tables hold.
+const MAX_VARIABLES: usize = 32;
+
+/// One nonzero entry of an `A_k`, in row order: `k`, the index `signed` of `D_k q_j` in the
+/// table of signed harmonics (`4 j + k mod 4`: for even `k` `(sign q_s, sign q_c)`, for odd
+/// `k` `(-sign q_c, sign q_s)`, `sign` = [`d_sign`]'s: products with `+-1`, exact), the place
+/// `block` of the block sum it adds to in its row (`2 j` for `alpha`, `+ 1` for `beta`) and
+/// that sign, and the buffer of its value.
 #[derive(Clone, Debug)]
 struct Entry {
     k: usize,
-    i: usize,
-    slot: usize,
+    signed: usize,
+    block: usize,
     sign: f64,
-    from_s: usize,
-    sign_s: f64,
-    from_c: usize,
-    sign_c: f64,
+    /// The entry's value and derivative in `X` at the current amplitude.
+    value: (f64, f64),
 }
 
 /// A varying entry's polynomial: its coefficients `coeffs[start..start + len]` (lowest power
@@ -49,13 +62,15 @@ struct Varying {
 #[derive(Clone, Debug)]
 pub struct HarmonicKernel {
     n: usize,
-    /// In the order of [`HbmProblem`]'s pattern (`k`, then column, then row): the order of
-    /// the whole path's sums.
+    /// Grouped by row (`row_ends[i]` ends row `i`'s), each row's in the order of
+    /// [`HbmProblem`]'s pattern (`k`, then column): the order of the whole path's sums.
     entries: Vec<Entry>,
+    row_ends: Vec<usize>,
     varying: Vec<Varying>,
     coeffs: Vec<f64>,
-    /// Whether every constant entry is finite (else the kernel never serves).
-    constants_finite: bool,
+    /// Whether the kernel serves: every constant entry finite, `n` and the order within its
+    /// tables (else it never serves and the whole path decides).
+    serves: bool,
     /// Each mount's nonzero selector weights `(j, b)`.
     selectors: Vec<Vec<(usize, f64)>>,
     row_mount: Vec<usize>,
@@ -63,17 +78,17 @@ pub struct HarmonicKernel {
     phi: Vec<(f64, f64)>,
     /// Each mount's `(dX/dq_s, dX/dq_c)` of variable `j` (`2 s / h b`, `2 c / h b`; `(0, 0)`
     /// where the mount does not see it), and whether it sees it.
-    dense_slopes: Vec<Vec<(f64, f64)>>,
-    sees: Vec<Vec<bool>>,
-    /// Buffers: each mount's `(s, c, hypot, X)`, each entry's value and derivative, `w^k` and
-    /// `k w^(k-1)`, the blocks' `alpha, beta` interleaved (`sum_k w^k A_k D_k` is
-    /// `[[alpha, -beta], [beta, alpha]]` on the harmonics), and by row the sine and cosine
-    /// parts of `y`, `y_w` and `v = sum_k w^k (A_k' (x) D_k) xi`.
+    dense_slopes: Vec<[(f64, f64); MAX_VARIABLES]>,
+    sees: Vec<[bool; MAX_VARIABLES]>,
+    /// The largest `k` of the `A_k`.
+    order: usize,
+    /// Buffers: each mount's `(s, c, hypot, X)`, `D_k q_j` by `4 j + k mod 4`, each
+    /// variable's scales of `q_s` and `q_c`, and a row's block sums (zero between rows: each
+    /// is reset as it is read).
     harmonics: Vec<(f64, f64, f64, f64)>,
-    values: Vec<(f64, f64)>,
-    powers: Vec<(f64, f64)>,
-    blocks: Vec<f64>,
-    rows: Vec<[f64; 6]>,
+    signed: [(f64, f64); SIGNED],
+    scale_pairs: [(f64, f64); MAX_VARIABLES],
+    row_blocks: [f64; ROW_BLOCKS],
 }
 
 /// `w^k` exactly as `f64::powi` gives it (compiler-builtins' `__powidf2`: square and multiply
@@ -102,17 +117,32 @@ impl HarmonicKernel {
     pub fn new(problem: &HbmProblem) -> Self {
         let system = problem.system;
         let n = system.dim();
-        let (mut coeffs, mut varying, mut values) = (Vec::new(), Vec::<Varying>::new(), Vec::new());
-        let mut entries = Vec::new();
-        let mut constants_finite = true;
-        for (index, (&(k, i, j), &(poly, mount))) in problem.pattern.iter().zip(&problem.entries).enumerate() {
+        // The pattern's entries, stably grouped by row: each row keeps the pattern's order.
+        let mut by_row: Vec<usize> = (0..problem.pattern.len()).collect();
+        by_row.sort_by_key(|&e| problem.pattern[e].1);
+        let mut place = vec![0; by_row.len()];
+        for (new, &old) in by_row.iter().enumerate() {
+            place[old] = new;
+        }
+        let (mut coeffs, mut varying) = (Vec::new(), Vec::<Varying>::new());
+        let mut entries = Vec::with_capacity(by_row.len());
+        let mut row_ends = vec![0; n];
+        let mut serves = n <= MAX_VARIABLES && system.order() < POWERS;
+        for &old in &by_row {
+            let (k, i, j) = problem.pattern[old];
             let (odd, sign) = d_sign(k);
-            let ((from_s, sign_s), (from_c, sign_c)) =
-                if odd { ((3 * j + 2, -sign), (3 * j + 1, sign)) } else { ((3 * j + 1, sign), (3 * j + 2, sign)) };
-            let slot = 2 * (i * n + j) + usize::from(odd);
-            entries.push(Entry { k, i, slot, sign, from_s, sign_s, from_c, sign_c });
+            entries.push(Entry { k, signed: 4 * j + k % 4, block: 2 * j + usize::from(odd), sign, value: (0.0, 0.0) });
+            row_ends[i] = entries.len();
+        }
+        // Rows without entries end where the row before them does.
+        for i in 1..n {
+            row_ends[i] = row_ends[i].max(row_ends[i - 1]);
+        }
+        // The varying entries in the pattern's order (a copy after its source).
+        for (old, &(poly, mount)) in problem.entries.iter().enumerate() {
+            let index = place[old];
             // A constant's Horner value is itself and its derivative zero, at any finite X.
-            values.push((poly.coeffs[0], 0.0));
+            entries[index].value = (poly.coeffs[0], 0.0);
             if poly.coeffs.len() > 1 {
                 let bits = |c: &[f64], sign: f64| c.iter().map(|x| (sign * x).to_bits()).collect::<Vec<_>>();
                 let mine = bits(&poly.coeffs, 1.0);
@@ -124,7 +154,7 @@ impl HarmonicKernel {
                 varying.push(Varying { entry: index, start: coeffs.len(), len: poly.coeffs.len(), mount, same_as });
                 coeffs.extend_from_slice(&poly.coeffs);
             } else {
-                constants_finite &= poly.coeffs[0].is_finite();
+                serves &= poly.coeffs[0].is_finite();
             }
         }
         let selectors: Vec<Vec<(usize, f64)>> = system
@@ -135,27 +165,28 @@ impl HarmonicKernel {
         let sees = selectors
             .iter()
             .map(|sel| {
-                let mut sees = vec![false; n];
-                sel.iter().for_each(|&(j, _)| sees[j] = true);
+                let mut sees = [false; MAX_VARIABLES];
+                sel.iter().filter(|&&(j, _)| j < MAX_VARIABLES).for_each(|&(j, _)| sees[j] = true);
                 sees
             })
             .collect();
         HarmonicKernel {
             n,
             entries,
+            row_ends,
             varying,
             coeffs,
-            constants_finite,
-            dense_slopes: vec![vec![(0.0, 0.0); n]; selectors.len()],
+            serves,
+            dense_slopes: vec![[(0.0, 0.0); MAX_VARIABLES]; selectors.len()],
             sees,
             selectors,
             row_mount: system.row_mount.clone(),
             phi: (0..n).map(|i| (problem.phi[3 * i + 1], problem.phi[3 * i + 2])).collect(),
+            order: system.order(),
             harmonics: vec![(0.0, 0.0, 0.0, 0.0); system.mounts.len()],
-            values,
-            powers: vec![(0.0, 0.0); system.order() + 1],
-            blocks: vec![0.0; 2 * n * n],
-            rows: vec![[0.0; 6]; n],
+            signed: [(0.0, 0.0); SIGNED],
+            scale_pairs: [(0.0, 0.0); MAX_VARIABLES],
+            row_blocks: [0.0; ROW_BLOCKS],
         }
     }
 
@@ -175,7 +206,7 @@ impl HarmonicKernel {
         (jt, res): (&mut [f64], &mut [f64]),
     ) -> bool {
         let n = self.n;
-        if !xi.iter().all(|x| x.is_finite()) || !w.is_finite() {
+        if !self.serves || !xi.iter().all(|x| x.is_finite()) || !w.is_finite() {
             return false;
         }
         // Each mount's amplitude: the fold of HbmProblem::harmonic (a zero weight adds an
@@ -194,7 +225,7 @@ impl HarmonicKernel {
         for ((slopes, sel), &(s, c, h, _)) in self.dense_slopes.iter_mut().zip(&self.selectors).zip(&self.harmonics) {
             if h > 0.0 {
                 for &(j, b) in sel {
-                    slopes[j] = (2.0 * s / h * b, 2.0 * c / h * b);
+                    slopes[j % MAX_VARIABLES] = (2.0 * s / h * b, 2.0 * c / h * b);
                 }
             }
         }
@@ -203,8 +234,8 @@ impl HarmonicKernel {
         let mut finite = 0.0;
         for e in &self.varying {
             if let Some((source, sign)) = e.same_as {
-                let (p, dp) = self.values[self.varying[source].entry];
-                self.values[e.entry] = (sign * p, sign * dp);
+                let (p, dp) = self.entries[self.varying[source].entry].value;
+                self.entries[e.entry].value = (sign * p, sign * dp);
                 continue;
             }
             let x = self.harmonics[e.mount].3;
@@ -214,70 +245,85 @@ impl HarmonicKernel {
                 p = p * x + c;
             }
             finite += p * 0.0 + dp * 0.0;
-            self.values[e.entry] = (p, dp);
+            self.entries[e.entry].value = (p, dp);
         }
-        if finite != 0.0 || !self.constants_finite {
+        if finite != 0.0 {
             return false;
         }
-        for (k, pw) in self.powers.iter_mut().enumerate() {
+        let mut powers = [(0.0, 0.0); POWERS];
+        for (k, pw) in powers[..=self.order].iter_mut().enumerate() {
             *pw = (powi_bits(w, k), if k == 0 { 0.0 } else { k as f64 * powi_bits(w, k - 1) });
         }
         // Finite powers make every term added below that the whole path skips an exact zero.
-        if !self.powers.iter().all(|(p, dp)| p.is_finite() && dp.is_finite()) {
+        if !powers.iter().all(|(p, dp)| p.is_finite() && dp.is_finite()) {
             return false;
         }
-        self.blocks.fill(0.0);
-        self.rows.fill([0.0; 6]);
+        // D_k q_j by variable and k mod 4 (see Entry): the same products with +-1. The
+        // tables' indices are masked (`j < n <= MAX_VARIABLES`: the masks change none), so
+        // that the compiler knows them in range.
+        for j in 0..n {
+            let (s, c) = (xi[3 * j + 1], xi[3 * j + 2]);
+            let d = 4 * (j % MAX_VARIABLES);
+            self.signed[d] = (1.0 * s, 1.0 * c);
+            self.signed[d + 1] = (-1.0 * c, 1.0 * s);
+            self.signed[d + 2] = (-1.0 * s, -1.0 * c);
+            self.signed[d + 3] = (1.0 * c, -1.0 * s);
+            // The variables' scales of q_s and q_c, in a table like the slopes'.
+            self.scale_pairs[j % MAX_VARIABLES] = (sx[3 * j + 1], sx[3 * j + 2]);
+        }
+        let (m2, stride) = (2 * n, 2 * n + 1);
+        let mut start = 0;
         // HbmProblem::apply_all_into and linearise_into's assembly, over the harmonic rows:
         // each sum gets the same terms in the same order (an exact zero skipped there is added
         // here, which changes no finite sum that starts at +0: a constant's `dv` is zero, and
         // so is `k w^(k-1)` at `k = 0`).
-        for (e, &(v, dv)) in self.entries.iter().zip(&self.values) {
-            let (wk, wk_w) = self.powers[e.k];
-            let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
-            let (dq_s, dq_c) = (e.sign_s * xi[e.from_s], e.sign_c * xi[e.from_c]);
-            let row = &mut self.rows[e.i];
-            row[0] += a0 * dq_s;
-            row[1] += a0 * dq_c;
-            row[2] += a_w * dq_s;
-            row[3] += a_w * dq_c;
-            row[4] += a_d * dq_s;
-            row[5] += a_d * dq_c;
-            self.blocks[e.slot] += a0 * e.sign;
-        }
-        let m2 = 2 * n;
-        let stride = m2 + 1;
         for i in 0..n {
-            let row = self.rows[i];
-            let (p_s, p_c) = (2 * i, 2 * i + 1);
+            let end = self.row_ends[i];
+            let (mut y_s, mut y_c, mut yw_s, mut yw_c, mut v_s, mut v_c) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+            for e in &self.entries[start..end] {
+                let (v, dv) = e.value;
+                let (wk, wk_w) = powers[e.k % POWERS];
+                let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
+                let (dq_s, dq_c) = self.signed[e.signed % SIGNED];
+                y_s += a0 * dq_s;
+                y_c += a0 * dq_c;
+                yw_s += a_w * dq_s;
+                yw_c += a_w * dq_c;
+                v_s += a_d * dq_s;
+                v_c += a_d * dq_c;
+                self.row_blocks[e.block % ROW_BLOCKS] += a0 * e.sign;
+            }
+            start = end;
             let (rs, rc) = (rows[3 * i + 1], rows[3 * i + 2]);
-            // Columns p_s and p_c of J^T: row i's sine and cosine equations, entry by entry:
+            // Columns 2i and 2i + 1 of J^T: row i's sine and cosine equations, entry by entry:
             // the block's sum (`0 - beta`, not `-beta`: an entry no term reached is +0 on the
             // whole path), then the amplitude term of row i's mount where it sees variable
             // j, then the scales.
-            let (col_s, col_c) = jt[p_s * stride..(p_c + 1) * stride].split_at_mut(stride);
+            let (col_s, col_c) = jt[2 * i * stride..(2 * i + 2) * stride].split_at_mut(stride);
             let mi = self.row_mount[i];
             let amplitude = self.harmonics[mi].2 > 0.0;
             let (slopes, sees) = (&self.dense_slopes[mi], &self.sees[mi]);
             for j in 0..n {
-                let (alpha, beta) = (self.blocks[2 * (i * n + j)], self.blocks[2 * (i * n + j) + 1]);
+                let t = j % MAX_VARIABLES;
+                let (alpha, beta) = (self.row_blocks[2 * t], self.row_blocks[2 * t + 1]);
+                (self.row_blocks[2 * t], self.row_blocks[2 * t + 1]) = (0.0, 0.0);
                 let (mut ss, mut sc, mut cs, mut cc) = (alpha, 0.0 - beta, beta, alpha);
-                if amplitude && sees[j] {
-                    let (dx_ds, dx_dc) = slopes[j];
-                    ss += row[4] * dx_ds;
-                    sc += row[4] * dx_dc;
-                    cs += row[5] * dx_ds;
-                    cc += row[5] * dx_dc;
+                if amplitude && sees[t] {
+                    let (dx_ds, dx_dc) = slopes[t];
+                    ss += v_s * dx_ds;
+                    sc += v_s * dx_dc;
+                    cs += v_c * dx_ds;
+                    cc += v_c * dx_dc;
                 }
-                let (sx_s, sx_c) = (sx[3 * j + 1], sx[3 * j + 2]);
+                let (sx_s, sx_c) = self.scale_pairs[t];
                 (col_s[2 * j], col_s[2 * j + 1]) = (ss * sx_s * rs, sc * sx_c * rs);
                 (col_c[2 * j], col_c[2 * j + 1]) = (cs * sx_s * rc, cc * sx_c * rc);
             }
             let (phi_s, phi_c) = self.phi[i];
-            col_s[m2] = row[2] * sw * rs;
-            col_c[m2] = row[3] * sw * rc;
-            res[p_s] = (row[0] - phi_s) * rs;
-            res[p_c] = (row[1] - phi_c) * rc;
+            col_s[m2] = yw_s * sw * rs;
+            col_c[m2] = yw_c * sw * rc;
+            res[2 * i] = (y_s - phi_s) * rs;
+            res[2 * i + 1] = (y_c - phi_c) * rc;
         }
         true
     }
