@@ -238,9 +238,15 @@ impl TallQr {
                 continue;
             };
             let col: &[f64] = col;
-            // Two columns at a time: one load of each `v_i` serves both sums, each added in
-            // the same order as alone (the same bits), and the two chains overlap.
-            let mut pairs = rest.chunks_exact_mut(2 * R);
+            // Four columns at a time, then two: one load of each `v_i` serves every sum, each
+            // added in the same order as alone (the same bits), and the chains overlap.
+            let mut quads = rest.chunks_exact_mut(4 * R);
+            for quad in &mut quads {
+                let (ab, cd) = quad.split_at_mut(2 * R);
+                let ((a, b), (c, d)) = (ab.split_at_mut(R), cd.split_at_mut(R));
+                reflect4_fixed::<R>(col, tau, k, [a, b, c, d]);
+            }
+            let mut pairs = quads.into_remainder().chunks_exact_mut(2 * R);
             for pair in &mut pairs {
                 let (x, y) = pair.split_at_mut(R);
                 reflect2_fixed::<R>(col, tau, k, (x, y));
@@ -355,6 +361,37 @@ impl TallQr {
     }
 }
 
+/// `x[i..i + 2] -= s (c0, c1)`, the loads before the stores (the compiler cannot tell a column
+/// from `v`'s otherwise, and then makes no vector product and difference of the pair): each
+/// entry's own operations, the same bits.
+#[inline(always)]
+fn minus_pair(x: &mut [f64], i: usize, s: f64, (c0, c1): (f64, f64)) {
+    let (x0, x1) = (x[i], x[i + 1]);
+    (x[i], x[i + 1]) = (x0 - s * c0, x1 - s * c1);
+}
+
+/// `x <- x - s v` over rows `k..R - 1` of each column of `xs` (`v = col`), two rows a time.
+#[inline(always)]
+fn minus_multiples<const R: usize>(col: &[f64], k: usize, xs: &mut [(&mut [f64], f64)]) {
+    let last = R - 1;
+    let mut i = k;
+    while i + 1 < last {
+        let c = (col[i], col[i + 1]);
+        for (x, s) in xs.iter_mut() {
+            minus_pair(x, i, *s, c);
+        }
+        i += 2;
+    }
+    if i < last {
+        for (x, s) in xs.iter_mut() {
+            x[i] -= *s * col[i];
+        }
+    }
+    for (x, s) in xs.iter_mut() {
+        x[last] -= *s * col[last];
+    }
+}
+
 /// `x <- x - tau (v . x) v` with `v = col[k..]` (`R` rows): [`Reflector::apply`] over every
 /// row from `k`, the same sums in the same order.
 #[inline(always)]
@@ -366,10 +403,7 @@ fn reflect_fixed<const R: usize>(col: &[f64], tau: f64, k: usize, x: &mut [f64])
         s += col[i] * x[i];
     }
     let s = tau * (s + col[last] * x[last]);
-    for i in k..last {
-        x[i] -= s * col[i];
-    }
-    x[last] -= s * col[last];
+    minus_multiples::<R>(col, k, &mut [(x, s)]);
 }
 
 /// [`reflect_fixed`] of two columns `x` and `y` together, each one's sums in the same order.
@@ -383,12 +417,26 @@ fn reflect2_fixed<const R: usize>(col: &[f64], tau: f64, k: usize, (x, y): (&mut
         sy += col[i] * y[i];
     }
     let (sx, sy) = (tau * (sx + col[last] * x[last]), tau * (sy + col[last] * y[last]));
+    minus_multiples::<R>(col, k, &mut [(x, sx), (y, sy)]);
+}
+
+/// [`reflect_fixed`] of four columns together, each one's sums in the same order.
+#[inline(always)]
+fn reflect4_fixed<const R: usize>(col: &[f64], tau: f64, k: usize, [a, b, c, d]: [&mut [f64]; 4]) {
+    let (col, a, b, c, d) = (&col[..R], &mut a[..R], &mut b[..R], &mut c[..R], &mut d[..R]);
+    let last = R - 1;
+    let (mut sa, mut sb, mut sc, mut sd) = (0.0, 0.0, 0.0, 0.0);
     for i in k..last {
-        x[i] -= sx * col[i];
-        y[i] -= sy * col[i];
+        let v = col[i];
+        sa += v * a[i];
+        sb += v * b[i];
+        sc += v * c[i];
+        sd += v * d[i];
     }
-    x[last] -= sx * col[last];
-    y[last] -= sy * col[last];
+    let v = col[last];
+    let (sa, sb) = (tau * (sa + v * a[last]), tau * (sb + v * b[last]));
+    let (sc, sd) = (tau * (sc + v * c[last]), tau * (sd + v * d[last]));
+    minus_multiples::<R>(col, k, &mut [(a, sa), (b, sb), (c, sc), (d, sd)]);
 }
 
 /// `P A = L U` by partial pivoting, operation for operation that of `nalgebra::LU::new` (the
