@@ -214,6 +214,23 @@ fn bordered_by_qr(work: &mut Workspace, t0: &DVector<f64>, gap: f64) -> Option<(
     Some(())
 }
 
+/// A bound on `|z|^2` (as `re^2 + im^2` computes it) below which `|z| F` (`hypot(re, im) * F`,
+/// the amplitude [`Tracer::scales_for`] takes the largest of) cannot exceed `largest`: `0`
+/// (every value counts) unless the bound is far from underflow. Why it holds: below it the
+/// true `|z|` is under `(1 - 1e-6) largest / F` (the computed sum of squares is within 3
+/// rounding errors of `|z|^2` when normal, and when it underflows `|z|^2` is smaller than any
+/// such bound); `hypot` is within an ulp of `|z|` and the product within half an ulp, so
+/// `hypot(re, im) * F < largest`, and the largest is unchanged. Saves a `hypot` per variable
+/// at nearly every one of the 201 frequencies; the result is the full loop's to the bit.
+fn below_largest(largest: f64, force: f64) -> f64 {
+    let bound = (largest / force * (1.0 - 1e-6)).powi(2);
+    if force > 0.0 && bound.is_finite() && bound > 1e-280 {
+        bound
+    } else {
+        0.0
+    }
+}
+
 /// `t` flipped, if need be, so that `t . orient > 0`.
 fn oriented(t: DVector<f64>, orient: &DVector<f64>) -> DVector<f64> {
     if t.dot(orient) < 0.0 {
@@ -267,11 +284,16 @@ impl<'p, 'a> Tracer<'p, 'a> {
         let frozen = Frozen::new(problem.system, x0);
         // One buffer for the 201 responses (a sweep's start, a level-set vertex's projection).
         let mut z = vec![Complex::new(0.0, 0.0); n];
+        let mut below: Vec<f64> = amp.iter().map(|&a| below_largest(a, problem.force)).collect();
         for k in 0..=200 {
             let wk = w_lo * (w_hi / w_lo).powf(k as f64 / 200.0);
             if frozen.solve_into(wk, &mut z) {
                 for j in 0..n {
-                    amp[j] = amp[j].max(z[j].norm() * problem.force);
+                    // |z_j| F only where it can raise the largest (below_largest).
+                    if z[j].norm_sqr() >= below[j] {
+                        amp[j] = amp[j].max(z[j].norm() * problem.force);
+                        below[j] = below_largest(amp[j], problem.force);
+                    }
                 }
             }
         }
@@ -649,6 +671,7 @@ mod tests {
     use crate::model::system::ForceOn;
     use crate::solve::continuation::sweep;
     use crate::solve::continuation::NoObserver;
+    use crate::solve::continuation::TWO_PI;
 
     impl Tracer<'_, '_> {
         /// The tracer with its unknowns in the order of the variables `order` (as a large
@@ -666,6 +689,85 @@ mod tests {
             }
             self
         }
+    }
+
+    /// [`Tracer::scales_for`]'s amplitudes with `hypot` taken at every frequency (the loop
+    /// before [`below_largest`] skipped any).
+    fn every_amplitude(problem: &HbmProblem, xi: &DVector<f64>, band: (f64, f64)) -> Vec<f64> {
+        let n = problem.system.dim();
+        let mut amp: Vec<f64> = (0..n).map(|j| xi[3 * j + 1].hypot(xi[3 * j + 2])).collect();
+        let (w_lo, w_hi) = (band.0.min(band.1), band.0.max(band.1));
+        let frozen = Frozen::new(problem.system, problem.mount_amplitude_pp(xi));
+        let mut z = vec![Complex::new(0.0, 0.0); n];
+        for k in 0..=200 {
+            if frozen.solve_into(w_lo * (w_hi / w_lo).powf(k as f64 / 200.0), &mut z) {
+                for j in 0..n {
+                    amp[j] = amp[j].max(z[j].norm() * problem.force);
+                }
+            }
+        }
+        amp
+    }
+
+    #[test]
+    fn the_scales_are_those_of_every_amplitude_to_the_bit() {
+        use crate::model::reference::paper_system;
+        use crate::model::system::SystemKind;
+        use crate::model::table::MountKind;
+        let bits = |v: &DVector<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for kind in [MountKind::InertiaTrack, MountKind::FreeDecoupler] {
+            for (system_kind, on) in
+                [(SystemKind::A, ForceOn::Engine), (SystemKind::B, ForceOn::Engine), (SystemKind::B, ForceOn::Chassis)]
+            {
+                let system = paper_system(system_kind, kind, 3, on);
+                for (force, band_hz) in
+                    [(1e-3, (0.5, 50.0)), (150.0, (0.5, 50.0)), (282.79, (50.0, 0.5)), (400.0, (3.0, 3000.0))]
+                {
+                    let problem = HbmProblem::new(&system, force);
+                    let band = (TWO_PI * band_hz.0, TWO_PI * band_hz.1);
+                    let xi = crate::solve::continuation::linear_start_guess(&problem, band.0, 1e-4).unwrap();
+                    let scales = Tracer::scales_for(&problem, &xi, band.0, band);
+                    let amp = every_amplitude(&problem, &xi, band);
+                    let largest = amp.iter().cloned().fold(0.0, f64::max).max(1e-300);
+                    let expected = DVector::from_fn(3 * system.dim(), |r, _| {
+                        if amp[r / 3] > 1e-12 * largest {
+                            amp[r / 3]
+                        } else {
+                            largest
+                        }
+                    });
+                    assert_eq!(bits(&scales.xi), bits(&expected), "{} at {force} N", system.name);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn below_the_bound_no_amplitude_exceeds_the_largest() {
+        // Amplitudes within a few parts in 1e7 of the largest, on both sides of the bound,
+        // over magnitudes from near underflow to near overflow: a value whose squared modulus
+        // is below the bound never exceeds the largest (it would, with no margin).
+        let mut rng = crate::solve::test_random::Lcg::new(7);
+        let (mut below, mut above) = (0, 0);
+        for _ in 0..200_000 {
+            let exponent = -140.0 + 280.0 * rng.unit();
+            let force = 10f64.powf(-3.0 + 6.0 * rng.unit());
+            let largest = 10f64.powf(exponent) * force;
+            let size = largest / force * (1.0 + 4e-6 * rng.signed());
+            let angle = 6.283 * rng.unit();
+            let z = Complex::new(size * angle.cos(), size * angle.sin());
+            if z.norm_sqr() < below_largest(largest, force) {
+                below += 1;
+                assert!(z.norm() * force <= largest, "{z} at {force} N below the bound but above {largest:e}");
+            } else {
+                above += 1;
+            }
+        }
+        assert!(below > 10_000 && above > 10_000, "both sides tried: {below} below, {above} above");
+        assert_eq!(below_largest(0.0, 1.0), 0.0);
+        assert_eq!(below_largest(1e-200, 1.0), 0.0, "near underflow every value counts");
+        assert_eq!(below_largest(f64::INFINITY, 1.0), 0.0);
+        assert_eq!(below_largest(1.0, -1.0), 0.0);
     }
 
     #[test]
