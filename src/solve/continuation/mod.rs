@@ -373,6 +373,10 @@ struct Follow<'t, 'p, 'a> {
     cos_max: f64,
     step_index: usize,
     travelled: f64,
+    /// Buffers of the scaled state's size: the last point scaled, and the next prediction
+    /// (the last corrected state, handed back once its point is made).
+    u_last: DVector<f64>,
+    spare: Option<DVector<f64>>,
 }
 
 /// What the corrector made of one step.
@@ -408,6 +412,8 @@ fn follow(
         cos_max: settings.max_turn_deg.to_radians().cos(),
         step_index: 0,
         travelled: 0.0,
+        u_last: DVector::zeros(m + 1),
+        spare: None,
     };
     let stop = loop {
         let last = f.points.last().unwrap();
@@ -449,19 +455,29 @@ impl Follow<'_, '_, '_> {
     fn attempt(&mut self) -> Attempt {
         let tracer = self.tracer;
         let last = self.points.last().unwrap();
-        let u_last = tracer.scaled_of(last);
+        let u_last = &mut self.u_last;
+        tracer.scaled_into(last, u_last);
         let t_last = &last.tangent;
         let h = self.h;
-        // u_last + h t_last, in place (the same sums as `&u_last + t_last * h`).
-        let mut pred = u_last.clone();
+        // u_last + h t_last, in place (the same sums as `&u_last + t_last * h`), in the spare
+        // buffer where there is one.
+        let mut pred = match self.spare.take() {
+            Some(mut spare) => {
+                spare.copy_from(u_last);
+                spare
+            }
+            None => u_last.clone(),
+        };
         pred.axpy(h, t_last, 1.0);
         if let Some(name) = tracer.violated_constraint(&pred) {
+            self.spare = Some(pred);
             return Attempt::Rejected { why: Rejection::NonPhysical, nonphysical: Some(name) };
         }
         let Some((u, iters, t)) = tracer.correct(pred, t_last) else {
             return Attempt::Rejected { why: Rejection::CorrectorFailed, nonphysical: None };
         };
         if let Some(name) = tracer.violated_constraint(&u) {
+            self.spare = Some(u);
             return Attempt::Rejected { why: Rejection::NonPhysical, nonphysical: Some(name) };
         }
         self.stats.newton_iterations += iters;
@@ -469,14 +485,16 @@ impl Follow<'_, '_, '_> {
         let turn_ok = t.dot(t_last) >= self.cos_max || h <= 1e-4;
         // A corrected point must lie ahead along the arc, not fall back.
         // (`u - u_last` in u_last's buffer: the same differences, no allocation.)
-        let mut moved = u_last;
+        let moved = &mut self.u_last;
         moved.zip_apply(&u, |a, b| *a = b - *a);
-        let ahead = t_last.dot(&moved) > 0.25 * h;
-        match (turn_ok, ahead) {
-            (true, true) => Attempt::Converged { u, iters, tangent: t },
-            (false, _) => Attempt::Rejected { why: Rejection::TurnTooLarge, nonphysical: None },
-            (true, false) => Attempt::Rejected { why: Rejection::FellBack, nonphysical: None },
-        }
+        let ahead = t_last.dot(moved) > 0.25 * h;
+        let why = match (turn_ok, ahead) {
+            (true, true) => return Attempt::Converged { u, iters, tangent: t },
+            (false, _) => Rejection::TurnTooLarge,
+            (true, false) => Rejection::FellBack,
+        };
+        self.spare = Some(u);
+        Attempt::Rejected { why, nonphysical: None }
     }
 
     /// Takes a converged point: the observer hears of it, and the branch ends if it closes,
@@ -525,6 +543,7 @@ impl Follow<'_, '_, '_> {
         } else if iters > 6 {
             self.h *= 0.6;
         }
+        self.spare = Some(u);
         None
     }
 

@@ -322,6 +322,17 @@ impl<'p, 'a> Tracer<'p, 'a> {
         DVector::from_fn(m + 1, |i, _| if i < m { xi[i] / self.scales.xi[i] } else { w / self.scales.w })
     }
 
+    /// [`scaled_of`](Self::scaled_of) into a buffer of the state's size plus one (the same
+    /// quotients).
+    pub(super) fn scaled_into(&self, p: &BranchPoint, u: &mut DVector<f64>) {
+        let m = p.xi.len();
+        let u = u.as_mut_slice();
+        for ((u, x), s) in u[..m].iter_mut().zip(p.xi.as_slice()).zip(self.scales.xi.as_slice()) {
+            *u = x / s;
+        }
+        u[m] = p.w / self.scales.w;
+    }
+
     /// [`from_scaled`](Self::from_scaled) into a buffer: the state into `xi`, the frequency
     /// returned.
     fn unscale_into(&self, u: &DVector<f64>, xi: &mut DVector<f64>) -> f64 {
@@ -372,10 +383,11 @@ impl<'p, 'a> Tracer<'p, 'a> {
                 return None;
             }
             let m = u.len() - 1;
-            for (p, &i) in work.keep.iter().enumerate() {
-                u[i] -= work.du[p];
+            let (us, du) = (u.as_mut_slice(), work.du.as_slice());
+            for (&i, d) in work.keep.iter().zip(du) {
+                us[i] -= d;
             }
-            u[m] -= work.du[work.keep.len()];
+            us[m] -= du[work.keep.len()];
             last = size;
             if size < self.settings.newton_tol {
                 return Some((u, it, oriented(work.tangent(m), orient)));

@@ -264,10 +264,11 @@ impl HarmonicKernel {
         for j in 0..n {
             let (s, c) = (xi[3 * j + 1], xi[3 * j + 2]);
             let d = 4 * (j % MAX_VARIABLES);
-            self.signed[d] = (1.0 * s, 1.0 * c);
-            self.signed[d + 1] = (-1.0 * c, 1.0 * s);
-            self.signed[d + 2] = (-1.0 * s, -1.0 * c);
-            self.signed[d + 3] = (1.0 * c, -1.0 * s);
+            // Kept as (sine part, minus the cosine part): see the entries' sums.
+            self.signed[d] = (1.0 * s, -1.0 * c);
+            self.signed[d + 1] = (-1.0 * c, -1.0 * s);
+            self.signed[d + 2] = (-1.0 * s, 1.0 * c);
+            self.signed[d + 3] = (1.0 * c, 1.0 * s);
             // The variables' scales of q_s and q_c, in a table like the slopes'.
             self.scale_pairs[j % MAX_VARIABLES] = (sx[3 * j + 1], sx[3 * j + 2]);
         }
@@ -284,13 +285,17 @@ impl HarmonicKernel {
                 let (v, dv) = e.value;
                 let (wk, wk_w) = powers[e.k % POWERS];
                 let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
-                let (dq_s, dq_c) = self.signed[e.signed % SIGNED];
+                // The cosine parts' sums subtract the products with minus dq_c: the very sums
+                // (`x - a (-d)` is `x + a d`, to the bit), which the compiler does not pack
+                // into vectors of the two parts (packing and unpacking them at every entry
+                // cost more than it saved).
+                let (dq_s, minus_dq_c) = self.signed[e.signed % SIGNED];
                 y_s += a0 * dq_s;
-                y_c += a0 * dq_c;
+                y_c -= a0 * minus_dq_c;
                 yw_s += a_w * dq_s;
-                yw_c += a_w * dq_c;
+                yw_c -= a_w * minus_dq_c;
                 v_s += a_d * dq_s;
-                v_c += a_d * dq_c;
+                v_c -= a_d * minus_dq_c;
                 self.row_blocks[e.block % ROW_BLOCKS] += a0 * e.sign;
             }
             start = end;
