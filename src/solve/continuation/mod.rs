@@ -10,6 +10,7 @@
 
 mod events;
 mod observer;
+mod scales;
 mod settings;
 mod tracer;
 
@@ -17,8 +18,9 @@ pub use events::{
     amplitude_slope_event, local_maxima, local_maxima_weighted, turning_event, weighted_amplitude_slope_event, Maximum,
 };
 pub use observer::{NoObserver, Observer, Rejection, StepRecord};
+pub use scales::Scales;
 pub use settings::ContinuationSettings;
-pub use tracer::{Scales, Tracer};
+pub use tracer::Tracer;
 
 use crate::solve::hbm::HbmProblem;
 use crate::solve::linear::unit_response;
@@ -234,13 +236,16 @@ pub fn sweep(
         force_n: problem.force,
         why: "the linear system is singular".into(),
     })?;
-    let provisional = Tracer::new(problem, Tracer::scales_for(problem, &guess, w0, (w0, w1)), settings.clone());
+    // Newton measured in the provisional scales of the guess (made only where needed).
+    let provisional_jacobians = std::cell::Cell::new(0);
+    let provisional_scales = || Tracer::scales_for(problem, &guess, w0, (w0, w1)).xi;
     let (xi_start, start_iters) =
-        provisional.newton_at_fixed_w(&guess, w0).ok_or_else(|| ContinuationError::NoStart {
-            freq_hz: f0,
-            force_n: problem.force,
-            why: "Newton-Raphson did not converge".into(),
-        })?;
+        Tracer::newton_at_fixed_w_lazily(problem, (&guess, w0), &provisional_jacobians, provisional_scales)
+            .ok_or_else(|| ContinuationError::NoStart {
+                freq_hz: f0,
+                force_n: problem.force,
+                why: "Newton-Raphson did not converge".into(),
+            })?;
     let x_start = problem.mount_amplitude_pp(&xi_start);
     if let Some(name) = problem.violated_constraint(&xi_start) {
         return Err(ContinuationError::StartNonPhysical {
@@ -250,7 +255,7 @@ pub fn sweep(
         });
     }
     let mut s = follow_sub_bands(problem, settings, observer, (&xi_start, start_iters), (w0, w1));
-    s.stats.jacobian_evaluations += provisional.jacobian_evaluations();
+    s.stats.jacobian_evaluations += provisional_jacobians.get();
     Ok(s)
 }
 
