@@ -356,29 +356,26 @@ pub fn check_against_level_set(
     settings: &ContinuationSettings,
     x_max_pp_m: f64,
 ) -> (Option<Agreement>, Vec<LevelBranch>) {
-    check_against_level_set_given(problem, s, grid, settings, x_max_pp_m, None)
+    check_against_level_set_until(problem, s, grid, settings, x_max_pp_m, &|| false).expect("never cancelled")
 }
 
-/// [`check_against_level_set`] with `grid`'s branches at the problem's force already computed
-/// (`on_grid`, `grid.branches(system, force)`: taken unless the sweep needs a taller grid).
-pub fn check_against_level_set_given(
+/// [`check_against_level_set`], or `None` once `cancelled` says so while a grid's nodes
+/// compute (a large model's grid takes seconds: Ctrl-C must not wait for it).
+pub fn check_against_level_set_until(
     problem: &HbmProblem,
     s: &Sweep,
     grid: &LevelGrid,
     settings: &ContinuationSettings,
     x_max_pp_m: f64,
-    on_grid: Option<Vec<LevelBranch>>,
-) -> (Option<Agreement>, Vec<LevelBranch>) {
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Option<(Option<Agreement>, Vec<LevelBranch>)> {
     let (system, force) = (problem.system, problem.force);
     let taller = level_grid_taller(system, settings, grid, x_max_pp_m);
-    let branches = match (&taller, on_grid) {
-        (None, Some(b)) => b,
-        _ => taller.as_ref().unwrap_or(grid).branches(system, force),
-    };
     let grid = taller.as_ref().unwrap_or(grid);
+    let branches = grid.branches_until(system, force, cancelled)?;
     let agreement = compare_methods(problem, s, &branches, settings);
     if agreement.as_ref().is_none_or(|a| a.within_tolerance) {
-        return (agreement, branches);
+        return Some((agreement, branches));
     }
     let (nf, nx) = (2 * grid.freqs_hz.len().min(400), 4 * grid.xs_pp_m.len());
     let gs = crate::solve::levelset::GridSettings {
@@ -390,14 +387,14 @@ pub fn check_against_level_set_given(
         x_count: nx,
     };
     let finer = LevelGrid::new(system, &gs);
-    let fine_branches = finer.branches(system, force);
-    match compare_methods(problem, s, &fine_branches, settings) {
+    let fine_branches = finer.branches_until(system, force, cancelled)?;
+    Some(match compare_methods(problem, s, &fine_branches, settings) {
         Some(mut a) => {
             a.refined_grid = Some([finer.freqs_hz.len(), finer.xs_pp_m.len()]);
             (Some(a), fine_branches)
         }
         None => (agreement, branches),
-    }
+    })
 }
 
 /// The level-set grid of [`compare_methods`] for a sweep's band (amplitudes up to 8 mm p-p, or

@@ -36,7 +36,7 @@ pub use inverse::{
 };
 pub use isolated::{isolated_branches, validate_isolated_branches, BranchNote, IsolatedBranch};
 pub use level_set_check::{
-    check_against_level_set, check_against_level_set_given, compare_methods, level_grid_for, level_grid_taller,
+    check_against_level_set, check_against_level_set_until, compare_methods, level_grid_for, level_grid_taller,
     vertex_differences,
 };
 pub use mode_labels::{labelling_amplitude_pp_m, mode_labels};

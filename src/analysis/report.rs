@@ -6,9 +6,9 @@ use crate::analysis::mode_labels::ModeLabeller;
 use crate::analysis::stepped::{stepped_sine, Jump, Stepped};
 use crate::analysis::watch::{Phase, Steps, Unwatched, Watch};
 use crate::analysis::{
-    force_for_x_max_or_interrupted, isolated_branches, labelling_amplitude_pp_m, level_grid_for, level_grid_taller,
-    linear_modes_hz, peaks_labelled, sweep_x_max_checked, validate_isolated_branches, Agreement, AnalysisError,
-    InverseEnd, IsolatedBranch, Peak,
+    force_for_x_max_or_interrupted, isolated_branches, labelling_amplitude_pp_m, level_grid_for, linear_modes_hz,
+    peaks_labelled, sweep_x_max_checked, validate_isolated_branches, Agreement, AnalysisError, InverseEnd,
+    IsolatedBranch, Peak,
 };
 use crate::model::system::{System, VariableKind};
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, Sweep, SweepStats};
@@ -547,18 +547,14 @@ fn level_set_side(
             &owned_grid
         }
     };
-    let taller = level_grid_taller(system, settings, grid, x_max);
-    let grid = taller.as_ref().unwrap_or(grid);
-    // The grid's nodes stop computing once the run is stopped: a large model's grid takes
-    // seconds, and Ctrl-C must not wait for it.
     let watch = phases.watch;
-    let Some(on_grid) = grid.branches_until(system, force, &|| watch.cancelled()) else {
+    let checked =
+        super::check_against_level_set_until(problem, sweep_result, grid, settings, x_max, &|| watch.cancelled());
+    let Some((agreement, level)) = checked else {
         phases.left_out.push(Phase::LevelSet.describe());
         phases.run(Phase::IsolatedBranches);
         return (branches, None, Vec::new(), Vec::new());
     };
-    let (agreement, level) =
-        super::check_against_level_set_given(problem, sweep_result, grid, settings, x_max, Some(on_grid));
     if !phases.run(Phase::IsolatedBranches) {
         return (branches, agreement, Vec::new(), Vec::new());
     }
