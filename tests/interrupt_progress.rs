@@ -242,14 +242,21 @@ fn an_interrupted_analysis_keeps_the_points_computed_so_far_and_runs_no_later_ph
     assert!(note.contains(&format!("trial force F = {:.6} N", cut.report.force_n)), "{note}");
 }
 
-/// Cancels as soon as the stability phase is announced: the phase gives up at its next point.
-struct StopAtStability {
+/// Cancels as soon as `phase` is announced: that phase gives up at its next point or node.
+struct StopAtPhase {
+    phase: Phase,
     started: std::sync::atomic::AtomicBool,
 }
 
-impl Watch for StopAtStability {
+impl StopAtPhase {
+    fn new(phase: Phase) -> Self {
+        StopAtPhase { phase, started: std::sync::atomic::AtomicBool::new(false) }
+    }
+}
+
+impl Watch for StopAtPhase {
     fn phase(&self, phase: Phase) {
-        if phase == Phase::Stability {
+        if phase == self.phase {
             self.started.store(true, Ordering::SeqCst);
         }
     }
@@ -272,7 +279,7 @@ fn a_stop_during_the_stability_phase_leaves_it_out_and_runs_no_stepped_sine() {
     std::fs::remove_file(&model).ok();
     let (system, force) = (model_file.system, model_file.first_force_n);
     let settings = ContinuationSettings::default();
-    let watch = StopAtStability { started: std::sync::atomic::AtomicBool::new(false) };
+    let watch = StopAtPhase::new(Phase::Stability);
     let cut =
         analyse_watched(&system, Forcing::ForceN(force), &settings, None, serde_json::Value::Null, &watch).unwrap();
     let r = &cut.report;
@@ -282,22 +289,6 @@ fn a_stop_during_the_stability_phase_leaves_it_out_and_runs_no_stepped_sine() {
     assert!(note.contains("stability") && note.contains("stepped sine"), "{note}");
 }
 
-/// Cancels as soon as the level-set phase is announced: its grid stops at its next node.
-struct StopAtLevelSet {
-    started: std::sync::atomic::AtomicBool,
-}
-
-impl Watch for StopAtLevelSet {
-    fn phase(&self, phase: Phase) {
-        if phase == Phase::LevelSet {
-            self.started.store(true, Ordering::SeqCst);
-        }
-    }
-    fn cancelled(&self) -> bool {
-        self.started.load(Ordering::SeqCst)
-    }
-}
-
 #[test]
 fn a_stop_while_the_level_set_grid_computes_leaves_the_check_out_and_says_so() {
     use mountfrf::model::reference::paper_system;
@@ -305,7 +296,7 @@ fn a_stop_while_the_level_set_grid_computes_leaves_the_check_out_and_says_so() {
     use mountfrf::model::table::MountKind;
     let system = paper_system(SystemKind::B, MountKind::InertiaTrack, 3, ForceOn::Engine);
     let settings = ContinuationSettings::default();
-    let watch = StopAtLevelSet { started: std::sync::atomic::AtomicBool::new(false) };
+    let watch = StopAtPhase::new(Phase::LevelSet);
     let cut =
         analyse_watched(&system, Forcing::ForceN(282.79), &settings, None, serde_json::Value::Null, &watch).unwrap();
     let r = &cut.report;
