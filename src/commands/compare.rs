@@ -159,9 +159,8 @@ pub fn open_rig_recording(args: &RigArgs) -> Result<Option<OpenRecording>, Failu
     if args.save.is_none() && args.connect.is_none() && !args.spawn {
         return Ok(None);
     }
-    let dir = args.figures.clone().unwrap_or_else(|| PathBuf::from("."));
-    let out = super::output::OutputArgs::recording_only(dir, args.save.clone(), args.connect.clone(), args.spawn, true);
-    Ok(Some(super::output::open_recording(&out, "rig")?))
+    let flags = (args.save.as_deref(), args.connect.as_deref(), args.spawn);
+    Ok(Some(super::output::open_recording(&super::output::destination_beside(args.figures.as_deref(), flags, "rig"))?))
 }
 
 /// `--figures` and the recording (`opened`, from [`open_rig_recording`]); `calibration` adds

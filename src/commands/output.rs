@@ -37,28 +37,29 @@ pub struct OutputArgs {
 }
 
 impl OutputArgs {
-    /// A recording only, no figure files: saved to `save`, or streamed by `connect`/`spawn` (and
-    /// saved as `out/<name>.rrd`).
-    pub fn recording_only(
-        out: PathBuf,
-        save: Option<PathBuf>,
-        connect: Option<String>,
-        spawn: bool,
-        quiet: bool,
-    ) -> Self {
-        OutputArgs { out, save, connect, spawn, no_files: true, quiet, report_memory: false, open_tab: None }
-    }
-}
-
-impl OutputArgs {
     /// Where the recording goes, `OUT/<default_name>.rrd` when no file is given.
-    fn destination(&self, default_name: &str) -> Destination {
+    pub(super) fn destination(&self, default_name: &str) -> Destination {
         Destination {
             save: self.save.clone(),
             connect: self.connect.clone(),
             spawn: self.spawn,
             default_path: self.out.join(format!("{default_name}.rrd")),
         }
+    }
+}
+
+/// Where a command without `--out` records (`--save`, `--connect`, `--spawn`): the file
+/// `--save` names, else `<figures or .>/<name>.rrd`.
+pub(super) fn destination_beside(
+    figures: Option<&Path>,
+    (save, connect, spawn): (Option<&Path>, Option<&str>, bool),
+    name: &str,
+) -> Destination {
+    Destination {
+        save: save.map(Path::to_path_buf),
+        connect: connect.map(str::to_string),
+        spawn,
+        default_path: figures.unwrap_or(Path::new(".")).join(format!("{name}.rrd")),
     }
 }
 
@@ -71,10 +72,10 @@ fn failure(e: RecordingError) -> Failure {
     }
 }
 
-/// Opens the recording as the flags ask; a viewer that is not there falls back to a saved file,
+/// Opens the recording `to` asks for; a viewer that is not there falls back to a saved file,
 /// said on the terminal. [`complete_recording`] (or [`finish`]) it once written.
-pub(super) fn open_recording(out: &OutputArgs, default_name: &str) -> Result<Opened, Failure> {
-    let opened = opened::open(&out.destination(default_name)).map_err(failure)?;
+pub(super) fn open_recording(to: &Destination) -> Result<Opened, Failure> {
+    let opened = opened::open(to).map_err(failure)?;
     if let Some(why) = &opened.fallback {
         eprintln!("{why}");
     }
@@ -99,5 +100,5 @@ pub(super) fn finish(saved: &InProgress) -> Result<(), Failure> {
 /// Ends a recording that `written` wrote ([`opened::complete`]: flushed and named, or the
 /// partial file removed, never left).
 pub(super) fn complete_recording<E: std::fmt::Display>(opened: &Opened, written: Result<(), E>) -> Result<(), Failure> {
-    opened::complete(&opened.stream, &opened.saved, written).map_err(failure)
+    opened::complete(opened, written).map_err(failure)
 }

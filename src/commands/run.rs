@@ -125,7 +125,7 @@ fn run_scenarios(request: &RunRequest, out: &OutputArgs, recording_name: &str) -
         let studies: Vec<String> = request.study_recordings(&out.out).iter().map(|p| p.display().to_string()).collect();
         (rerun::RecordingStream::disabled(), format!("saved to {}", studies.join(", ")), None)
     } else {
-        let opened = open_recording(out, recording_name)?;
+        let opened = open_recording(&out.destination(recording_name))?;
         (opened.stream, opened.destination, Some(opened.saved))
     };
     install_interrupt_handler();

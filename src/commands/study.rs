@@ -154,14 +154,9 @@ fn write_figure_and_recording(args: &StudyArgs, outcome: &StudyOutcome) -> Resul
         }
     }
     let Some(fig) = &outcome.recording_figure else { return Ok(()) };
-    let out = super::output::OutputArgs::recording_only(
-        args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
-        args.save.clone(),
-        args.connect.clone(),
-        args.spawn,
-        args.quiet,
-    );
-    let opened = super::output::open_recording(&out, "study")?;
+    let flags = (args.save.as_deref(), args.connect.as_deref(), args.spawn);
+    let opened =
+        super::output::open_recording(&super::output::destination_beside(args.figures.as_deref(), flags, "study"))?;
     let written = mountfrf::sinks::study_recording::record_study(&opened.stream, fig, &outcome.result);
     super::output::complete_recording(&opened, written)?;
     outln!("  recording {}", opened.destination);

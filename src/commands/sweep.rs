@@ -263,15 +263,10 @@ fn write_model_outputs(args: &SweepArgs, result: &SweepResult) -> Result<(), Fai
     let case = &result.case;
     let fig =
         mountfrf::figure::space::SpaceFigure::new(&title, geometry, &m.model.system, &case.sweep, m.decoupling.clone());
-    let out = super::output::OutputArgs::recording_only(
-        args.figures.clone().unwrap_or_else(|| PathBuf::from(".")),
-        args.save.clone(),
-        args.connect.clone(),
-        args.spawn,
-        true,
-    );
     let name = m.path.file_stem().map_or("model".into(), |s| s.to_string_lossy().to_string());
-    let opened = super::output::open_recording(&out, &name)?;
+    let flags = (args.save.as_deref(), args.connect.as_deref(), args.spawn);
+    let opened =
+        super::output::open_recording(&super::output::destination_beside(args.figures.as_deref(), flags, &name))?;
     let written = mountfrf::sinks::space_recording::record_space_case(&opened.stream, &fig, &case.report);
     super::output::complete_recording(&opened, written)?;
     outln!("  recording {} (displacements magnified {}x in the 3-D view)", opened.destination, fig.magnification);

@@ -154,11 +154,8 @@ fn flush_while_growing(rec: &rerun::RecordingStream, partial: &Path) -> Result<(
 /// well. When writing failed midway, what was written is kept under the final name if it
 /// flushes (a valid recording, and the error says it is incomplete); if it does not flush (a
 /// full disk), the partial file is removed and the error says so. Never a `.partial` left.
-pub fn complete<E: std::fmt::Display>(
-    rec: &rerun::RecordingStream,
-    saved: &InProgress,
-    written: Result<(), E>,
-) -> Result<(), RecordingError> {
+pub fn complete<E: std::fmt::Display>(opened: &Opened, written: Result<(), E>) -> Result<(), RecordingError> {
+    let (rec, saved) = (&opened.stream, &opened.saved);
     let flushed = flush_while_growing(rec, &saved.partial);
     if flushed.is_err() {
         // The stream's threads may be stuck on the dead writer: its last handle is never
