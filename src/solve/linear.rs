@@ -51,19 +51,12 @@ impl<'a> Frozen<'a> {
     /// `selector . Z` at `w`, m/N.
     pub fn receptance(&self, selector: &[f64], w: f64) -> Option<Complex<f64>> {
         let n = self.system.dim();
-        if n <= STACK_DIM {
-            let mut z = [Complex::new(0.0, 0.0); STACK_DIM];
-            return self.solve_into(w, &mut z[..n]).then(|| select(selector, &z[..n]));
-        }
-        let mut z = [Complex::new(0.0, 0.0); 16];
         if n > 16 {
             let z = self.unit_response(w)?;
             return Some(select(selector, z.as_slice()));
         }
-        if !self.solve_into(w, &mut z[..n]) {
-            return None;
-        }
-        Some(select(selector, &z[..n]))
+        let mut z = [Complex::new(0.0, 0.0); 16];
+        self.solve_into(w, &mut z[..n]).then(|| select(selector, &z[..n]))
     }
 
     pub fn unit_response(&self, w: f64) -> Option<DVector<Complex<f64>>> {
