@@ -7,14 +7,15 @@ use mountfrf::app::model_file::load_model;
 use mountfrf::model::reference;
 use mountfrf::model::system::System;
 use mountfrf::solve::levelset::{GridSettings, LevelBranch, LevelGrid};
-use mountfrf::solve::linear::level_function;
+use mountfrf::solve::linear::{grid_level, level_function};
 use std::path::Path;
 
-/// The grid of `system` by blocks, and the same grid with every node computed.
+/// The grid of `system` by blocks, and the same grid with every node computed (as the grid
+/// computes its nodes: [`grid_level`]).
 fn both(system: &System, settings: &GridSettings) -> (LevelGrid, LevelGrid) {
     let blocks = LevelGrid::new(system, settings);
     let top = *blocks.xs_pp_m.last().unwrap();
-    let full = LevelGrid::from_level(settings, top, &|w, x| level_function(system, w, x));
+    let full = LevelGrid::from_level(settings, top, &|w, x| grid_level(system, w, x));
     assert_eq!(blocks.freqs_hz, full.freqs_hz);
     assert_eq!(blocks.xs_pp_m, full.xs_pp_m);
     (blocks, full)

@@ -6,7 +6,7 @@
 use mountfrf::model::reference;
 use mountfrf::model::system::System;
 use mountfrf::solve::levelset::{edge_root, root_with_ends, GridSettings, LevelGrid, TWO_PI};
-use mountfrf::solve::linear::level_function;
+use mountfrf::solve::linear::{grid_level, level_function};
 use std::cell::Cell;
 
 /// Compares each vertex of the grid's branches at `force` with the Illinois root on its edge;
@@ -31,8 +31,9 @@ fn compare(name: &str, system: &System, force: f64, evaluations: &(Cell<usize>, 
             let g = |t: f64| {
                 (level_function(system, TWO_PI * (f_a + (f_b - f_a) * t), x_a * (x_b / x_a).powf(t)) / force).ln()
             };
-            // The ends are the grid's nodes (x_a (x_b / x_a)^1 need not be x_b to the bit).
-            let node = |f: f64, x: f64| (level_function(system, TWO_PI * f, x) / force).ln();
+            // The ends are the grid's nodes, as the grid computes them (x_a (x_b / x_a)^1 need
+            // not be x_b to the bit).
+            let node = |f: f64, x: f64| (grid_level(system, TWO_PI * f, x) / force).ln();
             let (ga, gb) = (node(f_a, x_a), node(f_b, x_b));
             let counted = |n: &Cell<usize>, t: f64| {
                 n.set(n.get() + 1);

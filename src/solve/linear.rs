@@ -5,7 +5,10 @@
 use crate::model::system::System;
 use nalgebra::{Complex, DMatrix, DVector};
 
+mod reduced;
 mod small;
+pub use reduced::Eliminated;
+use reduced::RowSplit;
 use small::{Dense, STACK_DIM, STACK_ORDERS, STACK_VALUES};
 
 /// The system with its coefficients evaluated at one amplitude: `A_k(X)` as plain numbers,
@@ -16,18 +19,25 @@ pub struct Frozen<'a> {
     pub a: Vec<Vec<f64>>,
     /// `a` as a small system's solve reads it (`None` for a large system).
     dense: Option<Dense>,
+    /// The row the amplitude enters, for the level-set grid's nodes (`None`: they are solved
+    /// whole), and whether every amplitude `a` was evaluated at is positive and finite (its
+    /// constant coefficients then the same bits at every such amplitude).
+    split: Option<RowSplit>,
+    positive: bool,
 }
 
 impl<'a> Frozen<'a> {
     pub fn new(system: &'a System, x_pp_m: f64) -> Self {
         let a = system.coeffs.iter().map(|ak| ak.iter().map(|p| p.eval(x_pp_m)).collect()).collect();
-        Self::of_values(system, a)
+        Self::of_values(system, a, positive_finite(x_pp_m))
     }
 
     /// The frozen system of the coefficient values `a` (also kept on the stack where small).
-    fn of_values(system: &'a System, a: Vec<Vec<f64>>) -> Self {
-        let dense = Dense::of(system.dim(), &a, &rhs_vector(system));
-        Frozen { system, a, dense }
+    fn of_values(system: &'a System, a: Vec<Vec<f64>>, positive: bool) -> Self {
+        let rhs = rhs_vector(system);
+        let dense = Dense::of(system.dim(), &a, &rhs);
+        let split = dense.as_ref().and_then(|_| RowSplit::of(system, &rhs));
+        Frozen { system, a, dense, split, positive }
     }
 
     /// Every mount frozen at its own amplitude: row `i` at `x_pp_m[row_mount[i]]`.
@@ -38,7 +48,7 @@ impl<'a> Frozen<'a> {
             .iter()
             .map(|ak| (0..n * n).map(|ij| ak[ij].eval(x_pp_m[system.row_mount[ij / n]])).collect())
             .collect();
-        Self::of_values(system, a)
+        Self::of_values(system, a, x_pp_m.iter().all(|&x| positive_finite(x)))
     }
 
     /// Complex response of every variable to the unit force at `w` (written into `z`, of the
@@ -69,6 +79,40 @@ impl<'a> Frozen<'a> {
     pub fn level(&self, w: f64, x_pp_m: f64) -> f64 {
         level_of(self.receptance(&self.system.amplitude, w), x_pp_m)
     }
+
+    /// The rows the amplitude does not enter, eliminated at `w` once for a row of level-set
+    /// grid nodes ([`level_shared`](Self::level_shared) of any frozen system of the same
+    /// system at positive finite amplitudes: their constant coefficients are the same bits);
+    /// `None` where this one's amplitudes are not such, the amplitude enters several rows, or
+    /// the elimination declines.
+    pub fn eliminated(&self, w: f64) -> Option<Eliminated> {
+        let (split, dense) = (self.split.as_ref()?, self.dense.as_ref()?);
+        self.positive.then(|| split.eliminate(&dense.values, w)).flatten()
+    }
+
+    /// `G(w, X)` at a level-set grid node: from `shared`, the [`eliminated`](Self::eliminated)
+    /// rows at `w` of a frozen system of the same system, only this one's row solved (where
+    /// this one's amplitudes are positive and finite); else [`level`](Self::level).
+    pub fn level_shared(&self, shared: Option<&Eliminated>, w: f64, x_pp_m: f64) -> f64 {
+        let dense = self.dense.as_ref().filter(|_| self.positive);
+        match shared.zip(dense).and_then(|(e, d)| e.receptance(&d.values)) {
+            Some(h) => level_of(h, x_pp_m),
+            None => self.level(w, x_pp_m),
+        }
+    }
+}
+
+/// Whether an amplitude is positive and finite: there Horner's rule gives a constant
+/// coefficient `c` as `+0 + c`, the same bits at every such amplitude.
+fn positive_finite(x: f64) -> bool {
+    x > 0.0 && x.is_finite()
+}
+
+/// `G(w, X)` as the level-set grid computes its nodes ([`Frozen::level_shared`] with the
+/// frozen system's own elimination): the same bits as the grid's node at `(w, X)`.
+pub fn grid_level(system: &System, w: f64, x_pp_m: f64) -> f64 {
+    let frozen = Frozen::new(system, x_pp_m);
+    frozen.level_shared(frozen.eliminated(w).as_ref(), w, x_pp_m)
 }
 
 /// Complex force weights `forcing - i forcing_sin` (`Re(R e^{iwt})` is the force).

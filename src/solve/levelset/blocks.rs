@@ -63,17 +63,22 @@ impl Blocks {
         let (nbf, nbx) = (block_count(nf), block_count(nx));
         let mut g = vec![f64::NAN; nf * nx];
         use rayon::prelude::*;
-        let columns: Vec<(usize, Vec<f64>)> = (0..=nbx)
+        // Each coarse column's coefficients once, then the rows in parallel: at each frequency
+        // the rows the amplitude does not enter are eliminated once for every column.
+        let columns: Vec<(usize, Frozen)> =
+            (0..=nbx).map(|kj| coarse(kj, nx)).map(|j| (j, Frozen::new(system, xs_pp_m[j]))).collect();
+        let rows: Vec<(usize, Vec<f64>)> = (0..=nbf)
             .into_par_iter()
-            .map(|kj| {
-                let j = coarse(kj, nx);
-                let frozen = Frozen::new(system, xs_pp_m[j]);
-                (j, (0..=nbf).map(|ki| frozen.level(TWO_PI * freqs_hz[coarse(ki, nf)], xs_pp_m[j])).collect())
+            .map(|ki| {
+                let i = coarse(ki, nf);
+                let w = TWO_PI * freqs_hz[i];
+                let shared = columns[0].1.eliminated(w);
+                (i, columns.iter().map(|(j, frozen)| frozen.level_shared(shared.as_ref(), w, xs_pp_m[*j])).collect())
             })
             .collect();
-        for (j, col) in columns {
-            for (ki, v) in col.into_iter().enumerate() {
-                g[coarse(ki, nf) * nx + j] = v;
+        for (i, row) in rows {
+            for ((j, _), v) in columns.iter().zip(row) {
+                g[i * nx + j] = v;
             }
         }
         let store = BlockStore { g, done: vec![false; nbf * nbx] };
@@ -169,25 +174,24 @@ impl Blocks {
     ) -> bool {
         let (nf, nx, nbx) = (self.nf, self.nx, self.nbx);
         // The blocks to do, and the nodes still missing in them, each once (a node on the side
-        // two blocks share is listed by the first), block by block, column by column.
+        // two blocks share is marked by both), frequency by frequency: at each frequency the rows
+        // the amplitude does not enter are eliminated once for all its nodes.
         let (blocks, nodes): (Vec<usize>, Vec<usize>) = {
             let store = self.store.read().expect("level-set grid lock");
             let blocks: Vec<usize> = (0..needed.len()).filter(|&b| needed[b] && !store.done[b]).collect();
             let mut listed = vec![false; nf * nx];
-            let mut nodes = Vec::new();
             for &b in &blocks {
                 let (i0, j0) = ((b / nbx) * BLOCK, (b % nbx) * BLOCK);
                 for j in j0..=(j0 + BLOCK).min(nx - 1) {
                     for i in i0..=(i0 + BLOCK).min(nf - 1) {
                         let k = i * nx + j;
-                        if store.g[k].is_nan() && !listed[k] {
+                        if store.g[k].is_nan() {
                             listed[k] = true;
-                            nodes.push(k);
                         }
                     }
                 }
             }
-            (blocks, nodes)
+            (blocks, (0..nf * nx).filter(|&k| listed[k]).collect())
         };
         if blocks.is_empty() {
             return true;
@@ -202,17 +206,24 @@ impl Blocks {
             }
         }
         use rayon::prelude::*;
+        let runs: Vec<&[usize]> = nodes.chunk_by(|a, b| a / nx == b / nx).collect();
         // A node left out once cancelled is NaN: not computed, as before.
-        let values: Vec<f64> = nodes
+        let values: Vec<f64> = runs
             .par_iter()
-            .with_min_len(32)
-            .map(|&k| {
-                if cancelled() {
-                    return f64::NAN;
-                }
-                let (i, j) = (k / nx, k % nx);
-                let frozen = frozen[j].as_ref().expect("every column's coefficients are evaluated");
-                frozen.level(TWO_PI * freqs_hz[i], xs_pp_m[j])
+            .with_min_len(2)
+            .flat_map_iter(|run| {
+                let i = run[0] / nx;
+                let w = TWO_PI * freqs_hz[i];
+                let column = |k: usize| frozen[k % nx].as_ref().expect("every column's coefficients are evaluated");
+                let shared = if cancelled() { None } else { column(run[0]).eliminated(w) };
+                run.iter()
+                    .map(|&k| {
+                        if cancelled() {
+                            return f64::NAN;
+                        }
+                        column(k).level_shared(shared.as_ref(), w, xs_pp_m[k % nx])
+                    })
+                    .collect::<Vec<f64>>()
             })
             .collect();
         let complete = !values.iter().any(|v| v.is_nan());

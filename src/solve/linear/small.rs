@@ -92,19 +92,7 @@ impl Dense {
     }
 
     fn solve_n<const N: usize, const M: usize>(&self, w: f64, z: &mut [C]) -> Option<bool> {
-        // `s^k` as [`solve_small`] forms it (one product after another): finite, and real for
-        // even k, imaginary for odd k (the other part a signed zero).
-        let s = C::new(0.0, w);
-        let mut powers = [0.0f64; STACK_ORDERS];
-        let mut sk = C::new(1.0, 0.0);
-        for (k, p) in powers.iter_mut().enumerate().take(self.orders) {
-            let (part, other) = if k % 2 == 0 { (sk.re, sk.im) } else { (sk.im, sk.re) };
-            if other != 0.0 || !part.is_finite() {
-                return None;
-            }
-            *p = part;
-            sk *= s;
-        }
+        let powers = powers_of(w, self.orders)?;
         // The even powers into the real parts, the odd ones into the imaginary parts, each
         // matrix as one run of `N * N` values (a loop the compiler vectorises).
         let (mut re, mut im) = ([[0.0f64; N]; N], [[0.0f64; N]; N]);
@@ -127,6 +115,24 @@ impl Dense {
         }
         Some(eliminate_and_solve::<N, M>(m, z))
     }
+}
+
+/// The nonzero part of each `s^k`, `s = i w`, `k < orders`, as [`solve_small`] forms the
+/// powers (one product after another): `None` unless each is finite, and real for even `k`,
+/// imaginary for odd `k` (the other part a signed zero).
+pub(super) fn powers_of(w: f64, orders: usize) -> Option<[f64; STACK_ORDERS]> {
+    let s = C::new(0.0, w);
+    let mut powers = [0.0f64; STACK_ORDERS];
+    let mut sk = C::new(1.0, 0.0);
+    for (k, p) in powers.iter_mut().enumerate().take(orders) {
+        let (part, other) = if k % 2 == 0 { (sk.re, sk.im) } else { (sk.im, sk.re) };
+        if other != 0.0 || !part.is_finite() {
+            return None;
+        }
+        *p = part;
+        sk *= s;
+    }
+    Some(powers)
 }
 
 /// The response `z` (its first `n <= STACK_DIM` entries) of the system `sum_k s^k A_k` with
