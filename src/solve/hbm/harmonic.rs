@@ -82,7 +82,7 @@ pub struct HarmonicKernel {
     sees: Vec<[bool; MAX_VARIABLES]>,
     /// The largest `k` of the `A_k`.
     order: usize,
-    /// Buffers: each mount's `(s, c, hypot, X)`, `D_k q_j` by `4 j + k mod 4`, each
+    /// Buffers: each mount's `(s, c, |s + i c|, X)`, `D_k q_j` by `4 j + k mod 4`, each
     /// variable's scales of `q_s` and `q_c`, and a row's block sums (zero between rows: each
     /// is reset as it is read).
     harmonics: Vec<(f64, f64, f64, f64)>,
@@ -217,7 +217,7 @@ impl HarmonicKernel {
                 s += b * xi[3 * j + 1];
                 c += b * xi[3 * j + 2];
             }
-            let hyp = s.hypot(c);
+            let hyp = super::magnitude(s, c);
             *h = (s, c, hyp, 2.0 * hyp);
         }
         // The amplitudes' slopes, once per mount (the same products linearise_into makes per
