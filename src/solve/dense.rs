@@ -301,7 +301,9 @@ impl TallQr {
             if self.diag[i] == 0.0 {
                 return None;
             }
-            y[i] = s / self.diag[i];
+            // Times the pivot's reciprocal, which waits for nothing: the substitution's chain
+            // of dependent steps then waits for a product, not a division.
+            y[i] = s * (1.0 / self.diag[i]);
         }
         self.apply_q_fixed::<R>(&mut y);
         let finite = y.iter().all(|v| v.is_finite());
@@ -350,7 +352,7 @@ impl TallQr {
                 self.work = y;
                 return None;
             }
-            y[i] = s / self.diag[i];
+            y[i] = s * (1.0 / self.diag[i]);
         }
         y[m] = 0.0;
         self.apply_q(&mut y);
