@@ -1,7 +1,8 @@
 //! A recording that is only saved (`RecordingSink::live` false: steps sent in bulk at each
 //! figure's end, flushes not waited for) holds the same rows as one written for a live viewer
 //! (steps every 50 ms and before each curve), in fewer chunks, and is complete (footer and all)
-//! once `finish` returns.
+//! once `finish` returns; its layout is the final one only (a live recording also carries the
+//! layout planned before the first curve).
 
 use mountfrf::app::scenario::Scenario;
 use mountfrf::app::{compute_figure, figure_start, Workspace};
@@ -42,14 +43,24 @@ struct Held {
     entity_rows: BTreeMap<String, usize>,
     chunks: usize,
     monitor_chunks: usize,
+    /// Each blueprint store's entities (the layout's containers and views, with their parts).
+    blueprints: Vec<std::collections::BTreeSet<String>>,
 }
 
 fn read(path: &Path) -> Held {
     let file = std::fs::File::open(path).unwrap();
     let stores = ChunkStore::handle_from_rrd_reader(&ChunkStoreConfig::ALL_DISABLED, file).expect("a valid .rrd");
-    let mut held = Held { rows: BTreeMap::new(), entity_rows: BTreeMap::new(), chunks: 0, monitor_chunks: 0 };
+    let mut held = Held {
+        rows: BTreeMap::new(),
+        entity_rows: BTreeMap::new(),
+        chunks: 0,
+        monitor_chunks: 0,
+        blueprints: Vec::new(),
+    };
     for (id, store) in stores {
         if id.kind() == StoreKind::Blueprint {
+            let entities = store.read().iter_physical_chunks().map(|c| c.entity_path().to_string()).collect();
+            held.blueprints.push(entities);
             continue;
         }
         for chunk in store.read().iter_physical_chunks() {
@@ -102,6 +113,13 @@ fn a_saved_only_recording_holds_the_live_ones_rows_in_fewer_chunks() {
         live.monitor_chunks
     );
     assert!(bulk.chunks < live.chunks);
+    // The saved-only recording has the final layout alone; the live one the planned layout too,
+    // whose views lack the axis ranges (`TimeAxis`, `ScalarAxis`) that the final one gives.
+    assert_eq!(live.blueprints.len(), 2, "live: the planned and the final layout");
+    assert_eq!(bulk.blueprints.len(), 1, "saved only: the final layout");
+    let final_live = live.blueprints.iter().max_by_key(|b| b.len()).unwrap();
+    assert!(final_live.iter().any(|e| e.ends_with("/ScalarAxis")), "{final_live:?}");
+    assert_eq!(&bulk.blueprints[0], final_live, "the same final layout");
     for p in [&live_path, &bulk_path] {
         std::fs::remove_file(p).ok();
     }

@@ -425,9 +425,12 @@ impl RecordingSink {
         Ok(())
     }
 
-    /// Lays out the recording before anything is computed and sends it: a tab per figure to
-    /// come with a view per panel (the axis ranges follow in the final layout), so that a live
-    /// viewer is readable from the first curve.
+    /// Lays out the recording before anything is computed: a tab per figure to come with a view
+    /// per panel (the axis ranges follow in the final layout), in the order of the final layout.
+    /// A live viewer is sent it at once, so that it is readable from the first curve; a recording
+    /// that is only saved is not (`live` false): the final layout replaces it before anyone can
+    /// open the file, and sending it would add a second copy of every container and view (a
+    /// third of the file's chunks, each encoded, hashed and indexed in the footer).
     pub fn plan(&mut self, figures: &[FigureStart]) {
         for f in figures {
             let views = f
@@ -449,7 +452,9 @@ impl RecordingSink {
             let node = figure_layout(&f.title, views, vec![notes_view(&f.id, &f.title)]);
             self.figures.push((f.id.clone(), node));
         }
-        self.send_blueprint();
+        if self.live {
+            self.send_blueprint();
+        }
     }
 
     /// Sends the layout: an "About" tab, one tab per figure, the continuation monitor.
