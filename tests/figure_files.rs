@@ -10,7 +10,7 @@ use mountfrf::model::mount::QuasiLinearMount;
 use mountfrf::model::system::{quarter_vehicle, Bodies, ForceOn, System, SystemKind};
 use mountfrf::model::table::{paper_table, MountKind};
 use mountfrf::sinks::files::export::{csv_documents, write_figure_files, ExportError};
-use mountfrf::sinks::files::plot::{image_size, render_png, render_rgba, render_svg};
+use mountfrf::sinks::files::plot::{image_size, render_png, render_rgba, render_svg, svg_to_rgba};
 use mountfrf::solve::linear::{linear_frf, linspace};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -333,6 +333,10 @@ fn check_png(fig: &Figure, path: &std::path::Path) {
     let (rgba, size) = render_rgba(fig).unwrap();
     assert_eq!((info.width, info.height), size, "{}", path.display());
     assert!(px == &rgba[..], "{}: the decoded pixels differ from the rasterised figure", path.display());
+    // The rasteriser draws the lines of a layer merged into a few paths: the pixels of the SVG
+    // file, each line its own element.
+    let file = svg_to_rgba(&render_svg(fig).unwrap(), size).unwrap();
+    assert!(file == rgba, "{}: the merged lines change pixels of the SVG as written", path.display());
     let channels = px.len() / (info.width as usize * info.height as usize);
     let pixels: Vec<&[u8]> = px.chunks(channels).collect();
     let non_white = pixels.iter().filter(|p| p[..3].iter().any(|&c| c < 250)).count();

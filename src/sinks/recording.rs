@@ -429,8 +429,8 @@ impl RecordingSink {
     /// per panel (the axis ranges follow in the final layout), in the order of the final layout.
     /// A live viewer is sent it at once, so that it is readable from the first curve; a recording
     /// that is only saved is not (`live` false): the final layout replaces it before anyone can
-    /// open the file, and sending it would add a second copy of every container and view (a
-    /// third of the file's chunks, each encoded, hashed and indexed in the footer).
+    /// open the file, and sending it would add a second copy of every container and view (227 of
+    /// `paper`'s 1658 chunks, each encoded and indexed in the footer, which is written last).
     pub fn plan(&mut self, figures: &[FigureStart]) {
         for f in figures {
             let views = f

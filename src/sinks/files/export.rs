@@ -247,12 +247,11 @@ pub fn write_figure_files(fig: &Figure, dir: &Path) -> Result<Vec<PathBuf>, Expo
     images.extend(plot::level_set_figure(fig));
     for image in &images {
         let svg_path = dir.join(format!("{}.svg", image.id));
-        let svg = plot::render_svg(image)?;
+        let png_path = dir.join(format!("{}.png", image.id));
+        // The SVG and its pixels (those of `render_png_bytes`) from one drawing of the figure.
+        let (svg, png) = plot::render_svg_and_png(image, &png_path)?;
         write(&svg_path, svg.as_bytes())?;
         written.push(svg_path);
-        let png_path = dir.join(format!("{}.png", image.id));
-        // The SVG just written, rasterised (the pixels of `render_png_bytes`, drawn once).
-        let png = plot::svg_to_png_bytes(&svg, plot::image_size(image), &png_path)?;
         write(&png_path, &png)?;
         written.push(png_path);
     }

@@ -4,16 +4,17 @@
 use super::error::PlotError;
 use super::font::font_options;
 use super::layout::image_size;
-use super::svg::render_svg;
+use super::svg::render_documents;
 use crate::figure::Figure;
 use std::path::Path;
 
-/// The figure as RGBA pixels (`image_size(fig)` large, row-major, opaque): [`render_svg`]
-/// rendered by resvg with the bundled font, so the PNG shows exactly what the SVG does.
+/// The figure as RGBA pixels (`image_size(fig)` large, row-major, opaque): its SVG rendered by
+/// resvg with the bundled font, so the PNG shows exactly what the SVG does (drawn from the SVG
+/// with the lines of a layer merged, the same pixels: [`super::merge`]).
 pub fn render_rgba(fig: &Figure) -> Result<(Vec<u8>, (u32, u32)), PlotError> {
-    let svg = render_svg(fig)?;
+    let (_, raster) = render_documents(fig, true)?;
     let size = image_size(fig);
-    let rgba = rasterise(&svg, size).map_err(|m| PlotError::Draw {
+    let rgba = rasterise(raster.as_deref().unwrap_or_default(), size).map_err(|m| PlotError::Draw {
         figure: fig.id.clone(),
         what: "the PNG".into(),
         message: m,
@@ -21,14 +22,31 @@ pub fn render_rgba(fig: &Figure) -> Result<(Vec<u8>, (u32, u32)), PlotError> {
     Ok((rgba, size))
 }
 
+/// The figure's SVG document and its PNG file contents (`png_path` names the file in errors),
+/// from one drawing: the pixels of [`render_rgba`].
+pub fn render_svg_and_png(fig: &Figure, png_path: &Path) -> Result<(String, Vec<u8>), PlotError> {
+    let (svg, raster) = render_documents(fig, true)?;
+    let png = svg_to_png_bytes(raster.as_deref().unwrap_or_default(), image_size(fig), png_path)?;
+    Ok((svg, png))
+}
+
+/// Any SVG document of the given size as RGBA pixels, rendered like the figures (resvg, the
+/// bundled font, opaque white).
+pub fn svg_to_rgba(svg: &str, size: (u32, u32)) -> Result<Vec<u8>, PlotError> {
+    rasterise(svg, size).map_err(|m| PlotError::Draw { figure: String::new(), what: "an SVG".into(), message: m })
+}
+
 /// An SVG document as `w x h` RGBA pixels on opaque white (premultiplied and straight alpha
 /// agree there), rendered by resvg with the bundled font.
 pub(super) fn rasterise(svg: &str, (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
     let tree = resvg::usvg::Tree::from_str(svg, font_options()).map_err(|e| e.to_string())?;
-    let mut pixmap = resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| format!("bad image size {w}x{h}"))?;
-    // Opaque white is 255 in every byte, premultiplied or not: one memset, where
-    // `Pixmap::fill(Color::WHITE)` stores it pixel by pixel (1.7 % of `paper`'s CPU).
-    pixmap.data_mut().fill(u8::MAX);
+    let bad_size = || format!("bad image size {w}x{h}");
+    let size = resvg::tiny_skia::IntSize::from_wh(w, h).ok_or_else(bad_size)?;
+    // Opaque white is 255 in every byte, premultiplied or not: the pixels allocated white in one
+    // pass, where `Pixmap::fill(Color::WHITE)` stores it pixel by pixel (1.7 % of `paper`'s CPU)
+    // and `Pixmap::new` zeroes them first (0.6 %).
+    let white = vec![u8::MAX; w as usize * h as usize * 4];
+    let mut pixmap = resvg::tiny_skia::Pixmap::from_vec(white, size).ok_or_else(bad_size)?;
     resvg::render(&tree, resvg::tiny_skia::Transform::default(), &mut pixmap.as_mut());
     Ok(pixmap.take())
 }
@@ -67,9 +85,8 @@ pub fn render_png(fig: &Figure, path: &Path) -> Result<(), PlotError> {
 }
 
 /// Any SVG document of the given size as PNG file contents, rendered like the figures (resvg,
-/// the bundled font, opaque white): for a figure, `svg_to_png_bytes(&render_svg(fig)?,
-/// image_size(fig), ..)` is [`render_png_bytes`] without drawing the SVG a second time;
-/// `path_for_errors` names the file in errors.
+/// the bundled font, opaque white); for a figure, [`render_svg_and_png`] gives its SVG and PNG
+/// from one drawing. `path_for_errors` names the file in errors.
 pub fn svg_to_png_bytes(svg: &str, size: (u32, u32), path_for_errors: &Path) -> Result<Vec<u8>, PlotError> {
     let err = |m: String| PlotError::Encode { path: path_for_errors.to_path_buf(), message: m };
     let rgba = rasterise(svg, size).map_err(err)?;
@@ -101,6 +118,49 @@ mod tests {
         );
         doc.push_str("</svg>\n");
         doc
+    }
+
+    /// Lines of one stroke that cross, nearly touch, turn sharply (miters) or are hairlines, each
+    /// its own `<polyline>` and merged by `write_merged`: the same pixels, in fewer elements.
+    #[test]
+    fn merged_lines_give_the_same_pixels() {
+        use super::super::merge::write_merged;
+        let mut lines: Vec<Vec<(i32, i32)>> = Vec::new();
+        for k in 0..12 {
+            // Dashes along a diagonal, 3 px apart: neighbours may share pixels.
+            let x = 4 + 7 * k;
+            lines.push(vec![(x, 10 + 2 * k), (x + 4, 14 + 2 * k)]);
+        }
+        // A zigzag with sharp joins, a line crossing it, the same line twice, a dot of one
+        // point and one of a repeated point (both draw nothing).
+        lines.push(vec![(10, 60), (20, 40), (30, 60), (40, 40), (41, 60)]);
+        lines.push(vec![(5, 50), (60, 50)]);
+        lines.push(vec![(70, 70), (110, 30)]);
+        lines.push(vec![(70, 70), (110, 30)]);
+        lines.push(vec![(90, 5)]);
+        lines.push(vec![(95, 5), (95, 5)]);
+        // Far from everything: the same group as the first lines.
+        lines.push(vec![(100, 60), (115, 75), (100, 78)]);
+        for width in [3, 2, 1] {
+            let head =
+                "<svg width=\"120\" height=\"80\" viewBox=\"0 0 120 80\" xmlns=\"http://www.w3.org/2000/svg\">\n";
+            let mut one_by_one = String::from(head);
+            for l in &lines {
+                let points: String = l.iter().map(|(x, y)| format!("{x},{y} ")).collect();
+                one_by_one.push_str(&format!(
+                    "<polyline fill=\"none\" opacity=\"1\" stroke=\"#0072B2\" stroke-width=\"{width}\" points=\"{points}\"/>\n"
+                ));
+            }
+            one_by_one.push_str("</svg>\n");
+            let mut merged = String::from(head);
+            write_merged(&mut merged, &lines, plotters::style::RGBColor(0, 0x72, 0xB2), width);
+            merged.push_str("</svg>\n");
+            let (a, b) = (rasterise(&one_by_one, (120, 80)).unwrap(), rasterise(&merged, (120, 80)).unwrap());
+            assert!(a.iter().any(|&v| v != 255), "width {width}: something is drawn");
+            assert!(a == b, "width {width}: merging the lines changed pixels");
+            let paths = merged.matches("<path").count();
+            assert!((2..lines.len() - 4).contains(&paths), "width {width}: {paths} paths\n{merged}");
+        }
     }
 
     #[test]

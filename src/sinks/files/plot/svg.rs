@@ -1,11 +1,14 @@
 //! The figure as one SVG document: the frame (background, headings, grid, axes, tick labels)
 //! one `<g class="frame">` drawn with crisp edges, every series and legend its own `<g>` group.
+//! The rasteriser gets the same document with each run of lines of one stroke merged
+//! ([`super::merge`]).
 
 use super::error::PlotError;
 use super::font::ensure_font;
 use super::frame::draw_frame;
 use super::layout::layout;
 use super::lines::{draw_ops, Op};
+use super::merge::{push_int, write_merged};
 use crate::figure::Figure;
 use plotters::prelude::*;
 use std::fmt::Write;
@@ -13,6 +16,12 @@ use std::path::Path;
 
 /// The figure as an SVG document (one image, all panels).
 pub fn render_svg(fig: &Figure) -> Result<String, PlotError> {
+    render_documents(fig, false).map(|(svg, _)| svg)
+}
+
+/// The figure as its SVG document and, when `raster`, the document the rasteriser draws (the
+/// same picture, the lines of a layer merged by [`write_merged`]), from one drawing of the frame.
+pub(super) fn render_documents(fig: &Figure, raster: bool) -> Result<(String, Option<String>), PlotError> {
     ensure_font()?;
     let lay = layout(fig);
     let err = |e: String| PlotError::Draw { figure: fig.id.clone(), what: "the SVG".into(), message: e };
@@ -23,25 +32,45 @@ pub fn render_svg(fig: &Figure) -> Result<String, PlotError> {
         layers = draw_frame(&root, fig, &lay)?;
         root.present().map_err(|e| err(e.to_string()))?;
     }
-    let mut doc = crisp_frame(&doc).map_err(|e| err(e.into()))?;
-    let mut groups = String::new();
-    for layer in &layers {
-        groups.push_str(&format!("<g id=\"{}\" class=\"{}\">\n", layer.id, layer.class));
-        draw_layer(&mut groups, &layer.ops, lay.size).map_err(err)?;
-        groups.push_str("</g>\n");
-    }
-    let close = doc.rfind("</svg>").ok_or_else(|| err("plotters wrote no closing </svg>".into()))?;
-    doc.insert_str(close, &groups);
-    Ok(doc)
+    let frame = crisp_frame(&doc).map_err(|e| err(e.into()))?;
+    let close = frame.rfind("</svg>").ok_or_else(|| err("plotters wrote no closing </svg>".into()))?;
+    let document = |merge: bool| -> Result<String, PlotError> {
+        let mut groups = String::new();
+        for layer in &layers {
+            groups.push_str(&format!("<g id=\"{}\" class=\"{}\">\n", layer.id, layer.class));
+            draw_layer(&mut groups, &layer.ops, lay.size, merge).map_err(err)?;
+            groups.push_str("</g>\n");
+        }
+        let mut doc = frame.clone();
+        doc.insert_str(close, &groups);
+        Ok(doc)
+    };
+    let svg = document(false)?;
+    let raster = if raster { Some(document(true)?) } else { None };
+    Ok((svg, raster))
 }
 
 /// A layer's operations, in their order, appended to `out`: its lines written here, as the
 /// `<polyline>` plotters' SVG backend writes for them (the same bytes, without building each
-/// point's text and then copying it character by character), the other operations drawn by
-/// plotters.
-fn draw_layer(out: &mut String, ops: &[Op], size: (u32, u32)) -> Result<(), String> {
+/// point's text and then copying it character by character), or with `merge` each run of lines
+/// of one stroke as [`write_merged`] writes it; the other operations drawn by plotters.
+fn draw_layer(out: &mut String, ops: &[Op], size: (u32, u32), merge: bool) -> Result<(), String> {
     let mut k = 0;
     while k < ops.len() {
+        if let Op::Path { colour, width, .. } = &ops[k] {
+            if merge {
+                let mut run = Vec::new();
+                while let Some(Op::Path { points, colour: c, width: w }) = ops.get(k) {
+                    if c != colour || w != width {
+                        break;
+                    }
+                    run.push(points.iter().map(|&p| into_area(p, size)).collect());
+                    k += 1;
+                }
+                write_merged(out, &run, *colour, *width);
+                continue;
+            }
+        }
         if let Op::Path { points, colour, width } = &ops[k] {
             write_polyline(out, points, *colour, *width, size);
             k += 1;
@@ -60,6 +89,11 @@ fn draw_layer(out: &mut String, ops: &[Op], size: (u32, u32)) -> Result<(), Stri
     Ok(())
 }
 
+/// A point moved into a root drawing area of `size` (`0..=w`, `0..=h`), as plotters moves it.
+fn into_area((x, y): (i32, i32), (w, h): (u32, u32)) -> (i32, i32) {
+    (x.min(w as i32).max(0), y.min(h as i32).max(0))
+}
+
 /// An opaque line as plotters writes a `PathElement` of this colour and width on a root drawing
 /// area of `size`: its points moved into the area (`0..=w`, `0..=h`), as plotters does.
 fn write_polyline(out: &mut String, points: &[(i32, i32)], colour: RGBColor, width: u32, (w, h): (u32, u32)) {
@@ -68,9 +102,12 @@ fn write_polyline(out: &mut String, points: &[(i32, i32)], colour: RGBColor, wid
         out,
         "<polyline fill=\"none\" opacity=\"1\" stroke=\"#{r:02X}{g:02X}{b:02X}\" stroke-width=\"{width}\" points=\""
     );
-    for &(x, y) in points {
-        let (x, y) = (x.min(w as i32).max(0), y.min(h as i32).max(0));
-        let _ = write!(out, "{x},{y} ");
+    for &p in points {
+        let (x, y) = into_area(p, (w, h));
+        push_int(out, x);
+        out.push(',');
+        push_int(out, y);
+        out.push(' ');
     }
     out.push_str("\"/>\n");
 }
@@ -213,7 +250,7 @@ mod tests {
             root.present().unwrap();
         }
         let mut ours = String::new();
-        draw_layer(&mut ours, &ops, (200, 200)).unwrap();
+        draw_layer(&mut ours, &ops, (200, 200), false).unwrap();
         assert_eq!(ours, svg_body(&part));
         assert_eq!(ours.matches("<polyline").count(), 3);
     }
