@@ -44,15 +44,57 @@ struct Square {
 
 /// Diagonal similarity by powers of two (no rounding) that brings each row's and column's
 /// off-diagonal sums within a factor of two (EISPACK's `balanc`): the eigenvalues' rounding
-/// errors scale with the norm, which this lowers.
-///
-/// The same scalings as EISPACK's loop, which sums row `i` and column `i` afresh at every
-/// visit (about 14 sweeps of `2 n^2` additions on a chain's pencils, for some 40 scalings): here
+/// errors scale with the norm, which this lowers. Below [`KEPT_SUMS_FROM`] unknowns by the
+/// loop as EISPACK writes it ([`balance_by_fresh_sums`]), from there with kept sums
+/// ([`balance_by_kept_sums`]): the same scalings and bits either way.
+fn balance(a: &mut Square) {
+    match a.n < KEPT_SUMS_FROM {
+        true => balance_by_fresh_sums(a),
+        false => balance_by_kept_sums(a),
+    }
+}
+
+/// The size from which [`balance_by_kept_sums`] costs fewer instructions than summing afresh at
+/// every visit (measured on random matrices: about 2.5 times fewer at 12 and 1.7 at 8, as
+/// many at 24, 1.2 times more at 32 and 1.5 at 48); the stability pencils of the paper's
+/// systems are of 6 and 12.
+const KEPT_SUMS_FROM: usize = 24;
+
+/// EISPACK's loop as it is: every visit sums column `i` and row `i` off the diagonal afresh,
+/// each in the order of `j` (the two parts of each apart of the diagonal: `chain` and
+/// `step_by` cost half as much again here).
+fn balance_by_fresh_sums(a: &mut Square) {
+    let n = a.n;
+    for _ in 0..100 {
+        let mut done = true;
+        for i in 0..n {
+            let col = &a.v[i * n..(i + 1) * n];
+            let mut c = 0.0;
+            col[..i].iter().for_each(|x| c += x.abs());
+            col[i + 1..].iter().for_each(|x| c += x.abs());
+            let row = &a.v[i..];
+            let mut r = 0.0;
+            (0..i).for_each(|j| r += row[j * n].abs());
+            (i + 1..n).for_each(|j| r += row[j * n].abs());
+            let Some(f) = balance_step(c, r) else { continue };
+            done = false;
+            let g = 1.0 / f;
+            (0..n).for_each(|j| a.v[i + j * n] *= g);
+            a.v[i * n..(i + 1) * n].iter_mut().for_each(|x| *x *= f);
+        }
+        if done {
+            break;
+        }
+    }
+}
+
+/// [`balance`] on larger matrices. The same scalings as EISPACK's loop, which sums row `i` and
+/// column `i` afresh at every visit (about 14 sweeps of `2 n^2` additions on a chain's pencils, for some 40 scalings): here
 /// every sum is kept up to date through the scalings (`O(n)` each, exact but for rounding) with
 /// a bound on its error, and a visit sums afresh only where the decision could differ anywhere
 /// within that bound ([`settled`]); the decision is a function of the two sums alone, so the
 /// scalings, and the bits, are the loop's.
-fn balance(a: &mut Square) {
+fn balance_by_kept_sums(a: &mut Square) {
     let n = a.n;
     if n == 0 {
         return;
@@ -727,10 +769,11 @@ mod tests {
         assert!(cases > 120, "{cases} cases");
     }
 
-    /// Balancing keeps its row and column sums through the scalings and sums afresh only where
-    /// the decision is close; matrices whose sums tie with the thresholds exactly (entries small
-    /// powers of two and zeros: ratios of exactly 1/2, 2, ...) and of widely mixed magnitude,
-    /// up to 130 (the size of a chain's pencils), give the reference loop's bits.
+    /// Balancing sums afresh at every visit below `KEPT_SUMS_FROM` (24) and from there keeps its
+    /// row and column sums through the scalings, summing afresh only where the decision is close;
+    /// matrices whose sums tie with the thresholds exactly (entries small powers of two and
+    /// zeros: ratios of exactly 1/2, 2, ...) and of widely mixed magnitude, of sizes on both
+    /// sides of it up to 130 (the size of a chain's pencils), give the reference loop's bits.
     #[test]
     fn balancing_with_kept_sums_gives_the_bits_of_the_loop() {
         let mut lcg = crate::solve::test_random::Lcg::new(0x2d35_8dcc_aa6c_78a5_u64);

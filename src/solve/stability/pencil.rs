@@ -59,24 +59,25 @@ pub fn diagonal_blocks(coeffs: &[DMatrix<f64>]) -> Vec<Vec<usize>> {
     for p in coeffs {
         coupled.iter_mut().zip(p.as_slice()).for_each(|(e, v)| *e |= *v != 0.0);
     }
-    let edges: Vec<Vec<usize>> = (0..m).map(|r| (0..m).filter(|&c| c != r && coupled[r + c * m]).collect()).collect();
+    // Row r's next edge from column c on: the edges in the order of their columns.
+    let next_edge = |r: usize, c: usize| (c..m).find(|&c| c != r && coupled[r + c * m]);
     const NONE: usize = usize::MAX;
     let (mut index, mut low, mut on_stack) = (vec![NONE; m], vec![0; m], vec![false; m]);
-    let (mut stack, mut blocks, mut next) = (Vec::new(), Vec::new(), 0);
+    let (mut stack, mut calls, mut blocks, mut next) = (Vec::with_capacity(m), Vec::with_capacity(m), Vec::new(), 0);
     for root in 0..m {
         if index[root] != NONE {
             continue;
         }
-        // (node, next edge to look at)
-        let mut calls = vec![(root, 0)];
+        // (node, first column of its next edge to look at)
+        calls.push((root, 0));
         index[root] = next;
         low[root] = next;
         next += 1;
         stack.push(root);
         on_stack[root] = true;
         while let Some(&mut (v, ref mut e)) = calls.last_mut() {
-            if let Some(&u) = edges[v].get(*e) {
-                *e += 1;
+            if let Some(u) = next_edge(v, *e) {
+                *e = u + 1;
                 if index[u] == NONE {
                     index[u] = next;
                     low[u] = next;
