@@ -30,14 +30,9 @@ const SHIFTS: [f64; 3] = [1.0, 2.7183, 0.3679];
 /// the whole).
 pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Complex<f64>>> {
     let blocks = diagonal_blocks(coeffs);
-    if blocks.len() <= 1 {
-        return block_eigenvalues(coeffs, w, real_eigenvalues::eigenvalues, true);
-    }
     let mut out = Vec::new();
     for b in &blocks {
-        let sub: Vec<DMatrix<f64>> =
-            coeffs.iter().map(|p| DMatrix::from_fn(b.len(), b.len(), |i, j| p[(b[i], b[j])])).collect();
-        out.extend(block_eigenvalues(&sub, w, real_eigenvalues::eigenvalues, true)?);
+        out.extend(block_eigenvalues(equilibrated(coeffs, b, w), w, real_eigenvalues::eigenvalues, true)?);
     }
     Some(out)
 }
@@ -45,7 +40,8 @@ pub fn polynomial_eigenvalues(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Com
 /// [`polynomial_eigenvalues`] of the whole pencil at once by nalgebra's Schur form: the
 /// reference the block-by-block eigenvalues are checked against.
 pub fn polynomial_eigenvalues_whole(coeffs: &[DMatrix<f64>], w: f64) -> Option<Vec<Complex<f64>>> {
-    block_eigenvalues(coeffs, w, |m| m.complex_eigenvalues().iter().copied().collect(), false)
+    let every: Vec<usize> = (0..coeffs[0].nrows()).collect();
+    block_eigenvalues(equilibrated(coeffs, &every, w), w, |m| m.complex_eigenvalues().iter().copied().collect(), false)
 }
 
 /// The unknowns of each diagonal block of `P(lambda)` under the symmetric permutation that
@@ -111,7 +107,8 @@ pub fn diagonal_blocks(coeffs: &[DMatrix<f64>]) -> Vec<Vec<usize>> {
     blocks
 }
 
-/// The finite eigenvalues of one block `P(lambda) = sum_j lambda^j P_j`, from a companion
+/// The finite eigenvalues of one block `P(lambda) = sum_j lambda^j P_j` (its coefficients
+/// [`equilibrated`]), from a companion
 /// pencil `C_0 + lambda C_1` built on the column degrees (column `c` of degree `d_c` brings the
 /// states `v_c, lambda v_c, .., lambda^(d_c-1) v_c`, so a variable without a third derivative
 /// adds no spurious infinite chain), and a real shift `sigma ~ w`: `mu = 1 / (sigma - lambda)`
@@ -119,12 +116,12 @@ pub fn diagonal_blocks(coeffs: &[DMatrix<f64>]) -> Vec<Vec<usize>> {
 /// infinite ones (`by_rows`: from the smaller matrix on the nonzero rows of `C_1` where that is
 /// smaller). `None` if no shift makes `C_0 + sigma C_1` invertible.
 fn block_eigenvalues(
-    coeffs: &[DMatrix<f64>],
+    coeffs: Vec<DMatrix<f64>>,
     w: f64,
     eigenvalues_of: impl Fn(DMatrix<f64>) -> Vec<Complex<f64>>,
     by_rows: bool,
 ) -> Option<Vec<Complex<f64>>> {
-    let coeffs = eliminate_constant_columns(equilibrated(coeffs, w));
+    let coeffs = eliminate_constant_columns(coeffs);
     let m = coeffs[0].nrows();
     let degree = |c: usize| coeffs.iter().rposition(|p| p.column(c).iter().any(|v| *v != 0.0)).unwrap_or(0);
     let degrees: Vec<usize> = (0..m).map(degree).collect();
@@ -271,6 +268,7 @@ fn shift_inverted_by_rows(
     let tops: Vec<f64> =
         top_rows.iter().flat_map(|&r| lifted.iter().map(move |&c| coeffs[degrees[c]][(r, c)])).collect();
     let mut out = DMatrix::zeros(nr, nr);
+    let mut top_y = vec![0.0; lifted.len()];
     for (k, (out_k, v_k)) in out.as_mut_slice().chunks_exact_mut(nr).zip(v.as_slice().chunks_exact(m)).enumerate() {
         // y_(c,j) of the k-th right-hand side.
         let source = chain.get(k).copied();
@@ -284,39 +282,36 @@ fn shift_inverted_by_rows(
         for (o, &(c, i)) in out_k.iter_mut().zip(&chain) {
             *o = y(c, i);
         }
+        // The top states once for every row of `top_rows`.
+        top_y.iter_mut().zip(&lifted).for_each(|(t, &c)| *t = y(c, degrees[c] - 1));
         for (o, row) in out_k[nc..].iter_mut().zip(tops.chunks_exact(lifted.len())) {
-            *o = row.iter().zip(&lifted).map(|(t, &c)| t * y(c, degrees[c] - 1)).sum();
+            *o = row.iter().zip(&top_y).map(|(t, y)| t * y).sum();
         }
     }
     Some(out)
 }
 
-/// `R P_j C` with diagonal `R, C` that bring every row and column of `sum_j |P_j| w^j` to a
-/// largest entry of one (force rows in N against displacement columns in m differ by orders of
-/// magnitude); the eigenvalues do not change, their rounding errors shrink.
-fn equilibrated(coeffs: &[DMatrix<f64>], w: f64) -> Vec<DMatrix<f64>> {
-    let m = coeffs[0].nrows();
+/// `R P_j[b, b] C` on the unknowns `b` of a block, with diagonal `R, C` that bring every row and
+/// column of `sum_j |P_j[b, b]| w^j` to a largest entry of one (force rows in N against
+/// displacement columns in m differ by orders of magnitude); the eigenvalues do not change,
+/// their rounding errors shrink. The block's entries are read where they are, not copied first.
+fn equilibrated(coeffs: &[DMatrix<f64>], b: &[usize], w: f64) -> Vec<DMatrix<f64>> {
+    let m = b.len();
     let powers: Vec<f64> = (0..coeffs.len() as i32).map(|j| w.powi(j)).collect();
     // Column-major, as the coefficients; each entry summed over j in order.
     let mut size = vec![0.0; m * m];
     for (p, wj) in coeffs.iter().zip(&powers) {
-        size.iter_mut().zip(p.as_slice()).for_each(|(s, v)| *s += v.abs() * wj);
+        for (s, &c) in size.chunks_exact_mut(m.max(1)).zip(b) {
+            let col = p.column(c);
+            s.iter_mut().zip(b).for_each(|(s, &r)| *s += col[r].abs() * wj);
+        }
     }
     let inv = |v: f64| if v > 0.0 { 1.0 / v } else { 1.0 };
     let rows: Vec<f64> =
         (0..m).map(|r| inv(size[r..].iter().step_by(m).fold(f64::NEG_INFINITY, |a, &b| a.max(b)))).collect();
     let cols: Vec<f64> =
         size.chunks_exact(m.max(1)).map(|c| inv(c.iter().zip(&rows).map(|(s, r)| r * s).fold(0.0, f64::max))).collect();
-    coeffs
-        .iter()
-        .map(|p| {
-            let mut out = p.clone();
-            for (col, cc) in out.as_mut_slice().chunks_exact_mut(m.max(1)).zip(&cols) {
-                col.iter_mut().zip(&rows).for_each(|(v, r)| *v = r * *v * cc);
-            }
-            out
-        })
-        .collect()
+    coeffs.iter().map(|p| DMatrix::from_fn(m, m, |i, j| rows[i] * p[(b[i], b[j])] * cols[j])).collect()
 }
 
 #[cfg(test)]
