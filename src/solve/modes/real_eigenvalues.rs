@@ -300,32 +300,44 @@ fn reflect_four_columns(v: &[f64], beta: f64, [c0, c1, c2, c3]: [&mut [f64]; 4])
 /// The eigenvalues of an upper Hessenberg matrix by Francis double-shift QR on the unreduced
 /// window only (EISPACK's `hqr`, as in Numerical Recipes), with exceptional shifts at the 10th
 /// and 20th iteration; `None` if an eigenvalue takes more than 60 iterations.
+///
+/// Sizes 2 to 16 go through a copy of the iteration for that size (`N`): with the
+/// size a constant, the index arithmetic folds, the chunked column loops need no division and
+/// most bounds checks compare with constants or go, a few hundred instructions a bulge step on
+/// the stability pencils of 6, 7 and 12 unknowns. The same operations in the same order.
 fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
-    hessenberg_eigenvalues_by(a, reflect_rows, reflect_columns)
+    macro_rules! by_size {
+        ($($k:literal)*) => {
+            match a.n {
+                $($k => hessenberg_eigenvalues_by::<$k, Sliced>(a),)*
+                _ => hessenberg_eigenvalues_by::<0, Sliced>(a),
+            }
+        };
+    }
+    by_size!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
 }
 
-/// [`hessenberg_eigenvalues`] with the bulge chase's two reflections given (the tests give the
-/// reference's indexed loops, to check the sliced ones against them to the bit).
+/// [`hessenberg_eigenvalues`] with the bulge chase's two reflections given by `R` (the tests
+/// give the reference's indexed loops, to check the sliced ones against them to the bit), for
+/// matrices of `N` unknowns, or of any size if `N` is 0.
 ///
 /// Long: one algorithm (deflation, shifts, bulge chase) whose scalars are shared across its
 /// steps, kept in the reference's form so that it can be read against it; split, its pieces
 /// would pass a dozen scalars each.
 #[allow(clippy::many_single_char_names)]
 #[inline(always)]
-fn hessenberg_eigenvalues_by(
-    a: &mut Square,
-    rows: impl Fn(&mut [f64], usize, usize, Range<usize>, bool, [f64; 3], [f64; 2]),
-    columns: impl Fn(&mut [f64], usize, usize, Range<usize>, bool, [f64; 3], [f64; 2]),
-) -> Option<Vec<Complex<f64>>> {
-    let n = a.n;
+fn hessenberg_eigenvalues_by<const N: usize, R: Reflections>(a: &mut Square) -> Option<Vec<Complex<f64>>> {
+    let n = if N == 0 { a.n } else { N };
+    assert_eq!(a.n, n, "a matrix of {} unknowns in the iteration for {n}", a.n);
     let mut out = vec![Complex::new(0.0, 0.0); n];
     if n == 0 {
         return Some(out);
     }
+    let v = &mut a.v[..n * n];
     // 1-based indices as in the reference: a(i, j) is row i, column j.
     macro_rules! m {
         ($i:expr, $j:expr) => {
-            a.v[($i - 1) + ($j - 1) * n]
+            v[($i - 1) + ($j - 1) * n]
         };
     }
     let mut anorm = 0.0;
@@ -453,8 +465,8 @@ fn hessenberg_eigenvalues_by(
                 q /= p;
                 r /= p;
                 let three = k != nn - 1;
-                rows(&mut a.v, n, k - 1, k - 1..nn, three, [x, y, z], [q, r]);
-                columns(&mut a.v, n, k - 1, l - 1..nn.min(k + 3), three, [x, y, z], [q, r]);
+                R::rows(v, n, k - 1, k - 1..nn, three, [x, y, z], [q, r]);
+                R::columns(v, n, k - 1, l - 1..nn.min(k + 3), three, [x, y, z], [q, r]);
             }
             if l >= nn - 1 {
                 break;
@@ -462,6 +474,31 @@ fn hessenberg_eigenvalues_by(
         }
     }
     Some(out)
+}
+
+/// The bulge chase's two reflections of a column-major `n x n` matrix `v`, each with its
+/// Householder vector `[1, y, z] / x`-scaled as the reference keeps it (`[x, y, z]`, `[q, r]`).
+/// Static methods of a type rather than functions passed in: as `impl Fn` arguments they were
+/// not inlined (a call and the size's index arithmetic at run time, every bulge step).
+trait Reflections {
+    /// From the left on rows `row, row + 1` (and `row + 2` if `three`), columns `cols` (0-based).
+    fn rows(v: &mut [f64], n: usize, row: usize, cols: Range<usize>, three: bool, xyz: [f64; 3], qr: [f64; 2]);
+    /// From the right on columns `col, col + 1` (and `col + 2` if `three`), rows `rows`.
+    fn columns(v: &mut [f64], n: usize, col: usize, rows: Range<usize>, three: bool, xyz: [f64; 3], qr: [f64; 2]);
+}
+
+/// The sliced reflections: [`reflect_rows`] and [`reflect_columns`].
+struct Sliced;
+
+impl Reflections for Sliced {
+    #[inline(always)]
+    fn rows(v: &mut [f64], n: usize, row: usize, cols: Range<usize>, three: bool, xyz: [f64; 3], qr: [f64; 2]) {
+        reflect_rows(v, n, row, cols, three, xyz, qr);
+    }
+    #[inline(always)]
+    fn columns(v: &mut [f64], n: usize, col: usize, rows: Range<usize>, three: bool, xyz: [f64; 3], qr: [f64; 2]) {
+        reflect_columns(v, n, col, rows, three, xyz, qr);
+    }
 }
 
 /// The bulge chase's reflection from the left on rows `row, row + 1` (and `row + 2` if
@@ -681,39 +718,44 @@ mod tests {
             v[at[0]] -= p * d0;
         }
 
-        /// [`super::super::reflect_rows`] by the reference's 1-based loop: rows `k, k + 1, k + 2`
-        /// with `k = row + 1`, columns `cols.start + 1..=cols.end`.
-        pub fn rows(
-            v: &mut [f64],
-            n: usize,
-            row: usize,
-            cols: Range<usize>,
-            three: bool,
-            xyz: [f64; 3],
-            [q, r]: [f64; 2],
-        ) {
-            let k = row + 1;
-            for j in cols.start + 1..=cols.end {
-                let at = [0, 1, 2].map(|t| (k + t - 1) + (j - 1) * n);
-                reflect(v, at, three, [1.0, q, r], xyz);
-            }
-        }
+        /// The reflections by the reference's 1-based loops.
+        pub struct Loops;
 
-        /// [`super::super::reflect_columns`] by the reference's 1-based loop: columns
-        /// `k, k + 1, k + 2` with `k = col + 1`, rows `rows.start + 1..=rows.end`.
-        pub fn columns(
-            v: &mut [f64],
-            n: usize,
-            col: usize,
-            rows: Range<usize>,
-            three: bool,
-            xyz: [f64; 3],
-            [q, r]: [f64; 2],
-        ) {
-            let k = col + 1;
-            for i in rows.start + 1..=rows.end {
-                let at = [0, 1, 2].map(|t| (i - 1) + (k + t - 1) * n);
-                reflect(v, at, three, xyz, [1.0, q, r]);
+        impl super::super::Reflections for Loops {
+            /// [`super::super::reflect_rows`] by the reference's 1-based loop: rows `k, k + 1, k + 2`
+            /// with `k = row + 1`, columns `cols.start + 1..=cols.end`.
+            fn rows(
+                v: &mut [f64],
+                n: usize,
+                row: usize,
+                cols: Range<usize>,
+                three: bool,
+                xyz: [f64; 3],
+                [q, r]: [f64; 2],
+            ) {
+                let k = row + 1;
+                for j in cols.start + 1..=cols.end {
+                    let at = [0, 1, 2].map(|t| (k + t - 1) + (j - 1) * n);
+                    reflect(v, at, three, [1.0, q, r], xyz);
+                }
+            }
+
+            /// [`super::super::reflect_columns`] by the reference's 1-based loop: columns
+            /// `k, k + 1, k + 2` with `k = col + 1`, rows `rows.start + 1..=rows.end`.
+            fn columns(
+                v: &mut [f64],
+                n: usize,
+                col: usize,
+                rows: Range<usize>,
+                three: bool,
+                xyz: [f64; 3],
+                [q, r]: [f64; 2],
+            ) {
+                let k = col + 1;
+                for i in rows.start + 1..=rows.end {
+                    let at = [0, 1, 2].map(|t| (i - 1) + (k + t - 1) * n);
+                    reflect(v, at, three, xyz, [1.0, q, r]);
+                }
             }
         }
     }
@@ -757,7 +799,7 @@ mod tests {
                 reference::hessenberg(&mut theirs);
                 assert_eq!(bits(&ours.v), bits(&theirs.v), "n = {n}, kind {kind}: Hessenberg form");
                 let e = hessenberg_eigenvalues(&mut ours);
-                let r = hessenberg_eigenvalues_by(&mut theirs, reference::rows, reference::columns);
+                let r = hessenberg_eigenvalues_by::<0, reference::Loops>(&mut theirs);
                 assert!(e.is_some(), "n = {n}, kind {kind}: no convergence");
                 assert_eq!(cbits(&e), cbits(&r), "n = {n}, kind {kind}: eigenvalues");
                 // And the eigenvalues are right: nalgebra's within rounding.
