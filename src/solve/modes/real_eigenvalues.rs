@@ -36,6 +36,23 @@ pub fn hessenberg_qr(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
     hessenberg_eigenvalues(&mut h)
 }
 
+/// `$f::<N>(a)` for the size `$n` as `N` from 2 to 16, `$f::<0>(a)` (any size) otherwise:
+/// with the size a constant, the index arithmetic folds, the chunked column loops need no
+/// division and bounds checks compare with constants or go (on the stability pencils of 6, 7
+/// and 12 unknowns a few hundred instructions a bulge step, a third of the reduction's). Each
+/// copy does the same operations in the same order.
+macro_rules! by_size {
+    ($n:expr, $f:ident($a:expr)) => {
+        by_size!(@ $n, $f($a), 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    };
+    (@ $n:expr, $f:ident($a:expr), $($k:literal)*) => {
+        match $n {
+            $($k => $f::<$k>($a),)*
+            _ => $f::<0>($a),
+        }
+    };
+}
+
 /// A square matrix, column-major.
 struct Square {
     n: usize,
@@ -64,7 +81,13 @@ const KEPT_SUMS_FROM: usize = 24;
 /// each in the order of `j` (the two parts of each apart of the diagonal: `chain` and
 /// `step_by` cost half as much again here).
 fn balance_by_fresh_sums(a: &mut Square) {
-    let n = a.n;
+    by_size!(a.n, balance_by_fresh_sums_of(a));
+}
+
+/// [`balance_by_fresh_sums`] for `N` unknowns, or any number if `N` is 0.
+fn balance_by_fresh_sums_of<const N: usize>(a: &mut Square) {
+    let n = if N == 0 { a.n } else { N };
+    assert_eq!(a.n, n, "a matrix of {} unknowns balanced as one of {n}", a.n);
     for _ in 0..100 {
         let mut done = true;
         for i in 0..n {
@@ -210,7 +233,13 @@ fn settled((c, c_err): (f64, f64), (r, r_err): (f64, f64), n: usize) -> Option<O
 
 /// Upper Hessenberg form by Householder reflections (an orthogonal similarity).
 fn hessenberg(a: &mut Square) {
-    let n = a.n;
+    by_size!(a.n, hessenberg_of(a));
+}
+
+/// [`hessenberg`] for `N` unknowns, or any number if `N` is 0.
+fn hessenberg_of<const N: usize>(a: &mut Square) {
+    let n = if N == 0 { a.n } else { N };
+    assert_eq!(a.n, n, "a matrix of {} unknowns reduced as one of {n}", a.n);
     let mut v = vec![0.0; n];
     let mut s = vec![0.0; n];
     for k in 0..n.saturating_sub(2) {
@@ -300,21 +329,13 @@ fn reflect_four_columns(v: &[f64], beta: f64, [c0, c1, c2, c3]: [&mut [f64]; 4])
 /// The eigenvalues of an upper Hessenberg matrix by Francis double-shift QR on the unreduced
 /// window only (EISPACK's `hqr`, as in Numerical Recipes), with exceptional shifts at the 10th
 /// and 20th iteration; `None` if an eigenvalue takes more than 60 iterations.
-///
-/// Sizes 2 to 16 go through a copy of the iteration for that size (`N`): with the
-/// size a constant, the index arithmetic folds, the chunked column loops need no division and
-/// most bounds checks compare with constants or go, a few hundred instructions a bulge step on
-/// the stability pencils of 6, 7 and 12 unknowns. The same operations in the same order.
 fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
-    macro_rules! by_size {
-        ($($k:literal)*) => {
-            match a.n {
-                $($k => hessenberg_eigenvalues_by::<$k, Sliced>(a),)*
-                _ => hessenberg_eigenvalues_by::<0, Sliced>(a),
-            }
-        };
-    }
-    by_size!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    by_size!(a.n, hessenberg_eigenvalues_of(a))
+}
+
+/// [`hessenberg_eigenvalues`] for `N` unknowns, or any number if `N` is 0.
+fn hessenberg_eigenvalues_of<const N: usize>(a: &mut Square) -> Option<Vec<Complex<f64>>> {
+    hessenberg_eigenvalues_by::<N, Sliced>(a)
 }
 
 /// [`hessenberg_eigenvalues`] with the bulge chase's two reflections given by `R` (the tests
