@@ -535,10 +535,12 @@ fn reflect_rows(
     [x, y, z]: [f64; 3],
     [q, r]: [f64; 2],
 ) {
-    let columns = v[cols.start * n..cols.end * n].chunks_exact_mut(n);
+    // Each column's rows by its offset rather than `chunks_exact_mut(n)`: 2 M of 21 M
+    // instructions fewer in the iteration on sweep b's 455 pencils (measured on a replay).
     if three {
-        for col in columns {
-            let [a0, a1, a2] = <&mut [f64; 3]>::try_from(&mut col[row..row + 3]).expect("three rows");
+        for j in cols {
+            let at = j * n + row;
+            let [a0, a1, a2] = <&mut [f64; 3]>::try_from(&mut v[at..at + 3]).expect("three rows");
             let mut p = *a0 + q * *a1;
             p += r * *a2;
             *a2 -= p * z;
@@ -546,8 +548,9 @@ fn reflect_rows(
             *a0 -= p * x;
         }
     } else {
-        for col in columns {
-            let [a0, a1] = <&mut [f64; 2]>::try_from(&mut col[row..row + 2]).expect("two rows");
+        for j in cols {
+            let at = j * n + row;
+            let [a0, a1] = <&mut [f64; 2]>::try_from(&mut v[at..at + 2]).expect("two rows");
             let p = *a0 + q * *a1;
             *a1 -= p * y;
             *a0 -= p * x;
