@@ -38,9 +38,9 @@ pub fn hessenberg_qr(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
 
 /// `$f::<N>(a)` for the size `$n` as `N` from 2 to 16, `$f::<0>(a)` (any size) otherwise:
 /// with the size a constant, the index arithmetic folds, the chunked column loops need no
-/// division and bounds checks compare with constants or go (on the stability pencils of 6, 7
-/// and 12 unknowns a few hundred instructions a bulge step, a third of the reduction's). Each
-/// copy does the same operations in the same order.
+/// division and bounds checks compare with constants or go (on sweep b's stability pencils of
+/// 6, 7 and 12 unknowns: the QR 8 % fewer instructions, the reduction a third, balancing a
+/// tenth). Each copy does the same operations in the same order.
 macro_rules! by_size {
     ($n:expr, $f:ident($a:expr)) => {
         by_size!(@ $n, $f($a), 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
