@@ -36,6 +36,23 @@ pub fn hessenberg_qr(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
     hessenberg_eigenvalues(&mut h)
 }
 
+/// `$f::<N>(a)` for the size `$n` as `N` from 2 to 16, `$f::<0>(a)` (any size) otherwise:
+/// with the size a constant, the index arithmetic folds, the chunked column loops need no
+/// division and bounds checks compare with constants or go (on sweep b's stability pencils of
+/// 6, 7 and 12 unknowns: the QR 8 % fewer instructions, the reduction a third, balancing a
+/// tenth). Each copy does the same operations in the same order.
+macro_rules! by_size {
+    ($n:expr, $f:ident($a:expr)) => {
+        by_size!(@ $n, $f($a), 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    };
+    (@ $n:expr, $f:ident($a:expr), $($k:literal)*) => {
+        match $n {
+            $($k => $f::<$k>($a),)*
+            _ => $f::<0>($a),
+        }
+    };
+}
+
 /// A square matrix, column-major.
 struct Square {
     n: usize,
@@ -44,15 +61,63 @@ struct Square {
 
 /// Diagonal similarity by powers of two (no rounding) that brings each row's and column's
 /// off-diagonal sums within a factor of two (EISPACK's `balanc`): the eigenvalues' rounding
-/// errors scale with the norm, which this lowers.
-///
-/// The same scalings as EISPACK's loop, which sums row `i` and column `i` afresh at every
-/// visit (about 14 sweeps of `2 n^2` additions on a chain's pencils, for some 40 scalings): here
+/// errors scale with the norm, which this lowers. Below [`KEPT_SUMS_FROM`] unknowns by the
+/// loop as EISPACK writes it ([`balance_by_fresh_sums`]), from there with kept sums
+/// ([`balance_by_kept_sums`]): the same scalings and bits either way.
+fn balance(a: &mut Square) {
+    match a.n < KEPT_SUMS_FROM {
+        true => balance_by_fresh_sums(a),
+        false => balance_by_kept_sums(a),
+    }
+}
+
+/// The size from which [`balance_by_kept_sums`] costs fewer instructions than summing afresh at
+/// every visit (measured on random matrices: about 2.5 times fewer at 12 and 1.7 at 8, as
+/// many at 24, 1.2 times more at 32 and 1.5 at 48); the stability pencils of the paper's
+/// systems are of 6 and 12.
+const KEPT_SUMS_FROM: usize = 24;
+
+/// EISPACK's loop as it is: every visit sums column `i` and row `i` off the diagonal afresh,
+/// each in the order of `j` (the two parts of each apart of the diagonal: `chain` and
+/// `step_by` cost half as much again here).
+fn balance_by_fresh_sums(a: &mut Square) {
+    by_size!(a.n, balance_by_fresh_sums_of(a));
+}
+
+/// [`balance_by_fresh_sums`] for `N` unknowns, or any number if `N` is 0.
+fn balance_by_fresh_sums_of<const N: usize>(a: &mut Square) {
+    let n = if N == 0 { a.n } else { N };
+    assert_eq!(a.n, n, "a matrix of {} unknowns balanced as one of {n}", a.n);
+    for _ in 0..100 {
+        let mut done = true;
+        for i in 0..n {
+            let col = &a.v[i * n..(i + 1) * n];
+            let mut c = 0.0;
+            col[..i].iter().for_each(|x| c += x.abs());
+            col[i + 1..].iter().for_each(|x| c += x.abs());
+            let row = &a.v[i..];
+            let mut r = 0.0;
+            (0..i).for_each(|j| r += row[j * n].abs());
+            (i + 1..n).for_each(|j| r += row[j * n].abs());
+            let Some(f) = balance_step(c, r) else { continue };
+            done = false;
+            let g = 1.0 / f;
+            (0..n).for_each(|j| a.v[i + j * n] *= g);
+            a.v[i * n..(i + 1) * n].iter_mut().for_each(|x| *x *= f);
+        }
+        if done {
+            break;
+        }
+    }
+}
+
+/// [`balance`] on larger matrices. The same scalings as EISPACK's loop, which sums row `i` and
+/// column `i` afresh at every visit (about 14 sweeps of `2 n^2` additions on a chain's pencils, for some 40 scalings): here
 /// every sum is kept up to date through the scalings (`O(n)` each, exact but for rounding) with
 /// a bound on its error, and a visit sums afresh only where the decision could differ anywhere
 /// within that bound ([`settled`]); the decision is a function of the two sums alone, so the
 /// scalings, and the bits, are the loop's.
-fn balance(a: &mut Square) {
+fn balance_by_kept_sums(a: &mut Square) {
     let n = a.n;
     if n == 0 {
         return;
@@ -168,7 +233,13 @@ fn settled((c, c_err): (f64, f64), (r, r_err): (f64, f64), n: usize) -> Option<O
 
 /// Upper Hessenberg form by Householder reflections (an orthogonal similarity).
 fn hessenberg(a: &mut Square) {
-    let n = a.n;
+    by_size!(a.n, hessenberg_of(a));
+}
+
+/// [`hessenberg`] for `N` unknowns, or any number if `N` is 0.
+fn hessenberg_of<const N: usize>(a: &mut Square) {
+    let n = if N == 0 { a.n } else { N };
+    assert_eq!(a.n, n, "a matrix of {} unknowns reduced as one of {n}", a.n);
     let mut v = vec![0.0; n];
     let mut s = vec![0.0; n];
     for k in 0..n.saturating_sub(2) {
@@ -259,31 +330,35 @@ fn reflect_four_columns(v: &[f64], beta: f64, [c0, c1, c2, c3]: [&mut [f64]; 4])
 /// window only (EISPACK's `hqr`, as in Numerical Recipes), with exceptional shifts at the 10th
 /// and 20th iteration; `None` if an eigenvalue takes more than 60 iterations.
 fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
-    hessenberg_eigenvalues_by(a, reflect_rows, reflect_columns)
+    by_size!(a.n, hessenberg_eigenvalues_of(a))
 }
 
-/// [`hessenberg_eigenvalues`] with the bulge chase's two reflections given (the tests give the
-/// reference's indexed loops, to check the sliced ones against them to the bit).
+/// [`hessenberg_eigenvalues`] for `N` unknowns, or any number if `N` is 0.
+fn hessenberg_eigenvalues_of<const N: usize>(a: &mut Square) -> Option<Vec<Complex<f64>>> {
+    hessenberg_eigenvalues_by::<N, Sliced>(a)
+}
+
+/// [`hessenberg_eigenvalues`] with the bulge chase's two reflections given by `R` (the tests
+/// give the reference's indexed loops, to check the sliced ones against them to the bit), for
+/// matrices of `N` unknowns, or of any size if `N` is 0.
 ///
 /// Long: one algorithm (deflation, shifts, bulge chase) whose scalars are shared across its
 /// steps, kept in the reference's form so that it can be read against it; split, its pieces
 /// would pass a dozen scalars each.
 #[allow(clippy::many_single_char_names)]
 #[inline(always)]
-fn hessenberg_eigenvalues_by(
-    a: &mut Square,
-    rows: impl Fn(&mut [f64], usize, usize, Range<usize>, bool, [f64; 3], [f64; 2]),
-    columns: impl Fn(&mut [f64], usize, usize, Range<usize>, bool, [f64; 3], [f64; 2]),
-) -> Option<Vec<Complex<f64>>> {
-    let n = a.n;
+fn hessenberg_eigenvalues_by<const N: usize, R: Reflections>(a: &mut Square) -> Option<Vec<Complex<f64>>> {
+    let n = if N == 0 { a.n } else { N };
+    assert_eq!(a.n, n, "a matrix of {} unknowns in the iteration for {n}", a.n);
     let mut out = vec![Complex::new(0.0, 0.0); n];
     if n == 0 {
         return Some(out);
     }
+    let v = &mut a.v[..n * n];
     // 1-based indices as in the reference: a(i, j) is row i, column j.
     macro_rules! m {
         ($i:expr, $j:expr) => {
-            a.v[($i - 1) + ($j - 1) * n]
+            v[($i - 1) + ($j - 1) * n]
         };
     }
     let mut anorm = 0.0;
@@ -411,8 +486,8 @@ fn hessenberg_eigenvalues_by(
                 q /= p;
                 r /= p;
                 let three = k != nn - 1;
-                rows(&mut a.v, n, k - 1, k - 1..nn, three, [x, y, z], [q, r]);
-                columns(&mut a.v, n, k - 1, l - 1..nn.min(k + 3), three, [x, y, z], [q, r]);
+                R::rows(v, n, k - 1, k - 1..nn, three, [x, y, z], [q, r]);
+                R::columns(v, n, k - 1, l - 1..nn.min(k + 3), three, [x, y, z], [q, r]);
             }
             if l >= nn - 1 {
                 break;
@@ -420,6 +495,31 @@ fn hessenberg_eigenvalues_by(
         }
     }
     Some(out)
+}
+
+/// The bulge chase's two reflections of a column-major `n x n` matrix `v`, each with its
+/// Householder vector `[1, y, z] / x`-scaled as the reference keeps it (`[x, y, z]`, `[q, r]`).
+/// Static methods of a type rather than functions passed in: as `impl Fn` arguments they were
+/// not inlined (a call and the size's index arithmetic at run time, every bulge step).
+trait Reflections {
+    /// From the left on rows `row, row + 1` (and `row + 2` if `three`), columns `cols` (0-based).
+    fn rows(v: &mut [f64], n: usize, row: usize, cols: Range<usize>, three: bool, xyz: [f64; 3], qr: [f64; 2]);
+    /// From the right on columns `col, col + 1` (and `col + 2` if `three`), rows `rows`.
+    fn columns(v: &mut [f64], n: usize, col: usize, rows: Range<usize>, three: bool, xyz: [f64; 3], qr: [f64; 2]);
+}
+
+/// The sliced reflections: [`reflect_rows`] and [`reflect_columns`].
+struct Sliced;
+
+impl Reflections for Sliced {
+    #[inline(always)]
+    fn rows(v: &mut [f64], n: usize, row: usize, cols: Range<usize>, three: bool, xyz: [f64; 3], qr: [f64; 2]) {
+        reflect_rows(v, n, row, cols, three, xyz, qr);
+    }
+    #[inline(always)]
+    fn columns(v: &mut [f64], n: usize, col: usize, rows: Range<usize>, three: bool, xyz: [f64; 3], qr: [f64; 2]) {
+        reflect_columns(v, n, col, rows, three, xyz, qr);
+    }
 }
 
 /// The bulge chase's reflection from the left on rows `row, row + 1` (and `row + 2` if
@@ -435,10 +535,12 @@ fn reflect_rows(
     [x, y, z]: [f64; 3],
     [q, r]: [f64; 2],
 ) {
-    let columns = v[cols.start * n..cols.end * n].chunks_exact_mut(n);
+    // Each column's rows by its offset rather than `chunks_exact_mut(n)`: 2 M of 21 M
+    // instructions fewer in the iteration on sweep b's 455 pencils (measured on a replay).
     if three {
-        for col in columns {
-            let [a0, a1, a2] = <&mut [f64; 3]>::try_from(&mut col[row..row + 3]).expect("three rows");
+        for j in cols {
+            let at = j * n + row;
+            let [a0, a1, a2] = <&mut [f64; 3]>::try_from(&mut v[at..at + 3]).expect("three rows");
             let mut p = *a0 + q * *a1;
             p += r * *a2;
             *a2 -= p * z;
@@ -446,8 +548,9 @@ fn reflect_rows(
             *a0 -= p * x;
         }
     } else {
-        for col in columns {
-            let [a0, a1] = <&mut [f64; 2]>::try_from(&mut col[row..row + 2]).expect("two rows");
+        for j in cols {
+            let at = j * n + row;
+            let [a0, a1] = <&mut [f64; 2]>::try_from(&mut v[at..at + 2]).expect("two rows");
             let p = *a0 + q * *a1;
             *a1 -= p * y;
             *a0 -= p * x;
@@ -639,39 +742,44 @@ mod tests {
             v[at[0]] -= p * d0;
         }
 
-        /// [`super::super::reflect_rows`] by the reference's 1-based loop: rows `k, k + 1, k + 2`
-        /// with `k = row + 1`, columns `cols.start + 1..=cols.end`.
-        pub fn rows(
-            v: &mut [f64],
-            n: usize,
-            row: usize,
-            cols: Range<usize>,
-            three: bool,
-            xyz: [f64; 3],
-            [q, r]: [f64; 2],
-        ) {
-            let k = row + 1;
-            for j in cols.start + 1..=cols.end {
-                let at = [0, 1, 2].map(|t| (k + t - 1) + (j - 1) * n);
-                reflect(v, at, three, [1.0, q, r], xyz);
-            }
-        }
+        /// The reflections by the reference's 1-based loops.
+        pub struct Loops;
 
-        /// [`super::super::reflect_columns`] by the reference's 1-based loop: columns
-        /// `k, k + 1, k + 2` with `k = col + 1`, rows `rows.start + 1..=rows.end`.
-        pub fn columns(
-            v: &mut [f64],
-            n: usize,
-            col: usize,
-            rows: Range<usize>,
-            three: bool,
-            xyz: [f64; 3],
-            [q, r]: [f64; 2],
-        ) {
-            let k = col + 1;
-            for i in rows.start + 1..=rows.end {
-                let at = [0, 1, 2].map(|t| (i - 1) + (k + t - 1) * n);
-                reflect(v, at, three, xyz, [1.0, q, r]);
+        impl super::super::Reflections for Loops {
+            /// [`super::super::reflect_rows`] by the reference's 1-based loop: rows `k, k + 1, k + 2`
+            /// with `k = row + 1`, columns `cols.start + 1..=cols.end`.
+            fn rows(
+                v: &mut [f64],
+                n: usize,
+                row: usize,
+                cols: Range<usize>,
+                three: bool,
+                xyz: [f64; 3],
+                [q, r]: [f64; 2],
+            ) {
+                let k = row + 1;
+                for j in cols.start + 1..=cols.end {
+                    let at = [0, 1, 2].map(|t| (k + t - 1) + (j - 1) * n);
+                    reflect(v, at, three, [1.0, q, r], xyz);
+                }
+            }
+
+            /// [`super::super::reflect_columns`] by the reference's 1-based loop: columns
+            /// `k, k + 1, k + 2` with `k = col + 1`, rows `rows.start + 1..=rows.end`.
+            fn columns(
+                v: &mut [f64],
+                n: usize,
+                col: usize,
+                rows: Range<usize>,
+                three: bool,
+                xyz: [f64; 3],
+                [q, r]: [f64; 2],
+            ) {
+                let k = col + 1;
+                for i in rows.start + 1..=rows.end {
+                    let at = [0, 1, 2].map(|t| (i - 1) + (k + t - 1) * n);
+                    reflect(v, at, three, xyz, [1.0, q, r]);
+                }
             }
         }
     }
@@ -715,7 +823,7 @@ mod tests {
                 reference::hessenberg(&mut theirs);
                 assert_eq!(bits(&ours.v), bits(&theirs.v), "n = {n}, kind {kind}: Hessenberg form");
                 let e = hessenberg_eigenvalues(&mut ours);
-                let r = hessenberg_eigenvalues_by(&mut theirs, reference::rows, reference::columns);
+                let r = hessenberg_eigenvalues_by::<0, reference::Loops>(&mut theirs);
                 assert!(e.is_some(), "n = {n}, kind {kind}: no convergence");
                 assert_eq!(cbits(&e), cbits(&r), "n = {n}, kind {kind}: eigenvalues");
                 // And the eigenvalues are right: nalgebra's within rounding.
@@ -727,10 +835,11 @@ mod tests {
         assert!(cases > 120, "{cases} cases");
     }
 
-    /// Balancing keeps its row and column sums through the scalings and sums afresh only where
-    /// the decision is close; matrices whose sums tie with the thresholds exactly (entries small
-    /// powers of two and zeros: ratios of exactly 1/2, 2, ...) and of widely mixed magnitude,
-    /// up to 130 (the size of a chain's pencils), give the reference loop's bits.
+    /// Balancing sums afresh at every visit below `KEPT_SUMS_FROM` (24) and from there keeps its
+    /// row and column sums through the scalings, summing afresh only where the decision is close;
+    /// matrices whose sums tie with the thresholds exactly (entries small powers of two and
+    /// zeros: ratios of exactly 1/2, 2, ...) and of widely mixed magnitude, of sizes on both
+    /// sides of it up to 130 (the size of a chain's pencils), give the reference loop's bits.
     #[test]
     fn balancing_with_kept_sums_gives_the_bits_of_the_loop() {
         let mut lcg = crate::solve::test_random::Lcg::new(0x2d35_8dcc_aa6c_78a5_u64);
