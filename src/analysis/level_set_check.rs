@@ -46,7 +46,10 @@ pub fn compare_methods(
     for b in branches.iter().filter(|b| b.kind != BranchKind::Connected && !b.points.is_empty()) {
         // Every vertex on the continuation branch, or the loop is not a piece of it (most
         // loops fail at their first vertex, so it is tried alone first).
-        if project.relative_x_difference(&lone, &at, &b.points[0]).is_none_or(|d| d > tol) {
+        if project
+            .relative_x_difference(&lone, &at, &mut nalgebra::DVector::zeros(0), &b.points[0])
+            .is_none_or(|d| d > tol)
+        {
             continue;
         }
         let ds: Option<Vec<f64>> =
@@ -199,8 +202,8 @@ impl<'p, 'a> VertexProjection<'p, 'a> {
             .par_iter()
             .with_min_len(16)
             .map_init(
-                || (self.tracer(), LevelAt::new(self.problem.system)),
-                |(tracer, at), v| self.relative_x_difference(tracer, at, v),
+                || (self.tracer(), LevelAt::new(self.problem.system), nalgebra::DVector::zeros(0)),
+                |(tracer, at, offset), v| self.relative_x_difference(tracer, at, offset, v),
             )
             .collect()
     }
@@ -253,8 +256,15 @@ impl<'p, 'a> VertexProjection<'p, 'a> {
 
     /// `|X - X_v| / X_v` between the vertex and its projection (corrected with `tracer`, one
     /// of this projection's problem and scales; the vertex's response from `at`, of its
-    /// system); `None` where it has none.
-    fn relative_x_difference(&self, tracer: &Tracer, at: &LevelAt, v: &LevelPoint) -> Option<f64> {
+    /// system; `offset` a buffer for the vertex's offset from the nearest point); `None`
+    /// where it has none.
+    fn relative_x_difference(
+        &self,
+        tracer: &Tracer,
+        at: &LevelAt,
+        offset: &mut nalgebra::DVector<f64>,
+        v: &LevelPoint,
+    ) -> Option<f64> {
         let w = TWO_PI * v.freq_hz;
         let z = at.unit_response(w, v.x_pp_m)?;
         let zf: Vec<_> = z.iter().map(|c| c * self.problem.force).collect();
@@ -263,8 +273,14 @@ impl<'p, 'a> VertexProjection<'p, 'a> {
         let k = self.nearest(&u_v)?;
         let scaled = &self.scaled;
         let t = &self.sweep.points[k].tangent;
-        let h = t.dot(&(&u_v - &scaled[k]));
-        let guess = self.along_branch(k, h).unwrap_or_else(|| &scaled[k] + t * h);
+        // u_v - u_k in the buffer (the same differences as a new vector holds).
+        offset.clone_from(&u_v);
+        *offset -= &scaled[k];
+        let h = t.dot(offset);
+        let guess = self.along_branch(k, h).unwrap_or_else(|| {
+            let uk = &scaled[k];
+            nalgebra::DVector::from_fn(uk.len(), |i, _| uk[i] + t[i] * h)
+        });
         let u = tracer.correct_on_arc_converged(&scaled[k], t, h, guess)?;
         let p = tracer.point(&u, t.clone(), h, 0);
         Some((p.x_pp_m - v.x_pp_m).abs() / v.x_pp_m)
@@ -311,7 +327,9 @@ impl<'p, 'a> VertexProjection<'p, 'a> {
         }
         let (t2, t3) = (tau * tau, tau * tau * tau);
         let (h01, h10, h11) = (3.0 * t2 - 2.0 * t3, t3 - 2.0 * t2 + tau, t3 - t2);
-        Some(uk + chord * h01 + tk * (sigma * len * h10) + tj * (sigma * len * h11))
+        // uk + chord h01 + tk c10 + tj c11, summed left to right in each entry, in one vector.
+        let (c10, c11) = (sigma * len * h10, sigma * len * h11);
+        Some(nalgebra::DVector::from_fn(uk.len(), |i, _| uk[i] + chord[i] * h01 + tk[i] * c10 + tj[i] * c11))
     }
 }
 
