@@ -10,6 +10,7 @@ pub use harmonic::HarmonicKernel;
 
 use crate::model::poly::Poly;
 use crate::model::system::System;
+use crate::solve::modulus::magnitude;
 use nalgebra::{DMatrix, DVector};
 
 /// `D_0 = I3` and the paper's `D_1, D_2, D_3`: the `k`th time derivative of
@@ -55,22 +56,6 @@ impl Linearisation {
     /// Zeros for a problem of `m` unknowns: a buffer for [`HbmProblem::linearise_into`].
     pub fn zeros(m: usize) -> Self {
         Linearisation { residual: DVector::zeros(m), d_xi: DMatrix::zeros(m, m), d_w: DVector::zeros(m) }
-    }
-}
-
-/// `|s + i c|`, the amplitude of a harmonic: `sqrt(s^2 + c^2)` where the sum of squares is
-/// far from overflow and underflow (within about an ulp of the exact value, as `hypot`, whose
-/// library call cost a tenth of the continuation's time on system B, on the path every
-/// corrector iteration waits for), `hypot` elsewhere (and for numbers not finite). Above
-/// `1e-290` the larger square is normal and a smaller one lost to underflow is below `1e-17`
-/// of it.
-#[inline]
-pub fn magnitude(s: f64, c: f64) -> f64 {
-    let sq = s * s + c * c;
-    if (1e-290..=1e290).contains(&sq) {
-        sq.sqrt()
-    } else {
-        s.hypot(c)
     }
 }
 
@@ -484,34 +469,6 @@ mod tests {
     use crate::model::reference::paper_system;
     use crate::model::system::{ForceOn, SystemKind};
     use crate::model::table::MountKind;
-
-    #[test]
-    fn magnitude_is_hypot_to_an_ulp_over_the_whole_range() {
-        // Components from 1e-300 to 1e300 (the square root's range and hypot's beyond it),
-        // ratios up to 1e40 apart, both signs: within 2 ulps of hypot (itself within one of
-        // the exact value); zeros, infinities and NaN as hypot has them.
-        let mut lcg = crate::solve::test_random::Lcg::new(41);
-        let (mut by_root, mut by_hypot) = (0, 0);
-        for _ in 0..200_000 {
-            let s = lcg.signed() * 10f64.powf(300.0 * lcg.signed());
-            let c = (s * lcg.signed() * 10f64.powf(20.0 * lcg.signed())).clamp(-f64::MAX, f64::MAX);
-            let (m, h) = (magnitude(s, c), s.hypot(c));
-            assert!((m - h).abs() <= 2.0 * f64::EPSILON * h, "|({s:e}, {c:e})| = {m:e}, hypot {h:e}");
-            if (1e-290..=1e290).contains(&(s * s + c * c)) {
-                by_root += 1
-            } else {
-                by_hypot += 1
-            }
-        }
-        assert!(by_root > 1000 && by_hypot > 1000, "both ways taken: {by_root}, {by_hypot}");
-        for (s, c) in [(0.0, 0.0), (-0.0, 0.0), (3.0, -4.0), (f64::MIN_POSITIVE, 0.0), (1e300, 1e300), (5e-324, 5e-324)]
-        {
-            assert_eq!(magnitude(s, c), s.hypot(c), "({s:e}, {c:e})");
-        }
-        assert_eq!(magnitude(f64::INFINITY, f64::NAN), f64::INFINITY);
-        assert_eq!(magnitude(1.0, f64::NEG_INFINITY), f64::INFINITY);
-        assert!(magnitude(f64::NAN, 1.0).is_nan());
-    }
 
     #[test]
     fn each_row_of_every_d_k_has_one_nonzero_entry_at_most() {

@@ -3,6 +3,7 @@
 //! the mount amplitude equal `X` at `w`.
 
 use crate::model::system::System;
+use crate::solve::modulus::magnitude;
 use nalgebra::{Complex, DMatrix, DVector};
 
 mod reduced;
@@ -381,23 +382,9 @@ impl<'a> LevelAt<'a> {
 /// `G` from the mount's receptance `h` at amplitude `x_pp_m` (infinite where there is none).
 fn level_of(h: Option<Complex<f64>>, x_pp_m: f64) -> f64 {
     // One modulus (the same number both times it is read).
-    match h.map(modulus) {
+    match h.map(|h| magnitude(h.re, h.im)) {
         Some(norm) if norm > 0.0 => 0.5 * x_pp_m / norm,
         _ => f64::INFINITY,
-    }
-}
-
-/// `|h|` as `sqrt(re^2 + im^2)` where that cannot overflow or lose digits to underflow, else
-/// `hypot`. With the larger part between 1e-150 and 1e150 its square is a normal number
-/// (>= 1e-300) and the sum of both squares at most 2e300, finite; a smaller part whose square
-/// underflows weighs below the sum's last bit. The result is then within two roundings of the
-/// true modulus (`hypot` is within one), at a fraction of `hypot`'s cost.
-fn modulus(h: Complex<f64>) -> f64 {
-    let big = h.re.abs().max(h.im.abs());
-    if (1e-150..=1e150).contains(&big) {
-        (h.re * h.re + h.im * h.im).sqrt()
-    } else {
-        h.re.hypot(h.im)
     }
 }
 
@@ -483,41 +470,4 @@ pub fn characteristic_polynomial(system: &System, x_pp_m: f64) -> crate::model::
 /// ([`crate::solve::modes::damped_modes`]).
 pub fn modes(system: &System, x_pp_m: f64) -> Vec<Mode> {
     crate::solve::modes::damped_modes(&Frozen::new(system, x_pp_m).a, system.dim())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::modulus;
-    use crate::solve::test_random::Lcg;
-    use nalgebra::Complex;
-
-    /// The modulus by the sum of squares is `hypot`'s to two roundings over the whole range
-    /// where it is taken, parts of any relative size and sign and zeros included; outside it
-    /// (huge, tiny, infinite or NaN parts) it is `hypot`'s, bit for bit.
-    #[test]
-    fn the_modulus_is_hypots_to_two_roundings_and_hypot_outside_its_range() {
-        let mut rng = Lcg::new(19);
-        let mut taken = 0;
-        for case in 0..20_000 {
-            let big = rng.signed() * 10f64.powi((rng.unit() * 600.0) as i32 - 300);
-            let small = match case % 4 {
-                0 => 0.0,
-                1 => big * rng.signed(),
-                _ => big * rng.signed() * 10f64.powi(-((rng.unit() * 40.0) as i32)),
-            };
-            let h = if case % 2 == 0 { Complex::new(big, small) } else { Complex::new(small, big) };
-            let (m, reference) = (modulus(h), h.re.hypot(h.im));
-            if (1e-150..=1e150).contains(&big.abs()) {
-                taken += 1;
-                assert!((m - reference).abs() <= 2.0 * f64::EPSILON * reference, "{h}: {m:e} vs {reference:e}");
-            } else {
-                assert_eq!(m.to_bits(), reference.to_bits(), "{h}");
-            }
-        }
-        assert!(taken > 8_000, "{taken} moduli by the sum of squares");
-        for h in [Complex::new(f64::INFINITY, f64::NAN), Complex::new(f64::NAN, 1.0), Complex::new(0.0, 0.0)] {
-            let (m, reference) = (modulus(h), h.re.hypot(h.im));
-            assert!(m.to_bits() == reference.to_bits() || m.is_nan() && reference.is_nan(), "{h}: {m} vs {reference}");
-        }
-    }
 }

@@ -9,6 +9,7 @@ pub mod least_squares;
 pub mod levelset;
 pub mod linear;
 pub mod modes;
+pub mod modulus;
 pub mod stability;
 #[cfg(test)]
 mod test_random;

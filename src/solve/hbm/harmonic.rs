@@ -17,6 +17,7 @@
 //! its columns of `J^T` are written from at once.
 
 use super::HbmProblem;
+use crate::solve::modulus::magnitude;
 
 /// The largest `k` + 1 the kernel serves (`w^k` in a fixed table: no bounds check per entry).
 const POWERS: usize = 8;
@@ -217,7 +218,7 @@ impl HarmonicKernel {
                 s += b * xi[3 * j + 1];
                 c += b * xi[3 * j + 2];
             }
-            let hyp = super::magnitude(s, c);
+            let hyp = magnitude(s, c);
             *h = (s, c, hyp, 2.0 * hyp);
         }
         // The amplitudes' slopes, once per mount (the same products linearise_into makes per
