@@ -10,7 +10,7 @@
 //! elimination declines and the node is solved whole. tests/level_accuracy.rs compares both
 //! with an accurate reference on the paper's systems.
 
-use super::small::{powers_of, STACK_DIM, STACK_ORDERS, STACK_VALUES};
+use super::small::{assembled, powers_of, STACK_DIM, STACK_ORDERS, STACK_VALUES};
 use crate::model::system::System;
 use nalgebra::Complex;
 
@@ -85,10 +85,10 @@ impl RowSplit {
     /// right-hand sides).
     fn eliminate_n<const N: usize, const M: usize>(&self, values: &[f64], w: f64) -> Option<Eliminated> {
         let (orders, row) = (self.orders, self.row);
-        let nn = N * N;
         let powers = powers_of(w, orders)?;
         // The other rows with their force and the selector's row `b . z = h` in the varying
         // row's place, summed as the dense solve sums; right-hand sides `[f, 0]` and `[0, 1]`.
+        let (re, im) = assembled::<N>(values, &powers, orders);
         let mut m = [[ZERO; M]; N];
         let mut size = [[0.0f64; M]; N];
         for (i, m_row) in m.iter_mut().enumerate() {
@@ -99,18 +99,7 @@ impl RowSplit {
                 m_row[N + 1] = C::new(1.0, 0.0);
             } else {
                 for j in 0..N {
-                    let (mut re, mut im) = (0.0f64, 0.0f64);
-                    let mut k = 0;
-                    while k < orders {
-                        re += powers[k] * values[k * nn + i * N + j];
-                        k += 2;
-                    }
-                    k = 1;
-                    while k < orders {
-                        im += powers[k] * values[k * nn + i * N + j];
-                        k += 2;
-                    }
-                    m_row[j] = C::new(re, im);
+                    m_row[j] = C::new(re[i][j], im[i][j]);
                 }
                 m_row[N] = self.rhs[i];
             }

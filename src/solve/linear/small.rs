@@ -93,19 +93,7 @@ impl Dense {
 
     fn solve_n<const N: usize, const M: usize>(&self, w: f64, z: &mut [C]) -> Option<bool> {
         let powers = powers_of(w, self.orders)?;
-        // The even powers into the real parts, the odd ones into the imaginary parts, each
-        // matrix as one run of `N * N` values (a loop the compiler vectorises).
-        let (mut re, mut im) = ([[0.0f64; N]; N], [[0.0f64; N]; N]);
-        let nn = N * N;
-        for (part, first) in [(&mut re, 0), (&mut im, 1)] {
-            let part = part.as_flattened_mut();
-            for k in (first..self.orders).step_by(2) {
-                let scale = powers[k];
-                for (v, &x) in part.iter_mut().zip(&self.values[k * nn..(k + 1) * nn]) {
-                    *v += scale * x;
-                }
-            }
-        }
+        let (re, im) = assembled::<N>(&self.values, &powers, self.orders);
         let mut m = [[C::new(0.0, 0.0); M]; N];
         for i in 0..N {
             for j in 0..N {
@@ -133,6 +121,30 @@ pub(super) fn powers_of(w: f64, orders: usize) -> Option<[f64; STACK_ORDERS]> {
         sk *= s;
     }
     Some(powers)
+}
+
+/// The real and imaginary parts of `sum_k s^k A_k` from the coefficient values (order `k`'s
+/// `N * N` values row by row, as [`Dense`] holds them) and the nonzero parts of the `s^k`
+/// ([`powers_of`]): the even powers into the real parts, the odd ones into the imaginary parts,
+/// each entry summed from +0 by increasing `k`, each matrix as one run of `N * N` values (a
+/// loop the compiler vectorises).
+pub(super) fn assembled<const N: usize>(
+    values: &[f64],
+    powers: &[f64; STACK_ORDERS],
+    orders: usize,
+) -> ([[f64; N]; N], [[f64; N]; N]) {
+    let (mut re, mut im) = ([[0.0f64; N]; N], [[0.0f64; N]; N]);
+    let nn = N * N;
+    for (part, first) in [(&mut re, 0), (&mut im, 1)] {
+        let part = part.as_flattened_mut();
+        for k in (first..orders).step_by(2) {
+            let scale = powers[k];
+            for (v, &x) in part.iter_mut().zip(&values[k * nn..(k + 1) * nn]) {
+                *v += scale * x;
+            }
+        }
+    }
+    (re, im)
 }
 
 /// The response `z` (its first `n <= STACK_DIM` entries) of the system `sum_k s^k A_k` with
