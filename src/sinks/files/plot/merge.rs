@@ -21,6 +21,22 @@ struct Line {
     reach: f64,
 }
 
+impl Line {
+    /// The line through `points` stroked `width` wide.
+    fn new(points: Vec<(i32, i32)>, width: u32) -> Line {
+        let xs = points.iter().map(|q| q.0 as f64);
+        let ys = points.iter().map(|q| q.1 as f64);
+        let bounds = [
+            xs.clone().fold(f64::INFINITY, f64::min),
+            ys.clone().fold(f64::INFINITY, f64::min),
+            xs.fold(f64::NEG_INFINITY, f64::max),
+            ys.fold(f64::NEG_INFINITY, f64::max),
+        ];
+        let reach = reach(&points, width);
+        Line { points, bounds, reach }
+    }
+}
+
 /// How far from its points a stroke of `width` reaches: half the width, or at a join the miter's
 /// tip (SVG's default miter joins with limit 4; a sharper join is bevelled, within half the
 /// width); at least one pixel, the reach of a hairline's antialiasing.
@@ -139,21 +155,8 @@ pub(super) fn push_int(out: &mut String, v: i32) {
 /// the image) as the fewest `<path>` elements that paint the pixels of one `<polyline>` each.
 /// Lines of fewer than two distinct points draw nothing (resvg skips them) and are left out.
 pub(super) fn write_merged(out: &mut String, run: &[Vec<(i32, i32)>], colour: RGBColor, width: u32) {
-    let lines: Vec<Line> = run
-        .iter()
-        .filter(|p| p.iter().any(|q| *q != p[0]))
-        .map(|p| {
-            let xs = p.iter().map(|q| q.0 as f64);
-            let ys = p.iter().map(|q| q.1 as f64);
-            let bounds = [
-                xs.clone().fold(f64::INFINITY, f64::min),
-                ys.clone().fold(f64::INFINITY, f64::min),
-                xs.fold(f64::NEG_INFINITY, f64::max),
-                ys.fold(f64::NEG_INFINITY, f64::max),
-            ];
-            Line { points: p.clone(), bounds, reach: reach(p, width) }
-        })
-        .collect();
+    let lines: Vec<Line> =
+        run.iter().filter(|p| p.iter().any(|q| *q != p[0])).map(|p| Line::new(p.clone(), width)).collect();
     let RGBColor(r, g, b) = colour;
     for piece in lines.chunks(PIECE) {
         let group = groups(piece);
@@ -181,15 +184,7 @@ mod tests {
     use super::*;
 
     fn line(points: &[(i32, i32)], width: u32) -> Line {
-        let xs: Vec<f64> = points.iter().map(|p| p.0 as f64).collect();
-        let ys: Vec<f64> = points.iter().map(|p| p.1 as f64).collect();
-        let bounds = [
-            xs.iter().cloned().fold(f64::INFINITY, f64::min),
-            ys.iter().cloned().fold(f64::INFINITY, f64::min),
-            xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-            ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-        ];
-        Line { points: points.to_vec(), bounds, reach: reach(points, width) }
+        Line::new(points.to_vec(), width)
     }
 
     #[test]
