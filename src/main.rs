@@ -16,14 +16,19 @@ use std::process::ExitCode;
 /// frees the same matrices (a chain's stability pencils, 128 kB to 300 kB each) takes fresh
 /// pages, each faulted in and zeroed, at every pass: 7 % of a chain of 32 masses' time went to
 /// page faults. Freed memory is kept for reuse instead (blocks up to 32 MB from the heap, the
-/// heap trimmed only past 256 MB free); the peak in use does not change.
+/// heap trimmed only past 256 MB free); the peak in use does not change. A heap grows by 4 MB of
+/// address space at a time (pages still faulted in only when first written): a worker thread's
+/// heap otherwise grows by the block asked for, one `mprotect` each (219 of them in one system-B
+/// sweep, 18 with the pad), each taking the address space's lock for writing, which stalls the
+/// other core's page faults meanwhile.
 fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
-        // SAFETY: mallopt only sets two of the allocator's tunables, before any thread starts.
+        // SAFETY: mallopt only sets three of the allocator's tunables, before any thread starts.
         unsafe {
             libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
             libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
+            libc::mallopt(libc::M_TOP_PAD, 4 << 20);
         }
     }
 }
