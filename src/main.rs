@@ -11,17 +11,20 @@ mod commands;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
-/// glibc returns freed memory at the top of a heap to the system once more than a few hundred
-/// kB are free there (and serves blocks from 128 kB up by `mmap`), so a loop that allocates and
-/// frees the same matrices (a chain's stability pencils, 128 kB to 300 kB each) takes fresh
-/// pages, each faulted in and zeroed, at every pass: 7 % of a chain of 32 masses' time went to
-/// page faults. Freed memory is kept for reuse instead (blocks up to 32 MB from the heap, the
-/// heap trimmed only past 256 MB free); the peak in use does not change. A heap grows by 4 MB of
-/// address space at a time (pages still faulted in only when first written): a worker thread's
-/// heap otherwise grows by the block asked for, one `mprotect` each (219 of them in one system-B
-/// sweep, 18 with the pad), each taking the address space's lock for writing, which stalls the
-/// other core's page faults meanwhile.
-fn keep_freed_memory() {
+/// glibc's heap tuned for this program's pattern of use, in two ways.
+///
+/// Freed memory is kept for reuse. glibc returns freed memory at the top of a heap to the system
+/// once more than a few hundred kB are free there (and serves blocks from 128 kB up by `mmap`),
+/// so a loop that allocates and frees the same matrices (a chain's stability pencils, 128 kB to
+/// 300 kB each) takes fresh pages, each faulted in and zeroed, at every pass: 7 % of a chain of
+/// 32 masses' time went to page faults. Blocks up to 32 MB now come from the heap, and the heap
+/// is trimmed only past 256 MB free; the peak in use does not change.
+///
+/// A heap grows by 4 MB of address space at a time (pages still faulted in only when first
+/// written). A worker thread's heap otherwise grows by the block asked for, one `mprotect` each
+/// (219 of them in one system-B sweep, 18 with the pad), each taking the address space's lock
+/// for writing, which stalls the other core's page faults meanwhile.
+fn tune_allocator() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
         // SAFETY: mallopt only sets three of the allocator's tunables, before any thread starts.
@@ -73,7 +76,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    keep_freed_memory();
+    tune_allocator();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Fit(args) => commands::fit::run(args),
