@@ -11,6 +11,7 @@
 use nalgebra::{DMatrix, DVector};
 
 mod banded;
+mod in_place;
 pub use banded::banded_order;
 
 /// `$call` with the const `$r` equal to `$rows`, for the sizes of the small systems' harmonic
@@ -445,7 +446,7 @@ fn reflect4_fixed<const R: usize>(col: &[f64], tau: f64, k: usize, [a, b, c, d]:
 /// first largest `|a_ri|` as pivot, a column without one left as it is, the column of `L`
 /// multiplied by `1 / u_ii`, each later column updated by `a_rk += (-u_ik) l_r`), and its solves
 /// those of `LU::solve`: the results are nalgebra's to the bit, without its generic views.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Lu {
     n: usize,
     /// `L` below the diagonal (unit diagonal implied), `U` on and above, column-major.
@@ -469,19 +470,7 @@ impl Lu {
     pub fn solve(&self, b: &DMatrix<f64>) -> Option<DMatrix<f64>> {
         assert_eq!(b.nrows(), self.n, "LU solve: mismatched rows");
         let mut x = b.clone();
-        let finite_columns = self.finite_columns();
-        for col in x.as_mut_slice().chunks_exact_mut(self.n.max(1)) {
-            for &(i, p) in &self.swaps {
-                col.swap(i, p);
-            }
-            // A column without -0 keeps its leading +0 through the steps above its first nonzero
-            // entry, and every other entry too (each step adds a signed zero to it): those steps
-            // are skipped. A -0 would become +0 there, so such a column is solved whole.
-            let negative_zero = col.iter().any(|v| v.to_bits() == (-0.0f64).to_bits());
-            let first = if negative_zero { 0 } else { col.iter().position(|v| *v != 0.0).unwrap_or(self.n) };
-            self.forward(col, first.min(finite_columns));
-        }
-        self.backward(x.as_mut_slice()).then_some(x)
+        self.solve_in_place(x.as_mut_slice()).then_some(x)
     }
 
     /// How many of the first columns of `L` are finite: through those the forward substitution

@@ -91,6 +91,13 @@ impl HbmScratch {
             .collect();
         HbmScratch { structural, ..Default::default() }
     }
+
+    /// The mounts' amplitudes (m p-p) at the point of the last [`HbmProblem::linearise_into`]
+    /// over these buffers, and the pattern's `A_k[i, j]` at them as `(k, i, j, value)`: by `k`,
+    /// then column, then row (every other entry of the `A_k` is identically zero).
+    pub fn coefficients(&self) -> (&[f64], impl Iterator<Item = (usize, usize, usize, f64)> + '_) {
+        (&self.amplitudes, self.coefficients.iter().map(|&(k, i, j, v, _)| (k, i, j, v)))
+    }
 }
 
 /// `(w^k, k w^(k-1))` for `k = 0..=order`, each exactly as `powi` gives it.

@@ -158,8 +158,7 @@ impl ConstantColumns {
     /// `None` where `coeffs` has no constant column, only such columns, or a singular block.
     pub fn of(coeffs: &[DMatrix<f64>]) -> Option<ConstantColumns> {
         let m = coeffs[0].nrows();
-        let constant = |c: usize| coeffs[1..].iter().all(|p| p.column(c).iter().all(|v| *v == 0.0));
-        let (z, k): (Vec<usize>, Vec<usize>) = (0..m).partition(|&c| constant(c));
+        let (z, k): (Vec<usize>, Vec<usize>) = (0..m).partition(|&c| Self::constant(coeffs, c));
         let nz = z.len();
         if nz == 0 || nz == m {
             return None;
@@ -197,6 +196,11 @@ impl ConstantColumns {
             return None;
         }
         Some(ConstantColumns { z, k, r, s, x: xt.transpose() })
+    }
+
+    /// Whether column `c` of `P(s)` is constant (zero in every `P_k`, `k >= 1`).
+    pub fn constant(coeffs: &[DMatrix<f64>], c: usize) -> bool {
+        coeffs[1..].iter().all(|p| p.column(c).iter().all(|v| *v == 0.0))
     }
 
     /// The coefficients `Q_k` of the smaller polynomial.

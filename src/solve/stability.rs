@@ -50,12 +50,15 @@
 
 mod pencil;
 
-pub use pencil::{diagonal_blocks, polynomial_eigenvalues, polynomial_eigenvalues_whole};
+pub use pencil::{
+    diagonal_blocks, polynomial_eigenvalues, polynomial_eigenvalues_into, polynomial_eigenvalues_whole, PencilWorkspace,
+};
 
 use crate::solve::continuation::Sweep;
-use crate::solve::hbm::{d_matrix, HbmProblem};
+use crate::solve::hbm::{d_matrix, HbmProblem, HbmScratch, Linearisation};
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
+use std::cell::RefCell;
 
 /// The slow-flow stability of one branch point.
 #[derive(Clone, Debug)]
@@ -92,32 +95,45 @@ impl PointStability {
 /// `j = 1` is the slow-flow matrix `B`.
 pub fn perturbation_matrix(problem: &HbmProblem, xi: &DVector<f64>, w: f64, j: usize) -> DMatrix<f64> {
     let (a, _) = problem.coefficient_matrices_at(&problem.mount_amplitudes_pp(xi));
-    perturbation_matrix_of(&a, w, j)
+    let mut b = DMatrix::zeros(problem.dim(), problem.dim());
+    perturbation_matrix_into(dense_entries(&a), (w, a.len() - 1), j, &mut Vec::new(), &mut b);
+    b
 }
 
-/// [`perturbation_matrix`] from the evaluated coefficients `a = [A_0(X), A_1(X), ..]`.
-fn perturbation_matrix_of(a: &[DMatrix<f64>], w: f64, j: usize) -> DMatrix<f64> {
-    let n = a.first().map_or(0, |a0| a0.nrows());
+/// Every entry `(k, i, j, A_k[i, j])` of `a = [A_0(X), A_1(X), ..]`.
+fn dense_entries(a: &[DMatrix<f64>]) -> impl Iterator<Item = (usize, usize, usize, f64)> + '_ {
+    a.iter()
+        .enumerate()
+        .flat_map(|(k, ak)| (0..ak.ncols()).flat_map(move |c| (0..ak.nrows()).map(move |r| (k, r, c, ak[(r, c)]))))
+}
+
+/// [`perturbation_matrix`] into `b` (`3 n x 3 n`) from the entries `(k, r, c, A_k[r, c])` of the
+/// coefficients up to `A_order`, each `k` after the one before for any one `(r, c)` (so that
+/// every entry of `b` sums its terms in the order of `k`); `weights` a buffer.
+fn perturbation_matrix_into(
+    entries: impl Iterator<Item = (usize, usize, usize, f64)>,
+    (w, order): (f64, usize),
+    j: usize,
+    weights: &mut Vec<(f64, [[f64; 3]; 3])>,
+    b: &mut DMatrix<f64>,
+) {
     let binomial = |k: usize, j: usize| (0..j).fold(1.0, |acc, i| acc * (k - i) as f64 / (i + 1) as f64);
-    let mut b = DMatrix::zeros(3 * n, 3 * n);
-    for (k, ak) in a.iter().enumerate().skip(j) {
-        let wk = binomial(k, j) * w.powi((k - j) as i32);
-        let dk = d_matrix(k - j);
-        for r in 0..n {
-            for c in 0..n {
-                let arc = ak[(r, c)] * wk;
-                if arc == 0.0 {
-                    continue;
-                }
-                for p in 0..3 {
-                    for q in 0..3 {
-                        b[(3 * r + p, 3 * c + q)] += arc * dk[p][q];
-                    }
-                }
+    // C(k, j) w^(k-j) and D_(k-j) by k - j.
+    weights.clear();
+    weights.extend((j..=order).map(|k| (binomial(k, j) * w.powi((k - j) as i32), d_matrix(k - j))));
+    b.fill(0.0);
+    for (k, r, c, ark) in entries.filter(|e| e.0 >= j) {
+        let (wk, dk) = weights[k - j];
+        let arc = ark * wk;
+        if arc == 0.0 {
+            continue;
+        }
+        for p in 0..3 {
+            for q in 0..3 {
+                b[(3 * r + p, 3 * c + q)] += arc * dk[p][q];
             }
         }
     }
-    b
 }
 
 /// `B(xi, w) = sum_k k w^(k-1) (A_k(X) (x) I3)(I_n (x) D_(k-1))`: the slow flow is
@@ -129,7 +145,93 @@ pub fn slow_flow_matrix(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> DMat
 /// The stability of the converged point `(xi, w)`: the eigenvalues of
 /// `(J + sum_(j>=1) lambda^j P_j) v = 0`.
 pub fn point_stability(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> PointStability {
-    let eigenvalues = polynomial_eigenvalues(&perturbation_coefficients(problem, xi, w), w).unwrap_or_default();
+    point_stability_with(problem, xi, w, &mut PointWorkspace::new(problem))
+}
+
+/// The buffers a thread keeps for the points whose stability it computes
+/// ([`point_stability_with`]): the linearisation, the perturbation coefficients and the
+/// pencil's ([`PencilWorkspace`]), sized by the first point and reused after, so that a point
+/// allocates only its eigenvalues' list.
+pub struct PointWorkspace {
+    linearisation: Linearisation,
+    scratch: HbmScratch,
+    /// `[J, P_1, .., P_K]`.
+    coeffs: Vec<DMatrix<f64>>,
+    weights: Vec<(f64, [[f64; 3]; 3])>,
+    pencil: PencilWorkspace,
+    eigenvalues: Vec<Complex<f64>>,
+}
+
+impl PointWorkspace {
+    pub fn new(problem: &HbmProblem) -> Self {
+        let m = problem.dim();
+        PointWorkspace {
+            linearisation: Linearisation::zeros(m),
+            scratch: HbmScratch::default(),
+            coeffs: (0..=problem.system.order()).map(|_| DMatrix::zeros(m, m)).collect(),
+            weights: Vec::new(),
+            pencil: PencilWorkspace::default(),
+            eigenvalues: Vec::new(),
+        }
+    }
+
+    /// Whether the buffers are of `problem`'s sizes (the others adapt to any).
+    fn fits(&self, problem: &HbmProblem) -> bool {
+        let m = problem.dim();
+        self.coeffs.len() == problem.system.order() + 1
+            && self.coeffs.iter().chain([&self.linearisation.d_xi]).all(|c| c.shape() == (m, m))
+            && (self.linearisation.residual.len(), self.linearisation.d_w.len()) == (m, m)
+    }
+
+    /// [`perturbation_coefficients`] at `(xi, w)` into `self.coeffs`: `J` from the
+    /// linearisation, the `P_j` from the coefficients it evaluated at the mounts' amplitudes
+    /// (the entries of the `A_k` outside their pattern are identically zero: zero at a finite
+    /// amplitude, so those are evaluated as [`perturbation_matrix`] does only at another one).
+    fn perturbation_coefficients(&mut self, problem: &HbmProblem, xi: &DVector<f64>, w: f64) {
+        problem.linearise_into(xi, w, &mut self.linearisation, &mut self.scratch);
+        std::mem::swap(&mut self.coeffs[0], &mut self.linearisation.d_xi);
+        let (amplitudes, _) = self.scratch.coefficients();
+        let order = problem.system.order();
+        let dense = match amplitudes.iter().all(|x| x.is_finite()) {
+            true => None,
+            false => Some(problem.coefficient_matrices_at(amplitudes).0),
+        };
+        for (j, b) in self.coeffs.iter_mut().enumerate().skip(1) {
+            match &dense {
+                None => perturbation_matrix_into(self.scratch.coefficients().1, (w, order), j, &mut self.weights, b),
+                Some(a) => perturbation_matrix_into(dense_entries(a), (w, order), j, &mut self.weights, b),
+            }
+        }
+    }
+}
+
+thread_local! {
+    /// Each thread's buffers for the points whose stability it computes, kept from point to
+    /// point and sweep to sweep (rayon's `map_init` would build a set for every piece a round is
+    /// split into: 30 on sweep b, each grown anew).
+    static WORKSPACE: RefCell<Option<PointWorkspace>> = const { RefCell::new(None) };
+}
+
+/// `f` of this thread's [`PointWorkspace`], made anew where it does not fit `problem`.
+fn with_workspace<R>(problem: &HbmProblem, f: impl FnOnce(&mut PointWorkspace) -> R) -> R {
+    WORKSPACE.with_borrow_mut(|ws| match ws {
+        Some(ws) if ws.fits(problem) => f(ws),
+        _ => f(ws.insert(PointWorkspace::new(problem))),
+    })
+}
+
+/// [`point_stability`] over the buffers `ws`: the same result.
+pub fn point_stability_with(
+    problem: &HbmProblem,
+    xi: &DVector<f64>,
+    w: f64,
+    ws: &mut PointWorkspace,
+) -> PointStability {
+    ws.perturbation_coefficients(problem, xi, w);
+    let eigenvalues = match polynomial_eigenvalues_into(&ws.coeffs, w, &mut ws.pencil, &mut ws.eigenvalues) {
+        true => ws.eigenvalues.clone(),
+        false => Vec::new(),
+    };
     stability_of(eigenvalues, w)
 }
 
@@ -142,11 +244,9 @@ pub fn point_stability_whole(problem: &HbmProblem, xi: &DVector<f64>, w: f64) ->
 
 /// `[J, P_1, .., P_K]` of the perturbation equation at `(xi, w)`.
 pub fn perturbation_coefficients(problem: &HbmProblem, xi: &DVector<f64>, w: f64) -> Vec<DMatrix<f64>> {
-    let mut coeffs = vec![problem.linearise(xi, w).d_xi];
-    // The mounts' coefficients evaluated once for every power of lambda.
-    let (a, _) = problem.coefficient_matrices_at(&problem.mount_amplitudes_pp(xi));
-    coeffs.extend((1..=problem.system.order()).map(|j| perturbation_matrix_of(&a, w, j)));
-    coeffs
+    let mut ws = PointWorkspace::new(problem);
+    ws.perturbation_coefficients(problem, xi, w);
+    ws.coeffs
 }
 
 /// The counts of a point whose finite eigenvalues at `w` are `eigenvalues`.
@@ -293,7 +393,10 @@ fn stability_samples(
         todo.retain(|&i| known[i].is_none());
         let new: Vec<PointStability> = todo
             .par_iter()
-            .map(|&i| (!cancelled()).then(|| point_stability(problem, &sweep.points[i].xi, sweep.points[i].w)))
+            .map(|&i| {
+                let p = &sweep.points[i];
+                (!cancelled()).then(|| with_workspace(problem, |ws| point_stability_with(problem, &p.xi, p.w, ws)))
+            })
             .collect::<Option<_>>()?;
         for (&i, st) in todo.iter().zip(new) {
             known[i] = Some(st);
@@ -316,7 +419,6 @@ fn stability_samples(
     let mut last: Option<(usize, bool)> = None;
     for i in 0..n {
         if let Some(st) = &known[i] {
-            out.push(st.clone());
             let next = (i + 1..n).find(|&j| known[j].is_some());
             last = Some((
                 i,
@@ -325,15 +427,17 @@ fn stability_samples(
                     same_fast_count_throughout((st, sweep.points[i].w), (b, sweep.points[j].w))
                 }),
             ));
+            // Moved, not copied: the points after it read it in `out`.
+            out.push(known[i].take().expect("computed"));
             continue;
         }
         let (from, fast_certified) = last.expect("the first point is computed");
-        let from = known[from].as_ref().expect("computed");
+        let from = &out[from];
         out.push(PointStability {
             eigenvalues: Vec::new(),
             computed: false,
             fast_unstable_pairs: from.fast_unstable_pairs.filter(|_| fast_certified),
-            ..from.clone()
+            ..*from
         });
     }
     Some(out)

@@ -18,22 +18,29 @@ use std::ops::Range;
 
 /// The eigenvalues of `a` (each complex pair as two conjugate entries), in no particular order.
 pub fn eigenvalues(a: DMatrix<f64>) -> Vec<Complex<f64>> {
-    if a.iter().any(|v| !v.is_finite()) {
-        return a.complex_eigenvalues().iter().copied().collect();
-    }
-    match hessenberg_qr(&a) {
-        Some(e) => e,
-        None => a.complex_eigenvalues().iter().copied().collect(),
-    }
+    let mut out = Vec::new();
+    eigenvalues_into(a.as_slice(), a.nrows(), &mut Vec::new(), &mut out);
+    out
 }
 
-/// [`eigenvalues`] by the Hessenberg QR alone: `None` where it does not converge.
-pub fn hessenberg_qr(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
-    let n = a.nrows();
-    let mut h = Square { n, v: a.as_slice().to_vec() };
-    balance(&mut h);
-    hessenberg(&mut h);
-    hessenberg_eigenvalues(&mut h)
+/// [`eigenvalues`] of the column-major `n x n` matrix `a` into `out`, the QR on a copy in `h`
+/// (both overwritten): for a caller in a loop, nothing allocated once they have held a matrix
+/// of the size (but where the QR does not converge and nalgebra's Schur form takes over).
+pub fn eigenvalues_into(a: &[f64], n: usize, h: &mut Vec<f64>, out: &mut Vec<Complex<f64>>) {
+    if a.iter().all(|v| v.is_finite()) {
+        h.clear();
+        h.extend_from_slice(a);
+        let mut square = Square { n, v: std::mem::take(h) };
+        balance(&mut square);
+        hessenberg(&mut square);
+        let converged = hessenberg_eigenvalues(&mut square, out);
+        *h = square.v;
+        if converged {
+            return;
+        }
+    }
+    out.clear();
+    out.extend(DMatrix::from_column_slice(n, n, a).complex_eigenvalues().iter().copied());
 }
 
 /// `$f::<N>(a)` for the size `$n` as `N` from 2 to 16, `$f::<0>(a)` (any size) otherwise:
@@ -42,13 +49,13 @@ pub fn hessenberg_qr(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
 /// 6, 7 and 12 unknowns: the QR 8 % fewer instructions, the reduction a third, balancing a
 /// tenth). Each copy does the same operations in the same order.
 macro_rules! by_size {
-    ($n:expr, $f:ident($a:expr)) => {
-        by_size!(@ $n, $f($a), 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    ($n:expr, $f:ident $args:tt) => {
+        by_size!(@ $n, $f $args, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
     };
-    (@ $n:expr, $f:ident($a:expr), $($k:literal)*) => {
+    (@ $n:expr, $f:ident $args:tt, $($k:literal)*) => {
         match $n {
-            $($k => $f::<$k>($a),)*
-            _ => $f::<0>($a),
+            $($k => $f::<$k> $args,)*
+            _ => $f::<0> $args,
         }
     };
 }
@@ -240,8 +247,9 @@ fn hessenberg(a: &mut Square) {
 fn hessenberg_of<const N: usize>(a: &mut Square) {
     let n = if N == 0 { a.n } else { N };
     assert_eq!(a.n, n, "a matrix of {} unknowns reduced as one of {n}", a.n);
-    let mut v = vec![0.0; n];
-    let mut s = vec![0.0; n];
+    // The reflection v and A v on the stack where the size is a constant.
+    let ([mut v_n, mut s_n], mut any_size) = ([[0.0; N]; 2], vec![0.0; if N == 0 { 2 * n } else { 0 }]);
+    let (v, s) = if N == 0 { any_size.split_at_mut(n) } else { (&mut v_n[..], &mut s_n[..]) };
     for k in 0..n.saturating_sub(2) {
         let col_k = &a.v[k * n..(k + 1) * n];
         let norm = col_k[k + 1..].iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -299,7 +307,7 @@ fn hessenberg_of<const N: usize>(a: &mut Square) {
         }
         for (col, vj) in a.v[(k + 1) * n..].chunks_exact_mut(n).zip(vk) {
             let f = beta * vj;
-            col.iter_mut().zip(&s).for_each(|(c, s)| *c -= f * s);
+            col.iter_mut().zip(&*s).for_each(|(c, s)| *c -= f * s);
         }
     }
 }
@@ -329,13 +337,13 @@ fn reflect_four_columns(v: &[f64], beta: f64, [c0, c1, c2, c3]: [&mut [f64]; 4])
 /// The eigenvalues of an upper Hessenberg matrix by Francis double-shift QR on the unreduced
 /// window only (EISPACK's `hqr`, as in Numerical Recipes), with exceptional shifts at the 10th
 /// and 20th iteration; `None` if an eigenvalue takes more than 60 iterations.
-fn hessenberg_eigenvalues(a: &mut Square) -> Option<Vec<Complex<f64>>> {
-    by_size!(a.n, hessenberg_eigenvalues_of(a))
+fn hessenberg_eigenvalues(a: &mut Square, out: &mut Vec<Complex<f64>>) -> bool {
+    by_size!(a.n, hessenberg_eigenvalues_of(a, out))
 }
 
 /// [`hessenberg_eigenvalues`] for `N` unknowns, or any number if `N` is 0.
-fn hessenberg_eigenvalues_of<const N: usize>(a: &mut Square) -> Option<Vec<Complex<f64>>> {
-    hessenberg_eigenvalues_by::<N, Sliced>(a)
+fn hessenberg_eigenvalues_of<const N: usize>(a: &mut Square, out: &mut Vec<Complex<f64>>) -> bool {
+    hessenberg_eigenvalues_by::<N, Sliced>(a, out)
 }
 
 /// [`hessenberg_eigenvalues`] with the bulge chase's two reflections given by `R` (the tests
@@ -347,12 +355,13 @@ fn hessenberg_eigenvalues_of<const N: usize>(a: &mut Square) -> Option<Vec<Compl
 /// would pass a dozen scalars each.
 #[allow(clippy::many_single_char_names)]
 #[inline(always)]
-fn hessenberg_eigenvalues_by<const N: usize, R: Reflections>(a: &mut Square) -> Option<Vec<Complex<f64>>> {
+fn hessenberg_eigenvalues_by<const N: usize, R: Reflections>(a: &mut Square, out: &mut Vec<Complex<f64>>) -> bool {
     let n = if N == 0 { a.n } else { N };
     assert_eq!(a.n, n, "a matrix of {} unknowns in the iteration for {n}", a.n);
-    let mut out = vec![Complex::new(0.0, 0.0); n];
+    out.clear();
+    out.resize(n, Complex::new(0.0, 0.0));
     if n == 0 {
-        return Some(out);
+        return true;
     }
     let v = &mut a.v[..n * n];
     // 1-based indices as in the reference: a(i, j) is row i, column j.
@@ -412,7 +421,7 @@ fn hessenberg_eigenvalues_by<const N: usize, R: Reflections>(a: &mut Square) -> 
                 break;
             }
             if its == 60 {
-                return None;
+                return false;
             }
             if its == 10 || its == 20 {
                 t += x;
@@ -494,7 +503,7 @@ fn hessenberg_eigenvalues_by<const N: usize, R: Reflections>(a: &mut Square) -> 
             }
         }
     }
-    Some(out)
+    true
 }
 
 /// The bulge chase's two reflections of a column-major `n x n` matrix `v`, each with its
@@ -792,9 +801,7 @@ mod tests {
         let mut lcg = crate::solve::test_random::Lcg::new(0x5851_f42d_4c95_7f2d_u64);
         let mut next = move || lcg.signed();
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
-        let cbits = |e: &Option<Vec<Complex<f64>>>| {
-            e.as_ref().map(|e| e.iter().flat_map(|c| [c.re.to_bits(), c.im.to_bits()]).collect::<Vec<u64>>())
-        };
+        let cbits = |e: &[Complex<f64>]| e.iter().flat_map(|c| [c.re.to_bits(), c.im.to_bits()]).collect::<Vec<u64>>();
         let mut cases = 0;
         for n in 1..=64 {
             for kind in 0..2 {
@@ -822,13 +829,13 @@ mod tests {
                 hessenberg(&mut ours);
                 reference::hessenberg(&mut theirs);
                 assert_eq!(bits(&ours.v), bits(&theirs.v), "n = {n}, kind {kind}: Hessenberg form");
-                let e = hessenberg_eigenvalues(&mut ours);
-                let r = hessenberg_eigenvalues_by::<0, reference::Loops>(&mut theirs);
-                assert!(e.is_some(), "n = {n}, kind {kind}: no convergence");
+                let (mut e, mut r) = (Vec::new(), Vec::new());
+                assert!(hessenberg_eigenvalues(&mut ours, &mut e), "n = {n}, kind {kind}: no convergence");
+                assert!(hessenberg_eigenvalues_by::<0, reference::Loops>(&mut theirs, &mut r), "n = {n}, kind {kind}");
                 assert_eq!(cbits(&e), cbits(&r), "n = {n}, kind {kind}: eigenvalues");
                 // And the eigenvalues are right: nalgebra's within rounding.
                 let theirs: Vec<_> = a.complex_eigenvalues().iter().copied().collect();
-                assert!(same_multiset(&e.unwrap(), &theirs, 1e-7 * a.norm()), "n = {n}, kind {kind}");
+                assert!(same_multiset(&e, &theirs, 1e-7 * a.norm()), "n = {n}, kind {kind}");
                 cases += 1;
             }
         }
