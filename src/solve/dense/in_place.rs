@@ -2,7 +2,7 @@
 //! in a loop (the stability samples, a pencil per point), allocating nothing once the buffers
 //! have held a factorisation of the size.
 
-use super::{factorise_lu, Lu};
+use super::{backward_lu, factorise_lu, forward_lu, Lu};
 
 impl Lu {
     /// [`Lu::new`] of the column-major `n x n` matrix `a`, over this one's buffers.
@@ -18,8 +18,24 @@ impl Lu {
     /// [`Lu::solve`] in place: `x` holds the right-hand sides column by column (`n` rows each)
     /// and is overwritten by the solutions; `false` where `U` has a zero on its diagonal.
     pub fn solve_in_place(&self, x: &mut [f64]) -> bool {
+        // With the size a constant (the stability pencils' 2 to 16 unknowns) the substitutions'
+        // loops unroll; the same operations in the same order at every size.
+        macro_rules! by_size {
+            ($($k:literal)*) => {
+                match self.n {
+                    $($k => self.solve_in_place_of::<$k>(x),)*
+                    _ => self.solve_in_place_of::<0>(x),
+                }
+            };
+        }
+        by_size!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    }
+
+    /// [`Lu::solve_in_place`] for `N` unknowns, or any number if `N` is 0.
+    fn solve_in_place_of<const N: usize>(&self, x: &mut [f64]) -> bool {
+        let n = if N == 0 { self.n } else { N };
         let finite_columns = self.finite_columns();
-        for col in x.chunks_exact_mut(self.n.max(1)) {
+        for col in x.chunks_exact_mut(n.max(1)) {
             for &(i, p) in &self.swaps {
                 col.swap(i, p);
             }
@@ -27,9 +43,9 @@ impl Lu {
             // entry, and every other entry too (each step adds a signed zero to it): those steps
             // are skipped. A -0 would become +0 there, so such a column is solved whole.
             let negative_zero = col.iter().any(|v| v.to_bits() == (-0.0f64).to_bits());
-            let first = if negative_zero { 0 } else { col.iter().position(|v| *v != 0.0).unwrap_or(self.n) };
-            self.forward(col, first.min(finite_columns));
+            let first = if negative_zero { 0 } else { col.iter().position(|v| *v != 0.0).unwrap_or(n) };
+            forward_lu(&self.lu, n, col, first.min(finite_columns));
         }
-        self.backward(x)
+        x.chunks_exact_mut(n.max(1)).all(|col| backward_lu(&self.lu, n, col))
     }
 }
