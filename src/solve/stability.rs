@@ -464,8 +464,7 @@ pub fn same_counts_throughout(a: (&PointStability, f64), b: (&PointStability, f6
     if !pa.computed || !pb.computed || pa.eigenvalues.is_empty() || signature(pa) != signature(pb) {
         return false;
     }
-    let to_u = |p: &PointStability, w: f64| p.eigenvalues.iter().map(|l| distance_into(l, w, false)).collect();
-    if !apart(to_u(pa, wa), to_u(pb, wb)) {
+    if !apart(distances(pa, wa, false), distances(pb, wb, false)) {
         return false;
     }
     let growing = |p: &PointStability, w: f64| {
@@ -485,7 +484,8 @@ pub fn same_counts_throughout(a: (&PointStability, f64), b: (&PointStability, f6
         r.sort_by(f64::total_cmp);
         r.windows(2).map(|w| w[1] - w[0]).collect::<Vec<f64>>()
     };
-    apart(off_axis(&ga, sa), off_axis(&gb, sb)) && apart(real_gaps(&ga, sa), real_gaps(&gb, sb))
+    apart(off_axis(&ga, sa).into_iter(), off_axis(&gb, sb).into_iter())
+        && apart(real_gaps(&ga, sa).into_iter(), real_gaps(&gb, sb).into_iter())
 }
 
 /// Whether the count of fast growing pairs of two computed points holds at every point
@@ -500,8 +500,12 @@ pub fn same_fast_count_throughout(a: (&PointStability, f64), b: (&PointStability
     if pa.fast_unstable_pairs.is_none() || pa.fast_unstable_pairs != pb.fast_unstable_pairs {
         return false;
     }
-    let to_f = |p: &PointStability, w: f64| p.eigenvalues.iter().map(|l| distance_into(l, w, true)).collect();
-    apart(to_f(pa, wa), to_f(pb, wb))
+    apart(distances(pa, wa, true), distances(pb, wb, true))
+}
+
+/// Every eigenvalue's [`distance_into`] the region of `fast`.
+fn distances(p: &PointStability, w: f64, fast: bool) -> impl Iterator<Item = f64> + '_ {
+    p.eigenvalues.iter().map(move |l| distance_into(l, w, fast))
 }
 
 /// The signed distance of `l` to the growing region of the slow strip (`fast: false`,
@@ -524,13 +528,31 @@ fn distance_into(l: &Complex<f64>, w: f64, fast: bool) -> f64 {
 /// change between them less than a quarter of the smaller distance (so that a path between
 /// them that strays from the straight one by three times as much as it moves still keeps its
 /// side).
-fn apart(mut a: Vec<f64>, mut b: Vec<f64>) -> bool {
-    if a.len() != b.len() {
-        return false;
+fn apart(a: impl Iterator<Item = f64>, b: impl Iterator<Item = f64>) -> bool {
+    sorted(a, |a| {
+        sorted(b, |b| {
+            a.len() == b.len()
+                && a.iter().zip(b).all(|(x, y)| x * y > 0.0 && 4.0 * (x - y).abs() < x.abs().min(y.abs()))
+        })
+    })
+}
+
+/// `f` of the values of `values` sorted by `f64::total_cmp` (equal only where the bits are), on
+/// the stack where there are at most 64 of them (a pencil's eigenvalues, usually): the samples'
+/// tests run between rounds, beside the other checks' threads, and allocate nothing then.
+fn sorted<R>(values: impl Iterator<Item = f64>, f: impl FnOnce(&[f64]) -> R) -> R {
+    let (mut stack, mut len, mut heap) = ([0.0; 64], 0, Vec::new());
+    for v in values {
+        match len < stack.len() {
+            true => stack[len] = v,
+            false if heap.is_empty() => heap.extend(stack.iter().copied().chain([v])),
+            false => heap.push(v),
+        }
+        len += 1;
     }
-    a.sort_by(f64::total_cmp);
-    b.sort_by(f64::total_cmp);
-    a.iter().zip(&b).all(|(x, y)| x * y > 0.0 && 4.0 * (x - y).abs() < x.abs().min(y.abs()))
+    let values = if heap.is_empty() { &mut stack[..len] } else { &mut heap[..] };
+    values.sort_unstable_by(f64::total_cmp);
+    f(values)
 }
 
 /// Classifies every change of the counts between neighbouring points.
