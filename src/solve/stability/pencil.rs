@@ -97,6 +97,8 @@ pub fn diagonal_blocks(coeffs: &[DMatrix<f64>]) -> Vec<Vec<usize>> {
 #[derive(Default)]
 struct Blocks {
     coupled: Vec<bool>,
+    /// The pattern of the blocks found before.
+    previous: Vec<bool>,
     index: Vec<usize>,
     low: Vec<usize>,
     on_stack: Vec<bool>,
@@ -117,12 +119,18 @@ impl Blocks {
     /// The blocks of [`diagonal_blocks`], in its order.
     fn find(&mut self, coeffs: &[DMatrix<f64>]) {
         let m = coeffs[0].nrows();
-        let Blocks { coupled, index, low, on_stack, stack, calls, members, ends } = self;
+        let Blocks { coupled, previous, index, low, on_stack, stack, calls, members, ends } = self;
         // The pattern column by column (contiguous), then each row's edges by increasing column.
+        std::mem::swap(coupled, previous);
         coupled.clear();
         coupled.resize(m * m, false);
         for p in coeffs {
             coupled.iter_mut().zip(p.as_slice()).for_each(|(e, v)| *e |= *v != 0.0);
+        }
+        // The blocks are those of the pattern alone: a point whose pattern is that of the point
+        // before (every point of a branch, usually) has its blocks.
+        if coupled == previous && !ends.is_empty() {
+            return;
         }
         // Row r's next edge from column c on: the edges in the order of their columns.
         let next_edge = |r: usize, c: usize| (c..m).find(|&c| c != r && coupled[r + c * m]);
