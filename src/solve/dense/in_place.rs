@@ -12,23 +12,15 @@ impl Lu {
         self.lu.clear();
         self.lu.extend_from_slice(a);
         self.swaps.clear();
-        factorise_lu(&mut self.lu, n, |i, piv| self.swaps.push((i, piv)));
+        let (lu, swaps) = (&mut self.lu, &mut self.swaps);
+        by_size!(n, |N| factorise_lu(lu, if N == 0 { n } else { N }, |i, piv| swaps.push((i, piv))));
     }
 
     /// [`Lu::solve`] in place: `x` holds the right-hand sides column by column (`n` rows each)
     /// and is overwritten by the solutions; `false` where `U` has a zero on its diagonal.
     pub fn solve_in_place(&self, x: &mut [f64]) -> bool {
-        // With the size a constant (the stability pencils' 2 to 16 unknowns) the substitutions'
-        // loops unroll; the same operations in the same order at every size.
-        macro_rules! by_size {
-            ($($k:literal)*) => {
-                match self.n {
-                    $($k => self.solve_in_place_of::<$k>(x),)*
-                    _ => self.solve_in_place_of::<0>(x),
-                }
-            };
-        }
-        by_size!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+        // By size, as the stability pencils' are (2 to 16 unknowns).
+        by_size!(self.n, |N| self.solve_in_place_of::<N>(x))
     }
 
     /// [`Lu::solve_in_place`] for `N` unknowns, or any number if `N` is 0.

@@ -368,7 +368,19 @@ impl ByRows {
         top_rows: &[usize],
         sigma: f64,
     ) -> Option<usize> {
+        // With the block's size a constant (2 to 16 unknowns) the column loops unroll.
         let m = degrees.len();
+        by_size!(m, |M| self.shift_inverted_of::<M>(coeffs, (degrees, top_rows), sigma))
+    }
+
+    /// [`ByRows::shift_inverted`] for `M` unknowns, or any number if `M` is 0.
+    fn shift_inverted_of<const M: usize>(
+        &mut self,
+        coeffs: &[DMatrix<f64>],
+        (degrees, top_rows): (&[usize], &[usize]),
+        sigma: f64,
+    ) -> Option<usize> {
+        let m = if M == 0 { degrees.len() } else { M };
         let ByRows { chain, pow, at_sigma, lu, f, lifted, tops, top_y, out } = self;
         chain.clear();
         chain.extend(degrees.iter().enumerate().flat_map(|(c, &d)| (0..d.saturating_sub(1)).map(move |i| (c, i))));
