@@ -11,7 +11,9 @@ use serde::Serialize;
 use std::collections::HashMap;
 
 mod blocks;
+mod roots;
 use blocks::Blocks;
+pub use roots::{bisect_root, edge_root, root_with_ends};
 
 pub const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
@@ -157,31 +159,32 @@ impl LevelGrid {
         force: f64,
         cancelled: &(dyn Fn() -> bool + Sync),
     ) -> Option<Vec<LevelBranch>> {
-        // Each horizontal edge's root is searched at one amplitude.
-        let at = LevelAt::new(system);
-        self.branches_with_until(&|w, x| at.level(w, x), force, cancelled)
+        self.branches_with_until(EdgeLevel::System(system), force, cancelled)
     }
 
     /// [`branches`](Self::branches) of any level function `G(w, X)` (N 0-p at `w` rad/s and
     /// `X` m p-p): the one the grid was filled with.
-    pub fn branches_with(&self, level: &dyn Fn(f64, f64) -> f64, force: f64) -> Vec<LevelBranch> {
-        self.branches_with_until(level, force, &|| false).expect("never cancelled")
+    pub fn branches_with(&self, level: &(dyn Fn(f64, f64) -> f64 + Sync), force: f64) -> Vec<LevelBranch> {
+        self.branches_with_until(EdgeLevel::Shared(level), force, &|| false).expect("never cancelled")
     }
 
     fn branches_with_until(
         &self,
-        level: &dyn Fn(f64, f64) -> f64,
+        level: EdgeLevel,
         force: f64,
         cancelled: &(dyn Fn() -> bool + Sync),
     ) -> Option<Vec<LevelBranch>> {
-        Some(match &self.values {
-            Values::Full(g) => self.contour(&Nodes { g, blocks: None }, level, force),
+        let chains = match &self.values {
+            Values::Full(g) => self.chains(&Nodes { g, blocks: None }, force),
             Values::Blocks(blocks) => {
                 let needed = blocks.fill_for(&self.freqs_hz, &self.xs_pp_m, force, cancelled)?;
+                // The lock is let go before the vertices are placed in parallel: a worker
+                // waiting there may run another contour of this grid, which may need to write.
                 let store = blocks.store.read().expect("level-set grid lock");
-                self.contour(&Nodes { g: &store.g, blocks: Some((blocks, &needed)) }, level, force)
+                self.chains(&Nodes { g: &store.g, blocks: Some((blocks, &needed)) }, force)
             }
-        })
+        };
+        Some(self.contour(chains, level, force))
     }
 
     /// How many of the grid's nodes are computed so far, of how many.
@@ -195,22 +198,43 @@ impl LevelGrid {
         }
     }
 
-    /// The branches of `G = force` on the grid's values `nodes`.
-    fn contour(&self, nodes: &Nodes, level: &dyn Fn(f64, f64) -> f64, force: f64) -> Vec<LevelBranch> {
+    /// The chains of edges `G = force` crosses on the grid's values `nodes`, with the values
+    /// at each edge's nodes.
+    fn chains(&self, nodes: &Nodes, force: f64) -> Chains {
         let nx = self.xs_pp_m.len();
         let (segments, adjacency) = self.crossing_segments(nodes, force);
-        let chains = chain_segments(&segments, &adjacency);
-        // Place every vertex exactly on its edge.
-        let mut cache: EdgeMap<LevelPoint> = EdgeMap::default();
-        let mut vertex = |e: usize| -> LevelPoint {
-            cache.entry(e).or_insert_with(|| self.edge_point(nodes, level, force, e)).clone()
+        let mut index: EdgeMap<usize> = EdgeMap::default();
+        let mut edges: Vec<Edge> = Vec::new();
+        let mut edge = |e: usize| {
+            *index.entry(e).or_insert_with(|| {
+                let node = e / 2;
+                let other = if e % 2 == 0 { node + nx } else { node + 1 };
+                edges.push(Edge { id: e, ends: (nodes.g[node], nodes.g[other]) });
+                edges.len() - 1
+            })
         };
-        let on_x_top = |e: usize| e % 2 == 1 && (e / 2) % nx == nx - 2 || e % 2 == 0 && (e / 2) % nx == nx - 1;
+        let chains = chain_segments(&segments, &adjacency)
+            .into_iter()
+            .map(|(chain, closed)| (chain.into_iter().map(&mut edge).collect(), closed))
+            .collect();
+        Chains { chains, edges }
+    }
+
+    /// The branches of `G = force` along `chains`, every vertex placed exactly on its edge by
+    /// `level`.
+    fn contour(&self, chains: Chains, level: EdgeLevel, force: f64) -> Vec<LevelBranch> {
+        let nx = self.xs_pp_m.len();
+        let vertices = self.vertices(&chains.edges, level, force);
+        let on_x_top = |k: usize| {
+            let e = chains.edges[k].id;
+            e % 2 == 1 && (e / 2) % nx == nx - 2 || e % 2 == 0 && (e / 2) % nx == nx - 1
+        };
         let mut out: Vec<LevelBranch> = chains
+            .chains
             .into_iter()
             .map(|(chain, closed)| {
                 let ends_top = !closed && (on_x_top(chain[0]) || on_x_top(*chain.last().unwrap()));
-                let points = chain.iter().map(|&e| vertex(e)).collect();
+                let points = chain.iter().map(|&k| vertices[k].clone()).collect();
                 let kind = if closed { BranchKind::IsolatedClosed } else { BranchKind::IsolatedOpen };
                 LevelBranch {
                     kind,
@@ -279,9 +303,26 @@ impl LevelGrid {
         (segments, adjacency)
     }
 
-    /// The point of `G = force` on edge `e`, found on the edge from its nodes' values.
-    fn edge_point(&self, nodes: &Nodes, level: &dyn Fn(f64, f64) -> f64, force: f64, e: usize) -> LevelPoint {
+    /// The point of `G = force` on each edge, in order: each found the same way on its own
+    /// (the same evaluations in the same order), the edges shared among the cores where there
+    /// are enough of them.
+    fn vertices(&self, edges: &[Edge], level: EdgeLevel, force: f64) -> Vec<LevelPoint> {
+        use rayon::prelude::*;
+        let edges = edges.par_iter().with_min_len(EDGES_PER_TASK);
+        match level {
+            // Each thread its own kept amplitudes (a horizontal edge's searches come back to
+            // one amplitude).
+            EdgeLevel::System(system) => edges
+                .map_init(|| LevelAt::new(system), |at, e| self.edge_point(&|w, x| at.level(w, x), force, e))
+                .collect(),
+            EdgeLevel::Shared(level) => edges.map(|e| self.edge_point(level, force, e)).collect(),
+        }
+    }
+
+    /// The point of `G = force` on edge `edge`, found on the edge from its nodes' values.
+    fn edge_point(&self, level: &dyn Fn(f64, f64) -> f64, force: f64, edge: &Edge) -> LevelPoint {
         let nx = self.xs_pp_m.len();
+        let (e, (ga, gb)) = (edge.id, edge.ends);
         let node = e / 2;
         let (i, j) = (node / nx, node % nx);
         let (f_a, x_a, f_b, x_b) = if e % 2 == 0 {
@@ -296,8 +337,6 @@ impl LevelGrid {
             let x = x_a * (x_b / x_a).powf(t);
             (level(TWO_PI * f, x) / force).ln()
         };
-        let at = |i: usize, j: usize| nodes.g[i * nx + j];
-        let (ga, gb) = if e % 2 == 0 { (at(i, j), at(i + 1, j)) } else { (at(i, j), at(i, j + 1)) };
         let t = edge_root(&g, (ga / force).ln(), (gb / force).ln());
         LevelPoint { freq_hz: f_a + (f_b - f_a) * t, x_pp_m: x_a * (x_b / x_a).powf(t) }
     }
@@ -325,6 +364,33 @@ impl LevelGrid {
             }
         }
     }
+}
+
+/// How a contour's vertices evaluate `G`.
+#[derive(Clone, Copy)]
+enum EdgeLevel<'a> {
+    /// A system's level function: a [`LevelAt`] on each thread.
+    System(&'a System),
+    /// Any level function, shared by the threads.
+    Shared(&'a (dyn Fn(f64, f64) -> f64 + Sync)),
+}
+
+/// Fewest edges in one thread's share of a contour's vertices (about 2-3 us each): fewer than
+/// twice as many are placed on the calling thread alone.
+const EDGES_PER_TASK: usize = 64;
+
+/// An edge a contour crosses: its id (as [`LevelGrid::crossing_segments`] numbers them) and
+/// `G` at its two nodes (the lower frequency or amplitude first).
+struct Edge {
+    id: usize,
+    ends: (f64, f64),
+}
+
+/// A contour's chains before its vertices are placed: each chain's edges (indices into
+/// `edges`) and whether it closes on itself; each edge once, in the order the chains meet it.
+struct Chains {
+    chains: Vec<(Vec<usize>, bool)>,
+    edges: Vec<Edge>,
 }
 
 /// A grid's values as one contour reads them: every node, or the blocks computed for its force.
@@ -434,126 +500,6 @@ fn chain_segments(segments: &[(usize, usize)], adjacency: &EdgeMap<Touching>) ->
         chains.push((chain, closed));
     }
     chains
-}
-
-/// Root of a continuous `g` with a sign change on `[a, b]`: the Illinois variant of regula
-/// falsi (superlinear, bracketed), with a bisection step whenever it stalls.
-pub fn bisect_root(g: &dyn Fn(f64) -> f64, a: f64, b: f64) -> f64 {
-    root_with_ends(g, a, b, g(a), g(b))
-}
-
-/// [`bisect_root`] with the end values already known.
-pub fn root_with_ends(g: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64, mut ga: f64, mut gb: f64) -> f64 {
-    if !(ga.is_finite() && gb.is_finite()) || ga.signum() == gb.signum() {
-        // Not a clean bracket (an infinite G at a singular node): fall back to bisection.
-        ga = g(a);
-        gb = g(b);
-    }
-    if ga == 0.0 {
-        return a;
-    }
-    if gb == 0.0 {
-        return b;
-    }
-    let width = (b - a).abs();
-    let mut side = 0;
-    for _ in 0..100 {
-        let mut m = (a * gb - b * ga) / (gb - ga);
-        if !(m > a.min(b) && m < a.max(b)) {
-            m = 0.5 * (a + b);
-        }
-        let gm = g(m);
-        if gm == 0.0 {
-            return m;
-        }
-        if gm.signum() == ga.signum() {
-            a = m;
-            ga = gm;
-            if side == -1 {
-                gb *= 0.5;
-            }
-            side = -1;
-        } else {
-            b = m;
-            gb = gm;
-            if side == 1 {
-                ga *= 0.5;
-            }
-            side = 1;
-        }
-        if (b - a).abs() <= 1e-13 * width {
-            break;
-        }
-    }
-    if ga.abs() < gb.abs() {
-        a
-    } else {
-        b
-    }
-}
-
-/// The root of `g` on the edge `[0, 1]` from its known end values `g(0) = ga`, `g(1) = gb`:
-/// Brent's method where they bracket a root cleanly (inverse quadratic and secant steps inside
-/// the bracket, bisection where those stall, a step of the tolerance to close it), stopped
-/// once the bracket is narrower than 1e-13 of the edge, as [`root_with_ends`] is; that one
-/// where they do not (an infinite `G` at a singular node: it evaluates the ends again).
-pub fn edge_root(g: &dyn Fn(f64) -> f64, ga: f64, gb: f64) -> f64 {
-    if !(ga.is_finite() && gb.is_finite()) || ga.signum() == gb.signum() || ga == 0.0 || gb == 0.0 {
-        return root_with_ends(g, 0.0, 1.0, ga, gb);
-    }
-    // Brent (1973) as in Numerical Recipes' zbrent: `b` the best estimate, `c` the bracket's
-    // other end, `a` the previous `b`. It returns once [b, c] is within
-    // 2 tol1 = TOL + 4 eps |b| <= 1e-13 (|b| <= 1).
-    const TOL: f64 = 1e-13 - 4.0 * f64::EPSILON;
-    let (mut a, mut b, mut c) = (0.0, 1.0, 1.0);
-    let (mut fa, mut fb, mut fc) = (ga, gb, gb);
-    let (mut d, mut e) = (1.0f64, 1.0f64);
-    for _ in 0..200 {
-        if (fb > 0.0) == (fc > 0.0) {
-            (c, fc) = (a, fa);
-            d = b - a;
-            e = d;
-        }
-        if fc.abs() < fb.abs() {
-            (a, b, c) = (b, c, b);
-            (fa, fb, fc) = (fb, fc, fb);
-        }
-        let tol1 = 2.0 * f64::EPSILON * b.abs() + 0.5 * TOL;
-        let xm = 0.5 * (c - b);
-        if xm.abs() <= tol1 || fb == 0.0 {
-            return b;
-        }
-        if e.abs() >= tol1 && fa.abs() > fb.abs() {
-            // Inverse quadratic interpolation (a secant step where two of the points agree).
-            let s = fb / fa;
-            let (mut p, mut q) = if a == c {
-                (2.0 * xm * s, 1.0 - s)
-            } else {
-                let (qa, r) = (fa / fc, fb / fc);
-                (s * (2.0 * xm * qa * (qa - r) - (b - a) * (r - 1.0)), (qa - 1.0) * (r - 1.0) * (s - 1.0))
-            };
-            if p > 0.0 {
-                q = -q;
-            } else {
-                p = -p;
-            }
-            // Accepted if it stays inside the bracket and shrinks faster than bisection would.
-            if 2.0 * p < (3.0 * xm * q - (tol1 * q).abs()).min((e * q).abs()) {
-                e = d;
-                d = p / q;
-            } else {
-                d = xm;
-                e = d;
-            }
-        } else {
-            d = xm;
-            e = d;
-        }
-        (a, fa) = (b, fb);
-        b += if d.abs() > tol1 { d } else { tol1.copysign(xm) };
-        fb = g(b);
-    }
-    b
 }
 
 /// Central-difference partial derivatives of `G` in `w` (rad/s) and `X` (m).
