@@ -65,13 +65,7 @@ pub fn compare_methods(
         }
     }
     let (_, xm_cont) = sweep_x_max(problem, s, settings);
-    let top = std::iter::once(connected)
-        .chain(pieces.iter().copied())
-        .flat_map(|b| {
-            branch_mount_maxima_amplitudes(system, force, b).into_iter().chain(end_peaks(system, force, b, s))
-        })
-        .chain(pieces.iter().flat_map(|b| b.points.iter().cloned()))
-        .max_by(|a, b| a.x_pp_m.total_cmp(&b.x_pp_m));
+    let top = level_set_top(system, force, connected, &pieces, s);
     let mut xm_level = top.as_ref().map_or(0.0, |p| p.x_pp_m);
     if (xm_level - xm_cont).abs() / xm_cont > tol {
         // The grid may have cut a narrow tip short (its two sides within one cell): Newton on
@@ -97,6 +91,28 @@ pub fn compare_methods(
         frozen_mounts: None,
         refined_grid: None,
     })
+}
+
+/// The level set's highest point on the connected branch and the loops that are pieces of it:
+/// among each one's refined peaks and ends, and the pieces' vertices.
+fn level_set_top(
+    system: &System,
+    force: f64,
+    connected: &LevelBranch,
+    pieces: &[&LevelBranch],
+    s: &Sweep,
+) -> Option<LevelPoint> {
+    std::iter::once(connected)
+        .chain(pieces.iter().copied())
+        .flat_map(|b| {
+            // The peaks and the ends refined on either core, in the same order as one after
+            // the other.
+            let (peaks, ends) =
+                rayon::join(|| branch_mount_maxima_amplitudes(system, force, b), || end_peaks(system, force, b, s));
+            peaks.into_iter().chain(ends)
+        })
+        .chain(pieces.iter().flat_map(|b| b.points.iter().cloned()))
+        .max_by(|a, b| a.x_pp_m.total_cmp(&b.x_pp_m))
 }
 
 /// Each vertex's `|X - X_v| / X_v` against the sweep's branch (as [`compare_methods`] measures
@@ -141,9 +157,9 @@ fn end_peaks(system: &System, force: f64, b: &LevelBranch, s: &Sweep) -> Vec<Lev
         .points
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.freq_hz()), hi.max(p.freq_hz())));
-    let ends = [b.points.first(), b.points.last()];
-    ends.into_iter()
-        .flatten()
+    use rayon::prelude::*;
+    let ends: Vec<&LevelPoint> = [b.points.first(), b.points.last()].into_iter().flatten().collect();
+    ends.into_par_iter()
         .map(|end| {
             use crate::solve::levelset::{refine_fold_tip, refine_mount_peak};
             // Higher than the end, inside the band, and where the mount is physical (a branch

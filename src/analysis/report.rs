@@ -15,6 +15,7 @@ use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, Swee
 use crate::solve::hbm::HbmProblem;
 use crate::solve::levelset::{BranchKind, LevelGrid};
 use crate::solve::stability::{branch_stability_until, BranchStability, StabilityChange};
+use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -524,7 +525,7 @@ fn two_mount_side(
 
 /// The single-mount checks: the level set at the case's force, its agreement with the connected
 /// branch, and its isolated branches (traced by continuation), each phase run only if
-/// `phases` lets it (not once the case is interrupted).
+/// `phases` lets it (not once the case is interrupted); the connected branch's entry first.
 fn level_set_side(
     problem: &HbmProblem,
     sweep_result: &Sweep,
@@ -533,8 +534,28 @@ fn level_set_side(
     max: (f64, f64, bool),
     phases: &mut Phases,
 ) -> (Vec<BranchEntry>, Option<Agreement>, Vec<IsolatedBranch>, Vec<String>) {
-    let (system, force, x_max) = (problem.system, problem.force, max.0);
-    let mut branches = vec![connected_entry(problem, sweep_result, max)];
+    // The connected branch's entry needs nothing of the level set: a job for whichever core is
+    // free first (the other side's stability often ends before these checks do).
+    let (checks, connected) = rayon::join(
+        || level_set_checks(problem, sweep_result, settings, grid, max.0, phases),
+        || connected_entry(problem, sweep_result, max),
+    );
+    let (mut branches, agreement, isolated, notes) = checks;
+    branches.insert(0, connected);
+    (branches, agreement, isolated, notes)
+}
+
+/// [`level_set_side`]'s checks, with the isolated branches' entries.
+fn level_set_checks(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    settings: &ContinuationSettings,
+    grid: Option<&LevelGrid>,
+    x_max: f64,
+    phases: &mut Phases,
+) -> (Vec<BranchEntry>, Option<Agreement>, Vec<IsolatedBranch>, Vec<String>) {
+    let (system, force) = (problem.system, problem.force);
+    let mut branches = Vec::new();
     if !phases.run(Phase::LevelSet) {
         phases.run(Phase::IsolatedBranches);
         return (branches, None, Vec::new(), Vec::new());
@@ -639,9 +660,11 @@ fn connected_entry(
         refined,
         trace: None,
         turning_points: Vec::new(),
+        // The points on either core, in order (a few microseconds each).
         points: sweep_result
             .points
-            .iter()
+            .par_iter()
+            .with_min_len(16)
             .map(|p| {
                 let mut m = point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi));
                 add_mounts_and_coordinates(problem, &p.xi, p.w, &mut m);

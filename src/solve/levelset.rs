@@ -728,24 +728,28 @@ fn branch_mount_maxima_by(
     refine: PeakRefinement,
 ) -> Vec<LevelPoint> {
     let p = &branch.points;
-    let mut out = Vec::new();
-    for k in 1..p.len().saturating_sub(1) {
-        if p[k].x_pp_m >= p[k - 1].x_pp_m && p[k].x_pp_m > p[k + 1].x_pp_m {
-            let reach = peak_reach(branch, &p[k - 1], &p[k], &p[k + 1]);
-            let refined = refine(system, force, p[k].freq_hz, p[k].x_pp_m, reach);
-            out.push(refined.filter(|r| r.x_pp_m >= p[k].x_pp_m * (1.0 - 1e-12)).unwrap_or_else(|| p[k].clone()));
-        }
-    }
+    // The vertex peaks as (before, peak, after).
+    let mut peaks: Vec<[usize; 3]> = (1..p.len().saturating_sub(1))
+        .filter(|&k| p[k].x_pp_m >= p[k - 1].x_pp_m && p[k].x_pp_m > p[k + 1].x_pp_m)
+        .map(|k| [k - 1, k, k + 1])
+        .collect();
     if branch.kind == BranchKind::IsolatedClosed && p.len() > 2 {
         // The closing vertex repeats the first one: check the seam too.
         let n = p.len() - 1;
         if p[0].x_pp_m >= p[n - 1].x_pp_m && p[0].x_pp_m > p[1].x_pp_m {
-            let reach = peak_reach(branch, &p[n - 1], &p[0], &p[1]);
-            let refined = refine(system, force, p[0].freq_hz, p[0].x_pp_m, reach);
-            out.push(refined.filter(|r| r.x_pp_m >= p[0].x_pp_m * (1.0 - 1e-12)).unwrap_or_else(|| p[0].clone()));
+            peaks.push([n - 1, 0, 1]);
         }
     }
-    out
+    // Each refined on its own, on either core, in order.
+    use rayon::prelude::*;
+    peaks
+        .into_par_iter()
+        .map(|[before, k, after]| {
+            let reach = peak_reach(branch, &p[before], &p[k], &p[after]);
+            let refined = refine(system, force, p[k].freq_hz, p[k].x_pp_m, reach);
+            refined.filter(|r| r.x_pp_m >= p[k].x_pp_m * (1.0 - 1e-12)).unwrap_or_else(|| p[k].clone())
+        })
+        .collect()
 }
 
 /// Amplitude (m p-p) of a response at a level-set point with force `force`.
