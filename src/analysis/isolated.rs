@@ -58,9 +58,15 @@ impl IsolatedBranch {
     /// The receptance of `selector` at point `k` of `points`: the linear response with every
     /// mount frozen at its amplitude there (m/N, complex).
     pub fn receptance_at(&self, system: &System, k: usize, selector: &[f64]) -> Option<nalgebra::Complex<f64>> {
+        self.frozen_at(system, k).receptance(selector, TWO_PI * self.points[k].freq_hz)
+    }
+
+    /// The system frozen as at point `k` (every mount at its amplitude there), for the
+    /// receptances of several selectors at its frequency.
+    pub fn frozen_at<'s>(&self, system: &'s System, k: usize) -> crate::solve::linear::Frozen<'s> {
         let p = &self.points[k];
         let xs = self.mount_x_pp_m.get(k).cloned().unwrap_or_else(|| vec![p.x_pp_m; system.mounts.len().max(1)]);
-        crate::solve::linear::Frozen::at_amplitudes(system, &xs).receptance(selector, TWO_PI * p.freq_hz)
+        crate::solve::linear::Frozen::at_amplitudes(system, &xs)
     }
 }
 

@@ -13,7 +13,7 @@ use crate::analysis::{
 use crate::model::system::{System, VariableKind};
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, Sweep, SweepStats};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::{BranchKind, LevelGrid};
+use crate::solve::levelset::{BranchKind, LevelGrid, TWO_PI};
 use crate::solve::stability::{branch_stability_until, BranchStability, StabilityChange};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -692,16 +692,20 @@ fn isolated_entry(system: &System, force: f64, b: &IsolatedBranch) -> BranchEntr
         exceeds_x_max: b.exceeds_x_max,
         beyond_data_range: b.beyond_data_range,
         reaches_amplitude_limit: b.reaches_amplitude_limit,
+        // The points on either core, in order; each point's system frozen once for all its
+        // responses.
         points: b
             .points
-            .iter()
+            .par_iter()
             .enumerate()
+            .with_min_len(8)
             .map(|(k, p)| {
+                let frozen = b.frozen_at(system, k);
                 let r: Vec<(String, f64)> = system
                     .responses
                     .iter()
                     .map(|r| {
-                        let h = b.receptance_at(system, k, &r.selector);
+                        let h = frozen.receptance(&r.selector, TWO_PI * p.freq_hz);
                         (r.name.clone(), h.map_or(f64::NAN, |h| 2.0 * force * h.norm()))
                     })
                     .collect();
