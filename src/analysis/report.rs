@@ -13,8 +13,9 @@ use crate::analysis::{
 use crate::model::system::{System, VariableKind};
 use crate::solve::continuation::{local_maxima, sweep, ContinuationSettings, Sweep, SweepStats};
 use crate::solve::hbm::HbmProblem;
-use crate::solve::levelset::{BranchKind, LevelGrid};
+use crate::solve::levelset::{BranchKind, LevelGrid, TWO_PI};
 use crate::solve::stability::{branch_stability_until, BranchStability, StabilityChange};
+use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -524,7 +525,7 @@ fn two_mount_side(
 
 /// The single-mount checks: the level set at the case's force, its agreement with the connected
 /// branch, and its isolated branches (traced by continuation), each phase run only if
-/// `phases` lets it (not once the case is interrupted).
+/// `phases` lets it (not once the case is interrupted); the connected branch's entry first.
 fn level_set_side(
     problem: &HbmProblem,
     sweep_result: &Sweep,
@@ -533,8 +534,28 @@ fn level_set_side(
     max: (f64, f64, bool),
     phases: &mut Phases,
 ) -> (Vec<BranchEntry>, Option<Agreement>, Vec<IsolatedBranch>, Vec<String>) {
-    let (system, force, x_max) = (problem.system, problem.force, max.0);
-    let mut branches = vec![connected_entry(problem, sweep_result, max)];
+    // The connected branch's entry needs nothing of the level set: a job for whichever core is
+    // free first (the other side's stability often ends before these checks do).
+    let (checks, connected) = rayon::join(
+        || level_set_checks(problem, sweep_result, settings, grid, max.0, phases),
+        || connected_entry(problem, sweep_result, max),
+    );
+    let (mut branches, agreement, isolated, notes) = checks;
+    branches.insert(0, connected);
+    (branches, agreement, isolated, notes)
+}
+
+/// [`level_set_side`]'s checks, with the isolated branches' entries.
+fn level_set_checks(
+    problem: &HbmProblem,
+    sweep_result: &Sweep,
+    settings: &ContinuationSettings,
+    grid: Option<&LevelGrid>,
+    x_max: f64,
+    phases: &mut Phases,
+) -> (Vec<BranchEntry>, Option<Agreement>, Vec<IsolatedBranch>, Vec<String>) {
+    let (system, force) = (problem.system, problem.force);
+    let mut branches = Vec::new();
     if !phases.run(Phase::LevelSet) {
         phases.run(Phase::IsolatedBranches);
         return (branches, None, Vec::new(), Vec::new());
@@ -639,9 +660,11 @@ fn connected_entry(
         refined,
         trace: None,
         turning_points: Vec::new(),
+        // The points on either core, in order (a few microseconds each).
         points: sweep_result
             .points
-            .iter()
+            .par_iter()
+            .with_min_len(16)
             .map(|p| {
                 let mut m = point_map(p.freq_hz(), p.x_pp_m, &responses_at(&p.xi));
                 add_mounts_and_coordinates(problem, &p.xi, p.w, &mut m);
@@ -669,16 +692,20 @@ fn isolated_entry(system: &System, force: f64, b: &IsolatedBranch) -> BranchEntr
         exceeds_x_max: b.exceeds_x_max,
         beyond_data_range: b.beyond_data_range,
         reaches_amplitude_limit: b.reaches_amplitude_limit,
+        // The points on either core, in order; each point's system frozen once for all its
+        // responses.
         points: b
             .points
-            .iter()
+            .par_iter()
             .enumerate()
+            .with_min_len(8)
             .map(|(k, p)| {
+                let frozen = b.frozen_at(system, k);
                 let r: Vec<(String, f64)> = system
                     .responses
                     .iter()
                     .map(|r| {
-                        let h = b.receptance_at(system, k, &r.selector);
+                        let h = frozen.receptance(&r.selector, TWO_PI * p.freq_hz);
                         (r.name.clone(), h.map_or(f64::NAN, |h| 2.0 * force * h.norm()))
                     })
                     .collect();
