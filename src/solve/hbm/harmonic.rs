@@ -45,18 +45,25 @@ struct Entry {
 }
 
 /// A varying entry's polynomial: its coefficients `coeffs[start..start + len]` (lowest power
-/// first), the mount whose amplitude it takes and its entry's index; or, where an earlier
-/// varying entry of the same mount has exactly these coefficients or exactly their negatives
-/// (system B's `-p` beside `p`), that entry's index in `varying` and the sign: Horner's sums of
-/// negated coefficients are the negated sums (rounding to nearest is symmetric), up to the
-/// sign of an exact zero, which no sum the values enter can tell (each starts at `+0`).
+/// first), the mount whose amplitude it takes and its entry's index.
 #[derive(Clone, Debug)]
 struct Varying {
     entry: usize,
     start: usize,
     len: usize,
     mount: usize,
-    same_as: Option<(usize, f64)>,
+}
+
+/// A varying entry whose polynomial an earlier varying entry of the same mount, `source` (its
+/// index in `entries`), has exactly, or exactly negated (`sign`; system B's `-p` beside `p`):
+/// Horner's sums of negated coefficients are the negated sums (rounding to nearest is
+/// symmetric), up to the sign of an exact zero, which no sum the values enter can tell (each
+/// starts at `+0`). Its value is the source's times `sign`, made after every source's.
+#[derive(Clone, Debug)]
+struct Copied {
+    entry: usize,
+    source: usize,
+    sign: f64,
 }
 
 /// The kept unknowns' scaled system of one problem, and the buffers it fills on the way.
@@ -68,6 +75,7 @@ pub struct HarmonicKernel {
     entries: Vec<Entry>,
     row_ends: Vec<usize>,
     varying: Vec<Varying>,
+    copied: Vec<Copied>,
     coeffs: Vec<f64>,
     /// Whether the kernel serves: every constant entry finite, `n` and the order within its
     /// tables (else it never serves and the whole path decides).
@@ -92,21 +100,21 @@ pub struct HarmonicKernel {
     row_blocks: [f64; ROW_BLOCKS],
 }
 
-/// `w^k` exactly as `f64::powi` gives it (compiler-builtins' `__powidf2`: square and multiply
-/// from the lowest bit, `1 * w` exact), without the call.
+/// `(w^k, k w^(k-1))` for every `k < POWERS`, each power exactly as `f64::powi` gives it
+/// (compiler-builtins' `__powidf2`: square and multiply from the lowest bit of `k`, `r = 1`
+/// times the first factor exact): the same products, straight-line, without the calls or the
+/// loop over `k`'s bits. For `k = 7`, say: `r = 1 w`, then `r = w (w w)`, then
+/// `r = (w w^2) ((w w) (w w))`.
 #[inline(always)]
-fn powi_bits(w: f64, k: usize) -> f64 {
-    let (mut r, mut a, mut e) = (1.0, w, k);
-    loop {
-        if e & 1 == 1 {
-            r *= a;
-        }
-        e >>= 1;
-        if e == 0 {
-            return r;
-        }
-        a *= a;
+fn powers_of(w: f64) -> [(f64, f64); POWERS] {
+    let (w2, w3) = (w * w, w * (w * w));
+    let w4 = w2 * w2;
+    let p = [1.0, w, w2, w3, w4, w * w4, w2 * w4, w3 * w4];
+    let mut out = [(1.0, 0.0); POWERS];
+    for k in 1..POWERS {
+        out[k] = (p[k], k as f64 * p[k - 1]);
     }
+    out
 }
 
 /// `D_k`'s harmonic part: `+-I` for even `k` (`sign`), `+-[[0, -1], [1, 0]]` for odd `k`.
@@ -125,7 +133,7 @@ impl HarmonicKernel {
         for (new, &old) in by_row.iter().enumerate() {
             place[old] = new;
         }
-        let (mut coeffs, mut varying) = (Vec::new(), Vec::<Varying>::new());
+        let (mut coeffs, mut varying, mut copied) = (Vec::new(), Vec::<Varying>::new(), Vec::new());
         let mut entries = Vec::with_capacity(by_row.len());
         let mut row_ends = vec![0; n];
         let mut serves = n <= MAX_VARIABLES && system.order() < POWERS;
@@ -147,13 +155,21 @@ impl HarmonicKernel {
             if poly.coeffs.len() > 1 {
                 let bits = |c: &[f64], sign: f64| c.iter().map(|x| (sign * x).to_bits()).collect::<Vec<_>>();
                 let mine = bits(&poly.coeffs, 1.0);
-                let same_as = varying.iter().enumerate().find_map(|(v, e)| {
+                let same_as = varying.iter().find_map(|e| {
                     let theirs = &coeffs[e.start..e.start + e.len];
-                    let source = e.same_as.is_none() && e.mount == mount;
-                    [1.0, -1.0].into_iter().find(|&sign| source && bits(theirs, sign) == mine).map(|sign| (v, sign))
+                    let source = e.mount == mount;
+                    [1.0, -1.0]
+                        .into_iter()
+                        .find(|&sign| source && bits(theirs, sign) == mine)
+                        .map(|sign| (e.entry, sign))
                 });
-                varying.push(Varying { entry: index, start: coeffs.len(), len: poly.coeffs.len(), mount, same_as });
-                coeffs.extend_from_slice(&poly.coeffs);
+                match same_as {
+                    Some((source, sign)) => copied.push(Copied { entry: index, source, sign }),
+                    None => {
+                        varying.push(Varying { entry: index, start: coeffs.len(), len: poly.coeffs.len(), mount });
+                        coeffs.extend_from_slice(&poly.coeffs);
+                    }
+                }
             } else {
                 serves &= poly.coeffs[0].is_finite();
             }
@@ -176,6 +192,7 @@ impl HarmonicKernel {
             entries,
             row_ends,
             varying,
+            copied,
             coeffs,
             serves,
             dense_slopes: vec![[(0.0, 0.0); MAX_VARIABLES]; selectors.len()],
@@ -234,11 +251,6 @@ impl HarmonicKernel {
         // exactly when `x` is finite.
         let mut finite = 0.0;
         for e in &self.varying {
-            if let Some((source, sign)) = e.same_as {
-                let (p, dp) = self.entries[self.varying[source].entry].value;
-                self.entries[e.entry].value = (sign * p, sign * dp);
-                continue;
-            }
             let x = self.harmonics[e.mount].3;
             let (mut p, mut dp) = (0.0, 0.0);
             for &c in self.coeffs[e.start..e.start + e.len].iter().rev() {
@@ -251,12 +263,16 @@ impl HarmonicKernel {
         if finite != 0.0 {
             return false;
         }
-        let mut powers = [(0.0, 0.0); POWERS];
-        for (k, pw) in powers[..=self.order].iter_mut().enumerate() {
-            *pw = (powi_bits(w, k), if k == 0 { 0.0 } else { k as f64 * powi_bits(w, k - 1) });
+        for e in &self.copied {
+            let (p, dp) = self.entries[e.source].value;
+            self.entries[e.entry].value = (e.sign * p, e.sign * dp);
         }
-        // Finite powers make every term added below that the whole path skips an exact zero.
-        if !powers.iter().all(|(p, dp)| p.is_finite() && dp.is_finite()) {
+        // Finite powers (up to the order: no entry takes a higher one) make every term added
+        // below that the whole path skips an exact zero; `x * 0` is zero exactly when `x` is
+        // finite.
+        let powers = powers_of(w);
+        let infinite = powers[..=self.order % POWERS].iter().fold(0.0, |z, (p, dp)| z + (p * 0.0 + dp * 0.0));
+        if infinite != 0.0 {
             return false;
         }
         // D_k q_j by variable and k mod 4 (see Entry): the same products with +-1. The
@@ -332,5 +348,28 @@ impl HarmonicKernel {
             res[2 * i + 1] = (y_c - phi_c) * rc;
         }
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_powers_are_powis_to_the_bit() {
+        // Signed zeros, subnormals, frequencies of every size, and ones whose powers overflow.
+        let mut lcg = crate::solve::test_random::Lcg::new(0x5eed_0f_70e5);
+        let mut ws = vec![0.0, -0.0, 1.0, -1.0, 5e-324, -1e-300, 1e-100, 1e45, -3e50, 1e200, f64::MAX];
+        ws.extend((0..20_000).map(|i| lcg.signed() * 10f64.powi(i % 41 - 20)));
+        for w in ws {
+            let powers = powers_of(w);
+            for (k, &(p, dp)) in powers.iter().enumerate() {
+                // black_box: the call the whole path makes, not a product the compiler unrolls.
+                let powi = |e: usize| w.powi(std::hint::black_box(e as i32));
+                assert_eq!(p.to_bits(), powi(k).to_bits(), "{w:e}^{k}");
+                let want = if k == 0 { 0.0 } else { k as f64 * powi(k - 1) };
+                assert_eq!(dp.to_bits(), want.to_bits(), "{k} {w:e}^{}", k.saturating_sub(1));
+            }
+        }
     }
 }
