@@ -3,15 +3,17 @@
 //! and the Moore-Penrose step `J^+ rho = Q_1 R^-T rho` (Eq. 25) from one factorisation,
 //! without forming `Q` or `J J^T`.
 //!
-//! Also [`Lu`]: nalgebra's LU with partial pivoting, the same pivots and the same operations in
-//! the same order (so the same bits), on column slices, with a solve for columns of the identity
-//! that skips the leading zeros of the forward substitution (the shift-and-invert of the
-//! stability pencils and of the modes solves for many such columns).
+//! Also (in `lu`) [`Lu`]: nalgebra's LU with partial pivoting, the same pivots and the same
+//! operations in the same order (so the same bits), on column slices, with a solve for columns
+//! of the identity that skips the leading zeros of the forward substitution (the
+//! shift-and-invert of the stability pencils and of the modes solves for many such columns).
 
 use nalgebra::{DMatrix, DVector};
 
 mod banded;
 pub use banded::banded_order;
+mod lu;
+pub use lu::{lu_solve_in_place, Lu};
 
 /// `$call` with the const `$r` equal to `$rows`, for the sizes of the small systems' harmonic
 /// unknowns (`2n + 1` rows, `n < 12`): `true` where it ran, `false` for any other size.
@@ -53,6 +55,8 @@ pub struct TallQr {
     /// Where the caller knows it: a row, above the bottom one, below which each column of `a`
     /// is zero (not looked for then).
     lowest: Option<Vec<usize>>,
+    /// Whether `work` holds `Q e_m` of the last factorisation.
+    null_made: bool,
 }
 
 /// One reflection `x <- x - tau (v . x) v`, `v` nonzero only in rows `first..first + v.len()`
@@ -121,6 +125,7 @@ impl TallQr {
             work: vec![0.0; m + 1],
             reach: vec![0; m],
             lowest: None,
+            null_made: false,
         }
     }
 
@@ -162,6 +167,7 @@ impl TallQr {
     pub fn factorise(&mut self) {
         let (rows, m) = self.a.shape();
         let last = rows - 1;
+        self.null_made = false;
         if self.lowest.is_none() && fixed_rows!(rows, R => self.factorise_fixed::<R>()) {
             return;
         }
@@ -287,9 +293,27 @@ impl TallQr {
         }
     }
 
-    /// [`min_norm_solve`](Self::min_norm_solve) after [`factorise_fixed`](Self::factorise_fixed):
-    /// the same substitution and reflections, on the stack.
-    fn min_norm_solve_fixed<const R: usize>(&self, rho: &DVector<f64>, du: &mut DVector<f64>) -> Option<()> {
+    /// [`apply_q_fixed`](Self::apply_q_fixed) to two vectors together (each one's sums in
+    /// the same order as alone: the same bits), so that their chains of dependent steps
+    /// overlap.
+    fn apply_q2_fixed<const R: usize>(&self, y: &mut [f64], z: &mut [f64]) {
+        let data = &self.a.as_slice()[..R * (R - 1)];
+        for k in (0..R - 1).rev() {
+            if self.tau[k] != 0.0 {
+                reflect2_fixed::<R>(&data[k * R..(k + 1) * R], self.tau[k], k, (y, z));
+            }
+        }
+    }
+
+    /// [`min_norm_solve_with_null`](Self::min_norm_solve_with_null) after
+    /// [`factorise_fixed`](Self::factorise_fixed): the same substitution and reflections, on
+    /// the stack.
+    fn min_norm_solve_fixed<const R: usize>(
+        &mut self,
+        rho: &DVector<f64>,
+        du: &mut DVector<f64>,
+        below: f64,
+    ) -> Option<()> {
         let m = R - 1;
         let data = &self.a.as_slice()[..R * m];
         let mut y = [0.0f64; R];
@@ -305,7 +329,16 @@ impl TallQr {
             // of dependent steps then waits for a product, not a division.
             y[i] = s * (1.0 / self.diag[i]);
         }
-        self.apply_q_fixed::<R>(&mut y);
+        // |Q y| = |y| (to rounding), and the step's largest entry is at most its norm.
+        if y.iter().fold(0.0, |s, v| s + v * v) < below * below {
+            let mut null = [0.0; R];
+            null[R - 1] = 1.0;
+            self.apply_q2_fixed::<R>(&mut y, &mut null);
+            self.work.copy_from_slice(&null);
+            self.null_made = true;
+        } else {
+            self.apply_q_fixed::<R>(&mut y);
+        }
         let finite = y.iter().all(|v| v.is_finite());
         du.as_mut_slice().copy_from_slice(&y);
         finite.then_some(())
@@ -322,23 +355,38 @@ impl TallQr {
     /// `Q e_m` before it is normalised (a caller that places it in a longer vector normalises
     /// that), in a buffer of the factorisation's.
     pub fn null_direction(&mut self) -> &[f64] {
+        if self.null_made {
+            return &self.work;
+        }
         let rows = self.a.nrows();
         let mut y = std::mem::take(&mut self.work);
         y.iter_mut().for_each(|v| *v = 0.0);
         y[rows - 1] = 1.0;
         self.apply_q(&mut y);
         self.work = y;
+        self.null_made = true;
         &self.work
     }
 
     /// The minimum-norm solution of `J du = rho`: `du = Q_1 R^-T rho`; `None` where `R` is
     /// singular (a zero pivot) or the result is not finite.
     pub fn min_norm_solve(&mut self, rho: &DVector<f64>, du: &mut DVector<f64>) -> Option<()> {
+        self.min_norm_solve_with_null(rho, du, 0.0)
+    }
+
+    /// [`min_norm_solve`](Self::min_norm_solve) that, where the step's norm is below `below`
+    /// (a caller that then wants the tangent: its step was the last), makes the null
+    /// direction on the way (a small system's: `Q` applied to both vectors at once, their
+    /// chains overlapping), for [`null_direction`](Self::null_direction) to hand out: the same
+    /// numbers as made apart.
+    pub fn min_norm_solve_with_null(&mut self, rho: &DVector<f64>, du: &mut DVector<f64>, below: f64) -> Option<()> {
         let m = self.equations();
         let mut fixed = None;
-        if self.lowest.is_none() && fixed_rows!(m + 1, R => fixed = self.min_norm_solve_fixed::<R>(rho, du)) {
+        if self.lowest.is_none() && fixed_rows!(m + 1, R => fixed = self.min_norm_solve_fixed::<R>(rho, du, below)) {
             return fixed;
         }
+        // `work` is this solve's buffer.
+        self.null_made = false;
         let mut y = std::mem::take(&mut self.work);
         // R^T y = rho, forward: R[k][i] is a[(k, i)] above the diagonal, diag[i] on it.
         let rows = self.a.nrows();
@@ -441,186 +489,6 @@ fn reflect4_fixed<const R: usize>(col: &[f64], tau: f64, k: usize, [a, b, c, d]:
     minus_multiples::<R>(col, k, &mut [(a, sa), (b, sb), (c, sc), (d, sd)]);
 }
 
-/// `P A = L U` by partial pivoting, operation for operation that of `nalgebra::LU::new` (the
-/// first largest `|a_ri|` as pivot, a column without one left as it is, the column of `L`
-/// multiplied by `1 / u_ii`, each later column updated by `a_rk += (-u_ik) l_r`), and its solves
-/// those of `LU::solve`: the results are nalgebra's to the bit, without its generic views.
-#[derive(Clone, Debug)]
-pub struct Lu {
-    n: usize,
-    /// `L` below the diagonal (unit diagonal implied), `U` on and above, column-major.
-    lu: Vec<f64>,
-    /// The row swaps `(i, pivot)`, in order.
-    swaps: Vec<(usize, usize)>,
-}
-
-impl Lu {
-    /// Factorises the square matrix `a`.
-    pub fn new(a: DMatrix<f64>) -> Self {
-        let n = a.nrows();
-        assert_eq!(n, a.ncols(), "LU of a non-square matrix");
-        let mut lu: Vec<f64> = a.data.into();
-        let mut swaps = Vec::new();
-        factorise_lu(&mut lu, n, |i, piv| swaps.push((i, piv)));
-        Lu { n, lu, swaps }
-    }
-
-    /// `A^-1 B`; `None` where `U` has a zero on its diagonal.
-    pub fn solve(&self, b: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-        assert_eq!(b.nrows(), self.n, "LU solve: mismatched rows");
-        let mut x = b.clone();
-        let finite_columns = self.finite_columns();
-        for col in x.as_mut_slice().chunks_exact_mut(self.n.max(1)) {
-            for &(i, p) in &self.swaps {
-                col.swap(i, p);
-            }
-            // A column without -0 keeps its leading +0 through the steps above its first nonzero
-            // entry, and every other entry too (each step adds a signed zero to it): those steps
-            // are skipped. A -0 would become +0 there, so such a column is solved whole.
-            let negative_zero = col.iter().any(|v| v.to_bits() == (-0.0f64).to_bits());
-            let first = if negative_zero { 0 } else { col.iter().position(|v| *v != 0.0).unwrap_or(self.n) };
-            self.forward(col, first.min(finite_columns));
-        }
-        self.backward(x.as_mut_slice()).then_some(x)
-    }
-
-    /// How many of the first columns of `L` are finite: through those the forward substitution
-    /// may skip a column's leading zeros (`0 * inf` is NaN, not zero).
-    fn finite_columns(&self) -> usize {
-        let n = self.n;
-        (0..n).position(|i| self.lu[i * n + i + 1..(i + 1) * n].iter().any(|l| !l.is_finite())).unwrap_or(n)
-    }
-
-    /// `A^-1 [e_r1, e_r2, ..]`, the columns of the inverse at `rows`; `None` where `U` has a zero
-    /// on its diagonal. The same bits as [`Lu::solve`] of those columns of the identity.
-    pub fn solve_unit_columns(&self, rows: &[usize]) -> Option<DMatrix<f64>> {
-        let n = self.n;
-        let finite_columns = self.finite_columns();
-        let mut x = DMatrix::zeros(n, rows.len());
-        for (col, &r) in x.as_mut_slice().chunks_exact_mut(n.max(1)).zip(rows) {
-            // Where the swaps take row r.
-            let at = self.swaps.iter().fold(r, |at, &(i, p)| match at {
-                _ if at == i => p,
-                _ if at == p => i,
-                _ => at,
-            });
-            col[at] = 1.0;
-            // Above `at` the column is +0 and stays so (each step adds a signed zero to +0).
-            self.forward(col, at.min(finite_columns));
-        }
-        self.backward(x.as_mut_slice()).then_some(x)
-    }
-
-    /// `L^-1 b` in place from row `from` on (nalgebra's column-oriented substitution).
-    fn forward(&self, b: &mut [f64], from: usize) {
-        forward_lu(&self.lu, self.n, b, from);
-    }
-
-    /// `U^-1 b` in place for every column of `b` (nalgebra's column-oriented substitution);
-    /// `false` at a zero on the diagonal.
-    fn backward(&self, b: &mut [f64]) -> bool {
-        b.chunks_exact_mut(self.n.max(1)).all(|col| backward_lu(&self.lu, self.n, col))
-    }
-}
-
-/// [`Lu::new`]'s factorisation of the column-major `n x n` matrix `lu`, in place; `on_swap(i,
-/// pivot)` is told each row swap as it is made.
-#[inline(always)]
-fn factorise_lu(lu: &mut [f64], n: usize, mut on_swap: impl FnMut(usize, usize)) {
-    for i in 0..n {
-        let col = &lu[i * n..(i + 1) * n];
-        let (mut piv, mut largest) = (i, col[i].abs());
-        for (r, v) in col.iter().enumerate().skip(i + 1) {
-            if v.abs() > largest {
-                (piv, largest) = (r, v.abs());
-            }
-        }
-        let diag = col[piv];
-        if diag == 0.0 {
-            continue;
-        }
-        if piv != i {
-            on_swap(i, piv);
-            for c in lu.chunks_exact_mut(n) {
-                c.swap(i, piv);
-            }
-        }
-        let inv_diag = 1.0 / diag;
-        let (left, right) = lu.split_at_mut((i + 1) * n);
-        let coeffs = &mut left[i * n + i + 1..];
-        coeffs.iter_mut().for_each(|l| *l *= inv_diag);
-        for col in right.chunks_exact_mut(n) {
-            let u = col[i];
-            col[i + 1..].iter_mut().zip(coeffs.iter()).for_each(|(y, l)| *y += -u * l);
-        }
-    }
-}
-
-/// `L^-1 b` in place from row `from` on, `L` the unit lower factor in `lu`.
-#[inline(always)]
-fn forward_lu(lu: &[f64], n: usize, b: &mut [f64], from: usize) {
-    for i in from..n.saturating_sub(1) {
-        let coeff = b[i];
-        let l = &lu[i * n + i + 1..(i + 1) * n];
-        b[i + 1..].iter_mut().zip(l).for_each(|(y, l)| *y += -coeff * l);
-    }
-}
-
-/// `U^-1 b` in place for one column `b`, `U` the upper factor in `lu`; `false` at a zero on
-/// the diagonal.
-#[inline(always)]
-fn backward_lu(lu: &[f64], n: usize, b: &mut [f64]) -> bool {
-    for i in (0..n).rev() {
-        let u = &lu[i * n..i * n + i + 1];
-        if u[i] == 0.0 {
-            return false;
-        }
-        let coeff = b[i] / u[i];
-        b[i] = coeff;
-        b[..i].iter_mut().zip(&u[..i]).for_each(|(y, u)| *y += -coeff * u);
-    }
-    true
-}
-
-/// `A x = b` in place for the column-major `n x n` matrix `a` (scratch: left as it is or
-/// overwritten by its factors, the caller reads neither) and one right-hand side `b`
-/// (overwritten by `x`): [`Lu::new`] and [`Lu::solve`] (so `nalgebra`'s
-/// `a.lu().solve(&b)`, to the bit) without a single allocation, for a caller that solves in a
-/// loop. `false` at a zero on `U`'s diagonal (where nalgebra gives `None`).
-pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
-    // The corrector's bordered systems have 3 to 9 unknowns: nalgebra's LU of a fixed-size
-    // matrix on the stack for those (the one generic algorithm, so the same operations in the
-    // same order; unrolled, it costs about 1.9 K instructions at 5 unknowns, the loops below
-    // 2.4 K).
-    macro_rules! on_the_stack {
-        ($($n:literal),*) => {
-            match n {
-                $($n => {
-                    let m = nalgebra::SMatrix::<f64, $n, $n>::from_column_slice(&a[..$n * $n]);
-                    match m.lu().solve(&nalgebra::SVector::<f64, $n>::from_column_slice(&b[..$n])) {
-                        Some(x) => {
-                            b[..$n].copy_from_slice(x.as_slice());
-                            true
-                        }
-                        None => false,
-                    }
-                })*
-                _ => lu_solve_n(a, n, b),
-            }
-        };
-    }
-    on_the_stack!(3, 4, 5, 6, 7, 8, 9)
-}
-
-#[inline(always)]
-fn lu_solve_n(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
-    // The swaps go to `b` as they are made: `solve` applies the same ones in the same order
-    // before its substitutions, and nothing else touches `b` meanwhile.
-    factorise_lu(a, n, |i, piv| b.swap(i, piv));
-    forward_lu(a, n, b, 0);
-    backward_lu(a, n, b)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -708,6 +576,7 @@ mod tests {
             qr.set_transpose_of(&j);
             let mut plain = qr.a.clone();
             qr.factorise();
+            let fresh = qr.clone();
             let (tau, diag) = plain_factorise(&mut plain);
             assert_eq!(qr.tau, tau);
             assert_eq!(qr.diag, diag);
@@ -735,6 +604,18 @@ mod tests {
             y[m] = 1.0;
             plain_apply_q(&plain, &tau, &mut y);
             assert_eq!(qr.null_direction(), &y[..]);
+            // The step with the null direction made on the way (a small system's: Q applied to
+            // both at once), and without it: the same bits, the direction the plain loops'.
+            let rho = DVector::from_fn(m, |i, _| (0.3 * i as f64 - 1.1).sin());
+            let (mut alone, mut paired, mut du, mut du_paired) = (fresh.clone(), fresh, vec![], vec![]);
+            for (qr, du, below) in [(&mut alone, &mut du, 0.0), (&mut paired, &mut du_paired, f64::INFINITY)] {
+                let mut step = DVector::zeros(m + 1);
+                qr.min_norm_solve_with_null(&rho, &mut step, below).unwrap();
+                *du = step.iter().map(|x| x.to_bits()).collect();
+            }
+            assert_eq!(du, du_paired, "m = {m}: the step made with the null direction");
+            assert_eq!((alone.null_made, paired.null_made), (false, m % 2 == 0 && m < 23), "m = {m}: made on the way");
+            assert_eq!((alone.null_direction(), paired.null_direction()), (&y[..], &y[..]), "m = {m}");
             let t = qr.null_vector();
             assert!((&j * &t).amax() < 1e-12, "m = {m}: J t = {}", (&j * &t).amax());
         }
@@ -792,102 +673,5 @@ mod tests {
             None => {}
             Some(()) => assert!(du.amax() > 1e10, "{du}"),
         }
-    }
-
-    /// Bits of every entry, every NaN as one (their payloads are not part of the result).
-    fn bits(m: &DMatrix<f64>) -> Vec<u64> {
-        m.iter().map(|v| if v.is_nan() { f64::NAN.to_bits() } else { v.to_bits() }).collect()
-    }
-
-    #[test]
-    fn lu_solves_are_nalgebras_to_the_bit() {
-        // Matrices of every size up to 40 with entries of mixed magnitude, exact zeros (as
-        // the companion pencils have, whole zero columns below the diagonal included),
-        // repeated magnitudes (ties between pivot candidates) and an infinite entry.
-        let mut lcg = crate::solve::test_random::Lcg::new(0x9e37_79b9_7f4a_7c15_u64);
-        let mut next = move || lcg.signed();
-        for n in 1..=40 {
-            for trial in 0..5 {
-                let mut a = DMatrix::from_fn(n, n, |_, _| match (next() * 4.0) as i32 {
-                    0 => 0.0,
-                    1 if trial == 3 => 0.5,
-                    _ => next() * 10f64.powi((3.0 * next()) as i32),
-                });
-                // An infinite entry: no leading zeros may be skipped past the column of `L` it
-                // makes infinite.
-                if trial == 4 {
-                    a[(n - 1, n / 2)] = f64::INFINITY;
-                }
-                let rows: Vec<usize> = (0..n).filter(|_| next() > -0.3).collect();
-                // Right-hand sides with exact zeros of both signs (a -0 must not be skipped).
-                let b = DMatrix::from_fn(n, 4, |_, j| match (next() * 3.0) as i32 {
-                    _ if j == 1 && next() < 0.6 => 0.0,
-                    0 if j > 0 => 0.0,
-                    1 if j == 3 => -0.0,
-                    _ => next(),
-                });
-                let ours = Lu::new(a.clone());
-                let theirs = a.clone().lu();
-                let (x, y) = (ours.solve(&b), theirs.solve(&b));
-                assert_eq!(x.as_ref().map(bits), y.as_ref().map(bits), "n = {n}, trial {trial}: solve");
-                let unit = DMatrix::from_fn(n, rows.len(), |i, k| if i == rows[k] { 1.0 } else { 0.0 });
-                let (x, y) = (ours.solve_unit_columns(&rows), theirs.solve(&unit));
-                assert_eq!(x.as_ref().map(bits), y.as_ref().map(bits), "n = {n}, trial {trial}: unit columns");
-            }
-        }
-        // A -0 below a leading +0: nalgebra's first step turns it into +0 (-0 + (-0 * -0.5)),
-        // which a solve skipping the leading zero would not.
-        let a = DMatrix::from_row_slice(3, 3, &[2.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
-        let b = DMatrix::from_column_slice(3, 1, &[0.0, -0.0, 5.0]);
-        let (x, y) = (Lu::new(a.clone()).solve(&b).unwrap(), a.lu().solve(&b).unwrap());
-        assert_eq!(bits(&x), bits(&y), "signed zeros: {x} vs {y}");
-        assert_eq!(x[1].to_bits(), 0, "nalgebra's +0");
-        // Singular: a zero column gives no solve, as nalgebra's.
-        let mut a = DMatrix::from_fn(5, 5, |i, j| (i * 5 + j) as f64 + 1.0);
-        a.column_mut(2).fill(0.0);
-        assert!(Lu::new(a.clone()).solve(&DMatrix::identity(5, 5)).is_none());
-        assert!(a.clone().lu().solve(&DMatrix::identity(5, 5)).is_none());
-        assert!(Lu::new(a).solve_unit_columns(&[0, 3]).is_none());
-    }
-
-    /// Matrices with exact zeros of both signs, ties in `|a_ri|`, whole zero columns and
-    /// singular ones: the in-place solve gives nalgebra's `LU::solve` to the bit (and `None`
-    /// where it does), so the bordered corrector's numbers are those it always had.
-    #[test]
-    fn the_in_place_lu_solve_is_nalgebras_to_the_bit() {
-        let mut lcg = crate::solve::test_random::Lcg::new(0x9e37_79b9_7f4a_7c15u64);
-        let mut next = move || lcg.bits();
-        let (mut solved, mut singular) = (0, 0);
-        for trial in 0..4000 {
-            let n = 1 + trial % 9;
-            let mut a = DMatrix::from_fn(n, n, |_, _| match next() % 8 {
-                0 => 0.0,
-                1 => -0.0,
-                2 => 1.0,
-                3 => -1.0,
-                _ => (next() as f64 / (1u64 << 53) as f64) * 2.0 - 1.0,
-            });
-            if trial % 13 == 0 {
-                let c = (next() as usize) % n;
-                a.column_mut(c).fill(0.0);
-            }
-            let b = DVector::from_fn(n, |_, _| if next() % 5 == 0 { -0.0 } else { next() as f64 / 1e15 - 4.0 });
-            let mut lu = a.as_slice().to_vec();
-            let mut x = b.as_slice().to_vec();
-            let ok = lu_solve_in_place(&mut lu, n, &mut x);
-            match a.clone().lu().solve(&b) {
-                Some(want) => {
-                    assert!(ok, "trial {trial}: nalgebra solves {a}");
-                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                    assert_eq!(bits(&x), bits(want.as_slice()), "trial {trial}: {a} {b}");
-                    solved += 1;
-                }
-                None => {
-                    assert!(!ok, "trial {trial}: nalgebra finds {a} singular");
-                    singular += 1;
-                }
-            }
-        }
-        assert!(solved > 2000 && singular > 200, "{solved} solved, {singular} singular");
     }
 }

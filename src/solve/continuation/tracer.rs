@@ -333,7 +333,8 @@ impl<'p, 'a> Tracer<'p, 'a> {
                 return None;
             }
             work.qr.factorise();
-            work.qr.min_norm_solve(&work.res, &mut work.du)?;
+            // A step below the tolerance is the last: the tangent is made with it.
+            work.qr.min_norm_solve_with_null(&work.res, &mut work.du, self.settings.newton_tol)?;
             // The largest |du_i| (min_norm_solve has made every du_i finite): over the slice,
             // the same value as amax.
             let size = work.du.as_slice().iter().fold(0.0f64, |a, x| a.max(x.abs()));
