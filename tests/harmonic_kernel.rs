@@ -162,6 +162,14 @@ fn a_state_that_is_not_finite_is_left_to_the_whole_path() {
     xi[4] = f64::INFINITY;
     let (mut jt, mut res) = (vec![0.0; 42], vec![0.0; 6]);
     assert!(!kernel.scaled_system_into((xi.as_slice(), 20.0), (&ones, 1.0, &ones), (&mut jt, &mut res)));
+    // A mean that is not a number (the kernel reads no mean, but promises finite states only),
+    // and a frequency that is not finite.
+    let mut xi = state(&system, 0, 1.0);
+    xi[3] = f64::NAN;
+    assert!(!kernel.scaled_system_into((xi.as_slice(), 20.0), (&ones, 1.0, &ones), (&mut jt, &mut res)));
+    let xi = state(&system, 0, 1.0);
+    assert!(!kernel.scaled_system_into((xi.as_slice(), f64::INFINITY), (&ones, 1.0, &ones), (&mut jt, &mut res)));
+    assert!(kernel.scaled_system_into((xi.as_slice(), 20.0), (&ones, 1.0, &ones), (&mut jt, &mut res)));
     // An amplitude where the fits overflow: the coefficients are not finite.
     let xi = state(&system, 0, 1e300);
     assert!(!kernel.scaled_system_into((xi.as_slice(), 20.0), (&ones, 1.0, &ones), (&mut jt, &mut res)));

@@ -224,7 +224,29 @@ impl HarmonicKernel {
         (jt, res): (&mut [f64], &mut [f64]),
     ) -> bool {
         let n = self.n;
-        if !self.serves || !xi.iter().all(|x| x.is_finite()) || !w.is_finite() {
+        if !self.serves || !w.is_finite() {
+            return false;
+        }
+        let (m2, stride) = (2 * n, 2 * n + 1);
+        assert!(xi.len() == 3 * n && rows.len() >= 3 * n && jt.len() >= n * 2 * stride && res.len() >= m2);
+        // D_k q_j by variable and k mod 4 (see Entry): the same products with +-1. The
+        // tables' indices are masked (`j < n <= MAX_VARIABLES`: the masks change none), so
+        // that the compiler knows them in range. On the way, whether every entry of `xi` is
+        // finite: `x * 0` is zero exactly when `x` is.
+        let mut infinite = 0.0;
+        for (j, q) in xi.chunks_exact(3).enumerate() {
+            let (s, c) = (q[1], q[2]);
+            infinite += q[0] * 0.0 + s * 0.0 + c * 0.0;
+            let d = 4 * (j % MAX_VARIABLES);
+            // Kept as (sine part, minus the cosine part): see the entries' sums.
+            self.signed[d] = (1.0 * s, -1.0 * c);
+            self.signed[d + 1] = (-1.0 * c, -1.0 * s);
+            self.signed[d + 2] = (-1.0 * s, 1.0 * c);
+            self.signed[d + 3] = (1.0 * c, 1.0 * s);
+            // The variables' scales of q_s and q_c, in a table like the slopes'.
+            self.scale_pairs[j % MAX_VARIABLES] = (sx[3 * j + 1], sx[3 * j + 2]);
+        }
+        if infinite != 0.0 {
             return false;
         }
         // Each mount's amplitude: the fold of HbmProblem::harmonic (a zero weight adds an
@@ -275,28 +297,15 @@ impl HarmonicKernel {
         if infinite != 0.0 {
             return false;
         }
-        // D_k q_j by variable and k mod 4 (see Entry): the same products with +-1. The
-        // tables' indices are masked (`j < n <= MAX_VARIABLES`: the masks change none), so
-        // that the compiler knows them in range.
-        for j in 0..n {
-            let (s, c) = (xi[3 * j + 1], xi[3 * j + 2]);
-            let d = 4 * (j % MAX_VARIABLES);
-            // Kept as (sine part, minus the cosine part): see the entries' sums.
-            self.signed[d] = (1.0 * s, -1.0 * c);
-            self.signed[d + 1] = (-1.0 * c, -1.0 * s);
-            self.signed[d + 2] = (-1.0 * s, 1.0 * c);
-            self.signed[d + 3] = (1.0 * c, 1.0 * s);
-            // The variables' scales of q_s and q_c, in a table like the slopes'.
-            self.scale_pairs[j % MAX_VARIABLES] = (sx[3 * j + 1], sx[3 * j + 2]);
-        }
-        let (m2, stride) = (2 * n, 2 * n + 1);
         let mut start = 0;
         // HbmProblem::apply_all_into and linearise_into's assembly, over the harmonic rows:
         // each sum gets the same terms in the same order (an exact zero skipped there is added
         // here, which changes no finite sum that starts at +0: a constant's `dv` is zero, and
-        // so is `k w^(k-1)` at `k = 0`).
-        for i in 0..n {
-            let end = self.row_ends[i];
+        // so is `k w^(k-1)` at `k = 0`). By row i: its columns 2i, 2i + 1 of J^T, its two
+        // residuals, its scales, where its entries end, its mount and its force.
+        let each_row = jt.chunks_exact_mut(2 * stride).zip(res.chunks_exact_mut(2)).zip(rows.chunks_exact(3));
+        let row_data = self.row_ends.iter().zip(&self.row_mount).zip(&self.phi);
+        for (((cols, res), row_scales), ((&end, &mi), &(phi_s, phi_c))) in each_row.zip(row_data) {
             let (mut y_s, mut y_c, mut yw_s, mut yw_c, mut v_s, mut v_c) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
             for e in &self.entries[start..end] {
                 let (v, dv) = e.value;
@@ -316,16 +325,16 @@ impl HarmonicKernel {
                 self.row_blocks[e.block % ROW_BLOCKS] += a0 * e.sign;
             }
             start = end;
-            let (rs, rc) = (rows[3 * i + 1], rows[3 * i + 2]);
+            let (rs, rc) = (row_scales[1], row_scales[2]);
             // Columns 2i and 2i + 1 of J^T: row i's sine and cosine equations, entry by entry:
             // the block's sum (`0 - beta`, not `-beta`: an entry no term reached is +0 on the
             // whole path), then the amplitude term of row i's mount where it sees variable
             // j, then the scales.
-            let (col_s, col_c) = jt[2 * i * stride..(2 * i + 2) * stride].split_at_mut(stride);
-            let mi = self.row_mount[i];
+            let (col_s, col_c) = cols.split_at_mut(stride);
             let amplitude = self.harmonics[mi].2 > 0.0;
             let (slopes, sees) = (&self.dense_slopes[mi], &self.sees[mi]);
-            for j in 0..n {
+            let pairs = col_s[..m2].chunks_exact_mut(2).zip(col_c[..m2].chunks_exact_mut(2));
+            for (j, (pair_s, pair_c)) in pairs.enumerate() {
                 let t = j % MAX_VARIABLES;
                 let (alpha, beta) = (self.row_blocks[2 * t], self.row_blocks[2 * t + 1]);
                 (self.row_blocks[2 * t], self.row_blocks[2 * t + 1]) = (0.0, 0.0);
@@ -338,14 +347,13 @@ impl HarmonicKernel {
                     cc += v_c * dx_dc;
                 }
                 let (sx_s, sx_c) = self.scale_pairs[t];
-                (col_s[2 * j], col_s[2 * j + 1]) = (ss * sx_s * rs, sc * sx_c * rs);
-                (col_c[2 * j], col_c[2 * j + 1]) = (cs * sx_s * rc, cc * sx_c * rc);
+                (pair_s[0], pair_s[1]) = (ss * sx_s * rs, sc * sx_c * rs);
+                (pair_c[0], pair_c[1]) = (cs * sx_s * rc, cc * sx_c * rc);
             }
-            let (phi_s, phi_c) = self.phi[i];
             col_s[m2] = yw_s * sw * rs;
             col_c[m2] = yw_c * sw * rc;
-            res[2 * i] = (y_s - phi_s) * rs;
-            res[2 * i + 1] = (y_c - phi_c) * rc;
+            res[0] = (y_s - phi_s) * rs;
+            res[1] = (y_c - phi_c) * rc;
         }
         true
     }
