@@ -95,7 +95,7 @@ pub struct HarmonicKernel {
     /// variable's scales of `q_s` and `q_c`, and a row's block sums (zero between rows: each
     /// is reset as it is read).
     harmonics: Vec<(f64, f64, f64, f64)>,
-    signed: [(f64, f64); SIGNED],
+    signed: [[f64; 2]; SIGNED],
     scale_pairs: [(f64, f64); MAX_VARIABLES],
     row_blocks: [f64; ROW_BLOCKS],
 }
@@ -202,7 +202,7 @@ impl HarmonicKernel {
             phi: (0..n).map(|i| (problem.phi[3 * i + 1], problem.phi[3 * i + 2])).collect(),
             order: system.order(),
             harmonics: vec![(0.0, 0.0, 0.0, 0.0); system.mounts.len()],
-            signed: [(0.0, 0.0); SIGNED],
+            signed: [[0.0; 2]; SIGNED],
             scale_pairs: [(0.0, 0.0); MAX_VARIABLES],
             row_blocks: [0.0; ROW_BLOCKS],
         }
@@ -238,11 +238,10 @@ impl HarmonicKernel {
             let (s, c) = (q[1], q[2]);
             infinite += q[0] * 0.0 + s * 0.0 + c * 0.0;
             let d = 4 * (j % MAX_VARIABLES);
-            // Kept as (sine part, minus the cosine part): see the entries' sums.
-            self.signed[d] = (1.0 * s, -1.0 * c);
-            self.signed[d + 1] = (-1.0 * c, -1.0 * s);
-            self.signed[d + 2] = (-1.0 * s, 1.0 * c);
-            self.signed[d + 3] = (1.0 * c, 1.0 * s);
+            self.signed[d] = [1.0 * s, 1.0 * c];
+            self.signed[d + 1] = [-1.0 * c, 1.0 * s];
+            self.signed[d + 2] = [-1.0 * s, -1.0 * c];
+            self.signed[d + 3] = [1.0 * c, -1.0 * s];
             // The variables' scales of q_s and q_c, in a table like the slopes'.
             self.scale_pairs[j % MAX_VARIABLES] = (sx[3 * j + 1], sx[3 * j + 2]);
         }
@@ -306,24 +305,22 @@ impl HarmonicKernel {
         let each_row = jt.chunks_exact_mut(2 * stride).zip(res.chunks_exact_mut(2)).zip(rows.chunks_exact(3));
         let row_data = self.row_ends.iter().zip(&self.row_mount).zip(&self.phi);
         for (((cols, res), row_scales), ((&end, &mi), &(phi_s, phi_c))) in each_row.zip(row_data) {
-            let (mut y_s, mut y_c, mut yw_s, mut yw_c, mut v_s, mut v_c) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+            // Each pair: the sine and the cosine equation's sum (`y`, `y_w`, `v`), added to
+            // side by side.
+            let (mut y, mut y_w, mut v) = ([0.0; 2], [0.0; 2], [0.0; 2]);
             for e in &self.entries[start..end] {
-                let (v, dv) = e.value;
+                let (value, dv) = e.value;
                 let (wk, wk_w) = powers[e.k % POWERS];
-                let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
-                // The cosine parts' sums subtract the products with minus dq_c: the very sums
-                // (`x - a (-d)` is `x + a d`, to the bit), which the compiler does not pack
-                // into vectors of the two parts (packing and unpacking them at every entry
-                // cost more than it saved).
-                let (dq_s, minus_dq_c) = self.signed[e.signed % SIGNED];
-                y_s += a0 * dq_s;
-                y_c -= a0 * minus_dq_c;
-                yw_s += a_w * dq_s;
-                yw_c -= a_w * minus_dq_c;
-                v_s += a_d * dq_s;
-                v_c -= a_d * minus_dq_c;
+                let (a0, a_w, a_d) = (value * wk, value * wk_w, dv * wk);
+                let dq = self.signed[e.signed % SIGNED];
+                for c in 0..2 {
+                    y[c] += a0 * dq[c];
+                    y_w[c] += a_w * dq[c];
+                    v[c] += a_d * dq[c];
+                }
                 self.row_blocks[e.block % ROW_BLOCKS] += a0 * e.sign;
             }
+            let ([y_s, y_c], [yw_s, yw_c], [v_s, v_c]) = (y, y_w, v);
             start = end;
             let (rs, rc) = (row_scales[1], row_scales[2]);
             // Columns 2i and 2i + 1 of J^T: row i's sine and cosine equations, entry by entry:
