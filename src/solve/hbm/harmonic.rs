@@ -22,7 +22,7 @@ use crate::solve::modulus::magnitude;
 /// The largest `k` + 1 the kernel serves (`w^k` in a fixed table: no bounds check per entry).
 const POWERS: usize = 8;
 /// The table sizes for variables `j < 32` (the corrector takes the kernel for `n < 12`):
-/// `D_k q_j` by `j` and `k mod 4`, and a row's blocks by `2 j + (k odd)`; indices are masked
+/// `D_k q_j` by `j` and `k mod 4`, and a row's blocks by `j + 32 (k odd)`; indices are masked
 /// into them.
 const SIGNED: usize = 128;
 const ROW_BLOCKS: usize = 64;
@@ -32,8 +32,10 @@ const MAX_VARIABLES: usize = 32;
 /// One nonzero entry of an `A_k`, in row order: `k`, the index `signed` of `D_k q_j` in the
 /// table of signed harmonics (`4 j + k mod 4`: for even `k` `(sign q_s, sign q_c)`, for odd
 /// `k` `(-sign q_c, sign q_s)`, `sign` = [`d_sign`]'s: products with `+-1`, exact), the place
-/// `block` of the block sum it adds to in its row (`2 j` for `alpha`, `+ 1` for `beta`) and
-/// that sign, and the buffer of its value.
+/// `block` of the block sum it adds to in its row (`j` for `alpha`, `j + MAX_VARIABLES` for
+/// `beta`: apart, so that the row's output loads each as the one number an entry stored,
+/// forwarded from the store; the two as neighbours were loaded at once, which waits for both
+/// stores to reach the cache) and that sign, and the buffer of its value.
 #[derive(Clone, Debug)]
 struct Entry {
     k: usize,
@@ -140,7 +142,13 @@ impl HarmonicKernel {
         for &old in &by_row {
             let (k, i, j) = problem.pattern[old];
             let (odd, sign) = d_sign(k);
-            entries.push(Entry { k, signed: 4 * j + k % 4, block: 2 * j + usize::from(odd), sign, value: (0.0, 0.0) });
+            entries.push(Entry {
+                k,
+                signed: 4 * j + k % 4,
+                block: j % MAX_VARIABLES + MAX_VARIABLES * usize::from(odd),
+                sign,
+                value: (0.0, 0.0),
+            });
             row_ends[i] = entries.len();
         }
         // Rows without entries end where the row before them does.
@@ -333,8 +341,8 @@ impl HarmonicKernel {
             let pairs = col_s[..m2].chunks_exact_mut(2).zip(col_c[..m2].chunks_exact_mut(2));
             for (j, (pair_s, pair_c)) in pairs.enumerate() {
                 let t = j % MAX_VARIABLES;
-                let (alpha, beta) = (self.row_blocks[2 * t], self.row_blocks[2 * t + 1]);
-                (self.row_blocks[2 * t], self.row_blocks[2 * t + 1]) = (0.0, 0.0);
+                let (alpha, beta) = (self.row_blocks[t], self.row_blocks[MAX_VARIABLES + t]);
+                (self.row_blocks[t], self.row_blocks[MAX_VARIABLES + t]) = (0.0, 0.0);
                 let (mut ss, mut sc, mut cs, mut cc) = (alpha, 0.0 - beta, beta, alpha);
                 if amplitude && sees[t] {
                     let (dx_ds, dx_dc) = slopes[t];
