@@ -142,13 +142,8 @@ impl HarmonicKernel {
         for &old in &by_row {
             let (k, i, j) = problem.pattern[old];
             let (odd, sign) = d_sign(k);
-            entries.push(Entry {
-                k,
-                signed: 4 * j + k % 4,
-                block: j % MAX_VARIABLES + MAX_VARIABLES * usize::from(odd),
-                sign,
-                value: (0.0, 0.0),
-            });
+            let block = j % MAX_VARIABLES + MAX_VARIABLES * usize::from(odd);
+            entries.push(Entry { k, signed: 4 * j + k % 4, block, sign, value: (0.0, 0.0) });
             row_ends[i] = entries.len();
         }
         // Rows without entries end where the row before them does.
@@ -163,13 +158,9 @@ impl HarmonicKernel {
             if poly.coeffs.len() > 1 {
                 let bits = |c: &[f64], sign: f64| c.iter().map(|x| (sign * x).to_bits()).collect::<Vec<_>>();
                 let mine = bits(&poly.coeffs, 1.0);
-                let same_as = varying.iter().find_map(|e| {
+                let same_as = varying.iter().filter(|e| e.mount == mount).find_map(|e| {
                     let theirs = &coeffs[e.start..e.start + e.len];
-                    let source = e.mount == mount;
-                    [1.0, -1.0]
-                        .into_iter()
-                        .find(|&sign| source && bits(theirs, sign) == mine)
-                        .map(|sign| (e.entry, sign))
+                    [1.0, -1.0].into_iter().find(|&sign| bits(theirs, sign) == mine).map(|sign| (e.entry, sign))
                 });
                 match same_as {
                     Some((source, sign)) => copied.push(Copied { entry: index, source, sign }),
