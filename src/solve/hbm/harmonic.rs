@@ -22,7 +22,7 @@ use crate::solve::modulus::magnitude;
 /// The largest `k` + 1 the kernel serves (`w^k` in a fixed table: no bounds check per entry).
 const POWERS: usize = 8;
 /// The table sizes for variables `j < 32` (the corrector takes the kernel for `n < 12`):
-/// `D_k q_j` by `j` and `k mod 4`, and a row's blocks by `2 j + (k odd)`; indices are masked
+/// `D_k q_j` by `j` and `k mod 4`, and a row's blocks by `j + 32 (k odd)`; indices are masked
 /// into them.
 const SIGNED: usize = 128;
 const ROW_BLOCKS: usize = 64;
@@ -32,8 +32,10 @@ const MAX_VARIABLES: usize = 32;
 /// One nonzero entry of an `A_k`, in row order: `k`, the index `signed` of `D_k q_j` in the
 /// table of signed harmonics (`4 j + k mod 4`: for even `k` `(sign q_s, sign q_c)`, for odd
 /// `k` `(-sign q_c, sign q_s)`, `sign` = [`d_sign`]'s: products with `+-1`, exact), the place
-/// `block` of the block sum it adds to in its row (`2 j` for `alpha`, `+ 1` for `beta`) and
-/// that sign, and the buffer of its value.
+/// `block` of the block sum it adds to in its row (`j` for `alpha`, `j + MAX_VARIABLES` for
+/// `beta`: apart, so that the row's output loads each as the one number an entry stored,
+/// forwarded from the store; the two as neighbours were loaded at once, which waits for both
+/// stores to reach the cache) and that sign, and the buffer of its value.
 #[derive(Clone, Debug)]
 struct Entry {
     k: usize,
@@ -45,18 +47,25 @@ struct Entry {
 }
 
 /// A varying entry's polynomial: its coefficients `coeffs[start..start + len]` (lowest power
-/// first), the mount whose amplitude it takes and its entry's index; or, where an earlier
-/// varying entry of the same mount has exactly these coefficients or exactly their negatives
-/// (system B's `-p` beside `p`), that entry's index in `varying` and the sign: Horner's sums of
-/// negated coefficients are the negated sums (rounding to nearest is symmetric), up to the
-/// sign of an exact zero, which no sum the values enter can tell (each starts at `+0`).
+/// first), the mount whose amplitude it takes and its entry's index.
 #[derive(Clone, Debug)]
 struct Varying {
     entry: usize,
     start: usize,
     len: usize,
     mount: usize,
-    same_as: Option<(usize, f64)>,
+}
+
+/// A varying entry whose polynomial an earlier varying entry of the same mount, `source` (its
+/// index in `entries`), has exactly, or exactly negated (`sign`; system B's `-p` beside `p`):
+/// Horner's sums of negated coefficients are the negated sums (rounding to nearest is
+/// symmetric), up to the sign of an exact zero, which no sum the values enter can tell (each
+/// starts at `+0`). Its value is the source's times `sign`, made after every source's.
+#[derive(Clone, Debug)]
+struct Copied {
+    entry: usize,
+    source: usize,
+    sign: f64,
 }
 
 /// The kept unknowns' scaled system of one problem, and the buffers it fills on the way.
@@ -68,6 +77,7 @@ pub struct HarmonicKernel {
     entries: Vec<Entry>,
     row_ends: Vec<usize>,
     varying: Vec<Varying>,
+    copied: Vec<Copied>,
     coeffs: Vec<f64>,
     /// Whether the kernel serves: every constant entry finite, `n` and the order within its
     /// tables (else it never serves and the whole path decides).
@@ -87,26 +97,26 @@ pub struct HarmonicKernel {
     /// variable's scales of `q_s` and `q_c`, and a row's block sums (zero between rows: each
     /// is reset as it is read).
     harmonics: Vec<(f64, f64, f64, f64)>,
-    signed: [(f64, f64); SIGNED],
+    signed: [[f64; 2]; SIGNED],
     scale_pairs: [(f64, f64); MAX_VARIABLES],
     row_blocks: [f64; ROW_BLOCKS],
 }
 
-/// `w^k` exactly as `f64::powi` gives it (compiler-builtins' `__powidf2`: square and multiply
-/// from the lowest bit, `1 * w` exact), without the call.
+/// `(w^k, k w^(k-1))` for every `k < POWERS`, each power exactly as `f64::powi` gives it
+/// (compiler-builtins' `__powidf2`: square and multiply from the lowest bit of `k`, `r = 1`
+/// times the first factor exact): the same products, straight-line, without the calls or the
+/// loop over `k`'s bits. For `k = 7`, say: `r = 1 w`, then `r = w (w w)`, then
+/// `r = (w w^2) ((w w) (w w))`.
 #[inline(always)]
-fn powi_bits(w: f64, k: usize) -> f64 {
-    let (mut r, mut a, mut e) = (1.0, w, k);
-    loop {
-        if e & 1 == 1 {
-            r *= a;
-        }
-        e >>= 1;
-        if e == 0 {
-            return r;
-        }
-        a *= a;
+fn powers_of(w: f64) -> [(f64, f64); POWERS] {
+    let (w2, w3) = (w * w, w * (w * w));
+    let w4 = w2 * w2;
+    let p = [1.0, w, w2, w3, w4, w * w4, w2 * w4, w3 * w4];
+    let mut out = [(1.0, 0.0); POWERS];
+    for k in 1..POWERS {
+        out[k] = (p[k], k as f64 * p[k - 1]);
     }
+    out
 }
 
 /// `D_k`'s harmonic part: `+-I` for even `k` (`sign`), `+-[[0, -1], [1, 0]]` for odd `k`.
@@ -125,14 +135,15 @@ impl HarmonicKernel {
         for (new, &old) in by_row.iter().enumerate() {
             place[old] = new;
         }
-        let (mut coeffs, mut varying) = (Vec::new(), Vec::<Varying>::new());
+        let (mut coeffs, mut varying, mut copied) = (Vec::new(), Vec::<Varying>::new(), Vec::new());
         let mut entries = Vec::with_capacity(by_row.len());
         let mut row_ends = vec![0; n];
         let mut serves = n <= MAX_VARIABLES && system.order() < POWERS;
         for &old in &by_row {
             let (k, i, j) = problem.pattern[old];
             let (odd, sign) = d_sign(k);
-            entries.push(Entry { k, signed: 4 * j + k % 4, block: 2 * j + usize::from(odd), sign, value: (0.0, 0.0) });
+            let block = j % MAX_VARIABLES + MAX_VARIABLES * usize::from(odd);
+            entries.push(Entry { k, signed: 4 * j + k % 4, block, sign, value: (0.0, 0.0) });
             row_ends[i] = entries.len();
         }
         // Rows without entries end where the row before them does.
@@ -147,13 +158,17 @@ impl HarmonicKernel {
             if poly.coeffs.len() > 1 {
                 let bits = |c: &[f64], sign: f64| c.iter().map(|x| (sign * x).to_bits()).collect::<Vec<_>>();
                 let mine = bits(&poly.coeffs, 1.0);
-                let same_as = varying.iter().enumerate().find_map(|(v, e)| {
+                let same_as = varying.iter().filter(|e| e.mount == mount).find_map(|e| {
                     let theirs = &coeffs[e.start..e.start + e.len];
-                    let source = e.same_as.is_none() && e.mount == mount;
-                    [1.0, -1.0].into_iter().find(|&sign| source && bits(theirs, sign) == mine).map(|sign| (v, sign))
+                    [1.0, -1.0].into_iter().find(|&sign| bits(theirs, sign) == mine).map(|sign| (e.entry, sign))
                 });
-                varying.push(Varying { entry: index, start: coeffs.len(), len: poly.coeffs.len(), mount, same_as });
-                coeffs.extend_from_slice(&poly.coeffs);
+                match same_as {
+                    Some((source, sign)) => copied.push(Copied { entry: index, source, sign }),
+                    None => {
+                        varying.push(Varying { entry: index, start: coeffs.len(), len: poly.coeffs.len(), mount });
+                        coeffs.extend_from_slice(&poly.coeffs);
+                    }
+                }
             } else {
                 serves &= poly.coeffs[0].is_finite();
             }
@@ -176,6 +191,7 @@ impl HarmonicKernel {
             entries,
             row_ends,
             varying,
+            copied,
             coeffs,
             serves,
             dense_slopes: vec![[(0.0, 0.0); MAX_VARIABLES]; selectors.len()],
@@ -185,7 +201,7 @@ impl HarmonicKernel {
             phi: (0..n).map(|i| (problem.phi[3 * i + 1], problem.phi[3 * i + 2])).collect(),
             order: system.order(),
             harmonics: vec![(0.0, 0.0, 0.0, 0.0); system.mounts.len()],
-            signed: [(0.0, 0.0); SIGNED],
+            signed: [[0.0; 2]; SIGNED],
             scale_pairs: [(0.0, 0.0); MAX_VARIABLES],
             row_blocks: [0.0; ROW_BLOCKS],
         }
@@ -207,7 +223,28 @@ impl HarmonicKernel {
         (jt, res): (&mut [f64], &mut [f64]),
     ) -> bool {
         let n = self.n;
-        if !self.serves || !xi.iter().all(|x| x.is_finite()) || !w.is_finite() {
+        if !self.serves || !w.is_finite() {
+            return false;
+        }
+        let (m2, stride) = (2 * n, 2 * n + 1);
+        assert!(xi.len() == 3 * n && rows.len() >= 3 * n && jt.len() >= n * 2 * stride && res.len() >= m2);
+        // D_k q_j by variable and k mod 4 (see Entry): the same products with +-1. The
+        // tables' indices are masked (`j < n <= MAX_VARIABLES`: the masks change none), so
+        // that the compiler knows them in range. On the way, whether every entry of `xi` is
+        // finite: `x * 0` is zero exactly when `x` is.
+        let mut infinite = 0.0;
+        for (j, q) in xi.chunks_exact(3).enumerate() {
+            let (s, c) = (q[1], q[2]);
+            infinite += q[0] * 0.0 + s * 0.0 + c * 0.0;
+            let d = 4 * (j % MAX_VARIABLES);
+            self.signed[d] = [1.0 * s, 1.0 * c];
+            self.signed[d + 1] = [-1.0 * c, 1.0 * s];
+            self.signed[d + 2] = [-1.0 * s, -1.0 * c];
+            self.signed[d + 3] = [1.0 * c, -1.0 * s];
+            // The variables' scales of q_s and q_c, in a table like the slopes'.
+            self.scale_pairs[j % MAX_VARIABLES] = (sx[3 * j + 1], sx[3 * j + 2]);
+        }
+        if infinite != 0.0 {
             return false;
         }
         // Each mount's amplitude: the fold of HbmProblem::harmonic (a zero weight adds an
@@ -234,11 +271,6 @@ impl HarmonicKernel {
         // exactly when `x` is finite.
         let mut finite = 0.0;
         for e in &self.varying {
-            if let Some((source, sign)) = e.same_as {
-                let (p, dp) = self.entries[self.varying[source].entry].value;
-                self.entries[e.entry].value = (sign * p, sign * dp);
-                continue;
-            }
             let x = self.harmonics[e.mount].3;
             let (mut p, mut dp) = (0.0, 0.0);
             for &c in self.coeffs[e.start..e.start + e.len].iter().rev() {
@@ -251,68 +283,57 @@ impl HarmonicKernel {
         if finite != 0.0 {
             return false;
         }
-        let mut powers = [(0.0, 0.0); POWERS];
-        for (k, pw) in powers[..=self.order].iter_mut().enumerate() {
-            *pw = (powi_bits(w, k), if k == 0 { 0.0 } else { k as f64 * powi_bits(w, k - 1) });
+        for e in &self.copied {
+            let (p, dp) = self.entries[e.source].value;
+            self.entries[e.entry].value = (e.sign * p, e.sign * dp);
         }
-        // Finite powers make every term added below that the whole path skips an exact zero.
-        if !powers.iter().all(|(p, dp)| p.is_finite() && dp.is_finite()) {
+        // Finite powers (up to the order: no entry takes a higher one) make every term added
+        // below that the whole path skips an exact zero; `x * 0` is zero exactly when `x` is
+        // finite.
+        let powers = powers_of(w);
+        let infinite = powers[..=self.order % POWERS].iter().fold(0.0, |z, (p, dp)| z + (p * 0.0 + dp * 0.0));
+        if infinite != 0.0 {
             return false;
         }
-        // D_k q_j by variable and k mod 4 (see Entry): the same products with +-1. The
-        // tables' indices are masked (`j < n <= MAX_VARIABLES`: the masks change none), so
-        // that the compiler knows them in range.
-        for j in 0..n {
-            let (s, c) = (xi[3 * j + 1], xi[3 * j + 2]);
-            let d = 4 * (j % MAX_VARIABLES);
-            // Kept as (sine part, minus the cosine part): see the entries' sums.
-            self.signed[d] = (1.0 * s, -1.0 * c);
-            self.signed[d + 1] = (-1.0 * c, -1.0 * s);
-            self.signed[d + 2] = (-1.0 * s, 1.0 * c);
-            self.signed[d + 3] = (1.0 * c, 1.0 * s);
-            // The variables' scales of q_s and q_c, in a table like the slopes'.
-            self.scale_pairs[j % MAX_VARIABLES] = (sx[3 * j + 1], sx[3 * j + 2]);
-        }
-        let (m2, stride) = (2 * n, 2 * n + 1);
         let mut start = 0;
         // HbmProblem::apply_all_into and linearise_into's assembly, over the harmonic rows:
         // each sum gets the same terms in the same order (an exact zero skipped there is added
         // here, which changes no finite sum that starts at +0: a constant's `dv` is zero, and
-        // so is `k w^(k-1)` at `k = 0`).
-        for i in 0..n {
-            let end = self.row_ends[i];
-            let (mut y_s, mut y_c, mut yw_s, mut yw_c, mut v_s, mut v_c) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        // so is `k w^(k-1)` at `k = 0`). By row i: its columns 2i, 2i + 1 of J^T, its two
+        // residuals, its scales, where its entries end, its mount and its force.
+        let each_row = jt.chunks_exact_mut(2 * stride).zip(res.chunks_exact_mut(2)).zip(rows.chunks_exact(3));
+        let row_data = self.row_ends.iter().zip(&self.row_mount).zip(&self.phi);
+        for (((cols, res), row_scales), ((&end, &mi), &(phi_s, phi_c))) in each_row.zip(row_data) {
+            // Each pair: the sine and the cosine equation's sum (`y`, `y_w`, `v`), added to
+            // side by side.
+            let (mut y, mut y_w, mut v) = ([0.0; 2], [0.0; 2], [0.0; 2]);
             for e in &self.entries[start..end] {
-                let (v, dv) = e.value;
+                let (value, dv) = e.value;
                 let (wk, wk_w) = powers[e.k % POWERS];
-                let (a0, a_w, a_d) = (v * wk, v * wk_w, dv * wk);
-                // The cosine parts' sums subtract the products with minus dq_c: the very sums
-                // (`x - a (-d)` is `x + a d`, to the bit), which the compiler does not pack
-                // into vectors of the two parts (packing and unpacking them at every entry
-                // cost more than it saved).
-                let (dq_s, minus_dq_c) = self.signed[e.signed % SIGNED];
-                y_s += a0 * dq_s;
-                y_c -= a0 * minus_dq_c;
-                yw_s += a_w * dq_s;
-                yw_c -= a_w * minus_dq_c;
-                v_s += a_d * dq_s;
-                v_c -= a_d * minus_dq_c;
+                let (a0, a_w, a_d) = (value * wk, value * wk_w, dv * wk);
+                let dq = self.signed[e.signed % SIGNED];
+                for c in 0..2 {
+                    y[c] += a0 * dq[c];
+                    y_w[c] += a_w * dq[c];
+                    v[c] += a_d * dq[c];
+                }
                 self.row_blocks[e.block % ROW_BLOCKS] += a0 * e.sign;
             }
+            let ([y_s, y_c], [yw_s, yw_c], [v_s, v_c]) = (y, y_w, v);
             start = end;
-            let (rs, rc) = (rows[3 * i + 1], rows[3 * i + 2]);
+            let (rs, rc) = (row_scales[1], row_scales[2]);
             // Columns 2i and 2i + 1 of J^T: row i's sine and cosine equations, entry by entry:
             // the block's sum (`0 - beta`, not `-beta`: an entry no term reached is +0 on the
             // whole path), then the amplitude term of row i's mount where it sees variable
             // j, then the scales.
-            let (col_s, col_c) = jt[2 * i * stride..(2 * i + 2) * stride].split_at_mut(stride);
-            let mi = self.row_mount[i];
+            let (col_s, col_c) = cols.split_at_mut(stride);
             let amplitude = self.harmonics[mi].2 > 0.0;
             let (slopes, sees) = (&self.dense_slopes[mi], &self.sees[mi]);
-            for j in 0..n {
+            let pairs = col_s[..m2].chunks_exact_mut(2).zip(col_c[..m2].chunks_exact_mut(2));
+            for (j, (pair_s, pair_c)) in pairs.enumerate() {
                 let t = j % MAX_VARIABLES;
-                let (alpha, beta) = (self.row_blocks[2 * t], self.row_blocks[2 * t + 1]);
-                (self.row_blocks[2 * t], self.row_blocks[2 * t + 1]) = (0.0, 0.0);
+                let (alpha, beta) = (self.row_blocks[t], self.row_blocks[MAX_VARIABLES + t]);
+                (self.row_blocks[t], self.row_blocks[MAX_VARIABLES + t]) = (0.0, 0.0);
                 let (mut ss, mut sc, mut cs, mut cc) = (alpha, 0.0 - beta, beta, alpha);
                 if amplitude && sees[t] {
                     let (dx_ds, dx_dc) = slopes[t];
@@ -322,15 +343,37 @@ impl HarmonicKernel {
                     cc += v_c * dx_dc;
                 }
                 let (sx_s, sx_c) = self.scale_pairs[t];
-                (col_s[2 * j], col_s[2 * j + 1]) = (ss * sx_s * rs, sc * sx_c * rs);
-                (col_c[2 * j], col_c[2 * j + 1]) = (cs * sx_s * rc, cc * sx_c * rc);
+                (pair_s[0], pair_s[1]) = (ss * sx_s * rs, sc * sx_c * rs);
+                (pair_c[0], pair_c[1]) = (cs * sx_s * rc, cc * sx_c * rc);
             }
-            let (phi_s, phi_c) = self.phi[i];
             col_s[m2] = yw_s * sw * rs;
             col_c[m2] = yw_c * sw * rc;
-            res[2 * i] = (y_s - phi_s) * rs;
-            res[2 * i + 1] = (y_c - phi_c) * rc;
+            res[0] = (y_s - phi_s) * rs;
+            res[1] = (y_c - phi_c) * rc;
         }
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_powers_are_powis_to_the_bit() {
+        // Signed zeros, subnormals, frequencies of every size, and ones whose powers overflow.
+        let mut lcg = crate::solve::test_random::Lcg::new(0x5eed_0f_70e5);
+        let mut ws = vec![0.0, -0.0, 1.0, -1.0, 5e-324, -1e-300, 1e-100, 1e45, -3e50, 1e200, f64::MAX];
+        ws.extend((0..20_000).map(|i| lcg.signed() * 10f64.powi(i % 41 - 20)));
+        for w in ws {
+            let powers = powers_of(w);
+            for (k, &(p, dp)) in powers.iter().enumerate() {
+                // black_box: the call the whole path makes, not a product the compiler unrolls.
+                let powi = |e: usize| w.powi(std::hint::black_box(e as i32));
+                assert_eq!(p.to_bits(), powi(k).to_bits(), "{w:e}^{k}");
+                let want = if k == 0 { 0.0 } else { k as f64 * powi(k - 1) };
+                assert_eq!(dp.to_bits(), want.to_bits(), "{k} {w:e}^{}", k.saturating_sub(1));
+            }
+        }
     }
 }
