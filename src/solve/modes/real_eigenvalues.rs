@@ -7,6 +7,12 @@
 //! generic reflections, about three times the work here. Where the QR iteration does not
 //! converge, nalgebra's Schur form is the fallback ([`eigenvalues`]).
 //!
+//! Balancing, the reduction and the QR are each compiled for the sizes 2 to 16 as constants
+//! (`by_size!` of `solve`): the index arithmetic folds, the chunked column loops need no
+//! division and bounds checks compare with constants or go (on sweep b's stability pencils of
+//! 6, 7 and 12 unknowns: the QR 8 % fewer instructions, the reduction a third, balancing a
+//! tenth). Each copy does the same operations in the same order.
+//!
 //! Aggressive early deflation (LAPACK's `dlaqr2`: a trailing window's Schur form, its spike
 //! tested, its eigenvalues the next shifts) was tried on the 128 x 128 pencils of a chain of 32
 //! masses: a fifth fewer double-shift sweeps per eigenvalue, but 1.5 times the instructions with
@@ -43,23 +49,6 @@ pub fn eigenvalues_into(a: &[f64], n: usize, h: &mut Vec<f64>, out: &mut Vec<Com
     out.extend(DMatrix::from_column_slice(n, n, a).complex_eigenvalues().iter().copied());
 }
 
-/// `$f::<N>(a)` for the size `$n` as `N` from 2 to 16, `$f::<0>(a)` (any size) otherwise:
-/// with the size a constant, the index arithmetic folds, the chunked column loops need no
-/// division and bounds checks compare with constants or go (on sweep b's stability pencils of
-/// 6, 7 and 12 unknowns: the QR 8 % fewer instructions, the reduction a third, balancing a
-/// tenth). Each copy does the same operations in the same order.
-macro_rules! by_size {
-    ($n:expr, $f:ident $args:tt) => {
-        by_size!(@ $n, $f $args, 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
-    };
-    (@ $n:expr, $f:ident $args:tt, $($k:literal)*) => {
-        match $n {
-            $($k => $f::<$k> $args,)*
-            _ => $f::<0> $args,
-        }
-    };
-}
-
 /// A square matrix, column-major.
 struct Square {
     n: usize,
@@ -88,7 +77,7 @@ const KEPT_SUMS_FROM: usize = 24;
 /// each in the order of `j` (the two parts of each apart of the diagonal: `chain` and
 /// `step_by` cost half as much again here).
 fn balance_by_fresh_sums(a: &mut Square) {
-    by_size!(a.n, balance_by_fresh_sums_of(a));
+    by_size!(a.n, |N| balance_by_fresh_sums_of::<N>(a));
 }
 
 /// [`balance_by_fresh_sums`] for `N` unknowns, or any number if `N` is 0.
@@ -240,7 +229,7 @@ fn settled((c, c_err): (f64, f64), (r, r_err): (f64, f64), n: usize) -> Option<O
 
 /// Upper Hessenberg form by Householder reflections (an orthogonal similarity).
 fn hessenberg(a: &mut Square) {
-    by_size!(a.n, hessenberg_of(a));
+    by_size!(a.n, |N| hessenberg_of::<N>(a));
 }
 
 /// [`hessenberg`] for `N` unknowns, or any number if `N` is 0.
@@ -338,7 +327,7 @@ fn reflect_four_columns(v: &[f64], beta: f64, [c0, c1, c2, c3]: [&mut [f64]; 4])
 /// window only (EISPACK's `hqr`, as in Numerical Recipes), with exceptional shifts at the 10th
 /// and 20th iteration; `None` if an eigenvalue takes more than 60 iterations.
 fn hessenberg_eigenvalues(a: &mut Square, out: &mut Vec<Complex<f64>>) -> bool {
-    by_size!(a.n, hessenberg_eigenvalues_of(a, out))
+    by_size!(a.n, |N| hessenberg_eigenvalues_of::<N>(a, out))
 }
 
 /// [`hessenberg_eigenvalues`] for `N` unknowns, or any number if `N` is 0.
