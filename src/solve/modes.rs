@@ -158,11 +158,12 @@ impl ConstantColumns {
     /// `None` where `coeffs` has no constant column, only such columns, or a singular block.
     pub fn of(coeffs: &[DMatrix<f64>]) -> Option<ConstantColumns> {
         let m = coeffs[0].nrows();
-        let (z, k): (Vec<usize>, Vec<usize>) = (0..m).partition(|&c| Self::constant(coeffs, c));
-        let nz = z.len();
+        // Counted before the columns are listed: most pencils have none, and allocate nothing.
+        let nz = (0..m).filter(|&c| Self::constant(coeffs, c)).count();
         if nz == 0 || nz == m {
             return None;
         }
+        let (z, k): (Vec<usize>, Vec<usize>) = (0..m).partition(|&c| Self::constant(coeffs, c));
         // Pivot rows of P_0[:, Z] by Gaussian elimination with partial pivoting, on the
         // columns (m entries each, contiguous): row r less f_r times the pivot row, column by
         // column (the pivot row does not change meanwhile: the same pivots as row by row).
@@ -199,7 +200,7 @@ impl ConstantColumns {
     }
 
     /// Whether column `c` of `P(s)` is constant (zero in every `P_k`, `k >= 1`).
-    pub fn constant(coeffs: &[DMatrix<f64>], c: usize) -> bool {
+    fn constant(coeffs: &[DMatrix<f64>], c: usize) -> bool {
         coeffs[1..].iter().all(|p| p.column(c).iter().all(|v| *v == 0.0))
     }
 

@@ -5,7 +5,7 @@
 //! rows of the leading coefficient from an LU of `P(sigma)` alone.
 
 use crate::solve::dense::Lu;
-use crate::solve::modes::{eliminate_constant_columns, real_eigenvalues, ConstantColumns};
+use crate::solve::modes::{real_eigenvalues, ConstantColumns};
 use nalgebra::{Complex, DMatrix};
 
 /// `|mu|` below this fraction of `|(C_0 + sigma C_1)^{-1} C_1|` counts as an infinite `lambda`.
@@ -217,16 +217,15 @@ fn block_eigenvalues(
     out: &mut Vec<Complex<f64>>,
 ) -> bool {
     // Constant columns are eliminated where there are some and not only such
-    // ([`ConstantColumns::of`]); this is asked first, so that the usual block is not copied.
-    let m = coeffs[0].nrows();
-    let constant = (0..m).filter(|&c| ConstantColumns::constant(coeffs, c)).count();
+    // ([`ConstantColumns::of`], which asks that before it allocates): the usual block is not
+    // copied.
     let eliminated;
-    let coeffs = match constant > 0 && constant < m {
-        true => {
-            eliminated = eliminate_constant_columns(coeffs.to_vec());
+    let coeffs = match ConstantColumns::of(coeffs) {
+        Some(constant) => {
+            eliminated = constant.reduce(coeffs);
             &eliminated[..]
         }
-        false => coeffs,
+        None => coeffs,
     };
     let m = coeffs[0].nrows();
     let degree = |c: usize| coeffs.iter().rposition(|p| p.column(c).iter().any(|v| *v != 0.0)).unwrap_or(0);
